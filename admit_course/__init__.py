@@ -1,0 +1,8 @@
+"""admit-course: force-sensorless admittance control of Baxter with RBF neural networks.
+
+A course and validation suite around C. Yang, G. Peng, L. Cheng, J. Na, Z. Li, "Force
+Sensorless Admittance Control for Teleoperation of Uncertain Robot Manipulator Using Neural
+Networks", IEEE Trans. SMC: Systems [1]. Each module implements one concept of the paper and
+names the equations it implements.
+"""
+__version__ = "0.1.0"

@@ -1,0 +1,258 @@
+"""Locate, parse and specialise the real Baxter URDF shipped by ``example-robot-data``.
+
+The Baxter description (Rethink Robotics' ``baxter_description``, BSD licence) is not
+vendored: it is resolved from the installed ``example-robot-data`` wheel, under
+``cmeel.prefix/share/example-robot-data/robots/baxter_description``.
+
+Two things are done to it here, both plain data transformations:
+
+* :func:`parse_urdf` reads links (mass, centre of mass, inertia) and joints (type, origin,
+  axis, limits, damping) into dataclasses; :mod:`admit_course.dynamics` builds the nominal
+  model from them, independently of PyBullet.
+* :func:`specialise_urdf` writes a copy in which every joint that is not *active* becomes a
+  ``fixed`` joint whose origin already contains its posture angle, ``package://`` mesh paths
+  become absolute paths, and (optionally) collision geometry is removed. Fixing a joint this
+  way keeps every link's inertia exactly; it only removes the degree of freedom, so PyBullet
+  integrates exactly the dynamics of the active joints with no motors holding locked joints.
+"""
+from __future__ import annotations
+
+import sysconfig
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "ARM_JOINTS", "Link", "Joint", "Robot", "baxter_description_dir", "baxter_urdf_path",
+    "parse_urdf", "specialise_urdf", "origin_matrix", "joint_limits",
+]
+
+#: Baxter's seven arm joints, shoulder to wrist, in the order of the paper's Section IV.
+ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+
+_ERD_REL = Path("cmeel.prefix") / "share" / "example-robot-data" / "robots" / "baxter_description"
+
+
+def baxter_description_dir() -> Path:
+    """Directory of the installed ``baxter_description`` (from ``example-robot-data``).
+
+    Raises
+    ------
+    RuntimeError
+        If ``example-robot-data`` is not installed in this environment.
+    """
+    candidates = []
+    for key in ("purelib", "platlib"):
+        candidates.append(Path(sysconfig.get_paths()[key]) / _ERD_REL)
+    try:  # an editable or user install may live elsewhere: ask the import system
+        import importlib.metadata as md
+
+        dist = md.distribution("example-robot-data")
+        candidates.append(Path(dist.locate_file("")) / _ERD_REL)
+    except Exception:  # noqa: BLE001 - any failure means "not found here"
+        pass
+    for c in candidates:
+        if (c / "urdf" / "baxter.urdf").is_file():
+            return c
+    raise RuntimeError(
+        "example-robot-data is not installed (baxter_description not found under "
+        f"{candidates[0]}); install it with `pip install -r environment.txt`"
+    )
+
+
+def baxter_urdf_path() -> Path:
+    """Path of the installed, unmodified ``baxter.urdf``."""
+    return baxter_description_dir() / "urdf" / "baxter.urdf"
+
+
+@dataclass(frozen=True)
+class Link:
+    """A URDF link's inertial data, in the link frame."""
+
+    name: str
+    mass: float  #: kg
+    com: np.ndarray  #: (3,) m, centre of mass in the link frame
+    inertia: np.ndarray  #: (3, 3) kg m^2, about the COM, expressed in the link frame
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A URDF joint: ``T_parent_child(q) = origin @ Rot(axis, q)`` (revolute)."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: np.ndarray  #: (4, 4) homogeneous transform parent -> joint frame
+    axis: np.ndarray  #: (3,) unit axis in the joint frame
+    lower: float = -np.inf  #: rad
+    upper: float = np.inf  #: rad
+    effort: float = np.inf  #: N m
+    velocity: float = np.inf  #: rad/s
+    damping: float = 0.0  #: N m s/rad (URDF <dynamics damping>)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Parsed URDF: links and joints by name, plus the child->joint map of the tree."""
+
+    links: dict[str, Link]
+    joints: dict[str, Joint]
+    parent_joint: dict[str, str] = field(default_factory=dict)  #: child link -> joint name
+
+    def children(self, link: str) -> list[Joint]:
+        return [j for j in self.joints.values() if j.parent == link]
+
+    def subtree_links(self, link: str) -> list[str]:
+        """``link`` and every link below it."""
+        out, stack = [], [link]
+        while stack:
+            l = stack.pop()
+            out.append(l)
+            stack.extend(j.child for j in self.children(l))
+        return out
+
+
+def _floats(text: str | None, n: int, default: float = 0.0) -> np.ndarray:
+    if text is None:
+        return np.full(n, default)
+    vals = np.array([float(v) for v in text.split()])
+    if vals.shape != (n,):
+        raise ValueError(f"expected {n} numbers in URDF attribute, found {text!r}")
+    return vals
+
+
+def origin_matrix(xyz, rpy) -> np.ndarray:
+    """URDF origin ``(xyz, rpy)`` as a 4x4 transform; rpy is ``Rz(y) Ry(p) Rx(r)``."""
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+    T[:3, 3] = xyz
+    return T
+
+
+def _origin(el) -> np.ndarray:
+    o = el.find("origin") if el is not None else None
+    if o is None:
+        return np.eye(4)
+    return origin_matrix(_floats(o.get("xyz"), 3), _floats(o.get("rpy"), 3))
+
+
+def parse_urdf(path: str | Path | None = None) -> Robot:
+    """Parse a URDF (default: the installed Baxter) into :class:`Robot`."""
+    path = Path(path) if path is not None else baxter_urdf_path()
+    root = ET.parse(path).getroot()
+    links: dict[str, Link] = {}
+    for el in root.findall("link"):
+        inert = el.find("inertial")
+        if inert is None:
+            links[el.get("name")] = Link(el.get("name"), 0.0, np.zeros(3), np.zeros((3, 3)))
+            continue
+        T = _origin(inert)
+        m = float(inert.find("mass").get("value"))
+        i = inert.find("inertia")
+        ixx, ixy, ixz, iyy, iyz, izz = (float(i.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+        I_local = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        R = T[:3, :3]
+        links[el.get("name")] = Link(el.get("name"), m, T[:3, 3].copy(), R @ I_local @ R.T)
+    joints: dict[str, Joint] = {}
+    for el in root.findall("joint"):
+        lim = el.find("limit")
+        dyn = el.find("dynamics")
+        ax = el.find("axis")
+        axis = _floats(ax.get("xyz") if ax is not None else None, 3) if ax is not None else np.array([1.0, 0, 0])
+        joints[el.get("name")] = Joint(
+            name=el.get("name"),
+            type=el.get("type"),
+            parent=el.find("parent").get("link"),
+            child=el.find("child").get("link"),
+            origin=_origin(el),
+            axis=axis / np.linalg.norm(axis),
+            lower=float(lim.get("lower", -np.inf)) if lim is not None else -np.inf,
+            upper=float(lim.get("upper", np.inf)) if lim is not None else np.inf,
+            effort=float(lim.get("effort", np.inf)) if lim is not None else np.inf,
+            velocity=float(lim.get("velocity", np.inf)) if lim is not None else np.inf,
+            damping=float(dyn.get("damping", 0.0)) if dyn is not None else 0.0,
+        )
+    parent_joint = {j.child: j.name for j in joints.values()}
+    return Robot(links, joints, parent_joint)
+
+
+def joint_limits(arm: str = "right", robot: Robot | None = None) -> dict[str, tuple[float, float]]:
+    """``{"s0": (lower, upper), ...}`` in rad for one arm, read from the URDF."""
+    if arm not in ("right", "left"):
+        raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
+    robot = robot or parse_urdf()
+    return {n: (robot.joints[f"{arm}_{n}"].lower, robot.joints[f"{arm}_{n}"].upper) for n in ARM_JOINTS}
+
+
+def _rot_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(axis * angle).as_matrix()
+    return T
+
+
+def fixed_origin(joint: Joint, angle: float) -> np.ndarray:
+    """Origin of ``joint`` frozen at ``angle``: ``origin @ Rot(axis, angle)`` (revolute)
+    or ``origin @ Trans(axis * angle)`` (prismatic)."""
+    if joint.type in ("revolute", "continuous"):
+        return joint.origin @ _rot_about(joint.axis, angle)
+    if joint.type == "prismatic":
+        T = np.eye(4)
+        T[:3, 3] = joint.axis * angle
+        return joint.origin @ T
+    return joint.origin
+
+
+def specialise_urdf(
+    src: Path,
+    dst: Path,
+    fixed_angles: dict[str, float],
+    *,
+    strip_collisions: bool = True,
+    zero_damping: bool = True,
+) -> None:
+    """Write ``dst``: ``src`` with the joints in ``fixed_angles`` frozen at those values.
+
+    Every joint named in ``fixed_angles`` (URDF joint names) becomes ``type="fixed"`` with
+    its angle folded into its origin (see :func:`fixed_origin`); ``package://`` mesh URIs
+    become absolute paths of the installed package; with ``strip_collisions`` the
+    ``<collision>`` elements are dropped (no contacts are simulated, and mesh collision
+    shapes dominate PyBullet's step time); with ``zero_damping`` the ``<dynamics>`` damping of
+    every joint is set to 0 (the plant then obeys eq. (4) exactly, with no friction term).
+    Inertial data are copied unchanged.
+    """
+    tree = ET.parse(src)
+    root = tree.getroot()
+    robot = parse_urdf(src)
+    share = baxter_description_dir().parent.parent.parent  # .../share
+    for mesh in root.iter("mesh"):
+        fn = mesh.get("filename", "")
+        if fn.startswith("package://"):
+            mesh.set("filename", str(share / fn[len("package://"):]))
+    if strip_collisions:
+        for link in root.findall("link"):
+            for c in link.findall("collision"):
+                link.remove(c)
+    for el in root.findall("joint"):
+        name = el.get("name")
+        if zero_damping and el.find("dynamics") is not None:
+            el.find("dynamics").set("damping", "0.0")
+            el.find("dynamics").set("friction", "0.0")
+        if name not in fixed_angles:
+            continue
+        T = fixed_origin(robot.joints[name], float(fixed_angles[name]))
+        el.set("type", "fixed")
+        for tag in ("mimic", "limit", "axis"):
+            for sub in el.findall(tag):
+                el.remove(sub)
+        o = el.find("origin")
+        if o is None:
+            o = ET.SubElement(el, "origin")
+        rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+        o.set("xyz", " ".join(repr(float(v)) for v in T[:3, 3]))
+        o.set("rpy", " ".join(repr(float(v)) for v in rpy))
+    # transmission / gazebo blocks reference joints by name only; they are ignored by PyBullet
+    tree.write(dst)
