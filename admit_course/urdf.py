@@ -17,6 +17,7 @@ Two things are done to it here, both plain data transformations:
 """
 from __future__ import annotations
 
+
 import sysconfig
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -206,6 +207,28 @@ def fixed_origin(joint: Joint, angle: float) -> np.ndarray:
     return joint.origin
 
 
+def rpy_from_matrix(R: np.ndarray) -> np.ndarray:
+    """URDF ``rpy`` (fixed axes x, y, z: ``R = Rz(yaw) Ry(pitch) Rx(roll)``) of rotation ``R``.
+
+    ``pitch = atan2(−R20, hypot(R00, R10))`` keeps full precision near ±π/2, where the
+    decomposition is not unique (gimbal lock); roll then comes from the residual rotation, so
+    the three angles reproduce ``R`` whatever yaw was picked. The result is checked: it must reproduce ``R`` to 1e-13.
+    """
+    R = np.asarray(R, float)
+    c = np.hypot(R[0, 0], R[1, 0])
+    pitch = np.arctan2(-R[2, 0], c)
+    yaw = np.arctan2(R[1, 0], R[0, 0]) if c > 1e-12 else 0.0
+    # roll from the residual Rx(roll) = Ry(pitch)^T Rz(yaw)^T R: exact for the chosen yaw, pitch
+    X = Rotation.from_euler("xyz", [0.0, pitch, yaw]).as_matrix().T @ R
+    roll = np.arctan2(X[2, 1], X[1, 1])
+    rpy = np.array([roll, pitch, yaw])
+    back = Rotation.from_euler("xyz", rpy).as_matrix()
+    err = np.max(np.abs(back - R))
+    if err > 1e-13:
+        raise ValueError(f"rpy {rpy} does not reproduce the rotation (error {err:.2e})")
+    return rpy
+
+
 def specialise_urdf(
     src: Path,
     dst: Path,
@@ -251,7 +274,7 @@ def specialise_urdf(
         o = el.find("origin")
         if o is None:
             o = ET.SubElement(el, "origin")
-        rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+        rpy = rpy_from_matrix(T[:3, :3])
         o.set("xyz", " ".join(repr(float(v)) for v in T[:3, 3]))
         o.set("rpy", " ".join(repr(float(v)) for v in rpy))
     # transmission / gazebo blocks reference joints by name only; they are ignored by PyBullet

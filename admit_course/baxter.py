@@ -1,0 +1,390 @@
+"""The plant: the real Baxter (``example-robot-data``'s ``baxter_description``) in PyBullet.
+
+``Baxter(arm="right", active=("e1", "w0"))`` loads the URDF in a private PyBullet client
+(``p.DIRECT``, headless) with ``URDF_USE_INERTIA_FROM_FILE`` and a fixed step (1 kHz by
+default). Only the *active* joints move; every other joint — the rest of the arm, the other
+arm, the head and the gripper fingers — is frozen at a configured posture **in the URDF
+itself** (see :func:`admit_course.urdf.specialise_urdf`): the link inertias are unchanged,
+there are no motors holding locked joints and no collision meshes (no contact is simulated),
+so PyBullet integrates exactly
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) + τ_ext = τ                                    eq. (4)
+
+for the active joints, and :attr:`Baxter.model` (:mod:`admit_course.dynamics`, computed from
+the URDF without PyBullet) is its exact nominal model.
+
+Joint damping: the URDF gives every joint ``damping="0.7"``. Eq. (4) has no friction term,
+so the plant **removes it** (URDF damping, PyBullet's joint, linear and angular damping all
+set to 0); the momentum observer then reads ~0 with no external force, which the tests of
+:mod:`admit_course.observer` check. Joint torques are clipped to Baxter's effort limits from
+the URDF (50 N m for s*, e*; 15 N m for w*) and every clipping is counted.
+
+The default posture is the paper's experiment (§IV): the right arm held horizontal, active
+``e1`` (elbow pitch) and ``w0`` (wrist roll). With ``s1 = 0`` the upper arm is horizontal and
+``e0 = π/2`` turns the elbow so that ``e1``'s axis is vertical: ``e1`` moves the forearm in a
+horizontal plane, and a vertical force at the end-effector produces no torque on it, while the
+bent wrist (``w1 = 1 rad``) puts the gripper off the ``w0`` axis, so the same force gives a
+clearly non-zero torque on ``w0`` (the discussion of Fig. 14).
+"""
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from admit_course.dynamics import RigidBodyModel, build_model
+from admit_course.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
+
+__all__ = ["Baxter", "ExternalForce", "Payload", "SimulationDiverged", "DEFAULT_POSTURE", "OTHER_ARM_POSTURE"]
+
+#: The paper's experiment posture of the working arm (rad), §IV.
+DEFAULT_POSTURE = {"s0": 0.0, "s1": 0.0, "e0": np.pi / 2, "e1": 0.0, "w0": 0.1, "w1": 1.0, "w2": 0.0}
+#: Posture of the idle arm (rad): tucked forward, well inside the joint limits.
+OTHER_ARM_POSTURE = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 0.75, "w0": 0.0, "w1": 1.26, "w2": 0.0}
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulated state became non-finite or faster than the configured bound."""
+
+
+@dataclass(frozen=True)
+class ExternalForce:
+    """A force (world frame, N) applied at ``point`` (m, in the frame of URDF link ``link``)
+    from ``t_start`` to ``t_end`` (s, half-open window ``[t_start, t_end)``)."""
+
+    force: tuple[float, float, float]
+    t_start: float = 0.0
+    t_end: float = np.inf
+    link: str = "right_gripper"
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        f = np.asarray(self.force, float)
+        if f.shape != (3,) or not np.all(np.isfinite(f)):
+            raise ValueError(f"ExternalForce.force must be 3 finite numbers, got {self.force!r}")
+        if np.asarray(self.point, float).shape != (3,):
+            raise ValueError(f"ExternalForce.point must be 3 numbers, got {self.point!r}")
+        if not self.t_end > self.t_start:
+            raise ValueError(f"ExternalForce window must have t_end > t_start, got [{self.t_start}, {self.t_end})")
+
+    def active(self, t: float) -> bool:
+        return self.t_start <= t < self.t_end
+
+
+@dataclass(frozen=True)
+class Payload:
+    """An unknown point-like mass rigidly attached to ``link`` (plant only, not in ``model``)."""
+
+    mass: float = 1.0  #: kg
+    link: str = "right_gripper"
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: m, COM in the link frame
+    inertia: float = 1e-4  #: kg m^2, about each axis at the COM
+
+    def __post_init__(self):
+        if not (np.isfinite(self.mass) and self.mass > 0):
+            raise ValueError(f"Payload.mass must be > 0, got {self.mass}")
+
+
+def _check_posture(posture: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
+    unknown = set(posture) - set(ARM_JOINTS)
+    if unknown:
+        raise ValueError(f"unknown joint names in {what}: {sorted(unknown)}; expected {ARM_JOINTS}")
+    out = {}
+    for name in ARM_JOINTS:
+        v = float(posture.get(name, 0.0))
+        lo, hi = limits[name]
+        if not np.isfinite(v) or not lo <= v <= hi:
+            raise ValueError(f"{what}[{name!r}] = {v} is outside the joint limits [{lo}, {hi}]")
+        out[name] = v
+    return out
+
+
+def _add_payload_xml(urdf: Path, payload: Payload) -> None:
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(urdf)
+    root = tree.getroot()
+    link = ET.SubElement(root, "link", name="payload")
+    inert = ET.SubElement(link, "inertial")
+    ET.SubElement(inert, "origin", xyz="0 0 0", rpy="0 0 0")
+    ET.SubElement(inert, "mass", value=repr(float(payload.mass)))
+    i = repr(float(payload.inertia))
+    ET.SubElement(inert, "inertia", ixx=i, iyy=i, izz=i, ixy="0", ixz="0", iyz="0")
+    joint = ET.SubElement(root, "joint", name="payload_fixed", type="fixed")
+    ET.SubElement(joint, "origin", xyz=" ".join(repr(float(v)) for v in payload.offset), rpy="0 0 0")
+    ET.SubElement(joint, "parent", link=payload.link)
+    ET.SubElement(joint, "child", link="payload")
+    tree.write(urdf)
+
+
+class Baxter:
+    """PyBullet plant of one Baxter arm with a chosen set of active joints.
+
+    Parameters
+    ----------
+    arm : {"right", "left"}
+    active : sequence of str
+        Active joints by Baxter's names (``s0 s1 e0 e1 w0 w1 w2``), base to tip.
+    posture : dict, optional
+        Angles (rad) of the working arm's joints; active joints start there. Defaults to
+        :data:`DEFAULT_POSTURE` (the paper's horizontal posture).
+    other_arm : dict, optional
+        Posture of the idle arm, default :data:`OTHER_ARM_POSTURE`.
+    dt : float
+        Fixed time step, s (default 1e-3, i.e. 1 kHz).
+    payload : Payload, optional
+        Extra mass in the plant only (``model`` stays nominal, ``true_model`` includes it).
+    max_speed : float
+        Divergence bound on ``|q̇|``, rad/s.
+    """
+
+    def __init__(
+        self,
+        arm: str = "right",
+        active=("e1", "w0"),
+        posture: dict | None = None,
+        other_arm: dict | None = None,
+        dt: float = 1e-3,
+        payload: Payload | None = None,
+        max_speed: float = 50.0,
+    ):
+        if arm not in ("right", "left"):
+            raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
+        active = tuple(active)
+        if not active:
+            raise ValueError("active must name at least one joint")
+        bad = [a for a in active if a not in ARM_JOINTS]
+        if bad:
+            raise ValueError(f"unknown joint names in active: {bad}; expected names from {ARM_JOINTS}")
+        if len(set(active)) != len(active):
+            raise ValueError(f"repeated joint names in active: {active}")
+        if list(active) != sorted(active, key=ARM_JOINTS.index):
+            raise ValueError(f"active joints must be listed base to tip ({ARM_JOINTS}), got {active}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be > 0, got {dt}")
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be > 0, got {max_speed}")
+        self.arm, self.active, self.dt, self.max_speed = arm, active, float(dt), float(max_speed)
+        self.payload = payload
+        src = baxter_urdf_path()
+        robot: Robot = parse_urdf(src)
+        other = "left" if arm == "right" else "right"
+        self.limits = {n: (robot.joints[f"{arm}_{n}"].lower, robot.joints[f"{arm}_{n}"].upper) for n in ARM_JOINTS}
+        self._posture = _check_posture(posture if posture is not None else DEFAULT_POSTURE, self.limits, "posture")
+        other_limits = {n: (robot.joints[f"{other}_{n}"].lower, robot.joints[f"{other}_{n}"].upper) for n in ARM_JOINTS}
+        other_posture = _check_posture(other_arm if other_arm is not None else OTHER_ARM_POSTURE, other_limits, "other_arm")
+        self.urdf_active = [f"{arm}_{n}" for n in active]
+        frozen: dict[str, float] = {}
+        for name, j in robot.joints.items():
+            if j.type == "fixed" or name in self.urdf_active:
+                continue
+            side, _, short = name.partition("_")
+            if side == arm and short in ARM_JOINTS:
+                frozen[name] = self._posture[short]
+            elif side == other and short in ARM_JOINTS:
+                frozen[name] = other_posture[short]
+            else:  # head pan, gripper fingers: held at 0 (head forward, fingers closed)
+                frozen[name] = 0.0
+        self.frozen = frozen
+        self.effort = np.array([robot.joints[n].effort for n in self.urdf_active])
+        self.lower = np.array([self.limits[n][0] for n in active])
+        self.upper = np.array([self.limits[n][1] for n in active])
+        #: nominal model of the active joints (no payload), from the URDF alone
+        self.model: RigidBodyModel = build_model(robot, self.urdf_active, frozen)
+
+        self._client = p.connect(p.DIRECT)
+        with tempfile.TemporaryDirectory(prefix="admit_course_") as tmp:
+            path = Path(tmp) / "baxter_specialised.urdf"
+            specialise_urdf(src, path, frozen)
+            if payload is not None:
+                if payload.link not in robot.links:
+                    raise ValueError(f"Payload.link {payload.link!r} is not a link of the URDF")
+                _add_payload_xml(path, payload)
+            #: model of what is simulated (with the payload, if any)
+            self.true_model: RigidBodyModel = (
+                build_model(parse_urdf(path), self.urdf_active, {}) if payload is not None else self.model
+            )
+            self.body = p.loadURDF(
+                str(path), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self._client
+            )
+        cid = self._client
+        p.setGravity(*self.model.gravity, physicsClientId=cid)
+        p.setTimeStep(self.dt, physicsClientId=cid)
+        p.setPhysicsEngineParameter(numSubSteps=0, physicsClientId=cid)
+        self._link_index = {p.getBodyInfo(self.body, physicsClientId=cid)[0].decode(): -1}
+        joint_index = {}
+        for i in range(p.getNumJoints(self.body, physicsClientId=cid)):
+            info = p.getJointInfo(self.body, i, physicsClientId=cid)
+            joint_index[info[1].decode()] = i
+            self._link_index[info[12].decode()] = i
+        self.joint_indices = [joint_index[n] for n in self.urdf_active]
+        for i in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
+            p.changeDynamics(self.body, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=cid)
+        # disable the default velocity motors: torque control only
+        p.setJointMotorControlArray(
+            self.body, self.joint_indices, p.VELOCITY_CONTROL, forces=[0.0] * len(active), physicsClientId=cid
+        )
+        self.forces: list[ExternalForce] = []
+        self.clip_count = 0
+        self.reset()
+
+    # ----------------------------------------------------------------- lifecycle
+    def close(self) -> None:
+        if getattr(self, "_client", None) is not None and p.isConnected(self._client):
+            p.disconnect(self._client)
+        self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+    @property
+    def n(self) -> int:
+        return len(self.active)
+
+    def reset(self, q=None, qd=None) -> None:
+        """Set the active joints to ``q`` (default: the posture) and ``q̇`` (default 0); t = 0."""
+        q = np.array([self._posture[n] for n in self.active]) if q is None else self._vec(q, "q")
+        qd = np.zeros(self.n) if qd is None else self._vec(qd, "qd")
+        for i, qi, qdi in zip(self.joint_indices, q, qd):
+            p.resetJointState(self.body, i, float(qi), float(qdi), physicsClientId=self._client)
+        self.t = 0.0
+        self.steps = 0
+        self.clip_count = 0
+        self._q, self._qd = q.copy(), qd.copy()
+
+    def _vec(self, x, name: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n,):
+            raise ValueError(f"{name} must have shape ({self.n},) for active joints {self.active}, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{name} contains non-finite values: {x}")
+        return x
+
+    # --------------------------------------------------------------------- state
+    @property
+    def q(self) -> np.ndarray:
+        """Active joint angles (n,), rad."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Active joint velocities (n,), rad/s."""
+        return self._qd.copy()
+
+    @property
+    def posture(self) -> dict[str, float]:
+        """All seven joint angles of the working arm (rad); active ones from the state."""
+        out = dict(self._posture)
+        out.update({n: float(v) for n, v in zip(self.active, self._q)})
+        return out
+
+    # --------------------------------------------------------------- external force
+    def add_force(self, force: ExternalForce) -> None:
+        if force.link not in self._link_index:
+            raise ValueError(f"unknown link {force.link!r} for ExternalForce")
+        self.forces.append(force)
+
+    def clear_forces(self) -> None:
+        self.forces = []
+
+    def _com_frame(self, link: str):
+        """World pose of the link's COM (inertial) frame (double precision) and the point
+        transform link frame -> COM frame. PyBullet's URDF-link-frame output of
+        ``getLinkState`` is single precision, so everything goes through the COM frame."""
+        idx = self._link_index[link]
+        cid = self._client
+        if idx < 0:
+            pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=cid)
+            lpos, lorn = p.getDynamicsInfo(self.body, -1, physicsClientId=cid)[3:5]
+        else:
+            st = p.getLinkState(self.body, idx, computeForwardKinematics=True, physicsClientId=cid)
+            pos, orn, lpos, lorn = st[0], st[1], st[2], st[3]
+        R = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        R_loc = np.array(p.getMatrixFromQuaternion(lorn)).reshape(3, 3)
+        return np.asarray(pos), R, np.asarray(lpos), R_loc
+
+    def _point_world(self, link: str, point) -> np.ndarray:
+        c, R, lpos, R_loc = self._com_frame(link)
+        return R @ (R_loc.T @ (np.asarray(point, float) - lpos)) + c
+
+    def _pybullet_jacobian(self, link: str, point) -> np.ndarray:
+        """PyBullet's own linear Jacobian (3, n) of a point on ``link`` (link frame)."""
+        idx = self._link_index[link]
+        if idx < 0:
+            return np.zeros((3, self.n))
+        _, _, _, R_loc = self._com_frame(link)
+        # PyBullet's localPosition is measured from the URDF link origin but expressed in the
+        # axes of the link's inertial (COM) frame: rotate the link-frame point by R_loc^T
+        # (found and checked against finite differences in tests/test_baxter.py).
+        local = R_loc.T @ np.asarray(point, float)
+        zeros = [0.0] * self.n
+        Jv, _ = p.calculateJacobian(self.body, idx, local.tolist(), self._q.tolist(), zeros, zeros, physicsClientId=self._client)
+        return np.asarray(Jv)
+
+    def external_torque(self, t: float | None = None) -> np.ndarray:
+        """True external joint torque (n,), N m, of the forces active at ``t`` (default: now),
+        in the sign convention of eq. (4): ``τ_ext = −Σ Jᵀ F``."""
+        t = self.t if t is None else t
+        tau = np.zeros(self.n)
+        for f in self.forces:
+            if f.active(t):
+                tau -= self._pybullet_jacobian(f.link, f.point).T @ np.asarray(f.force, float)
+        return tau
+
+    # ---------------------------------------------------------------------- step
+    def clip(self, tau) -> np.ndarray:
+        """Torque clipped to the effort limits (n,), N m."""
+        return np.clip(tau, -self.effort, self.effort)
+
+    def step(self, tau) -> np.ndarray:
+        """Apply joint torque ``tau`` (n,), N m (clipped to the effort limits), plus any
+        external force active now, for one step ``dt``. Returns the applied (clipped) torque."""
+        tau = self._vec(tau, "tau")
+        applied = self.clip(tau)
+        if np.any(applied != tau):
+            self.clip_count += 1
+        cid = self._client
+        p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=applied.tolist(), physicsClientId=cid)
+        for f in self.forces:
+            if f.active(self.t):
+                p.applyExternalForce(
+                    self.body, self._link_index[f.link], list(map(float, f.force)),
+                    self._point_world(f.link, f.point).tolist(), p.WORLD_FRAME, physicsClientId=cid,
+                )
+        p.stepSimulation(physicsClientId=cid)
+        self.steps += 1
+        self.t = self.steps * self.dt
+        states = p.getJointStates(self.body, self.joint_indices, physicsClientId=cid)
+        self._q = np.array([s[0] for s in states])
+        self._qd = np.array([s[1] for s in states])
+        if not (np.all(np.isfinite(self._q)) and np.all(np.isfinite(self._qd))) or np.max(np.abs(self._qd)) > self.max_speed:
+            raise SimulationDiverged(
+                f"simulation diverged at step {self.steps} (t = {self.t:.3f} s): q = {self._q}, qd = {self._qd} "
+                f"(bound |qd| <= {self.max_speed} rad/s)"
+            )
+        return applied
+
+    # -------------------------------------------------------------------- render
+    def render(self, width: int = 640, height: int = 480, distance: float = 2.2, yaw: float = 60.0,
+               pitch: float = -20.0, target=(0.4, -0.3, 0.3)) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 from PyBullet's TinyRenderer (headless)."""
+        if width <= 0 or height <= 0:
+            raise ValueError(f"width and height must be > 0, got {width}x{height}")
+        cid = self._client
+        view = p.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw, pitch, 0.0, 2, physicsClientId=cid)
+        proj = p.computeProjectionMatrixFOV(50.0, width / height, 0.05, 10.0, physicsClientId=cid)
+        img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=cid)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))
+        return rgba[:, :, :3].copy()

@@ -1,0 +1,271 @@
+"""The closed-loop runner: plant, controller, reference, observer and admittance in one loop.
+
+:func:`simulate` runs one fixed-step loop that reads top to bottom. At step ``k``
+(``t = k dt``)::
+
+    q_m, q̇_m      = measure(q, q̇)                       plant state (+ seeded noise)
+    τ̂_ext          = observer.update(q_m, q̇_m, τ_{k−1})  momentum observer, eqs. (13)–(18)
+    q_d, q̇_d, q̈_d = reference(t)                         operator's desired trajectory
+    q_r, q̇_r, q̈_r = admittance.step(q_d, …, τ̂_ext)      eq. (19)
+    τ              = controller(t, q_m, q̇_m, q_r, q̇_r, q̈_r)
+    log everything; τ_k = plant.step(τ)                  (clipped to the effort limits)
+
+Without an observer ``τ̂_ext = 0``; without an admittance ``q_r = q_d``. The result is a
+:class:`SimResult` that saves to ``stem.npz`` (signals) + ``stem.json`` (metadata).
+
+Protocols (duck-typed, see :mod:`admit_course.controllers`):
+
+- controller: ``__call__(t, q, qd, q_r, qd_r, qdd_r) -> tau``; optional ``reset(q, qd)`` and
+  ``signals() -> dict`` (logged every step under those names);
+- observer: ``reset(q, qd)``, ``update(q, qd, tau) -> tau_hat``; optional ``signals()``;
+- admittance: ``reset(q_d)``, ``step(q_d, qd_d, qdd_d, tau_hat) -> (q_r, qd_r, qdd_r)``.
+
+Bad values stop the run: a controller returning a torque of the wrong length or with NaN
+raises ``ValueError`` naming the step and time; a diverging plant raises
+:class:`admit_course.baxter.SimulationDiverged`. The log never holds NaN.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["MeasurementNoise", "SimResult", "simulate"]
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """White Gaussian noise on the measured joint angles and velocities (seeded).
+
+    q_std : float, rad; qd_std : float, rad/s; seed : int.
+    """
+
+    q_std: float = 0.0
+    qd_std: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        for name in ("q_std", "qd_std"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"MeasurementNoise.{name} must be finite and >= 0, got {v}")
+
+    def sampler(self, n: int):
+        rng = np.random.default_rng(self.seed)
+
+        def measure(q: np.ndarray, qd: np.ndarray):
+            return q + self.q_std * rng.standard_normal(n), qd + self.qd_std * rng.standard_normal(n)
+
+        return measure
+
+
+@dataclass
+class SimResult:
+    """Logged signals of one run: ``t`` (N,) and ``signals[name]`` (N, ...) arrays.
+
+    ``res["q"]`` is a shortcut for ``res.signals["q"]``; ``meta`` is JSON-serialisable.
+    """
+
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "t":
+            return self.t
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r} in this result; have {sorted(self.signals)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name == "t" or name in self.signals
+
+    @property
+    def dt(self) -> float:
+        return float(self.meta.get("dt", self.t[1] - self.t[0]))
+
+    def window(self, t0: float, t1: float) -> np.ndarray:
+        """Boolean mask of samples with ``t0 <= t < t1``."""
+        return (self.t >= t0) & (self.t < t1)
+
+    def save(self, stem: str | Path) -> tuple[Path, Path]:
+        """Write ``stem.npz`` (all signals) and ``stem.json`` (metadata); returns both paths."""
+        stem = Path(stem)
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        npz, js = stem.with_suffix(".npz"), stem.with_suffix(".json")
+        np.savez_compressed(npz, t=self.t, **self.signals)
+        js.write_text(json.dumps(self.meta, indent=2, default=_jsonable))
+        return npz, js
+
+    @classmethod
+    def load(cls, stem: str | Path) -> "SimResult":
+        stem = Path(stem)
+        with np.load(stem.with_suffix(".npz")) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(stem.with_suffix(".json").read_text())
+        t = arrays.pop("t")
+        return cls(t=t, signals=arrays, meta=meta)
+
+
+def _jsonable(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    return str(x)
+
+
+def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    if x.shape != (n,):
+        raise ValueError(f"{what} must have shape ({n},), got {x.shape} at step {k} (t = {t:.3f} s)")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{what} is not finite at step {k} (t = {t:.3f} s): {x}")
+    return x
+
+
+def simulate(
+    plant,
+    controller,
+    reference,
+    duration: float,
+    *,
+    observer=None,
+    admittance=None,
+    forces=(),
+    noise: MeasurementNoise | None = None,
+    q0=None,
+    qd0=None,
+    progress: bool = False,
+    meta: dict | None = None,
+) -> SimResult:
+    """Run the closed loop for ``duration`` seconds at the plant's step ``plant.dt``.
+
+    Parameters
+    ----------
+    plant : admit_course.baxter.Baxter
+        Reset to ``q0``, ``qd0`` (default: its posture, at rest) before the run; its external
+        forces are replaced by ``forces``.
+    controller, observer, admittance
+        See the module docstring for their protocols.
+    reference : callable
+        ``reference(t) -> (q_d, qd_d, qdd_d)``.
+    forces : sequence of admit_course.baxter.ExternalForce
+    noise : MeasurementNoise, optional
+        Noise on what the controller and observer measure (the log keeps both).
+    progress : bool
+        Show a tqdm progress bar.
+    meta : dict, optional
+        Extra metadata stored with the result.
+
+    Returns
+    -------
+    SimResult
+        Signals ``q, qd, q_meas, qd_meas, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau,
+        tau_applied, clipped, tau_ext, tau_ext_hat`` (N, n) plus the controller's and the
+        observer's ``signals()``; ``t`` (N,) with ``N = round(duration / dt)``.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be > 0, got {duration}")
+    dt = plant.dt
+    N = int(round(duration / dt))
+    if N < 1:
+        raise ValueError(f"duration {duration} s is shorter than one step dt = {dt} s")
+    n = plant.n
+    plant.reset(q0, qd0)
+    plant.clear_forces()
+    for f in forces:
+        plant.add_force(f)
+    measure = noise.sampler(n) if noise is not None else (lambda q, qd: (q, qd))
+
+    names = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
+             "tau", "tau_applied", "tau_ext", "tau_ext_hat")
+    log = {k: np.empty((N, n)) for k in names}
+    log["clipped"] = np.zeros((N, n), dtype=bool)
+    extra: dict[str, list] = {}
+    sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=N, unit="step", desc="simulate", mininterval=0.5)
+    tau_prev = np.zeros(n)
+    tau_hat = np.zeros(n)
+    try:
+        for k in range(N):
+            t = k * dt
+            # 1. measure
+            q, qd = plant.q, plant.qd
+            q_m, qd_m = measure(q, qd)
+            # 2. observer: external torque estimate from the torque applied over the last step
+            if observer is not None:
+                if k == 0:
+                    observer.reset(q_m, qd_m)
+                else:
+                    tau_hat = _check_vec(observer.update(q_m, qd_m, tau_prev), n, "observer estimate", k, t)
+            # 3. operator's desired trajectory
+            q_d, qd_d, qdd_d = (np.asarray(a, float) for a in reference(t))
+            _check_vec(q_d, n, "reference q_d", k, t)
+            # 4. admittance: reference bent by the estimated external torque, eq. (19)
+            if admittance is not None:
+                if k == 0:
+                    admittance.reset(q_d)
+                q_r, qd_r, qdd_r = (np.asarray(a, float) for a in admittance.step(q_d, qd_d, qdd_d, tau_hat))
+                _check_vec(q_r, n, "admittance q_r", k, t)
+            else:
+                q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
+            # 5. control
+            if k == 0 and hasattr(controller, "reset"):
+                controller.reset(q_m, qd_m)
+            tau = _check_vec(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), n, "controller torque", k, t)
+            # 6. log
+            row = dict(q=q, qd=qd, q_meas=q_m, qd_meas=qd_m, q_d=q_d, qd_d=qd_d, qdd_d=qdd_d,
+                       q_r=q_r, qd_r=qd_r, qdd_r=qdd_r, tau=tau, tau_hat=tau_hat)
+            for key in ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r", "tau"):
+                log[key][k] = row[key]
+            log["tau_ext_hat"][k] = tau_hat
+            log["tau_ext"][k] = plant.external_torque(t)
+            for s in sources:
+                for key, val in s.signals().items():
+                    extra.setdefault(key, []).append(np.array(val, dtype=float, copy=True))
+            # 7. step the plant
+            applied = plant.step(tau)
+            log["tau_applied"][k] = applied
+            log["clipped"][k] = applied != tau
+            tau_prev = applied
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+
+    signals = dict(log)
+    for key, vals in extra.items():
+        arr = np.asarray(vals)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"logged signal {key!r} contains non-finite values")
+        signals[key] = arr
+    info = {
+        "dt": dt,
+        "duration": N * dt,
+        "steps": N,
+        "arm": getattr(plant, "arm", None),
+        "active": list(getattr(plant, "active", [])),
+        "clip_steps": int(np.any(log["clipped"], axis=1).sum()),
+        "controller": type(controller).__name__,
+        "observer": type(observer).__name__ if observer is not None else None,
+        "admittance": type(admittance).__name__ if admittance is not None else None,
+        "noise": None if noise is None else {"q_std": noise.q_std, "qd_std": noise.qd_std, "seed": noise.seed},
+        "forces": [
+            {"force": list(f.force), "t_start": f.t_start, "t_end": None if np.isinf(f.t_end) else f.t_end,
+             "link": f.link, "point": list(f.point)}
+            for f in forces
+        ],
+    }
+    info.update(meta or {})
+    return SimResult(t=np.arange(N) * dt, signals=signals, meta=info)
