@@ -1,0 +1,460 @@
+"""Sensorless external-torque estimation: the generalized-momentum observer of [1] §II-C.
+
+The generalized momentum ``p = M(q) q̇`` (eq. 5) of the dynamics of eq. (4),
+``M q̈ + C q̇ + G + τ_ext = τ``, evolves without joint accelerations (eqs. 9, 11, 12)::
+
+    ṗ = u − τ_ext,        u = τ + Cᵀ(q, q̇) q̇ − G(q)
+
+The external torque is modelled as ``τ̇_ext = A_τ τ_ext + w_τ`` (eq. 10, ``A_τ = 0`` a random
+walk, or a Hurwitz matrix), which gives the linear state space of eq. (13) in
+``x = [p; τ_ext]``, measured output ``y = p``. Two observers are offered, both following the
+runner's protocol (``reset(q, qd)``, ``update(q, qd, tau) -> tau_hat``):
+
+* :class:`MomentumObserver` — the paper's state observer (eq. 14) with the Kalman/Riccati gain
+  ``L = P C_cᵀ R_c⁻¹`` (eq. 15), ``P`` from the ARE of eq. (16) with ``Q_c = diag(0, Q_τ)``
+  (eq. 17), and the estimate of eq. (18). Per joint it is a 2nd-order Butterworth filter of the
+  true torque with natural frequency ``ω = (Q_τ / R_c)^{1/4}`` when ``A_τ = 0`` (notebook 03).
+* :class:`MomentumResidualObserver` — the classic first-order momentum residual
+  (De Luca et al.), ``ṙ = K_O (τ_ext − r)``: the baseline every result is compared with.
+
+Discrete time
+-------------
+Both are implemented as the **exact discretization** of their continuous observer
+(``x̂̇ = (A − L C) x̂ + B u + L y``) at the control period ``dt`` (not a filterpy Kalman
+filter with a discretized Q: the paper designs a continuous observer, and the exact map keeps
+its poles, ``z = e^{s dt}``, at any ``ω dt``). The applied joint torque really is held constant
+over a step by the plant, so it enters with a zero-order hold; the other inputs
+(``Cᵀq̇ − G`` and the measured momentum ``y = p``) are known at both ends of the step and enter
+with a first-order hold (linear in between, ``hold="foh"``, default) or a zero-order hold
+(``hold="zoh"``, the textbook choice; it lags half a step and reads a few 10⁻² N m during fast
+motion, notebook 03 compares them).
+
+In the runner, ``update(q_k, q̇_k, τ_{k−1})`` receives the torque applied over the last step
+``[t_{k−1}, t_k)`` and the measurement at ``t_k``; the observer propagates its state over the
+step and returns the estimate at ``t_k``.
+
+References
+----------
+.. [1] C. Yang, G. Peng, L. Cheng, J. Na, Z. Li, "Force Sensorless Admittance Control for
+   Teleoperation of Uncertain Robot Manipulator Using Neural Networks", IEEE Trans. SMC: Systems.
+.. [2] A. De Luca, R. Mattone, "Sensorless robot collision detection and hybrid force/motion
+   control", ICRA 2005 (the momentum residual).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+__all__ = [
+    "ObserverError",
+    "momentum_state_space",
+    "process_noise",
+    "observer_gain",
+    "zoh_discretize",
+    "foh_discretize",
+    "momentum",
+    "momentum_input",
+    "MomentumObserver",
+    "MomentumResidualObserver",
+    "estimate_offline",
+]
+
+
+class ObserverError(ValueError):
+    """Bad observer design input (shapes, definiteness, observability, A_τ stability)."""
+
+
+# --------------------------------------------------------------------------- checks
+def _as_matrix(name: str, X, shape: tuple[int, int] | None = None) -> np.ndarray:
+    """2-D float array with an optional shape check, message naming the argument."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    if X.ndim != 2:
+        raise ObserverError(f"{name} must be a 2-D matrix, got an array of shape {X.shape}")
+    if shape is not None and X.shape != shape:
+        raise ObserverError(f"Incompatible dimensions of {name} matrix; expected {shape} but found {X.shape}")
+    if not np.all(np.isfinite(X)):
+        raise ObserverError(f"{name} contains non-finite values")
+    return X
+
+
+def _diag_or_matrix(name: str, X, n: int) -> np.ndarray:
+    """Scalar -> s I, (n,) -> diag, (n, n) -> itself."""
+    X = np.asarray(X, dtype=float)
+    if X.ndim == 0:
+        X = float(X) * np.eye(n)
+    elif X.ndim == 1:
+        if X.shape != (n,):
+            raise ObserverError(f"Incompatible dimensions of {name}; expected a scalar, ({n},) or ({n}, {n}) but found {X.shape}")
+        X = np.diag(X)
+    return _as_matrix(name, X, (n, n))
+
+
+def _check_symmetric(name: str, X: np.ndarray) -> None:
+    if not np.allclose(X, X.T, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(X).max())):
+        raise ObserverError(f"{name} must be symmetric")
+
+
+def _check_psd(name: str, X: np.ndarray) -> None:
+    _check_symmetric(name, X)
+    ev = np.linalg.eigvalsh(X)
+    if ev.min() < -1e-12 * max(1.0, np.abs(ev).max()):
+        raise ObserverError(f"{name} must be positive semidefinite; smallest eigenvalue {ev.min():.3g}")
+
+
+def _check_pd(name: str, X: np.ndarray) -> None:
+    _check_symmetric(name, X)
+    ev = np.linalg.eigvalsh(X)
+    if ev.min() <= 1e-14 * max(1.0, np.abs(ev).max()):
+        raise ObserverError(f"{name} must be positive definite; smallest eigenvalue {ev.min():.3g}")
+
+
+def observability_rank(A, C) -> int:
+    """Rank of the observability matrix ``[C; CA; …; CA^{N−1}]`` (same as ``control.obsv``)."""
+    A, C = np.asarray(A, float), np.asarray(C, float)
+    N = A.shape[0]
+    blocks, Ck = [], C
+    for _ in range(N):
+        blocks.append(Ck)
+        Ck = Ck @ A
+    return int(np.linalg.matrix_rank(np.vstack(blocks)))
+
+
+# ------------------------------------------------------------------------- design
+def _check_A_tau(A_tau, n: int) -> np.ndarray:
+    A_tau = _diag_or_matrix("A_tau", 0.0 if A_tau is None else A_tau, n)
+    if np.any(A_tau != 0.0):
+        ev = np.linalg.eigvals(A_tau)
+        if np.max(ev.real) >= 0.0:
+            raise ObserverError(
+                "A_tau must be the zero matrix (random walk, eq. (10)) or Hurwitz (all eigenvalues with "
+                f"negative real part, e.g. a negative diagonal); got eigenvalues {np.round(ev, 6).tolist()}"
+            )
+    return A_tau
+
+
+def momentum_state_space(n: int, A_tau=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """State space of eq. (13) of [1] in ``x = [p; τ_ext]`` (2n states).
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    A_tau : None, float, (n,) or (n, n) array_like
+        Torque model of eq. (10): ``None``/``0`` the random walk, else a Hurwitz matrix (a
+        scalar or a vector means a diagonal).
+
+    Returns
+    -------
+    A_c : (2n, 2n) ndarray, ``[[0, −I], [0, A_τ]]``
+    B_c : (2n, n) ndarray, ``[I; 0]`` (input ``u`` of eq. (12))
+    C_c : (n, 2n) ndarray, ``[I, 0]`` (output ``y = p``)
+
+    Raises
+    ------
+    ObserverError
+        If ``A_tau`` has an eigenvalue with real part ≥ 0 and is not the zero matrix.
+    """
+    if int(n) != n or n < 1:
+        raise ObserverError(f"n must be a positive integer, got {n!r}")
+    n = int(n)
+    A_tau = _check_A_tau(A_tau, n)
+    I, Z = np.eye(n), np.zeros((n, n))
+    A_c = np.block([[Z, -I], [Z, A_tau]])  # eq. (13)
+    B_c = np.vstack([I, Z])  # eq. (13)
+    C_c = np.hstack([I, Z])  # eq. (13)
+    return A_c, B_c, C_c
+
+
+def process_noise(Q_tau, n: int) -> np.ndarray:
+    """``Q_c = diag(0, Q_τ)`` (2n, 2n), eq. (17) of [1]; ``Q_tau`` scalar, (n,) or (n, n)."""
+    Q_tau = _diag_or_matrix("Q_tau", Q_tau, n)
+    return scipy.linalg.block_diag(np.zeros((n, n)), Q_tau)  # eq. (17)
+
+
+def observer_gain(A, C, Q, R) -> tuple[np.ndarray, np.ndarray]:
+    """Riccati (steady-state Kalman) gain of the state observer, eqs. (15)–(16) of [1].
+
+    Parameters
+    ----------
+    A : (N, N) array_like
+        State matrix ``A_c``.
+    C : (m, N) array_like
+        Output matrix ``C_c``.
+    Q : (N, N) array_like
+        Process-noise covariance ``Q_c``, symmetric positive semidefinite.
+    R : (m, m) array_like
+        Measurement-noise covariance ``R_c``, symmetric positive definite.
+
+    Returns
+    -------
+    L : (N, m) ndarray
+        ``L = P Cᵀ R⁻¹`` (eq. 15); ``A − L C`` is Hurwitz.
+    P : (N, N) ndarray
+        The stabilizing solution of ``A P + P Aᵀ − P Cᵀ R⁻¹ C P + Q = 0`` (eq. 16).
+
+    Raises
+    ------
+    ObserverError
+        Wrong shapes, ``Q`` not PSD, ``R`` not PD, ``(A, C)`` not observable, or no
+        stabilizing solution (e.g. a noise-free mode on the imaginary axis).
+
+    Examples
+    --------
+    >>> A, B, C = momentum_state_space(1)
+    >>> L, P = observer_gain(A, C, process_noise(1e8, 1), [[1.0]])
+    >>> np.round(L.ravel(), 3)          # ω = (1e8)^(1/4) = 100 rad/s: [√2 ω, −ω²]
+    array([   141.421, -10000.   ])
+    """
+    A = _as_matrix("A", A)
+    N = A.shape[0]
+    A = _as_matrix("A", A, (N, N))
+    C = _as_matrix("C", C)
+    if C.shape[1] != N:
+        raise ObserverError(f"Incompatible dimensions of C matrix; expected ({C.shape[0]}, {N}) but found {C.shape}")
+    m = C.shape[0]
+    Q = _as_matrix("Q", Q, (N, N))
+    R = _as_matrix("R", R, (m, m))
+    _check_psd("Q", Q)
+    _check_pd("R", R)
+    rank = observability_rank(A, C)
+    if rank < N:
+        raise ObserverError(f"the pair (A, C) is not observable: observability matrix rank {rank} < {N}")
+    try:
+        # eq. (16) is the dual of the control ARE: solve_continuous_are(Aᵀ, Cᵀ, Q, R)
+        P = scipy.linalg.solve_continuous_are(A.T, C.T, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ObserverError(f"the Riccati equation (16) has no stabilizing solution: {exc}") from exc
+    P = 0.5 * (P + P.T)
+    L = P @ C.T @ np.linalg.inv(R)  # eq. (15)
+    if np.max(np.linalg.eigvals(A - L @ C).real) >= 0.0:
+        raise ObserverError("the Riccati gain does not stabilize A − L C (check that every torque has Q_tau > 0)")
+    return L, P
+
+
+def zoh_discretize(F, G, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization of ``ẋ = F x + G v``: ``x⁺ = Φ x + Γ v``.
+
+    ``Φ = e^{F dt}``, ``Γ = ∫₀^dt e^{F s} ds G``, both from one matrix exponential of the
+    augmented matrix ``[[F, G], [0, 0]] dt`` (Van Loan).
+    """
+    F, G = np.asarray(F, float), np.asarray(G, float)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ObserverError(f"dt must be > 0, got {dt}")
+    N, k = F.shape[0], G.shape[1]
+    aug = np.zeros((N + k, N + k))
+    aug[:N, :N], aug[:N, N:] = F, G
+    E = scipy.linalg.expm(aug * dt)
+    return E[:N, :N], E[:N, N:]
+
+
+def foh_discretize(F, G, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact first-order-hold (piecewise-linear input) discretization of ``ẋ = F x + G v``.
+
+    With ``v`` linear from ``v_k`` to ``v_{k+1}`` over the step:
+    ``x⁺ = Φ x + Γ₀ v_k + Γ₁ (v_{k+1} − v_k)``, ``Γ₀`` the ZOH matrix and
+    ``Γ₁ = ∫₀^dt e^{F (dt − s)} G (s / dt) ds``, from one exponential of
+    ``[[F dt, G dt, 0], [0, 0, I], [0, 0, 0]]``.
+    """
+    F, G = np.asarray(F, float), np.asarray(G, float)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ObserverError(f"dt must be > 0, got {dt}")
+    N, k = F.shape[0], G.shape[1]
+    aug = np.zeros((N + 2 * k, N + 2 * k))
+    aug[:N, :N], aug[:N, N : N + k], aug[N : N + k, N + k :] = F * dt, G * dt, np.eye(k)
+    E = scipy.linalg.expm(aug)
+    return E[:N, :N], E[:N, N : N + k], E[:N, N + k :]
+
+
+# ----------------------------------------------------------------- measurements
+def momentum(model, q, qd) -> np.ndarray:
+    """Generalized momentum ``p = M(q) q̇`` (n,), kg m²/s — eq. (5)."""
+    return model.M(q) @ np.asarray(qd, float)  # eq. (5)
+
+
+def momentum_input(model, q, qd, tau) -> np.ndarray:
+    """``u = τ + Cᵀ(q, q̇) q̇ − G(q)`` (n,), N m — eq. (12) (from eqs. (8)–(9))."""
+    qd = np.asarray(qd, float)
+    M, C, G = model.terms(q, qd)
+    return np.asarray(tau, float) + C.T @ qd - G  # eq. (12)
+
+
+class _LinearMomentumObserver:
+    """Common part: a linear observer ``x̂̇ = F x̂ + B u + L y``, ``τ̂ = H x̂ + D y``,
+    discretized exactly at ``dt``; ``hold`` is ``"foh"`` (default) or ``"zoh"`` for the
+    slowly varying inputs ``Cᵀq̇ − G`` and ``y = p`` (the applied torque is always ZOH)."""
+
+    def __init__(self, model, dt: float, F, B, L, H, D, hold: str = "foh"):
+        if not (np.isfinite(dt) and dt > 0):
+            raise ObserverError(f"dt must be > 0, got {dt}")
+        if hold not in ("foh", "zoh"):
+            raise ObserverError(f"hold must be 'foh' or 'zoh', got {hold!r}")
+        self.model, self.dt, self.hold = model, float(dt), hold
+        self.n = model.n
+        self.F, self.B, self.L, self.H, self.D = F, B, L, H, D
+        # stacked slowly varying input w = [Cᵀq̇ − G; p] enters through [B, L]
+        self.Phi, self.Gamma0, Gamma1 = foh_discretize(F, np.hstack([B, L]), self.dt)
+        self.Gamma1 = Gamma1 if hold == "foh" else np.zeros_like(Gamma1)
+        self.Gamma_tau = self.Gamma0[:, : self.n]  # τ held over the step: ZOH
+        self.x_hat = np.zeros(F.shape[0])
+        self._prev = None
+
+    def _check(self, x, name):
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n,):
+            raise ObserverError(f"{name} must have shape ({self.n},), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ObserverError(f"{name} contains non-finite values: {x}")
+        return x
+
+    def _initial_state(self, p0: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _measure(self, q, qd) -> np.ndarray:
+        """``w = [Cᵀ q̇ − G; p]`` (2n,): the torque-free part of ``u`` (eq. 12) and ``y = p``
+        (eq. 5)."""
+        M, C, G = self.model.terms(q, qd)
+        return np.concatenate([C.T @ qd - G, M @ qd])  # eqs. (12), (5)
+
+    def reset(self, q, qd) -> np.ndarray:
+        """Start at the measured momentum with zero torque estimate; returns ``τ̂ = 0``."""
+        q, qd = self._check(q, "q"), self._check(qd, "qd")
+        w = self._measure(q, qd)
+        self.x_hat = self._initial_state(w[self.n :])
+        self._prev = w
+        return np.zeros(self.n)
+
+    def update(self, q, qd, tau) -> np.ndarray:
+        """Advance one step ``dt``.
+
+        Parameters
+        ----------
+        q, qd : (n,) array_like
+            Joint angles (rad) and velocities (rad/s) measured now, at ``t_k``.
+        tau : (n,) array_like
+            Joint torque (N m) applied over the last step ``[t_{k−1}, t_k)``.
+
+        Returns
+        -------
+        tau_hat : (n,) ndarray
+            Estimate of ``τ_ext`` at ``t_k`` (N m, sign of eq. (4)).
+        """
+        if self._prev is None:
+            raise ObserverError("call reset(q, qd) before update()")
+        q, qd, tau = self._check(q, "q"), self._check(qd, "qd"), self._check(tau, "tau")
+        w = self._measure(q, qd)
+        w0 = self._prev
+        # eq. (14) over [t_{k−1}, t_k]: x̂⁺ = Φ x̂ + Γτ τ + Γ₀ w_{k−1} + Γ₁ (w_k − w_{k−1})
+        self.x_hat = self.Phi @ self.x_hat + self.Gamma_tau @ tau + self.Gamma0 @ w0 + self.Gamma1 @ (w - w0)
+        self._prev = w
+        return self.tau_hat()
+
+    def tau_hat(self) -> np.ndarray:
+        """Current torque estimate (n,), N m (eq. (18) for the Riccati observer)."""
+        return self.H @ self.x_hat + self.D @ self._prev[self.n :]
+
+
+class MomentumObserver(_LinearMomentumObserver):
+    """Generalized-momentum state observer with the Riccati gain, eqs. (13)–(18) of [1].
+
+    Parameters
+    ----------
+    model : RigidBodyModel
+        Nominal model (``M``, ``C``, ``G``; e.g. ``Baxter.model``).
+    dt : float
+        Control period, s.
+    Q_tau : float, (n,) or (n, n) array_like
+        Covariance of the torque-model noise ``w_τ`` (eq. 10), (N m)²/s; positive definite.
+    R : float, (n,) or (n, n) array_like
+        Covariance ``R_c`` of the momentum measurement noise ``v`` (eq. 13); positive definite.
+    A_tau : None, float, (n,) or (n, n) array_like
+        Torque model of eq. (10): ``None``/0 (random walk, unbiased for constant torques) or
+        Hurwitz (a negative diagonal; biases the estimate of a constant torque by the factor
+        ``1 / (1 + a L₁/L₂)``, see notebook 03).
+    hold : {"foh", "zoh"}
+        Discretization of the slowly varying inputs (see the module docstring).
+
+    Attributes
+    ----------
+    A_c, B_c, C_c : state space of eq. (13)
+    Q_c : eq. (17)
+    L, P : gain and Riccati solution (eqs. 15–16)
+    x_hat : (2n,) ndarray, ``[p̂; τ̂_ext]``
+
+    Examples
+    --------
+    >>> obs = MomentumObserver.from_bandwidth(model, 1e-3, omega=150.0)   # doctest: +SKIP
+    """
+
+    def __init__(self, model, dt: float, Q_tau, R, A_tau=None, hold: str = "foh"):
+        n = model.n
+        self.A_c, self.B_c, self.C_c = momentum_state_space(n, A_tau)
+        self.A_tau = self.A_c[n:, n:].copy()
+        Q_tau = _diag_or_matrix("Q_tau", Q_tau, n)
+        _check_pd("Q_tau", Q_tau)
+        self.Q_c = process_noise(Q_tau, n)
+        self.R_c = _diag_or_matrix("R", R, n)
+        self.L, self.P = observer_gain(self.A_c, self.C_c, self.Q_c, self.R_c)
+        F = self.A_c - self.L @ self.C_c  # eq. (14): x̂̇ = (A − LC) x̂ + B u + L y
+        H = np.hstack([np.zeros((n, n)), np.eye(n)])  # eq. (18)
+        super().__init__(model, dt, F, self.B_c, self.L, H, np.zeros((n, n)), hold)
+
+    @classmethod
+    def from_bandwidth(cls, model, dt: float, omega, R=1.0, A_tau=None, hold: str = "foh") -> "MomentumObserver":
+        """Observer with per-joint natural frequency ``omega`` (rad/s) for ``A_τ = 0``:
+        ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``)."""
+        omega = np.broadcast_to(np.asarray(omega, float), (model.n,))
+        if np.any(~np.isfinite(omega)) or np.any(omega <= 0):
+            raise ObserverError(f"omega must be > 0, got {omega}")
+        R = np.broadcast_to(np.asarray(R, float), (model.n,))
+        if np.any(~np.isfinite(R)) or np.any(R <= 0):
+            raise ObserverError(f"R must be > 0, got {R}")
+        return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, hold=hold)
+
+    def _initial_state(self, p0):
+        return np.concatenate([p0, np.zeros(self.n)])
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Continuous poles of the observer error dynamics ``A − L C`` (rad/s)."""
+        return np.linalg.eigvals(self.F)
+
+
+class MomentumResidualObserver(_LinearMomentumObserver):
+    """Classic first-order momentum residual ([2]): ``ṙ = K_O (τ_ext − r)``, the baseline.
+
+    ``r = K_O (p̂ − p)`` with ``p̂̇ = u + K_O (p − p̂)``, which is the usual
+    ``r = K_O (∫(u − r) dt − p + p(0))`` in the sign of eq. (4) (``r → τ_ext``).
+
+    Parameters
+    ----------
+    model : RigidBodyModel
+    dt : float, s
+    K_O : float, (n,) or (n, n) array_like
+        Residual gain, 1/s (positive definite): the bandwidth of the first-order filter.
+    hold : {"foh", "zoh"}
+        Discretization of the slowly varying inputs (see the module docstring).
+    """
+
+    def __init__(self, model, dt: float, K_O, hold: str = "foh"):
+        n = model.n
+        K = _diag_or_matrix("K_O", K_O, n)
+        _check_pd("K_O", K)
+        self.K_O = K
+        super().__init__(model, dt, F=-K, B=np.eye(n), L=K, H=K, D=-K, hold=hold)
+
+    def _initial_state(self, p0):
+        return p0.copy()
+
+
+def estimate_offline(observer, q, qd, tau_applied) -> np.ndarray:
+    """Run an observer over logged samples: ``q``, ``qd`` (N, n) at ``t_k`` and
+    ``tau_applied`` (N, n), row ``k`` applied over ``[t_k, t_{k+1})``. Returns ``τ̂`` (N, n);
+    row 0 is the reset (0), row k uses ``tau_applied[k − 1]``, as in the runner."""
+    q, qd, tau = (np.asarray(a, float) for a in (q, qd, tau_applied))
+    if not (q.shape == qd.shape == tau.shape) or q.ndim != 2:
+        raise ObserverError(f"q, qd, tau_applied must have the same (N, n) shape, got {q.shape}, {qd.shape}, {tau.shape}")
+    out = np.zeros_like(q)
+    out[0] = observer.reset(q[0], qd[0])
+    for k in range(1, q.shape[0]):
+        out[k] = observer.update(q[k], qd[k], tau[k - 1])
+    return out

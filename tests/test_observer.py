@@ -1,0 +1,281 @@
+"""Tests of admit_course.observer: Riccati gain vs python-control, discretization vs scipy,
+responses vs python-control, and the observer on the PyBullet Baxter."""
+import control
+import numpy as np
+import pytest
+import scipy.signal
+from scipy.integrate import solve_ivp
+
+from admit_course.observer import (
+    MomentumObserver,
+    MomentumResidualObserver,
+    ObserverError,
+    estimate_offline,
+    foh_discretize,
+    momentum_state_space,
+    observability_rank,
+    observer_gain,
+    process_noise,
+    zoh_discretize,
+)
+
+
+class ConstantInertia:
+    """A stub model: constant diagonal M, no Coriolis, no gravity (ṗ = τ − τ_ext exactly)."""
+
+    def __init__(self, m):
+        self.m = np.asarray(m, float)
+        self.n = self.m.size
+
+    def M(self, q):
+        return np.diag(self.m)
+
+    def terms(self, q, qd):
+        return np.diag(self.m), np.zeros((self.n, self.n)), np.zeros(self.n)
+
+
+# ------------------------------------------------------------------------- design
+@pytest.mark.parametrize("A_tau", [None, [-5.0, -20.0], [[-3.0, 1.0], [0.0, -4.0]]])
+def test_gain_equals_python_control(A_tau):
+    A, B, C = momentum_state_space(2, A_tau)
+    Q = process_noise([1e7, 3e8], 2)
+    R = np.diag([0.5, 2.0])
+    L, P = observer_gain(A, C, Q, R)
+    Lc, Pc, E = control.lqe(A, np.eye(4), C, Q, R)
+    np.testing.assert_allclose(L, Lc, rtol=1e-9, atol=1e-9 * np.abs(Lc).max())
+    np.testing.assert_allclose(P, Pc, rtol=1e-9, atol=1e-9 * np.abs(Pc).max())
+    # P solves eq. (16)
+    res = A @ P + P @ A.T - P @ C.T @ np.linalg.inv(R) @ C @ P + Q
+    assert np.abs(res).max() < 1e-8 * np.abs(Q).max()
+    assert np.all(np.linalg.eigvals(A - L @ C).real < 0)
+
+
+def test_state_space_eq13_and_observability():
+    A, B, C = momentum_state_space(2)
+    np.testing.assert_array_equal(A, [[0, 0, -1, 0], [0, 0, 0, -1], [0, 0, 0, 0], [0, 0, 0, 0]])
+    np.testing.assert_array_equal(B, [[1, 0], [0, 1], [0, 0], [0, 0]])
+    np.testing.assert_array_equal(C, [[1, 0, 0, 0], [0, 1, 0, 0]])
+    assert observability_rank(A, C) == 4 == np.linalg.matrix_rank(control.obsv(A, C))
+
+
+def test_closed_form_butterworth_gain():
+    # per joint, A_tau = 0: L = [√2 ω, −ω²], ω = (q/r)^(1/4)
+    q, r = 3e8, 2.0
+    w = (q / r) ** 0.25
+    A, B, C = momentum_state_space(1)
+    L, P = observer_gain(A, C, process_noise(q, 1), [[r]])
+    np.testing.assert_allclose(L.ravel(), [np.sqrt(2) * w, -(w**2)], rtol=1e-12)
+
+
+def test_process_noise_eq17():
+    Q = process_noise([2.0, 3.0], 2)
+    np.testing.assert_array_equal(Q, np.diag([0, 0, 2.0, 3.0]))
+
+
+# ---------------------------------------------------------------------- bad input
+def test_Q_not_psd():
+    A, B, C = momentum_state_space(1)
+    with pytest.raises(ObserverError, match="Q must be positive semidefinite"):
+        observer_gain(A, C, np.diag([0.0, -1.0]), [[1.0]])
+
+
+def test_Q_not_symmetric():
+    A, B, C = momentum_state_space(1)
+    with pytest.raises(ObserverError, match="Q must be symmetric"):
+        observer_gain(A, C, [[0.0, 1.0], [0.0, 1.0]], [[1.0]])
+
+
+@pytest.mark.parametrize("R", [[[0.0]], [[-1.0]]])
+def test_R_not_pd(R):
+    A, B, C = momentum_state_space(1)
+    with pytest.raises(ObserverError, match="R must be positive definite"):
+        observer_gain(A, C, process_noise(1.0, 1), R)
+
+
+def test_unobservable_pair():
+    A, B, C = momentum_state_space(1)
+    C_bad = np.array([[0.0, 1.0]])  # measure τ only: p unobservable
+    with pytest.raises(ObserverError, match="not observable: observability matrix rank 1 < 2"):
+        observer_gain(A, C_bad, process_noise(1.0, 1), [[1.0]])
+
+
+def test_shape_message():
+    A, B, C = momentum_state_space(1)
+    with pytest.raises(ObserverError, match=r"Incompatible dimensions of Q matrix; expected \(2, 2\) but found \(3, 3\)"):
+        observer_gain(A, C, np.eye(3), [[1.0]])
+    with pytest.raises(ObserverError, match=r"Incompatible dimensions of R matrix"):
+        observer_gain(A, C, np.eye(2), np.eye(2))
+
+
+@pytest.mark.parametrize("A_tau", [[1.0, -1.0], [[0.0, 1.0], [-1.0, 0.0]], [0.0, -2.0], [[-1.0, 0.0], [0.0, 0.5]]])
+def test_A_tau_not_hurwitz(A_tau):
+    with pytest.raises(ObserverError, match="A_tau must be the zero matrix .random walk"):
+        momentum_state_space(2, A_tau)
+
+
+def test_A_tau_zero_is_random_walk():
+    A, _, _ = momentum_state_space(2, np.zeros((2, 2)))
+    np.testing.assert_array_equal(A[2:, 2:], 0.0)
+
+
+def test_zero_Q_tau_rejected():
+    with pytest.raises(ObserverError, match="Q_tau must be positive definite"):
+        MomentumObserver(ConstantInertia([1.0, 1.0]), 1e-3, Q_tau=[1e8, 0.0], R=1.0)
+
+
+def test_bad_arguments():
+    model = ConstantInertia([1.0, 1.0])
+    with pytest.raises(ObserverError, match="dt must be > 0"):
+        MomentumObserver.from_bandwidth(model, 0.0, 100.0)
+    with pytest.raises(ObserverError, match="omega must be > 0"):
+        MomentumObserver.from_bandwidth(model, 1e-3, -1.0)
+    with pytest.raises(ObserverError, match="hold must be"):
+        MomentumObserver.from_bandwidth(model, 1e-3, 100.0, hold="tustin")
+    with pytest.raises(ObserverError, match="K_O must be positive definite"):
+        MomentumResidualObserver(model, 1e-3, 0.0)
+    obs = MomentumObserver.from_bandwidth(model, 1e-3, 100.0)
+    with pytest.raises(ObserverError, match="call reset"):
+        obs.update(np.zeros(2), np.zeros(2), np.zeros(2))
+    obs.reset(np.zeros(2), np.zeros(2))
+    with pytest.raises(ObserverError, match=r"tau must have shape \(2,\)"):
+        obs.update(np.zeros(2), np.zeros(2), np.zeros(3))
+    with pytest.raises(ObserverError, match="qd contains non-finite"):
+        obs.update(np.zeros(2), np.array([0.0, np.nan]), np.zeros(2))
+
+
+# ------------------------------------------------------------------ discretization
+def test_zoh_matches_scipy():
+    F = np.array([[-1.0, 2.0], [-3.0, -0.5]])
+    G = np.array([[1.0], [0.5]])
+    Phi, Gam = zoh_discretize(F, G, 0.01)
+    Ad, Bd, *_ = scipy.signal.cont2discrete((F, G, np.eye(2), np.zeros((2, 1))), 0.01, method="zoh")
+    np.testing.assert_allclose(Phi, Ad, rtol=1e-12)
+    np.testing.assert_allclose(Gam, Bd, rtol=1e-12)
+
+
+def test_foh_exact_for_ramp_input():
+    F = np.array([[-1.0, 2.0], [-3.0, -0.5]])
+    G = np.array([[1.0], [0.5]])
+    dt, v0, v1 = 0.05, 0.3, -1.2
+    Phi, G0, G1 = foh_discretize(F, G, dt)
+    x0 = np.array([0.2, -0.1])
+    x1 = Phi @ x0 + G0[:, 0] * v0 + G1[:, 0] * (v1 - v0)
+    sol = solve_ivp(lambda t, x: F @ x + G[:, 0] * (v0 + (v1 - v0) * t / dt), (0, dt), x0, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(x1, sol.y[:, -1], rtol=1e-9, atol=1e-12)
+
+
+# ---------------------------------------------------------------- responses (exact)
+def _step_run(observer, model, tau_ext, N, dt):
+    """Exact simulation of ṗ = −τ_ext(t) (τ = 0) for the stub model, fed to the observer."""
+    qd = np.zeros(model.n)
+    q = np.zeros(model.n)
+    observer.reset(q, qd)
+    out = [np.zeros(model.n)]
+    for k in range(1, N):
+        # τ_ext constant on [t_{k-1}, t_k): p_k = p_{k-1} − τ_ext dt (exact)
+        qd = qd - tau_ext((k - 1) * dt) * dt / model.m
+        out.append(observer.update(q, qd, np.zeros(model.n)))
+    return np.array(out)
+
+
+def test_riccati_step_response_matches_python_control():
+    model, dt, w = ConstantInertia([1.3, 0.4]), 1e-3, 120.0
+    obs = MomentumObserver.from_bandwidth(model, dt, w)
+    N = 200
+    tau = np.array([2.0, -0.5])
+    est = _step_run(obs, model, lambda t: tau, N, dt)
+    t = np.arange(N) * dt
+    sys = control.tf([w**2], [1, np.sqrt(2) * w, w**2])
+    sysd = control.sample_system(sys, dt, method="zoh")
+    _, y = control.forced_response(sysd, t, np.ones(N))
+    # the estimate at t_k is the ZOH-sampled Butterworth response (one-step delay of the step)
+    np.testing.assert_allclose(est[:, 0], tau[0] * y, atol=1e-9)
+    np.testing.assert_allclose(est[:, 1], tau[1] * y, atol=1e-9)
+
+
+def test_baseline_step_response_first_order():
+    model, dt, K = ConstantInertia([0.7]), 1e-3, 80.0
+    obs = MomentumResidualObserver(model, dt, K)
+    N = 100
+    est = _step_run(obs, model, lambda t: np.array([1.5]), N, dt)
+    t = np.arange(N) * dt
+    np.testing.assert_allclose(est[:, 0], 1.5 * (1 - np.exp(-K * t)), atol=1e-9)
+
+
+def test_negative_A_tau_dc_gain():
+    model, dt = ConstantInertia([1.0]), 1e-3
+    a = -30.0
+    obs = MomentumObserver(model, dt, Q_tau=1e8, R=1.0, A_tau=a)
+    L1, L2 = obs.L.ravel()
+    est = _step_run(obs, model, lambda t: np.array([1.0]), 500, dt)
+    np.testing.assert_allclose(est[-1, 0], 1.0 / (1.0 + a * L1 / L2), rtol=1e-6)
+    assert est[-1, 0] < 0.9
+
+
+def test_estimate_offline_equals_loop():
+    model, dt = ConstantInertia([1.0, 2.0]), 1e-3
+    rng = np.random.default_rng(0)
+    q, qd, tau = rng.normal(size=(3, 50, 2))
+    a = estimate_offline(MomentumObserver.from_bandwidth(model, dt, 100.0), q, qd, tau)
+    obs = MomentumObserver.from_bandwidth(model, dt, 100.0)
+    b = [obs.reset(q[0], qd[0])] + [obs.update(q[k], qd[k], tau[k - 1]) for k in range(1, 50)]
+    np.testing.assert_allclose(a, np.array(b))
+    with pytest.raises(ObserverError, match="same"):
+        estimate_offline(obs, q, qd, tau[:, :1])
+
+
+# ------------------------------------------------------------------------- Baxter
+@pytest.fixture(scope="module")
+def plant():
+    from admit_course.baxter import Baxter
+
+    b = Baxter()
+    yield b
+    b.close()
+
+
+def _pd_run(plant, observers, duration, forces=()):
+    plant.clear_forces()
+    for f in forces:
+        plant.add_force(f)
+    plant.reset()
+    q0 = plant.q
+    kp, kd = np.array([100.0, 30.0]), np.array([20.0, 3.0])
+    for o in observers:
+        o.reset(plant.q, plant.qd)
+    tau_prev = np.zeros(2)
+    est, true = [], []
+    for k in range(int(round(duration / plant.dt))):
+        t = k * plant.dt
+        q, qd = plant.q, plant.qd
+        if k:
+            est.append([o.update(q, qd, tau_prev) for o in observers])
+        else:
+            est.append([np.zeros(2) for o in observers])
+        true.append(plant.external_torque(t))
+        q_des = q0 + np.array([0.2 * (1 - np.cos(2 * np.pi * t)), 0.3 * np.sin(2 * np.pi * t / 0.8)])
+        tau_prev = plant.step(plant.model.G(q) + kp * (q_des - q) - kd * qd)
+    return np.array(est), np.array(true)
+
+
+def test_no_force_estimate_near_zero(plant):
+    obs = [MomentumObserver.from_bandwidth(plant.model, plant.dt, 150.0), MomentumResidualObserver(plant.model, plant.dt, 150.0)]
+    est, true = _pd_run(plant, obs, 1.0)
+    assert np.abs(true).max() == 0.0
+    assert np.abs(est).max() < 5e-3  # N m, during fast motion
+
+
+def test_force_step_rise_and_steady_error(plant):
+    from admit_course.baxter import ExternalForce
+
+    obs = MomentumObserver.from_bandwidth(plant.model, plant.dt, 150.0)
+    est, true = _pd_run(plant, [obs], 0.8, [ExternalForce(force=(0.0, 0.0, -10.0), t_start=0.3, t_end=0.7)])
+    est = est[:, 0]
+    k_on = 300
+    assert abs(true[k_on, 0]) < 1e-9 and abs(true[k_on, 1]) > 1.0  # vertical force: only w0 loaded
+    ratio = est[k_on:700, 1] / true[k_on:700, 1]
+    k90 = np.argmax(ratio >= 0.9)
+    assert k90 * plant.dt <= 0.05
+    window = slice(k_on + 100, 700)
+    assert np.abs(est[window, 1] - true[window, 1]).mean() <= 0.02 * np.abs(true[window, 1]).mean()
+    assert np.abs(est[window, 0]).max() < 1e-2
