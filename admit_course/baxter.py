@@ -28,6 +28,7 @@ clearly non-zero torque on ``w0`` (the discussion of Fig. 14).
 """
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -190,10 +191,12 @@ class Baxter:
                 frozen[name] = 0.0
         self.frozen = frozen
         self.effort = np.array([robot.joints[n].effort for n in self.urdf_active])
+        self._neg_effort = -self.effort
         self.lower = np.array([self.limits[n][0] for n in active])
         self.upper = np.array([self.limits[n][1] for n in active])
         #: nominal model of the active joints (no payload), from the URDF alone
         self.model: RigidBodyModel = build_model(robot, self.urdf_active, frozen)
+        self._fast_model = None
 
         self._client = p.connect(p.DIRECT)
         with tempfile.TemporaryDirectory(prefix="admit_course_") as tmp:
@@ -230,6 +233,18 @@ class Baxter:
         self.forces: list[ExternalForce] = []
         self.clip_count = 0
         self.reset()
+
+    @property
+    def fast_model(self):
+        """The nominal model compiled to closed form (:func:`admit_course.dynamics_symbolic.compile_dynamics`):
+        same ``M``, ``C``, ``G``, ``terms`` to ~1e-15, about 10x faster; built on first use
+        (about a second for two joints). For more than three active joints it is
+        :attr:`model` itself."""
+        if self._fast_model is None:
+            from admit_course.dynamics_symbolic import compile_dynamics
+
+            self._fast_model = compile_dynamics(self.model) if self.n <= 3 else self.model
+        return self._fast_model
 
     # ----------------------------------------------------------------- lifecycle
     def close(self) -> None:
@@ -351,9 +366,11 @@ class Baxter:
     def step(self, tau) -> np.ndarray:
         """Apply joint torque ``tau`` (n,), N m (clipped to the effort limits), plus any
         external force active now, for one step ``dt``. Returns the applied (clipped) torque."""
-        tau = self._vec(tau, "tau")
-        applied = self.clip(tau)
-        if np.any(applied != tau):
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.n,) or not math.isfinite(tau.sum()):
+            self._vec(tau, "tau")  # raises with the full message
+        applied = tau.clip(self._neg_effort, self.effort)
+        if (applied != tau).any():
             self.clip_count += 1
         cid = self._client
         p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=applied.tolist(), physicsClientId=cid)
@@ -367,9 +384,10 @@ class Baxter:
         self.steps += 1
         self.t = self.steps * self.dt
         states = p.getJointStates(self.body, self.joint_indices, physicsClientId=cid)
-        self._q = np.array([s[0] for s in states])
-        self._qd = np.array([s[1] for s in states])
-        if not (np.all(np.isfinite(self._q)) and np.all(np.isfinite(self._qd))) or np.max(np.abs(self._qd)) > self.max_speed:
+        q = [s[0] for s in states]
+        qd = [s[1] for s in states]
+        self._q, self._qd = np.array(q), np.array(qd)
+        if not math.isfinite(sum(q) + sum(qd)) or max(map(abs, qd)) > self.max_speed:
             raise SimulationDiverged(
                 f"simulation diverged at step {self.steps} (t = {self.t:.3f} s): q = {self._q}, qd = {self._qd} "
                 f"(bound |qd| <= {self.max_speed} rad/s)"

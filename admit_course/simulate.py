@@ -27,6 +27,7 @@ raises ``ValueError`` naming the step and time; a diverging plant raises
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,7 +124,7 @@ def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (n,):
         raise ValueError(f"{what} must have shape ({n},), got {x.shape} at step {k} (t = {t:.3f} s)")
-    if not np.all(np.isfinite(x)):
+    if not math.isfinite(x.sum()):
         raise ValueError(f"{what} is not finite at step {k} (t = {t:.3f} s): {x}")
     return x
 
@@ -185,7 +186,12 @@ def simulate(
     names = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
              "tau", "tau_applied", "tau_ext", "tau_ext_hat")
     log = {k: np.empty((N, n)) for k in names}
+    log["tau_ext"][:] = 0.0
     log["clipped"] = np.zeros((N, n), dtype=bool)
+    L_q, L_qd, L_qm, L_qdm = log["q"], log["qd"], log["q_meas"], log["qd_meas"]
+    L_qd_, L_qdd_, L_qddd_ = log["q_d"], log["qd_d"], log["qdd_d"]
+    L_qr, L_qdr, L_qddr = log["q_r"], log["qd_r"], log["qdd_r"]
+    L_tau, L_hat, L_ext = log["tau"], log["tau_ext_hat"], log["tau_ext"]
     extra: dict[str, list] = {}
     sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
 
@@ -209,13 +215,13 @@ def simulate(
                 else:
                     tau_hat = _check_vec(observer.update(q_m, qd_m, tau_prev), n, "observer estimate", k, t)
             # 3. operator's desired trajectory
-            q_d, qd_d, qdd_d = (np.asarray(a, float) for a in reference(t))
+            q_d, qd_d, qdd_d = reference(t)
             _check_vec(q_d, n, "reference q_d", k, t)
             # 4. admittance: reference bent by the estimated external torque, eq. (19)
             if admittance is not None:
                 if k == 0:
                     admittance.reset(q_d)
-                q_r, qd_r, qdd_r = (np.asarray(a, float) for a in admittance.step(q_d, qd_d, qdd_d, tau_hat))
+                q_r, qd_r, qdd_r = admittance.step(q_d, qd_d, qdd_d, tau_hat)
                 _check_vec(q_r, n, "admittance q_r", k, t)
             else:
                 q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
@@ -224,12 +230,12 @@ def simulate(
                 controller.reset(q_m, qd_m)
             tau = _check_vec(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), n, "controller torque", k, t)
             # 6. log
-            row = dict(q=q, qd=qd, q_meas=q_m, qd_meas=qd_m, q_d=q_d, qd_d=qd_d, qdd_d=qdd_d,
-                       q_r=q_r, qd_r=qd_r, qdd_r=qdd_r, tau=tau, tau_hat=tau_hat)
-            for key in ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r", "tau"):
-                log[key][k] = row[key]
-            log["tau_ext_hat"][k] = tau_hat
-            log["tau_ext"][k] = plant.external_torque(t)
+            L_q[k], L_qd[k], L_qm[k], L_qdm[k] = q, qd, q_m, qd_m
+            L_qd_[k], L_qdd_[k], L_qddd_[k] = q_d, qd_d, qdd_d
+            L_qr[k], L_qdr[k], L_qddr[k] = q_r, qd_r, qdd_r
+            L_tau[k], L_hat[k] = tau, tau_hat
+            if plant.forces:
+                L_ext[k] = plant.external_torque(t)
             for s in sources:
                 for key, val in s.signals().items():
                     extra.setdefault(key, []).append(np.array(val, dtype=float, copy=True))

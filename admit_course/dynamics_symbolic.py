@@ -1,0 +1,210 @@
+"""Closed-form dynamics of the active joints with sympy, lambdified for speed.
+
+The numeric :class:`admit_course.dynamics.RigidBodyModel` computes ``M``, ``C`` and ``G``
+with vector algebra at every call. Here the same chain (its fixed transforms, axes, composite
+masses, centres of mass and inertias, as numbers) is written symbolically in ``q``:
+
+    M(q)   = Σ_b m_b Jv_bᵀ Jv_b + Jw_bᵀ I_b Jw_b                    eq. (4)
+    G(q)   = ∂V/∂q,   V = −Σ_b m_b gᵀ c_b(q)                       eq. (4)
+    C_ij   = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k      eq. (8) (Christoffel)
+
+so ``G`` comes from differentiating the potential energy and ``C`` from differentiating
+``M`` symbolically — an independent route to the numeric model's closed-form derivatives,
+and the tests compare the two. :func:`compile_dynamics` lambdifies the expressions (with
+common-subexpression elimination) into :class:`CompiledDynamics`, which has the same ``M``,
+``C``, ``G``, ``terms`` interface and is several times faster for the paper's two active
+joints; it is what the runner's controllers use in their inner loop.
+
+Symbolic cost grows quickly with the number of joints: meant for n ≤ 3.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from admit_course.dynamics import RigidBodyModel
+
+__all__ = ["SymbolicDynamics", "symbolic_dynamics", "CompiledDynamics", "compile_dynamics"]
+
+
+@dataclass(frozen=True)
+class SymbolicDynamics:
+    """Symbolic ``M`` (n×n), ``C`` (n×n), ``G`` (n×1) and the potential energy ``V`` (J) as
+    polynomials in ``s_k = sin q_k``, ``c_k = cos q_k`` (and ``qd``); :meth:`in_q` turns them
+    into functions of ``q``."""
+
+    q: tuple
+    qd: tuple
+    M: sp.Matrix
+    C: sp.Matrix
+    G: sp.Matrix
+    V: sp.Expr
+    s: tuple  #: symbols standing for sin(q_k)
+    c: tuple  #: symbols standing for cos(q_k)
+    trig: dict  #: substitution s_k -> sin(q_k), c_k -> cos(q_k)
+
+    def in_q(self, expr):
+        """``expr`` with ``s_k, c_k`` replaced by ``sin q_k, cos q_k``."""
+        return expr.subs(self.trig)
+
+
+def _reduce(p: sp.Poly, n: int) -> sp.Poly:
+    """Reduce ``p`` modulo ``s_k² + c_k² = 1`` (every ``c_k`` to degree ≤ 1): a canonical,
+    compact form of a trigonometric polynomial. Generators are ``(s_0.., c_0..)``."""
+    terms: dict[tuple, float] = {}
+    todo = list(p.terms())
+    while todo:
+        mono, coef = todo.pop()
+        for k in range(n):
+            if mono[n + k] >= 2:  # c^e = c^(e-2) (1 - s^2)
+                base = list(mono)
+                base[n + k] -= 2
+                todo.append((tuple(base), coef))
+                base2 = list(base)
+                base2[k] += 2
+                todo.append((tuple(base2), -coef))
+                break
+        else:
+            terms[mono] = terms.get(mono, 0.0) + float(coef)
+    return sp.Poly.from_dict({m: c for m, c in terms.items() if c != 0.0} or {(0,) * (2 * n): 0.0},
+                             *p.gens, domain="RR")
+
+
+def symbolic_dynamics(model: RigidBodyModel, max_joints: int = 3) -> SymbolicDynamics:
+    """Build the symbolic dynamics of ``model`` (see module docstring).
+
+    Everything is a polynomial in ``s_k = sin q_k``, ``c_k = cos q_k`` with floating-point
+    coefficients (sympy ``Poly`` over RR, reduced with ``s² + c² = 1``); derivatives use the
+    chain rule ``d/dq_k = c_k ∂/∂s_k − s_k ∂/∂c_k``.
+    """
+    n = model.n
+    if n > max_joints:
+        raise ValueError(f"symbolic dynamics of {n} joints is too large (max_joints = {max_joints})")
+    q = sp.symbols(f"q0:{n}", real=True)
+    qd = sp.symbols(f"qd0:{n}", real=True)
+    sn = sp.symbols(f"s0:{n}", real=True)
+    cs = sp.symbols(f"c0:{n}", real=True)
+    gens = list(sn) + list(cs)
+    P = lambda x: sp.Poly(float(x), *gens, domain="RR")  # noqa: E731
+    zero = P(0.0)
+    red = lambda p: _reduce(p, n)  # noqa: E731
+
+    def const(a):
+        a = np.asarray(a, float)
+        return [[P(v) for v in row] for row in a] if a.ndim == 2 else [P(v) for v in a]
+
+    def mm(A, B):
+        return [[red(sum((A[i][k] * B[k][j] for k in range(len(B))), zero)) for j in range(len(B[0]))]
+                for i in range(len(A))]
+
+    def mv(A, v):
+        return [red(sum((A[i][k] * v[k] for k in range(len(v))), zero)) for i in range(len(A))]
+
+    def cross(a, b):
+        return [red(a[1] * b[2] - a[2] * b[1]), red(a[2] * b[0] - a[0] * b[2]), red(a[0] * b[1] - a[1] * b[0])]
+
+    def d_dq(p, k):  # chain rule
+        return red(sp.Poly(cs[k], *gens, domain="RR") * p.diff(sn[k]) - sp.Poly(sn[k], *gens, domain="RR") * p.diff(cs[k]))
+
+    Rp = const(np.eye(3))
+    op = const(np.zeros(3))
+    Rs, os_, zs = [], [], []
+    for k in range(n):
+        a = model.axes[k]
+        K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        K2 = K @ K
+        # Rodrigues: Rot(a, q) = I + s K + (1 − c) K²
+        s_k, c_k = sp.Poly(sn[k], *gens, domain="RR"), sp.Poly(cs[k], *gens, domain="RR")
+        Rq = [[P(np.eye(3)[i, j] + K2[i, j]) + s_k * float(K[i, j]) - c_k * float(K2[i, j]) for j in range(3)]
+              for i in range(3)]
+        Rj = mm(Rp, const(model.fixed[k, :3, :3]))
+        ok = [red(x + y) for x, y in zip(mv(Rp, const(model.fixed[k, :3, 3])), op)]
+        zs.append(mv(Rj, const(a)))  # the axis is invariant under its own rotation
+        Rk = mm(Rj, Rq)
+        Rs.append(Rk)
+        os_.append(ok)
+        Rp, op = Rk, ok
+    g = model.gravity
+    Mp = [[zero for _ in range(n)] for _ in range(n)]
+    Vp = zero
+    for b in range(n):
+        c = [red(x + y) for x, y in zip(os_[b], mv(Rs[b], const(model.com[b])))]
+        Vp = Vp - sum((c[i] * float(model.mass[b] * g[i]) for i in range(3)), zero)
+        Jv = [cross(zs[k], [ci - oi for ci, oi in zip(c, os_[k])]) for k in range(b + 1)]  # columns
+        RT = [[Rs[b][j][i] for j in range(3)] for i in range(3)]
+        Iw = mm(mm(Rs[b], const(model.inertia[b])), RT)
+        for i in range(b + 1):
+            for j in range(b + 1):
+                lin = sum((Jv[i][r] * Jv[j][r] for r in range(3)), zero) * float(model.mass[b])
+                IJ = [sum((Iw[r][t] * zs[j][t] for t in range(3)), zero) for r in range(3)]
+                ang = sum((zs[i][r] * IJ[r] for r in range(3)), zero)
+                Mp[i][j] = red(Mp[i][j] + lin + ang)
+    Vp = red(Vp)
+    Gp = [d_dq(Vp, k) for k in range(n)]
+    dM = [[[d_dq(Mp[i][j], k) for j in range(n)] for i in range(n)] for k in range(n)]
+    ex = lambda p: p.as_expr()  # noqa: E731
+    M = sp.Matrix(n, n, lambda i, j: ex(Mp[i][j]))
+    G = sp.Matrix([ex(x) for x in Gp])
+    C = sp.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            # C_ij = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k      eq. (8)
+            C[i, j] = sum(ex(red(dM[k][i][j] + dM[j][i][k] - dM[i][j][k])) * sp.Rational(1, 2) * qd[k]
+                          for k in range(n))
+    trig = {sn[k]: sp.sin(q[k]) for k in range(n)} | {cs[k]: sp.cos(q[k]) for k in range(n)}
+    return SymbolicDynamics(q=q, qd=qd, M=M, C=C, G=G, V=ex(Vp), s=sn, c=cs, trig=trig)
+
+
+class CompiledDynamics:
+    """Lambdified ``M(q)``, ``C(q, q̇)``, ``G(q)`` with the interface of
+    :class:`~admit_course.dynamics.RigidBodyModel` (``n``, ``M``, ``C``, ``G``, ``terms``)."""
+
+    def __init__(self, sym: SymbolicDynamics, joint_names=()):
+        self.n = len(sym.q)
+        self.joint_names = tuple(joint_names)
+        sc = list(sym.s) + list(sym.c)
+        # one function for all three: shared subexpressions are computed once
+        flat = list(sym.M) + list(sym.C) + list(sym.G)
+        self._all = sp.lambdify(sc + list(sym.qd), flat, modules="math", cse=True)
+        self._G = sp.lambdify(sc, list(sym.G), modules="math", cse=True)
+        self._MG = sp.lambdify(sc, list(sym.M) + list(sym.G), modules="math", cse=True)
+
+    def _args(self, q, qd=None):
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n,) or not np.isfinite(q.sum()):
+            raise ValueError(f"q must be {self.n} finite numbers, got {q}")
+        ql = q.tolist()
+        sc = [math.sin(x) for x in ql] + [math.cos(x) for x in ql]
+        if qd is None:
+            return sc
+        qd = np.asarray(qd, dtype=float)
+        if qd.shape != (self.n,) or not np.isfinite(qd.sum()):
+            raise ValueError(f"qd must be {self.n} finite numbers, got {qd}")
+        return sc + qd.tolist()
+
+    def G(self, q) -> np.ndarray:
+        """Gravity torque (n,), N m."""
+        return np.array(self._G(*self._args(q)))
+
+    def M(self, q) -> np.ndarray:
+        """Inertia matrix (n, n), kg m²."""
+        out = self._MG(*self._args(q))
+        return np.array(out[: self.n * self.n]).reshape(self.n, self.n)
+
+    def C(self, q, qd) -> np.ndarray:
+        """Coriolis matrix (n, n), N m s (Christoffel form, ``Ṁ = C + Cᵀ``)."""
+        return self.terms(q, qd)[1]
+
+    def terms(self, q, qd):
+        """``(M, C, G)`` in one call."""
+        out = np.array(self._all(*self._args(q, qd)))
+        n2 = self.n * self.n
+        return out[:n2].reshape(self.n, self.n), out[n2 : 2 * n2].reshape(self.n, self.n), out[2 * n2 :]
+
+
+def compile_dynamics(model: RigidBodyModel) -> CompiledDynamics:
+    """:class:`CompiledDynamics` of ``model`` (takes a few seconds for two joints)."""
+    return CompiledDynamics(symbolic_dynamics(model), model.joint_names)

@@ -1,0 +1,137 @@
+"""The plant: construction, bad input, torque clipping, external force ground truth, render."""
+import numpy as np
+import pybullet as p
+import pytest
+
+from admit_course.baxter import DEFAULT_POSTURE, Baxter, ExternalForce, Payload, SimulationDiverged
+
+
+def test_default_is_the_papers_experiment(baxter):
+    assert baxter.arm == "right" and baxter.active == ("e1", "w0")
+    assert baxter.dt == 1e-3
+    assert baxter.posture == pytest.approx(DEFAULT_POSTURE)
+    assert list(baxter.effort) == [50.0, 15.0]
+
+
+def test_vertical_force_gives_no_e1_torque_and_clear_w0_torque(baxter):
+    baxter.reset()
+    baxter.clear_forces()
+    baxter.add_force(ExternalForce((0.0, 0.0, -10.0)))
+    tau = baxter.external_torque()
+    assert abs(tau[0]) < 1e-9  # e1 moves the forearm in a horizontal plane
+    assert abs(tau[1]) > 1.0  # w0 feels it
+    # ground truth against the nominal model's Jacobian, eq. (4) sign: τ_ext = −Jᵀ F
+    J = baxter.model.jacobian(baxter.q, "right_gripper")
+    assert np.allclose(tau, -J.T @ [0, 0, -10.0], atol=1e-10)
+    baxter.clear_forces()
+
+
+def test_external_force_enters_the_dynamics_as_eq4(baxter):
+    """One step from rest: M q̈ + C q̇ + G + τ_ext = τ with q̈ from PyBullet's velocity change."""
+    q0, dt = np.array([0.6, 0.3]), baxter.dt
+    tau = np.array([2.0, -0.5])
+    F = ExternalForce((3.0, -2.0, -10.0), link="right_gripper", point=(0.0, 0.01, 0.02))
+    baxter.reset(q0)
+    baxter.clear_forces()
+    baxter.add_force(F)
+    tau_ext = baxter.external_torque()
+    baxter.step(tau)
+    qdd = baxter.qd / dt  # semi-implicit Euler: q̇1 = q̇0 + dt q̈
+    lhs = baxter.model.M(q0) @ qdd + baxter.model.G(q0) + tau_ext
+    assert np.allclose(lhs, tau, atol=1e-6)
+    baxter.clear_forces()
+    baxter.reset()
+
+
+def test_no_damping_in_the_plant(baxter):
+    """Free motion from rest with τ = G(q): q̇ stays 0 (gravity exactly compensated, no friction);
+    then with a velocity and τ = C q̇ + G the acceleration is 0 (no damping torque)."""
+    q0, qd0 = np.array([0.8, -0.4]), np.array([0.5, -0.7])
+    baxter.reset(q0, qd0)
+    baxter.step(baxter.model.C(q0, qd0) @ qd0 + baxter.model.G(q0))
+    assert np.allclose(baxter.qd, qd0, atol=1e-6)  # damping 0.7 would change q̇ by ~0.7*0.5/M*dt
+    baxter.reset()
+
+
+def test_clipping_is_reported(baxter):
+    baxter.reset()
+    applied = baxter.step([100.0, -100.0])
+    assert list(applied) == [50.0, -15.0]
+    assert baxter.clip_count == 1
+    baxter.reset()
+
+
+def test_posture_reports_all_seven_joints(baxter):
+    baxter.reset([0.7, -0.2])
+    post = baxter.posture
+    assert set(post) == {"s0", "s1", "e0", "e1", "w0", "w1", "w2"}
+    assert post["e1"] == pytest.approx(0.7) and post["w0"] == pytest.approx(-0.2)
+    assert post["w1"] == DEFAULT_POSTURE["w1"]
+    baxter.reset()
+
+
+def test_frozen_joints_do_not_move(baxter):
+    """Everything but e1, w0 is fixed in the URDF PyBullet loaded (no motors needed)."""
+    n = p.getNumJoints(baxter.body, physicsClientId=baxter._client)
+    movable = [i for i in range(n) if p.getJointInfo(baxter.body, i, physicsClientId=baxter._client)[2] != p.JOINT_FIXED]
+    assert sorted(movable) == sorted(baxter.joint_indices)
+
+
+def test_render_returns_an_rgb_image(baxter):
+    img = baxter.render(64, 48)
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8
+    assert img.std() > 5  # not a blank image
+
+
+def test_payload_changes_the_plant_not_the_nominal_model(baxter):
+    with Baxter(payload=Payload(mass=1.0)) as b:
+        q = b.q
+        assert np.array_equal(b.model.G(q), baxter.model.G(q))  # nominal model: no payload
+        dG = b.true_model.G(q) - b.model.G(q)
+        J = b.model.jacobian(q, "right_gripper")
+        assert np.allclose(dG, -J.T @ (1.0 * b.model.gravity), atol=1e-9)  # a point mass at the gripper
+        G_pb = p.calculateInverseDynamics(b.body, list(q), [0.0, 0.0], [0.0, 0.0], physicsClientId=b._client)
+        assert np.allclose(G_pb, b.true_model.G(q), atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(active=("e1", "xx")), "unknown joint names"),
+        (dict(active=("e1", "e1")), "repeated joint names"),
+        (dict(active=("w0", "e1")), "base to tip"),
+        (dict(active=()), "at least one"),
+        (dict(arm="middle"), "arm must be"),
+        (dict(dt=0.0), "dt must be > 0"),
+        (dict(dt=-1e-3), "dt must be > 0"),
+        (dict(posture={"e1": 3.0}), r"posture\['e1'\]"),
+        (dict(posture={"elbow": 0.0}), "unknown joint names in posture"),
+        (dict(other_arm={"s1": -5.0}), r"other_arm\['s1'\]"),
+    ],
+)
+def test_bad_construction_raises(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Baxter(**kwargs)
+
+
+def test_bad_torque_raises(baxter):
+    with pytest.raises(ValueError, match=r"tau must have shape \(2,\)"):
+        baxter.step([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="tau contains non-finite"):
+        baxter.step([np.nan, 0.0])
+
+
+def test_bad_force_raises(baxter):
+    with pytest.raises(ValueError, match="force must be 3 finite"):
+        ExternalForce((0.0, np.nan, 1.0))
+    with pytest.raises(ValueError, match="t_end > t_start"):
+        ExternalForce((0.0, 0.0, 1.0), t_start=2.0, t_end=1.0)
+    with pytest.raises(ValueError, match="unknown link"):
+        baxter.add_force(ExternalForce((0.0, 0.0, 1.0), link="no_link"))
+
+
+def test_divergence_stops_with_step_and_time():
+    with Baxter(max_speed=0.5) as b:
+        with pytest.raises(SimulationDiverged, match=r"step \d+ \(t = [0-9.]+ s\)"):
+            for _ in range(2000):
+                b.step([0.0, 15.0])

@@ -1,0 +1,90 @@
+"""The closed-loop runner and the first controllers."""
+import numpy as np
+import pytest
+
+from admit_course.baxter import ExternalForce
+from admit_course.controllers.classic import ComputedTorque, PDGravity
+from admit_course.reference import SinusoidReference
+from admit_course.simulate import MeasurementNoise, SimResult, simulate
+
+REF = SinusoidReference(offset=[0.8, 0.1], amplitude=[0.3, 0.3], period=[4.0, 4.0])
+
+
+def test_computed_torque_tracks_the_reference(baxter):
+    res = simulate(baxter, ComputedTorque(baxter.fast_model), REF, 3.0, q0=REF(0.0)[0], qd0=REF(0.0)[1])
+    e = res["q"] - res["q_d"]
+    # exact model, exact initial state: the error stays at the integrator's level
+    assert np.abs(e).max() < 1e-3
+    assert res.meta["clip_steps"] == 0
+
+
+def test_pd_gravity_steady_tracking_error(baxter):
+    res = simulate(baxter, PDGravity(baxter.fast_model, kp=[400, 100], kd=[40, 5]), REF, 4.0)
+    e = res["q"] - res["q_d"]
+    steady = res.t >= 2.0
+    assert np.abs(e[steady]).max(axis=0) == pytest.approx([0, 0], abs=0.02)
+
+
+def test_logs_every_signal_and_round_trips(baxter, tmp_path):
+    f = ExternalForce((0.0, 0.0, -10.0), t_start=0.2, t_end=0.4)
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.5, forces=[f], noise=MeasurementNoise(1e-4, 1e-3, seed=3))
+    for key in ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
+                "tau", "tau_applied", "clipped", "tau_ext", "tau_ext_hat"):
+        assert res[key].shape == (500, 2), key
+    assert res.t[0] == 0.0 and res.t[-1] == pytest.approx(0.499)
+    on = res.window(0.2, 0.4)
+    assert np.all(np.abs(res["tau_ext"][on, 1]) > 1.0) and np.all(res["tau_ext"][~on] == 0.0)
+    assert np.array_equal(res["q_r"], res["q_d"])  # no admittance
+    assert np.std(res["q_meas"] - res["q"]) == pytest.approx(1e-4, rel=0.1)
+    res.save(tmp_path / "run")
+    back = SimResult.load(tmp_path / "run")
+    assert np.array_equal(back["q"], res["q"]) and back.meta["forces"][0]["t_start"] == 0.2
+    # seeded: same noise again
+    again = simulate(baxter, PDGravity(baxter.model), REF, 0.5, forces=[f], noise=MeasurementNoise(1e-4, 1e-3, seed=3))
+    assert np.array_equal(again["q_meas"], res["q_meas"])
+
+
+class _Counter:
+    """Observer/admittance stand-ins that record the protocol calls."""
+
+    def __init__(self):
+        self.calls = []
+
+    def reset(self, *a):
+        self.calls.append("reset")
+
+    def update(self, q, qd, tau):
+        self.calls.append("update")
+        return np.array([0.0, 1.0])
+
+    def step(self, q_d, qd_d, qdd_d, tau_hat):
+        self.calls.append(("step", tuple(tau_hat)))
+        return q_d + 0.01 * tau_hat, qd_d, qdd_d
+
+    def signals(self):
+        return {"counter": len(self.calls)}
+
+
+def test_observer_and_admittance_protocol(baxter):
+    obs, adm = _Counter(), _Counter()
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=obs, admittance=adm)
+    assert obs.calls[0] == "reset" and obs.calls.count("update") == 9
+    assert adm.calls[0] == "reset" and adm.calls[1] == ("step", (0.0, 0.0)) and adm.calls[2] == ("step", (0.0, 1.0))
+    assert np.allclose(res["q_r"][1:] - res["q_d"][1:], [0.0, 0.01])
+    assert res["counter"].shape == (10,)
+
+
+def test_bad_controller_output_names_step_and_time(baxter):
+    with pytest.raises(ValueError, match=r"controller torque is not finite at step 0 \(t = 0.000 s\)"):
+        simulate(baxter, lambda *a: np.array([np.nan, 0.0]), REF, 0.1)
+    with pytest.raises(ValueError, match=r"controller torque must have shape \(2,\)"):
+        simulate(baxter, lambda *a: np.zeros(3), REF, 0.1)
+
+
+def test_bad_arguments(baxter):
+    with pytest.raises(ValueError, match="duration must be > 0"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.0)
+    with pytest.raises(ValueError, match="q_std"):
+        MeasurementNoise(q_std=-1.0)
+    with pytest.raises(ValueError, match="kp gains"):
+        PDGravity(baxter.model, kp=[1.0, -1.0])

@@ -1,0 +1,48 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from admit_course import urdf
+
+
+def test_baxter_urdf_resolves_from_installed_package():
+    path = urdf.baxter_urdf_path()
+    assert path.is_file() and path.name == "baxter.urdf"
+    robot = urdf.parse_urdf(path)
+    assert robot.joints["right_e1"].effort == 50 and robot.joints["right_w0"].effort == 15
+    lim = urdf.joint_limits("right", robot)
+    assert lim["e1"] == pytest.approx((-0.05, 2.618))
+
+
+def test_specialised_urdf_has_absolute_meshes_no_collisions(tmp_path):
+    out = tmp_path / "b.urdf"
+    robot = urdf.parse_urdf()
+    frozen = {n: 0.0 for n, j in robot.joints.items() if j.type != "fixed" and n != "right_e1"}
+    urdf.specialise_urdf(urdf.baxter_urdf_path(), out, frozen)
+    text = out.read_text()
+    assert "package://" not in text and "<collision" not in text
+    spec = urdf.parse_urdf(out)
+    assert [n for n, j in spec.joints.items() if j.type != "fixed"] == ["right_e1"]
+    assert all(j.damping == 0.0 for j in spec.joints.values())
+    # inertias copied unchanged
+    for name, link in robot.links.items():
+        assert spec.links[name].mass == link.mass
+
+
+@pytest.mark.parametrize("rpy", [(0.1, 0.2, 0.3), (np.pi, -np.pi / 2, 0.0), (0.3, np.pi / 2, -1.0), (0, 0, 0)])
+def test_rpy_from_matrix_round_trips_including_gimbal_lock(rpy):
+    R = Rotation.from_euler("xyz", rpy).as_matrix()
+    back = Rotation.from_euler("xyz", urdf.rpy_from_matrix(R)).as_matrix()
+    assert np.abs(back - R).max() <= 1e-13
+
+
+def test_missing_package_gives_clear_error(monkeypatch):
+    monkeypatch.setattr(urdf.sysconfig, "get_paths", lambda: {"purelib": "/nonexistent", "platlib": "/nonexistent"})
+    import importlib.metadata as md
+
+    def missing(name):
+        raise md.PackageNotFoundError(name)
+
+    monkeypatch.setattr(md, "distribution", missing)
+    with pytest.raises(RuntimeError, match="example-robot-data"):
+        urdf.baxter_description_dir()
