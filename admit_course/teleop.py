@@ -1,0 +1,155 @@
+"""The teleoperation front end, glued: a skeleton recording -> a Baxter reference ``q_d(t)``.
+
+``recording -> geometry (7 human angles, §II-B) -> conditioning (gaps, Kalman, C² at the
+control rate) -> mapping (Baxter s0..w2, clipped to the joint limits) -> SampledReference``
+for the active joints, as the closed loop (:func:`admit_course.simulate.simulate`) expects.
+
+>>> from admit_course.teleop import teleop_reference
+>>> ref, report = teleop_reference("data/recordings/fig9_elbow.csv")   # doctest: +SKIP
+>>> q_d, qd_d, qdd_d = ref(1.0)                                       # (2,) each: e1, w0
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from admit_course.arm_mapping import clip_to_limits, to_baxter, to_baxter_rates
+from admit_course.conditioning import KalmanTuning, condition
+from admit_course.geometry import ANGLE_NAMES, MIN_SIN, arm_angles
+from admit_course.reference import SampledReference
+from admit_course.skeleton import Recording, load_recording
+from admit_course.urdf import ARM_JOINTS
+
+__all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN"]
+
+#: targets are kept this far inside the URDF joint limits (rad)
+DEFAULT_MARGIN = 0.02
+
+
+@dataclass(frozen=True)
+class TeleopTrajectory:
+    """The whole front end's output at the control rate.
+
+    t : (N,) s from 0; human, human_d : (N, 7) rad, rad/s (:data:`ANGLE_NAMES`);
+    q, qd, qdd : (N, 7) Baxter targets ``s0 ... w2`` (rad, rad/s, rad/s²), clipped;
+    clipped : (N, 7) bool; report : dict (JSON-serialisable)
+    """
+
+    t: np.ndarray
+    human: np.ndarray
+    human_d: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    clipped: np.ndarray
+    report: dict = field(default_factory=dict)
+
+    def columns(self, joints) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, qd, qdd)`` of the named Baxter joints, ``(N, len(joints))`` each."""
+        idx = []
+        for j in joints:
+            if j not in ARM_JOINTS:
+                raise ValueError(f"unknown Baxter joint {j!r}; expected a subset of {ARM_JOINTS}")
+            idx.append(ARM_JOINTS.index(j))
+        return self.q[:, idx], self.qd[:, idx], self.qdd[:, idx]
+
+
+def _best_turns(qb: np.ndarray, arm: str, margin: float) -> tuple[np.ndarray, list[int]]:
+    """Shift each (unwrapped, continuous) joint series by a whole number of turns ``2 pi k``,
+    ``k in {-1, 0, 1}``, to put the most samples inside the joint limits (the same physical
+    angle; continuity kept). Returns the shifted targets and the ``k`` of each joint."""
+    out = qb.copy()
+    turns = []
+    for j in range(qb.shape[1]):
+        best = min((-1, 0, 1), key=lambda k: (_n_out(qb[:, j] + 2 * np.pi * k, j, arm, margin), abs(k)))
+        out[:, j] += 2 * np.pi * best
+        turns.append(int(best))
+    return out, turns
+
+
+def _n_out(x: np.ndarray, j: int, arm: str, margin: float) -> int:
+    lo, hi = _limits(arm)[ARM_JOINTS[j]]
+    return int(np.sum((x < lo + margin) | (x > hi - margin)))
+
+
+def _limits(arm: str) -> dict:
+    from admit_course.arm_mapping import _default_robot
+    from admit_course.urdf import joint_limits
+
+    return joint_limits(arm, _default_robot())
+
+
+def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.0, *,
+                      missing: str = "interpolate", inferred: str = "use",
+                      tuning: KalmanTuning | None = None, smoother: bool = True,
+                      margin: float = DEFAULT_MARGIN, min_sin: float = MIN_SIN,
+                      human_arm: str | None = None) -> TeleopTrajectory:
+    """Recording (path or :class:`Recording`) -> :class:`TeleopTrajectory` for Baxter's ``arm``.
+
+    Parameters
+    ----------
+    arm : Baxter arm "right" | "left"; the operator's arm is the same side unless ``human_arm``
+        is given (e.g. ``human_arm="left"`` drives the right arm like a mirror).
+    rate : Hz, control rate of the output
+    missing : gap policy of :func:`admit_course.conditioning.fill_gaps`
+    inferred : "use" (inferred joints count as measurements) or "missing" (treated as gaps)
+    tuning, smoother : the Kalman filter (:mod:`admit_course.conditioning`)
+    margin : rad, targets kept this far inside the joint limits. Each joint's continuous series
+        is first shifted by the whole turn (``2 pi k``) that keeps most samples inside; then
+        where a target is still outside it is clipped, its velocity and acceleration set to 0,
+        and every clipping counted in the report (``clipped``, ``clip_summary``).
+    """
+    rec = path_or_recording if isinstance(path_or_recording, Recording) else load_recording(path_or_recording)
+    if inferred not in ("use", "missing"):
+        raise ValueError(f"inferred must be 'use' or 'missing', got {inferred!r}")
+    side = human_arm or arm
+    ang = arm_angles(rec, side, min_sin=min_sin)
+    valid = ang.valid & ~ang.inferred if inferred == "missing" else ang.valid
+    cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing, tuning=tuning,
+                     smoother=smoother, names=ANGLE_NAMES)
+    qb = to_baxter(cond.q, arm)
+    qdb = to_baxter_rates(cond.qd, arm)
+    qddb = to_baxter_rates(cond.qdd, arm)
+    qb, turns = _best_turns(qb, arm, margin)
+    qc, mask, crep = clip_to_limits(qb, arm, margin)
+    qdb = np.where(mask, 0.0, qdb)
+    qddb = np.where(mask, 0.0, qddb)
+    for name, a in (("q", qc), ("qd", qdb), ("qdd", qddb)):
+        if not np.all(np.isfinite(a)):
+            raise RuntimeError(f"teleop: non-finite Baxter {name} (bug: conditioning should have removed every gap)")
+    steps = np.max(np.abs(np.diff(qc, axis=0)), axis=0) if len(qc) > 1 else np.zeros(7)
+    report = {
+        "source": str(rec.meta.get("source", "<Recording>")), "frames": len(rec), "duration": float(cond.t[-1]),
+        "kinect_rate": rec.rate, "rate": float(rate), "arm": arm, "human_arm": side,
+        "invalid": {n: int((~ang.valid[:, i]).sum()) for i, n in enumerate(ANGLE_NAMES)},
+        "inferred": {n: int(ang.inferred[:, i].sum()) for i, n in enumerate(ANGLE_NAMES)},
+        "inferred_policy": inferred, "conditioning": cond.info,
+        "turns": dict(zip(ARM_JOINTS, turns)), "clipped": crep.clipped, "clip_summary": crep.summary(), "margin": margin,
+        "max_step": dict(zip(ARM_JOINTS, steps.tolist())),
+        "max_abs_qd": dict(zip(ARM_JOINTS, np.max(np.abs(qdb), axis=0).tolist())),
+        "max_abs_qdd": dict(zip(ARM_JOINTS, np.max(np.abs(qddb), axis=0).tolist())),
+        "issues": [list(i) for i in ang.issues[:20]], "n_issues": len(ang.issues),
+    }
+    return TeleopTrajectory(cond.t - cond.t[0], cond.q, cond.qd, qc, qdb, qddb, mask, report)
+
+
+def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"), rate: float = 1000.0,
+                     **kwargs) -> tuple[SampledReference, dict]:
+    """A :class:`~admit_course.reference.SampledReference` for Baxter's ``active`` joints from a
+    skeleton recording (a path in any format of :mod:`admit_course.skeleton`, or a
+    :class:`Recording`), and the report (dict, JSON-serialisable).
+
+    The reference starts at ``t = 0`` (the first frame) and holds its last value after the
+    end. ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
+    ``smoother``, ``margin``, ``human_arm``).
+    """
+    active = tuple(active)
+    if not active:
+        raise ValueError("active must name at least one Baxter joint")
+    traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
+    q, qd, qdd = traj.columns(active)
+    report = dict(traj.report)
+    report["active"] = list(active)
+    return SampledReference(traj.t, q, qd, qdd), report
