@@ -191,7 +191,7 @@ class Baxter:
                 frozen[name] = 0.0
         self.frozen = frozen
         self.effort = np.array([robot.joints[n].effort for n in self.urdf_active])
-        self._neg_effort = -self.effort
+        self._effort_list = self.effort.tolist()
         self.lower = np.array([self.limits[n][0] for n in active])
         self.upper = np.array([self.limits[n][1] for n in active])
         #: nominal model of the active joints (no payload), from the URDF alone
@@ -278,6 +278,7 @@ class Baxter:
         self.steps = 0
         self.clip_count = 0
         self._q, self._qd = q.copy(), qd.copy()
+        self._q.flags.writeable = self._qd.flags.writeable = False
 
     def _vec(self, x, name: str) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -290,13 +291,13 @@ class Baxter:
     # --------------------------------------------------------------------- state
     @property
     def q(self) -> np.ndarray:
-        """Active joint angles (n,), rad."""
-        return self._q.copy()
+        """Active joint angles (n,), rad (a read-only array, replaced at every step)."""
+        return self._q
 
     @property
     def qd(self) -> np.ndarray:
-        """Active joint velocities (n,), rad/s."""
-        return self._qd.copy()
+        """Active joint velocities (n,), rad/s (read-only, replaced at every step)."""
+        return self._qd
 
     @property
     def posture(self) -> dict[str, float]:
@@ -367,13 +368,16 @@ class Baxter:
         """Apply joint torque ``tau`` (n,), N m (clipped to the effort limits), plus any
         external force active now, for one step ``dt``. Returns the applied (clipped) torque."""
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.n,) or not math.isfinite(tau.sum()):
+        tl = tau.tolist()
+        if tau.shape != (self.n,) or not math.isfinite(sum(tl)):
             self._vec(tau, "tau")  # raises with the full message
-        applied = tau.clip(self._neg_effort, self.effort)
-        if (applied != tau).any():
+        # clip to the effort limits (plain floats: this is the hot path)
+        cl = [e if x > e else -e if x < -e else x for x, e in zip(tl, self._effort_list)]
+        if cl != tl:
             self.clip_count += 1
+        applied = np.array(cl)
         cid = self._client
-        p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=applied.tolist(), physicsClientId=cid)
+        p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=cl, physicsClientId=cid)
         for f in self.forces:
             if f.active(self.t):
                 p.applyExternalForce(
@@ -387,6 +391,7 @@ class Baxter:
         q = [s[0] for s in states]
         qd = [s[1] for s in states]
         self._q, self._qd = np.array(q), np.array(qd)
+        self._q.flags.writeable = self._qd.flags.writeable = False
         if not math.isfinite(sum(q) + sum(qd)) or max(map(abs, qd)) > self.max_speed:
             raise SimulationDiverged(
                 f"simulation diverged at step {self.steps} (t = {self.t:.3f} s): q = {self._q}, qd = {self._qd} "

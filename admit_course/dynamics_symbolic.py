@@ -173,17 +173,16 @@ class CompiledDynamics:
         self._MG = sp.lambdify(sc, list(sym.M) + list(sym.G), modules="math", cse=True)
 
     def _args(self, q, qd=None):
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.n,) or not np.isfinite(q.sum()):
+        ql = np.asarray(q, dtype=float).tolist()
+        if len(ql) != self.n or not isinstance(ql[0], float) or not math.isfinite(sum(ql)):
             raise ValueError(f"q must be {self.n} finite numbers, got {q}")
-        ql = q.tolist()
         sc = [math.sin(x) for x in ql] + [math.cos(x) for x in ql]
         if qd is None:
             return sc
-        qd = np.asarray(qd, dtype=float)
-        if qd.shape != (self.n,) or not np.isfinite(qd.sum()):
+        qdl = np.asarray(qd, dtype=float).tolist()
+        if len(qdl) != self.n or not isinstance(qdl[0], float) or not math.isfinite(sum(qdl)):
             raise ValueError(f"qd must be {self.n} finite numbers, got {qd}")
-        return sc + qd.tolist()
+        return sc + qdl
 
     def G(self, q) -> np.ndarray:
         """Gravity torque (n,), N m."""

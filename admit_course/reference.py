@@ -1,7 +1,10 @@
 """Desired joint trajectories ``q_d(t)`` for the active joints, with their derivatives.
 
 A reference is any callable ``ref(t) -> (q_d, qd_d, qdd_d)`` returning three ``(n,)`` arrays
-(rad, rad/s, rad/s^2) for the active joints, in the order of ``Baxter.active``. Two are given
+(rad, rad/s, rad/s^2) for the active joints, in the order of ``Baxter.active``. A reference
+may also offer ``sample(t) -> (q_d, qd_d, qdd_d)`` for a whole time grid ``t`` (T,) at once,
+each (T, n), equal to calling it at every ``t[k]``; the runner then evaluates it once, before
+the loop. Two are given
 here: :class:`SinusoidReference` (a smooth analytic trajectory, used until the teleoperation
 front end provides one) and :class:`SampledReference` (samples on a time grid, e.g. a Kinect
 trajectory conditioned to the control rate, linearly interpolated, held at the ends).
@@ -52,6 +55,13 @@ class SinusoidReference:
         s, c = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
         return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w**2 * s
 
+    def sample(self, t: np.ndarray):
+        """``(q_d, qd_d, qdd_d)`` at every time of ``t`` (T,), each (T, n)."""
+        t = np.asarray(t, float)[:, None]
+        w = 2 * np.pi / self.period
+        s, c = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
+        return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w**2 * s
+
 
 @dataclass(frozen=True)
 class SampledReference:
@@ -91,3 +101,18 @@ class SampledReference:
         a = (t - self.t[i]) / (self.t[i + 1] - self.t[i])
         lerp = lambda x: (1 - a) * x[i] + a * x[i + 1]  # noqa: E731
         return lerp(self.q), lerp(self.qd), lerp(self.qdd)
+
+    def sample(self, t: np.ndarray):
+        """``(q_d, qd_d, qdd_d)`` at every time of ``t`` (T,), each (T, n): the same
+        interpolation and end holding as calling the reference at each time."""
+        t = np.asarray(t, float)
+        inside = (t > self.t[0]) & (t < self.t[-1])
+        out = []
+        for k, x in enumerate((self.q, self.qd, self.qdd)):
+            y = np.empty((t.size, x.shape[1]))
+            for j in range(x.shape[1]):
+                y[:, j] = np.interp(t, self.t, x[:, j])
+            if k > 0:  # held ends: zero velocity and acceleration
+                y[~inside] = 0.0
+            out.append(y)
+        return tuple(out)

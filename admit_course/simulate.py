@@ -124,7 +124,7 @@ def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (n,):
         raise ValueError(f"{what} must have shape ({n},), got {x.shape} at step {k} (t = {t:.3f} s)")
-    if not math.isfinite(x.sum()):
+    if not math.isfinite(sum(x.tolist())):
         raise ValueError(f"{what} is not finite at step {k} (t = {t:.3f} s): {x}")
     return x
 
@@ -195,6 +195,12 @@ def simulate(
     extra: dict[str, list] = {}
     sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
 
+    pre = None  # a reference that samples a whole grid is evaluated once, before the loop
+    if hasattr(reference, "sample"):
+        pre = tuple(np.asarray(a, float) for a in reference.sample(np.arange(N) * dt))
+        for name, a in zip(("q_d", "qd_d", "qdd_d"), pre):
+            if a.shape != (N, n) or not np.all(np.isfinite(a)):
+                raise ValueError(f"reference.sample returned a bad {name}: shape {a.shape}, expected ({N}, {n}), finite")
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -215,8 +221,11 @@ def simulate(
                 else:
                     tau_hat = _check_vec(observer.update(q_m, qd_m, tau_prev), n, "observer estimate", k, t)
             # 3. operator's desired trajectory
-            q_d, qd_d, qdd_d = reference(t)
-            _check_vec(q_d, n, "reference q_d", k, t)
+            if pre is not None:
+                q_d, qd_d, qdd_d = pre[0][k], pre[1][k], pre[2][k]
+            else:
+                q_d, qd_d, qdd_d = reference(t)
+                _check_vec(q_d, n, "reference q_d", k, t)
             # 4. admittance: reference bent by the estimated external torque, eq. (19)
             if admittance is not None:
                 if k == 0:

@@ -1,0 +1,34 @@
+import numpy as np
+import pytest
+
+from admit_course.reference import SampledReference, SinusoidReference
+
+
+def test_sinusoid_derivatives_by_finite_differences():
+    r = SinusoidReference(offset=[0.8, 0.1], amplitude=[0.3, 0.2], period=[4.0, 5.0], phase=[0.0, 1.0])
+    t, h = 1.3, 1e-5
+    q, qd, qdd = r(t)
+    assert np.allclose((r(t + h)[0] - r(t - h)[0]) / (2 * h), qd, atol=1e-8)
+    assert np.allclose((r(t + h)[1] - r(t - h)[1]) / (2 * h), qdd, atol=1e-7)
+
+
+@pytest.mark.parametrize("ref", [
+    SinusoidReference(offset=[0.8, 0.1], amplitude=[0.3, 0.2], period=[4.0, 5.0]),
+    SampledReference(t=np.linspace(0.5, 2.0, 7), q=np.random.default_rng(0).normal(size=(7, 2)),
+                     qd=np.ones((7, 2)), qdd=np.ones((7, 2))),
+])
+def test_sample_equals_pointwise_calls(ref):
+    t = np.arange(0, 2.5, 0.013)
+    batch = ref.sample(t)
+    for k in range(t.size):
+        for a, b in zip(ref(t[k]), batch):
+            assert np.allclose(a, b[k], atol=1e-12)
+
+
+def test_bad_references():
+    with pytest.raises(ValueError, match="period must be > 0"):
+        SinusoidReference(offset=[0.0], amplitude=[1.0], period=[0.0])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        SampledReference(t=[0.0, 0.0], q=np.zeros((2, 1)), qd=np.zeros((2, 1)), qdd=np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="non-finite"):
+        SampledReference(t=[0.0, 1.0], q=[[0.0], [np.nan]], qd=np.zeros((2, 1)), qdd=np.zeros((2, 1)))
