@@ -1,0 +1,24 @@
+"""Student exercises, one module per notebook 01–08.
+
+Each module holds functions with a **frozen signature** (do not change the name, the inputs or
+the shape of the output: the checks and the grader call them by keyword) whose reference
+solution sits between ``# BEGIN SOLUTION`` and ``# END SOLUTION``. The student release
+(``python -m admit_course.grading release DEST``) replaces each such block by
+``raise NotImplementedError(...)``.
+
+Nothing else in :mod:`admit_course` imports this package, so the course keeps working in a
+student release; the notebooks import an exercise and compare it with the package.
+
+==============================  =========================================  ==============
+module                          exercises                                  notebook
+==============================  =========================================  ==============
+``ex01_angles``                 ``vector_angle``, ``wrist_coefficients``   01 (eqs. 2, 3)
+``ex02_momentum``               ``momentum_input``                         02 (eq. 12)
+``ex03_observer``               ``riccati_gain``                           03 (eqs. 15–17)
+``ex04_admittance``             ``admittance_step``                        04 (eq. 19)
+``ex05_rbfnn``                  ``gaussian_basis``, ``weight_update``      05 (eqs. 21, 40)
+``ex06_performance``            ``performance_bound``, ``transformed_error``  06 (eqs. 26–30)
+``ex07_controller``             ``desired_velocity``                       07 (eq. 31)
+``ex08_metrics``                ``error_metrics``                          08 (§IV-B)
+==============================  =========================================  ==============
+"""

@@ -1,0 +1,103 @@
+"""Exercise 01: the geometry-vector angles of the teleoperation front end (paper §II-B).
+
+Do not change the names, the inputs or the outputs of these functions: the notebook's
+``check(...)`` cell and the instructor's grader call them by keyword.
+
+Reference: C. Yang et al., "Force Sensorless Admittance Control for Teleoperation of
+Uncertain Robot Manipulator Using Neural Networks", IEEE T-SMC, eqs. (1)–(3d).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["vector_angle", "wrist_coefficients"]
+
+
+def vector_angle(v1, v2):
+    """Angle between two vectors by the vector-angle formula, eq. (2).
+
+    Parameters
+    ----------
+    v1, v2 : (3,) array_like
+        The two vectors (e.g. built from two skeleton points by eq. (1)), any length unit.
+
+    Returns
+    -------
+    float
+        The angle in rad, in ``[0, pi]``: ``arccos(v1 . v2 / (|v1| |v2|))``.
+
+    Raises
+    ------
+    ValueError
+        If a vector is not of shape (3,), is not finite, or has zero length (the angle is
+        undefined).
+
+    Notes
+    -----
+    Round-off can push the cosine slightly outside ``[-1, 1]``; clip it (or use the more
+    accurate ``atan2(|v1 x v2|, v1 . v2)``, which is equal).
+    """
+    # BEGIN SOLUTION
+    a = np.asarray(v1, dtype=float)
+    b = np.asarray(v2, dtype=float)
+    for name, v in (("v1", a), ("v2", b)):
+        if v.shape != (3,):
+            raise ValueError(f"{name} must have shape (3,), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be finite, got {v}")
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na == 0.0 or nb == 0.0:
+        raise ValueError("vector_angle: zero-length vector, the angle is undefined")
+    # eq. (2), in the round-off-safe atan2 form (equal to arccos of the cosine)
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
+    # END SOLUTION
+
+
+def wrist_coefficients(BI, BK, AB):
+    """Coefficients ``k1, k2`` of the wrist construction, eqs. (3b)–(3d).
+
+    The wrist vector ``X5 = k1 BI + k2 BK`` (eq. 3b) lies in the hand plane spanned by
+    ``BI`` (wrist -> hand tip) and ``BK`` (wrist -> thumb), is perpendicular to the forearm
+    ``AB`` (eq. 3c: ``X5 . AB = 0``) and has unit length (eq. 3d: ``|X5| = 1``).
+
+    Parameters
+    ----------
+    BI, BK, AB : (3,) array_like
+        The three vectors, m.
+
+    Returns
+    -------
+    (k1, k2) : tuple of float
+        One solution, 1/m. The two solutions differ only in sign, ``(k1, k2)`` and
+        ``(-k1, -k2)``; either is accepted.
+
+    Raises
+    ------
+    ValueError
+        If an input is not a finite (3,) vector, or the solution is not unique (``AB``
+        perpendicular to the hand plane, or ``BI`` parallel to ``BK``), up to a relative
+        tolerance of 1e-9.
+    """
+    # BEGIN SOLUTION
+    vecs = []
+    for name, v in (("BI", BI), ("BK", BK), ("AB", AB)):
+        v = np.asarray(v, dtype=float)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be a finite vector of shape (3,), got {v!r}")
+        vecs.append(v)
+    bi, bk, ab = vecs
+    scale = np.linalg.norm(bi) * np.linalg.norm(bk) * np.linalg.norm(ab)
+    if scale == 0.0:
+        raise ValueError("wrist_coefficients: zero-length vector")
+    # eq. (3c): k1 (BI . AB) + k2 (BK . AB) = 0  ->  (k1, k2) proportional to (b, -a)
+    a, b = float(bi @ ab), float(bk @ ab)
+    x = b * bi - a * bk
+    nx = np.linalg.norm(x)
+    if nx <= 1e-9 * scale:
+        raise ValueError(
+            "wrist_coefficients: no unique solution (AB is perpendicular to the hand plane, "
+            "or BI is parallel to BK)"
+        )
+    # eq. (3d): |k1 BI + k2 BK| = 1
+    return (b / nx, -a / nx)
+    # END SOLUTION

@@ -1,0 +1,75 @@
+"""Exercise 04: one step of the mass–damper–spring admittance (paper §II-D, eq. 19).
+
+Do not change the name, the inputs or the outputs of this function: the notebook's
+``check(...)`` cell and the instructor's grader call it by keyword.
+
+The paper's static model ``K_d (q_r − q_d) = τ̂_ext`` is the limit ``M_d, D_d → 0`` of
+``M_d ë + D_d ė + K_d e = τ̂_ext`` with ``e = q_r − q_d``, integrated here by one
+semi-implicit (symplectic) Euler step.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["admittance_step"]
+
+
+def admittance_step(e, ed, tau_hat, M_d, D_d, K_d, dt):
+    """Advance the admittance ``M_d ë + D_d ė + K_d e = τ̂_ext`` by one step ``dt``.
+
+    Semi-implicit Euler, per joint (all arrays element-wise)::
+
+        ë      = (τ̂ − D_d ė − K_d e) / M_d
+        ė_next = ė + dt · ë
+        e_next = e + dt · ė_next
+
+    Parameters
+    ----------
+    e, ed : (n,) array_like
+        Trajectory modification ``e = q_r − q_d`` (rad) and its rate (rad/s).
+    tau_hat : (n,) array_like
+        Estimated external torque, N m.
+    M_d, D_d, K_d : (n,) array_like
+        Desired inertia (> 0, kg m²), damping (>= 0, N m s/rad), stiffness (> 0, N m/rad).
+    dt : float
+        Time step, s; > 0.
+
+    Returns
+    -------
+    (e_next, ed_next) : tuple of (n,) ndarray
+        The modification and its rate after the step.
+
+    Raises
+    ------
+    ValueError
+        If shapes differ, a value is not finite, ``M_d <= 0``, ``D_d < 0``, ``K_d <= 0`` or
+        ``dt <= 0``.
+    """
+    # BEGIN SOLUTION
+    arrs = {}
+    for name, v in (("e", e), ("ed", ed), ("tau_hat", tau_hat), ("M_d", M_d),
+                    ("D_d", D_d), ("K_d", K_d)):
+        v = np.asarray(v, dtype=float)
+        if v.ndim != 1:
+            raise ValueError(f"{name} must have shape (n,), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be finite")
+        arrs[name] = v
+    shapes = {v.shape for v in arrs.values()}
+    if len(shapes) != 1:
+        raise ValueError(f"e, ed, tau_hat, M_d, D_d, K_d must share one shape, got {shapes}")
+    if np.any(arrs["M_d"] <= 0):
+        raise ValueError("M_d must be > 0")
+    if np.any(arrs["D_d"] < 0):
+        raise ValueError("D_d must be >= 0")
+    if np.any(arrs["K_d"] <= 0):
+        raise ValueError("K_d must be > 0")
+    dt = float(dt)
+    if not np.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    # M_d edd + D_d ed + K_d e = tau_hat  (eq. 19 with inertia and damping)
+    edd = (arrs["tau_hat"] - arrs["D_d"] * arrs["ed"] - arrs["K_d"] * arrs["e"]) / arrs["M_d"]
+    ed_next = arrs["ed"] + dt * edd
+    e_next = arrs["e"] + dt * ed_next
+    return e_next, ed_next
+    # END SOLUTION

@@ -1,0 +1,107 @@
+"""Exercise 05: the Gaussian RBF basis and one σ-modification weight update (paper §II-E, §III-B).
+
+Do not change the names, the inputs or the outputs of these functions: the notebook's
+``check(...)`` cell and the instructor's grader call them by keyword.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["gaussian_basis", "weight_update"]
+
+
+def gaussian_basis(z, centres, widths):
+    """Gaussian basis vector ``S(z)``, eq. (21).
+
+    ``s_i(z) = exp(−(z − u_i)ᵀ (z − u_i) / σ_i²)`` for ``i = 1 … l``.
+
+    Parameters
+    ----------
+    z : (m,) array_like
+        Network input.
+    centres : (l, m) array_like
+        Centres ``u_i``, one per row.
+    widths : (l,) array_like
+        Widths ``σ_i`` (the paper calls them variances), > 0.
+
+    Returns
+    -------
+    (l,) ndarray
+        ``S(z)``, each entry in ``[0, 1]`` (1 at a centre; far away it may underflow to 0).
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree, a value is not finite, or a width is <= 0.
+    """
+    # BEGIN SOLUTION
+    z = np.asarray(z, dtype=float)
+    centres = np.asarray(centres, dtype=float)
+    widths = np.asarray(widths, dtype=float)
+    if z.ndim != 1:
+        raise ValueError(f"z must have shape (m,), got {z.shape}")
+    if centres.ndim != 2 or centres.shape[1] != z.shape[0]:
+        raise ValueError(f"centres must have shape (l, {z.shape[0]}), got {centres.shape}")
+    if widths.shape != (centres.shape[0],):
+        raise ValueError(f"widths must have shape ({centres.shape[0]},), got {widths.shape}")
+    for name, arr in (("z", z), ("centres", centres), ("widths", widths)):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite")
+    if np.any(widths <= 0):
+        raise ValueError("widths must be > 0")
+    d2 = np.sum((centres - z) ** 2, axis=1)
+    # eq. (21)
+    return np.exp(-d2 / widths**2)
+    # END SOLUTION
+
+
+def weight_update(W, S, e_v, theta, gamma, dt):
+    """One explicit Euler step of the σ-modification law for ``Ŵ_G``, eq. (40).
+
+    ``Ŵ_next = Ŵ + dt · Θ (S e_vᵀ − γ Ŵ)``.
+
+    Parameters
+    ----------
+    W : (l, n) array_like
+        Current weights ``Ŵ`` (one column per joint).
+    S : (l,) array_like
+        Basis vector ``S(z)``.
+    e_v : (n,) array_like
+        Velocity error ``e_v = q̇ − v^d``, rad/s.
+    theta : float
+        Learning gain ``Θ`` > 0.
+    gamma : float
+        σ-modification gain ``γ`` > 0.
+    dt : float
+        Time step, s; > 0.
+
+    Returns
+    -------
+    (l, n) ndarray
+        The updated weights.
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree, a value is not finite, or ``theta``, ``gamma`` or ``dt``
+        is <= 0.
+    """
+    # BEGIN SOLUTION
+    W = np.asarray(W, dtype=float)
+    S = np.asarray(S, dtype=float)
+    e_v = np.asarray(e_v, dtype=float)
+    if W.ndim != 2:
+        raise ValueError(f"W must have shape (l, n), got {W.shape}")
+    if S.shape != (W.shape[0],):
+        raise ValueError(f"S must have shape ({W.shape[0]},), got {S.shape}")
+    if e_v.shape != (W.shape[1],):
+        raise ValueError(f"e_v must have shape ({W.shape[1]},), got {e_v.shape}")
+    for name, arr in (("W", W), ("S", S), ("e_v", e_v)):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite")
+    for name, val in (("theta", theta), ("gamma", gamma), ("dt", dt)):
+        if not np.isfinite(val) or val <= 0:
+            raise ValueError(f"{name} must be > 0, got {val}")
+    # eq. (40): dW/dt = Theta (S e_v^T - gamma W)
+    return W + dt * theta * (np.outer(S, e_v) - gamma * W)
+    # END SOLUTION

@@ -1,0 +1,98 @@
+"""Exercise 06: the prescribed-performance funnel and the error transformation (paper §III-A).
+
+Do not change the names, the inputs or the outputs of these functions: the notebook's
+``check(...)`` cell and the instructor's grader call them by keyword.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["performance_bound", "transformed_error"]
+
+
+def performance_bound(t, rho0, rho_inf, p):
+    """The performance function ``ρ(t) = (ρ0 − ρ∞) e^{−p t} + ρ∞``, eq. (26).
+
+    Parameters
+    ----------
+    t : array_like
+        Times, s (any shape; ``t >= 0``).
+    rho0, rho_inf : float
+        Initial and final bound, rad; ``rho0 > rho_inf > 0``.
+    p : float
+        Convergence rate, 1/s; > 0.
+
+    Returns
+    -------
+    ndarray
+        ``ρ(t)``, rad, the shape of ``t`` (a 0-d array for a scalar ``t``).
+
+    Raises
+    ------
+    ValueError
+        If ``rho_inf <= 0``, ``rho0 <= rho_inf``, ``p <= 0``, or ``t`` is negative or not
+        finite.
+    """
+    # BEGIN SOLUTION
+    t = np.asarray(t, dtype=float)
+    rho0, rho_inf, p = float(rho0), float(rho_inf), float(p)
+    if not np.isfinite(rho_inf) or rho_inf <= 0:
+        raise ValueError(f"rho_inf must be > 0, got {rho_inf}")
+    if not np.isfinite(rho0) or rho0 <= rho_inf:
+        raise ValueError(f"rho0 must be > rho_inf, got rho0={rho0}, rho_inf={rho_inf}")
+    if not np.isfinite(p) or p <= 0:
+        raise ValueError(f"p must be > 0, got {p}")
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        raise ValueError("t must be finite and >= 0")
+    # eq. (26)
+    return (rho0 - rho_inf) * np.exp(-p * t) + rho_inf
+    # END SOLUTION
+
+
+def transformed_error(e, rho, sigma, positive):
+    """Transformed error ``η = P(e / ρ)``, eqs. (28) and (30).
+
+    ``P(x) = ln((x + σ) / (1 − x))`` if the initial error is positive, defined on
+    ``−σ < x < 1``; ``P(x) = ln((x + 1) / (σ − x))`` if it is negative, on ``−1 < x < σ``.
+
+    Parameters
+    ----------
+    e : array_like
+        Tracking errors ``e_q = q − q_d``, rad.
+    rho : array_like
+        The bound ``ρ(t)`` at the same instants (broadcast with ``e``), rad; > 0.
+    sigma : float
+        Overshoot ratio ``σ`` > 0.
+    positive : bool
+        ``True`` for the branch ``e_q(0) > 0``, ``False`` for ``e_q(0) < 0``.
+
+    Returns
+    -------
+    ndarray
+        ``η``, the broadcast shape of ``e`` and ``rho``.
+
+    Raises
+    ------
+    ValueError
+        If ``sigma <= 0``, ``rho <= 0``, a value is not finite, or an error is outside the
+        funnel (where ``P`` is undefined: never a NaN or an infinity).
+    """
+    # BEGIN SOLUTION
+    e = np.asarray(e, dtype=float)
+    rho = np.asarray(rho, dtype=float)
+    sigma = float(sigma)
+    if not np.isfinite(sigma) or sigma <= 0:
+        raise ValueError(f"sigma must be > 0, got {sigma}")
+    if not (np.all(np.isfinite(e)) and np.all(np.isfinite(rho))):
+        raise ValueError("e and rho must be finite")
+    if np.any(rho <= 0):
+        raise ValueError("rho must be > 0")
+    x = e / rho
+    lo, hi = (-sigma, 1.0) if positive else (-1.0, sigma)
+    if np.any(x <= lo) or np.any(x >= hi):
+        raise ValueError(f"error outside the funnel: e/rho must lie in ({lo}, {hi})")
+    # eq. (28)
+    if positive:
+        return np.log((x + sigma) / (1.0 - x))
+    return np.log((x + 1.0) / (sigma - x))
+    # END SOLUTION

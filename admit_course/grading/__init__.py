@@ -1,0 +1,12 @@
+"""Exercises' checks, the student release and the instructor's grader (issue 6).
+
+- :func:`check` — run an exercise's public tests in a notebook, one line per test with points.
+- ``python -m admit_course.grading release DEST`` — the student release.
+- ``python -m admit_course.grading grade SUBMISSION... --out grades.csv`` — the grader.
+- ``python -m admit_course.grading points`` — the point table.
+
+See ``docs/instructors.md``.
+"""
+from .check import ExerciseCheckFailed, check
+
+__all__ = ["check", "ExerciseCheckFailed"]

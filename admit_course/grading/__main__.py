@@ -1,0 +1,78 @@
+"""``python -m admit_course.grading {release,grade,points}``: the instructor's tools.
+
+- ``release DEST``: build the student release in ``DEST`` (fails, exit 1, if anything of the
+  instructor's survives: solution text, hidden tests, stored outputs).
+- ``grade SUBMISSION... --out grades.csv [--timeout S] [--jobs N] [--public-only]``: grade
+  submission folders; one CSV row each (``student, score, max, per_exercise, notes``).
+- ``points``: the point table (public and hidden points per exercise).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m admit_course.grading",
+                                description="Student release and grader of the exercises.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("release", help="build the student release")
+    r.add_argument("dest", type=Path, help="destination folder (must not exist or be empty)")
+    g = sub.add_parser("grade", help="grade submissions (folders of exNN_*.py files)")
+    g.add_argument("submissions", nargs="+", type=Path)
+    g.add_argument("--out", type=Path, required=True, help="grades CSV (a .json beside it)")
+    g.add_argument("--timeout", type=float, default=10.0,
+                   help="seconds per exercise before the worker is killed (default 10)")
+    g.add_argument("--jobs", type=int, default=1, help="submissions graded in parallel")
+    g.add_argument("--public-only", action="store_true", help="grade the public tests only")
+    g.add_argument("--quiet", action="store_true", help="no progress lines")
+    sub.add_parser("points", help="print the point table")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.cmd == "release":
+        from .release import ReleaseError, build_release
+
+        try:
+            dest = build_release(args.dest)
+        except ReleaseError as exc:
+            print(f"release FAILED: {exc}", file=sys.stderr)
+            return 1
+        print(f"student release written to {dest}")
+        return 0
+    if args.cmd == "grade":
+        from .grader import grade_all
+
+        missing = [str(s) for s in args.submissions if not s.is_dir()]
+        if missing:
+            print(f"error: not a submission folder: {', '.join(missing)}", file=sys.stderr)
+            return 2
+        grades = grade_all(args.submissions, args.out, hidden=not args.public_only,
+                           timeout=args.timeout, jobs=args.jobs, progress=not args.quiet)
+        print(f"{len(grades)} submissions graded -> {args.out}")
+        return 0
+    if args.cmd == "points":
+        from .cases import load_cases
+        from .registry import EXERCISES, points_table
+
+        try:
+            cases = load_cases(hidden=True)
+        except FileNotFoundError:
+            cases = load_cases(hidden=False)
+        table = points_table(cases)
+        print(f"{'exercise':40s} {'notebook':>8s} {'public':>7s} {'hidden':>7s}")
+        for eid, pts in table.items():
+            nb = EXERCISES[eid].notebook if eid in EXERCISES else "?"
+            print(f"{eid:40s} {nb:>8s} {pts['public']:7d} {pts['hidden']:7d}")
+        tot_p = sum(v["public"] for v in table.values())
+        tot_h = sum(v["hidden"] for v in table.values())
+        print(f"{'total':40s} {'':8s} {tot_p:7d} {tot_h:7d}")
+        return 0
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

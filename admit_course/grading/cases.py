@@ -1,0 +1,309 @@
+"""Test cases of the exercises as data: inputs, points, and a comparison run by the grader.
+
+A :class:`Case` does not call the student's function itself. It gives
+
+- ``inputs()``: a list of keyword-argument dicts (seeded, deterministic),
+- ``points`` and a ``name`` (printed by ``check(...)`` and written in the grades),
+- ``verify(inputs, outputs)``: raises :class:`AssertionError` with a message if the outputs
+  (one per input: the decoded return value or a :class:`~admit_course.grading.codec.Raised`)
+  are wrong.
+
+The same case runs three ways with the same verdict: as a pytest test (public tests in
+``tests/exercises/``, hidden ones in ``tests/exercises_hidden/``), in a notebook through
+:func:`admit_course.grading.check`, and in the grader, where the call happens in a sandboxed
+worker process and ``verify`` in the grader's own process.
+
+Comparisons are written with the helpers below (:func:`close`, :func:`raises`,
+:func:`satisfies`); their tolerances are part of each test file's documentation.
+"""
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .codec import Opaque, Raised, encode, decode, roundtrip
+
+__all__ = [
+    "Case", "close", "assert_close", "raises", "satisfies", "run_inprocess", "pytest_tests",
+    "load_cases", "exercise_function", "REPO_ROOT", "PUBLIC_DIR", "HIDDEN_DIR",
+]
+
+#: the repository (instructor tree or student release) this package lives in
+REPO_ROOT = Path(__file__).resolve().parents[2]
+PUBLIC_DIR = Path("tests") / "exercises"
+HIDDEN_DIR = Path("tests") / "exercises_hidden"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One graded test of one exercise.
+
+    Parameters
+    ----------
+    exercise : str
+        ``"<module>.<function>"`` under :mod:`admit_course.exercises`, e.g.
+        ``"ex01_angles.vector_angle"``.
+    name : str
+        Short description, printed with the verdict.
+    points : int
+        Points awarded if every output is right.
+    inputs : callable
+        ``inputs() -> list[dict]``: keyword arguments of each call (numbers, bools, arrays).
+    verify : callable
+        ``verify(inputs, outputs) -> None``; raises ``AssertionError`` naming what is wrong.
+    hidden : bool
+        ``True`` for instructor-only tests.
+    """
+
+    exercise: str
+    name: str
+    points: int
+    inputs: Callable[[], list[dict]]
+    verify: Callable[[list[dict], list[Any]], None] = field(repr=False)
+    hidden: bool = False
+
+    @property
+    def id(self) -> str:
+        return f"{self.exercise}::{self.name}"
+
+
+# ----------------------------------------------------------------------------- comparisons
+def _describe(out: Any) -> str:
+    if isinstance(out, (Raised, Opaque)):
+        return str(out)
+    return f"returned {out!r}"[:300]
+
+
+def _numeric(out: Any, what: str) -> Any:
+    """``out`` as float array(s), or AssertionError naming what came back instead."""
+    if isinstance(out, (Raised, Opaque)):
+        raise AssertionError(f"{what}: {out}")
+    if isinstance(out, tuple):
+        return tuple(_numeric(o, what) for o in out)
+    if isinstance(out, dict):
+        raise AssertionError(f"{what}: returned a dict, expected numbers")
+    try:
+        arr = np.asarray(out, dtype=float)
+    except (TypeError, ValueError):
+        raise AssertionError(f"{what}: returned {out!r}, expected numbers") from None
+    return arr
+
+
+def _allclose(actual, expected, rtol, atol, what, rel_to_max=False) -> None:
+    if isinstance(expected, tuple):
+        if not isinstance(actual, tuple) or len(actual) != len(expected):
+            n = len(actual) if isinstance(actual, tuple) else 1
+            raise AssertionError(f"{what}: expected {len(expected)} outputs, got {n}")
+        for i, (a, e) in enumerate(zip(actual, expected)):
+            _allclose(a, e, rtol, atol, f"{what}, output {i}", rel_to_max)
+        return
+    if isinstance(actual, tuple):
+        try:
+            actual = np.asarray(actual, dtype=float)
+        except (TypeError, ValueError):
+            raise AssertionError(f"{what}: expected one array, got {len(actual)} outputs") from None
+    e = np.asarray(expected, dtype=float)
+    a = np.asarray(actual, dtype=float)
+    if a.shape != e.shape:
+        raise AssertionError(f"{what}: expected shape {e.shape}, got {a.shape}")
+    # comparisons written out (no np.allclose / math.isclose): the grader's own arithmetic
+    with np.errstate(invalid="ignore", over="ignore"):
+        ok_inf = (np.isinf(e) & (a == e))
+        err = np.abs(a - e)
+        scale = np.max(np.abs(e[np.isfinite(e)]), initial=0.0) if rel_to_max else np.abs(e)
+        bad = ~(ok_inf | (np.isfinite(a) & np.isfinite(e) & (err <= atol + rtol * scale)))
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0]) if a.ndim else ()
+        raise AssertionError(
+            f"{what}: expected {e[idx] if a.ndim else e} at index {idx}, got "
+            f"{a[idx] if a.ndim else a} (rtol={rtol:g}, atol={atol:g})"
+        )
+
+
+def assert_close(actual: Any, expected: Any, rtol: float = 1e-9, atol: float = 1e-12,
+                 what: str = "output", rel_to_max: bool = False) -> None:
+    """AssertionError unless ``actual`` (decoded output) is within tolerance of ``expected``."""
+    _allclose(_numeric(actual, what), expected, rtol, atol, what, rel_to_max)
+
+
+def close(oracle: Callable[..., Any], rtol: float = 1e-9, atol: float = 1e-12,
+          equivalent: Callable[[Any, Any, dict], Any] | None = None, rel_to_max: bool = False):
+    """A ``verify`` comparing each output with ``oracle(**inputs)``, element-wise.
+
+    ``|actual − expected| <= atol + rtol·|expected|`` (infinities must match exactly);
+    with ``rel_to_max`` the relative part uses the largest ``|expected|`` of that output
+    (for matrices whose entries span many orders of magnitude).
+    ``equivalent(actual, expected, inputs)``, if given, maps an acceptable variant of the
+    answer (e.g. an angle wrapped by 2π, the other sign of a sign-free solution) onto the
+    oracle's convention before comparing.
+    """
+
+    def verify(inputs: list[dict], outputs: list[Any]) -> None:
+        for k, (inp, out) in enumerate(zip(inputs, outputs)):
+            what = f"call {k}"
+            actual = _numeric(out, what)
+            expected = oracle(**inp)
+            if equivalent is not None:
+                actual = equivalent(actual, expected, inp)
+            _allclose(actual, expected, rtol, atol, what, rel_to_max)
+
+    return verify
+
+
+def raises(type_name: str = "ValueError", match: str | None = None):
+    """A ``verify`` requiring every call to raise ``type_name`` (or a subclass)."""
+
+    def verify(inputs: list[dict], outputs: list[Any]) -> None:
+        for k, out in enumerate(outputs):
+            if not (isinstance(out, Raised) and out.is_a(type_name)):
+                raise AssertionError(f"call {k}: expected {type_name}, {_describe(out)}")
+            if match is not None and match.lower() not in out.msg.lower():
+                raise AssertionError(f"call {k}: the message should mention {match!r}: {out.msg!r}")
+
+    return verify
+
+
+def satisfies(prop: Callable[[dict, Any], str | None]):
+    """A ``verify`` from a property: ``prop(inputs, output)`` returns an error text or None."""
+
+    def verify(inputs: list[dict], outputs: list[Any]) -> None:
+        for k, (inp, out) in enumerate(zip(inputs, outputs)):
+            if isinstance(out, (Raised, Opaque)):
+                raise AssertionError(f"call {k}: {out}")
+            msg = prop(inp, out)
+            if msg:
+                raise AssertionError(f"call {k}: {msg}")
+
+    return verify
+
+
+# ----------------------------------------------------------------------------- running
+def exercise_function(exercise: str):
+    """Import ``admit_course.exercises.<module>`` and return the function."""
+    module, func = exercise.split(".")
+    mod = importlib.import_module(f"admit_course.exercises.{module}")
+    return getattr(mod, func)
+
+
+def call_all(fn: Callable, inputs: list[dict]) -> list[Any]:
+    """Call ``fn(**kw)`` for each input; return the encoded outputs (exceptions recorded)."""
+    outs = []
+    for kw in inputs:
+        kw = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in kw.items()}
+        try:
+            outs.append(encode(fn(**kw)))
+        except Exception as exc:  # recorded, judged by verify
+            outs.append(encode(Raised.from_exception(exc)))
+    return outs
+
+
+def case_inputs(case: Case) -> list[dict]:
+    """The case's inputs, as the worker receives them (JSON round trip)."""
+    from .codec import decode_inputs
+
+    return [decode_inputs({k: encode(v) for k, v in kw.items()}) for kw in case.inputs()]
+
+
+def judge(case: Case, outputs: list[Any]) -> tuple[bool, str]:
+    """Run ``case.verify`` on decoded outputs: ``(passed, message)``."""
+    inputs = case_inputs(case)
+    if len(outputs) != len(inputs):
+        return False, f"expected {len(inputs)} outputs, got {len(outputs)}"
+    try:
+        case.verify(inputs, list(outputs))
+    except AssertionError as exc:
+        return False, str(exc) or "wrong answer"
+    except Exception as exc:  # a verify that chokes on a weird output is a wrong answer
+        return False, f"output could not be checked ({type(exc).__name__}: {exc})"
+    return True, "ok"
+
+
+def run_inprocess(case: Case, fn: Callable | None = None) -> tuple[bool, str]:
+    """Run one case in this process (pytest and ``check``); same path as the grader.
+
+    Raises
+    ------
+    NotImplementedError
+        If the exercise is still the release's stub (any call raised it).
+    """
+    fn = exercise_function(case.exercise) if fn is None else fn
+    raw = call_all(fn, case_inputs(case))
+    outputs = [roundtrip(decode(o)) for o in raw]
+    for out in outputs:
+        if isinstance(out, Raised) and out.is_a("NotImplementedError"):
+            raise NotImplementedError(f"{case.exercise} is not implemented yet: {out.msg}")
+    return judge(case, outputs)
+
+
+def pytest_tests(cases: Sequence[Case]):
+    """A pytest test function parametrized over ``cases`` (assign it to ``test_...``)."""
+    import pytest
+
+    @pytest.mark.parametrize("case", list(cases), ids=[c.id for c in cases])
+    def test_case(case: Case) -> None:
+        passed, msg = run_inprocess(case)
+        assert passed, f"{case.id} ({case.points} pt): {msg}"
+
+    return test_case
+
+
+# ----------------------------------------------------------------------------- loading
+def _load_file(path: Path, tag: str):
+    name = f"_admit_cases_{tag}_{path.stem}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def load_cases(root: Path | str | None = None, hidden: bool = False,
+               exercise: str | None = None) -> list[Case]:
+    """The cases (``CASES`` lists) of ``root/tests/exercises`` (and ``…_hidden`` if asked).
+
+    Parameters
+    ----------
+    root : path, optional
+        Repository root; default the one this package lives in.
+    hidden : bool
+        Include the instructor-only tests (an error if they are absent).
+    exercise : str, optional
+        Only this exercise's cases (``"ex01_angles.vector_angle"``) or one module's
+        (``"ex01_angles"``).
+    """
+    root = Path(root) if root is not None else REPO_ROOT
+    dirs = [("public", root / PUBLIC_DIR)]
+    if hidden:
+        dirs.append(("hidden", root / HIDDEN_DIR))
+    cases: list[Case] = []
+    for tag, d in dirs:
+        if not d.is_dir():
+            raise FileNotFoundError(f"no {tag} tests at {d}")
+        for path in sorted(d.glob("test_ex*.py")):
+            mod = _load_file(path, tag + str(abs(hash(str(root)))))
+            for c in getattr(mod, "CASES", []):
+                if tag == "hidden" and not c.hidden:
+                    c = Case(c.exercise, c.name, c.points, c.inputs, c.verify, hidden=True)
+                cases.append(c)
+    if exercise is not None:
+        cases = [c for c in cases
+                 if c.exercise == exercise or c.exercise.split(".")[0] == exercise]
+        if not cases:
+            raise ValueError(f"no tests for exercise {exercise!r}")
+    return cases
+
+
+def angle_wrap(actual, expected, inputs):
+    """``equivalent`` for angles: ``actual`` moved by a multiple of 2π onto ``expected``."""
+    a = np.asarray(actual, dtype=float)
+    e = np.asarray(expected, dtype=float)
+    return e + (a - e + math.pi) % (2 * math.pi) - math.pi

@@ -1,0 +1,61 @@
+"""``check(exercise)``: run an exercise's public tests in a notebook, a line per test."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .cases import load_cases, run_inprocess
+
+__all__ = ["check", "ExerciseCheckFailed"]
+
+
+class ExerciseCheckFailed(AssertionError):
+    """Some public test of the exercise failed (the message lists which)."""
+
+
+def check(exercise: str, root: str | Path | None = None, *, quiet: bool = False) -> tuple[int, int]:
+    """Run the public tests of ``exercise`` and print one line per test with its points.
+
+    Parameters
+    ----------
+    exercise : str
+        ``"ex01_angles.vector_angle"`` (one function) or ``"ex01_angles"`` (a module).
+    root : path, optional
+        Repository root holding ``tests/exercises``; default the installed course.
+
+    Returns
+    -------
+    (score, max) : tuple of int
+
+    Raises
+    ------
+    NotImplementedError
+        If the exercise is still a stub (after printing the table).
+    ExerciseCheckFailed
+        If any test failed (after printing the table), so a notebook cell shows it.
+    """
+    cases = load_cases(root, hidden=False, exercise=exercise)
+    score = total = 0
+    not_done = failed = 0
+    for case in cases:
+        total += case.points
+        try:
+            passed, msg = run_inprocess(case)
+        except NotImplementedError as exc:
+            passed, msg = False, f"not implemented yet ({exc})"
+            not_done += 1
+        if passed:
+            score += case.points
+        else:
+            failed += 1
+        if not quiet:
+            mark = "PASS" if passed else "FAIL"
+            got = case.points if passed else 0
+            line = f"{mark} [{got}/{case.points} pt] {case.exercise}: {case.name}"
+            print(line if passed else f"{line}\n      {msg}")
+    if not quiet:
+        print(f"{exercise}: {score}/{total} points")
+    if not_done:
+        raise NotImplementedError(f"{exercise}: {not_done} test(s) call an unimplemented stub")
+    if failed:
+        raise ExerciseCheckFailed(f"{exercise}: {failed} of {len(cases)} public tests failed")
+    return score, total
