@@ -1,0 +1,285 @@
+"""The paper's neural adaptive controller (§III of [1]) and the same without the funnel.
+
+Both controllers know **no model**: RBF networks learn ``M(q) v̇^d``, ``C(q, q̇) v^d`` and
+``G(q)`` online. With ``e = q − q_r`` and ``e_v = q̇ − v^d`` (eq. 25):
+
+* :class:`PrescribedPerformanceNN` (the proposed controller): η = P(e/ρ) (eq. 30),
+  ``v^d = −k1 ρ η + q̇_r + (ρ̇/ρ) e`` (eq. 31) and the cross term ``Ṗ η / ρ``;
+* :class:`AdaptiveNN` (comparison 1, "no transformation"): ``v^d = q̇_r − k1 e`` and the cross
+  term ``e`` (the same design with ``V1 = ½ eᵀe``).
+
+Torque (eq. 35, **corrected**, errata E5.4)::
+
+    τ = −k2 e_v + M̂ v̇^d + Ĉ v^d + Ĝ + τ̂_ext − c,     c = Ṗη/ρ  (or e)
+
+and weight laws (eq. 40, **corrected** sign of the regressor term, errata E5.5)::
+
+    dŴ_M/dt = −Θ_M (S_M v̇^d e_vᵀ + γ_M Ŵ_M)      (likewise C with v^d, G with S_G)
+
+These are the signs for which every cross term of V̇ (eq. 42) cancels; the printed ones are
+consistent only if the networks learn −M, −C and −G (the notebook 07 derivation).
+
+Weight dimensions (eq. 37 made consistent, errata E5.2): with ``s_M(q) ∈ ℝ^{l_M}`` the node
+vector and ``S_M(q) = I_n ⊗ s_M(q) ∈ ℝ^{n l_M × n}``, ``Ŵ_M ∈ ℝ^{n l_M × n}`` and
+``M̂ = Ŵ_Mᵀ S_M`` is ``n × n``; its j-th column is ``Ŵ_{M,j}ᵀ s_M`` with ``Ŵ_{M,j}`` the j-th
+``l_M``-row block. ``M̂ v̇^d = Ŵ_Mᵀ (v̇^d ⊗ s_M)``. Likewise ``Ŵ_C ∈ ℝ^{n l_C × n}`` with
+``s_C(q, q̇)`` on the 2n-D input, and ``Ŵ_G ∈ ℝ^{l_G × n}``. The weights are integrated with
+explicit Euler at the controller's ``dt``; all ``Ŵ(0) = 0`` unless given.
+
+Funnel exit (a documented safe behaviour). If ``e/ρ`` leaves the open domain of P (e.g.
+under torque saturation), with ``on_exit="clip"`` (default) the normalised error is clipped to
+``exit_margin`` inside the domain, η and Ṗ stay finite, the controller pushes back as hard as
+it can, and the joint is flagged in ``signals()["outside"]`` and counted in ``exit_count``;
+with ``on_exit="raise"`` a :class:`~admit_course.performance.FunnelExit` is raised.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from admit_course.performance import Funnel, FunnelError, FunnelExit, error_signs
+from admit_course.rbfnn import RBFBasis
+
+__all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases"]
+
+
+def _pos(x, n: int, name: str, strict_half: bool = False) -> np.ndarray:
+    g = np.broadcast_to(np.asarray(x, float), (n,)).copy()
+    if not np.all(np.isfinite(g)):
+        raise ValueError(f"{name} must be finite, got {g}")
+    if strict_half and np.any(g <= 0.5):
+        raise ValueError(f"{name} must be > 1/2 (condition of eq. 44), got {g}")
+    if np.any(g <= 0):
+        raise ValueError(f"{name} must be > 0, got {g}")
+    return g
+
+
+@dataclass(frozen=True)
+class NNGains:
+    """Adaptation gains Θ (> 0) and σ-modification γ (> 0) of eq. (40) for M, C and G.
+
+    Each Θ is a scalar (the paper) or a per-joint ``(n,)`` vector acting on the columns of Ŵ
+    (``dŴ/dt = −(S e_vᵀ + γ Ŵ) diag(Θ)``, Lyapunov term ``½ tr(W̃ diag(Θ)⁻¹ W̃ᵀ)``: the same
+    cancellation as eq. (42)). γ is a scalar per network.
+    """
+
+    theta_M: object = 1.0
+    theta_C: object = 1.0
+    theta_G: object = 20.0
+    gamma_M: float = 0.01
+    gamma_C: float = 0.01
+    gamma_G: float = 0.01
+
+    def __post_init__(self):
+        for name in ("theta_M", "theta_C", "theta_G", "gamma_M", "gamma_C", "gamma_G"):
+            v = np.asarray(getattr(self, name), float)
+            what = "Theta" if name.startswith("theta") else "gamma"
+            if v.ndim > (1 if what == "Theta" else 0) or v.size == 0:
+                raise ValueError(f"{name} ({what}) must be a scalar{' or (n,)' if what == 'Theta' else ''}, got shape {v.shape}")
+            if not (np.all(np.isfinite(v)) and np.all(v > 0)):
+                raise ValueError(f"{name} ({what}) must be > 0, got {v}")
+            object.__setattr__(self, name, v.copy() if v.ndim else float(v))
+
+
+def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, width_scale: float = 1.0):
+    """Bases ``(s_M, s_C, s_G)`` on grids over the operating region.
+
+    ``s_M``, ``s_G`` take q (n-D, ``nodes_q`` per axis); ``s_C`` takes (q, q̇) (2n-D,
+    ``nodes_q`` per q axis, ``nodes_qd`` per q̇ axis over ``[−qd_max, qd_max]``).
+    """
+    q_low, q_high = np.atleast_1d(np.asarray(q_low, float)), np.atleast_1d(np.asarray(q_high, float))
+    n = q_low.size
+    qd_max = np.broadcast_to(np.asarray(qd_max, float), (n,))
+    sq = RBFBasis.grid(q_low, q_high, nodes_q, width_scale)
+    # C's input: normalise q̇ to q's scale so one width fits both (the basis sees z = (q, q̇·k))
+    sc = RBFBasis.grid(np.r_[q_low, -qd_max], np.r_[q_high, qd_max], [nodes_q] * n + [nodes_qd] * n, width_scale)
+    return sq, sc, sq
+
+
+class AdaptiveNN:
+    """RBFNN adaptive tracking controller without the error transformation (comparison 1).
+
+    Parameters
+    ----------
+    k1, k2 : float or (n,)
+        Gains of v^d (1/s) and of the velocity error (N m s/rad); ``k2 > 1/2`` (eq. 44).
+    basis_M, basis_C, basis_G : RBFBasis
+        Node layers of the three networks; ``basis_C`` has input dimension 2n.
+    gains : NNGains
+    dt : float
+        Controller period, s (weight integration step).
+    n : int
+        Number of joints.
+    tau_ext_hat : callable, optional
+        ``tau_ext_hat() -> (n,)``, the current external-torque estimate (e.g. the observer's
+        latest output); default 0 (no external force in Experiment B).
+    """
+
+    transform = False
+
+    def __init__(self, k1, k2, basis_M: RBFBasis, basis_C: RBFBasis, basis_G: RBFBasis,
+                 gains: NNGains = NNGains(), dt: float = 1e-3, n: int = 2,
+                 tau_ext_hat: Callable[[], np.ndarray] | None = None):
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f"n must be a positive integer, got {n}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be > 0, got {dt}")
+        self.n, self.dt = int(n), float(dt)
+        self.k1 = _pos(k1, n, "k1")
+        self.k2 = _pos(k2, n, "k2", strict_half=True)
+        for name, b, m in (("basis_M", basis_M, n), ("basis_C", basis_C, 2 * n), ("basis_G", basis_G, n)):
+            if b.dim != m:
+                raise ValueError(f"{name} must take a {m}-D input, got {b.dim}-D")
+        self.basis_M, self.basis_C, self.basis_G = basis_M, basis_C, basis_G
+        if not isinstance(gains, NNGains):
+            raise TypeError(f"gains must be NNGains, got {type(gains).__name__}")
+        for name in ("theta_M", "theta_C", "theta_G"):
+            th = np.asarray(getattr(gains, name))
+            if th.ndim and th.shape != (n,):
+                raise ValueError(f"gains.{name} must be a scalar or shape ({n},), got {th.shape}")
+        self.gains = gains
+        self.tau_ext_hat = tau_ext_hat
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self, q=None, qd=None) -> None:
+        """Zero the weights (Ŵ(0) = 0) and forget the sign cases (latched at the next call)."""
+        n = self.n
+        self.W_M = np.zeros((n * self.basis_M.size, n))
+        self.W_C = np.zeros((n * self.basis_C.size, n))
+        self.W_G = np.zeros((self.basis_G.size, n))
+        self.sign = None
+        self.exit_count = 0
+        self._sig = {"e_v": np.zeros(n), "v_d": np.zeros(n), "weight_norm": np.zeros(n)}
+
+    def weight_norms(self) -> np.ndarray:
+        """Per-joint norm of all weights acting on joint j (column j of Ŵ_M, Ŵ_C, Ŵ_G), (n,)."""
+        return np.sqrt((self.W_M**2).sum(0) + (self.W_C**2).sum(0) + (self.W_G**2).sum(0))
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return self._sig
+
+    # ----------------------------------------------------------------- law
+    def _virtual(self, t, e, edot, qd_r, qdd_r):
+        """v^d, v̇^d and the cross term c for the plain design ``V1 = ½ eᵀe``."""
+        v = qd_r - self.k1 * e
+        vdot = qdd_r - self.k1 * edot
+        return v, vdot, e
+
+    def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        e = q - q_r                      # eq. (25)
+        edot = qd - qd_r
+        if self.sign is None:
+            self._start(t, e)
+        v, vdot, cross = self._virtual(t, e, edot, qd_r, qdd_r)
+        ev = qd - v                      # eq. (25)
+        sM = self.basis_M(q)
+        sC = self.basis_C(np.concatenate((q, qd)))
+        sG = self.basis_G(q)
+        zM = np.kron(vdot, sM)           # S_M v̇^d = (I_n ⊗ s_M) v̇^d
+        zC = np.kron(v, sC)              # S_C v^d
+        tau_ext = 0.0 if self.tau_ext_hat is None else np.asarray(self.tau_ext_hat(), float)
+        # eq. (35), corrected (errata E5.4)
+        tau = -self.k2 * ev + zM @ self.W_M + zC @ self.W_C + sG @ self.W_G + tau_ext - cross
+        # eq. (40), corrected (errata E5.5), explicit Euler
+        g, dt = self.gains, self.dt
+        self.W_M *= 1.0 - dt * g.theta_M * g.gamma_M
+        self.W_M -= np.outer(zM, (dt * g.theta_M) * ev)
+        self.W_C *= 1.0 - dt * g.theta_C * g.gamma_C
+        self.W_C -= np.outer(zC, (dt * g.theta_C) * ev)
+        self.W_G *= 1.0 - dt * g.theta_G * g.gamma_G
+        self.W_G -= np.outer(sG, (dt * g.theta_G) * ev)
+        self._sig = self._signals(ev, v)
+        self.last = {"e": e, "e_v": ev, "v_d": v, "vdot_d": vdot, "cross": cross, "tau": tau}
+        return tau
+
+    def _start(self, t, e) -> None:
+        self.sign = error_signs(e)
+
+    def _signals(self, ev, v) -> dict[str, np.ndarray]:
+        return {"e_v": ev, "v_d": v, "weight_norm": self.weight_norms()}
+
+
+class PrescribedPerformanceNN(AdaptiveNN):
+    """The proposed controller: :class:`AdaptiveNN` with the error transformation (§III-A).
+
+    Extra parameters
+    ----------------
+    funnel : Funnel
+        ρ0, ρ∞, p, σ of eqs. (26)–(28).
+    on_exit : {"clip", "raise"}
+        Behaviour if the error leaves the funnel (module docstring).
+    exit_margin : float
+        How far inside the domain of P a clipped normalised error is put (0 < margin < 0.5).
+
+    Raises
+    ------
+    FunnelError
+        At the first call if an initial error is not strictly inside the funnel
+        (``e(0)/ρ0`` must lie in ``(−σ, 1)`` or ``(−1, σ)`` by its sign case — i.e. |e(0)| < ρ0).
+    """
+
+    transform = True
+
+    def __init__(self, k1, k2, basis_M, basis_C, basis_G, funnel: Funnel, gains: NNGains = NNGains(),
+                 dt: float = 1e-3, n: int = 2, tau_ext_hat=None, on_exit: str = "clip", exit_margin: float = 1e-3):
+        if not isinstance(funnel, Funnel):
+            raise TypeError(f"funnel must be a Funnel, got {type(funnel).__name__}")
+        if on_exit not in ("clip", "raise"):
+            raise ValueError(f"on_exit must be 'clip' or 'raise', got {on_exit!r}")
+        if not 0 < exit_margin < 0.5:
+            raise ValueError(f"exit_margin must be in (0, 0.5), got {exit_margin}")
+        self.funnel, self.on_exit, self.exit_margin = funnel, on_exit, float(exit_margin)
+        super().__init__(k1, k2, basis_M, basis_C, basis_G, gains, dt, n, tau_ext_hat)
+
+    def reset(self, q=None, qd=None) -> None:
+        super().reset(q, qd)
+        n = self.n
+        self._sig.update(eta=np.zeros(n), rho=np.zeros(1), outside=np.zeros(n))
+
+    def _start(self, t, e) -> None:
+        s = error_signs(e)
+        rho = float(self.funnel.rho(t))
+        y = s * e / rho
+        if np.any(y >= 1.0):
+            raise FunnelError(
+                f"initial error e(0)={e} outside the funnel: |e(0)| must be < rho({t:g})={rho:g} "
+                f"(sigma={self.funnel.sigma})"
+            )
+        self.sign = s
+        self._lo = np.where(s > 0, -self.funnel.sigma, -1.0) + self.exit_margin
+        self._hi = np.where(s > 0, 1.0, self.funnel.sigma) - self.exit_margin
+
+    def _virtual(self, t, e, edot, qd_r, qdd_r):
+        rho, rhod, rhodd = self.funnel.derivatives(t)
+        sig, s = self.funnel.sigma, self.sign
+        x = e / rho
+        outside = (x <= self._lo) | (x >= self._hi)
+        if np.any(outside):
+            if self.on_exit == "raise":
+                raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={rho:.4g})")
+            self.exit_count += 1
+            x = np.clip(x, self._lo, self._hi)
+        y = s * x
+        eta = s * np.log((y + sig) / (sig * (1.0 - y)))        # eq. (30) with eq. (28) corrected
+        Pd = 1.0 / (y + sig) + 1.0 / (1.0 - y)                   # eq. (33a)
+        r = rhod / rho
+        v = -self.k1 * rho * eta + qd_r + r * e                  # eq. (31)
+        xdot = (edot - r * e) / rho
+        etadot = Pd * xdot
+        vdot = -self.k1 * (rhod * eta + rho * etadot) + qdd_r + (rhodd / rho - r * r) * e + r * edot
+        self._eta, self._rho, self._out, self._Pd = eta, rho, outside, Pd
+        return v, vdot, Pd * eta / rho                           # cross term Ṗη/ρ (eq. 34's G')
+
+    def _signals(self, ev, v):
+        d = super()._signals(ev, v)
+        d.update(eta=self._eta, rho=np.array([self._rho]), outside=self._out.astype(float))
+        return d
+
+    def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
+        tau = super().__call__(t, q, qd, q_r, qd_r, qdd_r)
+        self.last.update(eta=self._eta, Pd=self._Pd, rho=self._rho)
+        return tau

@@ -1,0 +1,63 @@
+"""Model-free comparison controller: independent-joint PID (comparison 2 of Experiment B).
+
+The paper compares against the controllers of its refs. [48] and [49], which are not
+available to us. This is **not** either of them: it is the simplest model-free tracking law,
+an independent-joint PID on the tracking error ``e = q − q_r``::
+
+    τ = −K_p e − K_i ∫ e dt − K_d (q̇ − q̇_r)
+
+with the integral clamped to ``±integral_limit`` (anti-windup, rad s). It knows nothing of
+M, C or G and has no performance funnel, so it shows what the transformation and the
+learning buy.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["IndependentJointPID"]
+
+
+def _gains(x, n: int, name: str, allow_zero: bool = False) -> np.ndarray:
+    g = np.broadcast_to(np.asarray(x, float), (n,)).copy()
+    if not np.all(np.isfinite(g)) or np.any(g < 0) or (not allow_zero and np.any(g == 0)):
+        raise ValueError(f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {g}")
+    return g
+
+
+class IndependentJointPID:
+    """Independent-joint PID, model-free (module docstring).
+
+    Parameters
+    ----------
+    kp : float or (n,), N m/rad (> 0)
+    ki : float or (n,), N m/(rad s) (>= 0; 0 gives a PD controller)
+    kd : float or (n,), N m s/rad (> 0)
+    dt : float, s
+    n : int
+    integral_limit : float, rad s (> 0)
+    """
+
+    def __init__(self, kp, ki, kd, dt: float = 1e-3, n: int = 2, integral_limit: float = 1.0):
+        if not (isinstance(n, (int, np.integer)) and n >= 1):
+            raise ValueError(f"n must be a positive integer, got {n}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be > 0, got {dt}")
+        if not (np.isfinite(integral_limit) and integral_limit > 0):
+            raise ValueError(f"integral_limit must be > 0, got {integral_limit}")
+        self.n, self.dt, self.integral_limit = int(n), float(dt), float(integral_limit)
+        self.kp = _gains(kp, n, "kp")
+        self.ki = _gains(ki, n, "ki", allow_zero=True)
+        self.kd = _gains(kd, n, "kd")
+        self.reset()
+
+    def reset(self, q=None, qd=None) -> None:
+        self.integral = np.zeros(self.n)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"integral": self.integral.copy()}
+
+    def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
+        e = np.asarray(q, float) - q_r
+        tau = -self.kp * e - self.ki * self.integral - self.kd * (np.asarray(qd, float) - qd_r)
+        self.integral = np.clip(self.integral + self.dt * e, -self.integral_limit, self.integral_limit)
+        return tau

@@ -1,0 +1,148 @@
+"""Experiment B (§IV-B, Figs. 10–13 of [1]): tracking with the neural adaptive controllers.
+
+Runs, on the PyBullet Baxter (right arm, active ``e1``, ``w0``), the same desired trajectory
+with three controllers, none of which is given a model:
+
+* ``proposed``: :class:`~admit_course.controllers.adaptive.PrescribedPerformanceNN`;
+* ``no_transformation``: :class:`~admit_course.controllers.adaptive.AdaptiveNN` (same
+  networks and gains, no funnel);
+* ``pd``: :class:`~admit_course.controllers.pid.IndependentJointPID` (model-free; the paper's
+  [48], [49] are not available);
+
+and the proposed controller once more on a plant with an unknown payload
+(``proposed_payload``). Writes ``fig10_tracking.png`` … ``fig13_torques.png`` and
+``metrics.json`` (per controller: funnel violations, overshoot, settling time, steady max
+|e|, RMS, max |τ|, final weight norm — each per joint — plus the paper's reported values).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from admit_course.baxter import Baxter, Payload
+from admit_course.controllers.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
+from admit_course.controllers.pid import IndependentJointPID
+from admit_course.experiments import REPO_ROOT
+from admit_course.metrics import tracking_metrics
+from admit_course.performance import Funnel
+from admit_course.reference import SinusoidReference
+from admit_course.simulate import simulate
+
+NAME = "tracking"
+CONFIG = "data/experiments/tracking.toml"
+
+CONTROLLERS = ("proposed", "no_transformation", "pd")
+
+#: §IV-B of the paper, as reported (for the comparison table)
+PAPER = {
+    "proposed": {"overshoot_pct": [0.0, 0.0], "funnel_violations": "none"},
+    "ref48": {"funnel_violations": "violates the bounds; larger steady errors"},
+    "ref49": {"overshoot_pct": [8.7, 10.9], "settling_time_s": [2.2, 1.47]},
+}
+
+
+def funnel_from(cfg: dict) -> Funnel:
+    f = cfg["funnel"]
+    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"])
+
+
+def make_reference(cfg: dict):
+    """The desired trajectory and a dict saying which one it is (honest about fallbacks)."""
+    r = cfg["reference"]
+    info = {"kind": r.get("kind", "sinusoid")}
+    if info["kind"] == "teleop":
+        try:
+            from admit_course.teleop import teleop_reference  # issue 3's front end
+
+            path = REPO_ROOT / r["recording"]
+            ref, report = teleop_reference(path, cfg.get("arm", "right"), tuple(cfg["active"]), r.get("rate", 30.0))
+            info.update(recording=str(r["recording"]))
+            return ref, info
+        except Exception as exc:  # noqa: BLE001 - documented fallback
+            info = {"kind": "sinusoid", "fallback_from": "teleop", "reason": f"{type(exc).__name__}: {exc}"}
+    ref = SinusoidReference(offset=r["offset"], amplitude=r["amplitude"], period=r["period"], phase=r["phase"])
+    return ref, info
+
+
+def make_controller(kind: str, cfg: dict, dt: float):
+    """One of :data:`CONTROLLERS` from the configuration."""
+    n = len(cfg["active"])
+    if kind == "pd":
+        p = cfg["pd"]
+        return IndependentJointPID(p["kp"], p["ki"], p["kd"], dt=dt, n=n, integral_limit=p["integral_limit"])
+    nw, g = cfg["network"], cfg["gains"]
+    bM, bC, bG = default_bases(nw["q_low"], nw["q_high"], nw["qd_max"], nw["nodes_q"], nw["nodes_qd"], nw["width_scale"])
+    gains = NNGains(nw["theta_M"], nw["theta_C"], nw["theta_G"], nw["gamma_M"], nw["gamma_C"], nw["gamma_G"])
+    if kind == "proposed":
+        return PrescribedPerformanceNN(g["k1"], g["k2"], bM, bC, bG, funnel_from(cfg), gains, dt=dt, n=n)
+    if kind == "no_transformation":
+        return AdaptiveNN(g["k1"], g["k2"], bM, bC, bG, gains, dt=dt, n=n)
+    raise ValueError(f"unknown controller {kind!r}; expected one of {CONTROLLERS}")
+
+
+def make_plant(cfg: dict, payload: bool = False) -> Baxter:
+    pl = None
+    if payload:
+        u = cfg["uncertainty"]
+        pl = Payload(u["payload_mass"], u["payload_link"], tuple(u["payload_offset"]), u.get("payload_inertia", 1e-4))
+    return Baxter(arm=cfg.get("arm", "right"), active=tuple(cfg["active"]), payload=pl)
+
+
+def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None = None, progress: bool = False):
+    """Simulate one controller; returns ``(SimResult, controller, plant)`` (plant closed)."""
+    plant = make_plant(cfg, payload)
+    try:
+        ref, info = make_reference(cfg)
+        ctrl = make_controller(kind, cfg, plant.dt)
+        res = simulate(plant, ctrl, ref, duration or cfg["duration"], q0=cfg["q0"], qd0=cfg["qd0"],
+                       progress=progress, meta={"reference": info, "controller_kind": kind, "payload": payload})
+        res.meta["effort"] = plant.effort.tolist()
+        return res, ctrl, plant
+    finally:
+        plant.close()
+
+
+def metrics_of(res, cfg: dict) -> dict:
+    e = res["q"] - res["q_r"]
+    wn = res["weight_norm"] if "weight_norm" in res else None
+    m = tracking_metrics(res.t, e, funnel_from(cfg), tau=res["tau"], weight_norm=wn,
+                         t_steady=min(cfg["t_steady"], res.t[-1]), band=cfg["settling_band"])
+    m["clip_steps"] = int(res.meta["clip_steps"])
+    m["effort_nm"] = res.meta["effort"]
+    if "outside" in res:
+        m["funnel_exit_steps"] = int(np.any(res["outside"] > 0, axis=1).sum())
+    return m
+
+
+def run(config: dict, out: Path, progress: bool = True) -> dict:
+    """Run Experiment B; write the figures and ``out/metrics.json``; return the metrics."""
+    from admit_course import tracking_plots as tp
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    funnel = funnel_from(config)
+    results, metrics = {}, {}
+    for kind in CONTROLLERS:
+        res, _, _ = run_one(kind, config, progress=progress)
+        results[kind] = res
+        metrics[kind] = metrics_of(res, config)
+    res_p, _, _ = run_one("proposed", config, payload=True, progress=progress)
+    metrics["proposed_payload"] = metrics_of(res_p, config)
+    metrics["reference"] = results["proposed"].meta["reference"]
+    metrics["paper"] = PAPER
+    effort = results["proposed"].meta["effort"]
+    figs = {
+        "fig10_tracking.png": tp.fig_tracking(results),
+        "fig11_errors.png": tp.fig_errors(results, funnel),
+        "fig12_weights.png": tp.fig_weights({"proposed": results["proposed"], "no_transformation": results["no_transformation"],
+                                             "proposed + payload": res_p}),
+        "fig13_torques.png": tp.fig_torques(results, effort),
+        "fig_payload_errors.png": tp.fig_errors({"proposed + payload": res_p}, funnel),
+    }
+    for name, fig in figs.items():
+        fig.savefig(out / name)
+    with open(out / "metrics.json", "w") as fh:
+        json.dump(metrics, fh, indent=2)
+    return metrics

@@ -1,0 +1,104 @@
+"""Tracking metrics of Experiment B (§IV-B of [1]): overshoot, settling, funnel violations.
+
+All functions take the time grid ``t`` (N,) in s and the tracking error ``e = q − q_d``
+(N, n) in rad and return one value per joint (n,).
+
+Definitions (the paper names the quantities but does not define them for a tracking task):
+
+* **overshoot** (%): how far the error goes past zero, to the side opposite its initial
+  value, relative to ``|e(0)|``: ``100 max(0, max_t(−sign(e(0)) e(t))) / |e(0)|`` over the
+  whole run — the strict definition (any later crossing counts too). ``nan`` if ``e(0) = 0``.
+* **settling time** (s, ±5 %): the first time after which ``|e|`` stays within
+  ``band × |e(0)|`` to the end of the run; ``nan`` if it never settles (or ``e(0) = 0``).
+* **funnel violations**: samples with ``e`` on or outside the prescribed bounds
+  ``(−σρ, ρ)`` (e(0) >= 0) or ``(−ρ, σρ)`` (e(0) < 0), eqs. (26)–(29).
+* **steady max |e|** for ``t >= t_steady`` and the **RMS** error over the whole run.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from admit_course.performance import Funnel, error_signs, funnel_bounds
+
+__all__ = ["overshoot_pct", "settling_time", "funnel_violations", "steady_max_abs", "rms", "tracking_metrics"]
+
+
+def _check(t, e):
+    t = np.asarray(t, float)
+    e = np.asarray(e, float)
+    if e.ndim == 1:
+        e = e[:, None]
+    if t.ndim != 1 or e.shape[0] != t.size or t.size < 1:
+        raise ValueError(f"t must be (N,) and e (N, n) with the same N, got {t.shape} and {e.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(e))):
+        raise ValueError("t and e must be finite")
+    return t, e
+
+
+def overshoot_pct(t, e) -> np.ndarray:
+    """Overshoot (%) per joint (module docstring)."""
+    t, e = _check(t, e)
+    e0 = e[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        peak = np.maximum(0.0, (-np.sign(e0) * e).max(axis=0))
+        return np.where(e0 != 0, 100.0 * peak / np.abs(e0), np.nan)
+
+
+def settling_time(t, e, band: float = 0.05) -> np.ndarray:
+    """Settling time (s) to within ``band × |e(0)|`` per joint; ``nan`` if never settled."""
+    t, e = _check(t, e)
+    if not band > 0:
+        raise ValueError(f"band must be > 0, got {band}")
+    tol = band * np.abs(e[0])
+    out = np.full(e.shape[1], np.nan)
+    for j in range(e.shape[1]):
+        if tol[j] == 0:
+            continue
+        outside = np.nonzero(np.abs(e[:, j]) > tol[j])[0]
+        if outside.size == 0:
+            out[j] = t[0]
+        elif outside[-1] < t.size - 1:
+            out[j] = t[outside[-1] + 1]
+    return out
+
+
+def funnel_violations(t, e, funnel: Funnel, sign=None) -> np.ndarray:
+    """Number of samples per joint on or outside the prescribed bounds (int (n,))."""
+    t, e = _check(t, e)
+    sign = error_signs(e[0]) if sign is None else np.asarray(sign, float)
+    lo, hi = funnel_bounds(funnel, t, sign)
+    return ((e <= lo) | (e >= hi)).sum(axis=0)
+
+
+def steady_max_abs(t, e, t_steady: float = 10.0) -> np.ndarray:
+    """``max |e|`` over ``t >= t_steady`` per joint, rad."""
+    t, e = _check(t, e)
+    m = t >= t_steady
+    if not np.any(m):
+        raise ValueError(f"no samples with t >= t_steady = {t_steady} s (run ends at {t[-1]:g} s)")
+    return np.abs(e[m]).max(axis=0)
+
+
+def rms(t, e) -> np.ndarray:
+    """Root-mean-square error per joint, rad."""
+    t, e = _check(t, e)
+    return np.sqrt((e**2).mean(axis=0))
+
+
+def tracking_metrics(t, e, funnel: Funnel, tau=None, weight_norm=None, t_steady: float = 10.0,
+                     band: float = 0.05) -> dict:
+    """All metrics of Experiment B as a JSON-ready dict (lists per joint; ``nan`` → ``None``)."""
+    def lst(x):
+        return [None if not np.isfinite(v) else float(v) for v in np.atleast_1d(x)]
+
+    out = {
+        "funnel_violations": [int(v) for v in funnel_violations(t, e, funnel)],
+        "overshoot_pct": lst(overshoot_pct(t, e)),
+        "settling_time_s": lst(settling_time(t, e, band)),
+        "steady_max_abs_error_rad": lst(steady_max_abs(t, e, t_steady)),
+        "rms_error_rad": lst(rms(t, e)),
+    }
+    if tau is not None:
+        out["max_abs_torque_nm"] = lst(np.abs(np.asarray(tau, float)).max(axis=0))
+    out["final_weight_norm"] = None if weight_norm is None else lst(np.asarray(weight_norm, float)[-1])
+    return out

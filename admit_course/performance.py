@@ -1,0 +1,200 @@
+"""Prescribed performance: the funnel ρ(t), the error transformation P / R, η and v^d.
+
+Implements §III-A of [1]: the performance function (eq. 26), the transformation pair
+(eqs. 27b, 28), the transformed error η (eq. 30) and the desired joint velocity v^d (eq. 31),
+with the derivatives the controller needs (``Ṗ`` of eq. 33a and ``v̇^d``).
+
+Sign cases. Each joint uses the case of eq. (27b)/(28) chosen by the sign of its initial
+error: ``sign = +1`` if ``e(0) >= 0`` (error kept in ``(-σρ, ρ)``), ``sign = -1`` if
+``e(0) < 0`` (error kept in ``(-ρ, σρ)``). The paper leaves ``e(0) = 0`` undefined; we use
+``+1`` there. Both cases are one function: ``P(x; s) = s P₊(s x)``, ``R(η; s) = s R₊(s η)``.
+
+Correction (errata E5.1). Printed, ``P₊(x) = ln((x + σ)/(1 − x))`` has ``P₊(0) = ln σ``: driving
+η to 0 (what the controller does) would drive the error to ``ρ R(0) = ρ (1 − σ)/2`` (−2ρ for
+σ = 5), not to 0. We use ``P₊(x) = ln((x + σ)/(σ (1 − x)))`` — the printed one minus ``ln σ``
+— so ``P(0) = 0``; its derivative, and so every step of the stability proof, is unchanged.
+The printed forms are kept as :func:`paper_transform` / :func:`paper_inverse`.
+
+References
+----------
+[1] C. Yang, G. Peng, L. Cheng, J. Na, Z. Li, "Force Sensorless Admittance Control for
+    Teleoperation of Uncertain Robot Manipulator Using Neural Networks", IEEE Trans. SMC:
+    Systems.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "FunnelError", "FunnelExit", "Funnel", "transform", "inverse_transform", "transform_derivative",
+    "paper_transform", "paper_inverse", "error_signs", "funnel_bounds", "desired_velocity",
+    "settling_time_bound", "paper_settling_time_bound",
+]
+
+
+class FunnelError(ValueError):
+    """Invalid prescribed-performance parameters or an initial error outside the funnel."""
+
+
+class FunnelExit(FunnelError):
+    """The tracking error left the funnel during a run (raised only with ``on_exit="raise"``)."""
+
+
+@dataclass(frozen=True)
+class Funnel:
+    """Performance function ``ρ(t) = (ρ0 − ρ∞) e^{−pt} + ρ∞`` (eq. 26) and the bound ratio σ.
+
+    Parameters
+    ----------
+    rho0 : float
+        ρ(0), rad; must satisfy ``rho0 > rho_inf``.
+    rho_inf : float
+        ρ(∞), rad, ``> 0``.
+    p : float
+        Convergence rate, 1/s, ``> 0`` (the paper does not give it).
+    sigma : float
+        Ratio of the far bound to the near bound (eqs. 27b, 28), ``> 0``.
+    """
+
+    rho0: float
+    rho_inf: float
+    p: float
+    sigma: float
+
+    def __post_init__(self):
+        for name in ("rho0", "rho_inf", "p", "sigma"):
+            v = getattr(self, name)
+            if not np.isfinite(v):
+                raise FunnelError(f"{name} must be finite, got {v}")
+            object.__setattr__(self, name, float(v))
+        if self.rho_inf <= 0:
+            raise FunnelError(f"rho_inf must be > 0, got {self.rho_inf}")
+        if self.rho_inf >= self.rho0:
+            raise FunnelError(f"rho_inf must be < rho0, got rho_inf={self.rho_inf} >= rho0={self.rho0}")
+        if self.p <= 0:
+            raise FunnelError(f"p must be > 0, got {self.p}")
+        if self.sigma <= 0:
+            raise FunnelError(f"sigma must be > 0, got {self.sigma}")
+
+    def rho(self, t):
+        """ρ(t), rad (eq. 26); ``t`` scalar or array, s."""
+        # eq. (26)
+        return (self.rho0 - self.rho_inf) * np.exp(-self.p * np.asarray(t, float)) + self.rho_inf
+
+    def derivatives(self, t: float) -> tuple[float, float, float]:
+        """``(ρ, ρ̇, ρ̈)`` at scalar ``t`` (rad, rad/s, rad/s²)."""
+        a = (self.rho0 - self.rho_inf) * np.exp(-self.p * t)
+        return a + self.rho_inf, -self.p * a, self.p * self.p * a
+
+
+def _check_sign(sign) -> np.ndarray:
+    s = np.asarray(sign, float)
+    if not np.all(np.isin(s, (-1.0, 1.0))):
+        raise FunnelError(f"sign must contain only +1 or -1, got {sign}")
+    return s
+
+
+def error_signs(e0) -> np.ndarray:
+    """Case of eqs. (27b)/(28) per joint: +1 if ``e(0) >= 0`` else −1."""
+    return np.where(np.asarray(e0, float) >= 0, 1.0, -1.0)
+
+
+def _open_interval(s: np.ndarray, sigma: float):
+    """Normalised-error domain ``(lo, hi)`` of P: ``(−σ, 1)`` for s=+1, ``(−1, σ)`` for s=−1."""
+    return np.where(s > 0, -sigma, -1.0), np.where(s > 0, 1.0, sigma)
+
+
+def transform(x, sigma: float, sign=1.0) -> np.ndarray:
+    """η = P(x) (eqs. 28, 30, corrected so that P(0) = 0; errata E5.1).
+
+    ``P₊(x) = ln((x + σ) / (σ (1 − x)))`` on ``(−σ, 1)`` and ``P(x; s) = s P₊(s x)``.
+
+    Parameters
+    ----------
+    x : (n,) array_like
+        Normalised error ``e / ρ``, dimensionless, inside the open domain.
+    sigma : float
+    sign : (n,) array_like of ±1
+
+    Raises
+    ------
+    FunnelError
+        If any ``x`` is outside the open domain (the log would be of a non-positive number).
+    """
+    s = _check_sign(sign)
+    y = s * np.asarray(x, float)
+    if np.any(~np.isfinite(y)) or np.any(y <= -sigma) or np.any(y >= 1.0):
+        raise FunnelError(f"normalised error x={x} outside the funnel domain for sigma={sigma}, sign={sign}")
+    # eq. (28), corrected: ln((y + σ)/(σ(1 − y)))
+    return s * np.log((y + sigma) / (sigma * (1.0 - y)))
+
+
+def inverse_transform(eta, sigma: float, sign=1.0) -> np.ndarray:
+    """x = R(η) (eq. 27b, corrected): ``R₊(η) = σ (e^η − 1) / (1 + σ e^η)``, ``R(η; s) = s R₊(s η)``.
+
+    Maps all of ℝ onto the open domain of :func:`transform`; computed without overflow.
+    """
+    s = _check_sign(sign)
+    y = s * np.asarray(eta, float)
+    # σ(e^y − 1)/(1 + σ e^y) written with e^{−|y|} only
+    ez = np.exp(-np.abs(y))
+    pos = sigma * (1.0 - ez) / (ez + sigma)
+    neg = sigma * (ez - 1.0) / (1.0 + sigma * ez)
+    return s * np.where(y >= 0, pos, neg)
+
+
+def transform_derivative(x, sigma: float, sign=1.0) -> np.ndarray:
+    """dP/dx, the diagonal of Ṗ in eq. (33a): ``1/(s x + σ) + 1/(1 − s x)`` (> 0)."""
+    s = _check_sign(sign)
+    y = s * np.asarray(x, float)
+    return 1.0 / (y + sigma) + 1.0 / (1.0 - y)
+
+
+def paper_transform(x, sigma: float, sign=1.0) -> np.ndarray:
+    """P exactly as printed in eq. (28) (``P(0) = ±ln σ``); for the errata, not for control."""
+    s = _check_sign(sign)
+    x = np.asarray(x, float)
+    return np.where(s > 0, np.log((x + sigma) / (1.0 - x)), np.log((x + 1.0) / (sigma - x)))
+
+
+def paper_inverse(eta, sigma: float, sign=1.0) -> np.ndarray:
+    """R exactly as printed in eq. (27b); the inverse of :func:`paper_transform`."""
+    s = _check_sign(sign)
+    E = np.exp(np.asarray(eta, float))
+    return np.where(s > 0, (E - sigma) / (1.0 + E), (sigma * E - 1.0) / (1.0 + E))
+
+
+def funnel_bounds(funnel: Funnel, t, sign) -> tuple[np.ndarray, np.ndarray]:
+    """Prescribed bounds (lower, upper) on e(t), rad: ``(−σρ, ρ)`` if s=+1, ``(−ρ, σρ)`` if s=−1.
+
+    ``t`` (N,) gives arrays (N, n) for ``sign`` (n,).
+    """
+    s = _check_sign(sign)
+    rho = np.asarray(funnel.rho(t))[..., None] if np.ndim(t) else funnel.rho(t)
+    lo, hi = _open_interval(s, funnel.sigma)
+    return lo * rho, hi * rho
+
+
+def desired_velocity(e, qd_d, rho: float, rho_dot: float, eta, k1) -> np.ndarray:
+    """v^d (eq. 31): ``v^d = −k1 ρ η + q̇_d + (ρ̇/ρ) e`` (rad/s), all joint-wise."""
+    # eq. (31)
+    return -np.asarray(k1) * rho * eta + qd_d + (rho_dot / rho) * e
+
+
+def settling_time_bound(funnel: Funnel, band: float = 0.05) -> float:
+    """Time after which the funnel stays within ``band`` of its final width, s.
+
+    ``ρ(t) <= (1 + band) ρ∞``  ⇔  ``t >= ln((ρ0 − ρ∞)/(band ρ∞)) / p``. Since the error is kept
+    inside ``max(1, σ) ρ(t)``, this is when the guaranteed envelope has settled to within
+    ``band`` of ``max(1, σ) ρ∞``; it does not depend on σ (errata E5.3).
+    """
+    if not band > 0:
+        raise FunnelError(f"band must be > 0, got {band}")
+    return max(0.0, float(np.log((funnel.rho0 - funnel.rho_inf) / (band * funnel.rho_inf)) / funnel.p))
+
+
+def paper_settling_time_bound(funnel: Funnel) -> float:
+    """The printed bound ``(max(1, σ)/p) ln((ρ0 − ρ∞)/(1.05 ρ∞))`` of §III-A, for comparison."""
+    return float(max(1.0, funnel.sigma) / funnel.p * np.log((funnel.rho0 - funnel.rho_inf) / (1.05 * funnel.rho_inf)))

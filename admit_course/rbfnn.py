@@ -1,0 +1,151 @@
+"""Radial basis function networks (§II-E of [1], eqs. 20–24).
+
+``φ(Z) ≈ Wᵀ S(Z)`` with Gaussian nodes ``s_i(Z) = exp(−‖Z − u_i‖² / b_i²)`` (eq. 21; the paper
+calls the width σ_i, we call it ``b`` to keep σ for the funnel). :func:`rbf_features` is the
+plain function, :class:`RBFBasis` holds centres and widths, :func:`grid_centres` lays the
+centres on a regular grid (``l = Π counts`` nodes, so ``l`` grows as ``count^dim``),
+:func:`fit_weights` is the offline least-squares weight (the ``W*`` of eq. 23 in the L2 sense),
+and :class:`RBFNetwork` pairs a basis with a weight matrix.
+
+References
+----------
+[1] Yang et al., IEEE Trans. SMC: Systems (see :mod:`admit_course.performance`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["rbf_features", "grid_centres", "RBFBasis", "fit_weights", "RBFNetwork"]
+
+
+def rbf_features(z, centres, widths) -> np.ndarray:
+    """Gaussian features (eq. 21).
+
+    Parameters
+    ----------
+    z : (m,) or (N, m) array_like
+        Network input(s).
+    centres : (l, m) ndarray
+        Node centres ``u_i``.
+    widths : float or (l,) ndarray
+        Node widths ``b_i`` (> 0), same unit as ``z``.
+
+    Returns
+    -------
+    S : (l,) or (N, l) ndarray
+        ``S_i = exp(−‖z − u_i‖² / b_i²)``.
+    """
+    z = np.asarray(z, float)
+    c = np.asarray(centres, float)
+    if z.shape[-1] != c.shape[1]:
+        raise ValueError(f"Incompatible dimensions of z; expected (..., {c.shape[1]}) but found {z.shape}")
+    d = z[..., None, :] - c
+    # eq. (21)
+    return np.exp(-np.einsum("...ij,...ij->...i", d, d) / np.asarray(widths, float) ** 2)
+
+
+def grid_centres(lows, highs, counts) -> np.ndarray:
+    """Centres on a regular grid over the box ``[lows, highs]`` (m-D): ``(Π counts, m)``.
+
+    A count of 1 puts the single centre at the middle of its interval.
+    """
+    lows, highs = np.atleast_1d(np.asarray(lows, float)), np.atleast_1d(np.asarray(highs, float))
+    counts = np.broadcast_to(np.asarray(counts, int), lows.shape)
+    if lows.shape != highs.shape or lows.ndim != 1:
+        raise ValueError(f"lows and highs must be 1-D of equal length, got {lows.shape} and {highs.shape}")
+    if np.any(counts < 1):
+        raise ValueError(f"counts must be >= 1, got {counts}")
+    if np.any(highs < lows):
+        raise ValueError(f"highs must be >= lows, got lows={lows}, highs={highs}")
+    axes = [np.linspace(a, b, k) if k > 1 else np.array([(a + b) / 2]) for a, b, k in zip(lows, highs, counts)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, lows.size)
+
+
+@dataclass(frozen=True)
+class RBFBasis:
+    """Centres ``(l, m)`` and widths (scalar or ``(l,)``, > 0) of a Gaussian RBF layer."""
+
+    centres: np.ndarray
+    widths: np.ndarray
+
+    def __post_init__(self):
+        c = np.atleast_2d(np.asarray(self.centres, float))
+        w = np.broadcast_to(np.asarray(self.widths, float), (c.shape[0],)).copy()
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(w))):
+            raise ValueError("RBFBasis centres and widths must be finite")
+        if np.any(w <= 0):
+            raise ValueError(f"RBFBasis widths must be > 0, got min {w.min()}")
+        object.__setattr__(self, "centres", c)
+        object.__setattr__(self, "widths", w)
+        object.__setattr__(self, "_inv_w2", 1.0 / w**2)
+
+    @classmethod
+    def grid(cls, lows, highs, counts, width_scale: float = 1.0) -> "RBFBasis":
+        """Grid centres with a common width ``width_scale × (largest grid spacing)``."""
+        c = grid_centres(lows, highs, counts)
+        lows, highs = np.atleast_1d(lows), np.atleast_1d(highs)
+        counts = np.broadcast_to(np.asarray(counts, int), lows.shape)
+        spacing = np.where(counts > 1, (np.asarray(highs, float) - lows) / np.maximum(counts - 1, 1), 0.0)
+        h = float(spacing.max()) if spacing.max() > 0 else 1.0
+        if not width_scale > 0:
+            raise ValueError(f"width_scale must be > 0, got {width_scale}")
+        return cls(c, width_scale * h)
+
+    @property
+    def size(self) -> int:
+        """Number of nodes l."""
+        return self.centres.shape[0]
+
+    @property
+    def dim(self) -> int:
+        """Input dimension m."""
+        return self.centres.shape[1]
+
+    def __call__(self, z) -> np.ndarray:
+        """Features ``S(z)`` (l,) for ``z`` (m,), or (N, l) for (N, m)."""
+        z = np.asarray(z, float)
+        if z.ndim == 1:  # fast path used every control step
+            if z.shape[0] != self.dim:
+                raise ValueError(f"Incompatible dimensions of z; expected ({self.dim},) but found {z.shape}")
+            d = self.centres - z
+            return np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_w2)
+        return rbf_features(z, self.centres, self.widths)
+
+
+def fit_weights(basis: RBFBasis, Z, Y, ridge: float = 1e-8) -> np.ndarray:
+    """Least-squares weights ``W`` (l, k) with ``Y ≈ S(Z) W`` (eq. 23 in the L2 sense).
+
+    Parameters
+    ----------
+    Z : (N, m) inputs; Y : (N, k) or (N,) targets; ridge : Tikhonov term (relative to the
+    mean diagonal of ``SᵀS``), >= 0.
+    """
+    S = basis(np.atleast_2d(Z))
+    Y = np.asarray(Y, float)
+    Y2 = Y[:, None] if Y.ndim == 1 else Y
+    if Y2.shape[0] != S.shape[0]:
+        raise ValueError(f"Z and Y must have the same number of samples, got {S.shape[0]} and {Y2.shape[0]}")
+    if ridge < 0:
+        raise ValueError(f"ridge must be >= 0, got {ridge}")
+    A = S.T @ S
+    A[np.diag_indices_from(A)] += ridge * np.trace(A) / A.shape[0]
+    W = np.linalg.solve(A, S.T @ Y2)
+    return W[:, 0] if Y.ndim == 1 else W
+
+
+@dataclass
+class RBFNetwork:
+    """``φ̂(z) = Wᵀ S(z)`` (eq. 24): a basis and a weight matrix ``W`` (l, k)."""
+
+    basis: RBFBasis
+    W: np.ndarray
+
+    def __post_init__(self):
+        self.W = np.asarray(self.W, float)
+        if self.W.ndim != 2 or self.W.shape[0] != self.basis.size:
+            raise ValueError(f"Incompatible dimensions of W; expected ({self.basis.size}, k) but found {self.W.shape}")
+
+    def __call__(self, z) -> np.ndarray:
+        return self.basis(z) @ self.W

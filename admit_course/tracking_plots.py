@@ -1,0 +1,119 @@
+"""Figures of Experiment B (Figs. 10–13 of [1]) from :class:`~admit_course.simulate.SimResult` s.
+
+Every function takes ``results``, a dict ``{label: SimResult}`` (one column per controller), and
+returns a matplotlib Figure (no ``plt.show``; Agg-safe).
+"""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from admit_course.performance import Funnel, error_signs, funnel_bounds
+
+__all__ = ["fig_tracking", "fig_errors", "fig_weights", "fig_torques", "fig_lyapunov"]
+
+JOINT_NAMES = ("e1", "w0")
+
+
+def _grid(results: dict, n: int, height: float = 2.0):
+    fig = Figure(figsize=(3.6 * len(results), height * n + 0.6), dpi=90, constrained_layout=True)
+    axes = fig.subplots(n, len(results), squeeze=False, sharex=True)
+    return fig, axes
+
+
+def _names(res, n):
+    act = res.meta.get("active") or JOINT_NAMES
+    return list(act)[:n] if len(act) >= n else [f"q{j + 1}" for j in range(n)]
+
+
+def fig_tracking(results: dict) -> Figure:
+    """Fig. 10: actual q and desired q_d per joint (rows) and controller (columns)."""
+    n = next(iter(results.values()))["q"].shape[1]
+    fig, axes = _grid(results, n)
+    for c, (label, res) in enumerate(results.items()):
+        for j, name in enumerate(_names(res, n)):
+            ax = axes[j, c]
+            ax.plot(res.t, res["q_r"][:, j], "k--", lw=1.2, label="desired $q_d$")
+            ax.plot(res.t, res["q"][:, j], "C0", lw=1.0, label="actual $q$")
+            ax.set_title(f"{label}: joint {name}", fontsize=9)
+            ax.set_ylabel("rad")
+            ax.grid(alpha=0.3)
+        axes[-1, c].set_xlabel("t (s)")
+    axes[0, 0].legend(fontsize=8)
+    return fig
+
+
+def fig_errors(results: dict, funnel: Funnel, zoom: float | None = None) -> Figure:
+    """Fig. 11: tracking error e = q − q_d with the prescribed bounds (eq. 29)."""
+    n = next(iter(results.values()))["q"].shape[1]
+    fig, axes = _grid(results, n)
+    for c, (label, res) in enumerate(results.items()):
+        e = res["q"] - res["q_r"]
+        lo, hi = funnel_bounds(funnel, res.t, error_signs(e[0]))
+        for j, name in enumerate(_names(res, n)):
+            ax = axes[j, c]
+            ax.fill_between(res.t, lo[:, j], hi[:, j], color="C2", alpha=0.12, label="prescribed bounds")
+            ax.plot(res.t, lo[:, j], "C2", lw=0.8)
+            ax.plot(res.t, hi[:, j], "C2", lw=0.8)
+            ax.plot(res.t, e[:, j], "C3", lw=1.0, label="error $e$")
+            ax.axhline(0, color="k", lw=0.5)
+            lim = zoom if zoom is not None else 1.2 * max(np.abs(e[:, j]).max(), funnel.rho0)
+            ax.set_ylim(-lim, lim)
+            ax.set_title(f"{label}: error of {name}", fontsize=9)
+            ax.set_ylabel("rad")
+            ax.grid(alpha=0.3)
+        axes[-1, c].set_xlabel("t (s)")
+    axes[0, 0].legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def fig_weights(results: dict) -> Figure:
+    """Fig. 12: norm of the NN weights acting on each joint (controllers that have them)."""
+    have = {k: r for k, r in results.items() if "weight_norm" in r}
+    fig = Figure(figsize=(7.5, 2.8), dpi=90, constrained_layout=True)
+    axes = fig.subplots(1, max(1, len(have)), squeeze=False)[0]
+    for ax, (label, res) in zip(axes, have.items()):
+        for j, name in enumerate(_names(res, res["weight_norm"].shape[1])):
+            ax.plot(res.t, res["weight_norm"][:, j], label=f"joint {name}")
+        ax.set_title(f"{label}: weight norms", fontsize=9)
+        ax.set_xlabel("t (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig
+
+
+def fig_torques(results: dict, effort=None) -> Figure:
+    """Fig. 13: commanded joint torques, with the effort limits if given."""
+    n = next(iter(results.values()))["q"].shape[1]
+    fig, axes = _grid(results, n, height=1.8)
+    for c, (label, res) in enumerate(results.items()):
+        for j, name in enumerate(_names(res, n)):
+            ax = axes[j, c]
+            ax.plot(res.t, res["tau"][:, j], "C1", lw=0.8)
+            if effort is not None:
+                for s in (-1, 1):
+                    ax.axhline(s * effort[j], color="k", ls=":", lw=0.8)
+            ax.set_title(f"{label}: torque of {name}", fontsize=9)
+            ax.set_ylabel("N m")
+            ax.grid(alpha=0.3)
+        axes[-1, c].set_xlabel("t (s)")
+    return fig
+
+
+def fig_lyapunov(t, V, Vdot, outside=None) -> Figure:
+    """V(t) and V̇(t) along a run; samples outside Ω_b marked."""
+    fig = Figure(figsize=(8, 3.2), dpi=90, constrained_layout=True)
+    a, b = fig.subplots(1, 2)
+    a.semilogy(t, V)
+    a.set_title("V(t), eq. (41)", fontsize=9)
+    a.set_xlabel("t (s)")
+    b.plot(t, Vdot, lw=0.8, label=r"$\dot V$")
+    if outside is not None and np.any(outside):
+        b.plot(np.asarray(t)[outside], np.asarray(Vdot)[outside], "r.", ms=2, label=r"outside $\Omega_b$")
+    b.axhline(0, color="k", lw=0.5)
+    b.set_title(r"$\dot V(t)$", fontsize=9)
+    b.set_xlabel("t (s)")
+    b.legend(fontsize=8)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    return fig

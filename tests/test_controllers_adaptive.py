@@ -1,0 +1,116 @@
+import numpy as np
+import pytest
+
+from admit_course.controllers.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
+from admit_course.controllers.pid import IndependentJointPID
+from admit_course.performance import Funnel, FunnelError, FunnelExit
+
+F = Funnel(0.2, 0.03, 1.0, 5.0)
+BM, BC, BG = default_bases([-0.1, -0.7], [0.9, 0.7], 1.0, nodes_q=3, nodes_qd=2)
+
+
+def proposed(**kw):
+    return PrescribedPerformanceNN([12, 1], [15, 1], BM, BC, BG, F, kw.pop("gains", NNGains()), **kw)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: PrescribedPerformanceNN([12, 1], [0.5, 1], BM, BC, BG, F), r"k2 must be > 1/2"),
+    (lambda: PrescribedPerformanceNN([12, 1], 0.2, BM, BC, BG, F), r"k2 must be > 1/2"),
+    (lambda: PrescribedPerformanceNN([0, 1], 15, BM, BC, BG, F), r"k1 must be > 0"),
+    (lambda: NNGains(theta_G=0.0), r"theta_G \(Theta\) must be > 0"),
+    (lambda: NNGains(theta_M=[1.0, -1.0]), r"theta_M \(Theta\) must be > 0"),
+    (lambda: NNGains(gamma_C=0.0), r"gamma_C \(gamma\) must be > 0"),
+    (lambda: NNGains(gamma_M=-1.0), r"gamma_M \(gamma\) must be > 0"),
+    (lambda: PrescribedPerformanceNN(12, 15, BM, BM, BG, F), r"basis_C must take a 4-D input"),
+    (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, on_exit="ignore"), r"on_exit must be"),
+    (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, NNGains(theta_M=[1, 2, 3])), r"theta_M must be a scalar or shape \(2,\)"),
+    (lambda: IndependentJointPID(0, 1, 1), r"kp must be finite and > 0"),
+    (lambda: IndependentJointPID(1, -1, 1), r"ki must be finite and >= 0"),
+])
+def test_bad_input(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_initial_error_outside_funnel_is_rejected():
+    c = proposed()
+    z = np.zeros(2)
+    with pytest.raises(FunnelError, match="initial error .* outside the funnel"):
+        c(0.0, np.array([0.25, 0.0]), z, z, z, z)
+    c = proposed()
+    with pytest.raises(FunnelError, match="outside the funnel"):
+        c(0.0, np.array([0.0, -0.2]), z, z, z, z)
+
+
+def test_funnel_exit_clip_is_finite_and_flagged_raise_raises():
+    z = np.zeros(2)
+    c = proposed()
+    c(0.0, np.array([0.1, -0.1]), z, z, z, z)
+    tau = c(5.0, np.array([0.5, -3.0]), z, z, z, z)       # far outside ρ(5) ≈ 0.031
+    assert np.all(np.isfinite(tau)) and c.exit_count == 1
+    sig = c.signals()
+    assert list(sig["outside"]) == [1.0, 1.0] and np.all(np.isfinite(sig["eta"]))
+    assert np.all(np.isfinite(c.W_M)) and np.all(np.isfinite(c.W_C)) and np.all(np.isfinite(c.W_G))
+    c = proposed(on_exit="raise")
+    c(0.0, np.array([0.1, -0.1]), z, z, z, z)
+    with pytest.raises(FunnelExit, match="left the funnel"):
+        c(5.0, np.array([0.5, 0.0]), z, z, z, z)
+
+
+def test_vdot_matches_finite_differences_of_vd():
+    """v̇^d computed analytically from (q, q̇) equals d/dt of v^d along a smooth motion."""
+    qf = lambda t: np.array([0.05 * np.cos(t), 0.1 + 0.02 * t])            # noqa: E731
+    qdf = lambda t: np.array([-0.05 * np.sin(t), 0.02])                     # noqa: E731
+    rf = lambda t: (np.array([0.3 * t, np.sin(t)]), np.array([0.3, np.cos(t)]), np.array([0.0, -np.sin(t)]))  # noqa: E731
+    for cls in (proposed, lambda: AdaptiveNN([12, 1], [15, 1], BM, BC, BG)):
+        c = cls()
+        q_r, qd_r, qdd_r = rf(0.0)
+        c(0.0, qf(0.0), qdf(0.0), q_r, qd_r, qdd_r)
+        t, h = 0.4, 1e-5
+        vals = []
+        for tt in (t - h, t + h, t):
+            c(tt, qf(tt), qdf(tt), *rf(tt))
+            vals.append(c.last["v_d"].copy())
+        np.testing.assert_allclose(c.last["vdot_d"], (vals[1] - vals[0]) / (2 * h), rtol=1e-5, atol=1e-7)
+
+
+def test_zero_weights_torque_and_update_signs_cancel_lyapunov_terms():
+    """τ = −k2 e_v − Ṗη/ρ at Ŵ = 0 (eq. 35 corrected), and the update (eq. 40 corrected)
+    cancels the e_vᵀ W̃ᵀ S term of V̇ (eq. 42): −e_vᵀW̃ᵀs − tr(W̃ᵀΘ⁻¹Ŵ̇) = 0 up to the γ term."""
+    g = NNGains(theta_M=2.0, theta_C=3.0, theta_G=[5.0, 7.0], gamma_M=1e-3, gamma_C=1e-3, gamma_G=1e-3)
+    c = proposed(gains=g)
+    q, qd = np.array([0.05, 0.12]), np.array([0.3, -0.2])
+    q_r, qd_r, qdd_r = np.array([0.0, 0.1]), np.array([0.1, 0.0]), np.array([0.0, 0.5])
+    tau = c(0.0, q, qd, q_r, qd_r, qdd_r)
+    L = c.last
+    np.testing.assert_allclose(tau, -c.k2 * L["e_v"] - L["Pd"] * L["eta"] / L["rho"])
+    Wdot_G = c.W_G / c.dt                       # from Ŵ(0) = 0, the leak term is zero
+    rng = np.random.default_rng(0)
+    Wt = rng.normal(size=c.W_G.shape)
+    sG = BG(q)
+    theta = np.array([5.0, 7.0])
+    lhs = -L["e_v"] @ (Wt.T @ sG) - np.trace(Wt.T @ (Wdot_G / theta))   # Θ acts per column
+    assert abs(lhs) < 1e-9
+    Wt = rng.normal(size=c.W_M.shape)
+    lhs = -L["e_v"] @ (Wt.T @ np.kron(L["vdot_d"], BM(q))) - np.trace(Wt.T @ (c.W_M / c.dt / 2.0))
+    assert abs(lhs) < 1e-9
+
+
+def test_sigma_modification_leaks_weights_to_zero():
+    c = AdaptiveNN(12, 15, BM, BC, BG, NNGains(gamma_G=1.0, theta_G=10.0))
+    c.W_G[:] = 1.0
+    z = np.zeros(2)
+    q = np.array([0.1, 0.1])
+    for k in range(10):
+        c(k * 1e-3, q, z, q, z, z)             # e = e_v = 0: only the leak acts
+    np.testing.assert_allclose(c.W_G, (1 - 1e-3 * 10.0) ** 10)
+
+
+def test_pid_law_and_antiwindup():
+    c = IndependentJointPID([10, 2], [5, 0], [1, 0.5], dt=0.01, integral_limit=0.05)
+    z = np.zeros(2)
+    tau = c(0.0, np.array([0.1, -0.2]), np.array([0.3, 0.0]), z, z, z)
+    np.testing.assert_allclose(tau, [-10 * 0.1 - 0.3, 2 * 0.2])
+    for _ in range(100):
+        c(0.0, np.array([0.1, -0.2]), z, z, z, z)
+    np.testing.assert_allclose(c.integral, [0.05, -0.05])

@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+
+from admit_course.metrics import funnel_violations, overshoot_pct, rms, settling_time, steady_max_abs, tracking_metrics
+from admit_course.performance import Funnel
+
+T = np.linspace(0, 10, 10001)
+
+
+def test_overshoot_of_second_order_step_matches_formula():
+    zeta, wn = 0.3, 4.0
+    wd = wn * np.sqrt(1 - zeta**2)
+    # error of a unit step response: e = -exp(-ζωt)(cos ωd t + ζ/√(1-ζ²) sin ωd t), e(0) = -1
+    e = -np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * T))
+    expect = 100 * np.exp(-np.pi * zeta / np.sqrt(1 - zeta**2))
+    assert overshoot_pct(T, e)[0] == pytest.approx(expect, rel=1e-3)
+
+
+def test_monotone_error_has_no_overshoot_and_settles_analytically():
+    e = np.c_[0.1 * np.exp(-T), -0.2 * np.exp(-2 * T)]
+    np.testing.assert_allclose(overshoot_pct(T, e), [0, 0])
+    np.testing.assert_allclose(settling_time(T, e), [np.log(20), np.log(20) / 2], atol=2e-3)
+    np.testing.assert_allclose(rms(T, np.ones((T.size, 1)) * 0.5), [0.5])
+    np.testing.assert_allclose(steady_max_abs(T, e, 5.0), [0.1 * np.exp(-5), 0.2 * np.exp(-10)])
+
+
+def test_never_settling_and_zero_initial_error_are_nan():
+    e = np.c_[0.1 * np.cos(T), np.sin(T)]
+    st = settling_time(T, e)
+    assert np.isnan(st[0]) and np.isnan(st[1])
+    assert np.isnan(overshoot_pct(T, e)[1])
+
+
+def test_funnel_violations_counted():
+    f = Funnel(0.2, 0.03, 1.0, 5.0)
+    e = np.c_[0.1 * np.exp(-T), np.full(T.size, 0.05)]
+    v = funnel_violations(T, e, f)
+    rho = f.rho(T)
+    assert v[0] == 0 and v[1] == np.sum(0.05 >= rho)
+
+
+def test_tracking_metrics_json_ready_and_bad_input():
+    f = Funnel(0.2, 0.03, 1.0, 5.0)
+    e = np.c_[0.1 * np.exp(-T), np.sin(T)]
+    m = tracking_metrics(T, e, f, tau=np.ones((T.size, 2)), weight_norm=np.ones((T.size, 2)))
+    assert m["settling_time_s"][1] is None and m["max_abs_torque_nm"] == [1.0, 1.0]
+    with pytest.raises(ValueError, match="same N"):
+        rms(T, np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        rms(T, np.full(T.size, np.nan))
+    with pytest.raises(ValueError, match="no samples with t >= t_steady"):
+        steady_max_abs(T, e, 20.0)
+    with pytest.raises(ValueError, match="band must be > 0"):
+        settling_time(T, e, 0)
