@@ -1,0 +1,52 @@
+import json
+
+import numpy as np
+import pytest
+
+from admit_course.experiments import config_path, get, load_config
+from admit_course.experiments import tracking as T
+
+
+def short_config(duration=0.8):
+    cfg = load_config("tracking")
+    cfg["duration"] = duration
+    cfg["t_steady"] = duration / 2
+    return cfg
+
+
+def test_registered_and_config_has_paper_values():
+    assert get("tracking") is T and config_path("tracking").is_file()
+    cfg = load_config("tracking")
+    assert cfg["funnel"]["rho0"] == 0.2 and cfg["funnel"]["rho_inf"] == 0.03 and cfg["funnel"]["sigma"] == 5.0
+    assert cfg["gains"]["k1"] == [12.0, 1.0] and cfg["gains"]["k2"] == [15.0, 1.0]
+    assert cfg["q0"] == [0.0, 0.1] and cfg["duration"] == 20.0
+
+
+def test_run_writes_figures_and_metrics(tmp_path):
+    m = T.run(short_config(), tmp_path, progress=False)
+    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    assert on_disk.keys() == m.keys()
+    for kind in ("proposed", "no_transformation", "pd", "proposed_payload"):
+        for key in ("funnel_violations", "overshoot_pct", "settling_time_s", "steady_max_abs_error_rad",
+                    "rms_error_rad", "max_abs_torque_nm", "final_weight_norm"):
+            assert key in m[kind]
+    assert m["proposed"]["funnel_violations"] == [0, 0]
+    assert m["proposed_payload"]["funnel_violations"] == [0, 0]
+    assert m["pd"]["final_weight_norm"] is None
+    assert all(np.isfinite(m["proposed"]["final_weight_norm"]))
+    for name in ("fig10_tracking.png", "fig11_errors.png", "fig12_weights.png", "fig13_torques.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_teleop_fallback_is_reported():
+    cfg = short_config()
+    cfg["reference"]["kind"] = "teleop"
+    cfg["reference"]["recording"] = "data/recordings/does_not_exist.json"
+    ref, info = T.make_reference(cfg)
+    assert info["kind"] == "sinusoid" and info["fallback_from"] == "teleop"
+    np.testing.assert_allclose(ref(0.0)[0], [0.1, 0.0], atol=1e-12)
+
+
+def test_unknown_controller():
+    with pytest.raises(ValueError, match="unknown controller 'lqr'"):
+        T.make_controller("lqr", load_config("tracking"), 1e-3)
