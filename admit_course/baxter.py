@@ -28,7 +28,10 @@ clearly non-zero torque on ``w0`` (the discussion of Fig. 14).
 """
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +48,26 @@ __all__ = ["Baxter", "ExternalForce", "Payload", "SimulationDiverged", "DEFAULT_
 DEFAULT_POSTURE = {"s0": 0.0, "s1": 0.0, "e0": np.pi / 2, "e1": 0.0, "w0": 0.1, "w1": 1.0, "w2": 0.0}
 #: Posture of the idle arm (rad): tucked forward, well inside the joint limits.
 OTHER_ARM_POSTURE = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 0.75, "w0": 0.0, "w1": 1.26, "w2": 0.0}
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level stdout (PyBullet's URDF importer warns that the fixed ``base`` link has
+    no inertial data, which is irrelevant for a fixed base)."""
+    try:
+        sys.stdout.flush()
+        fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else 1
+        saved = os.dup(fd)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
 
 
 class SimulationDiverged(RuntimeError):
@@ -210,9 +233,10 @@ class Baxter:
             self.true_model: RigidBodyModel = (
                 build_model(parse_urdf(path), self.urdf_active, {}) if payload is not None else self.model
             )
-            self.body = p.loadURDF(
-                str(path), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self._client
-            )
+            with _quiet_stdout():
+                self.body = p.loadURDF(
+                    str(path), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self._client
+                )
         cid = self._client
         p.setGravity(*self.model.gravity, physicsClientId=cid)
         p.setTimeStep(self.dt, physicsClientId=cid)
