@@ -133,9 +133,12 @@ def assert_close(actual: Any, expected: Any, rtol: float = 1e-9, atol: float = 1
     _allclose(_numeric(actual, what), expected, rtol, atol, what, rel_to_max)
 
 
-def close(oracle: Callable[..., Any], rtol: float = 1e-9, atol: float = 1e-12,
+def close(oracle: Callable[..., Any] | str, rtol: float = 1e-9, atol: float = 1e-12,
           equivalent: Callable[[Any, Any, dict], Any] | None = None, rel_to_max: bool = False):
     """A ``verify`` comparing each output with ``oracle(**inputs)``, element-wise.
+
+    ``oracle`` may also be the name of a private input key (``"_expected"``) holding the
+    expected output.
 
     ``|actual − expected| <= atol + rtol·|expected|`` (infinities must match exactly);
     with ``rel_to_max`` the relative part uses the largest ``|expected|`` of that output
@@ -149,7 +152,8 @@ def close(oracle: Callable[..., Any], rtol: float = 1e-9, atol: float = 1e-12,
         for k, (inp, out) in enumerate(zip(inputs, outputs)):
             what = f"call {k}"
             actual = _numeric(out, what)
-            expected = oracle(**inp)
+            public = {k: v for k, v in inp.items() if not k.startswith("_")}
+            expected = inp[oracle] if isinstance(oracle, str) else oracle(**public)
             if equivalent is not None:
                 actual = equivalent(actual, expected, inp)
             _allclose(actual, expected, rtol, atol, what, rel_to_max)
@@ -177,7 +181,7 @@ def satisfies(prop: Callable[[dict, Any], str | None]):
         for k, (inp, out) in enumerate(zip(inputs, outputs)):
             if isinstance(out, (Raised, Opaque)):
                 raise AssertionError(f"call {k}: {out}")
-            msg = prop(inp, out)
+            msg = prop(inp, out)  # sees the private "_" keys too
             if msg:
                 raise AssertionError(f"call {k}: {msg}")
 
@@ -204,16 +208,25 @@ def call_all(fn: Callable, inputs: list[dict]) -> list[Any]:
     return outs
 
 
-def case_inputs(case: Case) -> list[dict]:
-    """The case's inputs, as the worker receives them (JSON round trip)."""
+def full_inputs(case: Case) -> list[dict]:
+    """The case's inputs after the JSON round trip, including its private ``_`` keys."""
     from .codec import decode_inputs
 
     return [decode_inputs({k: encode(v) for k, v in kw.items()}) for kw in case.inputs()]
 
 
+def case_inputs(case: Case) -> list[dict]:
+    """The keyword arguments of each call, as the worker receives them.
+
+    Keys starting with ``_`` are private to the case (e.g. an expected value the inputs were
+    built from): ``verify`` sees them, the student's function does not.
+    """
+    return [{k: v for k, v in kw.items() if not k.startswith("_")} for kw in full_inputs(case)]
+
+
 def judge(case: Case, outputs: list[Any]) -> tuple[bool, str]:
     """Run ``case.verify`` on decoded outputs: ``(passed, message)``."""
-    inputs = case_inputs(case)
+    inputs = full_inputs(case)
     if len(outputs) != len(inputs):
         return False, f"expected {len(inputs)} outputs, got {len(outputs)}"
     try:

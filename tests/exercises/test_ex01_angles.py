@@ -1,6 +1,8 @@
 """Public tests of exercise 01 (``admit_course/exercises/ex01_angles.py``).
 
-Tolerances: ``vector_angle`` within 1e-9 rad of a 50-digit mpmath evaluation of eq. (2);
+Tolerances: ``vector_angle`` within 1e-9 rad of a 50-digit mpmath evaluation of eq. (2) for
+random vectors, 1e-7 rad for the known angles (they include 0-like and π cases, where an
+arccos of the clipped cosine loses ~1.5e-8 rad: that answer is accepted);
 ``wrist_coefficients`` within 1e-9 of the null-space solution (either sign accepted), and
 eqs. (3c), (3d) satisfied to 1e-9 (relative). Points: 2 + 2 + 1 and 2 + 2.
 """
@@ -66,7 +68,7 @@ def wrist_property(inp, out):
 VA = "ex01_angles.vector_angle"
 WK = "ex01_angles.wrist_coefficients"
 CASES = [
-    Case(VA, "known angles (pi/2, pi/4, pi, pi/4)", 2, known, close(mp_angle, atol=1e-9)),
+    Case(VA, "known angles (pi/2, pi/4, pi, pi/4)", 2, known, close(mp_angle, atol=1e-7)),
     Case(VA, "random vectors against mpmath", 2, random_pairs, close(mp_angle, atol=1e-9)),
     Case(VA, "zero-length vector raises ValueError", 1,
          lambda: [dict(v1=np.zeros(3), v2=np.array([1.0, 0, 0]))], raises("ValueError")),

@@ -26,6 +26,15 @@ def scaled(seed=1101):
 
 
 
+def symmetric_right(inp, out):
+    x = float(np.asarray(out, dtype=float))
+    if not 0.0 <= x <= np.pi:
+        return f"{x} not in [0, pi]"
+    if abs(x - mp_angle(inp["v2"], inp["v1"])) > 1e-9:
+        return f"{x} differs from angle(v2, v1) = {mp_angle(inp['v2'], inp['v1'])}"
+    return None
+
+
 def parallel():
     v = np.array([0.3, -1.2, 0.7])
     return [dict(v1=v, v2=3 * v), dict(v1=v, v2=-0.5 * v), dict(v1=v, v2=v + 1e-5),
@@ -56,8 +65,7 @@ CASES = [
     Case(VA, "vectors scaled over 12 decades", 2, scaled, close(mp_angle, atol=1e-9)),
     Case(VA, "(anti)parallel and nearly parallel vectors", 2, parallel, close(mp_angle, atol=1e-7)),
     Case(VA, "NaN, wrong shape, zero vector raise ValueError", 2, bad_vectors, raises("ValueError")),
-    Case(VA, "result lies in [0, pi]", 1, scaled,
-         satisfies(lambda inp, out: None if 0.0 <= float(out) <= np.pi else f"{out} not in [0, pi]")),
+    Case(VA, "symmetric, in [0, pi], and right", 1, scaled, satisfies(symmetric_right)),
     Case(WK, "scaled inputs: eqs. (3c), (3d) hold", 2, wrist_scaled, satisfies(wrist_property)),
     Case(WK, "scaled inputs: null-space solution (either sign)", 1, wrist_scaled,
          close(wrist_oracle, rtol=1e-7, atol=0.0, equivalent=same_sign_as, rel_to_max=True)),

@@ -10,33 +10,21 @@ from admit_course.grading.cases import Case, close, pytest_tests, raises
 T = np.arange(6) * 0.1
 
 
-def expect(*values):
-    """An oracle returning fixed (overshoot_pct, settling_time_s) per call, in order."""
-    it = {"k": 0}
-
-    def oracle(**kw):
-        v = values[it["k"] % len(values)]
-        it["k"] += 1
-        return v
-
-    return oracle
-
-
 def hand_made():
-    return [dict(t=T, e=np.array([1.0, 0.5, -0.2, 0.1, 0.01, 0.0])),
-            dict(t=T, e=np.array([-2.0, -1.0, 0.5, -0.05, 0.0, 0.0]))]
+    return [dict(t=T, e=np.array([1.0, 0.5, -0.2, 0.1, 0.01, 0.0]), _expected=(20.0, 0.4)),
+            dict(t=T, e=np.array([-2.0, -1.0, 0.5, -0.05, 0.0, 0.0]), _expected=(25.0, 0.3))]
 
 
 def never():
-    return [dict(t=T, e=np.array([1.0, 0.9, 0.8, 0.7, 0.6, 0.5]))]
+    return [dict(t=T, e=np.array([1.0, 0.9, 0.8, 0.7, 0.6, 0.5]), _expected=(0.0, float("inf")))]
 
 
 def at_once():
-    return [dict(t=T, e=np.array([0.02, 0.01, 0.0, 0.0, 0.0, 0.01]), band=0.99)]
+    return [dict(t=T, e=np.array([0.02, 0.01, 0.0, 0.0, 0.0, 0.01]), band=0.99, _expected=(0.0, 0.1))]
 
 
 def other_band():
-    return [dict(t=T, e=np.array([1.0, 0.9, 0.8, 0.7, 0.6, 0.5]), band=0.6)]
+    return [dict(t=T, e=np.array([1.0, 0.9, 0.8, 0.7, 0.6, 0.5]), band=0.6, _expected=(0.0, 0.4))]
 
 
 def bad():
@@ -48,13 +36,13 @@ def bad():
 EM = "ex08_metrics.error_metrics"
 CASES = [
     Case(EM, "hand-made signals: 20 % and 25 % overshoot (both signs)", 1, hand_made,
-         close(expect((20.0, 0.4), (25.0, 0.3)), rtol=0.0, atol=1e-12)),
+         close("_expected", rtol=0.0, atol=1e-12)),
     Case(EM, "never settles: settling time inf", 1, never,
-         close(expect((0.0, float("inf"))), rtol=0.0, atol=1e-12)),
+         close("_expected", rtol=0.0, atol=1e-12)),
     Case(EM, "wide band: settled from the second sample", 1, at_once,
-         close(expect((0.0, 0.1)), rtol=0.0, atol=1e-12)),
+         close("_expected", rtol=0.0, atol=1e-12)),
     Case(EM, "band 0.6 honoured (|e| <= band |e0| counts as inside)", 1, other_band,
-         close(expect((0.0, 0.4)), rtol=0.0, atol=1e-12)),
+         close("_expected", rtol=0.0, atol=1e-12)),
     Case(EM, "e[0] = 0, t not increasing, shapes, band outside (0, 1), N < 2 raise ValueError",
          2, bad, raises("ValueError")),
 ]

@@ -1,0 +1,48 @@
+"""Exercise 04: one step of the mass–damper–spring admittance (paper §II-D, eq. 19).
+
+Do not change the name, the inputs or the outputs of this function: the notebook's
+``check(...)`` cell and the instructor's grader call it by keyword.
+
+The paper's static model ``K_d (q_r − q_d) = τ̂_ext`` is the limit ``M_d, D_d → 0`` of
+``M_d ë + D_d ė + K_d e = τ̂_ext`` with ``e = q_r − q_d``, integrated here by one
+semi-implicit (symplectic) Euler step.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["admittance_step"]
+
+
+def admittance_step(e, ed, tau_hat, M_d, D_d, K_d, dt):
+    """Advance the admittance ``M_d ë + D_d ė + K_d e = τ̂_ext`` by one step ``dt``.
+
+    Semi-implicit Euler, per joint (all arrays element-wise)::
+
+        ë      = (τ̂ − D_d ė − K_d e) / M_d
+        ė_next = ė + dt · ë
+        e_next = e + dt · ė_next
+
+    Parameters
+    ----------
+    e, ed : (n,) array_like
+        Trajectory modification ``e = q_r − q_d`` (rad) and its rate (rad/s).
+    tau_hat : (n,) array_like
+        Estimated external torque, N m.
+    M_d, D_d, K_d : (n,) array_like
+        Desired inertia (> 0, kg m²), damping (>= 0, N m s/rad), stiffness (> 0, N m/rad).
+    dt : float
+        Time step, s; > 0.
+
+    Returns
+    -------
+    (e_next, ed_next) : tuple of (n,) ndarray
+        The modification and its rate after the step.
+
+    Raises
+    ------
+    ValueError
+        If shapes differ, a value is not finite, ``M_d <= 0``, ``D_d < 0``, ``K_d <= 0`` or
+        ``dt <= 0``.
+    """
+    raise NotImplementedError("admittance_step: your solution goes here (see the docstring)")
