@@ -183,7 +183,12 @@ def _parse_fields(path: Path, lineno: int, fields: list[str], what: str) -> np.n
         return np.array([float(f) for f in fields])
     except ValueError:
         bad = next(f for f in fields if not _is_float(f))
-        raise SkeletonFormatError(f"{path}: line {lineno}: non-numeric {what} field {bad!r}") from None
+        what = f" {what}" if what else ""
+        raise SkeletonFormatError(f"{path}: line {lineno}: non-numeric{what} field {bad!r}") from None
+
+
+def _hint(found: int, expected: int) -> str:
+    return " (truncated line?)" if found < expected else ""
 
 
 def _is_float(s: str) -> bool:
@@ -234,7 +239,7 @@ def load_kinect_csv(path: str | Path) -> Recording:
         if len(fields) != n_fields:
             raise SkeletonFormatError(
                 f"{path}: line {lineno}: expected {n_fields} fields (timestamp + 25 joints x 4), "
-                f"found {len(fields)} (truncated line?)")
+                f"found {len(fields)}{_hint(len(fields), n_fields)}")
         vals = _parse_fields(path, lineno, fields, "")
         pos, st = _joint_block(path, lineno, vals[1:], len(ticks))
         ticks.append(vals[0])
@@ -345,7 +350,7 @@ def load_admit(path: str | Path) -> Recording:
         fields = line.strip().split(",")
         if len(fields) != len(header):
             raise SkeletonFormatError(
-                f"{path}: line {lineno}: expected {len(header)} fields, found {len(fields)} (truncated line?)")
+                f"{path}: line {lineno}: expected {len(header)} fields, found {len(fields)}{_hint(len(fields), len(header))}")
         vals = _parse_fields(path, lineno, fields, "")
         pos, st = _joint_block(path, lineno, vals[1:], len(t))
         t.append(vals[0])

@@ -1,0 +1,50 @@
+"""``python -m admit_course angles INPUT --out OUT.csv [--arm right|left] [--rate HZ]``.
+
+Runs the teleoperation front end (:func:`admit_course.teleop.teleop_trajectory`) on a skeleton
+recording (any format of :mod:`admit_course.skeleton`) and writes a CSV with a header line:
+``t`` (s), the seven human angles by name (rad), the seven Baxter targets ``s0 ... w2`` (rad),
+then their velocities (``<name>_vel``, rad/s), at ``--rate`` Hz.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+HELP = "Kinect skeleton recording -> human arm angles and Baxter joint targets (CSV)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("input", type=Path, help="skeleton recording (Kinect CSV, NTU .skeleton, or data/recordings format)")
+    parser.add_argument("--out", type=Path, required=True, help="output CSV path")
+    parser.add_argument("--arm", choices=("right", "left"), default="right", help="Baxter arm (and operator arm); default right")
+    parser.add_argument("--rate", type=float, default=100.0, help="output rate in Hz (default 100)")
+    parser.add_argument("--format", dest="fmt", choices=("kinect_csv", "ntu", "admit"), default=None,
+                        help="input format (default: detected)")
+
+
+def columns() -> list[str]:
+    from admit_course.geometry import ANGLE_NAMES
+    from admit_course.urdf import ARM_JOINTS
+
+    names = list(ANGLE_NAMES) + list(ARM_JOINTS)
+    return ["t"] + names + [f"{n}_vel" for n in names]
+
+
+def run(args) -> int:
+    from admit_course.skeleton import load_recording
+    from admit_course.teleop import teleop_trajectory
+
+    if not (np.isfinite(args.rate) and args.rate > 0):
+        raise ValueError(f"--rate must be a positive number of Hz, got {args.rate}")
+    rec = load_recording(args.input, args.fmt)
+    traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate)
+    data = np.column_stack([traj.t, traj.human, traj.q, traj.human_d, traj.qd])
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(args.out, data, delimiter=",", header=",".join(columns()), comments="", fmt="%.6f")
+    r = traj.report
+    print(f"{args.input}: {r['frames']} frames, {r['duration']:.2f} s -> {args.out} "
+          f"({len(traj.t)} rows at {args.rate:g} Hz); {r['clip_summary']}; "
+          f"{r['n_issues']} invalid angle samples bridged")
+    return 0

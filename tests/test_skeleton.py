@@ -1,0 +1,195 @@
+"""Tests of admit_course.skeleton: schema, Recording, the three loaders and the writer."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from admit_course.skeleton import (
+    INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording, SkeletonFormatError,
+    detect_format, load_ntu, load_recording, save_recording,
+)
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+KINECT = SHARED / "kinect"
+REAL = ["Ges01_wavehand.csv", "Ges06_chickenwing.csv"]
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _rec(T=5, seed=0):
+    rng = np.random.default_rng(seed)
+    pos = rng.normal(0, 0.3, (T, N_JOINTS, 3)) + [0, 0, 3]
+    st = np.full((T, N_JOINTS), TRACKED)
+    st[1 % T, 3] = INFERRED
+    st[-1, 7] = NOT_TRACKED
+    pos[-1, 7] = np.nan
+    return Recording(np.arange(T) / 30.0, pos, st, {"note": "test"})
+
+
+def _kinect_line(ticks, pos, st):
+    fields = [str(ticks)]
+    for j in range(N_JOINTS):
+        fields += [repr(float(c)) for c in pos[j]] + [str(int(st[j]))]
+    return ",".join(fields) + ","
+
+
+def test_schema_matches_kinect_v2_sdk_order():
+    assert N_JOINTS == 25 and len(set(JOINTS)) == 25
+    assert JOINT_INDEX["SpineBase"] == 0 and JOINT_INDEX["ShoulderRight"] == 8
+    assert JOINT_INDEX["SpineShoulder"] == 20 and JOINT_INDEX["ThumbRight"] == 24
+    assert (NOT_TRACKED, INFERRED, TRACKED) == (0, 1, 2)
+
+
+def test_admit_roundtrip(tmp_path):
+    rec = _rec()
+    p = save_recording(rec, tmp_path / "r.csv", meta={"seed": 3}, decimals=6)
+    assert detect_format(p) == "admit"
+    back = load_recording(p)
+    np.testing.assert_allclose(back.t, rec.t, atol=1e-6)
+    np.testing.assert_allclose(back.positions, rec.positions, atol=1e-6)  # NaN == NaN here
+    np.testing.assert_array_equal(back.states, rec.states)
+    assert back.meta["seed"] == "3" and back.meta["note"] == "test" and back.meta["format"] == "admit"
+
+
+def test_kinect_csv_synthetic(tmp_path):
+    rec = _rec(3)
+    pos = np.nan_to_num(rec.positions)
+    lines = [_kinect_line(1000 + 333333 * k, pos[k], rec.states[k]) for k in range(3)]
+    p = tmp_path / "k.csv"
+    p.write_text("\n".join(lines) + "\n")
+    assert detect_format(p) == "kinect_csv"
+    r = load_recording(p)
+    np.testing.assert_allclose(r.t, [0, 0.0333333, 0.0666666])
+    np.testing.assert_allclose(r.positions, pos)
+    np.testing.assert_array_equal(r.states, rec.states)
+
+
+def _ntu_text(frames, bodies=1):
+    out = [str(len(frames))]
+    for pos in frames:
+        out.append(str(bodies))
+        for b in range(bodies):
+            out.append("72057594037931101 0 1 1 1 1 0 0.1 0.2 2")
+            out.append("25")
+            for j in range(N_JOINTS):
+                x, y, z = pos[j] + b
+                out.append(f"{x} {y} {z} 100 200 300 400 0.1 0.2 0.3 0.4 2")
+    return "\n".join(out) + "\n"
+
+
+def test_ntu_format(tmp_path):
+    rec = _rec(4)
+    pos = np.nan_to_num(rec.positions)
+    p = tmp_path / "S001C001P001R001A001.skeleton"
+    p.write_text(_ntu_text(pos, bodies=2))
+    assert detect_format(p) == "ntu"
+    r = load_recording(p)
+    np.testing.assert_allclose(r.positions, pos)
+    np.testing.assert_allclose(r.t, np.arange(4) / 30)
+    r1 = load_ntu(p, body=1)
+    np.testing.assert_allclose(r1.positions, pos + 1)
+
+
+def test_ntu_missing_body_is_untracked(tmp_path):
+    pos = np.nan_to_num(_rec(2).positions)
+    text = _ntu_text(pos).split("\n")
+    text[1] = "0"  # frame 0 has no body: remove its 27 lines
+    del text[2:2 + 27]
+    p = tmp_path / "x.skeleton"
+    p.write_text("\n".join(text))
+    r = load_recording(p)
+    assert np.all(r.states[0] == NOT_TRACKED) and np.all(np.isnan(r.positions[0]))
+    np.testing.assert_allclose(r.positions[1], pos[1])
+
+
+def test_ntu_truncated(tmp_path):
+    pos = np.nan_to_num(_rec(2).positions)
+    text = _ntu_text(pos)
+    p = tmp_path / "t.skeleton"
+    p.write_text(text[: len(text) // 2])
+    with pytest.raises(SkeletonFormatError, match=r"(truncated|expected 12 fields)"):
+        load_recording(p)
+
+
+@pytest.mark.parametrize("mutate, match", [
+    (lambda L: L[:1] + [L[1][: len(L[1]) // 2]], r"line 2: expected 101 fields .*truncated"),
+    (lambda L: [L[0] + "5,"], r"line 1: expected 101 fields \(timestamp \+ 25 joints x 4\), found 102$"),
+    (lambda L: [L[0].replace(",2,", ",7,", 1)], r"line 1 \(frame 0\), joint SpineBase: tracking state 7"),
+    (lambda L: [L[0].replace(L[0].split(",")[1], "abc", 1)], r"line 1: non-numeric field 'abc'"),
+    (lambda L: [L[0].replace(L[0].split(",")[5], "nan", 1)], r"frame 0\), joint SpineMid: non-finite coordinates"),
+    (lambda L: [L[1], L[0]], r"frame 1: time .* does not increase"),
+])
+def test_kinect_csv_bad_input(tmp_path, mutate, match):
+    rec = _rec(2)
+    pos = np.nan_to_num(rec.positions)
+    st = np.full((2, N_JOINTS), TRACKED)
+    lines = [_kinect_line(1000 + 333333 * k, pos[k], st[k]) for k in range(2)]
+    p = tmp_path / "bad.csv"
+    p.write_text("\n".join(mutate(lines)) + "\n")
+    with pytest.raises(SkeletonFormatError, match=match):
+        load_recording(p, "kinect_csv")
+
+
+def test_empty_missing_and_unknown(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        load_recording(tmp_path / "nope.csv")
+    (tmp_path / "e.csv").write_text("")
+    with pytest.raises(SkeletonFormatError, match="empty"):
+        load_recording(tmp_path / "e.csv")
+    (tmp_path / "w.txt").write_text("hello world\n")
+    with pytest.raises(SkeletonFormatError, match="cannot detect"):
+        load_recording(tmp_path / "w.txt")
+    (tmp_path / "b.bin").write_bytes(b"\xff\xfe\x00\x01" * 10)
+    with pytest.raises(SkeletonFormatError, match="not a text file"):
+        load_recording(tmp_path / "b.bin", "kinect_csv")
+    with pytest.raises(ValueError, match="unknown skeleton format"):
+        load_recording(tmp_path / "w.txt", "bvh")
+
+
+def test_admit_bad_header_and_field_count(tmp_path):
+    p = save_recording(_rec(2), tmp_path / "r.csv")
+    lines = p.read_text().splitlines()
+    (tmp_path / "h.csv").write_text("\n".join(["# admit-course skeleton v1", "t,x"] + lines[-2:]))
+    with pytest.raises(SkeletonFormatError, match="header line"):
+        load_recording(tmp_path / "h.csv")
+    (tmp_path / "f.csv").write_text("\n".join(lines[:-1] + [lines[-1].rsplit(",", 3)[0]]))
+    with pytest.raises(SkeletonFormatError, match=r"expected 101 fields, found 98"):
+        load_recording(tmp_path / "f.csv")
+
+
+def test_recording_validation():
+    rec = _rec(2)
+    with pytest.raises(SkeletonFormatError, match=r"positions must have shape \(2, 25, 3\)"):
+        Recording(rec.t, rec.positions[:, :24], rec.states)
+    with pytest.raises(SkeletonFormatError, match="strictly increasing"):
+        Recording(np.array([0.0, 0.0]), rec.positions, rec.states)
+    bad = rec.states.copy()
+    bad[1, 4] = 5
+    with pytest.raises(SkeletonFormatError, match="frame 1, joint ShoulderLeft: tracking state 5"):
+        Recording(rec.t, rec.positions, bad)
+    with pytest.raises(ValueError, match="unknown Kinect joint 'Elbow'"):
+        rec.joint("Elbow")
+    assert rec.joint("Head").shape == (2, 3) and rec.state("Head").shape == (2,)
+
+
+@pytest.mark.parametrize("name", REAL)
+def test_real_kinect_recordings(name):
+    path = KINECT / name
+    if not path.is_file():
+        pytest.skip("../shared/kinect is absent")
+    rec = load_recording(path)
+    assert rec.meta["format"] == "kinect_csv"
+    assert len(rec) >= 150 and 28 < rec.rate < 31
+    assert np.all(np.isfinite(rec.positions))
+    assert np.all(np.diff(rec.t) > 0.02) and np.all(np.diff(rec.t) < 0.1)
+    # the person stands about 2.6 m in front of the sensor, right shoulder at camera +x
+    assert 2.0 < np.median(rec.joint("SpineMid")[:, 2]) < 3.5
+    assert np.median(rec.joint("ShoulderRight")[:, 0]) > np.median(rec.joint("ShoulderLeft")[:, 0])
+
+
+def test_shipped_recordings_load():
+    for name in ("fig8_static", "fig9_elbow"):
+        rec = load_recording(REPO / "data" / "recordings" / f"{name}.csv")
+        truth = np.loadtxt(REPO / "data" / "recordings" / f"{name}_truth.csv", delimiter=",", skiprows=1)
+        assert truth.shape == (len(rec), 8)
+        assert np.all(np.abs(rec.t - truth[:, 0]) < 0.01)
+        assert rec.meta["truth"] == f"{name}_truth.csv"
