@@ -19,6 +19,11 @@ set to 0); the momentum observer then reads ~0 with no external force, which the
 :mod:`admit_course.observer` check. Joint torques are clipped to Baxter's effort limits from
 the URDF (50 N m for s*, e*; 15 N m for w*) and every clipping is counted.
 
+Joint limits: PyBullet enforces the URDF's position limits of the active joints as hard stops,
+as the real arm's mechanical stops do (``e1`` cannot go below −0.05 rad). The nominal model
+knows nothing of them: a reference must stay inside the limits, and a torque observer sees
+a stop's reaction as an external torque.
+
 The default posture is the paper's experiment (§IV): the right arm held horizontal, active
 ``e1`` (elbow pitch) and ``w0`` (wrist roll). With ``s1 = 0`` the upper arm is horizontal and
 ``e0 = π/2`` turns the elbow so that ``e1``'s axis is vertical: ``e1`` moves the forearm in a

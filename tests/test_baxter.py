@@ -135,3 +135,13 @@ def test_divergence_stops_with_step_and_time():
         with pytest.raises(SimulationDiverged, match=r"step \d+ \(t = [0-9.]+ s\)"):
             for _ in range(2000):
                 b.step([0.0, 15.0])
+
+
+def test_joint_limits_are_hard_stops(baxter):
+    """Driving e1 below its lower limit (−0.05 rad) stops it there (documented behaviour)."""
+    baxter.reset([0.0, 0.1])
+    for _ in range(1500):
+        q, qd = baxter.q, baxter.qd
+        baxter.step(baxter.model.G(q) + 100.0 * (np.array([-0.4, 0.1]) - q) - 10.0 * qd)
+    assert baxter.q[0] == pytest.approx(baxter.lower[0], abs=5e-3)
+    baxter.reset()
