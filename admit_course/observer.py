@@ -23,11 +23,21 @@ Both are implemented as the **exact discretization** of their continuous observe
 (``x̂̇ = (A − L C) x̂ + B u + L y``) at the control period ``dt`` (not a filterpy Kalman
 filter with a discretized Q: the paper designs a continuous observer, and the exact map keeps
 its poles, ``z = e^{s dt}``, at any ``ω dt``). The applied joint torque really is held constant
-over a step by the plant, so it enters with a zero-order hold; the other inputs
-(``Cᵀq̇ − G`` and the measured momentum ``y = p``) are known at both ends of the step and enter
-with a first-order hold (linear in between, ``hold="foh"``, default) or a zero-order hold
-(``hold="zoh"``, the textbook choice; it lags half a step and reads a few 10⁻² N m during fast
-motion, notebook 03 compares them).
+over a step by the plant, so it always enters with a zero-order hold. The other inputs,
+``Cᵀq̇ − G`` and the measured momentum ``y = p``, are known at both ends of the step;
+``discretization`` says how they enter:
+
+* ``"foh"`` (default): first-order hold, linear in between — the right choice for a
+  continuous plant (a real robot);
+* ``"zoh"``: zero-order hold, the textbook choice; it lags half a step;
+* ``"euler"``: the step's mean of ``u − τ`` taken as ``ΔM q̇⁺/dt − C q̇ − G`` (the discrete
+  form of ``Cᵀq̇ = Ṁq̇ − Cq̇``, eq. (8)), which is *exactly* what a semi-implicit Euler
+  integrator such as PyBullet's produces: ``p⁺ − p = dt (τ − C q̇ − G − τ_ext) + ΔM q̇⁺``.
+  With it the observer's only error on the simulated Baxter is its own filter lag.
+
+The continuous forms differ from the simulator's integrator by ``O(dt)``, proportional to
+``q̇ q̈``: a few 10⁻² to 10⁻¹ N m during violent motion (hundreds of rad/s²) at ``dt`` = 1 ms,
+which is why Experiment C uses ``"euler"`` (notebook 03 shows all three).
 
 In the runner, ``update(q_k, q̇_k, τ_{k−1})`` receives the torque applied over the last step
 ``[t_{k−1}, t_k)`` and the measurement at ``t_k``; the observer propagates its state over the
@@ -57,6 +67,7 @@ __all__ = [
     "MomentumObserver",
     "MomentumResidualObserver",
     "estimate_offline",
+    "DISCRETIZATIONS",
 ]
 
 
@@ -278,23 +289,30 @@ def momentum_input(model, q, qd, tau) -> np.ndarray:
     return np.asarray(tau, float) + C.T @ qd - G  # eq. (12)
 
 
+#: discretizations of the observer's slowly varying inputs (see the module docstring)
+DISCRETIZATIONS = ("foh", "zoh", "euler")
+
+
 class _LinearMomentumObserver:
     """Common part: a linear observer ``x̂̇ = F x̂ + B u + L y``, ``τ̂ = H x̂ + D y``,
-    discretized exactly at ``dt``; ``hold`` is ``"foh"`` (default) or ``"zoh"`` for the
-    slowly varying inputs ``Cᵀq̇ − G`` and ``y = p`` (the applied torque is always ZOH)."""
+    discretized exactly at ``dt`` (``discretization`` in :data:`DISCRETIZATIONS`)."""
 
-    def __init__(self, model, dt: float, F, B, L, H, D, hold: str = "foh"):
+    def __init__(self, model, dt: float, F, B, L, H, D, discretization: str = "foh"):
         if not (np.isfinite(dt) and dt > 0):
             raise ObserverError(f"dt must be > 0, got {dt}")
-        if hold not in ("foh", "zoh"):
-            raise ObserverError(f"hold must be 'foh' or 'zoh', got {hold!r}")
-        self.model, self.dt, self.hold = model, float(dt), hold
-        self.n = model.n
+        if discretization not in DISCRETIZATIONS:
+            raise ObserverError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+        self.model, self.dt, self.discretization = model, float(dt), discretization
+        self.n = n = model.n
         self.F, self.B, self.L, self.H, self.D = F, B, L, H, D
-        # stacked slowly varying input w = [Cᵀq̇ − G; p] enters through [B, L]
+        # stacked slowly varying input w = [u − τ; y = p] enters through [B, L]
         self.Phi, self.Gamma0, Gamma1 = foh_discretize(F, np.hstack([B, L]), self.dt)
-        self.Gamma1 = Gamma1 if hold == "foh" else np.zeros_like(Gamma1)
-        self.Gamma_tau = self.Gamma0[:, : self.n]  # τ held over the step: ZOH
+        self.Gamma1 = Gamma1.copy()
+        if discretization == "zoh":
+            self.Gamma1[:] = 0.0
+        elif discretization == "euler":
+            self.Gamma1[:, :n] = 0.0  # the step's mean u enters held; p still linear (FOH)
+        self.Gamma_tau = self.Gamma0[:, :n]  # τ held over the step: ZOH
         self.x_hat = np.zeros(F.shape[0])
         self._prev = None
 
@@ -309,18 +327,17 @@ class _LinearMomentumObserver:
     def _initial_state(self, p0: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def _measure(self, q, qd) -> np.ndarray:
-        """``w = [Cᵀ q̇ − G; p]`` (2n,): the torque-free part of ``u`` (eq. 12) and ``y = p``
-        (eq. 5)."""
+    def _measure(self, q, qd) -> dict:
         M, C, G = self.model.terms(q, qd)
-        return np.concatenate([C.T @ qd - G, M @ qd])  # eqs. (12), (5)
+        # eq. (12) without τ: Cᵀ q̇ − G (continuous forms); eq. (5): p = M q̇
+        return {"M": M, "qd": qd, "w": C.T @ qd - G, "CqG": C @ qd + G, "p": M @ qd}
 
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum with zero torque estimate; returns ``τ̂ = 0``."""
         q, qd = self._check(q, "q"), self._check(qd, "qd")
-        w = self._measure(q, qd)
-        self.x_hat = self._initial_state(w[self.n :])
-        self._prev = w
+        m = self._measure(q, qd)
+        self.x_hat = self._initial_state(m["p"])
+        self._prev = m
         return np.zeros(self.n)
 
     def update(self, q, qd, tau) -> np.ndarray:
@@ -341,16 +358,23 @@ class _LinearMomentumObserver:
         if self._prev is None:
             raise ObserverError("call reset(q, qd) before update()")
         q, qd, tau = self._check(q, "q"), self._check(qd, "qd"), self._check(tau, "tau")
-        w = self._measure(q, qd)
-        w0 = self._prev
+        m0, m1 = self._prev, self._measure(q, qd)
+        if self.discretization == "euler":
+            # mean of u − τ over the step consistent with p⁺ − p = dt (τ − C q̇ − G − τ_ext) + ΔM q̇⁺
+            # (semi-implicit Euler, PyBullet's integrator); ΔM q̇⁺/dt − C q̇ → Ṁq̇ − Cq̇ = Cᵀq̇ (eq. 8)
+            u0 = (m1["M"] - m0["M"]) @ m1["qd"] / self.dt - m0["CqG"]
+            w0, dw = np.concatenate([u0, m0["p"]]), np.concatenate([np.zeros(self.n), m1["p"] - m0["p"]])
+        else:
+            w0 = np.concatenate([m0["w"], m0["p"]])
+            dw = np.concatenate([m1["w"], m1["p"]]) - w0
         # eq. (14) over [t_{k−1}, t_k]: x̂⁺ = Φ x̂ + Γτ τ + Γ₀ w_{k−1} + Γ₁ (w_k − w_{k−1})
-        self.x_hat = self.Phi @ self.x_hat + self.Gamma_tau @ tau + self.Gamma0 @ w0 + self.Gamma1 @ (w - w0)
-        self._prev = w
+        self.x_hat = self.Phi @ self.x_hat + self.Gamma_tau @ tau + self.Gamma0 @ w0 + self.Gamma1 @ dw
+        self._prev = m1
         return self.tau_hat()
 
     def tau_hat(self) -> np.ndarray:
         """Current torque estimate (n,), N m (eq. (18) for the Riccati observer)."""
-        return self.H @ self.x_hat + self.D @ self._prev[self.n :]
+        return self.H @ self.x_hat + self.D @ self._prev["p"]
 
 
 class MomentumObserver(_LinearMomentumObserver):
@@ -370,8 +394,8 @@ class MomentumObserver(_LinearMomentumObserver):
         Torque model of eq. (10): ``None``/0 (random walk, unbiased for constant torques) or
         Hurwitz (a negative diagonal; biases the estimate of a constant torque by the factor
         ``1 / (1 + a L₁/L₂)``, see notebook 03).
-    hold : {"foh", "zoh"}
-        Discretization of the slowly varying inputs (see the module docstring).
+    discretization : {"foh", "zoh", "euler"}
+        How the slowly varying inputs enter over a step (see the module docstring).
 
     Attributes
     ----------
@@ -385,7 +409,7 @@ class MomentumObserver(_LinearMomentumObserver):
     >>> obs = MomentumObserver.from_bandwidth(model, 1e-3, omega=150.0)   # doctest: +SKIP
     """
 
-    def __init__(self, model, dt: float, Q_tau, R, A_tau=None, hold: str = "foh"):
+    def __init__(self, model, dt: float, Q_tau, R, A_tau=None, discretization: str = "foh"):
         n = model.n
         self.A_c, self.B_c, self.C_c = momentum_state_space(n, A_tau)
         self.A_tau = self.A_c[n:, n:].copy()
@@ -396,10 +420,10 @@ class MomentumObserver(_LinearMomentumObserver):
         self.L, self.P = observer_gain(self.A_c, self.C_c, self.Q_c, self.R_c)
         F = self.A_c - self.L @ self.C_c  # eq. (14): x̂̇ = (A − LC) x̂ + B u + L y
         H = np.hstack([np.zeros((n, n)), np.eye(n)])  # eq. (18)
-        super().__init__(model, dt, F, self.B_c, self.L, H, np.zeros((n, n)), hold)
+        super().__init__(model, dt, F, self.B_c, self.L, H, np.zeros((n, n)), discretization)
 
     @classmethod
-    def from_bandwidth(cls, model, dt: float, omega, R=1.0, A_tau=None, hold: str = "foh") -> "MomentumObserver":
+    def from_bandwidth(cls, model, dt: float, omega, R=1.0, A_tau=None, discretization: str = "foh") -> "MomentumObserver":
         """Observer with per-joint natural frequency ``omega`` (rad/s) for ``A_τ = 0``:
         ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``)."""
         omega = np.broadcast_to(np.asarray(omega, float), (model.n,))
@@ -408,7 +432,7 @@ class MomentumObserver(_LinearMomentumObserver):
         R = np.broadcast_to(np.asarray(R, float), (model.n,))
         if np.any(~np.isfinite(R)) or np.any(R <= 0):
             raise ObserverError(f"R must be > 0, got {R}")
-        return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, hold=hold)
+        return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, discretization=discretization)
 
     def _initial_state(self, p0):
         return np.concatenate([p0, np.zeros(self.n)])
@@ -431,16 +455,16 @@ class MomentumResidualObserver(_LinearMomentumObserver):
     dt : float, s
     K_O : float, (n,) or (n, n) array_like
         Residual gain, 1/s (positive definite): the bandwidth of the first-order filter.
-    hold : {"foh", "zoh"}
-        Discretization of the slowly varying inputs (see the module docstring).
+    discretization : {"foh", "zoh", "euler"}
+        How the slowly varying inputs enter over a step (see the module docstring).
     """
 
-    def __init__(self, model, dt: float, K_O, hold: str = "foh"):
+    def __init__(self, model, dt: float, K_O, discretization: str = "foh"):
         n = model.n
         K = _diag_or_matrix("K_O", K_O, n)
         _check_pd("K_O", K)
         self.K_O = K
-        super().__init__(model, dt, F=-K, B=np.eye(n), L=K, H=K, D=-K, hold=hold)
+        super().__init__(model, dt, F=-K, B=np.eye(n), L=K, H=K, D=-K, discretization=discretization)
 
     def _initial_state(self, p0):
         return p0.copy()

@@ -129,8 +129,8 @@ def test_bad_arguments():
         MomentumObserver.from_bandwidth(model, 0.0, 100.0)
     with pytest.raises(ObserverError, match="omega must be > 0"):
         MomentumObserver.from_bandwidth(model, 1e-3, -1.0)
-    with pytest.raises(ObserverError, match="hold must be"):
-        MomentumObserver.from_bandwidth(model, 1e-3, 100.0, hold="tustin")
+    with pytest.raises(ObserverError, match="discretization must be one of"):
+        MomentumObserver.from_bandwidth(model, 1e-3, 100.0, discretization="tustin")
     with pytest.raises(ObserverError, match="K_O must be positive definite"):
         MomentumResidualObserver(model, 1e-3, 0.0)
     obs = MomentumObserver.from_bandwidth(model, 1e-3, 100.0)
@@ -279,3 +279,13 @@ def test_force_step_rise_and_steady_error(plant):
     window = slice(k_on + 100, 700)
     assert np.abs(est[window, 1] - true[window, 1]).mean() <= 0.02 * np.abs(true[window, 1]).mean()
     assert np.abs(est[window, 0]).max() < 1e-2
+
+
+def test_euler_discretization_matches_pybullet_integrator(plant):
+    obs = [MomentumObserver.from_bandwidth(plant.fast_model, plant.dt, 150.0, discretization=d)
+           for d in ("euler", "foh", "zoh")]
+    est, true = _pd_run(plant, obs, 0.8)  # fast motion, no external torque: τ̂ should be 0
+    err = np.abs(est).max(axis=(0, 2))
+    assert err[0] < 1e-8  # exact for a semi-implicit Euler plant (PyBullet)
+    assert err[1] > 100 * err[0]  # the continuous forms differ by O(dt) during fast motion
+    assert err[2] > err[1]  # and the zero-order hold lags more than the first-order hold
