@@ -57,7 +57,7 @@ class KalmanTuning:
     """
 
     meas_std: float | tuple = 0.03
-    q_c: float | tuple = 2.0
+    q_c: float | tuple = 1.0
 
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         r = np.broadcast_to(np.asarray(self.meas_std, float), (n,)).copy()
@@ -139,7 +139,9 @@ def kalman_ca(t, z, meas_std: float, q_c: float, smoother: bool = True) -> np.nd
     kf.H = np.array([[1.0, 0.0, 0.0]])
     kf.R = np.array([[meas_std**2]])
     kf.x = np.array([z[0], 0.0, 0.0])
-    kf.P = np.diag([meas_std**2, 1.0, 10.0])
+    # the operator starts (nearly) at rest: small initial rate uncertainty, so the causal filter
+    # has no start-up spike in q̈
+    kf.P = np.diag([meas_std**2, 0.05, 0.5])
     T = t.size
     Xs, Ps, Fs, Qs = np.zeros((T, 3)), np.zeros((T, 3, 3)), np.zeros((T, 3, 3)), np.zeros((T, 3, 3))
     kf.update(np.array([z[0]]))

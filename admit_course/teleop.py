@@ -22,10 +22,16 @@ from admit_course.reference import SampledReference
 from admit_course.skeleton import Recording, load_recording
 from admit_course.urdf import ARM_JOINTS
 
-__all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN"]
+__all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING", "ANGLE_MEAS_STD"]
 
 #: targets are kept this far inside the URDF joint limits (rad)
 DEFAULT_MARGIN = 0.02
+#: measurement noise (rad) of each angle under Kinect-like jitter (σ = 4 mm per joint): the RMS
+#: error of the raw angles on ``data/recordings/fig8_static.csv`` (notebook 01), short
+#: vectors (thumb, hand tip) give the noisiest angles
+ANGLE_MEAS_STD = (0.027, 0.021, 0.097, 0.035, 0.17, 0.047, 0.054)
+#: default filter: per-angle ``meas_std``, white-jerk density ``q_c = 1 rad²/s⁵`` (notebook 01)
+DEFAULT_TUNING = KalmanTuning(meas_std=ANGLE_MEAS_STD, q_c=1.0)
 
 
 @dataclass(frozen=True)
@@ -95,7 +101,8 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     rate : Hz, control rate of the output
     missing : gap policy of :func:`admit_course.conditioning.fill_gaps`
     inferred : "use" (inferred joints count as measurements) or "missing" (treated as gaps)
-    tuning, smoother : the Kalman filter (:mod:`admit_course.conditioning`)
+    tuning, smoother : the Kalman filter (:mod:`admit_course.conditioning`); default
+        :data:`DEFAULT_TUNING`, RTS smoothing on
     margin : rad, targets kept this far inside the joint limits. Each joint's continuous series
         is first shifted by the whole turn (``2 pi k``) that keeps most samples inside; then
         where a target is still outside it is clipped, its velocity and acceleration set to 0,
@@ -107,7 +114,7 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     side = human_arm or arm
     ang = arm_angles(rec, side, min_sin=min_sin)
     valid = ang.valid & ~ang.inferred if inferred == "missing" else ang.valid
-    cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing, tuning=tuning,
+    cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing, tuning=tuning or DEFAULT_TUNING,
                      smoother=smoother, names=ANGLE_NAMES)
     qb = to_baxter(cond.q, arm)
     qdb = to_baxter_rates(cond.qd, arm)

@@ -1,0 +1,95 @@
+"""Tests of ``python -m admit_course angles``."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from admit_course.cli import main
+from admit_course.commands.angles import columns
+
+REPO = Path(__file__).resolve().parents[1]
+FIG8 = REPO / "data" / "recordings" / "fig8_static.csv"
+KINECT = Path(__file__).resolve().parents[2] / "shared" / "kinect"
+
+
+def test_columns():
+    cols = columns()
+    assert cols[0] == "t" and len(cols) == 1 + 14 + 14
+    assert cols[1:8] == ["shoulder_yaw", "shoulder_pitch", "shoulder_roll", "elbow_pitch", "elbow_roll", "wrist_yaw", "wrist_pitch"]
+    assert cols[8:15] == ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
+    assert cols[15] == "shoulder_yaw_vel" and cols[-1] == "w2_vel"
+
+
+def test_angles_writes_csv(tmp_path, capsys):
+    out = tmp_path / "a.csv"
+    assert main(["angles", str(FIG8), "--out", str(out), "--rate", "50"]) == 0
+    assert "no target outside the joint limits" in capsys.readouterr().out
+    header = out.read_text().splitlines()[0].split(",")
+    assert header == columns()
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert data.shape[1] == 29 and np.allclose(np.diff(data[:, 0]), 0.02, atol=1e-6)
+    assert np.all(np.isfinite(data))
+    # e1 = pi - elbow pitch (the mapping table), static arm: elbow at 160 degrees
+    np.testing.assert_allclose(data[:, 11], np.pi - data[:, 4], atol=2e-6)
+    assert np.median(data[:, 11]) == pytest.approx(0.35, abs=0.03)
+
+
+def test_left_arm_and_subprocess(tmp_path):
+    out = tmp_path / "l.csv"
+    r = subprocess.run([sys.executable, "-m", "admit_course", "angles", str(FIG8), "--out", str(out), "--arm", "left"],
+                       capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert out.is_file()
+
+
+def _one_line_error(capsys):
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+def test_bad_files_exit_nonzero_with_one_line(tmp_path, capsys):
+    out = tmp_path / "o.csv"
+    assert main(["angles", str(tmp_path / "missing.csv"), "--out", str(out)]) != 0
+    assert "not found" in _one_line_error(capsys)
+    bad = tmp_path / "trunc.csv"
+    lines = FIG8.read_text().splitlines()
+    bad.write_text("\n".join(lines[:20] + [lines[20][:300]]) + "\n")
+    assert main(["angles", str(bad), "--out", str(out)]) != 0
+    assert "line 21: expected 101 fields" in _one_line_error(capsys)
+    nan = tmp_path / "nan.csv"
+    f = lines[15].split(",")
+    f[1 + 4 * 9] = "nan"  # ElbowRight x, state 2
+    nan.write_text("\n".join(lines[:15] + [",".join(f)] + lines[16:]) + "\n")
+    assert main(["angles", str(nan), "--out", str(out)]) != 0
+    assert "joint ElbowRight: non-finite coordinates" in _one_line_error(capsys)
+    assert main(["angles", str(FIG8), "--out", str(out), "--rate", "-1"]) != 0
+    assert "--rate must be a positive" in _one_line_error(capsys)
+    assert not out.exists()
+
+
+def test_untracked_arm_exits_nonzero(tmp_path, capsys):
+    """A recording where the arm is never tracked cannot give a trajectory: one clear line."""
+    lines = FIG8.read_text().splitlines()
+    head = [ln for ln in lines if ln.startswith("#")] + [lines[len([l for l in lines if l.startswith('#')])]]
+    body = lines[len(head):]
+    new = []
+    for ln in body:
+        f = ln.split(",")
+        f[1 + 4 * 9: 1 + 4 * 9 + 4] = ["nan", "nan", "nan", "0"]  # ElbowRight not tracked
+        new.append(",".join(f))
+    p = tmp_path / "untracked.csv"
+    p.write_text("\n".join(head + new) + "\n")
+    assert main(["angles", str(p), "--out", str(tmp_path / "o.csv")]) != 0
+    assert "shoulder_yaw: no valid sample in the whole recording" in _one_line_error(capsys)
+
+
+def test_real_recording(tmp_path):
+    src = KINECT / "Ges06_chickenwing.csv"
+    if not src.is_file():
+        pytest.skip("../shared/kinect is absent")
+    out = tmp_path / "c.csv"
+    assert main(["angles", str(src), "--out", str(out), "--rate", "30"]) == 0
+    assert np.all(np.isfinite(np.loadtxt(out, delimiter=",", skiprows=1)))

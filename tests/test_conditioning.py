@@ -1,0 +1,135 @@
+"""Tests of admit_course.conditioning: gaps, constant-acceleration Kalman filter, C² resampling."""
+import numpy as np
+import pytest
+
+from admit_course.conditioning import (
+    ConditioningError, KalmanTuning, condition, fill_gaps, kalman_ca, quintic_resample,
+)
+from admit_course.geometry import ANGLE_NAMES, arm_angles
+from admit_course.operator import KinectNoise, elbow_reciprocation, synthesize
+
+
+def test_fill_gaps_policies():
+    t = np.arange(6.0)
+    q = np.array([[0.0], [1.0], [np.nan], [3.0], [np.nan], [np.nan]])
+    _, qi, info = fill_gaps(t, q, None, "interpolate", ["a"])
+    np.testing.assert_allclose(qi[:, 0], [0, 1, 2, 3, 3, 3])
+    assert info["filled"] == {"a": 3}
+    _, qh, _ = fill_gaps(t, q, None, "hold")
+    np.testing.assert_allclose(qh[:, 0], [0, 1, 1, 3, 3, 3])
+    td, qd, info = fill_gaps(t, q, None, "drop")
+    np.testing.assert_allclose(td, [0, 1, 3]) and np.testing.assert_allclose(qd[:, 0], [0, 1, 3])
+    assert info["dropped_frames"] == 3
+    # a gap at the start is held from the first valid sample
+    _, qs, _ = fill_gaps(t, np.array([[np.nan], [np.nan], [2.0], [3], [4], [5]]), None, "hold")
+    np.testing.assert_allclose(qs[:, 0], [2, 2, 2, 3, 4, 5])
+    # the valid mask is honoured even where values are finite
+    v = np.ones((6, 1), bool)
+    v[1] = False
+    _, qm, _ = fill_gaps(t, 0.1 * np.arange(6.0)[:, None] ** 2, v, "interpolate")
+    assert qm[1, 0] == pytest.approx(0.2)
+
+
+def test_fill_gaps_across_the_wrap():
+    """An angle crossing +-pi with a gap: interpolated the short way round (unwrapped)."""
+    t = np.arange(3.0)
+    q = np.array([[3.1], [np.nan], [-3.1]])
+    _, out, _ = fill_gaps(t, q)
+    assert out[1, 0] == pytest.approx(np.pi, abs=1e-9)
+
+
+def test_gap_errors():
+    t = np.arange(4.0)
+    with pytest.raises(ConditioningError, match="elbow_roll: no valid sample"):
+        fill_gaps(t, np.full((4, 1), np.nan), None, names=["elbow_roll"])
+    with pytest.raises(ConditioningError, match="missing must be one of"):
+        fill_gaps(t, np.zeros((4, 1)), None, "guess")
+    with pytest.raises(ConditioningError, match="leaves 1 frame"):
+        fill_gaps(t, np.array([[0.0], [np.nan], [np.nan], [np.nan]]), None, "drop")
+    with pytest.raises(ConditioningError, match="at least 2 frames"):
+        fill_gaps(t[:1], np.zeros((1, 1)))
+    with pytest.raises(ConditioningError, match="strictly increasing"):
+        fill_gaps(np.array([0.0, 0.0, 1.0]), np.zeros((3, 1)))
+    with pytest.raises(ConditioningError, match=r"expected t \(T,\) and q \(T, n\)"):
+        fill_gaps(t, np.zeros(4))
+    with pytest.raises(ConditioningError, match="rate must be a positive"):
+        condition(t, np.zeros((4, 1)), rate=0)
+    with pytest.raises(ConditioningError, match="meas_std must be > 0"):
+        condition(t, np.zeros((4, 1)), tuning=KalmanTuning(meas_std=0.0))
+    with pytest.raises(ConditioningError, match="q_c must be > 0"):
+        condition(t, np.zeros((4, 1)), tuning=KalmanTuning(q_c=np.nan))
+
+
+def test_kalman_recovers_derivatives_of_a_parabola():
+    """Noise-free constant acceleration a on irregular frames: the smoother returns q, a t, a."""
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.025, 0.045, 200))
+    a = 0.8
+    z = 0.3 + 0.5 * a * t**2
+    x = kalman_ca(t, z, meas_std=1e-4, q_c=1e-3, smoother=True)
+    k = slice(20, -1)
+    np.testing.assert_allclose(x[k, 0], z[k], atol=1e-4)
+    np.testing.assert_allclose(x[k, 1], a * t[k], atol=2e-3)
+    np.testing.assert_allclose(x[k, 2], a, atol=2e-2)
+    xc = kalman_ca(t, z, meas_std=1e-4, q_c=1e-3, smoother=False)  # causal: converges too
+    np.testing.assert_allclose(xc[-50:, 1], a * t[-50:], atol=5e-3)
+
+
+def test_quintic_matches_knots_and_is_c2():
+    rng = np.random.default_rng(1)
+    t = np.cumsum(rng.uniform(0.02, 0.05, 10))
+    x = rng.normal(size=(10, 3, 2))
+    q, qd, qdd = quintic_resample(t, x, t)
+    np.testing.assert_allclose(q, x[:, 0], atol=1e-12)
+    np.testing.assert_allclose(qd, x[:, 1], atol=1e-9)
+    np.testing.assert_allclose(qdd, x[:, 2], atol=1e-7)
+    # continuity across an inner knot: left and right limits agree (C²)
+    eps = 1e-12
+    L = quintic_resample(t, x, t[4:5] - eps)
+    R = quintic_resample(t, x, t[4:5] + eps)
+    for lv, rv, kv in zip(L, R, (x[4, 0], x[4, 1], x[4, 2])):
+        np.testing.assert_allclose(lv[0], kv, atol=1e-4)
+        np.testing.assert_allclose(rv[0], kv, atol=1e-4)
+    # q̇, q̈ are the derivatives of q (finite differences, independent of the formula)
+    tt = np.linspace(t[0], t[-1], 20001)
+    q, qd, qdd = quintic_resample(t, x, tt)
+    h = tt[1] - tt[0]
+    np.testing.assert_allclose(np.gradient(q[:, 0], h)[1:-1], qd[1:-1, 0], atol=2e-3 * np.abs(qd).max())
+    np.testing.assert_allclose(np.gradient(qd[:, 0], h)[1:-1], qdd[1:-1, 0], atol=2e-3 * np.abs(qdd).max())
+
+
+def _noisy_elbow(seed=5, **kw):
+    t, q = elbow_reciprocation(duration=10.0)
+    noise = KinectNoise(pos_std=0.004, p_inferred=0.02, p_untracked=0.01, p_drop=0.03, t_std=0.002, seed=seed, **kw)
+    rec = synthesize(t, q, noise=noise)
+    keep = rec.meta["kept_frames"]
+    return rec, t[keep], q[keep]
+
+
+def test_condition_reduces_kinect_noise_and_is_continuous():
+    rec, t_true, q_true = _noisy_elbow()
+    a = arm_angles(rec)
+    assert (~a.valid).any()  # the recording has gaps (untracked hand joints)
+    from admit_course.teleop import ANGLE_MEAS_STD
+
+    c = condition(rec.t, a.q, a.valid, rate=1000.0, tuning=KalmanTuning(ANGLE_MEAS_STD, 1.0), names=ANGLE_NAMES)
+    assert np.all(np.isfinite(c.q)) and np.all(np.isfinite(c.qd)) and np.all(np.isfinite(c.qdd))
+    assert np.allclose(np.diff(c.t), 1e-3)
+    raw = np.sqrt(np.nanmean((a.q - q_true) ** 2, axis=0))
+    filt = np.sqrt(np.mean((np.stack([np.interp(t_true, c.t, c.q[:, i]) for i in range(7)], 1) - q_true) ** 2, axis=0))
+    assert np.all(filt < 0.5 * raw), (raw.round(4), filt.round(4))
+    assert filt[3] < 0.015  # elbow pitch, rad
+    # continuous at the control rate: one tick moves at most max|q̇| dt (+ rounding)
+    steps = np.abs(np.diff(c.q, axis=0)).max(axis=0)
+    assert np.all(steps <= np.abs(c.qd).max(axis=0) * 1e-3 * 1.01 + 1e-12)
+    assert np.abs(c.qdd).max() < 20.0  # bounded, rad/s²
+    assert c.info["filled"]["elbow_roll"] > 0 and c.info["names"] == list(ANGLE_NAMES)
+
+
+@pytest.mark.parametrize("missing", ["interpolate", "hold", "drop"])
+def test_condition_policies_all_finite(missing):
+    rec, _, _ = _noisy_elbow(seed=6)
+    a = arm_angles(rec)
+    c = condition(rec.t, a.q, a.valid, rate=200.0, missing=missing, smoother=False)
+    assert np.all(np.isfinite(c.q)) and c.info["policy"] == missing
+    assert c.q.shape == (c.t.size, 7) and c.knots.shape == (c.t_frames.size, 3, 7)

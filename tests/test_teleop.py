@@ -1,0 +1,72 @@
+"""Tests of admit_course.teleop: the front end end to end, on shipped and real recordings."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from admit_course.reference import SampledReference
+from admit_course.teleop import teleop_reference, teleop_trajectory
+from admit_course.urdf import ARM_JOINTS, joint_limits
+
+REPO = Path(__file__).resolve().parents[1]
+KINECT = Path(__file__).resolve().parents[2] / "shared" / "kinect"
+FIG9 = REPO / "data" / "recordings" / "fig9_elbow.csv"
+
+
+def test_teleop_reference_contract():
+    ref, report = teleop_reference(FIG9)
+    assert isinstance(ref, SampledReference) and report["active"] == ["e1", "w0"]
+    q, qd, qdd = ref(1.0)
+    assert q.shape == qd.shape == qdd.shape == (2,)
+    assert ref.t[0] == 0 and np.allclose(np.diff(ref.t), 1e-3)
+    assert 19.5 < report["duration"] < 20.1
+    json.dumps(report)  # JSON-serialisable
+    # e1 follows the elbow flexion 0.4 -> 1.5 rad of the recording (truth), filtered
+    truth = np.loadtxt(FIG9.with_name("fig9_elbow_truth.csv"), delimiter=",", skiprows=1)
+    e1_true = np.pi - truth[:, 4]
+    e1 = np.interp(truth[:, 0], ref.t, ref.q[:, 0])
+    assert np.sqrt(np.mean((e1 - e1_true) ** 2)) < 0.02
+    assert ref.q[:, 0].max() == pytest.approx(1.5, abs=0.05) and ref.q[:, 0].min() == pytest.approx(0.4, abs=0.05)
+
+
+def test_teleop_other_arm_and_joints():
+    ref, rep = teleop_reference(FIG9, arm="left", active=("s0", "e1"), rate=250.0)
+    assert ref.q.shape[1] == 2 and np.allclose(np.diff(ref.t), 4e-3)
+    assert rep["human_arm"] == "left"  # the left arm is tracked; the recording moves the right one
+    ref_m, rep_m = teleop_reference(FIG9, arm="left", active=("e1",), human_arm="right")
+    ref_r, _ = teleop_reference(FIG9, arm="right", active=("e1",))
+    np.testing.assert_allclose(ref_m.q, ref_r.q, atol=1e-12)  # mirror: same elbow
+    with pytest.raises(ValueError, match="unknown Baxter joint 'elbow'"):
+        teleop_reference(FIG9, active=("elbow",))
+    with pytest.raises(ValueError, match="inferred must be"):
+        teleop_reference(FIG9, inferred="maybe")
+
+
+def _check_targets(traj, arm):
+    lim = joint_limits(arm)
+    for a in (traj.q, traj.qd, traj.qdd, traj.human, traj.human_d):
+        assert np.all(np.isfinite(a))
+    for k, j in enumerate(ARM_JOINTS):
+        assert np.all(traj.q[:, k] >= lim[j][0]) and np.all(traj.q[:, k] <= lim[j][1]), j
+    # q_d continuous: at 1 kHz no joint moves more than 0.02 rad per tick (20 rad/s)
+    assert np.abs(np.diff(traj.q, axis=0)).max() < 0.02
+
+
+@pytest.mark.parametrize("name", ["Ges01_wavehand.csv", "Ges06_chickenwing.csv"])
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_real_recordings_acceptance(name, arm):
+    if not (KINECT / name).is_file():
+        pytest.skip("../shared/kinect is absent")
+    traj = teleop_trajectory(KINECT / name, arm=arm, rate=1000.0)
+    _check_targets(traj, arm)
+    rep = traj.report
+    assert rep["frames"] > 150 and set(rep["clipped"]) == set(ARM_JOINTS)
+    assert np.all(traj.qd[traj.clipped] == 0)  # clipped samples hold still
+
+
+def test_shipped_recordings_acceptance():
+    for name in ("fig8_static", "fig9_elbow"):
+        traj = teleop_trajectory(REPO / "data" / "recordings" / f"{name}.csv")
+        _check_targets(traj, "right")
+        assert traj.report["clipped"] == {j: 0 for j in ARM_JOINTS}
