@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import json
 import math
 import sys
 from dataclasses import dataclass, field
@@ -148,12 +149,23 @@ def close(oracle: Callable[..., Any] | str, rtol: float = 1e-9, atol: float = 1e
     oracle's convention before comparing.
     """
 
+    cache: dict[str, Any] = {}  # the oracle's answers, by input (the grader asks many times)
+
+    def expected_for(inp: dict) -> Any:
+        if isinstance(oracle, str):
+            return inp[oracle]
+        public = {k: v for k, v in inp.items() if not k.startswith("_")}
+        key = json.dumps({k: encode(v) for k, v in public.items()}, sort_keys=True,
+                         allow_nan=True)
+        if key not in cache:
+            cache[key] = oracle(**public)
+        return cache[key]
+
     def verify(inputs: list[dict], outputs: list[Any]) -> None:
         for k, (inp, out) in enumerate(zip(inputs, outputs)):
             what = f"call {k}"
             actual = _numeric(out, what)
-            public = {k: v for k, v in inp.items() if not k.startswith("_")}
-            expected = inp[oracle] if isinstance(oracle, str) else oracle(**public)
+            expected = expected_for(inp)
             if equivalent is not None:
                 actual = equivalent(actual, expected, inp)
             _allclose(actual, expected, rtol, atol, what, rel_to_max)
@@ -208,11 +220,21 @@ def call_all(fn: Callable, inputs: list[dict]) -> list[Any]:
     return outs
 
 
+_INPUTS: dict[Case, list[dict]] = {}
+
+
 def full_inputs(case: Case) -> list[dict]:
-    """The case's inputs after the JSON round trip, including its private ``_`` keys."""
+    """The case's inputs after the JSON round trip, including its private ``_`` keys.
+
+    Computed once per case (inputs are deterministic) and cached; callers must not mutate
+    them (calls get copies).
+    """
     from .codec import decode_inputs
 
-    return [decode_inputs({k: encode(v) for k, v in kw.items()}) for kw in case.inputs()]
+    if case not in _INPUTS:
+        _INPUTS[case] = [decode_inputs({k: encode(v) for k, v in kw.items()})
+                         for kw in case.inputs()]
+    return _INPUTS[case]
 
 
 def case_inputs(case: Case) -> list[dict]:

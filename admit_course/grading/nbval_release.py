@@ -1,0 +1,67 @@
+"""pytest plugin for the student release's notebooks: exercise cells are expected failures.
+
+Use with nbval: ``python -m pytest --nbval-lax -p admit_course.grading.nbval_release notebooks/``
+(what ``.ci/release_check`` runs in the release).
+
+The release tags every exercise cell (tags ``exercise`` / ``exercise-check``) with nbval's
+``raises-exception``. This plugin makes that strict:
+
+- an exercise cell that raised ``NotImplementedError`` is reported as an expected failure
+  (xfail);
+- an exercise cell that did not raise it (ran through, or raised something else) fails;
+- every other cell is left to nbval: any error fails the run, so a typo elsewhere still fails;
+- at the end, the number of expected failures must equal the number of exercise cells
+  collected, or the session fails.
+"""
+from __future__ import annotations
+
+import pytest
+
+EXERCISE_TAGS = ("exercise", "exercise-check")
+
+_state = {"exercise_cells": 0, "xfailed": 0, "wrong": []}
+
+
+def _is_exercise_cell(item) -> bool:
+    cell = getattr(item, "cell", None)
+    if cell is None or cell.get("cell_type") != "code":
+        return False
+    tags = cell.get("metadata", {}).get("tags", [])
+    return any(t in tags for t in EXERCISE_TAGS)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    _state["exercise_cells"] = sum(_is_exercise_cell(i) for i in items)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    if call.when != "call" or not _is_exercise_cell(item):
+        return
+    errors = [o for o in (getattr(item, "test_outputs", None) or [])
+              if o.get("output_type") == "error"]
+    names = [str(o.get("ename")) for o in errors]
+    if rep.passed and "NotImplementedError" in names:
+        rep.outcome = "skipped"
+        rep.wasxfail = "exercise cell: NotImplementedError (a stub, expected in the release)"
+        _state["xfailed"] += 1
+    elif rep.passed:
+        rep.outcome = "failed"
+        rep.longrepr = (f"{item.nodeid}: exercise cell should raise NotImplementedError in the "
+                        f"student release, but raised {names or 'nothing'}")
+        _state["wrong"].append(item.nodeid)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    n, x = _state["exercise_cells"], _state["xfailed"]
+    if session.testscollected and x != n and exitstatus == 0:
+        session.exitstatus = 1
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    n, x = _state["exercise_cells"], _state["xfailed"]
+    terminalreporter.write_line(
+        f"release notebooks: {x} of {n} exercise cells failed with NotImplementedError as expected"
+        + ("" if x == n else "  <-- MISMATCH"))
