@@ -1,5 +1,7 @@
 """Exercise 05: the Gaussian RBF basis and one σ-modification weight update (paper §II-E, §III-B).
 
+Signs follow the course's corrected control law (notebooks/ERRATA.md, E5.4 and E5.5).
+
 Do not change the names, the inputs or the outputs of these functions: the notebook's
 ``check(...)`` cell and the instructor's grader call them by keyword.
 """
@@ -56,9 +58,14 @@ def gaussian_basis(z, centres, widths):
 
 
 def weight_update(W, S, e_v, theta, gamma, dt):
-    """One explicit Euler step of the σ-modification law for ``Ŵ_G``, eq. (40).
+    """One explicit Euler step of the σ-modification law for ``Ŵ_G``, eq. (40), corrected.
 
-    ``Ŵ_next = Ŵ + dt · Θ (S e_vᵀ − γ Ŵ)``.
+    ``Ŵ_next = Ŵ − dt · Θ (S e_vᵀ + γ Ŵ)``.
+
+    The course's torque law adds the network's estimate, ``τ = −k2 e_v + … + Ŵ_Gᵀ S + …``
+    (eq. 35 corrected, errata E5.4); for that sign the cross term of V̇ cancels only with the
+    regressor term of eq. (40) negated (errata E5.5, notebook 07). The σ-modification term
+    ``−Θ γ Ŵ`` is as printed: it pulls the weights toward 0.
 
     Parameters
     ----------
@@ -102,6 +109,6 @@ def weight_update(W, S, e_v, theta, gamma, dt):
     for name, val in (("theta", theta), ("gamma", gamma), ("dt", dt)):
         if not np.isfinite(val) or val <= 0:
             raise ValueError(f"{name} must be > 0, got {val}")
-    # eq. (40): dW/dt = Theta (S e_v^T - gamma W)
-    return W + dt * theta * (np.outer(S, e_v) - gamma * W)
+    # eq. (40), corrected (errata E5.5): dW/dt = -Theta (S e_v^T + gamma W)
+    return W - dt * theta * (np.outer(S, e_v) + gamma * W)
     # END SOLUTION

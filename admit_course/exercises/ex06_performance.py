@@ -1,5 +1,7 @@
 """Exercise 06: the prescribed-performance funnel and the error transformation (paper §III-A).
 
+The transformation follows the course's corrected eq. (28) (notebooks/ERRATA.md, E5.1).
+
 Do not change the names, the inputs or the outputs of these functions: the notebook's
 ``check(...)`` cell and the instructor's grader call them by keyword.
 """
@@ -50,10 +52,15 @@ def performance_bound(t, rho0, rho_inf, p):
 
 
 def transformed_error(e, rho, sigma, positive):
-    """Transformed error ``η = P(e / ρ)``, eqs. (28) and (30).
+    """Transformed error ``η = P(e / ρ)``, eqs. (28) and (30), corrected so that ``P(0) = 0``.
 
-    ``P(x) = ln((x + σ) / (1 − x))`` if the initial error is positive, defined on
-    ``−σ < x < 1``; ``P(x) = ln((x + 1) / (σ − x))`` if it is negative, on ``−1 < x < σ``.
+    ``P(x) = ln((x + σ) / (σ (1 − x)))`` if the initial error is positive, defined on
+    ``−σ < x < 1``; ``P(x) = ln(σ (1 + x) / (σ − x))`` if it is negative, on ``−1 < x < σ``.
+
+    As printed, eq. (28) lacks the factor σ (``P(0) = ±ln σ``), so driving η to 0 would not
+    drive the error to 0 (errata E5.1); the derivative ``dP/dx``, and so the proof, is the
+    same. The inverse is ``R(η) = σ (e^η − 1) / (1 + σ e^η)`` (positive case), eq. (27b)
+    corrected likewise.
 
     Parameters
     ----------
@@ -91,8 +98,8 @@ def transformed_error(e, rho, sigma, positive):
     lo, hi = (-sigma, 1.0) if positive else (-1.0, sigma)
     if np.any(x <= lo) or np.any(x >= hi):
         raise ValueError(f"error outside the funnel: e/rho must lie in ({lo}, {hi})")
-    # eq. (28)
+    # eq. (28), corrected (errata E5.1): P(0) = 0
     if positive:
-        return np.log((x + sigma) / (1.0 - x))
-    return np.log((x + 1.0) / (sigma - x))
+        return np.log((x + sigma) / (sigma * (1.0 - x)))
+    return np.log(sigma * (x + 1.0) / (sigma - x))
     # END SOLUTION

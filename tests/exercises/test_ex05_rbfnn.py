@@ -2,7 +2,7 @@
 
 Tolerances: ``gaussian_basis`` within 1e-12 + 1e-9 relative of
 ``exp(-cdist(z, centres)**2 / widths**2)`` (scipy); ``weight_update`` within 1e-12 + 1e-10
-relative of the einsum form of eq. (40). Points: 1 + 2 and 1 + 2.
+relative of the einsum form of eq. (40) (sign corrected, errata E5.5). Points: 1 + 2 and 1 + 2.
 """
 import numpy as np
 from scipy.spatial.distance import cdist
@@ -26,7 +26,8 @@ def random_basis(seed=505, count=8):
 
 
 def update_oracle(W, S, e_v, theta, gamma, dt):
-    return W + dt * theta * (np.einsum("i,j->ij", S, e_v) - gamma * W)
+    # eq. (40) with the regressor sign corrected (errata E5.5)
+    return W - dt * theta * (np.einsum("i,j->ij", S, e_v) + gamma * W)
 
 
 def zero_error():

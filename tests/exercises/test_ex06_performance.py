@@ -1,8 +1,8 @@
 """Public tests of exercise 06 (``admit_course/exercises/ex06_performance.py``).
 
 Tolerances: ``performance_bound`` within 1e-12 + 1e-10 relative of the sympy-lambdified
-eq. (26); ``transformed_error`` recovers η from ``e = ρ R(η)`` (eq. 27b, the inverse of P)
-within 1e-9. Points: 2 + 1 and 2 + 1.
+eq. (26); ``transformed_error`` recovers η from ``e = ρ R(η)`` (eq. 27b corrected, the inverse
+of P, errata E5.1) within 1e-9, and gives η = 0 at zero error. Points: 2 + 1 and 2 + 1.
 """
 import numpy as np
 import sympy as sp
@@ -26,8 +26,11 @@ def scalar_t():
 
 
 def R(eta, sigma, positive):
-    ex = np.exp(eta)
-    return (ex - sigma) / (1 + ex) if positive else (sigma * ex - 1) / (1 + ex)
+    # eq. (27b) corrected (errata E5.1): R+(eta) = sigma (e^eta - 1) / (1 + sigma e^eta),
+    # R-(eta) = -R+(-eta)
+    s = 1.0 if positive else -1.0
+    ex = np.exp(s * eta)
+    return s * sigma * (ex - 1) / (1 + sigma * ex)
 
 
 def round_trip(seed=606):
@@ -64,9 +67,8 @@ CASES = [
     Case(PB, "scalar t: rho(0) = rho0, rho(1000) = rho_inf", 1, scalar_t,
          close(rho_oracle, rtol=1e-10)),
     Case(TE, "P inverts R (eq. 27b), both branches", 2, strip(round_trip), eta_known),
-    Case(TE, "zero error gives +-ln(sigma)", 1, zero_error,
-         close(lambda e, sigma, positive, **kw: np.full(e.shape, np.log(sigma) if positive
-                                                       else -np.log(sigma)), atol=1e-12)),
+    Case(TE, "zero error gives eta = 0 (both branches)", 1, zero_error,
+         close(lambda e, **kw: np.zeros(e.shape), atol=1e-12)),
 ]
 
 test_public = pytest_tests(CASES)

@@ -66,7 +66,8 @@ CASES = [
          raises("ValueError")),
     Case(TE, "scalar inputs", 1,
          lambda: [dict(e=0.05, rho=0.2, sigma=5.0, positive=True)],
-         close(lambda e, rho, sigma, positive: np.log((e / rho + sigma) / (1 - e / rho)), atol=1e-12)),
+         close(lambda e, rho, sigma, positive: np.log((e / rho + sigma) / (sigma * (1 - e / rho))),
+               atol=1e-12)),
 ]
 
 test_hidden = pytest_tests(CASES)

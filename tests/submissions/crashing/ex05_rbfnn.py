@@ -18,4 +18,4 @@ def weight_update(W, S, e_v, theta, gamma, dt):
         raise ValueError("shapes")
     if min(theta, gamma, dt) <= 0:
         raise ValueError("gains")
-    return (1 - dt * theta * gamma) * W + dt * theta * S[:, None] * e_v[None, :]
+    return (1 - dt * theta * gamma) * W - dt * theta * S[:, None] * e_v[None, :]

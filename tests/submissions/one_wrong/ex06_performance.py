@@ -16,7 +16,7 @@ def transformed_error(e, rho, sigma, positive):
     if positive:
         if ((x <= -sigma) | (x >= 1)).any():
             raise ValueError("outside the funnel")
-        return np.log(x + sigma) - np.log(1 - x)
+        return np.log(x + sigma) - np.log(1 - x) - np.log(sigma)
     if ((x <= -1) | (x >= sigma)).any():
         raise ValueError("outside the funnel")
-    return np.log1p(x) - np.log(sigma - x)
+    return np.log1p(x) - np.log(sigma - x) + np.log(sigma)
