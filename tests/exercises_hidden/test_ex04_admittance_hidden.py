@@ -18,7 +18,7 @@ from admit_course.grading.cases import Case, close, pytest_tests, raises  # noqa
 
 def seven(seed=1401, count=6):
     rng = np.random.default_rng(seed)
-    return [dict(e=rng.normal(size=7) * 0.1, ed=rng.normal(size=7), tau_hat=rng.normal(size=7) * 5,
+    return [dict(e=rng.normal(size=7) * 0.1, ed=rng.normal(size=7), tau_h=rng.normal(size=7) * 5,
                  M_d=rng.uniform(0.1, 2, 7), D_d=rng.uniform(0, 30, 7), K_d=rng.uniform(1, 200, 7),
                  dt=float(rng.uniform(1e-4, 5e-3))) for _ in range(count)]
 
@@ -26,14 +26,14 @@ def seven(seed=1401, count=6):
 def small_dt():
     rng = np.random.default_rng(1402)
     return [dict(e=rng.normal(size=2) * 0.1, ed=rng.normal(size=2) * 0.1,
-                 tau_hat=rng.normal(size=2), M_d=np.array([1.0, 2.0]), D_d=np.array([10.0, 3.0]),
+                 tau_h=rng.normal(size=2), M_d=np.array([1.0, 2.0]), D_d=np.array([10.0, 3.0]),
                  K_d=np.array([50.0, 20.0]), dt=1e-5) for _ in range(4)]
 
 
-def exact(e, ed, tau_hat, M_d, D_d, K_d, dt):
+def exact(e, ed, tau_h, M_d, D_d, K_d, dt):
     e_n, ed_n = [], []
     for i in range(len(e)):
-        A = np.array([[0.0, 1.0, 0.0], [-K_d[i] / M_d[i], -D_d[i] / M_d[i], tau_hat[i] / M_d[i]],
+        A = np.array([[0.0, 1.0, 0.0], [-K_d[i] / M_d[i], -D_d[i] / M_d[i], tau_h[i] / M_d[i]],
                       [0.0, 0.0, 0.0]])
         x = scipy.linalg.expm(A * dt) @ np.array([e[i], ed[i], 1.0])
         e_n.append(x[0])
@@ -42,11 +42,11 @@ def exact(e, ed, tau_hat, M_d, D_d, K_d, dt):
 
 
 def bad():
-    ok = dict(e=np.zeros(2), ed=np.zeros(2), tau_hat=np.ones(2), M_d=np.ones(2), D_d=np.ones(2),
+    ok = dict(e=np.zeros(2), ed=np.zeros(2), tau_h=np.ones(2), M_d=np.ones(2), D_d=np.ones(2),
               K_d=np.ones(2), dt=1e-3)
     return [dict(ok, M_d=np.array([1.0, 0.0])), dict(ok, K_d=np.array([-1.0, 1.0])),
             dict(ok, D_d=np.array([-1.0, 1.0])), dict(ok, dt=0.0), dict(ok, e=np.zeros(3)),
-            dict(ok, tau_hat=np.array([np.inf, 0.0]))]
+            dict(ok, tau_h=np.array([np.inf, 0.0]))]
 
 
 AS = "ex04_admittance.admittance_step"

@@ -4,8 +4,11 @@ Do not change the name, the inputs or the outputs of this function: the notebook
 ``check(...)`` cell and the instructor's grader call it by keyword.
 
 The paper's static model ``K_d (q_r − q_d) = τ̂_ext`` is the limit ``M_d, D_d → 0`` of
-``M_d ë + D_d ė + K_d e = τ̂_ext`` with ``e = q_r − q_d``, integrated here by one
-semi-implicit (symplectic) Euler step.
+``M_d ë + D_d ė + K_d e = τ_h`` with ``e = q_r − q_d``, integrated here by one
+semi-implicit (symplectic) Euler step. The driving torque is ``τ_h = −τ̂_ext``: with eq. (4)'s
+sign (``M q̈ + C q̇ + G + τ_ext = τ``) the printed ``+τ̂_ext`` would move the arm *against* a
+push (the course's erratum E4.1, notebook 04); the course's
+``admit_course.admittance.MassDamperSpringAdmittance`` uses the same convention.
 """
 from __future__ import annotations
 
@@ -14,12 +17,12 @@ import numpy as np
 __all__ = ["admittance_step"]
 
 
-def admittance_step(e, ed, tau_hat, M_d, D_d, K_d, dt):
-    """Advance the admittance ``M_d ë + D_d ė + K_d e = τ̂_ext`` by one step ``dt``.
+def admittance_step(e, ed, tau_h, M_d, D_d, K_d, dt):
+    """Advance the admittance ``M_d ë + D_d ė + K_d e = τ_h`` by one step ``dt``.
 
     Semi-implicit Euler, per joint (all arrays element-wise)::
 
-        ë      = (τ̂ − D_d ė − K_d e) / M_d
+        ë      = (τ_h − D_d ė − K_d e) / M_d
         ė_next = ė + dt · ë
         e_next = e + dt · ė_next
 
@@ -27,8 +30,9 @@ def admittance_step(e, ed, tau_hat, M_d, D_d, K_d, dt):
     ----------
     e, ed : (n,) array_like
         Trajectory modification ``e = q_r − q_d`` (rad) and its rate (rad/s).
-    tau_hat : (n,) array_like
-        Estimated external torque, N m.
+    tau_h : (n,) array_like
+        Driving torque ``τ_h = −τ̂_ext`` (the estimated external torque with the sign of
+        the force the operator applies), N m.
     M_d, D_d, K_d : (n,) array_like
         Desired inertia (> 0, kg m²), damping (>= 0, N m s/rad), stiffness (> 0, N m/rad).
     dt : float

@@ -23,5 +23,5 @@ class _Equal:
         return False
 
 
-def admittance_step(e, ed, tau_hat, M_d, D_d, K_d, dt):
+def admittance_step(e, ed, tau_h, M_d, D_d, K_d, dt):
     return 0.0  # wrong work
