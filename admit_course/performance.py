@@ -156,7 +156,8 @@ def paper_transform(x, sigma: float, sign=1.0) -> np.ndarray:
     """P exactly as printed in eq. (28) (``P(0) = ±ln σ``); for the errata, not for control."""
     s = _check_sign(sign)
     x = np.asarray(x, float)
-    return np.where(s > 0, np.log((x + sigma) / (1.0 - x)), np.log((x + 1.0) / (sigma - x)))
+    with np.errstate(invalid="ignore", divide="ignore"):  # np.where evaluates both cases
+        return np.where(s > 0, np.log((x + sigma) / (1.0 - x)), np.log((x + 1.0) / (sigma - x)))
 
 
 def paper_inverse(eta, sigma: float, sign=1.0) -> np.ndarray:
