@@ -48,8 +48,26 @@ def funnel_from(cfg: dict) -> Funnel:
     return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"])
 
 
+class ShiftedReference:
+    """``q_d(t) + offset``: a reference moved by a constant (derivatives unchanged)."""
+
+    def __init__(self, ref, offset):
+        self.ref, self.offset = ref, np.asarray(offset, float)
+
+    def __call__(self, t):
+        q, qd, qdd = self.ref(t)
+        return q + self.offset, qd, qdd
+
+
 def make_reference(cfg: dict):
-    """The desired trajectory and a dict saying which one it is (honest about fallbacks)."""
+    """The desired trajectory and a dict saying which one it is (honest about fallbacks).
+
+    ``kind = "teleop"``: the teleoperation front end on a shipped recording
+    (:func:`admit_course.teleop.teleop_reference`), shifted by a constant so that it starts at
+    ``start`` (the paper's q(0) = [0, 0.1] rad and ρ0 = 0.2 rad require |e(0)| < 0.2 rad; the
+    recording starts elsewhere). If the front end or the recording is missing, the sinusoid is
+    used and ``info["fallback_from"]`` says so.
+    """
     r = cfg["reference"]
     info = {"kind": r.get("kind", "sinusoid")}
     if info["kind"] == "teleop":
@@ -57,9 +75,14 @@ def make_reference(cfg: dict):
             from admit_course.teleop import teleop_reference  # issue 3's front end
 
             path = REPO_ROOT / r["recording"]
-            ref, report = teleop_reference(path, cfg.get("arm", "right"), tuple(cfg["active"]), r.get("rate", 30.0))
-            info.update(recording=str(r["recording"]))
-            return ref, info
+            if not path.is_file():
+                raise FileNotFoundError(f"recording not found: {path}")
+            ref, report = teleop_reference(path, cfg.get("arm", "right"), tuple(cfg["active"]), r.get("rate", 1000.0))
+            q0 = ref(0.0)[0]
+            offset = np.asarray(r["start"], float) - q0
+            info.update(recording=str(r["recording"]), recording_start_rad=q0.tolist(), shift_rad=offset.tolist(),
+                        frames=report.get("frames"), recording_end_s=float(ref.t[-1]))
+            return ShiftedReference(ref, offset), info
         except Exception as exc:  # noqa: BLE001 - documented fallback
             info = {"kind": "sinusoid", "fallback_from": "teleop", "reason": f"{type(exc).__name__}: {exc}"}
     ref = SinusoidReference(offset=r["offset"], amplitude=r["amplitude"], period=r["period"], phase=r["phase"])
@@ -96,7 +119,11 @@ def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None 
     try:
         ref, info = make_reference(cfg)
         ctrl = make_controller(kind, cfg, plant.dt)
-        res = simulate(plant, ctrl, ref, duration or cfg["duration"], q0=cfg["q0"], qd0=cfg["qd0"],
+        T = duration or cfg["duration"]
+        if "recording_end_s" in info and cfg["reference"].get("stop_at_end", True):
+            # after its last frame a recording is held with a velocity jump to 0: stop there
+            T = min(T, info["recording_end_s"])
+        res = simulate(plant, ctrl, ref, T, q0=cfg["q0"], qd0=cfg["qd0"],
                        progress=progress, meta={"reference": info, "controller_kind": kind, "payload": payload})
         res.meta["effort"] = plant.effort.tolist()
         return res, ctrl, plant
@@ -116,32 +143,48 @@ def metrics_of(res, cfg: dict) -> dict:
     return m
 
 
-def run(config: dict, out: Path, progress: bool = True) -> dict:
-    """Run Experiment B; write the figures and ``out/metrics.json``; return the metrics."""
+def simulate_all(config: dict, progress: bool = False, duration: float | None = None) -> dict:
+    """All runs of Experiment B: ``{"proposed", "no_transformation", "pd", "proposed_payload"}``
+    → SimResult."""
+    results = {kind: run_one(kind, config, duration=duration, progress=progress)[0] for kind in CONTROLLERS}
+    results["proposed_payload"] = run_one("proposed", config, payload=True, duration=duration, progress=progress)[0]
+    return results
+
+
+def figures(results: dict, config: dict) -> dict:
+    """Figs. 10–13 (and the payload run's errors) by file name."""
     from admit_course import tracking_plots as tp
 
+    funnel = funnel_from(config)
+    main = {k: results[k] for k in CONTROLLERS}
+    effort = results["proposed"].meta["effort"]
+    return {
+        "fig10_tracking.png": tp.fig_tracking(main),
+        "fig11_errors.png": tp.fig_errors(main, funnel),
+        "fig12_weights.png": tp.fig_weights({"proposed": results["proposed"],
+                                             "no_transformation": results["no_transformation"],
+                                             "proposed + payload": results["proposed_payload"]}),
+        "fig13_torques.png": tp.fig_torques(main, effort),
+        "fig_payload_errors.png": tp.fig_errors({"proposed + payload": results["proposed_payload"]}, funnel),
+    }
+
+
+def all_metrics(results: dict, config: dict) -> dict:
+    """``metrics.json`` content: per run, plus the reference used and the paper's values."""
+    metrics = {kind: metrics_of(res, config) for kind, res in results.items()}
+    metrics["reference"] = results["proposed"].meta["reference"]
+    metrics["duration_s"] = float(results["proposed"].meta["duration"])
+    metrics["paper"] = PAPER
+    return metrics
+
+
+def run(config: dict, out: Path, progress: bool = True) -> dict:
+    """Run Experiment B; write the figures and ``out/metrics.json``; return the metrics."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    funnel = funnel_from(config)
-    results, metrics = {}, {}
-    for kind in CONTROLLERS:
-        res, _, _ = run_one(kind, config, progress=progress)
-        results[kind] = res
-        metrics[kind] = metrics_of(res, config)
-    res_p, _, _ = run_one("proposed", config, payload=True, progress=progress)
-    metrics["proposed_payload"] = metrics_of(res_p, config)
-    metrics["reference"] = results["proposed"].meta["reference"]
-    metrics["paper"] = PAPER
-    effort = results["proposed"].meta["effort"]
-    figs = {
-        "fig10_tracking.png": tp.fig_tracking(results),
-        "fig11_errors.png": tp.fig_errors(results, funnel),
-        "fig12_weights.png": tp.fig_weights({"proposed": results["proposed"], "no_transformation": results["no_transformation"],
-                                             "proposed + payload": res_p}),
-        "fig13_torques.png": tp.fig_torques(results, effort),
-        "fig_payload_errors.png": tp.fig_errors({"proposed + payload": res_p}, funnel),
-    }
-    for name, fig in figs.items():
+    results = simulate_all(config, progress=progress)
+    metrics = all_metrics(results, config)
+    for name, fig in figures(results, config).items():
         fig.savefig(out / name)
     with open(out / "metrics.json", "w") as fh:
         json.dump(metrics, fh, indent=2)
