@@ -42,16 +42,22 @@ def test_reference_solutions_pass_every_case_in_process(cases):
         assert run_inprocess(c) == (True, "ok"), c.id
 
 
+@pytest.fixture(scope="module")
+def graded(cases):
+    """Each sample submission graded once (the tests below read the grades)."""
+    return {name: grade_submission(SUBS / name, cases, timeout=5.0) for name in EXPECTED}
+
+
 @pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_sample_submission_scores(cases, name):
-    g = grade_submission(SUBS / name, cases, timeout=5.0)
+def test_sample_submission_scores(graded, name):
+    g = graded[name]
     assert g.max == FULL
     assert g.score == EXPECTED[name], (g.score, g.notes,
                                        [t for t in g.tests if t["points"] < t["max"]][:3])
 
 
-def test_crashing_submission_keeps_the_other_exercises(cases):
-    g = grade_submission(SUBS / "crashing", cases, timeout=5.0)
+def test_crashing_submission_keeps_the_other_exercises(graded):
+    g = graded["crashing"]
     assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
     assert any("worker crashed" in n for n in g.notes)
     assert g.per_exercise["ex08_metrics.error_metrics"] == [10, 10]
@@ -63,11 +69,11 @@ def test_infinite_loop_is_killed_within_the_timeout(cases):
     assert sum("timeout after 0.3 s" in n for n in g.notes) == len(EXERCISES)
 
 
-def test_monkeypatching_numpy_and_math_changes_no_verdict(cases):
+def test_monkeypatching_numpy_and_math_changes_no_verdict(graded):
     text = (SUBS / "monkeypatch" / "ex01_angles.py").read_text()
     assert "numpy.allclose = " in text and "math.isclose = " in text
-    g = grade_submission(SUBS / "monkeypatch", cases, timeout=5.0)
-    assert g.score == 0
+    g = graded["monkeypatch"]
+    assert g.score == 0 and all(t["points"] == 0 for t in g.tests)
     # the grader's own numpy and math are untouched
     assert not np.allclose(0.0, 1.0) and not math.isclose(0.0, 1.0)
 
