@@ -57,7 +57,7 @@ class KalmanTuning:
     """
 
     meas_std: float | tuple = 0.03
-    q_c: float | tuple = 1.0
+    q_c: float | tuple = 50.0
 
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         r = np.broadcast_to(np.asarray(self.meas_std, float), (n,)).copy()

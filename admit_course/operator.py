@@ -35,7 +35,7 @@ from admit_course.geometry import ANGLE_NAMES, ARM_POINTS, mirror
 from admit_course.skeleton import INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording
 
 __all__ = ["ArmModel", "KinectNoise", "WORKSPACE", "arm_points", "synthesize", "static_pose",
-           "elbow_reciprocation", "in_workspace"]
+           "elbow_reciprocation", "in_workspace", "PAPER_NOISE", "PAPER_RECORDINGS", "write_paper_recordings"]
 
 #: the joint ranges the arm model allows (rad): every angle is well defined (no collinear
 #: points) inside them, and they cover a human arm's range of motion.

@@ -22,7 +22,8 @@ from admit_course.reference import SampledReference
 from admit_course.skeleton import Recording, load_recording
 from admit_course.urdf import ARM_JOINTS
 
-__all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING", "ANGLE_MEAS_STD"]
+__all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING",
+           "ANGLE_MEAS_STD", "rest_fluctuation", "oscillation"]
 
 #: targets are kept this far inside the URDF joint limits (rad)
 DEFAULT_MARGIN = 0.02
@@ -30,8 +31,9 @@ DEFAULT_MARGIN = 0.02
 #: error of the raw angles on ``data/recordings/fig8_static.csv`` (notebook 01), short
 #: vectors (thumb, hand tip) give the noisiest angles
 ANGLE_MEAS_STD = (0.027, 0.021, 0.097, 0.035, 0.17, 0.047, 0.054)
-#: default filter: per-angle ``meas_std``, white-jerk density ``q_c = 1 rad²/s⁵`` (notebook 01)
-DEFAULT_TUNING = KalmanTuning(meas_std=ANGLE_MEAS_STD, q_c=1.0)
+#: default filter: per-angle ``meas_std``, white-jerk density ``q_c = 50 rad²/s⁵``, tuned in
+#: notebook 01 between a slow (8 s period) and a brisk (1 s period) elbow motion
+DEFAULT_TUNING = KalmanTuning(meas_std=ANGLE_MEAS_STD, q_c=50.0)
 
 
 @dataclass(frozen=True)
@@ -160,3 +162,51 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
     report = dict(traj.report)
     report["active"] = list(active)
     return SampledReference(traj.t, q, qd, qdd), report
+
+
+# ----------------------------------------------------------------------------- §IV-A metrics
+def rest_fluctuation(q) -> dict[str, np.ndarray]:
+    """Fluctuation of each angle of a static recording (Fig. 8 of [1]): ``std`` and ``ptp``
+    (peak to peak) over the frames, ignoring NaN (invalid entries). ``q`` : (T, n) rad."""
+    q = np.asarray(q, float)
+    if q.ndim != 2 or q.shape[0] < 2:
+        raise ValueError(f"q must have shape (T >= 2, n), got {q.shape}")
+    q = np.unwrap(np.where(np.isfinite(q), q, np.nanmean(q, axis=0)), axis=0)
+    return {"std": q.std(axis=0), "ptp": np.ptp(q, axis=0)}
+
+
+def oscillation(t, x) -> tuple[float, float]:
+    """Period (s) and amplitude (rad) of a periodic signal (Fig. 9 of [1]'s elbow pitch).
+
+    Least-squares fit of ``x ≈ c + a cos(w t) + b sin(w t)``: for each ``w`` the fit is linear;
+    ``w`` minimises the residual (``scipy.optimize.minimize_scalar``, bracketed around the
+    largest FFT peak). Returns ``(2 pi / w, sqrt(a² + b²))``; NaN samples are ignored. Needs
+    at least about two periods in the record.
+    """
+    from scipy.optimize import minimize_scalar
+
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    ok = np.isfinite(x) & np.isfinite(t)
+    if ok.sum() < 8:
+        raise ValueError("oscillation needs at least 8 finite samples")
+    t, x = t[ok], x[ok]
+    span = t[-1] - t[0]
+    dt = np.median(np.diff(t))
+    tu = np.arange(t[0], t[-1], dt)
+    xu = np.interp(tu, t, x) - x.mean()
+    spec = np.abs(np.fft.rfft(xu * np.hanning(xu.size)))
+    freqs = np.fft.rfftfreq(xu.size, dt)
+    k = 1 + int(np.argmax(spec[1:]))
+    if spec[k] <= 1e-12 * max(1.0, np.abs(xu).max()):
+        raise ValueError("signal is not oscillating (flat spectrum)")
+
+    def fit(w):
+        A = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+        coef, *_ = np.linalg.lstsq(A, x, rcond=None)
+        return coef, float(np.sum((A @ coef - x) ** 2))
+
+    df = 1.0 / span
+    lo, hi = 2 * np.pi * max(freqs[k] - df, 0.25 * df), 2 * np.pi * (freqs[k] + df)
+    res = minimize_scalar(lambda w: fit(w)[1], bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+    coef, _ = fit(res.x)
+    return float(2 * np.pi / res.x), float(np.hypot(coef[1], coef[2]))

@@ -70,3 +70,48 @@ def test_shipped_recordings_acceptance():
         traj = teleop_trajectory(REPO / "data" / "recordings" / f"{name}.csv")
         _check_targets(traj, "right")
         assert traj.report["clipped"] == {j: 0 for j in ARM_JOINTS}
+
+
+def test_rest_fluctuation_and_oscillation():
+    from admit_course.teleop import oscillation, rest_fluctuation
+
+    rng = np.random.default_rng(0)
+    t = np.arange(600) / 30
+    x = 1.0 + 0.55 * np.cos(2 * np.pi * t / 8 + 0.3)
+    P, A = oscillation(t, x)
+    assert P == pytest.approx(8.0, abs=1e-4) and A == pytest.approx(0.55, abs=1e-6)
+    P, A = oscillation(t, x + rng.normal(0, 0.03, t.size))
+    assert P == pytest.approx(8.0, abs=0.05) and A == pytest.approx(0.55, abs=0.01)
+    with pytest.raises(ValueError, match="not oscillating"):
+        oscillation(t, np.ones_like(t))
+    q = rng.normal(0, 0.01, (500, 2))
+    q[3, 1] = np.nan
+    fl = rest_fluctuation(q)
+    np.testing.assert_allclose(fl["std"], 0.01, rtol=0.1)
+    assert np.all(fl["ptp"] > fl["std"])
+    with pytest.raises(ValueError, match=r"shape \(T >= 2, n\)"):
+        rest_fluctuation(np.zeros(3))
+
+
+def test_plots_return_figures():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from admit_course import teleop_plots as tp
+    from admit_course.geometry import arm_angles
+    from admit_course.skeleton import load_recording
+
+    rec = load_recording(REPO / "data" / "recordings" / "fig8_static.csv")
+    a = arm_angles(rec)
+    traj = teleop_trajectory(rec, rate=100.0)
+    figs = [
+        tp.plot_skeleton(rec.positions[0]),
+        tp.plot_angles(a.t, a.q, truth=a.q, filtered=traj.human, t_filtered=traj.t),
+        tp.plot_elbow(a.t, a.q[:, 3], a.t, a.q[:, 3], traj.t, traj.human[:, 3]),
+        tp.plot_filter(a.t, a.q[:, 3], traj.t, traj.human[:, 3], traj.human_d[:, 3], traj.human_d[:, 3]),
+        tp.plot_tuning([1, 10], [[0.1, 0.2]], ["x"], [[1, 2]]),
+        tp.plot_baxter_targets(traj.t, traj.q, joint_limits("right")),
+    ]
+    assert all(isinstance(f, Figure) for f in figs)
