@@ -5,7 +5,8 @@
 default). Only the *active* joints move; every other joint — the rest of the arm, the other
 arm, the head and the gripper fingers — is frozen at a configured posture **in the URDF
 itself** (see :func:`admit_course.urdf.specialise_urdf`): the link inertias are unchanged,
-there are no motors holding locked joints and no collision meshes (no contact is simulated),
+there are no motors holding locked joints, no collision meshes (no contact is simulated) and
+no visual meshes (:meth:`Baxter.render` loads a visual copy in its own client on first use),
 so PyBullet integrates exactly
 
     M(q) q̈ + C(q, q̇) q̇ + G(q) + τ_ext = τ                                    eq. (4)
@@ -229,7 +230,9 @@ class Baxter:
         self._client = p.connect(p.DIRECT)
         with tempfile.TemporaryDirectory(prefix="admit_course_") as tmp:
             path = Path(tmp) / "baxter_specialised.urdf"
-            specialise_urdf(src, path, frozen)
+            # no visual meshes in the simulated body: loading them takes seconds, and only
+            # render() needs them (it loads a visual copy on first use, in its own client)
+            specialise_urdf(src, path, frozen, strip_visuals=True)
             if payload is not None:
                 if payload.link not in robot.links:
                     raise ValueError(f"Payload.link {payload.link!r} is not a link of the URDF")
@@ -261,6 +264,9 @@ class Baxter:
         )
         self.forces: list[ExternalForce] = []
         self.clip_count = 0
+        self._render_client = None
+        self._render_body = None
+        self._render_joints: list[int] = []
         self.reset()
 
     @property
@@ -277,9 +283,11 @@ class Baxter:
 
     # ----------------------------------------------------------------- lifecycle
     def close(self) -> None:
-        if getattr(self, "_client", None) is not None and p.isConnected(self._client):
-            p.disconnect(self._client)
-        self._client = None
+        for attr in ("_client", "_render_client"):
+            cid = getattr(self, attr, None)
+            if cid is not None and p.isConnected(cid):
+                p.disconnect(cid)
+            setattr(self, attr, None)
 
     def __enter__(self):
         return self
@@ -429,12 +437,31 @@ class Baxter:
         return applied
 
     # -------------------------------------------------------------------- render
+    def _load_render_copy(self) -> None:
+        """A copy of the robot *with* its visual meshes, in a client of its own (never stepped),
+        posed like the plant before each image."""
+        cid = p.connect(p.DIRECT)
+        with tempfile.TemporaryDirectory(prefix="admit_course_") as tmp:
+            path = Path(tmp) / "baxter_visual.urdf"
+            specialise_urdf(baxter_urdf_path(), path, self.frozen)
+            with _quiet_stdout():
+                body = p.loadURDF(str(path), useFixedBase=True, physicsClientId=cid)
+        names = {p.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i
+                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
+        self._render_client, self._render_body = cid, body
+        self._render_joints = [names[n] for n in self.urdf_active]
+
     def render(self, width: int = 640, height: int = 480, distance: float = 2.2, yaw: float = 60.0,
                pitch: float = -20.0, target=(0.4, -0.3, 0.3)) -> np.ndarray:
-        """RGB image (height, width, 3) uint8 from PyBullet's TinyRenderer (headless)."""
+        """RGB image (height, width, 3) uint8 of the robot in its current state, from PyBullet's
+        TinyRenderer (headless). The first call loads the visual meshes (a few seconds)."""
         if width <= 0 or height <= 0:
             raise ValueError(f"width and height must be > 0, got {width}x{height}")
-        cid = self._client
+        if self._render_client is None:
+            self._load_render_copy()
+        cid = self._render_client
+        for i, qi in zip(self._render_joints, self._q):
+            p.resetJointState(self._render_body, i, float(qi), physicsClientId=cid)
         view = p.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw, pitch, 0.0, 2, physicsClientId=cid)
         proj = p.computeProjectionMatrixFOV(50.0, width / height, 0.05, 10.0, physicsClientId=cid)
         img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=cid)

@@ -235,6 +235,7 @@ def specialise_urdf(
     fixed_angles: dict[str, float],
     *,
     strip_collisions: bool = True,
+    strip_visuals: bool = False,
     zero_damping: bool = True,
 ) -> None:
     """Write ``dst``: ``src`` with the joints in ``fixed_angles`` frozen at those values.
@@ -243,7 +244,8 @@ def specialise_urdf(
     its angle folded into its origin (see :func:`fixed_origin`); ``package://`` mesh URIs
     become absolute paths of the installed package; with ``strip_collisions`` the
     ``<collision>`` elements are dropped (no contacts are simulated, and mesh collision
-    shapes dominate PyBullet's step time); with ``zero_damping`` the ``<dynamics>`` damping of
+    shapes dominate PyBullet's step time); with ``strip_visuals`` the ``<visual>`` elements too
+(loading the visual meshes takes seconds; only rendering needs them); with ``zero_damping`` the ``<dynamics>`` damping of
     every joint is set to 0 (the plant then obeys eq. (4) exactly, with no friction term).
     Inertial data are copied unchanged.
     """
@@ -255,10 +257,11 @@ def specialise_urdf(
         fn = mesh.get("filename", "")
         if fn.startswith("package://"):
             mesh.set("filename", str(share / fn[len("package://"):]))
-    if strip_collisions:
-        for link in root.findall("link"):
-            for c in link.findall("collision"):
-                link.remove(c)
+    for tag, strip in (("collision", strip_collisions), ("visual", strip_visuals)):
+        if strip:
+            for link in root.findall("link"):
+                for c in link.findall(tag):
+                    link.remove(c)
     for el in root.findall("joint"):
         name = el.get("name")
         if zero_damping and el.find("dynamics") is not None:
