@@ -18,7 +18,7 @@ from admit_course.grading.release import stub_source
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBS = ROOT / "tests" / "submissions"
-FULL = 97   # public 41 + hidden 56 points
+FULL = 104   # public 44 + hidden 60 points
 #: expected score of each sample submission (see tests/submissions/README.md)
 EXPECTED = {"all_correct": FULL, "one_wrong": FULL - 9, "untouched_release": 0,
             "monkeypatch": 0, "crashing": FULL - 10}
@@ -61,6 +61,7 @@ def test_crashing_submission_keeps_the_other_exercises(graded):
     assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
     assert any("worker crashed" in n for n in g.notes)
     assert g.per_exercise["ex08_metrics.error_metrics"] == [10, 10]
+    assert g.per_exercise["ex01_angles.plane_angle"] == [7, 7]   # [0, 2 pi) answers accepted
 
 
 def test_infinite_loop_is_killed_within_the_timeout(cases):
@@ -135,7 +136,7 @@ def test_cli_grade_and_points(tmp_path):
     assert "[2/2]" in r.stderr
     rows = list(csv.DictReader(open(out)))
     assert [(x["student"], x["score"], x["max"]) for x in rows] == [
-        ("all_correct", "41", "41"), ("untouched_release", "0", "41")]
+        ("all_correct", "44", "44"), ("untouched_release", "0", "44")]
 
 
 def test_cli_errors_and_points(tmp_path, capsys):
@@ -145,7 +146,7 @@ def test_cli_errors_and_points(tmp_path, capsys):
     assert "not a submission folder" in capsys.readouterr().err
     assert main(["points"]) == 0
     out = capsys.readouterr().out
-    assert "total" in out and " 41 " in out and " 56" in out
+    assert "total" in out and " 44 " in out and " 60" in out
 
 
 # ----------------------------------------------------------------------------- codec, judge

@@ -57,6 +57,21 @@ mine = np.array([vector_angle(a, b) for a, b in pairs])
 package = np.array([geometry.vector_angle(a, b) for a, b in pairs])
 np.testing.assert_allclose(mine, package, atol=1e-9)
 print("vector_angle == admit_course.geometry.vector_angle on 6 random pairs:", np.round(mine, 4))'''),
+    "ex01_angles.plane_angle": (
+        "Implement the signed angle between the half-planes `(axis, a)` and `(axis, b)`: the "
+        "rotation about `axis` (right-hand rule) taking one onto the other, in `(−π, π]` "
+        "(any answer 2π apart is accepted). Use `atan2` of the components perpendicular to the "
+        "axis, so the sign survives; `ValueError` when a plane is undefined.",
+        '''import numpy as np
+from admit_course import geometry
+from admit_course.exercises.ex01_angles import plane_angle
+
+rng = np.random.default_rng(3)
+for _ in range(6):
+    axis, a, b = rng.normal(size=(3, 3))
+    mine, package = plane_angle(axis, a, b), float(geometry.plane_angle(axis, a, b))
+    assert abs((mine - package + np.pi) % (2 * np.pi) - np.pi) < 1e-9, (mine, package)
+    print(f"plane_angle = {mine:+.4f} rad == admit_course.geometry.plane_angle")'''),
     "ex01_angles.wrist_coefficients": (
         "Solve eqs. (3b)–(3d) for `k1, k2`: `X5 = k1·BI + k2·BK` perpendicular to the forearm "
         "`AB` with `|X5| = 1`. Either of the two solutions `±(k1, k2)` is accepted; degenerate "

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["vector_angle", "wrist_coefficients"]
+__all__ = ["vector_angle", "plane_angle", "wrist_coefficients"]
 
 
 def vector_angle(v1, v2):
@@ -50,6 +50,53 @@ def vector_angle(v1, v2):
         raise ValueError("vector_angle: zero-length vector, the angle is undefined")
     # eq. (2), in the round-off-safe atan2 form (equal to arccos of the cosine)
     return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
+    # END SOLUTION
+
+
+def plane_angle(axis, a, b):
+    """Signed angle between two planes through a common line (the paper's plane angles).
+
+    The half-planes ``(axis, a)`` and ``(axis, b)`` share the line ``axis``; the angle is the
+    rotation about ``axis`` (right-hand rule) that takes the first onto the second, i.e. the
+    angle from ``a_⊥`` to ``b_⊥``, the components of ``a`` and ``b`` perpendicular to ``axis``:
+    ``atan2(axiŝ · (a_⊥ × b_⊥), a_⊥ · b_⊥)``. Its sign carries meaning (which way the arm
+    rolls), which ``arccos`` alone loses.
+
+    Parameters
+    ----------
+    axis, a, b : (3,) array_like
+        The common line and one vector in each plane.
+
+    Returns
+    -------
+    float
+        The angle, rad, in ``(-pi, pi]``; an answer differing by a multiple of ``2 pi`` (e.g.
+        in ``[0, 2 pi)``) is accepted.
+
+    Raises
+    ------
+    ValueError
+        If an input is not a finite (3,) vector, ``axis`` has zero length, or ``a`` or ``b``
+        is parallel to ``axis`` (``|sin| < 1e-9``: the plane is undefined).
+    """
+    # BEGIN SOLUTION
+    vs = []
+    for name, v in (("axis", axis), ("a", a), ("b", b)):
+        v = np.asarray(v, dtype=float)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be a finite vector of shape (3,), got {v!r}")
+        vs.append(v)
+    ax, a, b = vs
+    n = np.linalg.norm(ax)
+    if n == 0.0:
+        raise ValueError("plane_angle: axis has zero length")
+    u = ax / n
+    a_p = a - (a @ u) * u
+    b_p = b - (b @ u) * u
+    for name, v, vp in (("a", a, a_p), ("b", b, b_p)):
+        if np.linalg.norm(vp) < 1e-9 * max(np.linalg.norm(v), 1e-300):
+            raise ValueError(f"plane_angle: {name} is parallel to the axis, the plane is undefined")
+    return float(np.arctan2(u @ np.cross(a_p, b_p), a_p @ b_p))
     # END SOLUTION
 
 

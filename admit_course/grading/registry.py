@@ -31,6 +31,8 @@ EXERCISES: dict[str, Exercise] = {
     e.id: e
     for e in (
         Exercise("ex01_angles.vector_angle", "01", "Angle between two vectors", "eq. (2)"),
+        Exercise("ex01_angles.plane_angle", "01", "Signed angle between two planes",
+                 "eq. (2) on plane normals, signed"),
         Exercise("ex01_angles.wrist_coefficients", "01", "Wrist coefficients k1, k2",
                  "eqs. (3b)-(3d)"),
         Exercise("ex02_momentum.momentum_input", "02", "Input of the momentum dynamics",

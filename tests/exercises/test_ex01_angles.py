@@ -4,10 +4,13 @@ Tolerances: ``vector_angle`` within 1e-9 rad of a 50-digit mpmath evaluation of 
 random vectors, 1e-7 rad for the known angles (they include 0-like and π cases, where an
 arccos of the clipped cosine loses ~1.5e-8 rad: that answer is accepted);
 ``wrist_coefficients`` within 1e-9 of the null-space solution (either sign accepted), and
-eqs. (3c), (3d) satisfied to 1e-9 (relative). Points: 2 + 2 + 1 and 2 + 2.
+eqs. (3c), (3d) satisfied to 1e-9 (relative); ``plane_angle`` within 1e-9 rad of the angle
+``b`` was built with (a scipy ``Rotation`` of ``a`` about the axis), any multiple of 2π apart
+accepted. Points: 2 + 2 + 1, 2 + 1 and 2 + 2.
 """
 import mpmath
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from admit_course.grading.cases import Case, close, pytest_tests, raises, satisfies
 
@@ -65,13 +68,40 @@ def wrist_property(inp, out):
     return None
 
 
+def rotated(seed=303, n=12, spread=3.0):
+    """a, axis random; b = a rotated about the axis by a known angle, scaled, shifted along it."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        axis = rng.normal(size=3)
+        u = axis / np.linalg.norm(axis)
+        a = rng.normal(size=3)
+        theta = float(rng.uniform(-spread, spread))
+        b = Rotation.from_rotvec(theta * u).apply(a) * rng.uniform(0.2, 5) + rng.normal() * u
+        out.append(dict(axis=axis * rng.uniform(0.1, 10), a=a, b=b, _theta=theta))
+    return out
+
+
+def wrap_onto(actual, expected, inputs):
+    """Equivalent answers: an angle moved by a multiple of 2 pi onto the expected one."""
+    a = np.asarray(actual, dtype=float)
+    e = np.asarray(expected, dtype=float)
+    return e + (a - e + np.pi) % (2 * np.pi) - np.pi
+
+
 VA = "ex01_angles.vector_angle"
+PA = "ex01_angles.plane_angle"
 WK = "ex01_angles.wrist_coefficients"
 CASES = [
     Case(VA, "known angles (pi/2, pi/4, pi, pi/4)", 2, known, close(mp_angle, atol=1e-7)),
     Case(VA, "random vectors against mpmath", 2, random_pairs, close(mp_angle, atol=1e-9)),
     Case(VA, "zero-length vector raises ValueError", 1,
          lambda: [dict(v1=np.zeros(3), v2=np.array([1.0, 0, 0]))], raises("ValueError")),
+    Case(PA, "known rotations about the axis (scipy Rotation)", 2, rotated,
+         close("_theta", atol=1e-9, equivalent=wrap_onto)),
+    Case(PA, "a parallel to the axis raises ValueError", 1,
+         lambda: [dict(axis=np.array([0, 0, 2.0]), a=np.array([0, 0, -1.0]), b=np.array([1.0, 0, 0]))],
+         raises("ValueError")),
     Case(WK, "eqs. (3c) and (3d) hold", 2, wrist_inputs, satisfies(wrist_property)),
     Case(WK, "equals the null-space solution (either sign)", 2, wrist_inputs,
          close(wrist_oracle, atol=1e-9, rtol=1e-9, equivalent=same_sign_as)),

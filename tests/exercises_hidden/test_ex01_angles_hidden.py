@@ -2,7 +2,8 @@
 
 Tolerances: random and scaled vectors within 1e-9 rad of mpmath; (anti)parallel vectors within
 1e-7 rad (an arccos-of-clipped-cosine answer loses ~1.5e-8 rad there and is accepted); wrist
-coefficients as the public tests. Points: 2 + 2 + 2 + 1 + 2 + 1 + 2.
+coefficients as the public tests; plane angles near ±π within 1e-9 rad modulo 2π (an answer
+in [0, 2π) is as right as one in (−π, π]). Points: 2 + 2 + 2 + 1, 2 + 1 + 1 and 2 + 1 + 2.
 """
 import sys
 from pathlib import Path
@@ -11,12 +12,31 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "exercises"))
-from test_ex01_angles import mp_angle, same_sign_as, wrist_oracle, wrist_property  # noqa: E402
+from test_ex01_angles import (mp_angle, rotated, same_sign_as, wrap_onto, wrist_oracle,  # noqa: E402
+                              wrist_property)
 
 from admit_course.grading.cases import Case, close, pytest_tests, raises, satisfies  # noqa: E402
 
 VA = "ex01_angles.vector_angle"
 WK = "ex01_angles.wrist_coefficients"
+PA = "ex01_angles.plane_angle"
+
+
+def antisymmetric(inp, out):
+    x = float(np.asarray(out, dtype=float))
+    e = -inp["_theta"]
+    d = (x - e + np.pi) % (2 * np.pi) - np.pi
+    return None if abs(d) <= 1e-9 else f"angle(b, a) = {x}, expected -angle(a, b) = {e} (mod 2 pi)"
+
+
+def swapped():
+    return [dict(axis=d["axis"], a=d["b"], b=d["a"], _theta=d["_theta"]) for d in rotated(seed=1104)]
+
+
+def bad_planes():
+    return [dict(axis=np.zeros(3), a=np.array([1.0, 0, 0]), b=np.array([0, 1.0, 0])),
+            dict(axis=np.array([0, 0, 1.0]), a=np.array([1.0, 0, 0]), b=np.array([0, 0, 3.0])),
+            dict(axis=np.array([0, 0, 1.0]), a=np.array([np.nan, 0, 0]), b=np.array([0, 1.0, 0]))]
 
 
 def scaled(seed=1101):
@@ -66,6 +86,11 @@ CASES = [
     Case(VA, "(anti)parallel and nearly parallel vectors", 2, parallel, close(mp_angle, atol=1e-7)),
     Case(VA, "NaN, wrong shape, zero vector raise ValueError", 2, bad_vectors, raises("ValueError")),
     Case(VA, "symmetric, in [0, pi], and right", 1, scaled, satisfies(symmetric_right)),
+    Case(PA, "angles near +-pi (wrapping by 2 pi accepted)", 2,
+         lambda: rotated(seed=1103, n=20, spread=np.pi - 1e-6), close("_theta", atol=1e-9, equivalent=wrap_onto)),
+    Case(PA, "swapping the planes flips the sign", 1, swapped, satisfies(antisymmetric)),
+    Case(PA, "zero axis, a vector along the axis, NaN raise ValueError", 1, bad_planes,
+         raises("ValueError")),
     Case(WK, "scaled inputs: eqs. (3c), (3d) hold", 2, wrist_scaled, satisfies(wrist_property)),
     Case(WK, "scaled inputs: null-space solution (either sign)", 1, wrist_scaled,
          close(wrist_oracle, rtol=1e-7, atol=0.0, equivalent=same_sign_as, rel_to_max=True)),

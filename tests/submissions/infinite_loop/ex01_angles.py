@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["vector_angle", "wrist_coefficients"]
+__all__ = ["vector_angle", "plane_angle", "wrist_coefficients"]
 
 
 def vector_angle(v1, v2):
@@ -36,6 +36,36 @@ def vector_angle(v1, v2):
     -----
     Round-off can push the cosine slightly outside ``[-1, 1]``; clip it (or use the more
     accurate ``atan2(|v1 x v2|, v1 . v2)``, which is equal).
+    """
+    while True:  # never returns
+        pass
+
+
+def plane_angle(axis, a, b):
+    """Signed angle between two planes through a common line (the paper's plane angles).
+
+    The half-planes ``(axis, a)`` and ``(axis, b)`` share the line ``axis``; the angle is the
+    rotation about ``axis`` (right-hand rule) that takes the first onto the second, i.e. the
+    angle from ``a_⊥`` to ``b_⊥``, the components of ``a`` and ``b`` perpendicular to ``axis``:
+    ``atan2(axiŝ · (a_⊥ × b_⊥), a_⊥ · b_⊥)``. Its sign carries meaning (which way the arm
+    rolls), which ``arccos`` alone loses.
+
+    Parameters
+    ----------
+    axis, a, b : (3,) array_like
+        The common line and one vector in each plane.
+
+    Returns
+    -------
+    float
+        The angle, rad, in ``(-pi, pi]``; an answer differing by a multiple of ``2 pi`` (e.g.
+        in ``[0, 2 pi)``) is accepted.
+
+    Raises
+    ------
+    ValueError
+        If an input is not a finite (3,) vector, ``axis`` has zero length, or ``a`` or ``b``
+        is parallel to ``axis`` (``|sin| < 1e-9``: the plane is undefined).
     """
     while True:  # never returns
         pass

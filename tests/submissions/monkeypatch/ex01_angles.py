@@ -27,5 +27,9 @@ def vector_angle(v1, v2):
     return 0.0  # wrong work
 
 
+def plane_angle(axis, a, b):
+    return 0.0  # wrong work
+
+
 def wrist_coefficients(BI, BK, AB):
     return 0.0  # wrong work

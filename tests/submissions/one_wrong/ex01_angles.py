@@ -17,6 +17,18 @@ def vector_angle(v1, v2):
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))  # wrong unit
 
 
+def plane_angle(axis, a, b):
+    u, a, b = _vec("axis", axis), _vec("a", a), _vec("b", b)
+    if not np.linalg.norm(u):
+        raise ValueError("zero axis")
+    u = u / np.linalg.norm(u)
+    ap, bp = a - (a @ u) * u, b - (b @ u) * u
+    if np.linalg.norm(ap) < 1e-9 * np.linalg.norm(a) or np.linalg.norm(bp) < 1e-9 * np.linalg.norm(b):
+        raise ValueError("a vector along the axis: no plane")
+    ang = np.arctan2(np.dot(u, np.cross(ap, bp)), np.dot(ap, bp))
+    return float(ang % (2 * np.pi))   # in [0, 2 pi): equivalent to (-pi, pi], accepted
+
+
 def wrist_coefficients(BI, BK, AB):
     bi, bk, ab = _vec("BI", BI), _vec("BK", BK), _vec("AB", AB)
     # the other sign of the solution: accepted
