@@ -66,3 +66,17 @@ CASES = [
 ]
 
 test_hidden = pytest_tests(CASES)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-50, 0), st.floats(1e-2, 1e8), st.floats(1e-6, 10))
+def test_reference_solves_the_are_everywhere(a_tau, q_tau, r):
+    from admit_course.exercises.ex03_observer import riccati_gain
+
+    out = riccati_gain(a_tau, q_tau, r)
+    inp = dict(a_tau=a_tau, q_tau=q_tau, r=r)
+    assert residual(inp, out) is None
+    assert hurwitz(inp, out) is None

@@ -65,3 +65,18 @@ CASES = [
 ]
 
 test_hidden = pytest_tests(CASES)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 4), st.integers(1, 30), st.integers(0, 2**31 - 1))
+def test_reference_basis_in_unit_interval_and_one_at_centres(m, l, seed):
+    from admit_course.exercises.ex05_rbfnn import gaussian_basis
+
+    rng = np.random.default_rng(seed)
+    c, w = rng.uniform(-3, 3, (l, m)), rng.uniform(0.05, 3, l)
+    s = gaussian_basis(rng.uniform(-5, 5, m), c, w)
+    assert s.shape == (l,) and np.all((0 <= s) & (s <= 1))
+    assert gaussian_basis(c[0], c, w)[0] == 1.0

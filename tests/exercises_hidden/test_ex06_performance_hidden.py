@@ -71,3 +71,20 @@ CASES = [
 ]
 
 test_hidden = pytest_tests(CASES)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-8, 8), st.floats(0.05, 20), st.floats(1e-3, 1.0), st.booleans())
+def test_reference_inverts_R_and_is_zero_at_zero(eta, sigma, rho, positive):
+    from admit_course.exercises.ex06_performance import transformed_error
+
+    e = rho * R(np.array([eta]), sigma, positive)
+    x = e / rho
+    lo, hi = (-sigma, 1.0) if positive else (-1.0, sigma)
+    if not (lo < x[0] < hi):       # R saturated to the bound in floating point
+        return
+    assert abs(transformed_error(e, rho, sigma, positive)[0] - eta) <= 1e-6 * (1 + abs(eta))
+    assert transformed_error(0.0, rho, sigma, positive) == 0.0
