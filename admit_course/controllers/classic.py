@@ -31,8 +31,8 @@ def _gains(x, n: int, name: str) -> np.ndarray:
 
 
 @dataclass
-class PDGravity:
-    """``τ = G(q) − K_p (q − q_r) − K_d (q̇ − q̇_r)``; kp, kd scalars or (n,), N m/rad, N m s/rad."""
+class _PD:
+    """Model and joint-wise gains ``kp``, ``kd`` (scalars or (n,), checked > 0)."""
 
     model: RigidBodyModel
     kp: np.ndarray = field(default_factory=lambda: np.array(400.0))
@@ -41,25 +41,22 @@ class PDGravity:
     def __post_init__(self):
         self.kp = _gains(self.kp, self.model.n, "kp")
         self.kd = _gains(self.kd, self.model.n, "kd")
+
+
+@dataclass
+class PDGravity(_PD):
+    """``τ = G(q) − K_p (q − q_r) − K_d (q̇ − q̇_r)``; kp, kd scalars or (n,), N m/rad, N m s/rad."""
 
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
         return self.model.G(q) - self.kp * (q - q_r) - self.kd * (qd - qd_r)
 
 
 @dataclass
-class ComputedTorque:
+class ComputedTorque(_PD):
     """``τ = M(q) (q̈_r − K_p e − K_d ė) + C(q, q̇) q̇ + G(q)``, ``e = q − q_r``; gains in 1/s², 1/s.
 
     Default gains place both error poles at −20 rad/s (critically damped).
     """
-
-    model: RigidBodyModel
-    kp: np.ndarray = field(default_factory=lambda: np.array(400.0))
-    kd: np.ndarray = field(default_factory=lambda: np.array(40.0))
-
-    def __post_init__(self):
-        self.kp = _gains(self.kp, self.model.n, "kp")
-        self.kd = _gains(self.kd, self.model.n, "kd")
 
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
         M, C, G = self.model.terms(q, qd)
