@@ -28,8 +28,8 @@ __all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT
 #: targets are kept this far inside the URDF joint limits (rad)
 DEFAULT_MARGIN = 0.02
 #: measurement noise (rad) of each angle under Kinect-like jitter (σ = 4 mm per joint): the RMS
-#: error of the raw angles on ``data/recordings/fig8_static.csv`` (notebook 01), short
-#: vectors (thumb, hand tip) give the noisiest angles
+#: error of the raw angles in the static pose of Fig. 8 (notebook 01, section 6); short vectors
+#: (thumb, hand tip) give the noisiest angles
 ANGLE_MEAS_STD = (0.027, 0.021, 0.097, 0.035, 0.17, 0.047, 0.054)
 #: default filter: per-angle ``meas_std``, white-jerk density ``q_c = 50 rad²/s⁵``, tuned in
 #: notebook 01 between a slow (8 s period) and a brisk (1 s period) elbow motion

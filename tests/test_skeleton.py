@@ -193,3 +193,12 @@ def test_shipped_recordings_load():
         assert truth.shape == (len(rec), 8)
         assert np.all(np.abs(rec.t - truth[:, 0]) < 0.01)
         assert rec.meta["truth"] == f"{name}_truth.csv"
+
+
+def test_shipped_recordings_are_reproducible(tmp_path):
+    """data/recordings is exactly what the seeded generator writes (no hand-edited data)."""
+    from admit_course.operator import write_paper_recordings
+
+    for name, paths in write_paper_recordings(tmp_path).items():
+        for p in paths:
+            assert p.read_bytes() == (REPO / "data" / "recordings" / p.name).read_bytes(), p.name
