@@ -41,7 +41,9 @@ EXCLUDED = (
     ".ci/release_check",
 )
 _IGNORE = ("__pycache__", "*.pyc", ".git", "*.egg-info", ".ipynb_checkpoints", ".hypothesis",
-           "results", "build", "venv", ".venv", ".pytest_cache", "*.npz.tmp")
+           ".pytest_cache")
+#: build products and environments, left out at the top level only
+_IGNORE_TOP = ("results", "build", "dist", "venv", ".venv")
 #: notebook cell tags of the exercise cells (set by tools/append_exercises.py)
 EXERCISE_TAGS = ("exercise", "exercise-check")
 _TEXT_SUFFIXES = {".py", ".md", ".txt", ".toml", ".ipynb", ".json", ".cfg", ".ini", ".csv",
@@ -148,6 +150,8 @@ def build_release(dest: Path | str, source: Path | str | None = None) -> Path:
 
     def ignore(dirpath, names):
         skip = set(shutil.ignore_patterns(*_IGNORE)(dirpath, names))
+        if Path(dirpath).resolve() == source:
+            skip |= {n for n in names if n in _IGNORE_TOP}
         skip |= {n for n in names if (Path(dirpath) / n).resolve() in excluded}
         return skip
 
