@@ -201,3 +201,17 @@ def test_package_never_imports_an_exercise():
                 "from ..exercises" in text:
             bad.append(str(rel))
     assert not bad
+
+
+def test_syntax_error_and_prints_are_contained(cases, tmp_path):
+    sub = tmp_path / "messy"
+    sub.mkdir()
+    (sub / "ex02_momentum.py").write_text("def momentum_input(tau, C, qd, G:\n    pass\n")
+    text = (SUBS / "all_correct" / "ex07_controller.py").read_text()
+    (sub / "ex07_controller.py").write_text(
+        "import os, sys\nprint('noise on stdout')\nos.write(1, b'{\"event\": \"done\"}\\n')\n" + text)
+    g = grade_submission(sub, cases, timeout=5.0)
+    assert any("import failed: SyntaxError" in n for n in g.notes)
+    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
+    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
+    assert g.score == 8
