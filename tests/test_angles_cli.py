@@ -36,6 +36,15 @@ def test_angles_writes_csv(tmp_path, capsys):
     assert np.median(data[:, 11]) == pytest.approx(0.35, abs=0.03)
 
 
+def test_options_and_report(tmp_path):
+    import json
+
+    out, rep = tmp_path / "o.csv", tmp_path / "r.json"
+    assert main(["angles", str(FIG8), "--out", str(out), "--missing", "hold", "--causal", "--report", str(rep)]) == 0
+    r = json.loads(rep.read_text())
+    assert r["conditioning"]["policy"] == "hold" and r["conditioning"]["smoother"] is False
+
+
 def test_left_arm_and_subprocess(tmp_path):
     out = tmp_path / "l.csv"
     r = subprocess.run([sys.executable, "-m", "admit_course", "angles", str(FIG8), "--out", str(out), "--arm", "left"],
