@@ -23,6 +23,7 @@ References
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,7 +86,7 @@ class Funnel:
 
     def derivatives(self, t: float) -> tuple[float, float, float]:
         """``(ρ, ρ̇, ρ̈)`` at scalar ``t`` (rad, rad/s, rad/s²)."""
-        a = (self.rho0 - self.rho_inf) * np.exp(-self.p * t)
+        a = (self.rho0 - self.rho_inf) * math.exp(-self.p * float(t))
         return a + self.rho_inf, -self.p * a, self.p * self.p * a
 
 

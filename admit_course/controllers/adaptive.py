@@ -34,6 +34,7 @@ with ``on_exit="raise"`` a :class:`~admit_course.performance.FunnelExit` is rais
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -147,16 +148,31 @@ class AdaptiveNN:
     def reset(self, q=None, qd=None) -> None:
         """Zero the weights (Ŵ(0) = 0) and forget the sign cases (latched at the next call)."""
         n = self.n
-        self.W_M = np.zeros((n * self.basis_M.size, n))
-        self.W_C = np.zeros((n * self.basis_C.size, n))
-        self.W_G = np.zeros((self.basis_G.size, n))
+        lM, lC, lG = self.basis_M.size, self.basis_C.size, self.basis_G.size
+        a, b = n * lM, n * lM + n * lC
+        # one weight array; W_M, W_C, W_G are views of its row blocks (one update per step)
+        self.W = np.zeros((b + lG, n))
+        self.W_M, self.W_C, self.W_G = self.W[:a], self.W[a:b], self.W[b:]
+        g, dt = self.gains, self.dt
+        rate = np.empty_like(self.W)
+        leak = np.empty_like(self.W)
+        for sl, th, gm in ((slice(0, a), g.theta_M, g.gamma_M), (slice(a, b), g.theta_C, g.gamma_C),
+                           (slice(b, None), g.theta_G, g.gamma_G)):
+            rate[sl] = dt * np.broadcast_to(np.asarray(th, float), (n,))
+            leak[sl] = 1.0 - rate[sl] * gm
+        self._rate, self._leak = rate, leak
+        self._z = np.zeros(b + lG)                   # stacked regressor [v̇ ⊗ s_M; v ⊗ s_C; s_G]
+        self._zM = self._z[:a].reshape(n, lM)
+        self._zC = self._z[a:b].reshape(n, lC)
+        self._tmp = np.empty_like(self.W)
+        self._qqd = np.empty(2 * n)
         self.sign = None
         self.exit_count = 0
         self._sig = {"e_v": np.zeros(n), "v_d": np.zeros(n), "weight_norm": np.zeros(n)}
 
     def weight_norms(self) -> np.ndarray:
         """Per-joint norm of all weights acting on joint j (column j of Ŵ_M, Ŵ_C, Ŵ_G), (n,)."""
-        return np.sqrt((self.W_M**2).sum(0) + (self.W_C**2).sum(0) + (self.W_G**2).sum(0))
+        return np.sqrt(np.einsum("ij,ij->j", self.W, self.W))
 
     def signals(self) -> dict[str, np.ndarray]:
         return self._sig
@@ -177,21 +193,21 @@ class AdaptiveNN:
         v, vdot, cross = self._virtual(t, e, edot, qd_r, qdd_r)
         ev = qd - v                      # eq. (25)
         sM = self.basis_M(q)
-        sC = self.basis_C(np.concatenate((q, qd)))
-        sG = self.basis_G(q)
-        zM = np.kron(vdot, sM)           # S_M v̇^d = (I_n ⊗ s_M) v̇^d
-        zC = np.kron(v, sC)              # S_C v^d
+        self._qqd[: self.n], self._qqd[self.n:] = q, qd
+        sC = self.basis_C(self._qqd)
+        sG = sM if self.basis_G is self.basis_M else self.basis_G(q)
+        z = self._z
+        np.multiply.outer(vdot, sM, out=self._zM)    # S_M v̇^d = (I_n ⊗ s_M) v̇^d = v̇^d ⊗ s_M
+        np.multiply.outer(v, sC, out=self._zC)       # S_C v^d = v^d ⊗ s_C
+        z[self.W_M.shape[0] + self.W_C.shape[0]:] = sG
         tau_ext = 0.0 if self.tau_ext_hat is None else np.asarray(self.tau_ext_hat(), float)
-        # eq. (35), corrected (errata E5.4)
-        tau = -self.k2 * ev + zM @ self.W_M + zC @ self.W_C + sG @ self.W_G + tau_ext - cross
-        # eq. (40), corrected (errata E5.5), explicit Euler
-        g, dt = self.gains, self.dt
-        self.W_M *= 1.0 - dt * g.theta_M * g.gamma_M
-        self.W_M -= np.outer(zM, (dt * g.theta_M) * ev)
-        self.W_C *= 1.0 - dt * g.theta_C * g.gamma_C
-        self.W_C -= np.outer(zC, (dt * g.theta_C) * ev)
-        self.W_G *= 1.0 - dt * g.theta_G * g.gamma_G
-        self.W_G -= np.outer(sG, (dt * g.theta_G) * ev)
+        # eq. (35), corrected (errata E5.4): −k2 e_v + M̂ v̇^d + Ĉ v^d + Ĝ + τ̂_ext − cross term
+        tau = -self.k2 * ev + z @ self.W + tau_ext - cross
+        # eq. (40), corrected (errata E5.5), explicit Euler: Ŵ ← Ŵ − dtΘ(z e_vᵀ + γŴ)
+        self.W *= self._leak
+        tmp = np.multiply.outer(z, ev, out=self._tmp)
+        tmp *= self._rate
+        self.W -= tmp
         self._sig = self._signals(ev, v)
         self.last = {"e": e, "e_v": ev, "v_d": v, "vdot_d": vdot, "cross": cross, "tau": tau}
         return tau
@@ -201,6 +217,15 @@ class AdaptiveNN:
 
     def _signals(self, ev, v) -> dict[str, np.ndarray]:
         return {"e_v": ev, "v_d": v, "weight_norm": self.weight_norms()}
+
+    def set_weights(self, W_M=None, W_C=None, W_G=None) -> None:
+        """Overwrite (in place) any of the weight blocks, e.g. to warm-start from ``ideal_weights``."""
+        for dst, src, name in ((self.W_M, W_M, "W_M"), (self.W_C, W_C, "W_C"), (self.W_G, W_G, "W_G")):
+            if src is not None:
+                src = np.asarray(src, float)
+                if src.shape != dst.shape:
+                    raise ValueError(f"Incompatible dimensions of {name}; expected {dst.shape} but found {src.shape}")
+                dst[...] = src
 
 
 class PrescribedPerformanceNN(AdaptiveNN):
@@ -250,33 +275,42 @@ class PrescribedPerformanceNN(AdaptiveNN):
                 f"(sigma={self.funnel.sigma})"
             )
         self.sign = s
-        self._lo = np.where(s > 0, -self.funnel.sigma, -1.0) + self.exit_margin
-        self._hi = np.where(s > 0, 1.0, self.funnel.sigma) - self.exit_margin
+        self._sign_list, self._k1_list = s.tolist(), self.k1.tolist()
+        self._lnsig = math.log(self.funnel.sigma)
 
     def _virtual(self, t, e, edot, qd_r, qdd_r):
+        # Joint-wise scalar arithmetic: for the few joints of a control step, Python floats are
+        # several times cheaper than a chain of tiny numpy operations (same equations).
         rho, rhod, rhodd = self.funnel.derivatives(t)
-        sig, s = self.funnel.sigma, self.sign
-        x = e / rho
-        outside = (x <= self._lo) | (x >= self._hi)
-        if np.any(outside):
-            if self.on_exit == "raise":
-                raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={rho:.4g})")
-            self.exit_count += 1
-            x = np.clip(x, self._lo, self._hi)
-        y = s * x
-        eta = s * np.log((y + sig) / (sig * (1.0 - y)))        # eq. (30) with eq. (28) corrected
-        Pd = 1.0 / (y + sig) + 1.0 / (1.0 - y)                   # eq. (33a)
+        sig, lnsig, m = self.funnel.sigma, self._lnsig, self.exit_margin
         r = rhod / rho
-        v = -self.k1 * rho * eta + qd_r + r * e                  # eq. (31)
-        xdot = (edot - r * e) / rho
-        etadot = Pd * xdot
-        vdot = -self.k1 * (rhod * eta + rho * etadot) + qdd_r + (rhodd / rho - r * r) * e + r * edot
-        self._eta, self._rho, self._out, self._Pd = eta, rho, outside, Pd
-        return v, vdot, Pd * eta / rho                           # cross term Ṗη/ρ (eq. 34's G')
+        rr = rhodd / rho - r * r
+        n = self.n
+        eta, Pd, v, vdot, cross, out = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        for i, (ei, edi, qdi, qddi, si, k1) in enumerate(zip(e.tolist(), edot.tolist(), qd_r.tolist(),
+                                                           qdd_r.tolist(), self._sign_list, self._k1_list)):
+            y = si * ei / rho                                    # s·x, domain (−σ, 1) for both cases
+            if not -sig + m < y < 1.0 - m:
+                if self.on_exit == "raise":
+                    raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={rho:.4g})")
+                out[i] = 1.0
+                y = min(max(y, -sig + m), 1.0 - m)
+            a, b = y + sig, 1.0 - y
+            et = si * (math.log(a / b) - lnsig)                  # eq. (30) with eq. (28) corrected
+            pd = 1.0 / a + 1.0 / b                               # eq. (33a)
+            xdot = (edi - r * ei) / rho
+            eta[i], Pd[i] = et, pd
+            v[i] = -k1 * rho * et + qdi + r * ei                 # eq. (31)
+            vdot[i] = -k1 * (rhod * et + rho * pd * xdot) + qddi + rr * ei + r * edi
+            cross[i] = pd * et / rho                             # cross term Ṗη/ρ (eq. 34's G')
+        if any(out):
+            self.exit_count += 1
+        self._eta, self._rho, self._out, self._Pd = np.array(eta), rho, np.array(out), np.array(Pd)
+        return np.array(v), np.array(vdot), np.array(cross)
 
     def _signals(self, ev, v):
         d = super()._signals(ev, v)
-        d.update(eta=self._eta, rho=np.array([self._rho]), outside=self._out.astype(float))
+        d.update(eta=self._eta, rho=np.array([self._rho]), outside=self._out)
         return d
 
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:

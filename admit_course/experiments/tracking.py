@@ -58,6 +58,14 @@ class ShiftedReference:
         q, qd, qdd = self.ref(t)
         return q + self.offset, qd, qdd
 
+    def sample(self, t):
+        """Whole grid ``t`` (N,) at once (the runner pre-samples references that offer this)."""
+        if hasattr(self.ref, "sample"):
+            q, qd, qdd = self.ref.sample(t)
+        else:
+            q, qd, qdd = (np.array(a) for a in zip(*(self.ref(tk) for tk in np.asarray(t, float))))
+        return np.asarray(q) + self.offset, np.asarray(qd), np.asarray(qdd)
+
 
 def make_reference(cfg: dict):
     """The desired trajectory and a dict saying which one it is (honest about fallbacks).
