@@ -99,7 +99,7 @@ def fig_torque_estimate(results: dict, title: str = "Fig. 17 — estimation of t
     fig, axes = _axes(len(names), title)
     for j, ax in enumerate(axes):
         _shade(ax, first)
-        for label, res in results.items():
+        for label, res in reversed(list(results.items())):  # the first (ours) drawn on top
             ax.plot(res.t, res["tau_ext_hat"][:, j], lw=0.9, label=r"$\hat\tau_{ext}$ " + f"({label})", **_STYLES.get(label, {}))
         ax.plot(first.t, first["tau_ext"][:, j], color="k", lw=1.0, ls=":", label=r"true $\tau_{ext}$")
         ax.set_ylabel(f"{names[j]} (N m)")
