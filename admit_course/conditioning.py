@@ -23,7 +23,9 @@ controller needs ``q_d`` continuous with bounded ``q̇_d, q̈_d``. Three steps, 
        R = meas_std²
 
    followed (``smoother=True``, default, for recordings) by the Rauch–Tung–Striebel smoother
-   (no lag); ``smoother=False`` keeps the causal filter (what a live teleoperation would use).
+   (no lag); ``smoother=False`` keeps the causal filter (what a live teleoperation would use:
+   its state jumps at each frame, so step 3 needs large, bounded accelerations between frames,
+   and joining frame ``k`` to ``k+1`` looks one frame ahead, i.e. a one-frame delay live).
    Angles are unwrapped first (a yaw crossing ±pi is continuous).
 3. **Resampling** to ``rate`` Hz: on each frame interval a quintic Hermite polynomial matches
    the filtered ``(q, q̇, q̈)`` at both ends, so ``q_d, q̇_d, q̈_d`` are continuous (C²) and

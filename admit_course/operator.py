@@ -122,13 +122,11 @@ def _body_points(model: ArmModel) -> np.ndarray:
     # both arms at rest, built with the arm model itself (right, then mirrored for the left)
     rest = np.array([0.0, 0.12, 0.0, np.pi - 0.25, 0.0, 0.0, 0.2])
     right = arm_points(rest, model, _base=P)
-    for c, j in ARM_POINTS["right"].items():
-        if c in "ABIK":
-            P[JOINT_INDEX[j]] = right[c]
+    for c in "ABIK":
+        P[JOINT_INDEX[ARM_POINTS["right"][c]]] = right[c]
     P[JOINT_INDEX["HandRight"]] = right["B"] + 0.4 * (right["K"] - right["B"])
-    for side in ("Right",):
-        for a, b in (("Elbow", "Elbow"), ("Wrist", "Wrist"), ("Hand", "Hand"), ("HandTip", "HandTip"), ("Thumb", "Thumb")):
-            P[JOINT_INDEX[b + "Left"]] = P[JOINT_INDEX[a + side]] * np.array([-1, 1, 1])
+    for part in ("Elbow", "Wrist", "Hand", "HandTip", "Thumb"):
+        P[JOINT_INDEX[part + "Left"]] = P[JOINT_INDEX[part + "Right"]] * np.array([-1.0, 1.0, 1.0])
     return P
 
 
