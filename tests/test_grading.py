@@ -143,7 +143,7 @@ def test_cli_errors_and_points(tmp_path, capsys):
     from admit_course.grading.__main__ import main
 
     assert main(["grade", str(tmp_path / "nope"), "--out", str(tmp_path / "g.csv")]) == 2
-    assert "not a submission folder" in capsys.readouterr().err
+    assert "not a submission folder or .zip" in capsys.readouterr().err
     assert main(["points"]) == 0
     out = capsys.readouterr().out
     assert "total" in out and " 44 " in out and " 60" in out
@@ -215,3 +215,16 @@ def test_syntax_error_and_prints_are_contained(cases, tmp_path):
     assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
     assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
     assert g.score == 8
+
+
+def test_zip_submission(cases, tmp_path):
+    import zipfile
+
+    archive = tmp_path / "bob.zip"
+    with zipfile.ZipFile(archive, "w") as zf:
+        zf.write(SUBS / "all_correct" / "ex07_controller.py", "bob/admit_course/exercises/ex07_controller.py")
+        zf.writestr("../../evil/ex02_momentum.py", "import os\nos._exit(1)\n")   # flattened, contained
+    g = grade_submission(archive, cases, timeout=5.0)
+    assert g.student == "bob"
+    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
+    assert not (tmp_path.parent / "evil").exists()

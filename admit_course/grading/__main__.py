@@ -19,7 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("release", help="build the student release")
     r.add_argument("dest", type=Path, help="destination folder (must not exist or be empty)")
-    g = sub.add_parser("grade", help="grade submissions (folders of exNN_*.py files)")
+    g = sub.add_parser("grade", help="grade submissions (folders or .zip files of exNN_*.py files)")
     g.add_argument("submissions", nargs="+", type=Path)
     g.add_argument("--out", type=Path, required=True, help="grades CSV (a .json beside it)")
     g.add_argument("--timeout", type=float, default=10.0,
@@ -46,9 +46,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.cmd == "grade":
         from .grader import grade_all
 
-        missing = [str(s) for s in args.submissions if not s.is_dir()]
+        missing = [str(s) for s in args.submissions
+                   if not (s.is_dir() or (s.is_file() and s.suffix == ".zip"))]
         if missing:
-            print(f"error: not a submission folder: {', '.join(missing)}", file=sys.stderr)
+            print(f"error: not a submission folder or .zip: {', '.join(missing)}", file=sys.stderr)
             return 2
         grades = grade_all(args.submissions, args.out, hidden=not args.public_only,
                            timeout=args.timeout, jobs=args.jobs, progress=not args.quiet)

@@ -1,7 +1,7 @@
 """The instructor's grader: every submission in its own sandboxed process, verdicts here.
 
 For each submission (a folder holding ``exNN_*.py`` files, directly or under
-``admit_course/exercises/``):
+``admit_course/exercises/``, or a ``.zip`` of them):
 
 1. a private copy of the instructor's ``admit_course`` package is made in a temporary folder,
    its exercise modules replaced by the release stubs, then the submission's exercise files
@@ -61,6 +61,22 @@ class Grade:
         per = "; ".join(f"{k}={v[0]}/{v[1]}" for k, v in self.per_exercise.items())
         return {"student": self.student, "score": self.score, "max": self.max,
                 "per_exercise": per, "notes": " | ".join(self.notes)}
+
+
+def unpack_zip(archive: Path, dest: Path) -> Path:
+    """Extract only the exercise modules (``exNN_*.py``, flattened) of a ``.zip`` submission.
+
+    Member paths are never used as paths (no traversal); a member larger than 1 MB is skipped.
+    """
+    import zipfile
+
+    dest.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(archive) as zf:
+        for info in zf.infolist():
+            name = Path(info.filename.replace("\\", "/")).name
+            if EX_FILE.match(name) and not info.is_dir() and info.file_size <= 1_000_000:
+                (dest / name).write_bytes(zf.read(info))
+    return dest
 
 
 def find_exercise_files(submission: Path) -> dict[str, Path]:
@@ -189,7 +205,7 @@ def grade_submission(submission: Path, cases: Sequence[Case], *,
                      startup_timeout: float = 60.0, name: str | None = None) -> Grade:
     """Grade one submission folder against ``cases`` (see the module docstring)."""
     submission = Path(submission)
-    g = Grade(student=name or submission.name)
+    g = Grade(student=name or (submission.stem if submission.suffix == ".zip" else submission.name))
     by_ex: dict[str, list[Case]] = {}
     for c in cases:
         by_ex.setdefault(c.exercise, []).append(c)
@@ -198,6 +214,8 @@ def grade_submission(submission: Path, cases: Sequence[Case], *,
     g.max = sum(v[1] for v in g.per_exercise.values())
     work = Path(tempfile.mkdtemp(prefix="admit_grade_"))
     try:
+        if submission.is_file() and submission.suffix == ".zip":
+            submission = unpack_zip(submission, work / "_submission")
         _prepare(instructor_root, submission, work, g.notes)
         tasks = {ex: [[{k: encode(v) for k, v in kw.items()} for kw in case_inputs(c)]
                       for c in cs] for ex, cs in by_ex.items()}
@@ -251,7 +269,7 @@ def _unique_names(paths: Sequence[Path]) -> list[str]:
     seen: dict[str, int] = {}
     names = []
     for p in paths:
-        base = Path(p).resolve().name
+        base = Path(p).resolve().stem if Path(p).suffix == ".zip" else Path(p).resolve().name
         seen[base] = seen.get(base, 0) + 1
         names.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
     return names
