@@ -27,7 +27,7 @@ vector (``-ED`` perpendicular to ``w``) and ``g = l x w`` (forward):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

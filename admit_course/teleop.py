@@ -11,7 +11,6 @@ for the active joints, as the closed loop (:func:`admit_course.simulate.simulate
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
