@@ -114,3 +114,11 @@ def test_pid_law_and_antiwindup():
     for _ in range(100):
         c(0.0, np.array([0.1, -0.2]), z, z, z, z)
     np.testing.assert_allclose(c.integral, [0.05, -0.05])
+
+
+def test_set_weights_checks_shapes_and_writes_views():
+    c = proposed()
+    c.set_weights(W_G=np.ones(c.W_G.shape))
+    assert np.all(c.W_G == 1.0) and np.all(c.W[-c.W_G.shape[0]:] == 1.0)
+    with pytest.raises(ValueError, match="Incompatible dimensions of W_M"):
+        c.set_weights(W_M=np.zeros((3, 2)))

@@ -50,3 +50,14 @@ def test_teleop_fallback_is_reported():
 def test_unknown_controller():
     with pytest.raises(ValueError, match="unknown controller 'lqr'"):
         T.make_controller("lqr", load_config("tracking"), 1e-3)
+
+
+def test_shifted_reference_sample_matches_calls():
+    ref, info = T.make_reference(load_config("tracking"))
+    t = np.linspace(0.0, 21.0, 401)           # includes the held end
+    q, qd, qdd = ref.sample(t)
+    for k in (0, 7, 200, 400):
+        a = ref(t[k])
+        np.testing.assert_allclose(q[k], a[0], atol=1e-12)
+        np.testing.assert_allclose(qd[k], a[1], atol=1e-12)
+        np.testing.assert_allclose(qdd[k], a[2], atol=1e-12)
