@@ -1,6 +1,5 @@
 """Tests of the student release (issue 6): nothing of the instructor's survives; stubs only."""
 import importlib.util
-import json
 import shutil
 import subprocess
 import sys

@@ -21,7 +21,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import json
-import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -335,10 +334,3 @@ def load_cases(root: Path | str | None = None, hidden: bool = False,
         if not cases:
             raise ValueError(f"no tests for exercise {exercise!r}")
     return cases
-
-
-def angle_wrap(actual, expected, inputs):
-    """``equivalent`` for angles: ``actual`` moved by a multiple of 2π onto ``expected``."""
-    a = np.asarray(actual, dtype=float)
-    e = np.asarray(expected, dtype=float)
-    return e + (a - e + math.pi) % (2 * math.pi) - math.pi

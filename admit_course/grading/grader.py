@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases
-from .codec import Raised, decode, encode
+from .codec import decode, encode
 from .registry import EXERCISES
 from .release import stub_source
 
