@@ -44,8 +44,7 @@ def bare(plant: Baxter, steps: int) -> float:
 def loop(plant: Baxter, cfg: dict, ref, steps: int) -> float:
     model = getattr(plant, "fast_model", plant.model)
     obs = MomentumObserver.from_bandwidth(model, plant.dt, omega=100.0)
-    ctrl = T.make_controller("proposed", cfg, plant.dt)
-    ctrl.tau_ext_hat = obs.tau_hat               # eq. (35) uses the observer's latest estimate
+    ctrl = T.make_controller("proposed", cfg, plant.dt, tau_ext_hat=obs.tau_hat)   # eq. (35) uses τ̂_ext
     t0 = time.perf_counter()
     simulate(plant, ctrl, ref, steps * plant.dt, observer=obs, q0=cfg["q0"], qd0=cfg["qd0"])
     return steps / (time.perf_counter() - t0)

@@ -122,3 +122,32 @@ def test_set_weights_checks_shapes_and_writes_views():
     assert np.all(c.W_G == 1.0) and np.all(c.W[-c.W_G.shape[0]:] == 1.0)
     with pytest.raises(ValueError, match="Incompatible dimensions of W_M"):
         c.set_weights(W_M=np.zeros((3, 2)))
+
+
+def test_closed_loop_funnel_exit_under_saturation_is_safe():
+    """With a payload too heavy for the wrist's 15 N m the error must leave the funnel: the
+    controller flags it, keeps finite torques and weights (no log of a negative number, no
+    NaN), and the runner completes."""
+    from admit_course.baxter import Baxter, Payload
+    from admit_course.reference import SinusoidReference
+    from admit_course.simulate import simulate
+
+    plant = Baxter(payload=Payload(6.0, "right_gripper", (0.0, 0.0, 0.05)))
+    try:
+        c = PrescribedPerformanceNN([12, 1], [15, 1], BM, BC, BG, F, dt=plant.dt)
+        ref = SinusoidReference(offset=[0.0, 0.1], amplitude=[0.0, 0.0], period=[1.0, 1.0])
+        res = simulate(plant, c, ref, 0.6, q0=[0.0, 0.1])
+    finally:
+        plant.close()
+    assert c.exit_count > 0 and res["outside"][:, 1].max() == 1.0
+    for key in ("tau", "eta", "weight_norm"):
+        assert np.all(np.isfinite(res[key]))
+    assert np.all(res["clipped"][:, 1][res["outside"][:, 1] > 0])
+
+
+def test_observer_estimate_enters_the_torque():
+    c = proposed(tau_ext_hat=lambda: np.array([1.5, -0.5]))
+    c0 = proposed()
+    q, z = np.array([0.05, 0.12]), np.zeros(2)
+    q_r = np.array([0.0, 0.1])
+    np.testing.assert_allclose(c(0.0, q, z, q_r, z, z) - c0(0.0, q, z, q_r, z, z), [1.5, -0.5])

@@ -97,8 +97,12 @@ def make_reference(cfg: dict):
     return ref, info
 
 
-def make_controller(kind: str, cfg: dict, dt: float):
-    """One of :data:`CONTROLLERS` from the configuration."""
+def make_controller(kind: str, cfg: dict, dt: float, tau_ext_hat=None):
+    """One of :data:`CONTROLLERS` from the configuration.
+
+    ``tau_ext_hat``: optional zero-argument callable giving the current external-torque estimate
+    for eq. (35) (e.g. ``observer.tau_hat``); the NN controllers use 0 without it.
+    """
     n = len(cfg["active"])
     if kind == "pd":
         p = cfg["pd"]
@@ -107,9 +111,10 @@ def make_controller(kind: str, cfg: dict, dt: float):
     bM, bC, bG = default_bases(nw["q_low"], nw["q_high"], nw["qd_max"], nw["nodes_q"], nw["nodes_qd"], nw["width_scale"])
     gains = NNGains(nw["theta_M"], nw["theta_C"], nw["theta_G"], nw["gamma_M"], nw["gamma_C"], nw["gamma_G"])
     if kind == "proposed":
-        return PrescribedPerformanceNN(g["k1"], g["k2"], bM, bC, bG, funnel_from(cfg), gains, dt=dt, n=n)
+        return PrescribedPerformanceNN(g["k1"], g["k2"], bM, bC, bG, funnel_from(cfg), gains, dt=dt, n=n,
+                                       tau_ext_hat=tau_ext_hat)
     if kind == "no_transformation":
-        return AdaptiveNN(g["k1"], g["k2"], bM, bC, bG, gains, dt=dt, n=n)
+        return AdaptiveNN(g["k1"], g["k2"], bM, bC, bG, gains, dt=dt, n=n, tau_ext_hat=tau_ext_hat)
     raise ValueError(f"unknown controller {kind!r}; expected one of {CONTROLLERS}")
 
 
