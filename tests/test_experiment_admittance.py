@@ -96,3 +96,11 @@ def test_metrics_none_for_unloaded_joint():
     m = expC.estimate_metrics(res, cfg)
     assert m["rise_time_90_s"] == [None, 0.0]
     assert m["steady_error_pct"] == [None, 0.0]
+
+
+def test_proposed_controller_configurable(short_config):
+    cfg = copy.deepcopy(short_config)
+    cfg["controller"], cfg["admittance"]["model"] = "proposed", "mdk"
+    res = expC.run_case(cfg, "riccati", noise=False, duration=0.8)
+    assert res.meta["controller"] == "PrescribedPerformanceNN"
+    assert "eta" in res and np.all(np.isfinite(res["tau"]))
