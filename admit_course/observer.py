@@ -67,6 +67,7 @@ __all__ = [
     "MomentumObserver",
     "MomentumResidualObserver",
     "estimate_offline",
+    "observability_rank",
     "DISCRETIZATIONS",
 ]
 

@@ -289,3 +289,13 @@ def test_euler_discretization_matches_pybullet_integrator(plant):
     assert err[0] < 1e-8  # exact for a semi-implicit Euler plant (PyBullet)
     assert err[1] > 100 * err[0]  # the continuous forms differ by O(dt) during fast motion
     assert err[2] > err[1]  # and the zero-order hold lags more than the first-order hold
+
+
+def test_plots_return_figures():
+    from matplotlib.figure import Figure
+
+    from admit_course import observer_plots as op
+
+    t = np.linspace(0, 1, 50)
+    assert isinstance(op.fig_responses(t, {"a": t, "b": (t, 2 * t)}, "title", "y", reference=t), Figure)
+    assert isinstance(op.fig_bode({"first order": control.tf([10.0], [1.0, 10.0])}), Figure)
