@@ -18,7 +18,8 @@ def test_fill_gaps_policies():
     _, qh, _ = fill_gaps(t, q, None, "hold")
     np.testing.assert_allclose(qh[:, 0], [0, 1, 1, 3, 3, 3])
     td, qd, info = fill_gaps(t, q, None, "drop")
-    np.testing.assert_allclose(td, [0, 1, 3]) and np.testing.assert_allclose(qd[:, 0], [0, 1, 3])
+    np.testing.assert_allclose(td, [0, 1, 3])
+    np.testing.assert_allclose(qd[:, 0], [0, 1, 3])
     assert info["dropped_frames"] == 3
     # a gap at the start is held from the first valid sample
     _, qs, _ = fill_gaps(t, np.array([[np.nan], [np.nan], [2.0], [3], [4], [5]]), None, "hold")
