@@ -33,6 +33,10 @@ def test_run_writes_figures_and_metrics(tmp_path):
     assert m["proposed"]["funnel_violations"] == [0, 0]
     assert m["proposed_payload"]["funnel_violations"] == [0, 0]
     assert m["pd"]["final_weight_norm"] is None
+    acc = m["acceptance"]["proposed"]
+    assert acc["zero_funnel_violations"] and acc["weights_bounded"]
+    assert set(acc) == {"zero_funnel_violations", "steady_max_abs_error_within_rho_inf", "no_overshoot_strict",
+                        "torques_within_effort_limits", "weights_bounded"}
     assert all(np.isfinite(m["proposed"]["final_weight_norm"]))
     for name in ("fig10_tracking.png", "fig11_errors.png", "fig12_weights.png", "fig13_torques.png"):
         assert (tmp_path / name).stat().st_size > 1000

@@ -182,12 +182,30 @@ def figures(results: dict, config: dict) -> dict:
     }
 
 
+def acceptance(metrics: dict, config: dict) -> dict:
+    """The issue's acceptance lines, evaluated (booleans; ``overshoot`` strict: exactly 0 %)."""
+    rho_inf = config["funnel"]["rho_inf"]
+    out = {}
+    for run in ("proposed", "proposed_payload"):
+        m = metrics[run]
+        out[run] = {
+            "zero_funnel_violations": all(v == 0 for v in m["funnel_violations"]),
+            "steady_max_abs_error_within_rho_inf": all(v <= rho_inf for v in m["steady_max_abs_error_rad"]),
+            "no_overshoot_strict": all(v is not None and v == 0.0 for v in m["overshoot_pct"]),
+            "torques_within_effort_limits": m["clip_steps"] == 0
+            and all(t <= e for t, e in zip(m["max_abs_torque_nm"], m["effort_nm"])),
+            "weights_bounded": m["final_weight_norm"] is not None and all(np.isfinite(m["final_weight_norm"])),
+        }
+    return out
+
+
 def all_metrics(results: dict, config: dict) -> dict:
     """``metrics.json`` content: per run, plus the reference used and the paper's values."""
     metrics = {kind: metrics_of(res, config) for kind, res in results.items()}
     metrics["reference"] = results["proposed"].meta["reference"]
     metrics["duration_s"] = float(results["proposed"].meta["duration"])
     metrics["paper"] = PAPER
+    metrics["acceptance"] = acceptance(metrics, config)
     return metrics
 
 
