@@ -141,7 +141,7 @@ def _index(name: str) -> int:
 def detect_format(path: str | Path) -> str:
     """``"admit"``, ``"ntu"`` or ``"kinect_csv"`` from the first line of ``path``."""
     path = Path(path)
-    first = _read_text(path).lstrip("\ufeff").split("\n", 1)[0].strip()
+    first = _read_text(path).split("\n", 1)[0].strip()
     if first.startswith("#"):
         return "admit"
     if "," in first:
@@ -157,7 +157,7 @@ def _read_text(path: Path) -> str:
     if path.stat().st_size == 0:
         raise SkeletonFormatError(f"{path}: file is empty")
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")  # a byte-order mark is dropped
     except UnicodeDecodeError as exc:
         raise SkeletonFormatError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
 
@@ -219,6 +219,38 @@ def _check_joint(path, lineno, frame, j, xyz, state) -> tuple[np.ndarray, int]:
     return np.asarray(xyz, float), int(state)
 
 
+def _frame_lines(path: Path, lines: list[str], first_lineno: int, layout: str = "",
+                 trailing_comma: bool = False) -> tuple[np.ndarray, list, list]:
+    """Parse comma-separated frame lines ``time, 25 x (x, y, z, state)``; blank lines skipped.
+
+    Returns the times (as written, (T,)), positions and states per frame. ``layout`` is added
+    to the field-count message; ``trailing_comma`` allows one empty last field.
+    """
+    n_fields = 1 + 4 * N_JOINTS
+    times, P, S = [], [], []
+    for lineno, line in enumerate(lines, start=first_lineno):
+        line = line.strip()
+        if not line:
+            continue
+        fields = line.split(",")
+        if trailing_comma and fields[-1].strip() == "":
+            fields = fields[:-1]
+        if len(fields) != n_fields:
+            raise SkeletonFormatError(
+                f"{path}: line {lineno}: expected {n_fields} fields{layout}, "
+                f"found {len(fields)}{_hint(len(fields), n_fields)}")
+        vals = _parse_fields(path, lineno, fields, "")
+        if not np.isfinite(vals[0]):
+            raise SkeletonFormatError(f"{path}: line {lineno} (frame {len(times)}): non-finite time {fields[0]!r}")
+        pos, st = _joint_block(path, lineno, vals[1:], len(times))
+        times.append(vals[0])
+        P.append(pos)
+        S.append(st)
+    if not times:
+        raise SkeletonFormatError(f"{path}: no frames")
+    return np.array(times), P, S
+
+
 def load_kinect_csv(path: str | Path) -> Recording:
     """Read the real-recording CSV (``../shared/kinect/``): ticks + 25 x (x, y, z, state).
 
@@ -226,30 +258,9 @@ def load_kinect_csv(path: str | Path) -> Recording:
     field count (e.g. a truncated last line) raises :class:`SkeletonFormatError`.
     """
     path = Path(path)
-    text = _read_text(path)
-    n_fields = 1 + 4 * N_JOINTS
-    ticks, P, S = [], [], []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        line = line.strip()
-        if not line:
-            continue
-        fields = line.split(",")
-        if fields[-1].strip() == "":
-            fields = fields[:-1]  # trailing comma
-        if len(fields) != n_fields:
-            raise SkeletonFormatError(
-                f"{path}: line {lineno}: expected {n_fields} fields (timestamp + 25 joints x 4), "
-                f"found {len(fields)}{_hint(len(fields), n_fields)}")
-        vals = _parse_fields(path, lineno, fields, "")
-        pos, st = _joint_block(path, lineno, vals[1:], len(ticks))
-        ticks.append(vals[0])
-        P.append(pos)
-        S.append(st)
-    if not ticks:
-        raise SkeletonFormatError(f"{path}: no frames")
-    ticks = np.array(ticks)
-    t = (ticks - ticks[0]) * KINECT_TICK
-    return _make(path, t, P, S, "kinect_csv")
+    ticks, P, S = _frame_lines(path, _read_text(path).splitlines(), 1, " (timestamp + 25 joints x 4)",
+                               trailing_comma=True)
+    return _make(path, (ticks - ticks[0]) * KINECT_TICK, P, S, "kinect_csv")
 
 
 def _make(path, t, P, S, fmt, meta=None) -> Recording:
@@ -273,6 +284,8 @@ def load_ntu(path: str | Path, body: int = 0) -> Recording:
         the geometry marks those frames invalid, the conditioning bridges them).
     """
     path = Path(path)
+    if not (isinstance(body, (int, np.integer)) and body >= 0):
+        raise ValueError(f"body must be a non-negative integer index, got {body!r}")
     lines = [ln.strip() for ln in _read_text(path).splitlines()]
     pos_ = [0]
 
@@ -340,24 +353,9 @@ def load_admit(path: str | Path) -> Recording:
             key, val = body.split(":", 1)
             meta[key.strip()] = val.strip()
         i += 1
-    header = _admit_header()
-    if i >= len(lines) or lines[i].strip().split(",") != header:
+    if i >= len(lines) or lines[i].strip().split(",") != _admit_header():
         raise SkeletonFormatError(f"{path}: line {i + 1}: expected the header line 't,SpineBase_x,...'")
-    t, P, S = [], [], []
-    for lineno, line in enumerate(lines[i + 1:], start=i + 2):
-        if not line.strip():
-            continue
-        fields = line.strip().split(",")
-        if len(fields) != len(header):
-            raise SkeletonFormatError(
-                f"{path}: line {lineno}: expected {len(header)} fields, found {len(fields)}{_hint(len(fields), len(header))}")
-        vals = _parse_fields(path, lineno, fields, "")
-        pos, st = _joint_block(path, lineno, vals[1:], len(t))
-        t.append(vals[0])
-        P.append(pos)
-        S.append(st)
-    if not t:
-        raise SkeletonFormatError(f"{path}: no frames")
+    t, P, S = _frame_lines(path, lines[i + 1:], i + 2)
     return _make(path, t, P, S, "admit", meta)
 
 

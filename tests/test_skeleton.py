@@ -117,6 +117,7 @@ def test_ntu_truncated(tmp_path):
     (lambda L: [L[0].replace(L[0].split(",")[1], "abc", 1)], r"line 1: non-numeric field 'abc'"),
     (lambda L: [L[0].replace(L[0].split(",")[5], "nan", 1)], r"frame 0\), joint SpineMid: non-finite coordinates"),
     (lambda L: [L[1], L[0]], r"frame 1: time .* does not increase"),
+    (lambda L: [L[0], "nan" + L[1][L[1].index(","):]], r"line 2 \(frame 1\): non-finite time 'nan'$"),
 ])
 def test_kinect_csv_bad_input(tmp_path, mutate, match):
     rec = _rec(2)
@@ -127,6 +128,26 @@ def test_kinect_csv_bad_input(tmp_path, mutate, match):
     p.write_text("\n".join(mutate(lines)) + "\n")
     with pytest.raises(SkeletonFormatError, match=match):
         load_recording(p, "kinect_csv")
+
+
+def test_byte_order_mark_is_ignored(tmp_path):
+    rec = _rec(2)
+    pos = np.nan_to_num(rec.positions)
+    p = tmp_path / "bom.csv"
+    p.write_text("\ufeff" + "\n".join(_kinect_line(1000 + 333333 * k, pos[k], rec.states[k]) for k in range(2)),
+                 encoding="utf-8")
+    assert detect_format(p) == "kinect_csv"
+    np.testing.assert_allclose(load_recording(p).positions, pos)
+    q = save_recording(rec, tmp_path / "r.csv")
+    q.write_text("\ufeff" + q.read_text(encoding="utf-8"), encoding="utf-8")
+    assert load_recording(q).meta["note"] == "test"
+
+
+def test_ntu_body_index_checked(tmp_path):
+    p = tmp_path / "x.skeleton"
+    p.write_text(_ntu_text(np.nan_to_num(_rec(2).positions)))
+    with pytest.raises(ValueError, match="body must be a non-negative integer index, got -1"):
+        load_ntu(p, body=-1)
 
 
 def test_empty_missing_and_unknown(tmp_path):
