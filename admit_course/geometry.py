@@ -38,7 +38,7 @@ the vector angle (eq. (2)) or the signed angle between two planes through a comm
 7. wrist pitch: the signed angle from ``X5`` to ``Y7`` about ``Z7`` (eqs. (3a)–(3d)); (-pi, pi].
 
 Where a plane is undefined (collinear points: a straight arm, an arm along the trunk axis,
-a hand plane edge-on to the forearm) or a vector has zero length, the angle is *invalid*:
+a forearm perpendicular to the hand plane) or a vector has zero length, the angle is *invalid*:
 :func:`arm_angles_frame` raises :class:`DegenerateGeometry` naming the joints, and
 :func:`arm_angles` (a whole recording) marks it in ``valid`` and keeps the reason (or raises
 with ``strict=True``), never a silent NaN.
@@ -98,7 +98,12 @@ def _dot(a, b) -> np.ndarray:
 
 def vector(P, Q) -> np.ndarray:
     """Eq. (1): the vector from point ``P`` to point ``Q``, ``PQ = Q - P``; ``(..., 3)``, m."""
-    return np.asarray(Q, float) - np.asarray(P, float)
+    return np.asarray(Q, float) - np.asarray(P, float)  # eq. (1)
+
+
+def _angle(v1, v2) -> np.ndarray:
+    """Eq. (2) in its atan2 form, no length check (NaN-free; 0 for a zero vector)."""
+    return np.arctan2(_norm(np.cross(v1, v2)), _dot(v1, v2))  # eq. (2)
 
 
 def vector_angle(v1, v2) -> np.ndarray:
@@ -116,7 +121,7 @@ def vector_angle(v1, v2) -> np.ndarray:
     v1, v2 = np.asarray(v1, float), np.asarray(v2, float)
     if np.any(_norm(v1) < MIN_LENGTH) or np.any(_norm(v2) < MIN_LENGTH):
         raise DegenerateGeometry("vector_angle: zero-length vector")
-    return np.arctan2(_norm(np.cross(v1, v2)), _dot(v1, v2))
+    return _angle(v1, v2)
 
 
 def plane_angle(axis, a, b) -> np.ndarray:
@@ -183,11 +188,18 @@ def wrist_k(BI, BK, AB) -> tuple[np.ndarray, np.ndarray]:
         If ``N`` vanishes (hand plane undefined, or perpendicular to the forearm).
     """
     BI, BK, AB = (np.asarray(x, float) for x in (BI, BK, AB))
-    a, b = _dot(BI, AB), _dot(BK, AB)
-    N = _norm(b[..., None] * BI - a[..., None] * BK)
+    k1, k2, N = _wrist_k(BI, BK, AB)
     if np.any(N <= 1e-15):
         raise DegenerateGeometry("wrist_k: eqs. (3c)-(3d) have no unique solution (hand plane undefined or perpendicular to the forearm)")
-    return b / N, -a / N
+    return k1, k2
+
+
+def _wrist_k(BI, BK, AB):
+    """``(k1, k2, N)`` of :func:`wrist_k`, no check (``k`` is inf/NaN where ``N = 0``)."""
+    a, b = _dot(BI, AB), _dot(BK, AB)
+    N = _norm(b[..., None] * BI - a[..., None] * BK)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return b / N, -a / N, N  # eqs. (3c)-(3d)
 
 
 def wrist_frame(BI, BK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -225,6 +237,7 @@ def arm_angles_points(P: dict[str, np.ndarray], min_sin: float = MIN_SIN) -> tup
         For each angle, the reason of invalidity ('' where valid).
     """
     O, E, A, B, D, I, K = (np.asarray(P[c], float) for c in "OEABDIK")
+    # eq. (1)
     EO, ED, EA, AB, AE = vector(E, O), vector(E, D), vector(E, A), vector(A, B), vector(A, E)
     BI, BK, OE, DE = vector(B, I), vector(B, K), vector(O, E), vector(D, E)
     shape = EO.shape[:-1]
@@ -258,19 +271,17 @@ def arm_angles_points(P: dict[str, np.ndarray], min_sin: float = MIN_SIN) -> tup
     with np.errstate(invalid="ignore", divide="ignore"):
         q = np.empty(shape + (7,))
         q[..., 0] = _plane_angle(OE, DE, EA, 0.0)[0]
-        q[..., 1] = np.arctan2(_norm(np.cross(EO, EA)), _dot(EO, EA))  # eq. (2)
+        q[..., 1] = _angle(EO, EA)  # eq. (2)
         q[..., 2] = _plane_angle(EA, EO, AB, 0.0)[0]
-        q[..., 3] = np.arctan2(_norm(np.cross(AE, AB)), _dot(AE, AB))  # eq. (2)
+        q[..., 3] = _angle(AE, AB)  # eq. (2)
         q[..., 4] = _plane_angle(AB, AE, BI, 0.0)[0]
         X7, Y7, Z7 = wrist_frame(BI, BK)  # eq. (3a), corrected
         # wrist yaw: angle between the forearm and the hand plane = pi/2 - angle(Z7, AB), eq. (2)
-        q[..., 5] = np.pi / 2 - np.arctan2(_norm(np.cross(Z7, AB)), _dot(Z7, AB))
-        # eqs. (3b)-(3d): X5 = k1 BI + k2 BK, X5 . AB = 0, |X5| = 1 (closed form, see wrist_k)
-        a, b = _dot(BI, AB), _dot(BK, AB)
-        X5u = b[..., None] * BI - a[..., None] * BK
-        N = _norm(X5u)
-        X5 = X5u / N[..., None]
-        # forearm edge-on to the hand plane: X5 undefined
+        q[..., 5] = np.pi / 2 - _angle(Z7, AB)
+        # eqs. (3c)-(3d) solved for k1, k2 in closed form (wrist_k), then eq. (3b)
+        k1, k2, N = _wrist_k(BI, BK, AB)
+        X5 = k1[..., None] * BI + k2[..., None] * BK  # eq. (3b)
+        # forearm perpendicular to the hand plane: X5 undefined
         AB_p = AB - _dot(AB, Z7)[..., None] * Z7
         bad = (_norm(AB_p) < min_sin * _norm(AB)) | ~np.isfinite(N)
         reasons[6] = np.where(bad & (reasons[6] == ""), "forearm AB perpendicular to the hand plane (X5 undefined)", reasons[6])

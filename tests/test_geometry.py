@@ -207,6 +207,38 @@ def test_straight_arm_is_degenerate():
         arm_angles_frame(pos)
 
 
+def test_degenerate_hand_planes():
+    """Thumb on the forearm axis (plane ABI undefined), hand plane undefined (B, I, K
+    collinear), or perpendicular to the forearm (X5 of eqs. (3b)-(3d) undefined, while the
+    wrist yaw is still -pi/2): named, never NaN."""
+    pos = one_frame(_pose())
+    B = pos[JOINT_INDEX["WristRight"]]
+    f = B - pos[JOINT_INDEX["ElbowRight"]]
+    pos[JOINT_INDEX["ThumbRight"]] = B + 0.3 * f + 1e-3 * np.cross(f, [0, 1, 0])
+    with pytest.raises(DegenerateGeometry, match=r"elbow_roll undefined: A, B, I collinear \(thumb on the forearm"):
+        arm_angles_frame(pos)
+    pos = one_frame(_pose())
+    B, I = pos[JOINT_INDEX["WristRight"]], pos[JOINT_INDEX["ThumbRight"]]
+    pos[JOINT_INDEX["HandTipRight"]] = B + 2.0 * (I - B)
+    with pytest.raises(DegenerateGeometry, match=r"wrist_yaw undefined: B, I, K collinear \(hand plane BIK undefined\)"):
+        arm_angles_frame(pos)
+    pos = one_frame(_pose())
+    B = pos[JOINT_INDEX["WristRight"]]
+    f = B - pos[JOINT_INDEX["ElbowRight"]]
+    e1 = np.cross(f, [0, 1, 0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(f / np.linalg.norm(f), e1)
+    pos[JOINT_INDEX["HandTipRight"]] = B + 0.18 * e1
+    pos[JOINT_INDEX["ThumbRight"]] = B + 0.09 * (np.cos(0.7) * e1 + np.sin(0.7) * e2)
+    with pytest.raises(DegenerateGeometry, match=r"wrist_pitch undefined: forearm AB perpendicular to the hand plane"):
+        arm_angles_frame(pos)
+    rec = synthesize(np.zeros(1), _pose()[None])
+    rec = replace(rec, positions=pos[None])
+    a = arm_angles(rec)
+    assert a.valid[0].tolist() == [True] * 6 + [False] and np.isnan(a.q[0, 6])
+    assert abs(abs(a.q[0, 5]) - np.pi / 2) < 1e-12
+
+
 def test_zero_length_vector():
     pos = one_frame(_pose())
     pos[JOINT_INDEX["ElbowRight"]] = pos[JOINT_INDEX["ShoulderRight"]]
