@@ -62,13 +62,19 @@ class KalmanTuning:
     q_c: float | tuple = 50.0
 
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        r = np.broadcast_to(np.asarray(self.meas_std, float), (n,)).copy()
-        qc = np.broadcast_to(np.asarray(self.q_c, float), (n,)).copy()
+        """``(meas_std, q_c)`` as ``(n,)`` arrays, checked."""
+        r, qc = (self._per_angle(name, n) for name in ("meas_std", "q_c"))
         if np.any(~np.isfinite(r)) or np.any(r <= 0):
             raise ConditioningError(f"KalmanTuning.meas_std must be > 0, got {self.meas_std}")
         if np.any(~np.isfinite(qc)) or np.any(qc <= 0):
             raise ConditioningError(f"KalmanTuning.q_c must be > 0, got {self.q_c}")
         return r, qc
+
+    def _per_angle(self, name: str, n: int) -> np.ndarray:
+        v = np.asarray(getattr(self, name), float)
+        if v.ndim > 1 or v.size not in (1, n):
+            raise ConditioningError(f"KalmanTuning.{name} must be one value or {n} (one per angle), got {v.size}")
+        return np.broadcast_to(v.reshape(-1), (n,)).copy()
 
 
 def _check_series(t, q, valid, names):
@@ -136,7 +142,20 @@ def kalman_ca(t, z, meas_std: float, q_c: float, smoother: bool = True) -> np.nd
     Returns
     -------
     x : (T, 3) estimates ``[q, q̇, q̈]`` (rad, rad/s, rad/s²) at the frame times.
+
+    Raises
+    ------
+    ConditioningError
+        If ``z`` is not finite (fill the gaps first, :func:`fill_gaps`), the shapes differ or
+        the times do not increase.
     """
+    t, z = np.asarray(t, float), np.asarray(z, float)
+    if t.ndim != 1 or z.shape != t.shape or t.size < 1:
+        raise ConditioningError(f"kalman_ca: expected t and z of the same shape (T,), got {t.shape} and {z.shape}")
+    if not np.all(np.isfinite(z)):
+        raise ConditioningError(f"kalman_ca: measurement {int(np.argmax(~np.isfinite(z)))} is not finite (fill the gaps first)")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ConditioningError("kalman_ca: frame times must be finite and strictly increasing")
     kf = KalmanFilter(dim_x=3, dim_z=1)
     kf.H = np.array([[1.0, 0.0, 0.0]])
     kf.R = np.array([[meas_std**2]])
@@ -177,6 +196,10 @@ def quintic_resample(t, x, t_out) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     t = np.asarray(t, float)
     x = np.asarray(x, float)
+    if t.ndim != 1 or t.size < 2 or x.shape[:2] != (t.size, 3) or x.ndim not in (2, 3):
+        raise ConditioningError(f"quintic_resample: expected t (T >= 2,) and x (T, 3[, n]), got {t.shape} and {x.shape}")
+    if np.any(np.diff(t) <= 0):
+        raise ConditioningError("quintic_resample: knots must be strictly increasing")
     squeeze = x.ndim == 2
     if squeeze:
         x = x[..., None]

@@ -59,6 +59,15 @@ def test_gap_errors():
         condition(t, np.zeros((4, 1)), tuning=KalmanTuning(meas_std=0.0))
     with pytest.raises(ConditioningError, match="q_c must be > 0"):
         condition(t, np.zeros((4, 1)), tuning=KalmanTuning(q_c=np.nan))
+    with pytest.raises(ConditioningError, match=r"KalmanTuning.meas_std must be one value or 7 \(one per angle\), got 2"):
+        condition(t, np.zeros((4, 7)), tuning=KalmanTuning(meas_std=(0.1, 0.2)))
+    # the steps on their own: a NaN is never filtered silently
+    with pytest.raises(ConditioningError, match="measurement 2 is not finite"):
+        kalman_ca(t, np.array([0.0, 1.0, np.nan, 3.0]), 0.1, 1.0)
+    with pytest.raises(ConditioningError, match="strictly increasing"):
+        kalman_ca(t[::-1], np.zeros(4), 0.1, 1.0)
+    with pytest.raises(ConditioningError, match=r"expected t \(T >= 2,\) and x \(T, 3\[, n\]\)"):
+        quintic_resample(t, np.zeros((4, 2)), t)
 
 
 def test_kalman_recovers_derivatives_of_a_parabola():
