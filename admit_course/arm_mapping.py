@@ -146,11 +146,23 @@ def clip_to_limits(q_baxter, arm: str = "right", margin: float = 0.0, robot: Rob
     q : clipped targets, same shape
     mask : bool, same shape, True where a value was clipped
     report : :class:`MappingReport`
+
+    Raises
+    ------
+    ValueError
+        For a wrong shape, a negative or non-finite ``margin``, or a non-finite target (a NaN
+        would pass ``np.clip`` unclipped and unreported; bridge invalid angles first).
     """
     lim = joint_limits(arm, robot or _default_robot())
     q = np.asarray(q_baxter, float)
     if q.shape[-1:] != (len(joints),):
         raise ValueError(f"q_baxter must have {len(joints)} joints ({', '.join(joints)}) in its last axis, got {q.shape}")
+    if not (np.isfinite(margin) and margin >= 0):
+        raise ValueError(f"margin must be a finite angle >= 0 rad, got {margin}")
+    if not np.all(np.isfinite(q)):
+        *k, j = np.argwhere(~np.isfinite(q))[0]
+        raise ValueError(f"q_baxter: joint {joints[j]} is not finite at sample {tuple(int(i) for i in k)} "
+                         "(bridge invalid angles before clipping)")
     lo = np.array([lim[j][0] + margin for j in joints])
     hi = np.array([lim[j][1] - margin for j in joints])
     if np.any(lo >= hi):

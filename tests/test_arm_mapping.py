@@ -106,4 +106,10 @@ def test_bad_input():
         clip_to_limits(np.zeros((3, 2)))
     with pytest.raises(ValueError, match="leaves no room"):
         clip_to_limits(np.zeros(7), margin=2.0)
+    with pytest.raises(ValueError, match=r"margin must be a finite angle >= 0 rad, got -0.1"):
+        clip_to_limits(np.zeros(7), margin=-0.1)
+    q = np.zeros((4, 7))
+    q[2, 4] = np.nan
+    with pytest.raises(ValueError, match=r"joint w0 is not finite at sample \(2,\)"):
+        clip_to_limits(q)
     assert np.isnan(to_baxter(np.full(7, np.nan))).all()  # NaN stays marked, never replaced
