@@ -88,13 +88,15 @@ def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, wi
     """Bases ``(s_M, s_C, s_G)`` on grids over the operating region.
 
     ``s_M``, ``s_G`` take q (n-D, ``nodes_q`` per axis); ``s_C`` takes (q, q̇) (2n-D,
-    ``nodes_q`` per q axis, ``nodes_qd`` per q̇ axis over ``[−qd_max, qd_max]``).
+    ``nodes_q`` per q axis, ``nodes_qd`` per q̇ axis over ``[−qd_max, qd_max]``). Each basis has
+    one width, ``width_scale`` × its largest grid spacing (:meth:`RBFBasis.grid`); ``s_G`` is
+    ``s_M`` (the same object, evaluated once per step).
     """
     q_low, q_high = np.atleast_1d(np.asarray(q_low, float)), np.atleast_1d(np.asarray(q_high, float))
     n = q_low.size
     qd_max = np.broadcast_to(np.asarray(qd_max, float), (n,))
     sq = RBFBasis.grid(q_low, q_high, nodes_q, width_scale)
-    # C's input: normalise q̇ to q's scale so one width fits both (the basis sees z = (q, q̇·k))
+    # C's input is (q, q̇); one common width = the largest grid spacing (here the q̇ axes')
     sc = RBFBasis.grid(np.r_[q_low, -qd_max], np.r_[q_high, qd_max], [nodes_q] * n + [nodes_qd] * n, width_scale)
     return sq, sc, sq
 
