@@ -166,12 +166,24 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
 # ----------------------------------------------------------------------------- §IV-A metrics
 def rest_fluctuation(q) -> dict[str, np.ndarray]:
     """Fluctuation of each angle of a static recording (Fig. 8 of [1]): ``std`` and ``ptp``
-    (peak to peak) over the frames, ignoring NaN (invalid entries). ``q`` : (T, n) rad."""
+    (peak to peak, both rad, ``(n,)``) over the frames, ignoring NaN (invalid entries; each
+    column unwrapped over its finite samples). ``q`` : (T, n) rad.
+
+    Raises
+    ------
+    ValueError
+        For a wrong shape, or a column with fewer than 2 finite samples.
+    """
     q = np.asarray(q, float)
     if q.ndim != 2 or q.shape[0] < 2:
         raise ValueError(f"q must have shape (T >= 2, n), got {q.shape}")
-    q = np.unwrap(np.where(np.isfinite(q), q, np.nanmean(q, axis=0)), axis=0)
-    return {"std": q.std(axis=0), "ptp": np.ptp(q, axis=0)}
+    cols = []
+    for i in range(q.shape[1]):
+        x = q[np.isfinite(q[:, i]), i]
+        if x.size < 2:
+            raise ValueError(f"rest_fluctuation: column {i} has {x.size} finite sample(s), need 2")
+        cols.append(np.unwrap(x))
+    return {"std": np.array([x.std() for x in cols]), "ptp": np.array([np.ptp(x) for x in cols])}
 
 
 def oscillation(t, x) -> tuple[float, float]:

@@ -91,6 +91,11 @@ def test_rest_fluctuation_and_oscillation():
     assert np.all(fl["ptp"] > fl["std"])
     with pytest.raises(ValueError, match=r"shape \(T >= 2, n\)"):
         rest_fluctuation(np.zeros(3))
+    # NaN entries are left out, not replaced by the mean (which shrank the std)
+    x = np.array([[0.0], [np.nan], [2.0]])
+    assert rest_fluctuation(x)["std"][0] == pytest.approx(1.0) and rest_fluctuation(x)["ptp"][0] == 2.0
+    with pytest.raises(ValueError, match="column 1 has 0 finite sample"):
+        rest_fluctuation(np.column_stack([np.zeros(4), np.full(4, np.nan)]))
 
 
 def test_plots_return_figures():
