@@ -235,6 +235,8 @@ def synthesize(t, q, model: ArmModel | None = None, noise: KinectNoise | None = 
         raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
     if q.shape != (t.size, 7):
         raise ValueError(f"q must have shape ({t.size}, 7), got {q.shape}")
+    if not (np.isfinite(sway_std) and sway_std >= 0):
+        raise ValueError(f"sway_std must be a finite length >= 0 m, got {sway_std}")
     if not np.all(in_workspace(q)):
         k = int(np.argmin(in_workspace(q)))
         raise ValueError(f"frame {k}: angles {np.round(q[k], 3).tolist()} outside the arm model's WORKSPACE")

@@ -63,4 +63,6 @@ def test_bad_input():
         synthesize(t, bad)
     with pytest.raises(ValueError, match="arm must be 'right' or 'left'"):
         synthesize(t, q, arm="both")
+    with pytest.raises(ValueError, match=r"sway_std must be a finite length >= 0 m, got -0.01"):
+        synthesize(t, q, sway_std=-0.01)  # was silently no sway
     assert in_workspace(q).all() and not in_workspace(bad).all()
