@@ -36,6 +36,18 @@ def test_angles_writes_csv(tmp_path, capsys):
     assert np.median(data[:, 11]) == pytest.approx(0.35, abs=0.03)
 
 
+def test_velocity_columns_are_the_derivatives(tmp_path):
+    """The ``*_vel`` columns against finite differences of the position columns (Fig. 9, moving)."""
+    out = tmp_path / "v.csv"
+    assert main(["angles", str(REPO / "data" / "recordings" / "fig9_elbow.csv"), "--out", str(out), "--rate", "200"]) == 0
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    pos, vel = data[:, 1:15], data[:, 15:29]
+    assert np.abs(vel[:, 3]).max() > 0.3  # the elbow moves
+    fd = np.gradient(pos, data[:, 0], axis=0)
+    assert np.abs(fd - vel)[1:-1].max() < 2e-3
+    np.testing.assert_allclose(vel[:, 10], -vel[:, 3], atol=2e-6)  # e1 = pi - elbow pitch
+
+
 def test_options_and_report(tmp_path):
     import json
 
