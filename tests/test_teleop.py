@@ -43,6 +43,17 @@ def test_teleop_other_arm_and_joints():
         teleop_reference(FIG9, inferred="maybe")
 
 
+def test_inferred_joints_as_gaps():
+    """inferred="missing" bridges the angles that use an inferred joint (the hand joints of the
+    shipped recording) instead of measuring them."""
+    use = teleop_trajectory(FIG9, rate=100.0).report
+    gap = teleop_trajectory(FIG9, rate=100.0, inferred="missing").report
+    assert gap["inferred"]["wrist_pitch"] > 0 and gap["inferred_policy"] == "missing"
+    for name in ("elbow_roll", "wrist_yaw", "wrist_pitch"):  # they use the wrist, thumb, hand tip
+        assert gap["conditioning"]["filled"][name] == use["conditioning"]["filled"][name] + gap["inferred"][name]
+    assert gap["conditioning"]["filled"]["shoulder_pitch"] == use["conditioning"]["filled"]["shoulder_pitch"]
+
+
 def _check_targets(traj, arm):
     lim = joint_limits(arm)
     for a in (traj.q, traj.qd, traj.qdd, traj.human, traj.human_d):
