@@ -374,7 +374,10 @@ class _LinearMomentumObserver:
         return self.tau_hat()
 
     def tau_hat(self) -> np.ndarray:
-        """Current torque estimate (n,), N m (eq. (18) for the Riccati observer)."""
+        """Current torque estimate (n,), N m (eq. (18) for the Riccati observer); zero before
+        :meth:`reset` (a documented safe value, e.g. for a controller that reads it first)."""
+        if self._prev is None:
+            return np.zeros(self.n)
         return self.H @ self.x_hat + self.D @ self._prev["p"]
 
 

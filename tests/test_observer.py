@@ -134,6 +134,7 @@ def test_bad_arguments():
     with pytest.raises(ObserverError, match="K_O must be positive definite"):
         MomentumResidualObserver(model, 1e-3, 0.0)
     obs = MomentumObserver.from_bandwidth(model, 1e-3, 100.0)
+    np.testing.assert_array_equal(obs.tau_hat(), np.zeros(2))  # safe before reset
     with pytest.raises(ObserverError, match="call reset"):
         obs.update(np.zeros(2), np.zeros(2), np.zeros(2))
     obs.reset(np.zeros(2), np.zeros(2))
