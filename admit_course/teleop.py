@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from admit_course.arm_mapping import clip_to_limits, to_baxter, to_baxter_rates
+from admit_course.arm_mapping import _default_robot, clip_to_limits, to_baxter, to_baxter_rates
 from admit_course.conditioning import KalmanTuning, condition
 from admit_course.geometry import ANGLE_NAMES, MIN_SIN, arm_angles
 from admit_course.reference import SampledReference
 from admit_course.skeleton import Recording, load_recording
-from admit_course.urdf import ARM_JOINTS
+from admit_course.urdf import ARM_JOINTS, joint_limits
 
 __all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING",
            "ANGLE_MEAS_STD", "rest_fluctuation", "oscillation"]
@@ -67,25 +67,20 @@ def _best_turns(qb: np.ndarray, arm: str, margin: float) -> tuple[np.ndarray, li
     """Shift each (unwrapped, continuous) joint series by a whole number of turns ``2 pi k``,
     ``k in {-1, 0, 1}``, to put the most samples inside the joint limits (the same physical
     angle; continuity kept). Returns the shifted targets and the ``k`` of each joint."""
+    lim = joint_limits(arm, _default_robot())
     out = qb.copy()
     turns = []
-    for j in range(qb.shape[1]):
-        best = min((-1, 0, 1), key=lambda k: (_n_out(qb[:, j] + 2 * np.pi * k, j, arm, margin), abs(k)))
+    for j, name in enumerate(ARM_JOINTS):
+        lo, hi = lim[name][0] + margin, lim[name][1] - margin
+
+        def n_out(k, x=qb[:, j]):
+            y = x + 2 * np.pi * k
+            return int(np.sum((y < lo) | (y > hi)))
+
+        best = min((-1, 0, 1), key=lambda k: (n_out(k), abs(k)))
         out[:, j] += 2 * np.pi * best
         turns.append(int(best))
     return out, turns
-
-
-def _n_out(x: np.ndarray, j: int, arm: str, margin: float) -> int:
-    lo, hi = _limits(arm)[ARM_JOINTS[j]]
-    return int(np.sum((x < lo + margin) | (x > hi - margin)))
-
-
-def _limits(arm: str) -> dict:
-    from admit_course.arm_mapping import _default_robot
-    from admit_course.urdf import joint_limits
-
-    return joint_limits(arm, _default_robot())
 
 
 def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.0, *,

@@ -131,3 +131,18 @@ def test_plots_return_figures():
         tp.plot_baxter_targets(traj.t, traj.q, joint_limits("right")),
     ]
     assert all(isinstance(f, Figure) for f in figs)
+
+
+def test_whole_turn_shift_before_clipping():
+    """A joint series a full turn away from its range is shifted back (same physical angle),
+    not clipped; one already inside stays."""
+    from admit_course.teleop import _best_turns
+
+    qb = np.tile([0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0], (5, 1))
+    qb[:, 4] = 2 * np.pi + np.linspace(-0.3, 0.3, 5)  # w0, limits about +-3.06 rad
+    qb[:, 0] = -2 * np.pi + 0.2  # s0, limits about +-1.70 rad
+    out, turns = _best_turns(qb, "right", 0.02)
+    assert dict(zip(ARM_JOINTS, turns)) == {"s0": 1, "s1": 0, "e0": 0, "e1": 0, "w0": -1, "w1": 0, "w2": 0}
+    np.testing.assert_allclose(out[:, 4], np.linspace(-0.3, 0.3, 5), atol=1e-12)
+    np.testing.assert_allclose(out[:, 0], 0.2, atol=1e-12)
+    np.testing.assert_array_equal(out[:, 3], qb[:, 3])
