@@ -76,8 +76,9 @@ class Recording:
         Frame times, strictly increasing (not necessarily uniform: Kinect frames jitter and
         drop).
     positions : (T, 25, 3) ndarray, m
-        Joint positions in the Kinect camera frame, indexed by :data:`JOINTS`. May contain NaN
-        only where the state is :data:`NOT_TRACKED` (a loader never invents coordinates).
+        Joint positions in the Kinect camera frame, indexed by :data:`JOINTS`. May be
+        non-finite (NaN) only where the state is :data:`NOT_TRACKED` (checked: a loader never
+        invents coordinates, and :func:`save_recording` always writes a readable file).
     states : (T, 25) ndarray of int
         Tracking state per joint and frame: 0 not tracked, 1 inferred, 2 tracked.
     meta : dict
@@ -108,6 +109,11 @@ class Recording:
         if not np.all(np.isin(st, (NOT_TRACKED, INFERRED, TRACKED))):
             k, j = np.argwhere(~np.isin(st, (NOT_TRACKED, INFERRED, TRACKED)))[0]
             raise SkeletonFormatError(f"frame {k}, joint {JOINTS[j]}: tracking state {st[k, j]} not in 0/1/2")
+        bad = ~np.all(np.isfinite(pos), axis=-1) & (st != NOT_TRACKED)
+        if bad.any():
+            k, j = np.argwhere(bad)[0]
+            raise SkeletonFormatError(f"frame {k}, joint {JOINTS[j]}: non-finite coordinates {pos[k, j].tolist()} "
+                                      f"with tracking state {st[k, j]} (only untracked joints may be NaN)")
         st = st.astype(np.int8)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "positions", pos)

@@ -187,6 +187,10 @@ def test_recording_validation():
     bad[1, 4] = 5
     with pytest.raises(SkeletonFormatError, match="frame 1, joint ShoulderLeft: tracking state 5"):
         Recording(rec.t, rec.positions, bad)
+    pos = rec.positions.copy()
+    pos[1, 9, 2] = np.nan  # ElbowRight, tracked
+    with pytest.raises(SkeletonFormatError, match=r"frame 1, joint ElbowRight: non-finite coordinates .* state 2"):
+        Recording(rec.t, pos, rec.states)
     with pytest.raises(ValueError, match="unknown Kinect joint 'Elbow'"):
         rec.joint("Elbow")
     assert rec.joint("Head").shape == (2, 3) and rec.state("Head").shape == (2,)
