@@ -207,6 +207,8 @@ class KinectNoise:
         for name in ("p_inferred", "p_untracked", "p_drop"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"KinectNoise.{name} must be in [0, 1), got {getattr(self, name)}")
+        if self.p_inferred + self.p_untracked >= 1:
+            raise ValueError(f"KinectNoise.p_inferred + p_untracked must be < 1, got {self.p_inferred + self.p_untracked}")
 
 
 def synthesize(t, q, model: ArmModel | None = None, noise: KinectNoise | None = None,

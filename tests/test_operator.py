@@ -53,6 +53,8 @@ def test_bad_input():
         ArmModel(thumb_angle=0.0)
     with pytest.raises(ValueError, match=r"KinectNoise.p_drop must be in \[0, 1\)"):
         KinectNoise(p_drop=1.0)
+    with pytest.raises(ValueError, match=r"p_inferred \+ p_untracked must be < 1, got 1.2"):
+        KinectNoise(p_inferred=0.6, p_untracked=0.6)  # was silently 40 % untracked, not 60 %
     with pytest.raises(ValueError, match=r"KinectNoise.pos_std must be >= 0"):
         KinectNoise(pos_std=-1.0)
     with pytest.raises(ValueError, match=r"q must have shape \(6, 7\)"):
