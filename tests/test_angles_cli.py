@@ -88,6 +88,13 @@ def test_bad_files_exit_nonzero_with_one_line(tmp_path, capsys):
     assert "joint ElbowRight: non-finite coordinates" in _one_line_error(capsys)
     assert main(["angles", str(FIG8), "--out", str(out), "--rate", "-1"]) != 0
     assert "--rate must be a positive" in _one_line_error(capsys)
+    assert main(["angles", str(FIG8), "--out", str(out), "--rate", "1e7"]) != 0  # a typo, not 100 GB
+    assert "Hz gives 9.96e+07 rows for 10.0 s; at most 10,000,000" in _one_line_error(capsys)
+    copy = tmp_path / "in.csv"
+    copy.write_bytes(FIG8.read_bytes())
+    assert main(["angles", str(copy), "--out", str(copy)]) != 0
+    assert "is the input file" in _one_line_error(capsys)
+    assert copy.read_bytes() == FIG8.read_bytes()
     assert not out.exists()
 
 

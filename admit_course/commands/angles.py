@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 
 HELP = "Kinect skeleton recording -> human arm angles and Baxter joint targets (CSV)"
+#: largest output the command writes (rows): 10 million rows of 29 columns is about 2 GB in memory
+MAX_ROWS = 10_000_000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +47,13 @@ def run(args) -> int:
 
     if not (np.isfinite(args.rate) and args.rate > 0):
         raise ValueError(f"--rate must be a positive number of Hz, got {args.rate}")
+    if args.out.resolve() == args.input.resolve():
+        raise ValueError(f"--out {args.out} is the input file; choose another path")
     rec = load_recording(args.input, args.fmt)
+    rows = (rec.t[-1] - rec.t[0]) * args.rate + 1
+    if rows > MAX_ROWS:
+        raise ValueError(f"--rate {args.rate:g} Hz gives {rows:.3g} rows for {rec.t[-1] - rec.t[0]:.1f} s; "
+                         f"at most {MAX_ROWS:,} (lower the rate)")
     traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate, missing=args.missing, smoother=not args.causal)
     data = np.column_stack([traj.t, traj.human, traj.q, traj.human_d, traj.qd])
     args.out.parent.mkdir(parents=True, exist_ok=True)
