@@ -39,7 +39,7 @@ DEFAULT_TUNING = KalmanTuning(meas_std=ANGLE_MEAS_STD, q_c=50.0)
 class TeleopTrajectory:
     """The whole front end's output at the control rate.
 
-    t : (N,) s from 0; human, human_d : (N, 7) rad, rad/s (:data:`ANGLE_NAMES`);
+    t : (N,) s on the recording's clock (0 = its first frame); human, human_d : (N, 7) rad, rad/s (:data:`ANGLE_NAMES`);
     q, qd, qdd : (N, 7) Baxter targets ``s0 ... w2`` (rad, rad/s, rad/s²), clipped;
     clipped : (N, 7) bool; report : dict (JSON-serialisable)
     """
@@ -135,7 +135,7 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
         "max_abs_qdd": dict(zip(ARM_JOINTS, np.max(np.abs(qddb), axis=0).tolist())),
         "issues": [list(i) for i in ang.issues[:20]], "n_issues": len(ang.issues),
     }
-    return TeleopTrajectory(cond.t - cond.t[0], cond.q, cond.qd, qc, qdb, qddb, mask, report)
+    return TeleopTrajectory(cond.t, cond.q, cond.qd, qc, qdb, qddb, mask, report)
 
 
 def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"), rate: float = 1000.0,
@@ -144,8 +144,9 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
     skeleton recording (a path in any format of :mod:`admit_course.skeleton`, or a
     :class:`Recording`), and the report (dict, JSON-serialisable).
 
-    The reference starts at ``t = 0`` (the first frame) and holds its last value after the
-    end. ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
+    The reference runs on the recording's clock (``t = 0`` at its first frame; with
+    ``missing="drop"`` the first *kept* frame may come later, and the reference holds its first
+    value until then) and holds its last value after the end. ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
     ``smoother``, ``margin``, ``human_arm``).
     """
     active = tuple(active)

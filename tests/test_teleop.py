@@ -146,3 +146,24 @@ def test_whole_turn_shift_before_clipping():
     np.testing.assert_allclose(out[:, 4], np.linspace(-0.3, 0.3, 5), atol=1e-12)
     np.testing.assert_allclose(out[:, 0], 0.2, atol=1e-12)
     np.testing.assert_array_equal(out[:, 3], qb[:, 3])
+
+
+def test_drop_keeps_the_recording_clock():
+    """missing="drop" with the arm untracked for the first 0.5 s: the trajectory starts at the
+    first kept frame, on the recording's clock (it was shifted back to 0, 0.5 s early)."""
+    from dataclasses import replace
+
+    from admit_course.operator import elbow_reciprocation, synthesize
+    from admit_course.skeleton import JOINT_INDEX, NOT_TRACKED
+
+    t, q = elbow_reciprocation(duration=6.0)
+    rec = synthesize(t, q)
+    pos, st = rec.positions.copy(), rec.states.copy()
+    j = JOINT_INDEX["ElbowRight"]
+    pos[:15, j], st[:15, j] = np.nan, NOT_TRACKED
+    rec = replace(rec, positions=pos, states=st)
+    truth = np.pi - q[30:, 3]  # e1 after 1 s
+    for missing in ("interpolate", "drop"):
+        tr = teleop_trajectory(rec, missing=missing, rate=100.0)
+        assert tr.t[0] == pytest.approx(0.0 if missing == "interpolate" else t[15])
+        assert np.abs(np.interp(t[30:], tr.t, tr.q[:, 3]) - truth).max() < 0.01, missing
