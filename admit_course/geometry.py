@@ -164,7 +164,7 @@ def _plane_angle(axis, a, b, min_sin):
     na = _norm(axis)
     with np.errstate(invalid="ignore", divide="ignore"):
         ax_hat = axis / na[..., None]
-    val = np.arctan2(_dot(ax_hat, np.cross(n_a, n_b)), _dot(n_a, n_b))
+    val = np.arctan2(_dot(ax_hat, np.cross(n_a, n_b)), _dot(n_a, n_b))  # eq. (2) on the normals, signed
     ok = (_sin(axis, a) >= min_sin) & (_sin(axis, b) >= min_sin)
     return val, ok
 
@@ -210,10 +210,10 @@ def wrist_frame(BI, BK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     (not a unit vector unless ``BK ⟂ BI``): errata E3.1 and E3.2.
     """
     BI, BK = np.asarray(BI, float), np.asarray(BK, float)
-    X7 = BK / _norm(BK)[..., None]
+    X7 = BK / _norm(BK)[..., None]  # eq. (3a)
     c = np.cross(BK, BI)
-    Z7 = c / _norm(c)[..., None]
-    Y7 = np.cross(Z7, X7)
+    Z7 = c / _norm(c)[..., None]  # eq. (3a), unit (erratum E3.1)
+    Y7 = np.cross(Z7, X7)  # eq. (3a), right-handed (erratum E3.2)
     return X7, Y7, Z7
 
 
