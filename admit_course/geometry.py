@@ -208,8 +208,20 @@ def wrist_frame(BI, BK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ``X7 = BK/|BK|``, ``Z7 = (BK x BI)/|BK x BI|`` and ``Y7 = Z7 x X7`` (a right-handed frame).
     The paper prints ``Z7 = Y7 x X7`` (a left-handed frame) and normalises by ``|BK||BI|``
     (not a unit vector unless ``BK ⟂ BI``): errata E3.1 and E3.2.
+
+    Raises
+    ------
+    DegenerateGeometry
+        If ``BI`` and ``BK`` are parallel or one has zero length (hand plane undefined).
     """
     BI, BK = np.asarray(BI, float), np.asarray(BK, float)
+    if np.any(_sin(BI, BK) <= 1e-12):
+        raise DegenerateGeometry("wrist_frame: BI and BK are parallel or zero (hand plane undefined)")
+    return _wrist_frame(BI, BK)
+
+
+def _wrist_frame(BI, BK):
+    """:func:`wrist_frame` without the check (NaN where the hand plane is undefined)."""
     X7 = BK / _norm(BK)[..., None]  # eq. (3a)
     c = np.cross(BK, BI)
     Z7 = c / _norm(c)[..., None]  # eq. (3a), unit (erratum E3.1)
@@ -275,7 +287,7 @@ def arm_angles_points(P: dict[str, np.ndarray], min_sin: float = MIN_SIN) -> tup
         q[..., 2] = _plane_angle(EA, EO, AB, 0.0)[0]
         q[..., 3] = _angle(AE, AB)  # eq. (2)
         q[..., 4] = _plane_angle(AB, AE, BI, 0.0)[0]
-        X7, Y7, Z7 = wrist_frame(BI, BK)  # eq. (3a), corrected
+        X7, Y7, Z7 = _wrist_frame(BI, BK)  # eq. (3a), corrected
         # wrist yaw: angle between the forearm and the hand plane = pi/2 - angle(Z7, AB), eq. (2)
         q[..., 5] = np.pi / 2 - _angle(Z7, AB)
         # eqs. (3c)-(3d) solved for k1, k2 in closed form (wrist_k), then eq. (3b)

@@ -88,6 +88,8 @@ def test_wrist_frame_is_right_handed_orthonormal():
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     assert np.linalg.det(R) == pytest.approx(1.0)
     np.testing.assert_allclose(np.cross(X7, Y7), Z7, atol=1e-12)
+    with pytest.raises(DegenerateGeometry, match="hand plane undefined"):
+        wrist_frame([1.0, 0, 0], [2.0, 0, 0])  # was a silent NaN frame
 
 
 # ----------------------------------------------------------------------------- round trip
