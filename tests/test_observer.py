@@ -12,6 +12,8 @@ from admit_course.observer import (
     ObserverError,
     estimate_offline,
     foh_discretize,
+    momentum,
+    momentum_input,
     momentum_state_space,
     observability_rank,
     observer_gain,
@@ -107,7 +109,8 @@ def test_shape_message():
         observer_gain(A, C, np.eye(2), np.eye(2))
 
 
-@pytest.mark.parametrize("A_tau", [[1.0, -1.0], [[0.0, 1.0], [-1.0, 0.0]], [0.0, -2.0], [[-1.0, 0.0], [0.0, 0.5]]])
+@pytest.mark.parametrize("A_tau", [[1.0, -1.0], [[0.0, 1.0], [-1.0, 0.0]], [0.0, -2.0], [[-1.0, 0.0], [0.0, 0.5]],
+                                   [[0.0, 1.0], [0.0, 0.0]]])  # the last: nilpotent, not the zero matrix
 def test_A_tau_not_hurwitz(A_tau):
     with pytest.raises(ObserverError, match="A_tau must be the zero matrix .random walk"):
         momentum_state_space(2, A_tau)
@@ -116,6 +119,13 @@ def test_A_tau_not_hurwitz(A_tau):
 def test_A_tau_zero_is_random_walk():
     A, _, _ = momentum_state_space(2, np.zeros((2, 2)))
     np.testing.assert_array_equal(A[2:, 2:], 0.0)
+
+
+def test_no_stabilizing_solution():
+    # Q_c = 0: the torque mode on the imaginary axis gets no noise, so no Riccati gain stabilizes it
+    A, B, C = momentum_state_space(1)
+    with pytest.raises(ObserverError, match="stabiliz"):
+        observer_gain(A, C, np.zeros((2, 2)), [[1.0]])
 
 
 def test_zero_Q_tau_rejected():
@@ -257,6 +267,22 @@ def _pd_run(plant, observers, duration, forces=()):
         q_des = q0 + np.array([0.2 * (1 - np.cos(2 * np.pi * t)), 0.3 * np.sin(2 * np.pi * t / 0.8)])
         tau_prev = plant.step(plant.model.G(q) + kp * (q_des - q) - kd * qd)
     return np.array(est), np.array(true)
+
+
+def test_momentum_eqs_5_9_12_against_finite_differences(plant):
+    # ṗ of p = M q̇ (eq. 5), by central differences along q(s) = q + s q̇ + s² q̈/2, equals
+    # u − τ_ext with u = τ + Cᵀq̇ − G (eqs. 9, 11, 12) for τ = M q̈ + C q̇ + G + τ_ext (eq. 4)
+    model, rng = plant.model, np.random.default_rng(3)
+    tau_ext = np.array([0.7, -1.3])
+    for _ in range(3):
+        q = plant.q + rng.normal(scale=0.3, size=2)
+        qd, qdd = 2.0 * rng.normal(size=2), 5.0 * rng.normal(size=2)
+        np.testing.assert_allclose(momentum(model, q, qd), model.M(q) @ qd, rtol=1e-14)
+        tau = model.inverse_dynamics(q, qd, qdd) + tau_ext
+        h = 1e-5
+        p = lambda s: momentum(model, q + s * qd + 0.5 * s * s * qdd, qd + s * qdd)
+        pdot = (p(h) - p(-h)) / (2 * h)
+        np.testing.assert_allclose(momentum_input(model, q, qd, tau) - tau_ext, pdot, atol=1e-8)
 
 
 def test_no_force_estimate_near_zero(plant):
