@@ -96,6 +96,17 @@ def _dot(a, b) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)
 
 
+def _finite(where: str, **arrays) -> list[np.ndarray]:
+    """The arrays as floats; ``ValueError`` naming the first with a non-finite entry."""
+    out = []
+    for name, x in arrays.items():
+        x = np.asarray(x, float)
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{where}: {name} has non-finite entries")
+        out.append(x)
+    return out
+
+
 def vector(P, Q) -> np.ndarray:
     """Eq. (1): the vector from point ``P`` to point ``Q``, ``PQ = Q - P``; ``(..., 3)``, m."""
     return np.asarray(Q, float) - np.asarray(P, float)  # eq. (1)
@@ -117,8 +128,10 @@ def vector_angle(v1, v2) -> np.ndarray:
     ------
     DegenerateGeometry
         If a vector is shorter than :data:`MIN_LENGTH`.
+    ValueError
+        If an entry is not finite (the message names the vector).
     """
-    v1, v2 = np.asarray(v1, float), np.asarray(v2, float)
+    v1, v2 = _finite("vector_angle", v1=v1, v2=v2)
     if np.any(_norm(v1) < MIN_LENGTH) or np.any(_norm(v2) < MIN_LENGTH):
         raise DegenerateGeometry("vector_angle: zero-length vector")
     return _angle(v1, v2)
@@ -142,8 +155,10 @@ def plane_angle(axis, a, b) -> np.ndarray:
     DegenerateGeometry
         If ``a`` or ``b`` is (nearly) parallel to ``axis`` (``sin < MIN_SIN``), so a plane is
         undefined, or a vector has zero length.
+    ValueError
+        If an entry is not finite (the message names the vector).
     """
-    axis, a, b = (np.asarray(x, float) for x in (axis, a, b))
+    axis, a, b = _finite("plane_angle", axis=axis, a=a, b=b)
     val, ok = _plane_angle(axis, a, b, MIN_SIN)
     if not np.all(ok):
         raise DegenerateGeometry("plane_angle: a vector is parallel to the axis, the plane is undefined")
@@ -186,8 +201,10 @@ def wrist_k(BI, BK, AB) -> tuple[np.ndarray, np.ndarray]:
     ------
     DegenerateGeometry
         If ``N`` vanishes (hand plane undefined, or perpendicular to the forearm).
+    ValueError
+        If an entry is not finite (the message names the vector).
     """
-    BI, BK, AB = (np.asarray(x, float) for x in (BI, BK, AB))
+    BI, BK, AB = _finite("wrist_k", BI=BI, BK=BK, AB=AB)
     k1, k2, N = _wrist_k(BI, BK, AB)
     if np.any(N <= 1e-15):
         raise DegenerateGeometry("wrist_k: eqs. (3c)-(3d) have no unique solution (hand plane undefined or perpendicular to the forearm)")
@@ -213,8 +230,10 @@ def wrist_frame(BI, BK) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ------
     DegenerateGeometry
         If ``BI`` and ``BK`` are parallel or one has zero length (hand plane undefined).
+    ValueError
+        If an entry is not finite (the message names the vector).
     """
-    BI, BK = np.asarray(BI, float), np.asarray(BK, float)
+    BI, BK = _finite("wrist_frame", BI=BI, BK=BK)
     if np.any(_sin(BI, BK) <= 1e-12):
         raise DegenerateGeometry("wrist_frame: BI and BK are parallel or zero (hand plane undefined)")
     return _wrist_frame(BI, BK)

@@ -64,6 +64,18 @@ def test_plane_angle_degenerate():
         plane_angle([0, 0, 1], [0, 0, 2], [1, 0, 0])
 
 
+@pytest.mark.parametrize("fn, args, match", [
+    (vector_angle, ([1.0, np.nan, 0], [1.0, 0, 0]), "vector_angle: v1 has non-finite"),
+    (plane_angle, ([0, 0, 1.0], [1.0, 0, 0], [0, np.inf, 0]), "plane_angle: b has non-finite"),
+    (wrist_k, ([1.0, 0, 0], [0, 1.0, 0], [np.nan, 0, 1]), "wrist_k: AB has non-finite"),
+    (wrist_frame, ([1.0, 0, 0], [0, np.nan, 1]), "wrist_frame: BK has non-finite"),
+])
+def test_non_finite_vectors_are_named(fn, args, match):
+    """The primitives never turn a NaN input into a NaN angle (vector_angle and wrist_k did)."""
+    with pytest.raises(ValueError, match=match):
+        fn(*args)
+
+
 def test_wrist_k_closed_form_solves_3b_3d():
     rng = np.random.default_rng(1)
     for _ in range(50):
