@@ -81,21 +81,54 @@ def test_bad_config(short_config):
         expC.make_controller(cfg, None)
 
 
-def test_metrics_none_for_unloaded_joint():
+def _synthetic_run(delay_steps=0):
+    """A SimResult with a 2 N m step on joint 2 over [0.3, 0.8) s, estimated ``delay_steps`` late."""
     from admit_course.simulate import SimResult
 
     t = np.arange(0, 1.0, 1e-3)
     tau = np.zeros((t.size, 2))
     tau[(t >= 0.3) & (t < 0.8), 1] = 2.0
-    hat = tau.copy()
+    hat = np.roll(tau, delay_steps, axis=0)
     sig = {"tau_ext": tau, "tau_ext_hat": hat, "q": np.zeros((t.size, 2)), "q_r": np.zeros((t.size, 2)),
            "q_d": np.zeros((t.size, 2))}
     res = SimResult(t=t, signals=sig, meta={"clip_steps": 0})
     cfg = {"force": {"t_start": 0.3, "t_end": 0.8},
            "metrics": {"steady_window": [0.4, 0.8], "rise_window": 0.2, "min_torque": 0.05}}
+    return res, cfg
+
+
+def test_metrics_none_for_unloaded_joint():
+    res, cfg = _synthetic_run()
     m = expC.estimate_metrics(res, cfg)
     assert m["rise_time_90_s"] == [None, 0.0]
     assert m["steady_error_pct"] == [None, 0.0]
+
+
+def test_metrics_of_a_delayed_estimate():
+    # an estimate 20 samples late: rise 20 ms, steady error 0 (the window starts 100 ms after the step),
+    # rms error sqrt(2 * 20 / 1000) * 2 N m (two 20-sample gaps of 2 N m: on and off)
+    res, cfg = _synthetic_run(delay_steps=20)
+    m = expC.estimate_metrics(res, cfg)
+    assert m["rise_time_90_s"][1] == pytest.approx(0.020, abs=1e-9)
+    assert m["steady_error_pct"][1] == 0.0
+    assert m["tau_ext_rms_error"] == pytest.approx([0.0, 2.0 * np.sqrt(40 / 1000)], rel=1e-12)
+    assert m["no_force_max_abs_nm"] == [0.0, 0.0]
+
+
+def test_metrics_force_from_first_sample_rejected():
+    res, cfg = _synthetic_run()
+    cfg["force"]["t_start"] = 0.0
+    with pytest.raises(ValueError, match="must be after the first sample"):
+        expC.estimate_metrics(res, cfg)
+
+
+def test_acceptance_by_joint_name(metrics):
+    m, _ = metrics
+    # the same lines with the joints listed in the other order pick the other columns
+    swapped = {"riccati": {k: v[::-1] if isinstance(v, list) else v for k, v in m["riccati"].items()}}
+    assert expC.acceptance(swapped, ["w0", "e1"]) == m["acceptance"]
+    with pytest.raises(ValueError, match="need joints e1 and w0"):
+        expC.acceptance(m, ["s0", "s1"])
 
 
 def test_proposed_controller_configurable(short_config):

@@ -109,7 +109,8 @@ def run_case(cfg: dict, observer: str, noise: bool, plant: Baxter | None = None,
         obs = make_observer(observer, cfg, plant.fast_model, plant.dt)
         adm = make_admittance(cfg, plant.n, plant.dt)
         ctl = make_controller(cfg, plant)
-        return simulate(plant, ctl, make_reference(cfg), duration or cfg["duration"], observer=obs, admittance=adm,
+        duration = cfg["duration"] if duration is None else duration
+        return simulate(plant, ctl, make_reference(cfg), duration, observer=obs, admittance=adm,
                         forces=[make_force(cfg)], noise=nz, q0=cfg.get("q0"), qd0=cfg.get("qd0"), progress=progress,
                         meta={"observer_kind": observer, "noisy": noise, "controller_kind": cfg.get("controller")})
     finally:
@@ -129,6 +130,8 @@ def estimate_metrics(res, cfg: dict) -> dict:
     n = tau.shape[1]
     err = hat - tau
     k_on = int(np.searchsorted(t, t_on - 1e-12))
+    if k_on == 0:  # the rise is measured from the sample before the force steps on
+        raise ValueError(f"force.t_start = {t_on} s must be after the first sample (t = {t[0]} s)")
     s0, s1 = m["steady_window"]
     w = res.window(s0, min(s1, t_off))
     before = res.window(0.0, t_on)
@@ -150,21 +153,25 @@ def estimate_metrics(res, cfg: dict) -> dict:
         "steady_error_pct": steady,
         "modification_max_rad": np.abs(res["q_r"] - res["q_d"]).max(axis=0).tolist(),
         "tracking_rms_rad": np.sqrt(np.mean((res["q"] - res["q_r"]) ** 2, axis=0)).tolist(),
-        "no_force_max_abs_nm": np.abs(hat[before]).max(axis=0).tolist() if before.any() else [None] * n,
+        "no_force_max_abs_nm": np.abs(hat[before]).max(axis=0).tolist(),
         "true_torque_mean_nm": tau[w].mean(axis=0).tolist() if w.any() else [None] * n,
         "clip_steps": int(res.meta["clip_steps"]),
     }
 
 
-def acceptance(metrics: dict) -> dict:
-    """The issue's acceptance lines evaluated on the noise-free Riccati run (w0 = joint 2)."""
+def acceptance(metrics: dict, joints) -> dict:
+    """The issue's acceptance lines evaluated on the noise-free Riccati run; ``joints`` are the
+    active joint names (``cfg["active"]``), which must include ``e1`` and ``w0``."""
+    joints = list(joints)
+    if not {"e1", "w0"} <= set(joints):
+        raise ValueError(f"the acceptance lines need joints e1 and w0 among the active joints, got {joints}")
     r = metrics["riccati"]
-    j = 1
+    e1, j = joints.index("e1"), joints.index("w0")
     return {
         "rise_time_90_le_50ms": {"value": r["rise_time_90_s"][j], "ok": r["rise_time_90_s"][j] is not None and r["rise_time_90_s"][j] <= 0.05},
         "steady_error_le_2pct": {"value": r["steady_error_pct"][j], "ok": r["steady_error_pct"][j] is not None and r["steady_error_pct"][j] <= 2.0},
-        "e1_modification_le_1e-3": {"value": r["modification_max_rad"][0], "ok": r["modification_max_rad"][0] <= 1e-3},
-        "w0_modification_nonzero": {"value": r["modification_max_rad"][1], "ok": r["modification_max_rad"][1] >= 1e-2},
+        "e1_modification_le_1e-3": {"value": r["modification_max_rad"][e1], "ok": r["modification_max_rad"][e1] <= 1e-3},
+        "w0_modification_nonzero": {"value": r["modification_max_rad"][j], "ok": r["modification_max_rad"][j] >= 1e-2},
         "no_force_estimate_near_zero": {"value": max(r["no_force_max_abs_nm"]), "ok": max(r["no_force_max_abs_nm"]) <= 1e-2},
     }
 
@@ -191,7 +198,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     metrics = {kind: estimate_metrics(results["clean"][kind], cfg) for kind in OBSERVERS}
     metrics["noisy"] = {kind: estimate_metrics(results["noisy"][kind], cfg) for kind in OBSERVERS}
     metrics["noise"] = dict(cfg["noise"])
-    metrics["acceptance"] = acceptance(metrics)
+    metrics["acceptance"] = acceptance(metrics, cfg["active"])
     metrics["controller"] = cfg.get("controller", "computed_torque")
     metrics["joints"] = list(cfg["active"])
     clean = results["clean"]
