@@ -76,9 +76,9 @@ def admittance_state_space(M_d, D_d, K_d, n: int | None = None):
     K = _param("K_d", K_d, n)
     n = K.shape[0]
     M, D = _param("M_d", M_d, n), _param("D_d", D_d, n)
-    Mi = np.linalg.inv(M) if np.linalg.matrix_rank(M) == n else None
-    if Mi is None:
+    if np.linalg.matrix_rank(M) < n:
         raise AdmittanceError("M_d must be invertible")
+    Mi = np.linalg.inv(M)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ D]])
     B = np.vstack([np.zeros((n, n)), Mi])
     return A, B
@@ -156,7 +156,7 @@ class StaticAdmittance:
 
     def modification(self, tau_hat) -> np.ndarray:
         """``e = K_d⁻¹ τ_h`` with ``τ_h = −τ̂_ext`` (rad)."""
-        return self.compliance @ (self.sign * _vec(tau_hat, self.n, "tau_hat"))
+        return self.compliance @ (self.sign * _vec(tau_hat, self.n, "tau_hat"))  # eq. (19), sign of E4.1
 
     def reset(self, q_d) -> None:
         _vec(q_d, self.n, "q_d")
@@ -231,7 +231,7 @@ class MassDamperSpringAdmittance:
         tau_h = self.sign * _vec(tau_hat, self.n, "tau_hat")
         n = self.n
         e, ed = self.x[:n], self.x[n:]
-        edd = self.A[n:] @ self.x + self.B[n:] @ tau_h  # ë = M_d⁻¹ (τ_h − D_d ė − K_d e)
+        edd = self.A[n:] @ self.x + self.B[n:] @ tau_h  # eq. (19), dynamic: ë = M_d⁻¹ (τ_h − D_d ė − K_d e)
         out = (q_d + e, qd_d + ed, qdd_d + edd)
         self.x = self.Phi @ self.x + self.Gamma @ tau_h
         return out
