@@ -429,11 +429,18 @@ class MomentumObserver(_LinearMomentumObserver):
     @classmethod
     def from_bandwidth(cls, model, dt: float, omega, R=1.0, A_tau=None, discretization: str = "foh") -> "MomentumObserver":
         """Observer with per-joint natural frequency ``omega`` (rad/s) for ``A_τ = 0``:
-        ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``)."""
-        omega = np.broadcast_to(np.asarray(omega, float), (model.n,))
+        ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``); ``omega`` and ``R``
+        are scalars or (n,) (diagonal)."""
+        omega = np.asarray(omega, float)
+        if omega.shape not in ((), (model.n,)):
+            raise ObserverError(f"omega must be a scalar or ({model.n},), got shape {omega.shape}")
+        omega = np.broadcast_to(omega, (model.n,))
         if np.any(~np.isfinite(omega)) or np.any(omega <= 0):
             raise ObserverError(f"omega must be > 0, got {omega}")
-        R = np.broadcast_to(np.asarray(R, float), (model.n,))
+        R = np.asarray(R, float)
+        if R.shape not in ((), (model.n,)):
+            raise ObserverError(f"R must be a scalar or ({model.n},) (a diagonal), got shape {R.shape}")
+        R = np.broadcast_to(R, (model.n,))
         if np.any(~np.isfinite(R)) or np.any(R <= 0):
             raise ObserverError(f"R must be > 0, got {R}")
         return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, discretization=discretization)
