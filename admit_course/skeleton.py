@@ -145,9 +145,9 @@ def _index(name: str) -> int:
 
 # ----------------------------------------------------------------------------- detection
 def detect_format(path: str | Path) -> str:
-    """``"admit"``, ``"ntu"`` or ``"kinect_csv"`` from the first line of ``path``."""
+    """``"admit"``, ``"ntu"`` or ``"kinect_csv"`` from the first non-blank line of ``path``."""
     path = Path(path)
-    first = _read_text(path).split("\n", 1)[0].strip()
+    first = next((ln.strip() for ln in _read_text(path).splitlines() if ln.strip()), "")
     if first.startswith("#"):
         return "admit"
     if "," in first:

@@ -59,6 +59,9 @@ def test_kinect_csv_synthetic(tmp_path):
     assert detect_format(p) == "kinect_csv"
     r = load_recording(p)
     np.testing.assert_allclose(r.t, [0, 0.0333333, 0.0666666])
+    p.write_text("\n\n" + p.read_text())  # leading blank lines: skipped by detection and loader
+    assert detect_format(p) == "kinect_csv"
+    np.testing.assert_array_equal(load_recording(p).positions, r.positions)
     np.testing.assert_allclose(r.positions, pos)
     np.testing.assert_array_equal(r.states, rec.states)
 
