@@ -40,73 +40,64 @@ def _shade(ax, res):
         ax.axvspan(f["t_start"], t_end, color="0.9", zorder=0)
 
 
-def fig_modified_trajectory(results: dict):
-    """Fig. 14: desired ``q_d`` and modified ``q_r`` per joint (shaded: force on)."""
-    first = next(iter(results.values()))
-    names = _joint_names(first)
-    fig, axes = _axes(len(names), "Fig. 14 — modified trajectory $q_r$ and desired trajectory $q_d$")
-    for j, ax in enumerate(axes):
-        _shade(ax, first)
-        ax.plot(first.t, first["q_d"][:, j], color="k", lw=1.0, label="$q_d$")
-        for label, res in results.items():
-            ax.plot(res.t, res["q_r"][:, j], lw=1.2, label=f"$q_r$ ({label})", **_STYLES.get(label, {}))
-        ax.set_ylabel(f"{names[j]} (rad)")
-        ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    return fig
-
-
-def fig_tracking(results: dict):
-    """Fig. 15: tracking of the modified trajectory, ``q`` against ``q_r``."""
-    first = next(iter(results.values()))
-    names = _joint_names(first)
-    fig, axes = _axes(len(names), "Fig. 15 — tracking performance under admittance control")
-    for j, ax in enumerate(axes):
-        _shade(ax, first)
-        for label, res in results.items():
-            st = _STYLES.get(label, {})
-            ax.plot(res.t, res["q_r"][:, j], lw=2.0, alpha=0.35, color=st.get("color"), label=f"$q_r$ ({label})")
-            ax.plot(res.t, res["q"][:, j], lw=1.0, label=f"$q$ ({label})", **st)
-        ax.set_ylabel(f"{names[j]} (rad)")
-        ax.legend(loc="best", fontsize=8, ncol=2)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    return fig
-
-
-def fig_tracking_error(results: dict):
-    """Fig. 16: tracking error ``q − q_r`` under admittance control."""
-    first = next(iter(results.values()))
-    names = _joint_names(first)
-    fig, axes = _axes(len(names), "Fig. 16 — tracking error $q - q_r$ under admittance control")
-    for j, ax in enumerate(axes):
-        _shade(ax, first)
-        for label, res in results.items():
-            ax.plot(res.t, res["q"][:, j] - res["q_r"][:, j], lw=1.0, label=label, **_STYLES.get(label, {}))
-        ax.axhline(0.0, color="k", lw=0.5)
-        ax.set_ylabel(f"{names[j]} (rad)")
-        ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    return fig
-
-
-def fig_torque_estimate(results: dict, title: str = "Fig. 17 — estimation of the external torque"):
-    """Fig. 17: true ``τ_ext`` (sign of eq. (4)) and each observer's estimate."""
+def _per_joint(results: dict, title: str, unit: str, draw, **legend):
+    """One axis per joint, shaded while a force acts; ``draw(ax, j, first)`` plots joint ``j``."""
     first = next(iter(results.values()))
     names = _joint_names(first)
     fig, axes = _axes(len(names), title)
     for j, ax in enumerate(axes):
         _shade(ax, first)
-        for label, res in reversed(list(results.items())):  # the first (ours) drawn on top
-            ax.plot(res.t, res["tau_ext_hat"][:, j], lw=0.9, label=r"$\hat\tau_{ext}$ " + f"({label})", **_STYLES.get(label, {}))
-        ax.plot(first.t, first["tau_ext"][:, j], color="k", lw=1.0, ls=":", label=r"true $\tau_{ext}$")
-        ax.set_ylabel(f"{names[j]} (N m)")
-        ax.legend(loc="best", fontsize=8)
+        draw(ax, j, first)
+        ax.set_ylabel(f"{names[j]} ({unit})")
+        ax.legend(loc="best", fontsize=8, **legend)
     axes[-1].set_xlabel("t (s)")
     fig.tight_layout()
     return fig
+
+
+def fig_modified_trajectory(results: dict):
+    """Fig. 14: desired ``q_d`` and modified ``q_r`` per joint (shaded: force on)."""
+
+    def draw(ax, j, first):
+        ax.plot(first.t, first["q_d"][:, j], color="k", lw=1.0, label="$q_d$")
+        for label, res in results.items():
+            ax.plot(res.t, res["q_r"][:, j], lw=1.2, label=f"$q_r$ ({label})", **_STYLES.get(label, {}))
+
+    return _per_joint(results, "Fig. 14 — modified trajectory $q_r$ and desired trajectory $q_d$", "rad", draw)
+
+
+def fig_tracking(results: dict):
+    """Fig. 15: tracking of the modified trajectory, ``q`` against ``q_r``."""
+
+    def draw(ax, j, first):
+        for label, res in results.items():
+            st = _STYLES.get(label, {})
+            ax.plot(res.t, res["q_r"][:, j], lw=2.0, alpha=0.35, color=st.get("color"), label=f"$q_r$ ({label})")
+            ax.plot(res.t, res["q"][:, j], lw=1.0, label=f"$q$ ({label})", **st)
+
+    return _per_joint(results, "Fig. 15 — tracking performance under admittance control", "rad", draw, ncol=2)
+
+
+def fig_tracking_error(results: dict):
+    """Fig. 16: tracking error ``q − q_r`` under admittance control."""
+
+    def draw(ax, j, first):
+        for label, res in results.items():
+            ax.plot(res.t, res["q"][:, j] - res["q_r"][:, j], lw=1.0, label=label, **_STYLES.get(label, {}))
+        ax.axhline(0.0, color="k", lw=0.5)
+
+    return _per_joint(results, "Fig. 16 — tracking error $q - q_r$ under admittance control", "rad", draw)
+
+
+def fig_torque_estimate(results: dict, title: str = "Fig. 17 — estimation of the external torque"):
+    """Fig. 17: true ``τ_ext`` (sign of eq. (4)) and each observer's estimate."""
+
+    def draw(ax, j, first):
+        for label, res in reversed(list(results.items())):  # the first (ours) drawn on top
+            ax.plot(res.t, res["tau_ext_hat"][:, j], lw=0.9, label=r"$\hat\tau_{ext}$ " + f"({label})", **_STYLES.get(label, {}))
+        ax.plot(first.t, first["tau_ext"][:, j], color="k", lw=1.0, ls=":", label=r"true $\tau_{ext}$")
+
+    return _per_joint(results, title, "N m", draw)
 
 
 def fig_estimate_zoom(results: dict, t_on: float, width: float = 0.12, joint: int = 1):
