@@ -27,12 +27,15 @@ vector (``-ED`` perpendicular to ``w``) and ``g = l x w`` (forward):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
 from admit_course.geometry import ANGLE_NAMES, ARM_POINTS, mirror
-from admit_course.skeleton import INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording
+from admit_course.skeleton import (
+    INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording, save_recording,
+)
 
 __all__ = ["ArmModel", "KinectNoise", "WORKSPACE", "arm_points", "synthesize", "static_pose",
            "elbow_reciprocation", "in_workspace", "PAPER_NOISE", "PAPER_RECORDINGS", "write_paper_recordings"]
@@ -333,11 +336,6 @@ def write_paper_recordings(folder, rate: float = 30.0) -> dict[str, tuple]:
     noisy recording, project format) and ``<name>_truth.csv`` (``t`` and the seven true angles
     at the recorded frames). Deterministic (seeded). Returns ``{name: (rec_path, truth_path)}``.
     """
-    from dataclasses import replace
-    from pathlib import Path
-
-    from admit_course.skeleton import save_recording
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     out = {}
