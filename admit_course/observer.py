@@ -101,6 +101,17 @@ def _diag_or_matrix(name: str, X, n: int) -> np.ndarray:
     return _as_matrix(name, X, (n, n))
 
 
+def _positive_diagonal(name: str, x, n: int) -> np.ndarray:
+    """A scalar or (n,) of finite values > 0, as (n,) (a diagonal)."""
+    x = np.asarray(x, dtype=float)
+    if x.shape not in ((), (n,)):
+        raise ObserverError(f"{name} must be a scalar or ({n},) (a diagonal), got shape {x.shape}")
+    x = np.broadcast_to(x, (n,))
+    if np.any(~np.isfinite(x)) or np.any(x <= 0):
+        raise ObserverError(f"{name} must be > 0, got {x}")
+    return x
+
+
 def _check_symmetric(name: str, X: np.ndarray) -> None:
     if not np.allclose(X, X.T, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(X).max())):
         raise ObserverError(f"{name} must be symmetric")
@@ -431,18 +442,7 @@ class MomentumObserver(_LinearMomentumObserver):
         """Observer with per-joint natural frequency ``omega`` (rad/s) for ``A_τ = 0``:
         ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``); ``omega`` and ``R``
         are scalars or (n,) (diagonal)."""
-        omega = np.asarray(omega, float)
-        if omega.shape not in ((), (model.n,)):
-            raise ObserverError(f"omega must be a scalar or ({model.n},), got shape {omega.shape}")
-        omega = np.broadcast_to(omega, (model.n,))
-        if np.any(~np.isfinite(omega)) or np.any(omega <= 0):
-            raise ObserverError(f"omega must be > 0, got {omega}")
-        R = np.asarray(R, float)
-        if R.shape not in ((), (model.n,)):
-            raise ObserverError(f"R must be a scalar or ({model.n},) (a diagonal), got shape {R.shape}")
-        R = np.broadcast_to(R, (model.n,))
-        if np.any(~np.isfinite(R)) or np.any(R <= 0):
-            raise ObserverError(f"R must be > 0, got {R}")
+        omega, R = _positive_diagonal("omega", omega, model.n), _positive_diagonal("R", R, model.n)
         return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, discretization=discretization)
 
     def _initial_state(self, p0):

@@ -139,10 +139,12 @@ def test_bad_arguments():
         MomentumObserver.from_bandwidth(model, 0.0, 100.0)
     with pytest.raises(ObserverError, match="omega must be > 0"):
         MomentumObserver.from_bandwidth(model, 1e-3, -1.0)
-    with pytest.raises(ObserverError, match=r"omega must be a scalar or \(2,\)"):
+    with pytest.raises(ObserverError, match=r"omega must be a scalar or \(2,\) \(a diagonal\)"):
         MomentumObserver.from_bandwidth(model, 1e-3, [100.0, 100.0, 100.0])
     with pytest.raises(ObserverError, match=r"R must be a scalar or \(2,\) \(a diagonal\)"):
         MomentumObserver.from_bandwidth(model, 1e-3, 100.0, R=np.eye(2))
+    with pytest.raises(ObserverError, match="R must be > 0"):
+        MomentumObserver.from_bandwidth(model, 1e-3, 100.0, R=[1.0, np.nan])
     with pytest.raises(ObserverError, match="discretization must be one of"):
         MomentumObserver.from_bandwidth(model, 1e-3, 100.0, discretization="tustin")
     with pytest.raises(ObserverError, match="K_O must be positive definite"):
