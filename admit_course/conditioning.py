@@ -82,9 +82,9 @@ def _check_series(t, q, valid, names):
     q = np.asarray(q, float)
     if q.ndim != 2 or t.ndim != 1 or q.shape[0] != t.size:
         raise ConditioningError(f"expected t (T,) and q (T, n), got {t.shape} and {q.shape}")
+    if valid is not None and np.shape(valid) != q.shape:
+        raise ConditioningError(f"valid must have the shape of q {q.shape}, got {np.shape(valid)}")
     valid = np.isfinite(q) if valid is None else (np.asarray(valid, bool) & np.isfinite(q))
-    if valid.shape != q.shape:
-        raise ConditioningError(f"valid must have the shape of q {q.shape}, got {valid.shape}")
     if t.size < 2:
         raise ConditioningError(f"need at least 2 frames, got {t.size}")
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):

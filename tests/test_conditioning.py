@@ -53,6 +53,8 @@ def test_gap_errors():
         fill_gaps(np.array([0.0, 0.0, 1.0]), np.zeros((3, 1)))
     with pytest.raises(ConditioningError, match=r"expected t \(T,\) and q \(T, n\)"):
         fill_gaps(t, np.zeros(4))
+    with pytest.raises(ConditioningError, match=r"valid must have the shape of q \(4, 2\), got \(4, 3\)"):
+        fill_gaps(t, np.zeros((4, 2)), np.ones((4, 3), bool))  # was numpy's broadcast error
     with pytest.raises(ConditioningError, match="rate must be a positive"):
         condition(t, np.zeros((4, 1)), rate=0)
     with pytest.raises(ConditioningError, match="meas_std must be > 0"):
