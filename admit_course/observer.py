@@ -127,7 +127,7 @@ def _check_psd(name: str, X: np.ndarray) -> None:
 def _check_pd(name: str, X: np.ndarray) -> None:
     _check_symmetric(name, X)
     ev = np.linalg.eigvalsh(X)
-    if ev.min() <= 1e-14 * max(1.0, np.abs(ev).max()):
+    if ev.min() <= 1e-14 * np.abs(ev).max():  # relative: a PD matrix in small units (R = 1e-16) is PD
         raise ObserverError(f"{name} must be positive definite; smallest eigenvalue {ev.min():.3g}")
 
 
@@ -242,9 +242,12 @@ def observer_gain(A, C, Q, R) -> tuple[np.ndarray, np.ndarray]:
     rank = observability_rank(A, C)
     if rank < N:
         raise ObserverError(f"the pair (A, C) is not observable: observability matrix rank {rank} < {N}")
+    # eq. (16) is the dual of the control ARE: solve_continuous_are(Aᵀ, Cᵀ, Q, R). It is solved for
+    # Q/s, R/s with s = max|R| (then P = s P̃, and L is unchanged): the solver loses accuracy when
+    # the covariances are tiny numbers in the chosen units (R = 1e-16 gave L off by 3e-4).
+    s = np.abs(R).max()
     try:
-        # eq. (16) is the dual of the control ARE: solve_continuous_are(Aᵀ, Cᵀ, Q, R)
-        P = scipy.linalg.solve_continuous_are(A.T, C.T, Q, R)
+        P = s * scipy.linalg.solve_continuous_are(A.T, C.T, Q / s, R / s)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ObserverError(f"the Riccati equation (16) has no stabilizing solution: {exc}") from exc
     P = 0.5 * (P + P.T)

@@ -69,6 +69,15 @@ def test_closed_form_butterworth_gain():
     np.testing.assert_allclose(L.ravel(), [np.sqrt(2) * w, -(w**2)], rtol=1e-12)
 
 
+@pytest.mark.parametrize("r", [1e-16, 1e-8, 1e6])
+def test_gain_independent_of_the_covariances_units(r):
+    # Q_c, R_c both scaled by r: same P / r and the same gain (closed form L = [√2 ω, −ω²], ω = 100)
+    A, B, C = momentum_state_space(1)
+    L, P = observer_gain(A, C, process_noise(1e8 * r, 1), [[r]])
+    np.testing.assert_allclose(L.ravel(), [np.sqrt(2) * 100.0, -1e4], rtol=1e-12)
+    np.testing.assert_allclose(P / r, [[np.sqrt(2) * 100.0, -1e4], [-1e4, np.sqrt(2) * 1e6]], rtol=1e-12)
+
+
 def test_process_noise_eq17():
     Q = process_noise([2.0, 3.0], 2)
     np.testing.assert_array_equal(Q, np.diag([0, 0, 2.0, 3.0]))
