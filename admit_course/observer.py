@@ -113,14 +113,14 @@ def _positive_diagonal(name: str, x, n: int) -> np.ndarray:
 
 
 def _check_symmetric(name: str, X: np.ndarray) -> None:
-    if not np.allclose(X, X.T, rtol=1e-10, atol=1e-12 * max(1.0, np.abs(X).max())):
+    if not np.allclose(X, X.T, rtol=1e-10, atol=1e-12 * np.abs(X).max()):  # relative tolerance (units-free)
         raise ObserverError(f"{name} must be symmetric")
 
 
 def _check_psd(name: str, X: np.ndarray) -> None:
     _check_symmetric(name, X)
     ev = np.linalg.eigvalsh(X)
-    if ev.min() < -1e-12 * max(1.0, np.abs(ev).max()):
+    if ev.min() < -1e-12 * np.abs(ev).max():  # relative: round-off passes, −1e-14 next to 1e-16 does not
         raise ObserverError(f"{name} must be positive semidefinite; smallest eigenvalue {ev.min():.3g}")
 
 

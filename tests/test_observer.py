@@ -90,6 +90,15 @@ def test_Q_not_psd():
         observer_gain(A, C, np.diag([0.0, -1.0]), [[1.0]])
 
 
+def test_Q_not_psd_in_small_units():
+    # the definiteness tests are relative: −1e-14 next to 1e-16 is not round-off
+    A, B, C = momentum_state_space(1)
+    with pytest.raises(ObserverError, match="Q must be positive semidefinite"):
+        observer_gain(A, C, np.diag([1e-16, -1e-14]), [[1e-16]])
+    with pytest.raises(ObserverError, match="Q must be symmetric"):
+        observer_gain(A, C, [[0.0, 1e-14], [0.0, 1e-14]], [[1e-16]])
+
+
 def test_Q_not_symmetric():
     A, B, C = momentum_state_space(1)
     with pytest.raises(ObserverError, match="Q must be symmetric"):
