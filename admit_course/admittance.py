@@ -87,9 +87,10 @@ def admittance_state_space(M_d, D_d, K_d, n: int | None = None):
 def check_admittance(M_d, D_d, K_d, n: int | None = None) -> np.ndarray:
     """Check the conditions of a stable, passive mass–damper–spring admittance.
 
-    ``K_d`` and ``M_d`` must be symmetric positive definite and the state matrix Hurwitz
-    (for symmetric PD ``M_d``, ``K_d`` this holds iff ``D_d`` is positive definite on every
-    mode, e.g. ``D_d > 0`` diagonal). Returns the eigenvalues (rad/s).
+    ``K_d`` and ``M_d`` must be symmetric positive definite and the state matrix Hurwitz.
+    For symmetric PD ``M_d``, ``K_d`` a positive definite ``D_d`` is sufficient (the energy
+    ``½ėᵀM_dė + ½eᵀK_de`` then decays), not necessary: with coupling a slightly indefinite
+    ``D_d`` can still be stable, so the eigenvalues decide. Returns them (rad/s).
 
     Raises
     ------

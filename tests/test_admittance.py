@@ -99,6 +99,16 @@ def test_mdk_eigenvalues_match_python_control():
     assert A.shape == (4, 4) and B.shape == (4, 2)
 
 
+def test_mdk_stability_decided_by_eigenvalues():
+    # an indefinite (coupled) D_d can be stable: accepted, eigenvalues in the left half-plane
+    D = np.array([[1.036, 1.444], [1.444, 1.646]])
+    assert np.linalg.eigvalsh(D).min() < 0
+    adm = MassDamperSpringAdmittance([1.0, 1.0], D, [1.0, 4.0], 1e-3)
+    assert adm.eigenvalues.real.max() < 0
+    np.testing.assert_allclose(np.sort_complex(adm.eigenvalues),
+                               np.sort_complex(control.poles(control.ss(adm.A, adm.B, np.eye(4), 0))))
+
+
 @pytest.mark.parametrize("D", [0.0, -1.0, [2.0, -0.1]])
 def test_mdk_unstable(D):
     with pytest.raises(AdmittanceError, match="unstable admittance"):
