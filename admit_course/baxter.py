@@ -95,8 +95,9 @@ class ExternalForce:
         f = np.asarray(self.force, float)
         if f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ValueError(f"ExternalForce.force must be 3 finite numbers, got {self.force!r}")
-        if np.asarray(self.point, float).shape != (3,):
-            raise ValueError(f"ExternalForce.point must be 3 numbers, got {self.point!r}")
+        pt = np.asarray(self.point, float)
+        if pt.shape != (3,) or not np.all(np.isfinite(pt)):
+            raise ValueError(f"ExternalForce.point must be 3 finite numbers, got {self.point!r}")
         if not self.t_end > self.t_start:
             raise ValueError(f"ExternalForce window must have t_end > t_start, got [{self.t_start}, {self.t_end})")
 
@@ -116,15 +117,21 @@ class Payload:
     def __post_init__(self):
         if not (np.isfinite(self.mass) and self.mass > 0):
             raise ValueError(f"Payload.mass must be > 0, got {self.mass}")
+        if not (np.isfinite(self.inertia) and self.inertia > 0):
+            raise ValueError(f"Payload.inertia must be > 0, got {self.inertia}")
+        off = np.asarray(self.offset, float)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise ValueError(f"Payload.offset must be 3 finite numbers, got {self.offset!r}")
 
 
-def _check_posture(posture: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
+def _check_posture(posture: dict, defaults: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
+    """``posture`` over ``defaults`` (joints it does not name keep their default), checked."""
     unknown = set(posture) - set(ARM_JOINTS)
     if unknown:
         raise ValueError(f"unknown joint names in {what}: {sorted(unknown)}; expected {ARM_JOINTS}")
     out = {}
     for name in ARM_JOINTS:
-        v = float(posture.get(name, 0.0))
+        v = float(posture.get(name, defaults[name]))
         lo, hi = limits[name]
         if not np.isfinite(v) or not lo <= v <= hi:
             raise ValueError(f"{what}[{name!r}] = {v} is outside the joint limits [{lo}, {hi}]")
@@ -159,10 +166,10 @@ class Baxter:
     active : sequence of str
         Active joints by Baxter's names (``s0 s1 e0 e1 w0 w1 w2``), base to tip.
     posture : dict, optional
-        Angles (rad) of the working arm's joints; active joints start there. Defaults to
-        :data:`DEFAULT_POSTURE` (the paper's horizontal posture).
+        Angles (rad) of the working arm's joints; active joints start there. Joints it does
+        not name keep :data:`DEFAULT_POSTURE` (the paper's horizontal posture).
     other_arm : dict, optional
-        Posture of the idle arm, default :data:`OTHER_ARM_POSTURE`.
+        Posture of the idle arm, over :data:`OTHER_ARM_POSTURE`.
     dt : float
         Fixed time step, s (default 1e-3, i.e. 1 kHz).
     payload : Payload, optional
@@ -203,9 +210,9 @@ class Baxter:
         robot: Robot = parse_urdf(src)
         other = "left" if arm == "right" else "right"
         self.limits = {n: (robot.joints[f"{arm}_{n}"].lower, robot.joints[f"{arm}_{n}"].upper) for n in ARM_JOINTS}
-        self._posture = _check_posture(posture if posture is not None else DEFAULT_POSTURE, self.limits, "posture")
+        self._posture = _check_posture(posture or {}, DEFAULT_POSTURE, self.limits, "posture")
         other_limits = {n: (robot.joints[f"{other}_{n}"].lower, robot.joints[f"{other}_{n}"].upper) for n in ARM_JOINTS}
-        other_posture = _check_posture(other_arm if other_arm is not None else OTHER_ARM_POSTURE, other_limits, "other_arm")
+        other_posture = _check_posture(other_arm or {}, OTHER_ARM_POSTURE, other_limits, "other_arm")
         self.urdf_active = [f"{arm}_{n}" for n in active]
         frozen: dict[str, float] = {}
         for name, j in robot.joints.items():
@@ -309,6 +316,9 @@ class Baxter:
         """Set the active joints to ``q`` (default: the posture) and ``q̇`` (default 0); t = 0."""
         q = np.array([self._posture[n] for n in self.active]) if q is None else self._vec(q, "q")
         qd = np.zeros(self.n) if qd is None else self._vec(qd, "qd")
+        for name, v, lo, hi in zip(self.active, q, self.lower, self.upper):
+            if not lo <= v <= hi:
+                raise ValueError(f"reset: q[{name!r}] = {v} is outside the joint limits [{lo}, {hi}]")
         for i, qi, qdi in zip(self.joint_indices, q, qd):
             p.resetJointState(self.body, i, float(qi), float(qdi), physicsClientId=self._client)
         self.t = 0.0

@@ -44,6 +44,8 @@ def tracking_metrics(res, settle: float = 1.0) -> dict:
 
 def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> dict:
     """Run the demo and write its files into ``out``; returns the metrics."""
+    if not duration > 1.0:
+        raise ValueError(f"demo duration must be > 1 s (the metrics skip the first second), got {duration}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with Baxter() as plant:

@@ -119,7 +119,7 @@ class RigidBodyModel:
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n,):
             raise ValueError(f"{name} must have shape ({self.n},), got {q.shape}")
-        if not np.isfinite(q.sum()):
+        if not np.all(np.isfinite(q)):
             raise ValueError(f"{name} contains non-finite values: {q}")
         return q
 
@@ -275,7 +275,10 @@ def build_model(robot: Robot, active: list[str], frozen: dict[str, float], gravi
     missing = movable - set(active) - set(frozen)
     if missing:
         raise ValueError(f"no posture given for joints {sorted(missing)}")
-    root = (set(robot.links) - set(robot.parent_joint)).pop()
+    roots = set(robot.links) - set(robot.parent_joint)
+    if len(roots) != 1:
+        raise ValueError(f"the URDF must have exactly one root link, found {sorted(roots)}")
+    root = roots.pop()
 
     def joint_tf(j) -> np.ndarray:
         if j.type == "fixed":
@@ -308,6 +311,8 @@ def build_model(robot: Robot, active: list[str], frozen: dict[str, float], gravi
     for b in range(n):
         parts = [(robot.links[l], T) for l, (bb, T) in link_body.items() if bb == b]
         m = sum(L.mass for L, _ in parts)
+        if not m > 0:
+            raise ValueError(f"the body moved by active joint {active[b]!r} has no mass: its dynamics are undefined")
         c = sum(L.mass * (Tl[:3, :3] @ L.com + Tl[:3, 3]) for L, Tl in parts) / m
         I = np.zeros((3, 3))
         for L, T in parts:

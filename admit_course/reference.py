@@ -79,8 +79,8 @@ class SampledReference:
     def __post_init__(self):
         t = np.asarray(self.t, float)
         arrays = [np.asarray(a, float) for a in (self.q, self.qd, self.qdd)]
-        if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-            raise ValueError("SampledReference t must be 1-D, strictly increasing, with >= 2 samples")
+        if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError("SampledReference t must be 1-D, finite, strictly increasing, with >= 2 samples")
         for name, a in zip(("q", "qd", "qdd"), arrays):
             if a.ndim != 2 or a.shape[0] != t.size:
                 raise ValueError(f"SampledReference {name} must have shape ({t.size}, n), got {a.shape}")
@@ -91,12 +91,14 @@ class SampledReference:
             object.__setattr__(self, name, a)
 
     def __call__(self, t: float):
-        if t <= self.t[0]:
+        if t < self.t[0]:
             z = np.zeros(self.q.shape[1])
             return self.q[0].copy(), z, z.copy()
-        if t >= self.t[-1]:
+        if t > self.t[-1]:
             z = np.zeros(self.q.shape[1])
             return self.q[-1].copy(), z, z.copy()
+        if t == self.t[-1]:
+            return self.q[-1].copy(), self.qd[-1].copy(), self.qdd[-1].copy()
         i = int(np.searchsorted(self.t, t, side="right")) - 1
         a = (t - self.t[i]) / (self.t[i + 1] - self.t[i])
         lerp = lambda x: (1 - a) * x[i] + a * x[i + 1]  # noqa: E731
@@ -106,7 +108,7 @@ class SampledReference:
         """``(q_d, qd_d, qdd_d)`` at every time of ``t`` (T,), each (T, n): the same
         interpolation and end holding as calling the reference at each time."""
         t = np.asarray(t, float)
-        inside = (t > self.t[0]) & (t < self.t[-1])
+        inside = (t >= self.t[0]) & (t <= self.t[-1])
         out = []
         for k, x in enumerate((self.q, self.qd, self.qdd)):
             y = np.empty((t.size, x.shape[1]))

@@ -97,7 +97,7 @@ class SimResult:
         """Write ``stem.npz`` (all signals) and ``stem.json`` (metadata); returns both paths."""
         stem = Path(stem)
         stem.parent.mkdir(parents=True, exist_ok=True)
-        npz, js = stem.with_suffix(".npz"), stem.with_suffix(".json")
+        npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
         np.savez_compressed(npz, t=self.t, **self.signals)
         js.write_text(json.dumps(self.meta, indent=2, default=_jsonable))
         return npz, js
@@ -105,11 +105,16 @@ class SimResult:
     @classmethod
     def load(cls, stem: str | Path) -> "SimResult":
         stem = Path(stem)
-        with np.load(stem.with_suffix(".npz")) as data:
+        with np.load(_with_ext(stem, ".npz")) as data:
             arrays = {k: data[k] for k in data.files}
-        meta = json.loads(stem.with_suffix(".json").read_text())
+        meta = json.loads(_with_ext(stem, ".json").read_text())
         t = arrays.pop("t")
         return cls(t=t, signals=arrays, meta=meta)
+
+
+def _with_ext(stem: Path, ext: str) -> Path:
+    """``stem`` + ``ext`` (``Path.with_suffix`` would cut a name such as ``run_1.5s`` at its dot)."""
+    return stem.parent / (stem.name + ext)
 
 
 def _jsonable(x):
@@ -124,7 +129,7 @@ def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (n,):
         raise ValueError(f"{what} must have shape ({n},), got {x.shape} at step {k} (t = {t:.3f} s)")
-    if not math.isfinite(sum(x.tolist())):
+    if not all(map(math.isfinite, x.tolist())):
         raise ValueError(f"{what} is not finite at step {k} (t = {t:.3f} s): {x}")
     return x
 
@@ -224,14 +229,14 @@ def simulate(
             if pre is not None:
                 q_d, qd_d, qdd_d = pre[0][k], pre[1][k], pre[2][k]
             else:
-                q_d, qd_d, qdd_d = reference(t)
-                _check_vec(q_d, n, "reference q_d", k, t)
+                q_d, qd_d, qdd_d = (_check_vec(a, n, f"reference {name}", k, t)
+                                    for a, name in zip(reference(t), ("q_d", "qd_d", "qdd_d")))
             # 4. admittance: reference bent by the estimated external torque, eq. (19)
             if admittance is not None:
                 if k == 0:
                     admittance.reset(q_d)
-                q_r, qd_r, qdd_r = admittance.step(q_d, qd_d, qdd_d, tau_hat)
-                _check_vec(q_r, n, "admittance q_r", k, t)
+                q_r, qd_r, qdd_r = (_check_vec(a, n, f"admittance {name}", k, t)
+                                    for a, name in zip(admittance.step(q_d, qd_d, qdd_d, tau_hat), ("q_r", "qd_r", "qdd_r")))
             else:
                 q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
             # 5. control
@@ -282,5 +287,8 @@ def simulate(
             for f in forces
         ],
     }
+    reserved = set(info) & set(meta or {})
+    if reserved:
+        raise ValueError(f"meta may not override the runner's own keys {sorted(reserved)}")
     info.update(meta or {})
     return SimResult(t=np.arange(N) * dt, signals=signals, meta=info)

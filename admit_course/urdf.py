@@ -152,7 +152,10 @@ def parse_urdf(path: str | Path | None = None) -> Robot:
             links[el.get("name")] = Link(el.get("name"), 0.0, np.zeros(3), np.zeros((3, 3)))
             continue
         T = _origin(inert)
-        m = float(inert.find("mass").get("value"))
+        mass = inert.find("mass")
+        if mass is None or mass.get("value") is None:
+            raise ValueError(f"URDF link {el.get('name')!r} has an <inertial> without a <mass value=...>")
+        m = float(mass.get("value"))
         i = inert.find("inertia")
         ixx, ixy, ixz, iyy, iyz, izz = (float(i.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
         I_local = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
@@ -163,7 +166,10 @@ def parse_urdf(path: str | Path | None = None) -> Robot:
         lim = el.find("limit")
         dyn = el.find("dynamics")
         ax = el.find("axis")
-        axis = _floats(ax.get("xyz") if ax is not None else None, 3) if ax is not None else np.array([1.0, 0, 0])
+        # URDF default axis: (1, 0, 0), also for an <axis/> without xyz
+        axis = _floats(ax.get("xyz"), 3) if ax is not None and ax.get("xyz") else np.array([1.0, 0.0, 0.0])
+        if not np.all(np.isfinite(axis)) or np.linalg.norm(axis) == 0:
+            raise ValueError(f"URDF joint {el.get('name')!r} has a zero or non-finite axis {axis}")
         joints[el.get("name")] = Joint(
             name=el.get("name"),
             type=el.get("type"),
@@ -245,8 +251,9 @@ def specialise_urdf(
     become absolute paths of the installed package; with ``strip_collisions`` the
     ``<collision>`` elements are dropped (no contacts are simulated, and mesh collision
     shapes dominate PyBullet's step time); with ``strip_visuals`` the ``<visual>`` elements too
-(loading the visual meshes takes seconds; only rendering needs them); with ``zero_damping`` the ``<dynamics>`` damping of
-    every joint is set to 0 (the plant then obeys eq. (4) exactly, with no friction term).
+    (loading the visual meshes takes seconds; only rendering needs them); with ``zero_damping``
+    the ``<dynamics>`` damping of every joint is set to 0 (the plant then obeys eq. (4) exactly,
+    with no friction term).
     Inertial data are copied unchanged.
     """
     tree = ET.parse(src)

@@ -114,6 +114,25 @@ def test_bad_construction_raises(kwargs, match):
         Baxter(**kwargs)
 
 
+def test_partial_posture_keeps_the_other_default_joints():
+    with Baxter(posture={"e1": 0.5}) as b:
+        assert b.posture == pytest.approx(DEFAULT_POSTURE | {"e1": 0.5})
+
+
+def test_bad_payload_and_point():
+    with pytest.raises(ValueError, match="Payload.inertia must be > 0"):
+        Payload(inertia=-1.0)
+    with pytest.raises(ValueError, match="Payload.offset must be 3 finite"):
+        Payload(offset=(0.0, np.nan, 0.0))
+    with pytest.raises(ValueError, match="point must be 3 finite"):
+        ExternalForce((0.0, 0.0, 1.0), point=(np.nan, 0.0, 0.0))
+
+
+def test_reset_outside_the_limits_raises(baxter):
+    with pytest.raises(ValueError, match=r"reset: q\['e1'\] = 3.5 is outside the joint limits"):
+        baxter.reset([3.5, 0.0])
+
+
 def test_bad_torque_raises(baxter):
     with pytest.raises(ValueError, match=r"tau must have shape \(2,\)"):
         baxter.step([1.0, 2.0, 3.0])

@@ -38,3 +38,13 @@ def test_missing_config_is_a_clear_error(tmp_path, capsys):
         pytest.skip("no experiment registered yet")
     assert main(["experiment", names[0], "--out", str(tmp_path), "--config", str(tmp_path / "nope.toml")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_experiment_without_a_name_says_so(capsys):
+    assert main(["experiment"]) == 2
+    assert "name an experiment" in capsys.readouterr().err
+
+
+def test_demo_too_short_is_a_clear_error(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--duration", "0.5", "--quiet"]) == 2
+    assert "demo duration must be > 1 s" in capsys.readouterr().err

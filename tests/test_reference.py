@@ -25,7 +25,15 @@ def test_sample_equals_pointwise_calls(ref):
             assert np.allclose(a, b[k], atol=1e-12)
 
 
+def test_sampled_reference_keeps_its_own_velocity_at_the_ends():
+    r = SampledReference(t=[0.0, 1.0], q=[[0.0], [1.0]], qd=[[2.0], [3.0]], qdd=[[4.0], [5.0]])
+    assert r(0.0)[1] == [2.0] and r(1.0)[1] == [3.0] and r(1.0)[2] == [5.0]
+    assert r(-0.1)[1] == [0.0] and r(1.1)[1] == [0.0] and r(1.1)[0] == [1.0]
+
+
 def test_bad_references():
+    with pytest.raises(ValueError, match="finite, strictly increasing"):
+        SampledReference(t=[0.0, np.nan], q=np.zeros((2, 1)), qd=np.zeros((2, 1)), qdd=np.zeros((2, 1)))
     with pytest.raises(ValueError, match="period must be > 0"):
         SinusoidReference(offset=[0.0], amplitude=[1.0], period=[0.0])
     with pytest.raises(ValueError, match="strictly increasing"):

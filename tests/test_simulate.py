@@ -88,3 +88,47 @@ def test_bad_arguments(baxter):
         MeasurementNoise(q_std=-1.0)
     with pytest.raises(ValueError, match="kp gains"):
         PDGravity(baxter.model, kp=[1.0, -1.0])
+
+
+def test_save_keeps_dots_in_the_name(baxter, tmp_path):
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.01)
+    npz, js = res.save(tmp_path / "run_1.5s")
+    assert npz.name == "run_1.5s.npz" and js.name == "run_1.5s.json"
+    assert SimResult.load(tmp_path / "run_1.5s").t.size == 10
+
+
+class _BadReference:
+    def __init__(self, which, value):
+        self.which, self.value = which, value
+
+    def __call__(self, t):
+        out = [np.zeros(2), np.zeros(2), np.zeros(2)]
+        out[self.which] = self.value
+        return tuple(out)
+
+
+@pytest.mark.parametrize("which, name", [(0, "q_d"), (1, "qd_d"), (2, "qdd_d")])
+def test_bad_reference_output_is_refused(baxter, which, name):
+    with pytest.raises(ValueError, match=rf"reference {name} is not finite at step 0"):
+        simulate(baxter, PDGravity(baxter.model), _BadReference(which, np.array([np.nan, 0.0])), 0.01)
+    with pytest.raises(ValueError, match=rf"reference {name} must have shape \(2,\)"):
+        simulate(baxter, PDGravity(baxter.model), _BadReference(which, np.zeros(3)), 0.01)
+
+
+def test_bad_admittance_output_is_refused(baxter):
+    class Bad(_Counter):
+        def step(self, q_d, qd_d, qdd_d, tau_hat):
+            return q_d, qd_d, np.array([np.inf, 0.0])
+
+    with pytest.raises(ValueError, match=r"admittance qdd_r is not finite at step 0"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, admittance=Bad())
+
+
+def test_meta_cannot_override_the_runners_keys(baxter):
+    with pytest.raises(ValueError, match=r"override the runner's own keys \['dt'\]"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, meta={"dt": 1.0})
+
+
+def test_initial_state_outside_the_limits_is_refused(baxter):
+    with pytest.raises(ValueError, match=r"q\['e1'\] = 3.5 is outside the joint limits"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, q0=[3.5, 0.0])

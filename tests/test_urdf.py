@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -46,3 +48,15 @@ def test_missing_package_gives_clear_error(monkeypatch):
     monkeypatch.setattr(md, "distribution", missing)
     with pytest.raises(RuntimeError, match="example-robot-data"):
         urdf.baxter_description_dir()
+
+
+def test_axis_default_and_missing_mass(tmp_path):
+    src = urdf.baxter_urdf_path().read_text()
+    bad_axis = src.replace('<axis xyz="0 0 1"/>', "<axis/>", 1)
+    (tmp_path / "a.urdf").write_text(bad_axis)
+    robot = urdf.parse_urdf(tmp_path / "a.urdf")
+    assert any(np.array_equal(j.axis, [1.0, 0.0, 0.0]) for j in robot.joints.values())
+    no_mass = re.sub(r'<mass value="[^"]*"\s*/>', "", src, count=1)
+    (tmp_path / "b.urdf").write_text(no_mass)
+    with pytest.raises(ValueError, match="without a <mass"):
+        urdf.parse_urdf(tmp_path / "b.urdf")

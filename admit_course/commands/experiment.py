@@ -16,11 +16,13 @@ def add_arguments(parser):
 def run(args) -> int:
     from admit_course import experiments
 
-    if args.list or not args.name:
+    if not args.list and not args.name:
+        raise ValueError("name an experiment (or --list); available: " + ", ".join(experiments.available()))
+    if args.list:
         for name, mod in experiments.available().items():
             doc = (mod.__doc__ or "").strip().splitlines()
             print(f"{name:16s} {doc[0] if doc else ''}")
-        return 0 if args.list else 2
+        return 0
     if args.out is None:
         raise ValueError("--out DIR is required")
     mod = experiments.get(args.name)
