@@ -392,7 +392,7 @@ class _LinearMomentumObserver:
         :meth:`reset` (a documented safe value, e.g. for a controller that reads it first)."""
         if self._prev is None:
             return np.zeros(self.n)
-        return self.H @ self.x_hat + self.D @ self._prev["p"]
+        return self.H @ self.x_hat + self.D @ self._prev["p"]  # eq. (18): H = [0, I], D = 0 (Riccati)
 
 
 class MomentumObserver(_LinearMomentumObserver):
