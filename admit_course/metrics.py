@@ -10,15 +10,17 @@ Definitions (the paper names the quantities but does not define them for a track
   whole run — the strict definition (any later crossing counts too). ``nan`` if ``e(0) = 0``.
 * **settling time** (s, ±5 %): the first time after which ``|e|`` stays within
   ``band × |e(0)|`` to the end of the run; ``nan`` if it never settles (or ``e(0) = 0``).
-* **funnel violations**: samples with ``e`` on or outside the prescribed bounds
-  ``(−σρ, ρ)`` (e(0) >= 0) or ``(−ρ, σρ)`` (e(0) < 0), eqs. (26)–(29).
+* **funnel violations**: samples with ``e`` on or outside the prescribed bounds, eqs.
+  (26)–(29): ``(−σρ, ρ)`` for the case s = +1, ``(−ρ, σρ)`` for s = −1, the case per joint
+  being the funnel's own (:meth:`~admit_course.performance.Funnel.signs` of e(0): as printed,
+  s = sign(e(0)); with ``near="opposite"`` the other one) — the bounds the controller used.
 * **steady max |e|** for ``t >= t_steady`` and the **RMS** error over the whole run.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from admit_course.performance import Funnel, error_signs, funnel_bounds
+from admit_course.performance import Funnel, funnel_bounds
 
 __all__ = ["overshoot_pct", "settling_time", "funnel_violations", "steady_max_abs", "rms", "tracking_metrics"]
 
@@ -65,7 +67,7 @@ def settling_time(t, e, band: float = 0.05) -> np.ndarray:
 def funnel_violations(t, e, funnel: Funnel, sign=None) -> np.ndarray:
     """Number of samples per joint on or outside the prescribed bounds (int (n,))."""
     t, e = _check(t, e)
-    sign = error_signs(e[0]) if sign is None else np.asarray(sign, float)
+    sign = funnel.signs(e[0]) if sign is None else np.asarray(sign, float)
     lo, hi = funnel_bounds(funnel, t, sign)
     return ((e <= lo) | (e >= hi)).sum(axis=0)
 

@@ -5,9 +5,19 @@ Implements §III-A of [1]: the performance function (eq. 26), the transformation
 with the derivatives the controller needs (``Ṗ`` of eq. 33a and ``v̇^d``).
 
 Sign cases. Each joint uses the case of eq. (27b)/(28) chosen by the sign of its initial
-error: ``sign = +1`` if ``e(0) >= 0`` (error kept in ``(-σρ, ρ)``), ``sign = -1`` if
-``e(0) < 0`` (error kept in ``(-ρ, σρ)``). The paper leaves ``e(0) = 0`` undefined; we use
-``+1`` there. Both cases are one function: ``P(x; s) = s P₊(s x)``, ``R(η; s) = s R₊(s η)``.
+error. As printed (``Funnel(near="initial")``, the default): ``sign = +1`` if ``e(0) >= 0``
+(error kept in ``(-σρ, ρ)``), ``sign = -1`` if ``e(0) < 0`` (error kept in ``(-ρ, σρ)``) —
+the near bound ρ on the side of e(0), the far bound σρ on the side an overshoot goes to
+(eq. 29). The paper leaves ``e(0) = 0`` undefined; we use ``+1`` there. Both cases are one
+function: ``P(x; s) = s P₊(s x)``, ``R(η; s) = s R₊(s η)``.
+
+``Funnel(near="opposite")`` takes the other case of eq. (28) for each joint (``sign =
+−sign(e(0))``): the near bound ρ on the overshoot side, the far bound σρ on the side of e(0).
+The paper does not say which case it ran with σ = 5 > 1; this is the classic prescribed
+performance layout (an overshoot bounded by ρ(t), not σρ(t)), it admits |e(0)| < σρ0, and it
+starts the barrier far from its wall (η(0) smaller, so a smaller initial torque). Every
+equation and the proof are the same — only the case chosen per joint differs
+(:meth:`Funnel.signs`).
 
 Correction (errata E5.1). Printed, ``P₊(x) = ln((x + σ)/(1 − x))`` has ``P₊(0) = ln σ``: driving
 η to 0 (what the controller does) would drive the error to ``ρ R(0) = ρ (1 − σ)/2`` (−2ρ for
@@ -57,14 +67,20 @@ class Funnel:
         Convergence rate, 1/s, ``> 0`` (the paper does not give it).
     sigma : float
         Ratio of the far bound to the near bound (eqs. 27b, 28), ``> 0``.
+    near : {"initial", "opposite"}
+        Which side of zero, relative to e(0), gets the near bound ρ (module docstring):
+        ``"initial"`` as printed in eq. (29), ``"opposite"`` the overshoot side.
     """
 
     rho0: float
     rho_inf: float
     p: float
     sigma: float
+    near: str = "initial"
 
     def __post_init__(self):
+        if self.near not in ("initial", "opposite"):
+            raise FunnelError(f"near must be 'initial' or 'opposite', got {self.near!r}")
         for name in ("rho0", "rho_inf", "p", "sigma"):
             v = getattr(self, name)
             if not np.isfinite(v):
@@ -83,6 +99,15 @@ class Funnel:
         """ρ(t), rad (eq. 26); ``t`` scalar or array, s."""
         # eq. (26)
         return (self.rho0 - self.rho_inf) * np.exp(-self.p * np.asarray(t, float)) + self.rho_inf
+
+    def signs(self, e0) -> np.ndarray:
+        """Case ``s`` (±1) of eqs. (27b)/(28) per joint for the initial error ``e0`` (n,).
+
+        ``near="initial"``: :func:`error_signs` (+1 if ``e0 >= 0``); ``near="opposite"``: its
+        negative. The error is then kept in ``(−σρ, ρ)`` for s = +1, ``(−ρ, σρ)`` for s = −1.
+        """
+        s = error_signs(e0)
+        return s if self.near == "initial" else -s
 
     def derivatives(self, t: float) -> tuple[float, float, float]:
         """``(ρ, ρ̇, ρ̈)`` at scalar ``t`` (rad, rad/s, rad/s²)."""

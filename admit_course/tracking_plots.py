@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from admit_course.performance import Funnel, error_signs, funnel_bounds
+from admit_course.performance import Funnel, funnel_bounds
 
 __all__ = ["fig_tracking", "fig_errors", "fig_weights", "fig_torques", "fig_lyapunov"]
 
@@ -49,7 +49,7 @@ def fig_errors(results: dict, funnel: Funnel, zoom: float | None = None) -> Figu
     fig, axes = _grid(results, n)
     for c, (label, res) in enumerate(results.items()):
         e = res["q"] - res["q_r"]
-        lo, hi = funnel_bounds(funnel, res.t, error_signs(e[0]))
+        lo, hi = funnel_bounds(funnel, res.t, funnel.signs(e[0]))
         for j, name in enumerate(_names(res, n)):
             ax = axes[j, c]
             ax.fill_between(res.t, lo[:, j], hi[:, j], color="C2", alpha=0.12, label="prescribed bounds")

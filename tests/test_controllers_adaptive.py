@@ -42,6 +42,17 @@ def test_initial_error_outside_funnel_is_rejected():
         c(0.0, np.array([0.0, -0.2]), z, z, z, z)
 
 
+def test_initial_error_bound_with_the_near_bound_on_the_overshoot_side():
+    fo = Funnel(0.2, 0.03, 1.0, 5.0, near="opposite")
+    z = np.zeros(2)
+    c = PrescribedPerformanceNN([12, 1], [15, 1], BM, BC, BG, fo)
+    c(0.0, np.array([0.25, -0.9]), z, z, z, z)              # |e(0)| < σρ0 = 1.0 is inside
+    assert list(c.sign) == [-1.0, 1.0] and np.all(np.isfinite(c.signals()["eta"]))
+    c = PrescribedPerformanceNN([12, 1], [15, 1], BM, BC, BG, fo)
+    with pytest.raises(FunnelError, match=r"initial error .* must be < sigma\*rho\(0\)=1"):
+        c(0.0, np.array([0.0, 1.0]), z, z, z, z)
+
+
 def test_funnel_exit_clip_is_finite_and_flagged_raise_raises():
     z = np.zeros(2)
     c = proposed()

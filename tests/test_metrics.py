@@ -52,3 +52,12 @@ def test_tracking_metrics_json_ready_and_bad_input():
         steady_max_abs(T, e, 20.0)
     with pytest.raises(ValueError, match="band must be > 0"):
         settling_time(T, e, 0)
+
+
+def test_funnel_violations_use_the_funnels_own_case():
+    # e(0) = +0.1 then an overshoot to −0.05 at t >= 5 s (ρ(5) ≈ 0.031): outside (−ρ, σρ) only
+    e = np.where(T < 5, 0.1 * np.exp(-T), -0.05)[:, None]
+    printed, opposite = Funnel(0.2, 0.03, 1.0, 5.0), Funnel(0.2, 0.03, 1.0, 5.0, near="opposite")
+    assert funnel_violations(T, e, printed)[0] == 0
+    rho = opposite.rho(T)
+    assert funnel_violations(T, e, opposite)[0] == np.sum((T >= 5) & (-0.05 <= -rho)) > 0

@@ -106,3 +106,17 @@ def test_settling_time_bound_numerically():
     assert paper_settling_time_bound(F) == pytest.approx(5 * np.log(0.17 / 0.0315))
     with pytest.raises(FunnelError, match="band must be > 0"):
         settling_time_bound(F, 0.0)
+
+
+def test_funnel_near_option_flips_the_case_and_is_checked():
+    e0 = [-0.1, 0.0, 0.2]
+    assert list(F.signs(e0)) == [-1.0, 1.0, 1.0] and F.near == "initial"    # eq. (29) as printed
+    Fo = Funnel(0.2, 0.03, 1.0, 5.0, near="opposite")
+    assert list(Fo.signs(e0)) == [1.0, -1.0, -1.0]
+    # e(0) = +0.1: printed case keeps e in (−σρ, ρ); "opposite" in (−ρ, σρ) (near bound on the overshoot side)
+    lo, hi = funnel_bounds(Fo, 0.0, Fo.signs([0.1]))
+    np.testing.assert_allclose([lo[0], hi[0]], [-0.2, 1.0])
+    lo, hi = funnel_bounds(F, 0.0, F.signs([0.1]))
+    np.testing.assert_allclose([lo[0], hi[0]], [-1.0, 0.2])
+    with pytest.raises(FunnelError, match="near must be 'initial' or 'opposite'"):
+        Funnel(0.2, 0.03, 1.0, 5.0, near="far")

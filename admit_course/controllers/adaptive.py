@@ -246,7 +246,8 @@ class PrescribedPerformanceNN(AdaptiveNN):
     ------
     FunnelError
         At the first call if an initial error is not strictly inside the funnel
-        (``e(0)/ρ0`` must lie in ``(−σ, 1)`` or ``(−1, σ)`` by its sign case — i.e. |e(0)| < ρ0).
+        (``e(0)/ρ0`` must lie in ``(−σ, 1)`` or ``(−1, σ)`` by its sign case — i.e. |e(0)| < ρ0
+        with ``funnel.near == "initial"``, |e(0)| < σρ0 with ``"opposite"``).
     """
 
     transform = True
@@ -268,13 +269,15 @@ class PrescribedPerformanceNN(AdaptiveNN):
         self._sig.update(eta=np.zeros(n), rho=np.zeros(1), outside=np.zeros(n))
 
     def _start(self, t, e) -> None:
-        s = error_signs(e)
+        s = self.funnel.signs(e)
         rho = float(self.funnel.rho(t))
         y = s * e / rho
-        if np.any(y >= 1.0):
+        if np.any(y >= 1.0) or np.any(y <= -self.funnel.sigma):
+            bound = "rho" if self.funnel.near == "initial" else "sigma*rho"
             raise FunnelError(
-                f"initial error e(0)={e} outside the funnel: |e(0)| must be < rho({t:g})={rho:g} "
-                f"(sigma={self.funnel.sigma})"
+                f"initial error e(0)={e} outside the funnel: |e(0)| must be < {bound}({t:g})="
+                f"{rho * (1.0 if bound == 'rho' else self.funnel.sigma):g} (sigma={self.funnel.sigma}, "
+                f"near={self.funnel.near!r})"
             )
         self.sign = s
         self._sign_list, self._k1_list = s.tolist(), self.k1.tolist()

@@ -45,7 +45,7 @@ PAPER = {
 
 def funnel_from(cfg: dict) -> Funnel:
     f = cfg["funnel"]
-    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"])
+    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"], f.get("near", "initial"))
 
 
 class ShiftedReference:
@@ -204,6 +204,7 @@ def all_metrics(results: dict, config: dict) -> dict:
     metrics = {kind: metrics_of(res, config) for kind, res in results.items()}
     metrics["reference"] = results["proposed"].meta["reference"]
     metrics["duration_s"] = float(results["proposed"].meta["duration"])
+    metrics["funnel_near"] = funnel_from(config).near
     metrics["paper"] = PAPER
     metrics["acceptance"] = acceptance(metrics, config)
     return metrics
