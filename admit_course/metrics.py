@@ -22,7 +22,8 @@ import numpy as np
 
 from admit_course.performance import Funnel, funnel_bounds
 
-__all__ = ["overshoot_pct", "settling_time", "funnel_violations", "steady_max_abs", "rms", "tracking_metrics"]
+__all__ = ["overshoot_pct", "overshoot_time", "zero_crossings", "settling_time", "funnel_violations",
+           "steady_max_abs", "rms", "tracking_metrics"]
 
 
 def _check(t, e):
@@ -44,6 +45,30 @@ def overshoot_pct(t, e) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         peak = np.maximum(0.0, (-np.sign(e0) * e).max(axis=0))
         return np.where(e0 != 0, 100.0 * peak / np.abs(e0), np.nan)
+
+
+def overshoot_time(t, e) -> np.ndarray:
+    """Time (s) at which the overshoot of :func:`overshoot_pct` peaks; ``nan`` if there is none."""
+    t, e = _check(t, e)
+    s = -np.sign(e[0]) * e
+    k = s.argmax(axis=0)
+    peak = s[k, np.arange(e.shape[1])]
+    return np.where((e[0] != 0) & (peak > 0), t[k], np.nan)
+
+
+def zero_crossings(t, e, t_from: float | None = None) -> np.ndarray:
+    """Number of sign changes of ``e`` per joint (over ``t >= t_from`` if given), int (n,).
+
+    Exact zeros are skipped (a touch of zero is not a crossing).
+    """
+    t, e = _check(t, e)
+    out = np.zeros(e.shape[1], dtype=int)
+    m = np.ones(t.size, bool) if t_from is None else t >= t_from
+    for j in range(e.shape[1]):
+        s = np.sign(e[m, j])
+        s = s[s != 0]
+        out[j] = int(np.count_nonzero(s[1:] != s[:-1]))
+    return out
 
 
 def settling_time(t, e, band: float = 0.05) -> np.ndarray:
@@ -96,6 +121,8 @@ def tracking_metrics(t, e, funnel: Funnel, tau=None, weight_norm=None, t_steady:
     out = {
         "funnel_violations": [int(v) for v in funnel_violations(t, e, funnel)],
         "overshoot_pct": lst(overshoot_pct(t, e)),
+        "overshoot_peak_time_s": lst(overshoot_time(t, e)),
+        "zero_crossings": [int(v) for v in zero_crossings(t, e)],
         "settling_time_s": lst(settling_time(t, e, band)),
         "steady_max_abs_error_rad": lst(steady_max_abs(t, e, t_steady)),
         "rms_error_rad": lst(rms(t, e)),

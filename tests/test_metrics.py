@@ -61,3 +61,17 @@ def test_funnel_violations_use_the_funnels_own_case():
     assert funnel_violations(T, e, printed)[0] == 0
     rho = opposite.rho(T)
     assert funnel_violations(T, e, opposite)[0] == np.sum((T >= 5) & (-0.05 <= -rho)) > 0
+
+
+def test_overshoot_time_and_zero_crossings():
+    from admit_course.metrics import overshoot_time, zero_crossings
+    zeta, wn = 0.3, 4.0
+    wd = wn * np.sqrt(1 - zeta**2)
+    e = -np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * T))
+    assert overshoot_time(T, e)[0] == pytest.approx(np.pi / wd, abs=2e-3)   # first peak of a step response
+    # e crosses zero at ωd t = π − atan(√(1−ζ²)/ζ) + kπ: count them on [0, 10]
+    t0 = (np.pi - np.arctan(np.sqrt(1 - zeta**2) / zeta)) / wd
+    assert zero_crossings(T, e)[0] == int(np.floor((10 - t0) / (np.pi / wd))) + 1
+    mono = np.c_[0.1 * np.exp(-T), np.r_[0.0, np.ones(T.size - 1)]]
+    assert np.isnan(overshoot_time(T, mono)).all() and list(zero_crossings(T, mono)) == [0, 0]
+    assert zero_crossings(T, np.sin(T)[:, None], t_from=5.0)[0] == 2            # 2π and 3π in [5, 10]
