@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["rbf_features", "grid_centres", "RBFBasis", "fit_weights", "RBFNetwork"]
+__all__ = ["rbf_features", "grid_centres", "RBFBasis", "FusedFeatures", "fit_weights", "RBFNetwork"]
 
 
 def rbf_features(z, centres, widths) -> np.ndarray:
@@ -80,6 +80,10 @@ class RBFBasis:
         object.__setattr__(self, "centres", c)
         object.__setattr__(self, "widths", w)
         object.__setattr__(self, "_inv_w2", 1.0 / w**2)
+        # eq. (21) expanded, −‖z − u_i‖²/b_i² = (2u_i/b_i²)·z − ‖u_i‖²/b_i² − ‖z‖²/b_i²: one
+        # matrix-vector product per call (the per-step fast path, :meth:`features`)
+        object.__setattr__(self, "_A", 2.0 * c * self._inv_w2[:, None])
+        object.__setattr__(self, "_c0", -np.einsum("ij,ij->i", c, c) * self._inv_w2)
 
     @classmethod
     def grid(cls, lows, highs, counts, width_scale: float = 1.0) -> "RBFBasis":
@@ -109,9 +113,66 @@ class RBFBasis:
         if z.ndim == 1:  # fast path used every control step
             if z.shape[0] != self.dim:
                 raise ValueError(f"Incompatible dimensions of z; expected ({self.dim},) but found {z.shape}")
-            d = self.centres - z
-            return np.exp(-np.einsum("ij,ij->i", d, d) * self._inv_w2)
+            return self.features(z)
         return rbf_features(z, self.centres, self.widths)
+
+    def features(self, z: np.ndarray) -> np.ndarray:
+        """``S(z)`` (l,) for a float ``z`` of shape (m,), unchecked (the controller's hot path).
+
+        Eq. (21) with the square expanded (precomputed in the constructor); equal to
+        :func:`rbf_features` to rounding (a few ulp of the exponent).
+        """
+        # eq. (21)
+        return np.exp(self._A @ z + (self._c0 - self._inv_w2 * (z @ z)))
+
+
+class FusedFeatures:
+    """Several Gaussian layers on parts of one input, evaluated in one pass (eq. 21).
+
+    For the controller's networks: ``s_M(q)``, ``s_C(q, q̇)`` (and ``s_G(q)``) all read
+    ``z = (q, q̇)``. With the square of eq. (21) expanded, every layer's exponent is linear in
+    ``x = (z, z∘z)``: ``−‖z_I − u_i‖²/b_i² = (2u_i/b_i²)·z_I − Σ_{k∈I} z_k²/b_i² − ‖u_i‖²/b_i²``
+    (``I`` the layer's input columns), so all features are ``exp(A x + c)``: one
+    matrix-vector product and one ``exp`` per step instead of one chain per layer.
+
+    Parameters
+    ----------
+    layers : sequence of (RBFBasis, sequence of int)
+        Each basis with the columns of ``z`` it takes (as many as ``basis.dim``).
+    m : int
+        Length of ``z``.
+
+    Attributes
+    ----------
+    blocks : list of slice
+        Where layer k's ``l_k`` features sit in the output.
+    """
+
+    def __init__(self, layers, m: int):
+        rows, consts, self.blocks, start = [], [], [], 0
+        for basis, cols in layers:
+            cols = np.asarray(cols, int)
+            if cols.shape != (basis.dim,) or np.any(cols < 0) or np.any(cols >= m):
+                raise ValueError(f"a layer of input dimension {basis.dim} needs {basis.dim} columns of z in "
+                                 f"[0, {m}), got {cols.tolist()}")
+            A = np.zeros((basis.size, 2 * m))
+            A[:, cols] = basis._A
+            A[:, m + cols] = -basis._inv_w2[:, None]
+            rows.append(A)
+            consts.append(basis._c0)
+            self.blocks.append(slice(start, start + basis.size))
+            start += basis.size
+        self.m = int(m)
+        self._A, self._c = np.vstack(rows), np.concatenate(consts)
+        self._x = np.empty(2 * m)
+
+    def __call__(self, z: np.ndarray) -> np.ndarray:
+        """All features (Σ l_k,) for a float ``z`` (m,), unchecked (the per-step path)."""
+        x, m = self._x, self.m
+        x[:m] = z
+        np.multiply(z, z, out=x[m:])
+        # eq. (21), every layer at once
+        return np.exp(self._A @ x + self._c)
 
 
 def fit_weights(basis: RBFBasis, Z, Y, ridge: float = 1e-8) -> np.ndarray:

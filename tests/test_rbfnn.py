@@ -48,3 +48,32 @@ def test_least_squares_fit_of_smooth_function():
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_fast_path_matches_the_direct_formula_near_and_far():
+    # the per-step path expands ‖z − u‖²; check it against eq. (21) as written, close to a centre
+    # (cancellation) and far from all of them (underflow), on the experiment's 4-D grid
+    b = RBFBasis.grid([0.0, -0.45, -1.0, -1.0], [1.3, 0.35, 1.0, 1.0], [5, 5, 3, 3])
+    rng = np.random.default_rng(2)
+    for z in [b.centres[17] + 1e-9, np.array([0.6, -0.1, 0.2, -0.3]), *rng.uniform(-3, 3, (20, 4))]:
+        direct = rbf_features(z, b.centres, b.widths)
+        np.testing.assert_allclose(b(z), direct, rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(b.features(z), direct, rtol=1e-12, atol=1e-300)
+    assert b(b.centres[17])[17] == pytest.approx(1.0, abs=1e-15)
+
+
+def test_fused_features_equal_each_layer_on_its_columns():
+    from admit_course.rbfnn import FusedFeatures
+    bq = RBFBasis.grid([0.0, -0.45], [1.3, 0.35], 5)
+    bc = RBFBasis.grid([0.0, -0.45, -1.0, -1.0], [1.3, 0.35, 1.0, 1.0], [5, 5, 3, 3])
+    bw = RBFBasis(np.array([[0.3], [0.5]]), [0.2, 0.4])            # 1-D layer on column 3, own widths
+    f = FusedFeatures([(bq, [0, 1]), (bc, [0, 1, 2, 3]), (bw, [3])], 4)
+    for z in np.random.default_rng(3).uniform(-2, 2, (10, 4)):
+        S = f(z)
+        np.testing.assert_allclose(S[f.blocks[0]], rbf_features(z[:2], bq.centres, bq.widths), rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(S[f.blocks[1]], rbf_features(z, bc.centres, bc.widths), rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(S[f.blocks[2]], rbf_features(z[3:], bw.centres, bw.widths), rtol=1e-12, atol=1e-300)
+    with pytest.raises(ValueError, match="needs 2 columns of z"):
+        FusedFeatures([(bq, [0])], 4)
+    with pytest.raises(ValueError, match=r"in \[0, 4\)"):
+        FusedFeatures([(bq, [0, 4])], 4)

@@ -41,9 +41,12 @@ from typing import Callable
 import numpy as np
 
 from admit_course.performance import Funnel, FunnelError, FunnelExit, error_signs
-from admit_course.rbfnn import RBFBasis
+from admit_course.rbfnn import FusedFeatures, RBFBasis
 
 __all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases"]
+
+# row-wise dot product of an (n, L) array: a ufunc in numpy >= 2 (np.vecdot), einsum otherwise
+_rowdot = (lambda A: np.vecdot(A, A)) if hasattr(np, "vecdot") else (lambda A: np.einsum("ij,ij->i", A, A))
 
 
 def _pos(x, n: int, name: str, strict_half: bool = False) -> np.ndarray:
@@ -152,29 +155,37 @@ class AdaptiveNN:
         n = self.n
         lM, lC, lG = self.basis_M.size, self.basis_C.size, self.basis_G.size
         a, b = n * lM, n * lM + n * lC
-        # one weight array; W_M, W_C, W_G are views of its row blocks (one update per step)
-        self.W = np.zeros((b + lG, n))
+        # One weight array, stored transposed (n, L) so that every per-step operation runs over
+        # contiguous rows of length L; W (L, n) is its transpose (a view) and W_M, W_C, W_G are
+        # views of W's row blocks, so the update is a single pass over all three networks.
+        self._Wt = np.zeros((n, b + lG))
+        self.W = self._Wt.T
         self.W_M, self.W_C, self.W_G = self.W[:a], self.W[a:b], self.W[b:]
         g, dt = self.gains, self.dt
-        rate = np.empty_like(self.W)
-        leak = np.empty_like(self.W)
-        for sl, th, gm in ((slice(0, a), g.theta_M, g.gamma_M), (slice(a, b), g.theta_C, g.gamma_C),
-                           (slice(b, None), g.theta_G, g.gamma_G)):
-            rate[sl] = dt * np.broadcast_to(np.asarray(th, float), (n,))
-            leak[sl] = 1.0 - rate[sl] * gm
-        self._rate, self._leak = rate, leak
+        rate = np.empty_like(self._Wt)
+        for sl, th in ((slice(0, a), g.theta_M), (slice(a, b), g.theta_C), (slice(b, None), g.theta_G)):
+            rate[:, sl] = dt * np.broadcast_to(np.asarray(th, float), (n,))[:, None]
+        gam = np.empty(b + lG)
+        gam[:a], gam[a:b], gam[b:] = g.gamma_M, g.gamma_C, g.gamma_G
+        self._rate, self._leak = rate, 1.0 - rate * gam     # dtΘ and 1 − dtΘγ, (n, L)
         self._z = np.zeros(b + lG)                   # stacked regressor [v̇ ⊗ s_M; v ⊗ s_C; s_G]
-        self._zM = self._z[:a].reshape(n, lM)
+        self._zM = self._z[:a].reshape(n, lM)        # row j = v̇_j s_M (views into _z)
         self._zC = self._z[a:b].reshape(n, lC)
-        self._tmp = np.empty_like(self.W)
+        self._zG = self._z[b:]
+        self._tmp = np.empty_like(self._Wt)
         self._qqd = np.empty(2 * n)
+        # s_M(q), s_C(q, q̇) (and s_G(q) unless it is s_M) in one evaluation per step
+        shared = self.basis_G is self.basis_M
+        layers = [(self.basis_M, range(n)), (self.basis_C, range(2 * n))] + ([] if shared else [(self.basis_G, range(n))])
+        self._features = FusedFeatures(layers, 2 * n)
+        self._blocks = [*self._features.blocks, self._features.blocks[0] if shared else self._features.blocks[2]]
         self.sign = None
         self.exit_count = 0
         self._sig = {"e_v": np.zeros(n), "v_d": np.zeros(n), "weight_norm": np.zeros(n)}
 
     def weight_norms(self) -> np.ndarray:
         """Per-joint norm of all weights acting on joint j (column j of Ŵ_M, Ŵ_C, Ŵ_G), (n,)."""
-        return np.sqrt(np.einsum("ij,ij->j", self.W, self.W))
+        return np.sqrt(_rowdot(self._Wt))
 
     def signals(self) -> dict[str, np.ndarray]:
         return self._sig
@@ -194,22 +205,26 @@ class AdaptiveNN:
             self._start(t, e)
         v, vdot, cross = self._virtual(t, e, edot, qd_r, qdd_r)
         ev = qd - v                      # eq. (25)
-        sM = self.basis_M(q)
-        self._qqd[: self.n], self._qqd[self.n:] = q, qd
-        sC = self.basis_C(self._qqd)
-        sG = sM if self.basis_G is self.basis_M else self.basis_G(q)
-        z = self._z
-        np.multiply.outer(vdot, sM, out=self._zM)    # S_M v̇^d = (I_n ⊗ s_M) v̇^d = v̇^d ⊗ s_M
-        np.multiply.outer(v, sC, out=self._zC)       # S_C v^d = v^d ⊗ s_C
-        z[self.W_M.shape[0] + self.W_C.shape[0]:] = sG
-        tau_ext = 0.0 if self.tau_ext_hat is None else np.asarray(self.tau_ext_hat(), float)
+        n, qqd = self.n, self._qqd
+        qqd[:n] = q
+        qqd[n:] = qd
+        S = self._features(qqd)                        # eq. (21) for all three networks
+        bM, bC, bG = self._blocks
+        np.multiply(vdot[:, None], S[bM], out=self._zM)   # S_M v̇^d = (I_n ⊗ s_M) v̇^d = v̇^d ⊗ s_M
+        np.multiply(v[:, None], S[bC], out=self._zC)      # S_C v^d = v^d ⊗ s_C
+        self._zG[:] = S[bG]                               # S_G
+        z, Wt = self._z, self._Wt
         # eq. (35), corrected (errata E5.4): −k2 e_v + M̂ v̇^d + Ĉ v^d + Ĝ + τ̂_ext − cross term
-        tau = -self.k2 * ev + z @ self.W + tau_ext - cross
+        tau = Wt @ z
+        tau -= self.k2 * ev
+        tau -= cross
+        if self.tau_ext_hat is not None:
+            tau += self.tau_ext_hat()
         # eq. (40), corrected (errata E5.5), explicit Euler: Ŵ ← Ŵ − dtΘ(z e_vᵀ + γŴ)
-        self.W *= self._leak
-        tmp = np.multiply.outer(z, ev, out=self._tmp)
-        tmp *= self._rate
-        self.W -= tmp
+        Wt *= self._leak
+        tmp = np.multiply(self._rate, ev[:, None], out=self._tmp)
+        tmp *= z
+        Wt -= tmp
         self._sig = self._signals(ev, v)
         self.last = {"e": e, "e_v": ev, "v_d": v, "vdot_d": vdot, "cross": cross, "tau": tau}
         return tau
@@ -286,37 +301,41 @@ class PrescribedPerformanceNN(AdaptiveNN):
     def _virtual(self, t, e, edot, qd_r, qdd_r):
         # Joint-wise scalar arithmetic: for the few joints of a control step, Python floats are
         # several times cheaper than a chain of tiny numpy operations (same equations).
-        rho, rhod, rhodd = self.funnel.derivatives(t)
-        sig, lnsig, m = self.funnel.sigma, self._lnsig, self.exit_margin
+        f = self.funnel
+        a = (f.rho0 - f.rho_inf) * math.exp(-f.p * t)
+        rho, rhod, rhodd = a + f.rho_inf, -f.p * a, f.p * f.p * a       # eq. (26) and derivatives
+        sig, lnsig, m = f.sigma, self._lnsig, self.exit_margin
         r = rhod / rho
         rr = rhodd / rho - r * r
         n = self.n
-        eta, Pd, v, vdot, cross, out = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
-        for i, (ei, edi, qdi, qddi, si, k1) in enumerate(zip(e.tolist(), edot.tolist(), qd_r.tolist(),
-                                                           qdd_r.tolist(), self._sign_list, self._k1_list)):
+        eta, Pd, v, vdot, cross, out = np.empty((6, n))              # one allocation, six rows
+        exited = False
+        for i, ei, edi, qdi, qddi, si, k1 in zip(range(n), e.tolist(), edot.tolist(), qd_r.tolist(),
+                                                 qdd_r.tolist(), self._sign_list, self._k1_list):
             y = si * ei / rho                                    # s·x, domain (−σ, 1) for both cases
             if not -sig + m < y < 1.0 - m:
                 if self.on_exit == "raise":
                     raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={rho:.4g})")
+                exited = True
                 out[i] = 1.0
                 y = min(max(y, -sig + m), 1.0 - m)
-            a, b = y + sig, 1.0 - y
-            et = si * (math.log(a / b) - lnsig)                  # eq. (30) with eq. (28) corrected
-            pd = 1.0 / a + 1.0 / b                               # eq. (33a)
-            xdot = (edi - r * ei) / rho
+            else:
+                out[i] = 0.0
+            ay, by = y + sig, 1.0 - y
+            et = si * (math.log(ay / by) - lnsig)                # eq. (30) with eq. (28) corrected
+            pd = 1.0 / ay + 1.0 / by                             # eq. (33a)
             eta[i], Pd[i] = et, pd
             v[i] = -k1 * rho * et + qdi + r * ei                 # eq. (31)
-            vdot[i] = -k1 * (rhod * et + rho * pd * xdot) + qddi + rr * ei + r * edi
+            vdot[i] = -k1 * (rhod * et + pd * (edi - r * ei)) + qddi + rr * ei + r * edi   # d/dt eq. (31)
             cross[i] = pd * et / rho                             # cross term Ṗη/ρ (eq. 34's G')
-        if any(out):
+        if exited:
             self.exit_count += 1
-        self._eta, self._rho, self._out, self._Pd = np.array(eta), rho, np.array(out), np.array(Pd)
-        return np.array(v), np.array(vdot), np.array(cross)
+        self._eta, self._rho, self._out, self._Pd = eta, rho, out, Pd
+        return v, vdot, cross
 
     def _signals(self, ev, v):
-        d = super()._signals(ev, v)
-        d.update(eta=self._eta, rho=np.array([self._rho]), outside=self._out)
-        return d
+        return {"e_v": ev, "v_d": v, "weight_norm": self.weight_norms(), "eta": self._eta,
+                "rho": np.array([self._rho]), "outside": self._out}
 
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
         tau = super().__call__(t, q, qd, q_r, qd_r, qdd_r)
