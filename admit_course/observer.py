@@ -52,6 +52,8 @@ References
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 
@@ -328,6 +330,9 @@ class _LinearMomentumObserver:
         elif discretization == "euler":
             self.Gamma1[:, :n] = 0.0  # the step's mean u enters held; p still linear (FOH)
         self.Gamma_tau = self.Gamma0[:, :n]  # τ held over the step: ZOH
+        # the step of eq. (14) as one product: x̂⁺ = [Φ Γτ Γ₀ Γ₁] [x̂; τ; w_{k−1}; w_k − w_{k−1}]
+        self._step_matrix = np.hstack([self.Phi, self.Gamma_tau, self.Gamma0, self.Gamma1])
+        self._zeros = np.zeros(n)
         self.x_hat = np.zeros(F.shape[0])
         self._prev = None
 
@@ -335,7 +340,7 @@ class _LinearMomentumObserver:
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n,):
             raise ObserverError(f"{name} must have shape ({self.n},), got {x.shape}")
-        if not np.all(np.isfinite(x)):
+        if not all(map(math.isfinite, x.tolist())):
             raise ObserverError(f"{name} contains non-finite values: {x}")
         return x
 
@@ -344,8 +349,10 @@ class _LinearMomentumObserver:
 
     def _measure(self, q, qd) -> dict:
         M, C, G = self.model.terms(q, qd)
-        # eq. (12) without τ: Cᵀ q̇ − G (continuous forms); eq. (5): p = M q̇
-        return {"M": M, "qd": qd, "w": C.T @ qd - G, "CqG": C @ qd + G, "p": M @ qd}
+        # eq. (5): p = M q̇; eq. (12) without τ: Cᵀ q̇ − G (continuous forms; "euler" needs C q̇ + G)
+        if self.discretization == "euler":
+            return {"M": M, "qd": qd, "CqG": C @ qd + G, "p": M @ qd}
+        return {"M": M, "qd": qd, "w": qd @ C - G, "p": M @ qd}
 
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum with zero torque estimate; returns ``τ̂ = 0``."""
@@ -378,12 +385,11 @@ class _LinearMomentumObserver:
             # mean of u − τ over the step consistent with p⁺ − p = dt (τ − C q̇ − G − τ_ext) + ΔM q̇⁺
             # (semi-implicit Euler, PyBullet's integrator); ΔM q̇⁺/dt − C q̇ → Ṁq̇ − Cq̇ = Cᵀq̇ (eq. 8)
             u0 = (m1["M"] - m0["M"]) @ m1["qd"] / self.dt - m0["CqG"]
-            w0, dw = np.concatenate([u0, m0["p"]]), np.concatenate([np.zeros(self.n), m1["p"] - m0["p"]])
+            z = (self.x_hat, tau, u0, m0["p"], self._zeros, m1["p"] - m0["p"])
         else:
-            w0 = np.concatenate([m0["w"], m0["p"]])
-            dw = np.concatenate([m1["w"], m1["p"]]) - w0
+            z = (self.x_hat, tau, m0["w"], m0["p"], m1["w"] - m0["w"], m1["p"] - m0["p"])
         # eq. (14) over [t_{k−1}, t_k]: x̂⁺ = Φ x̂ + Γτ τ + Γ₀ w_{k−1} + Γ₁ (w_k − w_{k−1})
-        self.x_hat = self.Phi @ self.x_hat + self.Gamma_tau @ tau + self.Gamma0 @ w0 + self.Gamma1 @ dw
+        self.x_hat = self._step_matrix @ np.concatenate(z)
         self._prev = m1
         return self.tau_hat()
 
