@@ -122,6 +122,17 @@ def _check_sign(sign) -> np.ndarray:
     return s
 
 
+def _inside(x, sigma: float, sign, what: str = "normalised error x"):
+    """``(s, y = s x)`` with ``y`` checked inside the open domain ``(−σ, 1)`` of P₊ (else FunnelError)."""
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise FunnelError(f"sigma must be finite and > 0, got {sigma}")
+    s = _check_sign(sign)
+    y = s * np.asarray(x, float)
+    if np.any(~np.isfinite(y)) or np.any(y <= -sigma) or np.any(y >= 1.0):
+        raise FunnelError(f"{what}={x} outside the funnel domain for sigma={sigma}, sign={sign}")
+    return s, y
+
+
 def error_signs(e0) -> np.ndarray:
     """Case of eqs. (27b)/(28) per joint: +1 if ``e(0) >= 0`` else −1."""
     return np.where(np.asarray(e0, float) >= 0, 1.0, -1.0)
@@ -149,10 +160,7 @@ def transform(x, sigma: float, sign=1.0) -> np.ndarray:
     FunnelError
         If any ``x`` is outside the open domain (the log would be of a non-positive number).
     """
-    s = _check_sign(sign)
-    y = s * np.asarray(x, float)
-    if np.any(~np.isfinite(y)) or np.any(y <= -sigma) or np.any(y >= 1.0):
-        raise FunnelError(f"normalised error x={x} outside the funnel domain for sigma={sigma}, sign={sign}")
+    s, y = _inside(x, sigma, sign)
     # eq. (28), corrected: ln((y + σ)/(σ(1 − y)))
     return s * np.log((y + sigma) / (sigma * (1.0 - y)))
 
@@ -161,9 +169,15 @@ def inverse_transform(eta, sigma: float, sign=1.0) -> np.ndarray:
     """x = R(η) (eq. 27b, corrected): ``R₊(η) = σ (e^η − 1) / (1 + σ e^η)``, ``R(η; s) = s R₊(s η)``.
 
     Maps all of ℝ onto the open domain of :func:`transform`; computed without overflow.
+    A NaN η or a σ <= 0 is a :class:`FunnelError`.
     """
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise FunnelError(f"sigma must be finite and > 0, got {sigma}")
     s = _check_sign(sign)
     y = s * np.asarray(eta, float)
+    if np.any(np.isnan(y)):
+        raise FunnelError(f"eta must not be NaN, got {eta}")
+    # eq. (27b), corrected
     # σ(e^y − 1)/(1 + σ e^y) written with e^{−|y|} only
     ez = np.exp(-np.abs(y))
     pos = sigma * (1.0 - ez) / (ez + sigma)
@@ -172,25 +186,37 @@ def inverse_transform(eta, sigma: float, sign=1.0) -> np.ndarray:
 
 
 def transform_derivative(x, sigma: float, sign=1.0) -> np.ndarray:
-    """dP/dx, the diagonal of Ṗ in eq. (33a): ``1/(s x + σ) + 1/(1 − s x)`` (> 0)."""
-    s = _check_sign(sign)
-    y = s * np.asarray(x, float)
+    """dP/dx, the diagonal of Ṗ in eq. (33a): ``1/(s x + σ) + 1/(1 − s x)`` (> 0).
+
+    Raises :class:`FunnelError` outside the open domain (as :func:`transform`).
+    """
+    s, y = _inside(x, sigma, sign)
+    # eq. (33a)
     return 1.0 / (y + sigma) + 1.0 / (1.0 - y)
 
 
 def paper_transform(x, sigma: float, sign=1.0) -> np.ndarray:
-    """P exactly as printed in eq. (28) (``P(0) = ±ln σ``); for the errata, not for control."""
-    s = _check_sign(sign)
+    """P exactly as printed in eq. (28) (``P(0) = ±ln σ``); for the errata, not for control.
+
+    Same open domain as :func:`transform` (a :class:`FunnelError` outside it, not a NaN).
+    """
+    s, _ = _inside(x, sigma, sign)
     x = np.asarray(x, float)
     with np.errstate(invalid="ignore", divide="ignore"):  # np.where evaluates both cases
+        # eq. (28) as printed
         return np.where(s > 0, np.log((x + sigma) / (1.0 - x)), np.log((x + 1.0) / (sigma - x)))
 
 
 def paper_inverse(eta, sigma: float, sign=1.0) -> np.ndarray:
     """R exactly as printed in eq. (27b); the inverse of :func:`paper_transform`."""
     s = _check_sign(sign)
-    E = np.exp(np.asarray(eta, float))
-    return np.where(s > 0, (E - sigma) / (1.0 + E), (sigma * E - 1.0) / (1.0 + E))
+    if np.any(np.isnan(np.asarray(eta, float))):
+        raise FunnelError(f"eta must not be NaN, got {eta}")
+    with np.errstate(over="ignore"):          # e^η = inf for large η: the forms below give the limit
+        E = np.exp(np.asarray(eta, float))
+    # eq. (27b) as printed, (e^η − σ)/(1 + e^η) = 1 − (1+σ)/(1+e^η), (σe^η − 1)/(1 + e^η) = σ − (1+σ)/(1+e^η)
+    tail = (1.0 + sigma) / (1.0 + E)
+    return np.where(s > 0, 1.0 - tail, sigma - tail)
 
 
 def funnel_bounds(funnel: Funnel, t, sign) -> tuple[np.ndarray, np.ndarray]:
@@ -205,7 +231,12 @@ def funnel_bounds(funnel: Funnel, t, sign) -> tuple[np.ndarray, np.ndarray]:
 
 
 def desired_velocity(e, qd_d, rho: float, rho_dot: float, eta, k1) -> np.ndarray:
-    """v^d (eq. 31): ``v^d = −k1 ρ η + q̇_d + (ρ̇/ρ) e`` (rad/s), all joint-wise."""
+    """v^d (eq. 31): ``v^d = −k1 ρ η + q̇_d + (ρ̇/ρ) e`` (rad/s), all joint-wise.
+
+    ``rho`` must be finite and > 0 (a :class:`FunnelError` otherwise: ρ̇/ρ would be inf or NaN).
+    """
+    if not (np.isfinite(rho) and rho > 0):
+        raise FunnelError(f"rho must be finite and > 0, got {rho}")
     # eq. (31)
     return -np.asarray(k1) * rho * eta + qd_d + (rho_dot / rho) * e
 

@@ -6,7 +6,8 @@ Prints
 2. ``loop``: the closed loop of Experiment B with the proposed controller *and* the momentum
    observer (``simulate(..., observer=...)``, teleoperation reference, everything logged),
    steps/s and the ratio ``loop/bare`` (target >= 0.5), and the same loop with a zero-cost
-   controller, which separates the controller's share from the runner's and the observer's;
+   controller, with and without the observer, which separates the controller's share from the
+   observer's and the runner's (``simulate`` + ``Baxter.step``);
 3. the controller's own cost per step (µs, ``PrescribedPerformanceNN.__call__`` alone) against
    the number of nodes of its networks, and as a fraction of one bare PyBullet step.
 
@@ -57,9 +58,9 @@ class _Zero:
         return np.zeros(2)
 
 
-def loop_observer_only(plant: Baxter, cfg: dict, ref, steps: int) -> float:
+def loop_observer_only(plant: Baxter, cfg: dict, ref, steps: int, observer: bool = True) -> float:
     model = getattr(plant, "fast_model", plant.model)
-    obs = MomentumObserver.from_bandwidth(model, plant.dt, omega=100.0)
+    obs = MomentumObserver.from_bandwidth(model, plant.dt, omega=100.0) if observer else None
     t0 = time.perf_counter()
     simulate(plant, _Zero(), ref, steps * plant.dt, observer=obs, q0=cfg["q0"], qd0=cfg["qd0"])
     return steps / (time.perf_counter() - t0)
@@ -89,13 +90,14 @@ def main(argv=None) -> None:
     plant = Baxter()
     ref, info = T.make_reference(cfg)
     grids = [(3, 2), (5, 3), (7, 3), (7, 5)]
-    best = {"bare": 0.0, "loop": 0.0, "obs": 0.0}
+    best = {"bare": 0.0, "loop": 0.0, "obs": 0.0, "runner": 0.0}
     cost = {g: np.inf for g in grids}
     sizes = {}
     for _ in range(args.repeat):
         best["bare"] = max(best["bare"], bare(plant, args.steps))
         best["loop"] = max(best["loop"], loop(plant, cfg, ref, args.steps))
         best["obs"] = max(best["obs"], loop_observer_only(plant, cfg, ref, args.steps))
+        best["runner"] = max(best["runner"], loop_observer_only(plant, cfg, ref, args.steps, observer=False))
         for g in grids:
             lm, lc, us = controller_us(cfg, *g, steps=min(args.steps, 3000))
             sizes[g] = (lm, lc)
@@ -108,6 +110,9 @@ def main(argv=None) -> None:
     print(f"ratio loop/bare             : {best['loop'] / best['bare']:.2f}  (target >= 0.5)")
     print(f"runner + observer, zero ctrl: {best['obs']:9.0f} steps/s (ratio {best['obs'] / best['bare']:.2f}):"
           f" the controller adds {1e6 / best['loop'] - 1e6 / best['obs']:.1f} µs/step")
+    print(f"runner alone, zero ctrl     : {best['runner']:9.0f} steps/s (ratio {best['runner'] / best['bare']:.2f}):"
+          f" the observer adds {1e6 / best['obs'] - 1e6 / best['runner']:.1f} µs/step, the runner"
+          f" {1e6 / best['runner'] - step_us:.1f} µs/step over bare stepping")
     print("controller cost per step vs nodes (l_M = l_G, l_C):")
     for g in grids:
         lm, lc = sizes[g]

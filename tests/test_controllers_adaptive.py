@@ -162,3 +162,22 @@ def test_observer_estimate_enters_the_torque():
     q, z = np.array([0.05, 0.12]), np.zeros(2)
     q_r = np.array([0.0, 0.1])
     np.testing.assert_allclose(c(0.0, q, z, q_r, z, z) - c0(0.0, q, z, q_r, z, z), [1.5, -0.5])
+
+
+@pytest.mark.parametrize("bad", ["q", "qd", "qdd_r", "tau_ext"])
+@pytest.mark.parametrize("kind", ["proposed", "no_transformation"])
+def test_non_finite_input_is_a_clear_error_and_leaves_the_weights(kind, bad):
+    hat = (lambda: np.array([np.nan, 0.0])) if bad == "tau_ext" else None
+    c = proposed(tau_ext_hat=hat) if kind == "proposed" else AdaptiveNN([12, 1], [15, 1], BM, BC, BG, tau_ext_hat=hat)
+    z = np.zeros(2)
+    good = (np.array([0.05, 0.1]), np.array([0.1, 0.0]), z, z, z)
+    if bad != "tau_ext":
+        c.tau_ext_hat = None
+        c(0.0, *good)
+    W0 = c.W.copy()
+    args = {"q": good[0], "qd": good[1], "qdd_r": z}
+    args[bad if bad != "tau_ext" else "q"] = np.array([0.05, np.nan]) if bad != "tau_ext" else good[0]
+    with pytest.raises(ValueError, match="non-finite"):
+        c(0.001, args["q"], args["qd"], z, z, args["qdd_r"])
+    np.testing.assert_array_equal(c.W, W0)
+    assert c.exit_count == 0

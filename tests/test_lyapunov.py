@@ -42,7 +42,8 @@ def test_vdot_exact_matches_finite_differences_and_decreases_outside(run):
     # the analytic V̇ (true model, corrected law) agrees with d/dt of the logged V
     r = np.corrcoef(L["Vdot"][2:-2], L["Vdot_exact"][2:-2])[0, 1]
     assert r > 0.95
-    if np.any(L["outside"]):
-        assert L["decreasing_outside"] == 1.0
+    # the run starts outside Ω_b (e(0) ≠ 0, Ŵ(0) = 0): the check below is not vacuous
+    assert L["outside"].sum() >= 10
+    assert L["decreasing_outside"] == 1.0
     with pytest.raises(ValueError, match="every must be >= 1"):
         WeightRecorder(c, every=0)

@@ -120,3 +120,31 @@ def test_funnel_near_option_flips_the_case_and_is_checked():
     np.testing.assert_allclose([lo[0], hi[0]], [-1.0, 0.2])
     with pytest.raises(FunnelError, match="near must be 'initial' or 'opposite'"):
         Funnel(0.2, 0.03, 1.0, 5.0, near="far")
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: transform_derivative(1.0, 5.0, 1.0), "outside the funnel domain"),        # was 1/0 = inf
+    (lambda: transform_derivative(-5.5, 5.0, 1.0), "outside the funnel domain"),       # was a negative P'
+    (lambda: transform_derivative(np.nan, 5.0, 1.0), "outside the funnel domain"),
+    (lambda: paper_transform(1.2, 5.0, 1.0), "outside the funnel domain"),             # was NaN
+    (lambda: paper_transform(-1.2, 5.0, -1.0), "outside the funnel domain"),
+    (lambda: transform(0.1, 0.0, 1.0), "sigma must be finite and > 0"),
+    (lambda: transform(0.1, -2.0, 1.0), "sigma must be finite and > 0"),
+    (lambda: inverse_transform(np.nan, 5.0, 1.0), "eta must not be NaN"),
+    (lambda: inverse_transform(0.3, -1.0, 1.0), "sigma must be finite and > 0"),
+    (lambda: paper_inverse([0.0, np.nan], 5.0, 1.0), "eta must not be NaN"),
+    (lambda: desired_velocity(np.array([0.1]), np.array([0.0]), 0.0, -0.1, np.array([0.3]), 12.0), "rho must be finite and > 0"),
+    (lambda: desired_velocity(np.array([0.1]), np.array([0.0]), np.nan, -0.1, np.array([0.3]), 12.0), "rho must be finite and > 0"),
+])
+def test_no_silent_nan_outside_the_domains(call, match):
+    with pytest.raises(FunnelError, match=match):
+        call()
+
+
+def test_paper_inverse_has_its_limits_for_large_eta():
+    np.testing.assert_allclose(paper_inverse(np.array([1e3, -1e3]), 5.0, 1.0), [1.0, -5.0])
+    np.testing.assert_allclose(paper_inverse(np.array([1e3, -1e3]), 5.0, -1.0), [5.0, -1.0])
+    eta = np.linspace(-5, 5, 11)
+    E = np.exp(eta)
+    np.testing.assert_allclose(paper_inverse(eta, 5.0, 1.0), (E - 5) / (1 + E), rtol=1e-13, atol=1e-15)   # eq. (27b)
+    np.testing.assert_allclose(paper_inverse(eta, 5.0, -1.0), (5 * E - 1) / (1 + E), rtol=1e-13, atol=1e-15)

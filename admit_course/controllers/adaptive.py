@@ -220,6 +220,9 @@ class AdaptiveNN:
         tau -= cross
         if self.tau_ext_hat is not None:
             tau += self.tau_ext_hat()
+        if not math.isfinite(sum(tau.tolist())):      # before the update: the weights stay finite
+            raise ValueError(f"non-finite torque {tau} at t={t}: the inputs (q={q}, qd={qd}, q_r={q_r}, "
+                             f"qd_r={qd_r}, qdd_r={qdd_r}) or the external-torque estimate are not finite")
         # eq. (40), corrected (errata E5.5), explicit Euler: Ŵ ← Ŵ − dtΘ(z e_vᵀ + γŴ)
         Wt *= self._leak
         tmp = np.multiply(self._rate, ev[:, None], out=self._tmp)
@@ -312,6 +315,8 @@ class PrescribedPerformanceNN(AdaptiveNN):
         exited = False
         for i, ei, edi, qdi, qddi, si, k1 in zip(range(n), e.tolist(), edot.tolist(), qd_r.tolist(),
                                                  qdd_r.tolist(), self._sign_list, self._k1_list):
+            if not math.isfinite(ei + edi + qdi + qddi):         # a NaN is not a funnel exit
+                raise ValueError(f"non-finite input at t={t}: e={e}, de/dt={edot}, qd_r={qd_r}, qdd_r={qdd_r}")
             y = si * ei / rho                                    # s·x, domain (−σ, 1) for both cases
             if not -sig + m < y < 1.0 - m:
                 if self.on_exit == "raise":
