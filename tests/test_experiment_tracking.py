@@ -65,3 +65,26 @@ def test_shifted_reference_sample_matches_calls():
         np.testing.assert_allclose(q[k], a[0], atol=1e-12)
         np.testing.assert_allclose(qd[k], a[1], atol=1e-12)
         np.testing.assert_allclose(qdd[k], a[2], atol=1e-12)
+
+
+def test_acceptance_lines_judge_each_condition():
+    cfg = load_config("tracking")
+    ok = {"funnel_violations": [0, 0], "steady_max_abs_error_rad": [0.001, 0.02], "overshoot_pct": [0.0, 0.0],
+          "clip_steps": 0, "max_abs_torque_nm": [40.0, 14.0], "effort_nm": [50.0, 15.0], "final_weight_norm": [1.0, 2.0]}
+    assert all(T.acceptance({"proposed": ok, "proposed_payload": ok}, cfg)["proposed"].values())
+    bad = {
+        "zero_funnel_violations": {"funnel_violations": [0, 1]},
+        "steady_max_abs_error_within_rho_inf": {"steady_max_abs_error_rad": [0.001, 0.031]},
+        "no_overshoot_strict": {"overshoot_pct": [0.0, 1e-9]},
+        "torques_within_effort_limits": {"clip_steps": 1},
+        "weights_bounded": {"final_weight_norm": None},
+    }
+    for line, change in bad.items():
+        acc = T.acceptance({"proposed": ok, "proposed_payload": {**ok, **change}}, cfg)
+        assert all(acc["proposed"].values())
+        assert [k for k, v in acc["proposed_payload"].items() if not v] == [line]
+    acc = T.acceptance({"proposed": {**ok, "overshoot_pct": [None, 0.0]}, "proposed_payload": ok}, cfg)
+    assert not acc["proposed"]["no_overshoot_strict"]          # e(0) = 0 (no overshoot defined) is not a pass
+    cfg["funnel"]["near"] = "sideways"
+    with pytest.raises(ValueError, match="near must be 'initial' or 'opposite'"):
+        T.funnel_from(cfg)
