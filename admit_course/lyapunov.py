@@ -81,6 +81,12 @@ def lyapunov_along_run(recorder: WeightRecorder, model, W_star: dict, tau_ext=No
     samples with V̇ < 0).
     """
     c = recorder.c
+    if not getattr(c, "transform", False):
+        raise ValueError(f"lyapunov_along_run needs a PrescribedPerformanceNN (V1 = ½ηᵀη), got {type(c).__name__}")
+    if not recorder.records:
+        raise ValueError("the recorder holds no samples: run the closed loop with it first")
+    if tau_ext is not None and len(tau_ext) != len(recorder.records):
+        raise ValueError(f"tau_ext must have one row per recorded sample ({len(recorder.records)}), got {len(tau_ext)}")
     g, f = c.gains, c.funnel
     th = {k: np.broadcast_to(np.asarray(getattr(g, f"theta_{k}"), float), (c.n,)) for k in "MCG"}
     gam = {k: getattr(g, f"gamma_{k}") for k in "MCG"}
@@ -103,10 +109,12 @@ def lyapunov_along_run(recorder: WeightRecorder, model, W_star: dict, tau_ext=No
         # exact V̇ with the corrected law: cross terms cancel, eq. (42) corrected
         out["Vdot_exact"][i] = (-(eta * Pd * c.k1) @ eta - ev @ (c.k2 * ev) - ev @ d
                                 + sum(gam[k] * (Wt[k] * Wh[k]).sum() for k in "MCG"))
+        # eq. (49), corrected (errata E5.6): the quadratic form bounded by κ on Ω_b
         out["quad"][i] = (2 * c.k1.min() / (1 + f.sigma) * (eta @ eta) + (c.k2.min() - 0.5) * (ev @ ev)
                           + sum(gam[k] / 2 * (Wt[k] ** 2).sum() for k in "MCG"))
         out["dnorm2"][i] = d @ d
         out["V"][i], out["V1"][i], out["V2"][i], out["VW"][i] = V1 + V2 + VW, V1, V2, VW
+    # κ of eq. (45), corrected (errata E5.6): ½ max‖d‖² + Σ (γ/2)‖W*‖²
     kappa = 0.5 * out["dnorm2"].max() + sum(gam[k] / 2 * (W_star[k] ** 2).sum() for k in "MCG")
     outside = out["quad"] > kappa
     Vdot = np.gradient(out["V"], t)

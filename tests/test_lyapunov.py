@@ -47,3 +47,15 @@ def test_vdot_exact_matches_finite_differences_and_decreases_outside(run):
     assert L["decreasing_outside"] == 1.0
     with pytest.raises(ValueError, match="every must be >= 1"):
         WeightRecorder(c, every=0)
+
+
+def test_lyapunov_along_run_bad_input(run):
+    from admit_course.controllers.adaptive import AdaptiveNN
+    c, rec, model, W, _, _ = run
+    with pytest.raises(ValueError, match="holds no samples"):
+        lyapunov_along_run(WeightRecorder(c), model, W)
+    plain = AdaptiveNN(c.k1, c.k2, c.basis_M, c.basis_C, c.basis_G, c.gains)
+    with pytest.raises(ValueError, match="needs a PrescribedPerformanceNN"):
+        lyapunov_along_run(WeightRecorder(plain), model, W)
+    with pytest.raises(ValueError, match="one row per recorded sample"):
+        lyapunov_along_run(rec, model, W, tau_ext=np.zeros((3, 2)))
