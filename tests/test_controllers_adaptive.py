@@ -24,6 +24,10 @@ def proposed(**kw):
     (lambda: PrescribedPerformanceNN(12, 15, BM, BM, BG, F), r"basis_C must take a 4-D input"),
     (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, on_exit="ignore"), r"on_exit must be"),
     (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, NNGains(theta_M=[1, 2, 3])), r"theta_M must be a scalar or shape \(2,\)"),
+    (lambda: default_bases([0, 0], [1, 1], 0.0), r"qd_max must be finite and > 0"),
+    (lambda: default_bases([0, 0], [1, 1], [1.0, -1.0]), r"qd_max must be finite and > 0"),
+    (lambda: proposed(tau_ext_hat=lambda: np.zeros(3))(0.0, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2),
+                                                       np.zeros(2)), r"tau_ext_hat\(\) must return shape \(2,\)"),
     (lambda: IndependentJointPID(0, 1, 1), r"kp must be finite and > 0"),
     (lambda: IndependentJointPID(1, -1, 1), r"ki must be finite and >= 0"),
 ])

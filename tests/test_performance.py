@@ -44,7 +44,7 @@ def test_transform_and_inverse_are_inverse_and_zero_at_zero(s):
     np.testing.assert_allclose(inverse_transform(transform(x, sig, s), sig, s), x, atol=1e-9)
     eta = np.linspace(-30, 30, 301)
     y = inverse_transform(eta, sig, s)
-    assert np.all((y > lo) & (y < hi)) or np.all((y >= lo) & (y <= hi))
+    assert np.all((y > lo) & (y < hi))                    # R maps onto the open domain (|η| <= 30)
     assert transform(0.0, sig, s) == pytest.approx(0.0)
     # derivative vs central finite differences
     xm = x[100:-100:50]
@@ -95,8 +95,13 @@ def test_bounds_and_signs():
 
 
 def test_desired_velocity_eq31():
-    v = desired_velocity(np.array([0.1]), np.array([0.5]), 0.2, -0.17, np.array([0.3]), 12.0)
-    np.testing.assert_allclose(v, -12 * 0.2 * 0.3 + 0.5 + (-0.17 / 0.2) * 0.1)
+    # independent property of eq. (31): if q̇ = v^d, the normalised error x = e/ρ obeys
+    # ẋ = (ė − (ρ̇/ρ) e)/ρ = −k1 η, with ė = v^d − q̇_d
+    rng = np.random.default_rng(4)
+    ev, qd_d, et, k = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3), np.array([12.0, 1.0, 3.0])
+    r, rd = F.derivatives(0.7)[:2]
+    xd = ((desired_velocity(ev, qd_d, r, rd, et, k) - qd_d) - rd / r * ev) / r
+    np.testing.assert_allclose(xd, -k * et, rtol=1e-12, atol=1e-14)
 
 
 def test_settling_time_bound_numerically():

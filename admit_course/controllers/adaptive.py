@@ -98,6 +98,8 @@ def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, wi
     q_low, q_high = np.atleast_1d(np.asarray(q_low, float)), np.atleast_1d(np.asarray(q_high, float))
     n = q_low.size
     qd_max = np.broadcast_to(np.asarray(qd_max, float), (n,))
+    if not (np.all(np.isfinite(qd_max)) and np.all(qd_max > 0)):
+        raise ValueError(f"qd_max must be finite and > 0, got {qd_max}")
     sq = RBFBasis.grid(q_low, q_high, nodes_q, width_scale)
     # C's input is (q, q̇); one common width = the largest grid spacing (here the q̇ axes')
     sc = RBFBasis.grid(np.r_[q_low, -qd_max], np.r_[q_high, qd_max], [nodes_q] * n + [nodes_qd] * n, width_scale)
@@ -202,6 +204,8 @@ class AdaptiveNN:
         e = q - q_r                      # eq. (25)
         edot = qd - qd_r
         if self.sign is None:
+            if self.tau_ext_hat is not None and np.shape(self.tau_ext_hat()) != (self.n,):
+                raise ValueError(f"tau_ext_hat() must return shape ({self.n},), got {np.shape(self.tau_ext_hat())}")
             self._start(t, e)
         v, vdot, cross = self._virtual(t, e, edot, qd_r, qdd_r)
         ev = qd - v                      # eq. (25)
