@@ -185,3 +185,39 @@ def test_non_finite_input_is_a_clear_error_and_leaves_the_weights(kind, bad):
         c(0.001, args["q"], args["qd"], z, z, args["qdd_r"])
     np.testing.assert_array_equal(c.W, W0)
     assert c.exit_count == 0
+
+
+@pytest.mark.parametrize("kind", ["proposed", "no_transformation"])
+def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind):
+    """Eq. (35) and eq. (40) (corrected) with random Ŵ, written out with np.kron (errata E5.2's
+    layout) — independent of the controller's in-place, transposed storage."""
+    g = NNGains(theta_M=[2.0, 0.5], theta_C=3.0, theta_G=[5.0, 7.0], gamma_M=0.1, gamma_C=0.2, gamma_G=0.3)
+    c = proposed(gains=g) if kind == "proposed" else AdaptiveNN([12, 1], [15, 1], BM, BC, BG, g)
+    rng = np.random.default_rng(5)
+    W = {k: rng.normal(size=getattr(c, f"W_{k}").shape) for k in "MCG"}
+    c.set_weights(W_M=W["M"], W_C=W["C"], W_G=W["G"])
+    q, qd = np.array([0.05, 0.12]), np.array([0.3, -0.2])
+    q_r, qd_r, qdd_r = np.array([0.0, 0.1]), np.array([0.1, 0.0]), np.array([0.0, 0.5])
+    tau = c(0.0, q, qd, q_r, qd_r, qdd_r)
+    L = c.last
+    zM, zC, zG = np.kron(L["vdot_d"], BM(q)), np.kron(L["v_d"], BC(np.r_[q, qd])), BG(q)
+    cross = L["Pd"] * L["eta"] / L["rho"] if kind == "proposed" else q - q_r
+    expect = -c.k2 * L["e_v"] + W["M"].T @ zM + W["C"].T @ zC + W["G"].T @ zG - cross
+    np.testing.assert_allclose(tau, expect, rtol=1e-12)
+    np.testing.assert_allclose(L["e_v"], qd - L["v_d"], rtol=1e-12)
+    dt = c.dt
+    for k, z, th, gm in (("M", zM, np.array([2.0, 0.5]), 0.1), ("C", zC, 3.0, 0.2), ("G", zG, np.array([5.0, 7.0]), 0.3)):
+        new = W[k] - dt * (np.outer(z, L["e_v"]) + gm * W[k]) * th       # dŴ/dt = −(z e_vᵀ + γŴ) diag(Θ)
+        np.testing.assert_allclose(getattr(c, f"W_{k}"), new, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(c.weight_norms(), np.sqrt(sum((getattr(c, f"W_{k}") ** 2).sum(0) for k in "MCG")))
+
+
+def test_separate_gravity_basis_enters_the_torque():
+    bG = default_bases([-0.2, -0.5], [1.0, 0.5], 1.0, nodes_q=4)[0]     # not the same object as BM
+    c = PrescribedPerformanceNN([12, 1], [15, 1], BM, BC, bG, F)
+    WG = np.random.default_rng(6).normal(size=c.W_G.shape)
+    c.set_weights(W_G=WG)
+    q, z = np.array([0.05, 0.12]), np.zeros(2)
+    tau = c(0.0, q, z, np.array([0.0, 0.1]), z, z)
+    L = c.last
+    np.testing.assert_allclose(tau, -c.k2 * L["e_v"] + WG.T @ bG(q) - L["Pd"] * L["eta"] / L["rho"], rtol=1e-12)
