@@ -180,7 +180,8 @@ class AdaptiveNN:
         shared = self.basis_G is self.basis_M
         layers = [(self.basis_M, range(n)), (self.basis_C, range(2 * n))] + ([] if shared else [(self.basis_G, range(n))])
         self._features = FusedFeatures(layers, 2 * n)
-        self._blocks = [*self._features.blocks, self._features.blocks[0] if shared else self._features.blocks[2]]
+        b_ = self._features.blocks
+        self._blocks = (b_[0], b_[1], b_[0] if shared else b_[2])   # where s_M, s_C, s_G sit
         self.sign = None
         self.exit_count = 0
         self._sig = {"e_v": np.zeros(n), "v_d": np.zeros(n), "weight_norm": np.zeros(n)}
