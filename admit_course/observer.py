@@ -391,14 +391,22 @@ class _LinearMomentumObserver:
         # eq. (14) over [t_{k−1}, t_k]: x̂⁺ = Φ x̂ + Γτ τ + Γ₀ w_{k−1} + Γ₁ (w_k − w_{k−1})
         self.x_hat = self._step_matrix @ np.concatenate(z)
         self._prev = m1
-        return self.tau_hat()
+        self._hat = (self.x_hat, self._estimate())
+        return self._hat[1].copy()
+
+    def _estimate(self) -> np.ndarray:
+        return self.H @ self.x_hat + self.D @ self._prev["p"]  # eq. (18): H = [0, I], D = 0 (Riccati)
 
     def tau_hat(self) -> np.ndarray:
         """Current torque estimate (n,), N m (eq. (18) for the Riccati observer); zero before
-        :meth:`reset` (a documented safe value, e.g. for a controller that reads it first)."""
+        :meth:`reset` (a documented safe value, e.g. for a controller that reads it first).
+        The estimate of the last :meth:`update` is kept, so reading it again costs nothing."""
         if self._prev is None:
             return np.zeros(self.n)
-        return self.H @ self.x_hat + self.D @ self._prev["p"]  # eq. (18): H = [0, I], D = 0 (Riccati)
+        x, hat = getattr(self, "_hat", (None, None))
+        if x is not self.x_hat:  # the state was set from outside since the last update
+            return self._estimate()
+        return hat.copy()
 
 
 class MomentumObserver(_LinearMomentumObserver):

@@ -197,7 +197,7 @@ def simulate(
     L_qd_, L_qdd_, L_qddd_ = log["q_d"], log["qd_d"], log["qdd_d"]
     L_qr, L_qdr, L_qddr = log["q_r"], log["qd_r"], log["qdd_r"]
     L_tau, L_hat, L_ext = log["tau"], log["tau_ext_hat"], log["tau_ext"]
-    extra: dict[str, list] = {}
+    extra: dict[str, np.ndarray] = {}
     sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
 
     pre = None  # a reference that samples a whole grid is evaluated once, before the loop
@@ -252,7 +252,9 @@ def simulate(
                 L_ext[k] = plant.external_torque(t)
             for s in sources:
                 for key, val in s.signals().items():
-                    extra.setdefault(key, []).append(np.array(val, dtype=float, copy=True))
+                    if key not in extra:  # one array per signal, shaped by its first value
+                        extra[key] = np.zeros((N,) + np.shape(val))
+                    extra[key][k] = val
             # 7. step the plant
             applied = plant.step(tau)
             log["tau_applied"][k] = applied
@@ -265,8 +267,7 @@ def simulate(
             bar.close()
 
     signals = dict(log)
-    for key, vals in extra.items():
-        arr = np.asarray(vals)
+    for key, arr in extra.items():
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"logged signal {key!r} contains non-finite values")
         signals[key] = arr

@@ -350,3 +350,15 @@ def test_plots_return_figures():
     t = np.linspace(0, 1, 50)
     assert isinstance(op.fig_responses(t, {"a": t, "b": (t, 2 * t)}, "title", "y", reference=t), Figure)
     assert isinstance(op.fig_bode({"first order": control.tf([10.0], [1.0, 10.0])}), Figure)
+
+
+def test_tau_hat_reads_the_last_update_and_follows_a_state_set_from_outside(plant):
+    obs = MomentumObserver.from_bandwidth(plant.model, plant.dt, 150.0)
+    q, qd = np.array([0.3, 0.2]), np.array([0.1, -0.2])
+    obs.reset(q, qd)
+    est = obs.update(q, qd, np.array([1.0, -2.0]))
+    assert np.array_equal(obs.tau_hat(), est)
+    obs.tau_hat()[:] = 99.0  # a copy: the observer's estimate is not changed through it
+    assert np.array_equal(obs.tau_hat(), est)
+    obs.x_hat = obs.x_hat + 1.0  # set from outside: eq. (18) is evaluated again
+    assert np.allclose(obs.tau_hat(), obs.H @ obs.x_hat + obs.D @ obs._prev["p"])
