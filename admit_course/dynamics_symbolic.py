@@ -19,15 +19,23 @@ Symbolic cost grows quickly with the number of joints: meant for n ≤ 3.
 """
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import inspect
 import math
+import os
+import sys
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
 
 from admit_course.dynamics import RigidBodyModel
 
-__all__ = ["SymbolicDynamics", "symbolic_dynamics", "CompiledDynamics", "compile_dynamics"]
+__all__ = ["SymbolicDynamics", "symbolic_dynamics", "CompiledDynamics", "compile_dynamics", "generated_source",
+           "generated_module", "model_key", "cache_dir"]
 
 
 @dataclass(frozen=True)
@@ -159,39 +167,34 @@ def symbolic_dynamics(model: RigidBodyModel, max_joints: int = 3) -> SymbolicDyn
 
 
 class CompiledDynamics:
-    """Lambdified ``M(q)``, ``C(q, q̇)``, ``G(q)`` with the interface of
-    :class:`~admit_course.dynamics.RigidBodyModel` (``n``, ``M``, ``C``, ``G``, ``terms``)."""
+    """``M(q)``, ``C(q, q̇)``, ``G(q)`` of the symbolic model, compiled to machine code, with the
+    interface of :class:`~admit_course.dynamics.RigidBodyModel` (``n``, ``M``, ``C``, ``G``,
+    ``terms``).
 
-    def __init__(self, sym: SymbolicDynamics, joint_names=()):
-        self.n = len(sym.q)
+    The lambdified expressions (sympy ``lambdify`` with common-subexpression elimination) are
+    written once to a generated module (:func:`generated_module`) and compiled with numba;
+    ``kernel`` is that module, whose ``terms(q, qd)``, ``mass(q)`` and ``gravity(q)`` (float64
+    arrays in and out) and ``terms_into(q, qd, out)`` (``out = [M, C (row-major), G]``, no
+    allocation) other code calls directly (e.g. the momentum observer).
+    """
+
+    def __init__(self, kernel, n: int, joint_names=()):
+        self.kernel, self.n = kernel, int(n)
         self.joint_names = tuple(joint_names)
-        sc = list(sym.s) + list(sym.c)
-        # one function for all three: shared subexpressions are computed once
-        flat = list(sym.M) + list(sym.C) + list(sym.G)
-        self._all = sp.lambdify(sc + list(sym.qd), flat, modules="math", cse=True)
-        self._G = sp.lambdify(sc, list(sym.G), modules="math", cse=True)
-        self._MG = sp.lambdify(sc, list(sym.M) + list(sym.G), modules="math", cse=True)
 
-    def _args(self, q, qd=None):
-        ql = np.asarray(q, dtype=float).tolist()
-        if len(ql) != self.n or not isinstance(ql[0], float) or not math.isfinite(sum(ql)):
-            raise ValueError(f"q must be {self.n} finite numbers, got {q}")
-        sc = [math.sin(x) for x in ql] + [math.cos(x) for x in ql]
-        if qd is None:
-            return sc
-        qdl = np.asarray(qd, dtype=float).tolist()
-        if len(qdl) != self.n or not isinstance(qdl[0], float) or not math.isfinite(sum(qdl)):
-            raise ValueError(f"qd must be {self.n} finite numbers, got {qd}")
-        return sc + qdl
+    def _vec(self, x, name: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n,) or not math.isfinite(x.sum()):
+            raise ValueError(f"{name} must be {self.n} finite numbers, got {x}")
+        return np.ascontiguousarray(x)
 
     def G(self, q) -> np.ndarray:
         """Gravity torque (n,), N m."""
-        return np.array(self._G(*self._args(q)))
+        return self.kernel.gravity(self._vec(q, "q"))
 
     def M(self, q) -> np.ndarray:
         """Inertia matrix (n, n), kg m²."""
-        out = self._MG(*self._args(q))
-        return np.array(out[: self.n * self.n]).reshape(self.n, self.n)
+        return self.kernel.mass(self._vec(q, "q"))
 
     def C(self, q, qd) -> np.ndarray:
         """Coriolis matrix (n, n), N m s (Christoffel form, ``Ṁ = C + Cᵀ``)."""
@@ -199,11 +202,116 @@ class CompiledDynamics:
 
     def terms(self, q, qd):
         """``(M, C, G)`` in one call."""
-        out = np.array(self._all(*self._args(q, qd)))
-        n2 = self.n * self.n
-        return out[:n2].reshape(self.n, self.n), out[n2 : 2 * n2].reshape(self.n, self.n), out[2 * n2 :]
+        return self.kernel.terms(self._vec(q, "q"), self._vec(qd, "qd"))
 
 
-def compile_dynamics(model: RigidBodyModel) -> CompiledDynamics:
-    """:class:`CompiledDynamics` of ``model`` (takes a few seconds for two joints)."""
-    return CompiledDynamics(symbolic_dynamics(model), model.joint_names)
+def _source(name: str, args, exprs) -> str:
+    """Python source of ``name(*args) -> tuple`` evaluating ``exprs`` (sympy lambdify, cse)."""
+    exprs = [sp.Float(float(e)) if e.is_number else e for e in exprs]  # a 0 prints as 0.0: one float type
+    f = sp.lambdify(args, exprs, modules="math", cse=True)
+    src = inspect.getsource(f)
+    head, body = src.split(":", 1)
+    body = body.rstrip()
+    i = body.rindex("return [")
+    body = body[:i] + "return (" + body[i + len("return ["):].rstrip()[:-1] + ")"  # a tuple, not a list
+    return f"@njit(cache=True)\ndef {name}({', '.join(map(str, args))}):{body}\n"
+
+
+def generated_source(sym: SymbolicDynamics) -> str:
+    """Source of the compiled module of :class:`CompiledDynamics` for ``sym`` (numba ``njit``).
+
+    ``_mcg``, ``_mg``, ``_g`` are the lambdified expressions of (M, C, G), (M, G), G in
+    ``s_k, c_k`` (and q̇); ``terms``, ``terms_into``, ``mass``, ``gravity`` wrap them for arrays of q, q̇.
+    """
+    n = len(sym.q)
+    sc = list(sym.s) + list(sym.c)
+    trig = ", ".join([f"math.sin(q[{k}])" for k in range(n)] + [f"math.cos(q[{k}])" for k in range(n)])
+    vel = ", ".join(f"qd[{k}]" for k in range(n))
+    n2 = n * n
+    return "\n".join([
+        '"""Generated by admit_course.dynamics_symbolic from the symbolic model; do not edit."""',
+        "import math", "", "import numpy as np", "from numba import njit", "", "",
+        _source("_mcg", sc + list(sym.qd), list(sym.M) + list(sym.C) + list(sym.G)), "",
+        _source("_mg", sc, list(sym.M) + list(sym.G)), "",
+        _source("_g", sc, list(sym.G)), "",
+        "@njit(cache=True)",
+        "def terms(q, qd):",
+        f"    r = np.array(_mcg({trig}, {vel}))",
+        f"    return r[:{n2}].reshape(({n}, {n})), r[{n2}:{2 * n2}].reshape(({n}, {n})), r[{2 * n2}:]",
+        "", "",
+        "@njit(cache=True)",
+        "def terms_into(q, qd, out):",
+        f"    r = _mcg({trig}, {vel})",
+        "    for i in range(len(r)):",
+        "        out[i] = r[i]",
+        "", "",
+        "@njit(cache=True)",
+        "def mass(q):",
+        f"    return np.array(_mg({trig}))[:{n2}].reshape(({n}, {n}))",
+        "", "",
+        "@njit(cache=True)",
+        "def gravity(q):",
+        f"    return np.array(_g({trig}))",
+        "",
+    ])
+
+
+def cache_dir() -> Path:
+    """Where generated modules (and numba's compiled code) are kept: ``$ADMIT_COURSE_CACHE``,
+    else ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``."""
+    env = os.environ.get("ADMIT_COURSE_CACHE")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "admit_course"
+
+
+def model_key(model: RigidBodyModel) -> str:
+    """Digest of everything the generated module depends on: the model's numbers and joint
+    names, this module's own source, and the sympy and numba versions."""
+    import numba
+
+    h = hashlib.sha256()
+    for a in (model.fixed, model.axes, model.mass, model.com, model.inertia, model.gravity):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    h.update(repr((model.joint_names, sp.__version__, numba.__version__)).encode())
+    h.update(Path(__file__).read_bytes())
+    return h.hexdigest()[:24]
+
+
+def generated_module(model: RigidBodyModel, directory: Path | None = None):
+    """The compiled module of ``model`` (:func:`generated_source`), generated on first use.
+
+    The source is written to ``directory`` (default :func:`cache_dir`) as ``dyn_<key>.py``
+    (:func:`model_key`; atomically, so concurrent processes are safe) and imported; numba keeps
+    the machine code beside it, so a later process skips both the sympy derivation (about a
+    second) and the compilation (a few seconds). If the directory cannot be written, a
+    temporary one is used (compiled again by every process).
+    """
+    key = model_key(model)
+    name = f"admit_course_dyn_{key}"
+    if name in sys.modules:
+        return sys.modules[name]
+    directory = cache_dir() if directory is None else Path(directory)
+    path = directory / f"dyn_{key}.py"
+    if not path.is_file():
+        src = generated_source(symbolic_dynamics(model))
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile("w", dir=directory, suffix=".tmp", delete=False) as f:
+                f.write(src)
+            os.replace(f.name, path)
+        except OSError:
+            path = Path(tempfile.mkdtemp(prefix="admit_course_")) / f"dyn_{key}.py"
+            path.write_text(src)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    sys.modules[name] = module
+    return module
+
+
+def compile_dynamics(model: RigidBodyModel, directory: Path | None = None) -> CompiledDynamics:
+    """:class:`CompiledDynamics` of ``model`` (:func:`generated_module`)."""
+    if model.n > 3:
+        symbolic_dynamics(model)  # raises: too large
+    return CompiledDynamics(generated_module(model, directory), model.n, model.joint_names)

@@ -56,6 +56,7 @@ import math
 
 import numpy as np
 import scipy.linalg
+from numba import njit
 
 __all__ = [
     "ObserverError",
@@ -347,20 +348,31 @@ class _LinearMomentumObserver:
     def _initial_state(self, p0: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def _measure(self, q, qd) -> dict:
-        M, C, G = self.model.terms(q, qd)
-        # eq. (5): p = M q̇; eq. (12) without τ: Cᵀ q̇ − G (continuous forms; "euler" needs C q̇ + G)
-        if self.discretization == "euler":
-            return {"M": M, "qd": qd, "CqG": C @ qd + G, "p": M @ qd}
-        return {"M": M, "qd": qd, "w": qd @ C - G, "p": M @ qd}
+    def _measure(self, q, qd, m) -> None:
+        """Fill ``m`` (:func:`_measure_into`) at ``(q, q̇)`` from the model's M, C, G."""
+        kernel = getattr(self.model, "kernel", None)   # a compiled model fills _mcg without Python
+        if kernel is not None:
+            kernel.terms_into(q, qd, self._mcg)
+        else:
+            M, C, G = self.model.terms(q, qd)
+            n2 = self.n * self.n
+            self._mcg[:n2], self._mcg[n2:2 * n2], self._mcg[2 * n2:] = M.ravel(), C.ravel(), G
+        _measure_into(self._mcg, qd, self._euler, m)
 
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum with zero torque estimate; returns ``τ̂ = 0``."""
         q, qd = self._check(q, "q"), self._check(qd, "qd")
-        m = self._measure(q, qd)
-        self.x_hat = self._initial_state(m["p"])
-        self._prev = m
-        return np.zeros(self.n)
+        n = self.n
+        self._euler = self.discretization == "euler"
+        self._mcg = np.empty(2 * n * n + n)
+        self._m = np.empty((2, n * n + 3 * n))       # measured quantities at t_{k−1} (row _k0) and t_k
+        self._k0 = 0
+        self._z = np.empty(self._step_matrix.shape[1])
+        self._hat = np.zeros(n)
+        self._measure(q, qd, self._m[0])
+        self.x_hat = self._initial_state(self._m[0, n * n + 2 * n:].copy())
+        self._prev = True
+        return np.zeros(n)
 
     def update(self, q, qd, tau) -> np.ndarray:
         """Advance one step ``dt``.
@@ -380,22 +392,19 @@ class _LinearMomentumObserver:
         if self._prev is None:
             raise ObserverError("call reset(q, qd) before update()")
         q, qd, tau = self._check(q, "q"), self._check(qd, "qd"), self._check(tau, "tau")
-        m0, m1 = self._prev, self._measure(q, qd)
-        if self.discretization == "euler":
-            # mean of u − τ over the step consistent with p⁺ − p = dt (τ − C q̇ − G − τ_ext) + ΔM q̇⁺
-            # (semi-implicit Euler, PyBullet's integrator); ΔM q̇⁺/dt − C q̇ → Ṁq̇ − Cq̇ = Cᵀq̇ (eq. 8)
-            u0 = (m1["M"] - m0["M"]) @ m1["qd"] / self.dt - m0["CqG"]
-            z = (self.x_hat, tau, u0, m0["p"], self._zeros, m1["p"] - m0["p"])
-        else:
-            z = (self.x_hat, tau, m0["w"], m0["p"], m1["w"] - m0["w"], m1["p"] - m0["p"])
-        # eq. (14) over [t_{k−1}, t_k]: x̂⁺ = Φ x̂ + Γτ τ + Γ₀ w_{k−1} + Γ₁ (w_k − w_{k−1})
-        self.x_hat = self._step_matrix @ np.concatenate(z)
-        self._prev = m1
-        self._hat = (self.x_hat, self._estimate())
-        return self._hat[1].copy()
+        k0 = self._k0
+        m0, m1 = self._m[k0], self._m[1 - k0]
+        self._measure(q, qd, m1)
+        x = np.ascontiguousarray(self.x_hat, dtype=float)
+        self.x_hat = _observer_step(self._step_matrix, self.H, self.D, x, tau, m0, m1, self._euler, self.dt,
+                                    self._z, self._hat)
+        self._k0 = 1 - k0
+        self._x_of_hat = self.x_hat
+        return self._hat.copy()
 
     def _estimate(self) -> np.ndarray:
-        return self.H @ self.x_hat + self.D @ self._prev["p"]  # eq. (18): H = [0, I], D = 0 (Riccati)
+        p = self._m[self._k0, self.n * self.n + 2 * self.n:]
+        return self.H @ self.x_hat + self.D @ p  # eq. (18): H = [0, I], D = 0 (Riccati)
 
     def tau_hat(self) -> np.ndarray:
         """Current torque estimate (n,), N m (eq. (18) for the Riccati observer); zero before
@@ -403,10 +412,63 @@ class _LinearMomentumObserver:
         The estimate of the last :meth:`update` is kept, so reading it again costs nothing."""
         if self._prev is None:
             return np.zeros(self.n)
-        x, hat = getattr(self, "_hat", (None, None))
-        if x is not self.x_hat:  # the state was set from outside since the last update
+        if getattr(self, "_x_of_hat", None) is not self.x_hat:  # the state was set from outside
             return self._estimate()
-        return hat.copy()
+        return self._hat.copy()
+
+
+@njit(cache=True)
+def _measure_into(mcg, qd, euler, m):  # pragma: no cover (compiled)
+    """The observer's quantities at one sample from ``mcg = [M, C (row-major), G]``:
+    ``m = [M (n²), q̇, C q̇ + G ("euler") or Cᵀq̇ − G, p = M q̇ (eq. 5)]``."""
+    n = qd.shape[0]
+    n2 = n * n
+    for i in range(n2):
+        m[i] = mcg[i]
+    for i in range(n):
+        m[n2 + i] = qd[i]
+        acc, p = 0.0, 0.0
+        for j in range(n):
+            acc += mcg[n2 + i * n + j] * qd[j] if euler else mcg[n2 + j * n + i] * qd[j]
+            p += mcg[i * n + j] * qd[j]
+        # eq. (12) without τ: Cᵀ q̇ − G (continuous forms; "euler" needs C q̇ + G)
+        m[n2 + n + i] = acc + mcg[2 * n2 + i] if euler else acc - mcg[2 * n2 + i]
+        m[n2 + 2 * n + i] = p                                     # eq. (5)
+
+
+@njit(cache=True)
+def _observer_step(S, H, D, x, tau, m0, m1, euler, dt, z, hat):  # pragma: no cover (compiled)
+    """eq. (14) over ``[t_{k−1}, t_k]``: ``x̂⁺ = [Φ Γτ Γ₀ Γ₁] [x̂; τ; w_{k−1}; p_{k−1}; Δw; Δp]``;
+    writes ``τ̂ = H x̂⁺ + D p_k`` (eq. 18) into ``hat`` and returns ``x̂⁺``."""
+    n = tau.shape[0]
+    n2, nx = n * n, x.shape[0]
+    for i in range(nx):
+        z[i] = x[i]
+    for i in range(n):
+        z[nx + i] = tau[i]
+        p0, p1 = m0[n2 + 2 * n + i], m1[n2 + 2 * n + i]
+        if euler:
+            # mean of u − τ over the step consistent with p⁺ − p = dt (τ − C q̇ − G − τ_ext) + ΔM q̇⁺
+            # (semi-implicit Euler, PyBullet's integrator); ΔM q̇⁺/dt − C q̇ → Ṁq̇ − Cq̇ = Cᵀq̇ (eq. 8)
+            u0 = 0.0
+            for j in range(n):
+                u0 += (m1[i * n + j] - m0[i * n + j]) * m1[n2 + j]
+            z[nx + n + i] = u0 / dt - m0[n2 + n + i]
+            z[nx + 3 * n + i] = 0.0
+        else:
+            z[nx + n + i] = m0[n2 + n + i]
+            z[nx + 3 * n + i] = m1[n2 + n + i] - m0[n2 + n + i]
+        z[nx + 2 * n + i] = p0
+        z[nx + 4 * n + i] = p1 - p0
+    xn = S @ z
+    for i in range(n):
+        acc = 0.0
+        for j in range(nx):
+            acc += H[i, j] * xn[j]
+        for j in range(n):
+            acc += D[i, j] * m1[n2 + 2 * n + j]
+        hat[i] = acc
+    return xn
 
 
 class MomentumObserver(_LinearMomentumObserver):

@@ -361,4 +361,5 @@ def test_tau_hat_reads_the_last_update_and_follows_a_state_set_from_outside(plan
     obs.tau_hat()[:] = 99.0  # a copy: the observer's estimate is not changed through it
     assert np.array_equal(obs.tau_hat(), est)
     obs.x_hat = obs.x_hat + 1.0  # set from outside: eq. (18) is evaluated again
-    assert np.allclose(obs.tau_hat(), obs.H @ obs.x_hat + obs.D @ obs._prev["p"])
+    assert np.allclose(obs.tau_hat(), obs.H @ obs.x_hat + obs.D @ momentum(plant.model, q, qd))
+    assert not np.allclose(obs.tau_hat(), est)

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from numba import njit
 
 from admit_course.performance import Funnel, FunnelError, FunnelExit, error_signs
 from admit_course.rbfnn import FusedFeatures, RBFBasis
@@ -58,6 +59,109 @@ def _pos(x, n: int, name: str, strict_half: bool = False) -> np.ndarray:
     if np.any(g <= 0):
         raise ValueError(f"{name} must be > 0, got {g}")
     return g
+
+
+#: rows of the controller's per-step buffer ``_out`` (n columns each); ``last`` and
+#: ``signals()`` read them
+_ROWS = ("e", "edot", "v_d", "vdot_d", "cross", "eta", "Pd", "outside", "tau", "e_v", "weight_norm")
+_R = {name: i for i, name in enumerate(_ROWS)}
+#: status codes of :func:`_law`
+_OK, _BAD_INPUT, _EXIT, _BAD_TORQUE = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _law(inp, par, sign, k1, k2, A, c, blk, Wt, rate, leak, z, x, out):  # pragma: no cover (compiled)
+    """One step of eqs. (25)–(40) (both controllers), compiled; returns a status code.
+
+    ``inp`` (6, n): q, q̇, q_r, q̇_r, q̈_r, τ̂_ext. ``par``: t, ρ0, ρ∞, p, σ, exit margin, ln σ,
+    transform (1/0), raise on exit (1/0); ``par[9]``, ``par[10]`` receive ρ and the exit flag.
+    ``blk``: start/stop of s_M, s_C, s_G in the features. ``out`` (len(_ROWS), n) receives
+    the signals; ``Wt`` (n, L) is updated in place.
+    """
+    n = inp.shape[1]
+    t = par[0]
+    transform = par[7] != 0.0
+    rho = 1.0
+    exited = 0.0
+    if transform:
+        a = (par[1] - par[2]) * math.exp(-par[3] * t)
+        rho, rhod, rhodd = a + par[2], -par[3] * a, par[3] * par[3] * a     # eq. (26) and derivatives
+        sig, m, lnsig = par[4], par[5], par[6]
+        r = rhod / rho
+        rr = rhodd / rho - r * r
+    for i in range(n):
+        e = inp[0, i] - inp[2, i]                                  # eq. (25)
+        ed = inp[1, i] - inp[3, i]
+        out[0, i], out[1, i] = e, ed
+        if transform:
+            if not math.isfinite(e + ed + inp[3, i] + inp[4, i]):  # a NaN is not a funnel exit
+                return _BAD_INPUT
+            y = sign[i] * e / rho                                 # s·x, domain (−σ, 1) for both cases
+            if not (-sig + m < y < 1.0 - m):
+                if par[8] != 0.0:
+                    par[9] = rho
+                    return _EXIT
+                exited = 1.0
+                out[7, i] = 1.0
+                y = min(max(y, -sig + m), 1.0 - m)
+            else:
+                out[7, i] = 0.0
+            ay, by = y + sig, 1.0 - y
+            eta = sign[i] * (math.log(ay / by) - lnsig)           # eq. (30) with eq. (28) corrected
+            pd = 1.0 / ay + 1.0 / by                              # eq. (33a)
+            out[5, i], out[6, i] = eta, pd
+            out[2, i] = -k1[i] * rho * eta + inp[3, i] + r * e    # eq. (31)
+            out[3, i] = -k1[i] * (rhod * eta + pd * (ed - r * e)) + inp[4, i] + rr * e + r * ed  # d/dt eq. (31)
+            out[4, i] = pd * eta / rho                            # cross term Ṗη/ρ (eq. 34's G')
+        else:
+            out[2, i] = inp[3, i] - k1[i] * e                     # v^d = q̇_r − k1 e
+            out[3, i] = inp[4, i] - k1[i] * ed
+            out[4, i] = e                                         # cross term of V1 = ½ eᵀe
+        out[9, i] = inp[1, i] - out[2, i]                         # e_v, eq. (25)
+    par[9], par[10] = rho, exited
+    # eq. (21), every network at once: x = (q, q̇, q∘q, q̇∘q̇), S = exp(A x + c)
+    for i in range(n):
+        x[i], x[n + i] = inp[0, i], inp[1, i]
+    for i in range(2 * n):
+        x[2 * n + i] = x[i] * x[i]
+    m0, m1, c0, c1, g0, g1 = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
+    lM, lC = m1 - m0, c1 - c0
+    # regressor z = [v̇^d ⊗ s_M; v^d ⊗ s_C; s_G] (eq. 37 with the dimensions of errata E5.2)
+    for r_ in range(A.shape[0]):
+        acc = c[r_]
+        for k in range(A.shape[1]):
+            acc += A[r_, k] * x[k]
+        s = math.exp(acc)
+        if m0 <= r_ < m1:
+            for j in range(n):
+                z[j * lM + (r_ - m0)] = out[3, j] * s
+        if c0 <= r_ < c1:
+            for j in range(n):
+                z[n * lM + j * lC + (r_ - c0)] = out[2, j] * s
+        if g0 <= r_ < g1:
+            z[n * lM + n * lC + (r_ - g0)] = s
+    L = z.shape[0]
+    ok = True
+    for j in range(n):
+        # eq. (35), corrected (errata E5.4): −k2 e_v + M̂ v̇^d + Ĉ v^d + Ĝ + τ̂_ext − cross term
+        acc = 0.0
+        for k in range(L):
+            acc += Wt[j, k] * z[k]
+        tau = acc - k2[j] * out[9, j] - out[4, j] + inp[5, j]
+        out[8, j] = tau
+        ok = ok and math.isfinite(tau)
+    if not ok:                                                    # before the update: the weights stay finite
+        return _BAD_TORQUE
+    for j in range(n):
+        # eq. (40), corrected (errata E5.5), explicit Euler: Ŵ ← Ŵ − dtΘ(z e_vᵀ + γŴ)
+        ev = out[9, j]
+        nrm = 0.0
+        for k in range(L):
+            w = Wt[j, k] * leak[j, k] - rate[j, k] * ev * z[k]
+            Wt[j, k] = w
+            nrm += w * w
+        out[10, j] = math.sqrt(nrm)
+    return _OK
 
 
 @dataclass(frozen=True)
@@ -171,77 +275,73 @@ class AdaptiveNN:
         gam[:a], gam[a:b], gam[b:] = g.gamma_M, g.gamma_C, g.gamma_G
         self._rate, self._leak = rate, 1.0 - rate * gam     # dtΘ and 1 − dtΘγ, (n, L)
         self._z = np.zeros(b + lG)                   # stacked regressor [v̇ ⊗ s_M; v ⊗ s_C; s_G]
-        self._zM = self._z[:a].reshape(n, lM)        # row j = v̇_j s_M (views into _z)
-        self._zC = self._z[a:b].reshape(n, lC)
-        self._zG = self._z[b:]
-        self._tmp = np.empty_like(self._Wt)
-        self._qqd = np.empty(2 * n)
         # s_M(q), s_C(q, q̇) (and s_G(q) unless it is s_M) in one evaluation per step
         shared = self.basis_G is self.basis_M
         layers = [(self.basis_M, range(n)), (self.basis_C, range(2 * n))] + ([] if shared else [(self.basis_G, range(n))])
         self._features = FusedFeatures(layers, 2 * n)
         b_ = self._features.blocks
         self._blocks = (b_[0], b_[1], b_[0] if shared else b_[2])   # where s_M, s_C, s_G sit
+        self._blk = np.array([x for sl in self._blocks for x in (sl.start, sl.stop)], dtype=np.int64)
+        self._x = np.empty(4 * n)
+        self._inp = np.zeros((6, n))                 # q, q̇, q_r, q̇_r, q̈_r, τ̂_ext of the step
+        self._out = np.zeros((len(_ROWS), n))        # what the step computed (rows: _ROWS)
+        self._par = np.zeros(11)
+        self._par[7] = float(self.transform)
         self.sign = None
         self.exit_count = 0
-        self._sig = {"e_v": np.zeros(n), "v_d": np.zeros(n), "weight_norm": np.zeros(n)}
+        self._sig = {"e_v": self._out[_R["e_v"]], "v_d": self._out[_R["v_d"]],
+                     "weight_norm": self._out[_R["weight_norm"]]}
 
     def weight_norms(self) -> np.ndarray:
         """Per-joint norm of all weights acting on joint j (column j of Ŵ_M, Ŵ_C, Ŵ_G), (n,)."""
         return np.sqrt(_rowdot(self._Wt))
 
     def signals(self) -> dict[str, np.ndarray]:
+        """The last step's logged signals (views, valid until the next call)."""
         return self._sig
 
-    # ----------------------------------------------------------------- law
-    def _virtual(self, t, e, edot, qd_r, qdd_r):
-        """v^d, v̇^d and the cross term c for the plain design ``V1 = ½ eᵀe``."""
-        v = qd_r - self.k1 * e
-        vdot = qdd_r - self.k1 * edot
-        return v, vdot, e
+    @property
+    def last(self) -> dict[str, np.ndarray]:
+        """Internals of the last call (copies): e, e_v, v_d, vdot_d, cross, tau (+ eta, Pd, rho)."""
+        out = self._out
+        d = {k: out[_R[k]].copy() for k in ("e", "e_v", "v_d", "vdot_d", "cross", "tau")}
+        if self.transform:
+            d.update(eta=out[_R["eta"]].copy(), Pd=out[_R["Pd"]].copy(), rho=float(self._par[9]))
+        return d
 
+    # ----------------------------------------------------------------- law
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
-        q, qd = np.asarray(q, float), np.asarray(qd, float)
-        e = q - q_r                      # eq. (25)
-        edot = qd - qd_r
+        inp = self._inp
+        inp[0], inp[1], inp[2], inp[3], inp[4] = q, qd, q_r, qd_r, qdd_r   # (raises on a wrong shape)
         if self.sign is None:
             if self.tau_ext_hat is not None and np.shape(self.tau_ext_hat()) != (self.n,):
                 raise ValueError(f"tau_ext_hat() must return shape ({self.n},), got {np.shape(self.tau_ext_hat())}")
-            self._start(t, e)
-        v, vdot, cross = self._virtual(t, e, edot, qd_r, qdd_r)
-        ev = qd - v                      # eq. (25)
-        n, qqd = self.n, self._qqd
-        qqd[:n] = q
-        qqd[n:] = qd
-        S = self._features(qqd)                        # eq. (21) for all three networks
-        bM, bC, bG = self._blocks
-        np.multiply(vdot[:, None], S[bM], out=self._zM)   # S_M v̇^d = (I_n ⊗ s_M) v̇^d = v̇^d ⊗ s_M
-        np.multiply(v[:, None], S[bC], out=self._zC)      # S_C v^d = v^d ⊗ s_C
-        self._zG[:] = S[bG]                               # S_G
-        z, Wt = self._z, self._Wt
-        # eq. (35), corrected (errata E5.4): −k2 e_v + M̂ v̇^d + Ĉ v^d + Ĝ + τ̂_ext − cross term
-        tau = Wt @ z
-        tau -= self.k2 * ev
-        tau -= cross
+            self._start(t, inp[0] - inp[2])
         if self.tau_ext_hat is not None:
-            tau += self.tau_ext_hat()
-        if not math.isfinite(sum(tau.tolist())):      # before the update: the weights stay finite
-            raise ValueError(f"non-finite torque {tau} at t={t}: the inputs (q={q}, qd={qd}, q_r={q_r}, "
-                             f"qd_r={qd_r}, qdd_r={qdd_r}) or the external-torque estimate are not finite")
-        # eq. (40), corrected (errata E5.5), explicit Euler: Ŵ ← Ŵ − dtΘ(z e_vᵀ + γŴ)
-        Wt *= self._leak
-        tmp = np.multiply(self._rate, ev[:, None], out=self._tmp)
-        tmp *= z
-        Wt -= tmp
-        self._sig = self._signals(ev, v)
-        self.last = {"e": e, "e_v": ev, "v_d": v, "vdot_d": vdot, "cross": cross, "tau": tau}
-        return tau
+            inp[5] = self.tau_ext_hat()
+        par = self._par
+        par[0] = t
+        # eqs. (25)–(40), one compiled step (_law)
+        status = _law(inp, par, self.sign, self.k1, self.k2, self._features._A, self._features._c, self._blk,
+                      self._Wt, self._rate, self._leak, self._z, self._x, self._out)
+        if status != _OK:
+            self._fail(status, t)
+        if par[10]:
+            self.exit_count += 1
+        return self._out[_R["tau"]].copy()
+
+    def _fail(self, status: int, t) -> None:
+        q, qd, q_r, qd_r, qdd_r, _ = self._inp
+        e, edot = q - q_r, qd - qd_r
+        if status == _BAD_INPUT:
+            raise ValueError(f"non-finite input at t={t}: e={e}, de/dt={edot}, qd_r={qd_r}, qdd_r={qdd_r}")
+        if status == _EXIT:
+            raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={self._par[9]:.4g})")
+        raise ValueError(f"non-finite torque {self._out[_R['tau']]} at t={t}: the inputs (q={q}, qd={qd}, q_r={q_r}, "
+                         f"qd_r={qd_r}, qdd_r={qdd_r}) or the external-torque estimate are not finite")
 
     def _start(self, t, e) -> None:
         self.sign = error_signs(e)
-
-    def _signals(self, ev, v) -> dict[str, np.ndarray]:
-        return {"e_v": ev, "v_d": v, "weight_norm": self.weight_norms()}
 
     def set_weights(self, W_M=None, W_C=None, W_G=None) -> None:
         """Overwrite (in place) any of the weight blocks, e.g. to warm-start from ``ideal_weights``."""
@@ -288,8 +388,10 @@ class PrescribedPerformanceNN(AdaptiveNN):
 
     def reset(self, q=None, qd=None) -> None:
         super().reset(q, qd)
-        n = self.n
-        self._sig.update(eta=np.zeros(n), rho=np.zeros(1), outside=np.zeros(n))
+        f, par, out = self.funnel, self._par, self._out
+        par[1:7] = f.rho0, f.rho_inf, f.p, f.sigma, self.exit_margin, math.log(f.sigma)
+        par[8] = float(self.on_exit == "raise")
+        self._sig.update(eta=out[_R["eta"]], rho=par[9:10], outside=out[_R["outside"]])
 
     def _start(self, t, e) -> None:
         s = self.funnel.signs(e)
@@ -303,51 +405,3 @@ class PrescribedPerformanceNN(AdaptiveNN):
                 f"near={self.funnel.near!r})"
             )
         self.sign = s
-        self._sign_list, self._k1_list = s.tolist(), self.k1.tolist()
-        self._lnsig = math.log(self.funnel.sigma)
-
-    def _virtual(self, t, e, edot, qd_r, qdd_r):
-        # Joint-wise scalar arithmetic: for the few joints of a control step, Python floats are
-        # several times cheaper than a chain of tiny numpy operations (same equations).
-        f = self.funnel
-        a = (f.rho0 - f.rho_inf) * math.exp(-f.p * t)
-        rho, rhod, rhodd = a + f.rho_inf, -f.p * a, f.p * f.p * a       # eq. (26) and derivatives
-        sig, lnsig, m = f.sigma, self._lnsig, self.exit_margin
-        r = rhod / rho
-        rr = rhodd / rho - r * r
-        n = self.n
-        eta, Pd, v, vdot, cross, out = np.empty((6, n))              # one allocation, six rows
-        exited = False
-        for i, ei, edi, qdi, qddi, si, k1 in zip(range(n), e.tolist(), edot.tolist(), qd_r.tolist(),
-                                                 qdd_r.tolist(), self._sign_list, self._k1_list):
-            if not math.isfinite(ei + edi + qdi + qddi):         # a NaN is not a funnel exit
-                raise ValueError(f"non-finite input at t={t}: e={e}, de/dt={edot}, qd_r={qd_r}, qdd_r={qdd_r}")
-            y = si * ei / rho                                    # s·x, domain (−σ, 1) for both cases
-            if not -sig + m < y < 1.0 - m:
-                if self.on_exit == "raise":
-                    raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={rho:.4g})")
-                exited = True
-                out[i] = 1.0
-                y = min(max(y, -sig + m), 1.0 - m)
-            else:
-                out[i] = 0.0
-            ay, by = y + sig, 1.0 - y
-            et = si * (math.log(ay / by) - lnsig)                # eq. (30) with eq. (28) corrected
-            pd = 1.0 / ay + 1.0 / by                             # eq. (33a)
-            eta[i], Pd[i] = et, pd
-            v[i] = -k1 * rho * et + qdi + r * ei                 # eq. (31)
-            vdot[i] = -k1 * (rhod * et + pd * (edi - r * ei)) + qddi + rr * ei + r * edi   # d/dt eq. (31)
-            cross[i] = pd * et / rho                             # cross term Ṗη/ρ (eq. 34's G')
-        if exited:
-            self.exit_count += 1
-        self._eta, self._rho, self._out, self._Pd = eta, rho, out, Pd
-        return v, vdot, cross
-
-    def _signals(self, ev, v):
-        return {"e_v": ev, "v_d": v, "weight_norm": self.weight_norms(), "eta": self._eta,
-                "rho": np.array([self._rho]), "outside": self._out}
-
-    def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
-        tau = super().__call__(t, q, qd, q_r, qd_r, qdd_r)
-        self.last.update(eta=self._eta, Pd=self._Pd, rho=self._rho)
-        return tau
