@@ -348,8 +348,8 @@ class _LinearMomentumObserver:
     def _initial_state(self, p0: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def _measure(self, q, qd, m) -> None:
-        """Fill ``m`` (:func:`_measure_into`) at ``(q, q̇)`` from the model's M, C, G."""
+    def _model_terms(self, q, qd) -> None:
+        """``_mcg = [M, C (row-major), G]`` at ``(q, q̇)`` from the model."""
         kernel = getattr(self.model, "kernel", None)   # a compiled model fills _mcg without Python
         if kernel is not None:
             kernel.terms_into(q, qd, self._mcg)
@@ -357,7 +357,6 @@ class _LinearMomentumObserver:
             M, C, G = self.model.terms(q, qd)
             n2 = self.n * self.n
             self._mcg[:n2], self._mcg[n2:2 * n2], self._mcg[2 * n2:] = M.ravel(), C.ravel(), G
-        _measure_into(self._mcg, qd, self._euler, m)
 
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum with zero torque estimate; returns ``τ̂ = 0``."""
@@ -369,7 +368,8 @@ class _LinearMomentumObserver:
         self._k0 = 0
         self._z = np.empty(self._step_matrix.shape[1])
         self._hat = np.zeros(n)
-        self._measure(q, qd, self._m[0])
+        self._model_terms(q, qd)
+        _measure_into(self._mcg, qd, self._euler, self._m[0])
         self.x_hat = self._initial_state(self._m[0, n * n + 2 * n:].copy())
         self._prev = True
         return np.zeros(n)
@@ -391,16 +391,34 @@ class _LinearMomentumObserver:
         """
         if self._prev is None:
             raise ObserverError("call reset(q, qd) before update()")
-        q, qd, tau = self._check(q, "q"), self._check(qd, "qd"), self._check(tau, "tau")
+        q, qd, tau = self._shaped(q, "q"), self._shaped(qd, "qd"), self._shaped(tau, "tau")
         k0 = self._k0
         m0, m1 = self._m[k0], self._m[1 - k0]
-        self._measure(q, qd, m1)
-        x = np.ascontiguousarray(self.x_hat, dtype=float)
-        self.x_hat = _observer_step(self._step_matrix, self.H, self.D, x, tau, m0, m1, self._euler, self.dt,
-                                    self._z, self._hat)
+        kernel = getattr(self.model, "kernel", None)
+        if kernel is not None:                # a compiled model fills _mcg without Python
+            kernel.terms_into(q, qd, self._mcg)
+        else:
+            if not math.isfinite(sum(q.tolist()) + sum(qd.tolist())):
+                self._check(q, "q"), self._check(qd, "qd")   # raises, naming the culprit
+            self._model_terms(q, qd)
+        x = self.x_hat
+        if x.dtype != np.float64 or not x.flags.c_contiguous:
+            x = np.ascontiguousarray(x, dtype=float)
+        x_new = _observer_step(self._step_matrix, self.H, self.D, x, tau, self._mcg, qd, m0, m1, self._euler,
+                               self.dt, self._z, self._hat)
+        if x_new is None:                     # the step found a non-finite input: name it
+            for v, name in ((q, "q"), (qd, "qd"), (tau, "tau")):
+                self._check(v, name)
+            raise ObserverError(f"the momentum quantities (M, C q̇, G, p = M q̇) are not finite at q = {q}, qd = {qd}")
+        self.x_hat = self._x_of_hat = x_new
         self._k0 = 1 - k0
-        self._x_of_hat = self.x_hat
         return self._hat.copy()
+
+    def _shaped(self, x, name):
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n,):
+            raise ObserverError(f"{name} must have shape ({self.n},), got {x.shape}")
+        return x
 
     def _estimate(self) -> np.ndarray:
         p = self._m[self._k0, self.n * self.n + 2 * self.n:]
@@ -437,11 +455,21 @@ def _measure_into(mcg, qd, euler, m):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def _observer_step(S, H, D, x, tau, m0, m1, euler, dt, z, hat):  # pragma: no cover (compiled)
-    """eq. (14) over ``[t_{k−1}, t_k]``: ``x̂⁺ = [Φ Γτ Γ₀ Γ₁] [x̂; τ; w_{k−1}; p_{k−1}; Δw; Δp]``;
-    writes ``τ̂ = H x̂⁺ + D p_k`` (eq. 18) into ``hat`` and returns ``x̂⁺``."""
+def _observer_step(S, H, D, x, tau, mcg, qd, m0, m1, euler, dt, z, hat):  # pragma: no cover (compiled)
+    """eq. (14) over ``[t_{k−1}, t_k]``: ``x̂⁺ = [Φ Γτ Γ₀ Γ₁] [x̂; τ; w_{k−1}; p_{k−1}; Δw; Δp]``,
+    with ``m1`` measured first from ``mcg`` and ``q̇`` (:func:`_measure_into`); writes
+    ``τ̂ = H x̂⁺ + D p_k`` (eq. 18) into ``hat`` and returns ``x̂⁺`` (``None``, with nothing
+    changed but ``m1``, if an input or a measured quantity is not finite)."""
     n = tau.shape[0]
     n2, nx = n * n, x.shape[0]
+    _measure_into(mcg, qd, euler, m1)
+    s = 0.0
+    for i in range(n):
+        s += tau[i]
+    for i in range(m1.shape[0]):
+        s += abs(m1[i])
+    if not math.isfinite(s):
+        return None
     for i in range(nx):
         z[i] = x[i]
     for i in range(n):

@@ -7,6 +7,7 @@ import scipy.signal
 from scipy.integrate import solve_ivp
 
 from admit_course.observer import (
+    DISCRETIZATIONS,
     MomentumObserver,
     MomentumResidualObserver,
     ObserverError,
@@ -363,3 +364,41 @@ def test_tau_hat_reads_the_last_update_and_follows_a_state_set_from_outside(plan
     obs.x_hat = obs.x_hat + 1.0  # set from outside: eq. (18) is evaluated again
     assert np.allclose(obs.tau_hat(), obs.H @ obs.x_hat + obs.D @ momentum(plant.model, q, qd))
     assert not np.allclose(obs.tau_hat(), est)
+
+
+@pytest.mark.parametrize("discretization", DISCRETIZATIONS)
+def test_compiled_step_is_eq14_as_one_matrix_product(plant, discretization):
+    # the compiled step against eq. (14) written out with numpy: x̂⁺ = [Φ Γτ Γ₀ Γ₁] z
+    model = plant.fast_model
+    obs = MomentumObserver.from_bandwidth(model, plant.dt, 120.0, discretization=discretization)
+    rng = np.random.default_rng(11)
+    q0, qd0 = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+    obs.reset(q0, qd0)
+    x0 = obs.x_hat.copy()
+    q1, qd1, tau = q0 + 1e-3 * qd0, qd0 + rng.normal(0, 0.1, 2), rng.normal(0, 3, 2)
+    est = obs.update(q1, qd1, tau)
+    (M0, C0, G0), (M1, C1, G1) = model.terms(q0, qd0), model.terms(q1, qd1)
+    p0, p1 = M0 @ qd0, M1 @ qd1
+    if discretization == "euler":
+        u0 = (M1 - M0) @ qd1 / plant.dt - (C0 @ qd0 + G0)
+        z = np.concatenate([x0, tau, u0, p0, np.zeros(2), p1 - p0])
+    else:
+        w0, w1 = qd0 @ C0 - G0, qd1 @ C1 - G1   # eq. (12) without τ
+        z = np.concatenate([x0, tau, w0, p0, w1 - w0, p1 - p0])
+    x1 = np.hstack([obs.Phi, obs.Gamma_tau, obs.Gamma0, obs.Gamma1]) @ z
+    np.testing.assert_allclose(obs.x_hat, x1, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(est, x1[2:], rtol=1e-12, atol=1e-12)   # eq. (18): τ̂ = [0 I] x̂
+
+
+def test_compiled_model_bad_input_is_named(plant):
+    obs = MomentumObserver.from_bandwidth(plant.fast_model, plant.dt, 100.0)
+    obs.reset(np.zeros(2), np.zeros(2))
+    x = obs.x_hat.copy()
+    with pytest.raises(ObserverError, match="q contains non-finite"):
+        obs.update(np.array([np.nan, 0.0]), np.zeros(2), np.zeros(2))
+    with pytest.raises(ObserverError, match="tau contains non-finite"):
+        obs.update(np.zeros(2), np.zeros(2), np.array([0.0, np.inf]))
+    with pytest.raises(ObserverError, match=r"momentum quantities .* are not finite"):
+        obs.update(np.zeros(2), np.array([1e300, 1e300]), np.zeros(2))
+    np.testing.assert_array_equal(obs.x_hat, x)   # nothing was changed by the refused steps
+    assert np.all(np.isfinite(obs.update(np.zeros(2), np.zeros(2), np.zeros(2))))
