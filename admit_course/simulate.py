@@ -129,7 +129,7 @@ def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (n,):
         raise ValueError(f"{what} must have shape ({n},), got {x.shape} at step {k} (t = {t:.3f} s)")
-    if not all(map(math.isfinite, x.tolist())):
+    if not math.isfinite(sum(x.tolist())):   # NaN, ±inf (or inf − inf) make the sum non-finite
         raise ValueError(f"{what} is not finite at step {k} (t = {t:.3f} s): {x}")
     return x
 
@@ -186,17 +186,12 @@ def simulate(
     plant.clear_forces()
     for f in forces:
         plant.add_force(f)
-    measure = noise.sampler(n) if noise is not None else (lambda q, qd: (q, qd))
+    measure = noise.sampler(n) if noise is not None else None
 
     names = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
              "tau", "tau_applied", "tau_ext", "tau_ext_hat")
     log = {k: np.empty((N, n)) for k in names}
     log["tau_ext"][:] = 0.0
-    log["clipped"] = np.zeros((N, n), dtype=bool)
-    L_q, L_qd, L_qm, L_qdm = log["q"], log["qd"], log["q_meas"], log["qd_meas"]
-    L_qd_, L_qdd_, L_qddd_ = log["q_d"], log["qd_d"], log["qdd_d"]
-    L_qr, L_qdr, L_qddr = log["q_r"], log["qd_r"], log["qdd_r"]
-    L_tau, L_hat, L_ext = log["tau"], log["tau_ext_hat"], log["tau_ext"]
     extra: dict[str, np.ndarray] = {}
     sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
 
@@ -206,6 +201,15 @@ def simulate(
         for name, a in zip(("q_d", "qd_d", "qdd_d"), pre):
             if a.shape != (N, n) or not np.all(np.isfinite(a)):
                 raise ValueError(f"reference.sample returned a bad {name}: shape {a.shape}, expected ({N}, {n}), finite")
+        for name, a in zip(("q_d", "qd_d", "qdd_d"), pre):
+            log[name][:] = a
+    # Rows that are known before the loop or equal to another row are not written per step
+    # (filled after the loop): the pre-sampled reference, q_r = q_d without an admittance,
+    # and the measurement without noise.
+    L_q, L_qd, L_qm, L_qdm = log["q"], log["qd"], log["q_meas"], log["qd_meas"]
+    L_qd_, L_qdd_, L_qddd_ = log["q_d"], log["qd_d"], log["qdd_d"]
+    L_qr, L_qdr, L_qddr = log["q_r"], log["qd_r"], log["qdd_r"]
+    L_tau, L_hat, L_ext, L_app = log["tau"], log["tau_ext_hat"], log["tau_ext"], log["tau_applied"]
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -213,12 +217,17 @@ def simulate(
         bar = tqdm(total=N, unit="step", desc="simulate", mininterval=0.5)
     tau_prev = np.zeros(n)
     tau_hat = np.zeros(n)
+    plant_step = plant.step
     try:
         for k in range(N):
             t = k * dt
             # 1. measure
             q, qd = plant.q, plant.qd
-            q_m, qd_m = measure(q, qd)
+            if measure is not None:
+                q_m, qd_m = measure(q, qd)
+                L_qm[k], L_qdm[k] = q_m, qd_m
+            else:
+                q_m, qd_m = q, qd
             # 2. observer: external torque estimate from the torque applied over the last step
             if observer is not None:
                 if k == 0:
@@ -231,12 +240,14 @@ def simulate(
             else:
                 q_d, qd_d, qdd_d = (_check_vec(a, n, f"reference {name}", k, t)
                                     for a, name in zip(reference(t), ("q_d", "qd_d", "qdd_d")))
+                L_qd_[k], L_qdd_[k], L_qddd_[k] = q_d, qd_d, qdd_d
             # 4. admittance: reference bent by the estimated external torque, eq. (19)
             if admittance is not None:
                 if k == 0:
                     admittance.reset(q_d)
                 q_r, qd_r, qdd_r = (_check_vec(a, n, f"admittance {name}", k, t)
                                     for a, name in zip(admittance.step(q_d, qd_d, qdd_d, tau_hat), ("q_r", "qd_r", "qdd_r")))
+                L_qr[k], L_qdr[k], L_qddr[k] = q_r, qd_r, qdd_r
             else:
                 q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
             # 5. control
@@ -244,10 +255,7 @@ def simulate(
                 controller.reset(q_m, qd_m)
             tau = _check_vec(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), n, "controller torque", k, t)
             # 6. log
-            L_q[k], L_qd[k], L_qm[k], L_qdm[k] = q, qd, q_m, qd_m
-            L_qd_[k], L_qdd_[k], L_qddd_[k] = q_d, qd_d, qdd_d
-            L_qr[k], L_qdr[k], L_qddr[k] = q_r, qd_r, qdd_r
-            L_tau[k], L_hat[k] = tau, tau_hat
+            L_q[k], L_qd[k], L_tau[k], L_hat[k] = q, qd, tau, tau_hat
             if plant.forces:
                 L_ext[k] = plant.external_torque(t)
             for s in sources:
@@ -256,15 +264,17 @@ def simulate(
                         extra[key] = np.zeros((N,) + np.shape(val))
                     extra[key][k] = val
             # 7. step the plant
-            applied = plant.step(tau)
-            log["tau_applied"][k] = applied
-            log["clipped"][k] = applied != tau
-            tau_prev = applied
+            L_app[k] = tau_prev = plant_step(tau)
             if bar is not None:
                 bar.update(1)
     finally:
         if bar is not None:
             bar.close()
+    if measure is None:
+        L_qm[:], L_qdm[:] = L_q, L_qd
+    if admittance is None:
+        L_qr[:], L_qdr[:], L_qddr[:] = L_qd_, L_qdd_, L_qddd_
+    log["clipped"] = L_app != L_tau
 
     signals = dict(log)
     for key, arr in extra.items():
