@@ -13,11 +13,14 @@ References
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
-__all__ = ["rbf_features", "grid_centres", "RBFBasis", "FusedFeatures", "fit_weights", "RBFNetwork"]
+__all__ = ["rbf_features", "grid_centres", "RBFBasis", "FusedFeatures", "grid_plan", "grid_features", "fit_weights",
+           "RBFNetwork"]
 
 
 def rbf_features(z, centres, widths) -> np.ndarray:
@@ -65,10 +68,17 @@ def grid_centres(lows, highs, counts) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RBFBasis:
-    """Centres ``(l, m)`` and widths (scalar or ``(l,)``, > 0) of a Gaussian RBF layer."""
+    """Centres ``(l, m)`` and widths (scalar or ``(l,)``, > 0) of a Gaussian RBF layer.
+
+    ``axes`` (set by :meth:`grid`): the per-axis centre values of a regular grid whose
+    C-order product is ``centres``, with one common width. A Gaussian with one width
+    factorises over the axes, ``exp(−‖z − u‖²/b²) = Π_k exp(−(z_k − u_k)²/b²)``, so a grid
+    layer of ``Π l_k`` nodes needs only ``Σ l_k`` exponentials (:func:`grid_features`).
+    """
 
     centres: np.ndarray
     widths: np.ndarray
+    axes: tuple | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         c = np.atleast_2d(np.asarray(self.centres, float))
@@ -84,6 +94,12 @@ class RBFBasis:
         # matrix-vector product per call (the per-step fast path, :meth:`features`)
         object.__setattr__(self, "_A", 2.0 * c * self._inv_w2[:, None])
         object.__setattr__(self, "_c0", -np.einsum("ij,ij->i", c, c) * self._inv_w2)
+        if self.axes is not None:
+            axes = tuple(np.atleast_1d(np.asarray(a, float)) for a in self.axes)
+            full = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+            if full.shape != c.shape or not np.array_equal(full, c) or np.ptp(w) != 0:
+                raise ValueError("RBFBasis axes must be the grid of the centres (C order) with one common width")
+            object.__setattr__(self, "axes", axes)
 
     @classmethod
     def grid(cls, lows, highs, counts, width_scale: float = 1.0) -> "RBFBasis":
@@ -95,7 +111,8 @@ class RBFBasis:
         h = float(spacing.max()) if spacing.max() > 0 else 1.0
         if not width_scale > 0:
             raise ValueError(f"width_scale must be > 0, got {width_scale}")
-        return cls(c, width_scale * h)
+        axes = [np.linspace(a, b, k) if k > 1 else np.array([(a + b) / 2]) for a, b, k in zip(lows, highs, counts)]
+        return cls(c, width_scale * h, axes=tuple(axes))
 
     @property
     def size(self) -> int:
@@ -173,6 +190,62 @@ class FusedFeatures:
         np.multiply(z, z, out=x[m:])
         # eq. (21), every layer at once
         return np.exp(self._A @ x + self._c)
+
+
+def grid_plan(layers, m: int):
+    """The layers of :class:`FusedFeatures` as a plan for :func:`grid_features`, or ``None`` if
+    a layer is not a grid (no ``axes``).
+
+    Returns ``(plan_i, plan_f)``: ints ``[n_layers, n_axes, layer_axes (n_layers + 1),
+    cols (n_axes), start (n_axes + 1)]`` and floats ``[inv_b2 (n_axes), points]``.
+    """
+    lay, cols, start, inv, pts = [0], [], [0], [], []
+    for basis, c in layers:
+        if basis.axes is None:
+            return None
+        c = np.asarray(c, int)
+        if c.shape != (basis.dim,) or np.any(c < 0) or np.any(c >= m):
+            raise ValueError(f"a layer of input dimension {basis.dim} needs {basis.dim} columns of z in [0, {m}), got {c.tolist()}")
+        for k, a in enumerate(basis.axes):
+            cols.append(int(c[k]))
+            inv.append(float(basis._inv_w2[0]))
+            pts.extend(a.tolist())
+            start.append(len(pts))
+        lay.append(len(cols))
+    plan_i = np.array([len(layers), len(cols)] + lay + cols + start, dtype=np.int64)
+    return plan_i, np.array(inv + pts, dtype=float)
+
+
+@njit(cache=True)
+def grid_features(z, plan_i, plan_f, S):  # pragma: no cover (compiled)
+    """Eq. (21) for grid layers, factorised (:class:`RBFBasis`): writes the features of every
+    layer of the plan (:func:`grid_plan`) for the input ``z`` into ``S``, layer after layer,
+    each in the C order of its grid."""
+    nl, na = plan_i[0], plan_i[1]
+    lay = plan_i[2:3 + nl]
+    cols = plan_i[3 + nl:3 + nl + na]
+    start = plan_i[3 + nl + na:4 + nl + 2 * na]
+    inv = plan_f[:na]
+    pts = plan_f[na:]
+    f = np.empty(pts.shape[0])
+    for k in range(na):                       # the Σ l_k one-axis factors exp(−(z_k − u)²/b²)
+        zk = z[cols[k]]
+        for j in range(start[k], start[k + 1]):
+            d = zk - pts[j]
+            f[j] = math.exp(-d * d * inv[k])
+    o = 0
+    for L in range(nl):                       # each layer: the C-order outer product of its factors
+        S[o] = 1.0
+        size = 1
+        for k in range(lay[L], lay[L + 1]):
+            lk = start[k + 1] - start[k]
+            for i in range(size - 1, -1, -1):  # in place, from the end: S[o + i lk + j] = S[o + i] f_k[j]
+                v = S[o + i]
+                for j in range(lk - 1, -1, -1):
+                    S[o + i * lk + j] = v * f[start[k] + j]
+            size *= lk
+        o += size
+    return o
 
 
 def fit_weights(basis: RBFBasis, Z, Y, ridge: float = 1e-8) -> np.ndarray:

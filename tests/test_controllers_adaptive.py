@@ -4,6 +4,7 @@ import pytest
 from admit_course.controllers.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
 from admit_course.controllers.pid import IndependentJointPID
 from admit_course.performance import Funnel, FunnelError, FunnelExit
+from admit_course.rbfnn import RBFBasis
 
 F = Funnel(0.2, 0.03, 1.0, 5.0)
 BM, BC, BG = default_bases([-0.1, -0.7], [0.9, 0.7], 1.0, nodes_q=3, nodes_qd=2)
@@ -187,12 +188,24 @@ def test_non_finite_input_is_a_clear_error_and_leaves_the_weights(kind, bad):
     assert c.exit_count == 0
 
 
+def _scattered(b, seed):
+    """The same nodes, no longer a grid (jittered centres, own widths): the general feature path."""
+    rng = np.random.default_rng(seed)
+    return RBFBasis(b.centres + 0.01 * rng.normal(size=b.centres.shape), b.widths * rng.uniform(0.9, 1.1, b.size))
+
+
+@pytest.mark.parametrize("grid", [True, False], ids=["grid", "scattered"])
 @pytest.mark.parametrize("kind", ["proposed", "no_transformation"])
-def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind):
+def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind, grid):
     """Eq. (35) and eq. (40) (corrected) with random Ŵ, written out with np.kron (errata E5.2's
-    layout) — independent of the controller's in-place, transposed storage."""
+    layout) — independent of the controller's in-place, transposed storage and of its
+    factorised features on grids (``grid``) or its general path (``scattered``)."""
+    bM, bC = (BM, BC) if grid else (_scattered(BM, 1), _scattered(BC, 2))
+    bG = bM
     g = NNGains(theta_M=[2.0, 0.5], theta_C=3.0, theta_G=[5.0, 7.0], gamma_M=0.1, gamma_C=0.2, gamma_G=0.3)
-    c = proposed(gains=g) if kind == "proposed" else AdaptiveNN([12, 1], [15, 1], BM, BC, BG, g)
+    c = (PrescribedPerformanceNN([12, 1], [15, 1], bM, bC, bG, F, g) if kind == "proposed"
+         else AdaptiveNN([12, 1], [15, 1], bM, bC, bG, g))
+    assert (c._plan[0].size > 0) == grid
     rng = np.random.default_rng(5)
     W = {k: rng.normal(size=getattr(c, f"W_{k}").shape) for k in "MCG"}
     c.set_weights(W_M=W["M"], W_C=W["C"], W_G=W["G"])
@@ -200,7 +213,7 @@ def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind):
     q_r, qd_r, qdd_r = np.array([0.0, 0.1]), np.array([0.1, 0.0]), np.array([0.0, 0.5])
     tau = c(0.0, q, qd, q_r, qd_r, qdd_r)
     L = c.last
-    zM, zC, zG = np.kron(L["vdot_d"], BM(q)), np.kron(L["v_d"], BC(np.r_[q, qd])), BG(q)
+    zM, zC, zG = np.kron(L["vdot_d"], bM(q)), np.kron(L["v_d"], bC(np.r_[q, qd])), bG(q)
     cross = L["Pd"] * L["eta"] / L["rho"] if kind == "proposed" else q - q_r
     expect = -c.k2 * L["e_v"] + W["M"].T @ zM + W["C"].T @ zC + W["G"].T @ zG - cross
     np.testing.assert_allclose(tau, expect, rtol=1e-12)

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from admit_course.rbfnn import RBFBasis, RBFNetwork, fit_weights, grid_centres, rbf_features
+from admit_course.rbfnn import (FusedFeatures, RBFBasis, RBFNetwork, fit_weights, grid_centres, grid_features, grid_plan,
+                                 rbf_features)
 
 
 def test_features_eq21_against_loop():
@@ -77,3 +78,31 @@ def test_fused_features_equal_each_layer_on_its_columns():
         FusedFeatures([(bq, [0])], 4)
     with pytest.raises(ValueError, match=r"in \[0, 4\)"):
         FusedFeatures([(bq, [0, 4])], 4)
+
+
+def test_grid_features_factorised_equal_eq21_on_every_layer():
+    # Σ l_k one-axis exponentials and their C-order products against eq. (21) node by node
+    rng = np.random.default_rng(3)
+    b1 = RBFBasis.grid([0.0, -0.45], [1.3, 0.35], [5, 4])
+    b2 = RBFBasis.grid([0.0, -0.45, -1.0, -1.0], [1.3, 0.35, 1.0, 1.0], [3, 1, 3, 2], width_scale=1.7)
+    layers = [(b1, [0, 1]), (b2, [0, 1, 2, 3]), (b1, [2, 3])]
+    plan_i, plan_f = grid_plan(layers, 4)
+    S = np.empty(b1.size * 2 + b2.size)
+    for _ in range(20):
+        z = rng.uniform(-1.5, 1.5, 4)
+        assert grid_features(z, plan_i, plan_f, S) == S.size
+        expect = np.concatenate([rbf_features(z[:2], b1.centres, b1.widths), rbf_features(z, b2.centres, b2.widths),
+                                 rbf_features(z[2:], b1.centres, b1.widths)])
+        np.testing.assert_allclose(S, expect, rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(S, FusedFeatures(layers, 4)(z), rtol=1e-12, atol=1e-300)
+
+
+def test_grid_plan_needs_grids_and_axes_must_match_the_centres():
+    b = RBFBasis.grid([0.0, 0.0], [1.0, 1.0], 3)
+    assert grid_plan([(b, [0, 1]), (RBFBasis(b.centres, b.widths), [0, 1])], 2) is None   # no axes: general path
+    with pytest.raises(ValueError, match="needs 2 columns"):
+        grid_plan([(b, [0])], 2)
+    with pytest.raises(ValueError, match="axes must be the grid of the centres"):
+        RBFBasis(b.centres, b.widths, axes=(np.linspace(0, 1, 3), np.linspace(0, 2, 3)))
+    with pytest.raises(ValueError, match="one common width"):
+        RBFBasis(b.centres, np.linspace(0.4, 0.6, b.size), axes=b.axes)

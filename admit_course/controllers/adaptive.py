@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from admit_course.performance import Funnel, FunnelError, FunnelExit, error_signs
-from admit_course.rbfnn import FusedFeatures, RBFBasis
+from admit_course.rbfnn import FusedFeatures, RBFBasis, grid_features, grid_plan
 
 __all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases"]
 
@@ -69,13 +69,15 @@ _R = {name: i for i, name in enumerate(_ROWS)}
 _OK, _BAD_INPUT, _EXIT, _BAD_TORQUE = 0, 1, 2, 3
 
 
-@njit(cache=True)
-def _law(inp, par, sign, k1, k2, A, c, blk, Wt, rate, leak, z, x, out):  # pragma: no cover (compiled)
+@njit(cache=True, fastmath={"reassoc", "contract"})   # vectorised sums; NaN/inf checks kept
+def _law(inp, par, sign, k1, k2, A, c, plan_i, plan_f, blk, Wt, rate, leak, z, x, out):  # pragma: no cover (compiled)
     """One step of eqs. (25)–(40) (both controllers), compiled; returns a status code.
 
     ``inp`` (6, n): q, q̇, q_r, q̇_r, q̈_r, τ̂_ext. ``par``: t, ρ0, ρ∞, p, σ, exit margin, ln σ,
     transform (1/0), raise on exit (1/0); ``par[9]``, ``par[10]`` receive ρ and the exit flag.
-    ``blk``: start/stop of s_M, s_C, s_G in the features. ``out`` (len(_ROWS), n) receives
+    ``plan_i``, ``plan_f``: the grid plan of the features (:func:`~admit_course.rbfnn.grid_plan`;
+    empty: the general form with ``A``, ``c``). ``blk``: start/stop of s_M, s_C, s_G in the
+    features. ``out`` (len(_ROWS), n) receives
     the signals; ``Wt`` (n, L) is updated in place.
     """
     n = inp.shape[1]
@@ -119,27 +121,31 @@ def _law(inp, par, sign, k1, k2, A, c, blk, Wt, rate, leak, z, x, out):  # pragm
             out[4, i] = e                                         # cross term of V1 = ½ eᵀe
         out[9, i] = inp[1, i] - out[2, i]                         # e_v, eq. (25)
     par[9], par[10] = rho, exited
-    # eq. (21), every network at once: x = (q, q̇, q∘q, q̇∘q̇), S = exp(A x + c)
+    # eq. (21), every network at once: on grids factorised (grid_features), else with the
+    # square expanded, x = (q, q̇, q∘q, q̇∘q̇), S = exp(A x + c)
     for i in range(n):
         x[i], x[n + i] = inp[0, i], inp[1, i]
-    for i in range(2 * n):
-        x[2 * n + i] = x[i] * x[i]
+    S = np.empty(A.shape[0])
+    if plan_i.shape[0] > 0:
+        grid_features(x, plan_i, plan_f, S)
+    else:
+        for i in range(2 * n):
+            x[2 * n + i] = x[i] * x[i]
+        for r_ in range(A.shape[0]):
+            acc = c[r_]
+            for k in range(A.shape[1]):
+                acc += A[r_, k] * x[k]
+            S[r_] = math.exp(acc)
     m0, m1, c0, c1, g0, g1 = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
     lM, lC = m1 - m0, c1 - c0
     # regressor z = [v̇^d ⊗ s_M; v^d ⊗ s_C; s_G] (eq. 37 with the dimensions of errata E5.2)
-    for r_ in range(A.shape[0]):
-        acc = c[r_]
-        for k in range(A.shape[1]):
-            acc += A[r_, k] * x[k]
-        s = math.exp(acc)
-        if m0 <= r_ < m1:
-            for j in range(n):
-                z[j * lM + (r_ - m0)] = out[3, j] * s
-        if c0 <= r_ < c1:
-            for j in range(n):
-                z[n * lM + j * lC + (r_ - c0)] = out[2, j] * s
-        if g0 <= r_ < g1:
-            z[n * lM + n * lC + (r_ - g0)] = s
+    for j in range(n):
+        for r_ in range(lM):
+            z[j * lM + r_] = out[3, j] * S[m0 + r_]
+        for r_ in range(lC):
+            z[n * lM + j * lC + r_] = out[2, j] * S[c0 + r_]
+    for r_ in range(g1 - g0):
+        z[n * lM + n * lC + r_] = S[g0 + r_]
     L = z.shape[0]
     ok = True
     for j in range(n):
@@ -279,6 +285,8 @@ class AdaptiveNN:
         shared = self.basis_G is self.basis_M
         layers = [(self.basis_M, range(n)), (self.basis_C, range(2 * n))] + ([] if shared else [(self.basis_G, range(n))])
         self._features = FusedFeatures(layers, 2 * n)
+        plan = grid_plan(layers, 2 * n)              # grid layers: Σ l_k exponentials, not Π l_k
+        self._plan = plan if plan is not None else (np.zeros(0, np.int64), np.zeros(0))
         b_ = self._features.blocks
         self._blocks = (b_[0], b_[1], b_[0] if shared else b_[2])   # where s_M, s_C, s_G sit
         self._blk = np.array([x for sl in self._blocks for x in (sl.start, sl.stop)], dtype=np.int64)
@@ -322,7 +330,7 @@ class AdaptiveNN:
         par = self._par
         par[0] = t
         # eqs. (25)–(40), one compiled step (_law)
-        status = _law(inp, par, self.sign, self.k1, self.k2, self._features._A, self._features._c, self._blk,
+        status = _law(inp, par, self.sign, self.k1, self.k2, self._features._A, self._features._c, *self._plan, self._blk,
                       self._Wt, self._rate, self._leak, self._z, self._x, self._out)
         if status != _OK:
             self._fail(status, t)
