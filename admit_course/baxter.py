@@ -414,10 +414,9 @@ class Baxter:
     def step(self, tau) -> np.ndarray:
         """Apply joint torque ``tau`` (n,), N m (clipped to the effort limits), plus any
         external force active now, for one step ``dt``. Returns the applied (clipped) torque."""
-        tau = np.asarray(tau, dtype=float)
-        tl = tau.tolist()
-        if tau.shape != (self.n,) or not math.isfinite(sum(tl)):
-            self._vec(tau, "tau")  # raises with the full message
+        tl = tau.tolist() if type(tau) is np.ndarray else None   # the hot path: a float ndarray
+        if tl is None or len(tl) != self.n or type(tl[0]) is not float or not math.isfinite(sum(tl)):
+            tl = self._vec(tau, "tau").tolist()  # converts a sequence, or raises with the full message
         # clip to the effort limits (plain floats: this is the hot path)
         cl = [e if x > e else -e if x < -e else x for x, e in zip(tl, self._effort_list)]
         if cl != tl:
@@ -435,11 +434,12 @@ class Baxter:
         self.steps += 1
         self.t = self.steps * self.dt
         states = p.getJointStates(self.body, self.joint_indices, physicsClientId=cid)
-        q = [s[0] for s in states]
-        qd = [s[1] for s in states]
-        self._q, self._qd = np.array(q), np.array(qd)
-        self._q.flags.writeable = self._qd.flags.writeable = False
-        if not math.isfinite(sum(q) + sum(qd)) or max(map(abs, qd)) > self.max_speed:
+        x = [s[0] for s in states] + [s[1] for s in states]
+        state = np.array(x)
+        state.flags.writeable = False
+        n = self.n
+        self._q, self._qd = state[:n], state[n:]   # read-only views of one array
+        if not (math.isfinite(sum(x)) and max(map(abs, x[n:])) <= self.max_speed):
             raise SimulationDiverged(
                 f"simulation diverged at step {self.steps} (t = {self.t:.3f} s): q = {self._q}, qd = {self._qd} "
                 f"(bound |qd| <= {self.max_speed} rad/s)"

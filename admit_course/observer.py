@@ -368,6 +368,7 @@ class _LinearMomentumObserver:
         self._k0 = 0
         self._z = np.empty(self._step_matrix.shape[1])
         self._hat = np.zeros(n)
+        self._step_args = (self._euler, self.dt, self._z, self._hat)
         self._model_terms(q, qd)
         _measure_into(self._mcg, qd, self._euler, self._m[0])
         self.x_hat = self._initial_state(self._m[0, n * n + 2 * n:].copy())
@@ -404,8 +405,7 @@ class _LinearMomentumObserver:
         x = self.x_hat
         if x.dtype != np.float64 or not x.flags.c_contiguous:
             x = np.ascontiguousarray(x, dtype=float)
-        x_new = _observer_step(self._step_matrix, self.H, self.D, x, tau, self._mcg, qd, m0, m1, self._euler,
-                               self.dt, self._z, self._hat)
+        x_new = _observer_step(self._step_matrix, self.H, self.D, x, tau, self._mcg, qd, m0, m1, *self._step_args)
         if x_new is None:                     # the step found a non-finite input: name it
             for v, name in ((q, "q"), (qd, "qd"), (tau, "tau")):
                 self._check(v, name)

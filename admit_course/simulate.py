@@ -194,6 +194,7 @@ def simulate(
     log["tau_ext"][:] = 0.0
     extra: dict[str, np.ndarray] = {}
     sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
+    source_rows: list[list] = [[] for _ in sources]   # per source: (name, log array) of its signals
 
     pre = None  # a reference that samples a whole grid is evaluated once, before the loop
     if hasattr(reference, "sample"):
@@ -258,11 +259,19 @@ def simulate(
             L_q[k], L_qd[k], L_tau[k], L_hat[k] = q, qd, tau, tau_hat
             if plant.forces:
                 L_ext[k] = plant.external_torque(t)
-            for s in sources:
-                for key, val in s.signals().items():
-                    if key not in extra:  # one array per signal, shaped by its first value
-                        extra[key] = np.zeros((N,) + np.shape(val))
-                    extra[key][k] = val
+            for s, rows in zip(sources, source_rows):
+                sig = s.signals()
+                try:
+                    if len(sig) != len(rows):
+                        raise KeyError
+                    for key, arr in rows:
+                        arr[k] = sig[key]
+                except KeyError:   # the first step, or the names changed: one array per signal
+                    for key, val in sig.items():
+                        if key not in extra:  # shaped by its first value
+                            extra[key] = np.zeros((N,) + np.shape(val))
+                        extra[key][k] = val
+                    rows[:] = [(key, extra[key]) for key in sig]
             # 7. step the plant
             L_app[k] = tau_prev = plant_step(tau)
             if bar is not None:

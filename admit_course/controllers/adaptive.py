@@ -65,6 +65,7 @@ def _pos(x, n: int, name: str, strict_half: bool = False) -> np.ndarray:
 #: ``signals()`` read them
 _ROWS = ("e", "edot", "v_d", "vdot_d", "cross", "eta", "Pd", "outside", "tau", "e_v", "weight_norm")
 _R = {name: i for i, name in enumerate(_ROWS)}
+_TAU = _R["tau"]
 #: status codes of :func:`_law`
 _OK, _BAD_INPUT, _EXIT, _BAD_TORQUE = 0, 1, 2, 3
 
@@ -295,6 +296,8 @@ class AdaptiveNN:
         self._out = np.zeros((len(_ROWS), n))        # what the step computed (rows: _ROWS)
         self._par = np.zeros(11)
         self._par[7] = float(self.transform)
+        self._law_args = (self.k1, self.k2, self._features._A, self._features._c, *self._plan, self._blk, self._Wt,
+                          self._rate, self._leak, self._z, self._x, self._out)
         self.sign = None
         self.exit_count = 0
         self._sig = {"e_v": self._out[_R["e_v"]], "v_d": self._out[_R["v_d"]],
@@ -330,13 +333,12 @@ class AdaptiveNN:
         par = self._par
         par[0] = t
         # eqs. (25)–(40), one compiled step (_law)
-        status = _law(inp, par, self.sign, self.k1, self.k2, self._features._A, self._features._c, *self._plan, self._blk,
-                      self._Wt, self._rate, self._leak, self._z, self._x, self._out)
+        status = _law(inp, par, self.sign, *self._law_args)
         if status != _OK:
             self._fail(status, t)
         if par[10]:
             self.exit_count += 1
-        return self._out[_R["tau"]].copy()
+        return self._out[_TAU].copy()
 
     def _fail(self, status: int, t) -> None:
         q, qd, q_r, qd_r, qdd_r, _ = self._inp
