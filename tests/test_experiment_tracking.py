@@ -48,7 +48,7 @@ def test_teleop_fallback_is_reported():
     cfg["reference"]["recording"] = "data/recordings/does_not_exist.json"
     ref, info = T.make_reference(cfg)
     assert info["kind"] == "sinusoid" and info["fallback_from"] == "teleop"
-    np.testing.assert_allclose(ref(0.0)[0], [0.1, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ref(0.0)[0], cfg["reference"]["start"], atol=1e-12)   # the fallback starts where the recording would
 
 
 def test_unknown_controller():
