@@ -5,11 +5,24 @@ All functions take the time grid ``t`` (N,) in s and the tracking error ``e = q 
 
 Definitions (the paper names the quantities but does not define them for a tracking task):
 
-* **overshoot** (%): how far the error goes past zero, to the side opposite its initial
-  value, relative to ``|e(0)|``: ``100 max(0, max_t(−sign(e(0)) e(t))) / |e(0)|`` over the
-  whole run — the strict definition (any later crossing counts too). ``nan`` if ``e(0) = 0``.
-* **settling time** (s, ±5 %): the first time after which ``|e|`` stays within
+* **settling time** (s, ±5 %): the first time ``t_s`` after which ``|e|`` stays within
   ``band × |e(0)|`` to the end of the run; ``nan`` if it never settles (or ``e(0) = 0``).
+* **overshoot** (%, :func:`overshoot_pct`): the *transient* overshoot, the step-response notion
+  adapted to tracking: the largest excursion of the error past zero, to the side opposite its
+  initial value, relative to ``|e(0)|``,
+  ``100 max(0, max_{t ≤ t_s}(−sign(e(0)) e(t))) / |e(0)|``, over ``t ≤ t_s`` (the settling
+  time above, same ``band``; over the whole run if the error never settles). ``nan`` if
+  ``e(0) = 0``.
+* **strict overshoot** (%, :func:`overshoot_strict_pct`): the same maximum over the *whole* run.
+
+Why two: after ``t_s`` the error is inside ``±band |e(0)|`` by definition, and on a *moving*
+reference it keeps a small zero-mean ripple that crosses zero again and again (dozens of times
+for the ungravitated ``e1`` of Experiment B, even with ideal frozen weights). Those crossings are
+steady-state ripple, reported by ``steady_max_abs`` and by the strict overshoot, not the
+transient overshoot a step response (and the paper's "no overshoot", a reading of its Fig. 11)
+speaks of. For a step response whose first peak exceeds the band (e.g. a second-order system
+with ζ < 0.69) both definitions coincide.
+
 * **funnel violations**: samples with ``e`` on or outside the prescribed bounds, eqs.
   (26)–(29): ``(−σρ, ρ)`` for the case s = +1, ``(−ρ, σρ)`` for s = −1, the case per joint
   being the funnel's own (:meth:`~admit_course.performance.Funnel.signs` of e(0): as printed,
@@ -22,8 +35,8 @@ import numpy as np
 
 from admit_course.performance import Funnel, funnel_bounds
 
-__all__ = ["overshoot_pct", "overshoot_time", "zero_crossings", "settling_time", "funnel_violations",
-           "steady_max_abs", "rms", "tracking_metrics"]
+__all__ = ["overshoot_pct", "overshoot_strict_pct", "overshoot_time", "zero_crossings", "settling_time",
+           "funnel_violations", "steady_max_abs", "rms", "tracking_metrics"]
 
 
 def _check(t, e):
@@ -38,17 +51,38 @@ def _check(t, e):
     return t, e
 
 
-def overshoot_pct(t, e) -> np.ndarray:
-    """Overshoot (%) per joint (module docstring)."""
-    t, e = _check(t, e)
+def _peak_pct(e, mask) -> np.ndarray:
+    """``100 max(0, max_{mask}(−sign(e0) e)) / |e0|`` per joint; ``mask`` (N, n) bool."""
     e0 = e[0]
+    s = np.where(mask, -np.sign(e0) * e, -np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
-        peak = np.maximum(0.0, (-np.sign(e0) * e).max(axis=0))
+        peak = np.maximum(0.0, s.max(axis=0))
         return np.where(e0 != 0, 100.0 * peak / np.abs(e0), np.nan)
 
 
+def overshoot_strict_pct(t, e) -> np.ndarray:
+    """Strict overshoot (%) per joint: the largest excursion past zero over the whole run.
+
+    ``100 max(0, max_t(−sign(e(0)) e(t))) / |e(0)|``; ``nan`` if ``e(0) = 0`` (module docstring).
+    """
+    t, e = _check(t, e)
+    return _peak_pct(e, np.ones(e.shape, bool))
+
+
+def overshoot_pct(t, e, band: float = 0.05) -> np.ndarray:
+    """Transient overshoot (%) per joint: as :func:`overshoot_strict_pct` over ``t ≤ t_s`` only.
+
+    ``t_s`` is :func:`settling_time` with the same ``band``; the whole run if the error never
+    settles. ``nan`` if ``e(0) = 0`` (module docstring).
+    """
+    t, e = _check(t, e)
+    ts = settling_time(t, e, band)
+    mask = t[:, None] <= np.where(np.isnan(ts), np.inf, ts)[None, :]
+    return _peak_pct(e, mask)
+
+
 def overshoot_time(t, e) -> np.ndarray:
-    """Time (s) at which the overshoot of :func:`overshoot_pct` peaks; ``nan`` if there is none."""
+    """Time (s) at which the *strict* overshoot (:func:`overshoot_strict_pct`) peaks; ``nan`` if there is none."""
     t, e = _check(t, e)
     s = -np.sign(e[0]) * e
     k = s.argmax(axis=0)
@@ -114,16 +148,27 @@ def rms(t, e) -> np.ndarray:
 
 def tracking_metrics(t, e, funnel: Funnel, tau=None, weight_norm=None, t_steady: float = 10.0,
                      band: float = 0.05) -> dict:
-    """All metrics of Experiment B as a JSON-ready dict (lists per joint; ``nan`` → ``None``)."""
+    """All metrics of Experiment B as a JSON-ready dict (lists per joint; ``nan`` → ``None``).
+
+    ``overshoot_pct`` is the transient overshoot (up to the settling time),
+    ``overshoot_strict_pct`` the whole-run one, ``overshoot_peak_time_s`` the time of the *strict*
+    peak; ``zero_crossings`` counts sign changes over the run, ``zero_crossings_after_settling``
+    over ``t >= t_s`` (``None`` for a joint that never settles).
+    """
     def lst(x):
         return [None if not np.isfinite(v) else float(v) for v in np.atleast_1d(x)]
 
+    t, e = _check(t, e)
+    ts = settling_time(t, e, band)
+    after = [None if np.isnan(ts[j]) else int(zero_crossings(t, e[:, j], t_from=ts[j])[0]) for j in range(ts.size)]
     out = {
         "funnel_violations": [int(v) for v in funnel_violations(t, e, funnel)],
-        "overshoot_pct": lst(overshoot_pct(t, e)),
+        "overshoot_pct": lst(overshoot_pct(t, e, band)),
+        "overshoot_strict_pct": lst(overshoot_strict_pct(t, e)),
         "overshoot_peak_time_s": lst(overshoot_time(t, e)),
         "zero_crossings": [int(v) for v in zero_crossings(t, e)],
-        "settling_time_s": lst(settling_time(t, e, band)),
+        "zero_crossings_after_settling": after,
+        "settling_time_s": lst(ts),
         "steady_max_abs_error_rad": lst(steady_max_abs(t, e, t_steady)),
         "rms_error_rad": lst(rms(t, e)),
     }

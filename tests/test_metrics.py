@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from admit_course.metrics import funnel_violations, overshoot_pct, rms, settling_time, steady_max_abs, tracking_metrics
+from admit_course.metrics import (funnel_violations, overshoot_pct, overshoot_strict_pct, overshoot_time, rms, settling_time,
+                                  steady_max_abs, tracking_metrics)
 from admit_course.performance import Funnel
 
 T = np.linspace(0, 10, 10001)
@@ -75,3 +76,51 @@ def test_overshoot_time_and_zero_crossings():
     mono = np.c_[0.1 * np.exp(-T), np.r_[0.0, np.ones(T.size - 1)]]
     assert np.isnan(overshoot_time(T, mono)).all() and list(zero_crossings(T, mono)) == [0, 0]
     assert zero_crossings(T, np.sin(T)[:, None], t_from=5.0)[0] == 2            # 2π and 3π in [5, 10]
+
+
+def _step_error(zeta=0.3, wn=4.0):
+    wd = wn * np.sqrt(1 - zeta**2)
+    return -np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * T)), wd
+
+
+def test_transient_overshoot_counts_a_first_undershoot_before_settling():
+    # ζ = 0.3: the first peak (37 %) lies far outside the 5 % band, so before settling: both definitions agree
+    e, wd = _step_error()
+    expect = 100 * np.exp(-np.pi * 0.3 / np.sqrt(1 - 0.3**2))
+    ts = settling_time(T, e)[0]
+    assert np.pi / wd < ts
+    assert overshoot_pct(T, e)[0] == pytest.approx(expect, rel=1e-3)
+    assert overshoot_strict_pct(T, e)[0] == pytest.approx(expect, rel=1e-3)
+    # with a 50 % band the error settles before it ever crosses zero: transient 0, strict unchanged
+    assert settling_time(T, e, 0.5)[0] < (np.pi - np.arctan(np.sqrt(1 - 0.3**2) / 0.3)) / wd
+    assert overshoot_pct(T, e, band=0.5)[0] == 0.0
+    assert overshoot_strict_pct(T, e)[0] == pytest.approx(expect, rel=1e-3)
+
+
+def test_ripple_after_settling_counts_only_in_the_strict_overshoot():
+    # e(0) = -0.1, monotone decay (settles at ln(20)/2 s), then from t = 3 s a ripple of 2 % of |e(0)|
+    w = 2.2 * np.pi
+    e = np.where(T < 3, -0.1 * np.exp(-2 * T), 0.002 * np.sin(w * (T - 3)))[:, None]
+    ts = settling_time(T, e)[0]
+    assert ts == pytest.approx(np.log(20) / 2, abs=1e-3)
+    assert overshoot_pct(T, e)[0] == 0.0
+    assert overshoot_strict_pct(T, e)[0] == pytest.approx(2.0, rel=1e-5)
+    tp = overshoot_time(T, e)[0]                                 # the strict peak: a crest of the ripple
+    assert tp > 3 and np.sin(w * (tp - 3)) == pytest.approx(1.0, abs=1e-5)
+    m = tracking_metrics(T, e, Funnel(0.2, 0.03, 1.0, 5.0))
+    assert m["overshoot_pct"] == [0.0] and m["overshoot_strict_pct"][0] == pytest.approx(2.0, rel=1e-5)
+    # one crossing at t = 3 s, then one per half period of the ripple: ω(t − 3) = kπ, k = 1..15 on (3, 10]
+    assert m["zero_crossings"] == [16] and m["zero_crossings_after_settling"] == [16]
+
+
+def test_never_settling_error_uses_the_whole_run_and_zero_initial_error_is_nan():
+    # e(0) = -0.1, then from t = 5 s a constant +0.008 (8 % of |e(0)|, outside the 5 % band): never settles
+    e = np.c_[np.where(T < 5, -0.1 * np.exp(-2 * T), 0.008), 0.1 * np.cos(np.pi * T / 2), np.sin(T)]
+    st = settling_time(T, e)
+    assert np.isnan(st).all()
+    np.testing.assert_allclose(overshoot_pct(T, e)[:2], [8.0, 100.0], rtol=1e-12)
+    np.testing.assert_allclose(overshoot_strict_pct(T, e)[:2], [8.0, 100.0], rtol=1e-12)
+    assert np.isnan(overshoot_pct(T, e)[2]) and np.isnan(overshoot_strict_pct(T, e)[2])
+    m = tracking_metrics(T, e, Funnel(0.2, 0.03, 1.0, 5.0))
+    assert m["overshoot_pct"][2] is None and m["overshoot_strict_pct"][2] is None
+    assert m["zero_crossings_after_settling"] == [None, None, None]
