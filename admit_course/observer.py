@@ -363,12 +363,21 @@ class _LinearMomentumObserver:
         q, qd = self._check(q, "q"), self._check(qd, "qd")
         n = self.n
         self._euler = self.discretization == "euler"
-        self._mcg = np.empty(2 * n * n + n)
-        self._m = np.empty((2, n * n + 3 * n))       # measured quantities at t_{k−1} (row _k0) and t_k
-        self._k0 = 0
-        self._z = np.empty(self._step_matrix.shape[1])
-        self._hat = np.zeros(n)
-        self._step_args = (self._euler, self.dt, self._z, self._hat)
+        nx, nw = self._step_matrix.shape
+        mm = n * n + 3 * n
+        # one float buffer for the compiled step (fewer arguments, cheaper calls):
+        # [Φ Γτ Γ₀ Γ₁] | H | D | [M, C, G] | the measured quantities at t_{k−1} and t_k | z | τ̂ | dt
+        sizes = [nx * nw, n * nx, n * n, 2 * n * n + n, 2 * mm, nw, n, 1]
+        off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self._fw = fw = np.zeros(int(off[-1]))
+        fw[off[0]:off[1]] = self._step_matrix.ravel()
+        fw[off[1]:off[2]] = np.asarray(self.H, float).ravel()
+        fw[off[2]:off[3]] = np.asarray(self.D, float).ravel()
+        fw[off[7]] = self.dt
+        self._mcg = fw[off[3]:off[4]]
+        self._m = fw[off[4]:off[5]].reshape(2, mm)   # row iw[4] holds t_{k−1}, the other t_k
+        self._hat = fw[off[6]:off[7]]
+        self._iw = np.array([n, nx, nw, int(self._euler), 0, *off], dtype=np.int64)
         self._model_terms(q, qd)
         _measure_into(self._mcg, qd, self._euler, self._m[0])
         self.x_hat = self._initial_state(self._m[0, n * n + 2 * n:].copy())
@@ -393,8 +402,6 @@ class _LinearMomentumObserver:
         if self._prev is None:
             raise ObserverError("call reset(q, qd) before update()")
         q, qd, tau = self._shaped(q, "q"), self._shaped(qd, "qd"), self._shaped(tau, "tau")
-        k0 = self._k0
-        m0, m1 = self._m[k0], self._m[1 - k0]
         kernel = getattr(self.model, "kernel", None)
         if kernel is not None:                # a compiled model fills _mcg without Python
             kernel.terms_into(q, qd, self._mcg)
@@ -405,13 +412,12 @@ class _LinearMomentumObserver:
         x = self.x_hat
         if x.dtype != np.float64 or not x.flags.c_contiguous:
             x = np.ascontiguousarray(x, dtype=float)
-        x_new = _observer_step(self._step_matrix, self.H, self.D, x, tau, self._mcg, qd, m0, m1, *self._step_args)
+        x_new = _observer_step_packed(self._fw, self._iw, x, tau, qd)
         if x_new is None:                     # the step found a non-finite input: name it
             for v, name in ((q, "q"), (qd, "qd"), (tau, "tau")):
                 self._check(v, name)
             raise ObserverError(f"the momentum quantities (M, C q̇, G, p = M q̇) are not finite at q = {q}, qd = {qd}")
         self.x_hat = self._x_of_hat = x_new
-        self._k0 = 1 - k0
         return self._hat.copy()
 
     def _shaped(self, x, name):
@@ -421,7 +427,7 @@ class _LinearMomentumObserver:
         return x
 
     def _estimate(self) -> np.ndarray:
-        p = self._m[self._k0, self.n * self.n + 2 * self.n:]
+        p = self._m[self._iw[4], self.n * self.n + 2 * self.n:]
         return self.H @ self.x_hat + self.D @ p  # eq. (18): H = [0, I], D = 0 (Riccati)
 
     def tau_hat(self) -> np.ndarray:
@@ -452,6 +458,20 @@ def _measure_into(mcg, qd, euler, m):  # pragma: no cover (compiled)
         # eq. (12) without τ: Cᵀ q̇ − G (continuous forms; "euler" needs C q̇ + G)
         m[n2 + n + i] = acc + mcg[2 * n2 + i] if euler else acc - mcg[2 * n2 + i]
         m[n2 + 2 * n + i] = p                                     # eq. (5)
+
+
+@njit(cache=True)
+def _observer_step_packed(fw, iw, x, tau, qd):  # pragma: no cover (compiled)
+    """:func:`_observer_step` on views of the observer's buffer ``fw`` described by ``iw`` =
+    [n, nx, nw, euler, k0, offsets (9)]; on success flips ``k0`` (the row of t_{k−1})."""
+    n, nx, nw, euler, k0 = iw[0], iw[1], iw[2], iw[3] != 0, iw[4]
+    o = iw[5:14]
+    m = fw[o[4]:o[5]].reshape((2, n * n + 3 * n))
+    xn = _observer_step(fw[o[0]:o[1]].reshape((nx, nw)), fw[o[1]:o[2]].reshape((n, nx)), fw[o[2]:o[3]].reshape((n, n)),
+                        x, tau, fw[o[3]:o[4]], qd, m[k0], m[1 - k0], euler, fw[o[7]], fw[o[5]:o[6]], fw[o[6]:o[7]])
+    if xn is not None:
+        iw[4] = 1 - k0
+    return xn
 
 
 @njit(cache=True)

@@ -205,7 +205,7 @@ def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind, grid):
     g = NNGains(theta_M=[2.0, 0.5], theta_C=3.0, theta_G=[5.0, 7.0], gamma_M=0.1, gamma_C=0.2, gamma_G=0.3)
     c = (PrescribedPerformanceNN([12, 1], [15, 1], bM, bC, bG, F, g) if kind == "proposed"
          else AdaptiveNN([12, 1], [15, 1], bM, bC, bG, g))
-    assert (c._plan[0].size > 0) == grid
+    assert c.factorised == grid
     rng = np.random.default_rng(5)
     W = {k: rng.normal(size=getattr(c, f"W_{k}").shape) for k in "MCG"}
     c.set_weights(W_M=W["M"], W_C=W["C"], W_G=W["G"])

@@ -171,6 +171,39 @@ def _law(inp, par, sign, k1, k2, A, c, plan_i, plan_f, blk, Wt, rate, leak, z, x
     return _OK
 
 
+#: order of the float arrays in the controller's workspace (one buffer, so that a step passes
+#: two arrays to compiled code instead of sixteen: the call overhead grows with the arguments)
+_FLOATS = ("inp", "par", "sign", "k1", "k2", "A", "c", "plan_f", "Wt", "rate", "leak", "z", "x", "out")
+
+
+@njit(cache=True)
+def _law_packed(fw, iw):  # pragma: no cover (compiled)
+    """:func:`_law` on views of the workspace ``fw`` (floats, :data:`_FLOATS` in order) described
+    by ``iw`` = [n, L, R, nA, n_rows, offsets (15), blk (6), plan_i]."""
+    n, L, R, nA, nr = iw[0], iw[1], iw[2], iw[3], iw[4]
+    o = iw[5:20]
+    blk = iw[20:26]
+    plan_i = iw[26:]
+    return _law(fw[o[0]:o[1]].reshape((6, n)), fw[o[1]:o[2]], fw[o[2]:o[3]], fw[o[3]:o[4]], fw[o[4]:o[5]],
+                fw[o[5]:o[6]].reshape((R, nA)), fw[o[6]:o[7]], plan_i, fw[o[7]:o[8]], blk,
+                fw[o[8]:o[9]].reshape((n, L)), fw[o[9]:o[10]].reshape((n, L)), fw[o[10]:o[11]].reshape((n, L)),
+                fw[o[11]:o[12]], fw[o[12]:o[13]], fw[o[13]:o[14]].reshape((nr, n)))
+
+
+def _pack(arrays: dict) -> tuple[np.ndarray, dict, np.ndarray]:
+    """One float buffer holding ``arrays`` (in :data:`_FLOATS` order), views of it with their
+    shapes, and the 15 offsets."""
+    sizes = [np.asarray(arrays[k]).size for k in _FLOATS]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    buf = np.empty(int(offsets[-1]))
+    views = {}
+    for k, a, b in zip(_FLOATS, offsets[:-1], offsets[1:]):
+        v = buf[a:b].reshape(np.shape(arrays[k]))
+        v[...] = arrays[k]
+        views[k] = v
+    return buf, views, offsets
+
+
 @dataclass(frozen=True)
 class NNGains:
     """Adaptation gains Θ (> 0) and σ-modification γ (> 0) of eq. (40) for M, C and G.
@@ -271,33 +304,44 @@ class AdaptiveNN:
         # One weight array, stored transposed (n, L) so that every per-step operation runs over
         # contiguous rows of length L; W (L, n) is its transpose (a view) and W_M, W_C, W_G are
         # views of W's row blocks, so the update is a single pass over all three networks.
-        self._Wt = np.zeros((n, b + lG))
-        self.W = self._Wt.T
-        self.W_M, self.W_C, self.W_G = self.W[:a], self.W[a:b], self.W[b:]
         g, dt = self.gains, self.dt
-        rate = np.empty_like(self._Wt)
+        L = b + lG
+        rate = np.empty((n, L))
         for sl, th in ((slice(0, a), g.theta_M), (slice(a, b), g.theta_C), (slice(b, None), g.theta_G)):
             rate[:, sl] = dt * np.broadcast_to(np.asarray(th, float), (n,))[:, None]
-        gam = np.empty(b + lG)
+        gam = np.empty(L)
         gam[:a], gam[a:b], gam[b:] = g.gamma_M, g.gamma_C, g.gamma_G
-        self._rate, self._leak = rate, 1.0 - rate * gam     # dtΘ and 1 − dtΘγ, (n, L)
-        self._z = np.zeros(b + lG)                   # stacked regressor [v̇ ⊗ s_M; v ⊗ s_C; s_G]
         # s_M(q), s_C(q, q̇) (and s_G(q) unless it is s_M) in one evaluation per step
         shared = self.basis_G is self.basis_M
         layers = [(self.basis_M, range(n)), (self.basis_C, range(2 * n))] + ([] if shared else [(self.basis_G, range(n))])
         self._features = FusedFeatures(layers, 2 * n)
         plan = grid_plan(layers, 2 * n)              # grid layers: Σ l_k exponentials, not Π l_k
-        self._plan = plan if plan is not None else (np.zeros(0, np.int64), np.zeros(0))
+        plan_i, plan_f = plan if plan is not None else (np.zeros(0, np.int64), np.zeros(0))
+        self.factorised = plan is not None           # the features use grid_features (else exp(A x + c))
         b_ = self._features.blocks
         self._blocks = (b_[0], b_[1], b_[0] if shared else b_[2])   # where s_M, s_C, s_G sit
-        self._blk = np.array([x for sl in self._blocks for x in (sl.start, sl.stop)], dtype=np.int64)
-        self._x = np.empty(4 * n)
-        self._inp = np.zeros((6, n))                 # q, q̇, q_r, q̇_r, q̈_r, τ̂_ext of the step
-        self._out = np.zeros((len(_ROWS), n))        # what the step computed (rows: _ROWS)
-        self._par = np.zeros(11)
-        self._par[7] = float(self.transform)
-        self._law_args = (self.k1, self.k2, self._features._A, self._features._c, *self._plan, self._blk, self._Wt,
-                          self._rate, self._leak, self._z, self._x, self._out)
+        blk = [x for sl in self._blocks for x in (sl.start, sl.stop)]
+        par = np.zeros(11)
+        par[7] = float(self.transform)
+        A = self._features._A
+        self._fw, ws, offsets = _pack({
+            "inp": np.zeros((6, n)),                 # q, q̇, q_r, q̇_r, q̈_r, τ̂_ext of the step
+            "par": par, "sign": np.ones(n), "k1": self.k1, "k2": self.k2, "A": A, "c": self._features._c,
+            "plan_f": plan_f,
+            # One weight array, stored transposed (n, L) so that every per-step operation runs over
+            # contiguous rows of length L; W (L, n) is its transpose (a view) and W_M, W_C, W_G are
+            # views of W's row blocks, so the update is a single pass over all three networks.
+            "Wt": np.zeros((n, L)),
+            "rate": rate, "leak": 1.0 - rate * gam,  # dtΘ and 1 − dtΘγ, (n, L)
+            "z": np.zeros(L),                        # stacked regressor [v̇ ⊗ s_M; v ⊗ s_C; s_G]
+            "x": np.zeros(4 * n),
+            "out": np.zeros((len(_ROWS), n)),        # what the step computed (rows: _ROWS)
+        })
+        self._iw = np.array([n, L, A.shape[0], A.shape[1], len(_ROWS), *offsets, *blk, *plan_i], dtype=np.int64)
+        self._inp, self._par, self._sign, self._out = ws["inp"], ws["par"], ws["sign"], ws["out"]
+        self._Wt, self._rate, self._leak, self._z = ws["Wt"], ws["rate"], ws["leak"], ws["z"]
+        self.W = self._Wt.T
+        self.W_M, self.W_C, self.W_G = self.W[:a], self.W[a:b], self.W[b:]
         self.sign = None
         self.exit_count = 0
         self._sig = {"e_v": self._out[_R["e_v"]], "v_d": self._out[_R["v_d"]],
@@ -333,7 +377,7 @@ class AdaptiveNN:
         par = self._par
         par[0] = t
         # eqs. (25)–(40), one compiled step (_law)
-        status = _law(inp, par, self.sign, *self._law_args)
+        status = _law_packed(self._fw, self._iw)
         if status != _OK:
             self._fail(status, t)
         if par[10]:
@@ -351,7 +395,8 @@ class AdaptiveNN:
                          f"qd_r={qd_r}, qdd_r={qdd_r}) or the external-torque estimate are not finite")
 
     def _start(self, t, e) -> None:
-        self.sign = error_signs(e)
+        self._sign[:] = error_signs(e)
+        self.sign = self._sign
 
     def set_weights(self, W_M=None, W_C=None, W_G=None) -> None:
         """Overwrite (in place) any of the weight blocks, e.g. to warm-start from ``ideal_weights``."""
@@ -414,4 +459,5 @@ class PrescribedPerformanceNN(AdaptiveNN):
                 f"{rho * (1.0 if bound == 'rho' else self.funnel.sigma):g} (sigma={self.funnel.sigma}, "
                 f"near={self.funnel.near!r})"
             )
-        self.sign = s
+        self._sign[:] = s
+        self.sign = self._sign
