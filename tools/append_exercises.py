@@ -227,7 +227,7 @@ zeta, wn = 0.4, 3.0
 wd = wn * np.sqrt(1 - zeta**2)
 e = 0.1 * np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
 overshoot, settling = error_metrics(t, e)
-np.testing.assert_allclose(overshoot, metrics.overshoot_pct(t, e)[0], rtol=1e-12)
+np.testing.assert_allclose(overshoot, metrics.overshoot_strict_pct(t, e)[0], rtol=1e-12)
 np.testing.assert_allclose(settling, metrics.settling_time(t, e)[0], atol=1e-12)
 print(f"overshoot {overshoot:.2f} % (theory {100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)):.2f} %), "
       f"settling {settling:.3f} s == admit_course.metrics")'''),
