@@ -363,6 +363,7 @@ class _LinearMomentumObserver:
         q, qd = self._check(q, "q"), self._check(qd, "qd")
         n = self.n
         self._euler = self.discretization == "euler"
+        self._shape, self._kernel = (n,), getattr(self.model, "kernel", None)
         nx, nw = self._step_matrix.shape
         mm = n * n + 3 * n
         # one float buffer for the compiled step (fewer arguments, cheaper calls):
@@ -401,8 +402,10 @@ class _LinearMomentumObserver:
         """
         if self._prev is None:
             raise ObserverError("call reset(q, qd) before update()")
-        q, qd, tau = self._shaped(q, "q"), self._shaped(qd, "qd"), self._shaped(tau, "tau")
-        kernel = getattr(self.model, "kernel", None)
+        sh = self._shape
+        if not (type(q) is type(qd) is type(tau) is np.ndarray and q.shape == qd.shape == tau.shape == sh):
+            q, qd, tau = self._shaped(q, "q"), self._shaped(qd, "qd"), self._shaped(tau, "tau")
+        kernel = self._kernel
         if kernel is not None:                # a compiled model fills _mcg without Python
             kernel.terms_into(q, qd, self._mcg)
         else:

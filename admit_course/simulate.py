@@ -219,6 +219,7 @@ def simulate(
     tau_prev = np.zeros(n)
     tau_hat = np.zeros(n)
     plant_step = plant.step
+    shape = (n,)
     try:
         for k in range(N):
             t = k * dt
@@ -234,7 +235,9 @@ def simulate(
                 if k == 0:
                     observer.reset(q_m, qd_m)
                 else:
-                    tau_hat = _check_vec(observer.update(q_m, qd_m, tau_prev), n, "observer estimate", k, t)
+                    tau_hat = observer.update(q_m, qd_m, tau_prev)
+                    if not (type(tau_hat) is np.ndarray and tau_hat.shape == shape and math.isfinite(sum(tau_hat.tolist()))):
+                        tau_hat = _check_vec(tau_hat, n, "observer estimate", k, t)   # converts, or raises naming the step
             # 3. operator's desired trajectory
             if pre is not None:
                 q_d, qd_d, qdd_d = pre[0][k], pre[1][k], pre[2][k]
@@ -254,7 +257,9 @@ def simulate(
             # 5. control
             if k == 0 and hasattr(controller, "reset"):
                 controller.reset(q_m, qd_m)
-            tau = _check_vec(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), n, "controller torque", k, t)
+            tau = controller(t, q_m, qd_m, q_r, qd_r, qdd_r)
+            if not (type(tau) is np.ndarray and tau.shape == shape and math.isfinite(sum(tau.tolist()))):
+                tau = _check_vec(tau, n, "controller torque", k, t)   # converts, or raises naming the step
             # 6. log
             L_q[k], L_qd[k], L_tau[k], L_hat[k] = q, qd, tau, tau_hat
             if plant.forces:

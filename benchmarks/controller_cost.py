@@ -11,7 +11,10 @@ Prints
 3. the controller's own cost per step (µs, ``PrescribedPerformanceNN.__call__`` alone) against
    the number of nodes of its networks, and as a fraction of one bare PyBullet step.
 
-Plain ``time.perf_counter``; each figure is the best of ``--repeat`` interleaved rounds.
+Plain ``time.perf_counter``; each figure is the best of ``--repeat`` interleaved rounds (the
+ratio is also given per round: min, median, max). The observer's and the controller's steps,
+and the model they use, are compiled (numba); a short warm-up run before the rounds loads
+them (or compiles them, in a fresh environment), so no round includes that.
 
     python benchmarks/controller_cost.py [--steps 5000] [--repeat 3]
 """
@@ -93,9 +96,14 @@ def main(argv=None) -> None:
     best = {"bare": 0.0, "loop": 0.0, "obs": 0.0, "runner": 0.0}
     cost = {g: np.inf for g in grids}
     sizes = {}
+    loop(plant, cfg, ref, 200)            # warm-up: the compiled kernels are loaded (or compiled) here
+    loop_observer_only(plant, cfg, ref, 200)
+    rounds = []
     for _ in range(args.repeat):
-        best["bare"] = max(best["bare"], bare(plant, args.steps))
-        best["loop"] = max(best["loop"], loop(plant, cfg, ref, args.steps))
+        b, l_ = bare(plant, args.steps), loop(plant, cfg, ref, args.steps)
+        rounds.append(l_ / b)
+        best["bare"] = max(best["bare"], b)
+        best["loop"] = max(best["loop"], l_)
         best["obs"] = max(best["obs"], loop_observer_only(plant, cfg, ref, args.steps))
         best["runner"] = max(best["runner"], loop_observer_only(plant, cfg, ref, args.steps, observer=False))
         for g in grids:
@@ -107,7 +115,8 @@ def main(argv=None) -> None:
     print(f"reference: {info['kind']}; {args.steps} steps per measurement, best of {args.repeat}")
     print(f"bare PyBullet stepping      : {best['bare']:9.0f} steps/s ({step_us:.1f} µs/step)")
     print(f"closed loop (proposed + obs): {best['loop']:9.0f} steps/s")
-    print(f"ratio loop/bare             : {best['loop'] / best['bare']:.2f}  (target >= 0.5)")
+    print(f"ratio loop/bare             : {best['loop'] / best['bare']:.2f}  (target >= 0.5); per round:"
+          f" min {min(rounds):.2f}, median {float(np.median(rounds)):.2f}, max {max(rounds):.2f}")
     print(f"runner + observer, zero ctrl: {best['obs']:9.0f} steps/s (ratio {best['obs'] / best['bare']:.2f}):"
           f" the controller adds {1e6 / best['loop'] - 1e6 / best['obs']:.1f} µs/step")
     print(f"runner alone, zero ctrl     : {best['runner']:9.0f} steps/s (ratio {best['runner'] / best['bare']:.2f}):"
