@@ -511,7 +511,12 @@ def _observer_step(S, H, D, x, tau, mcg, qd, m0, m1, euler, dt, z, hat):  # prag
             z[nx + 3 * n + i] = m1[n2 + n + i] - m0[n2 + n + i]
         z[nx + 2 * n + i] = p0
         z[nx + 4 * n + i] = p1 - p0
-    xn = S @ z
+    xn = np.empty(nx)
+    for i in range(nx):                     # (loops, not BLAS: a tiny product, and no BLAS threads)
+        acc = 0.0
+        for j in range(z.shape[0]):
+            acc += S[i, j] * z[j]
+        xn[i] = acc
     for i in range(n):
         acc = 0.0
         for j in range(nx):

@@ -11,12 +11,13 @@ Prints
 3. the controller's own cost per step (µs, ``PrescribedPerformanceNN.__call__`` alone) against
    the number of nodes of its networks, and as a fraction of one bare PyBullet step.
 
-Plain ``time.perf_counter``; each figure is the best of ``--repeat`` interleaved rounds (the
-ratio is also given per round: min, median, max). The observer's and the controller's steps,
+Plain ``time.perf_counter``. A round runs the four loops back to back; each figure is the
+median over ``--repeat`` rounds, each ratio is taken within a round (this machine's speed drifts
+by tens of per cent within seconds, so only measurements made together are compared). The observer's and the controller's steps,
 and the model they use, are compiled (numba); a short warm-up run before the rounds loads
 them (or compiles them, in a fresh environment), so no round includes that.
 
-    python benchmarks/controller_cost.py [--steps 5000] [--repeat 3]
+    python benchmarks/controller_cost.py [--steps 2000] [--repeat 15]
 """
 from __future__ import annotations
 
@@ -86,47 +87,47 @@ def controller_us(cfg: dict, nodes_q: int, nodes_qd: int, steps: int) -> tuple[i
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=2000, help="steps per measurement")
+    ap.add_argument("--repeat", type=int, default=15, help="interleaved rounds")
     args = ap.parse_args(argv)
     cfg = load_config("tracking")
     plant = Baxter()
     ref, info = T.make_reference(cfg)
     grids = [(3, 2), (5, 3), (7, 3), (7, 5)]
-    best = {"bare": 0.0, "loop": 0.0, "obs": 0.0, "runner": 0.0}
-    cost = {g: np.inf for g in grids}
+    cost = {g: [] for g in grids}
     sizes = {}
     loop(plant, cfg, ref, 200)            # warm-up: the compiled kernels are loaded (or compiled) here
     loop_observer_only(plant, cfg, ref, 200)
-    rounds = []
+    us = {"bare": [], "loop": [], "obs": [], "runner": []}   # µs/step, one entry per round
     for _ in range(args.repeat):
-        b, l_ = bare(plant, args.steps), loop(plant, cfg, ref, args.steps)
-        rounds.append(l_ / b)
-        best["bare"] = max(best["bare"], b)
-        best["loop"] = max(best["loop"], l_)
-        best["obs"] = max(best["obs"], loop_observer_only(plant, cfg, ref, args.steps))
-        best["runner"] = max(best["runner"], loop_observer_only(plant, cfg, ref, args.steps, observer=False))
+        # one round = the four measurements back to back, so that a ratio compares runs made under
+        # the same machine conditions (a shared machine drifts by tens of per cent within seconds)
+        us["bare"].append(1e6 / bare(plant, args.steps))
+        us["loop"].append(1e6 / loop(plant, cfg, ref, args.steps))
+        us["obs"].append(1e6 / loop_observer_only(plant, cfg, ref, args.steps))
+        us["runner"].append(1e6 / loop_observer_only(plant, cfg, ref, args.steps, observer=False))
         for g in grids:
-            lm, lc, us = controller_us(cfg, *g, steps=min(args.steps, 3000))
+            lm, lc, c = controller_us(cfg, *g, steps=min(args.steps, 3000))
             sizes[g] = (lm, lc)
-            cost[g] = min(cost[g], us)
+            cost[g].append(c / us["bare"][-1])
     plant.close()
-    step_us = 1e6 / best["bare"]
-    print(f"reference: {info['kind']}; {args.steps} steps per measurement, best of {args.repeat}")
-    print(f"bare PyBullet stepping      : {best['bare']:9.0f} steps/s ({step_us:.1f} µs/step)")
-    print(f"closed loop (proposed + obs): {best['loop']:9.0f} steps/s")
-    print(f"ratio loop/bare             : {best['loop'] / best['bare']:.2f}  (target >= 0.5); per round:"
-          f" min {min(rounds):.2f}, median {float(np.median(rounds)):.2f}, max {max(rounds):.2f}")
-    print(f"runner + observer, zero ctrl: {best['obs']:9.0f} steps/s (ratio {best['obs'] / best['bare']:.2f}):"
-          f" the controller adds {1e6 / best['loop'] - 1e6 / best['obs']:.1f} µs/step")
-    print(f"runner alone, zero ctrl     : {best['runner']:9.0f} steps/s (ratio {best['runner'] / best['bare']:.2f}):"
-          f" the observer adds {1e6 / best['obs'] - 1e6 / best['runner']:.1f} µs/step, the runner"
-          f" {1e6 / best['runner'] - step_us:.1f} µs/step over bare stepping")
-    print("controller cost per step vs nodes (l_M = l_G, l_C):")
+    u = {k: np.asarray(v) for k, v in us.items()}
+    ratio = u["bare"] / u["loop"]                 # steps/s of the loop over steps/s of bare stepping
+    med = lambda x: float(np.median(x))          # noqa: E731
+    print(f"reference: {info['kind']}; {args.steps} steps per measurement, {args.repeat} interleaved rounds;"
+          f" medians over the rounds (min-max)")
+    print(f"bare PyBullet stepping      : {med(u['bare']):6.1f} µs/step ({1e6 / med(u['bare']):6.0f} steps/s;"
+          f" {u['bare'].min():.1f}-{u['bare'].max():.1f} µs)")
+    print(f"closed loop (proposed + obs): {med(u['loop']):6.1f} µs/step ({1e6 / med(u['loop']):6.0f} steps/s)")
+    print(f"ratio loop/bare (per round) : {med(ratio):.2f}  (target >= 0.5; {ratio.min():.2f}-{ratio.max():.2f},"
+          f" >= 0.5 in {int((ratio >= 0.5).sum())} of {ratio.size} rounds)")
+    print(f"shares of the loop's cost over bare stepping (µs/step): controller {med(u['loop'] - u['obs']):.1f},"
+          f" observer {med(u['obs'] - u['runner']):.1f}, runner + plant I/O {med(u['runner'] - u['bare']):.1f}")
+    print("controller cost per step vs nodes (l_M = l_G, l_C), in bare steps of the same round:")
     for g in grids:
         lm, lc = sizes[g]
-        print(f"  grid {g[0]}x{g[0]} / {g[0]}^2x{g[1]}^2: l_M = {lm:3d}, l_C = {lc:5d}: {cost[g]:7.1f} µs/step"
-              f" = {cost[g] / step_us:5.2f} bare steps")
+        print(f"  grid {g[0]}x{g[0]} / {g[0]}^2x{g[1]}^2: l_M = {lm:3d}, l_C = {lc:5d}: {med(cost[g]):5.2f} bare steps"
+              f" ({med(cost[g]) * med(u['bare']):5.1f} µs)")
 
 
 if __name__ == "__main__":
