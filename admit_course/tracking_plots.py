@@ -100,20 +100,35 @@ def fig_torques(results: dict, effort=None) -> Figure:
     return fig
 
 
-def fig_lyapunov(t, V, Vdot, outside=None) -> Figure:
-    """V(t) and V̇(t) along a run; samples outside Ω_b marked."""
-    fig = Figure(figsize=(8, 3.2), dpi=90, constrained_layout=True)
-    a, b = fig.subplots(1, 2)
-    a.semilogy(t, V)
-    a.set_title("V(t), eq. (41)", fontsize=9)
-    a.set_xlabel("t (s)")
-    b.plot(t, Vdot, lw=0.8, label=r"$\dot V$")
-    if outside is not None and np.any(outside):
-        b.plot(np.asarray(t)[outside], np.asarray(Vdot)[outside], "r.", ms=2, label=r"outside $\Omega_b$")
-    b.axhline(0, color="k", lw=0.5)
-    b.set_title(r"$\dot V(t)$", fontsize=9)
-    b.set_xlabel("t (s)")
-    b.legend(fontsize=8)
-    for ax in (a, b):
+def fig_lyapunov(L: dict, vdot_tmax: float | None = None) -> Figure:
+    """V along a run (eqs. 32, 39, 41) and V̇ with the samples outside Ω_b (eq. 49) marked.
+
+    ``L`` is the dict of :func:`admit_course.lyapunov.lyapunov_along_run`. Panels: the tracking
+    parts V1 = ½ηᵀη and V2 = ½e_vᵀMe_v (log scale); the weight part V_W − V_W(end); V̇ from
+    finite differences beside the exact expression, outside samples in red, over
+    ``[0, vdot_tmax]`` if given (the outside samples lie at the start of a run).
+    """
+    t, vd = np.asarray(L["t"]), np.asarray(L["Vdot"])
+    outside = np.asarray(L["outside"], bool)
+    fig = Figure(figsize=(12, 3.2), dpi=80, constrained_layout=True)
+    a, b, c = fig.subplots(1, 3)
+    a.semilogy(t, L["V1"], label="V1 = ½ηᵀη")
+    a.semilogy(t, L["V2"], label="V2 = ½e_vᵀMe_v")
+    a.set_title("tracking parts of V", fontsize=9)
+    a.legend(fontsize=8)
+    b.plot(t, L["VW"] - L["VW"][-1])
+    b.set_title("weight part V_W − V_W(end)", fontsize=9)
+    c.plot(t, vd, lw=0.8, label="dV/dt (finite differences)")
+    c.plot(t, L["Vdot_exact"], "--", lw=0.8, label="exact (section 3)")
+    if outside.any():
+        c.plot(t[outside], vd[outside], "r.", ms=4, label="outside Ω_b")
+    c.set_ylim(np.percentile(vd, 1) * 1.2, max(0.05, np.percentile(vd, 99) * 1.2))
+    if vdot_tmax is not None:
+        c.set_xlim(0, vdot_tmax)
+    c.axhline(0, color="k", lw=0.5)
+    c.legend(fontsize=7)
+    c.set_title("dV/dt" if vdot_tmax is None else f"dV/dt, first {vdot_tmax:g} s", fontsize=9)
+    for ax in (a, b, c):
+        ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
     return fig

@@ -59,3 +59,16 @@ def test_lyapunov_along_run_bad_input(run):
         lyapunov_along_run(WeightRecorder(plain), model, W)
     with pytest.raises(ValueError, match="one row per recorded sample"):
         lyapunov_along_run(rec, model, W, tau_ext=np.zeros((3, 2)))
+
+
+def test_fig_lyapunov_marks_every_outside_sample(run):
+    from admit_course.tracking_plots import fig_lyapunov
+
+    c, rec, model, W, _, _ = run
+    L = lyapunov_along_run(rec, model, W)
+    fig = fig_lyapunov(L, vdot_tmax=0.3)
+    a, b, vdot_ax = fig.axes
+    marked = [ln for ln in vdot_ax.get_lines() if ln.get_label() == "outside Ω_b"]
+    assert len(marked) == 1 and marked[0].get_xdata().size == L["outside"].sum()
+    assert vdot_ax.get_xlim() == (0.0, 0.3) and len(a.get_lines()) == 2
+    np.testing.assert_allclose(b.get_lines()[0].get_ydata(), L["VW"] - L["VW"][-1])
