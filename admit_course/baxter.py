@@ -16,14 +16,19 @@ the URDF without PyBullet) is its exact nominal model.
 
 Joint damping: the URDF gives every joint ``damping="0.7"``. Eq. (4) has no friction term,
 so the plant **removes it** (URDF damping, PyBullet's joint, linear and angular damping all
-set to 0); the momentum observer then reads ~0 with no external force, which the tests of
+set to 0; friction, when wanted, is a :class:`JointFriction` of known form); the momentum observer then reads ~0 with no external force, which the tests of
 :mod:`admit_course.observer` check. Joint torques are clipped to Baxter's effort limits from
 the URDF (50 N m for s*, e*; 15 N m for w*) and every clipping is counted.
 
 Joint limits: PyBullet enforces the URDF's position limits of the active joints as hard stops,
 as the real arm's mechanical stops do (``e1`` cannot go below −0.05 rad). The nominal model
 knows nothing of them: a reference must stay inside the limits, and a torque observer sees
-a stop's reaction as an external torque.
+a stop's reaction as an external torque. :meth:`Baxter.limit_contacts` says which joints touch
+a stop; the runner counts these joint-stop contacts per joint, with the first time.
+
+An uncertain plant: a :class:`Payload` (extra mass at a link) and a :class:`JointFriction`
+(viscous + Coulomb per joint, as the real Baxter's joints have) act in the plant only;
+:attr:`Baxter.model` stays the URDF's nominal model.
 
 The default posture is the paper's experiment (§IV): the right arm held horizontal, active
 ``e1`` (elbow pitch) and ``w0`` (wrist roll). With ``s1 = 0`` the upper arm is horizontal and
@@ -48,7 +53,7 @@ import pybullet as p
 from admit_course.dynamics import RigidBodyModel, build_model
 from admit_course.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
 
-__all__ = ["Baxter", "ExternalForce", "Payload", "SimulationDiverged", "DEFAULT_POSTURE", "OTHER_ARM_POSTURE"]
+__all__ = ["Baxter", "ExternalForce", "JointFriction", "Payload", "LIMIT_CONTACT_TOL", "SimulationDiverged", "DEFAULT_POSTURE", "OTHER_ARM_POSTURE"]
 
 #: The paper's experiment posture of the working arm (rad), §IV.
 DEFAULT_POSTURE = {"s0": 0.0, "s1": 0.0, "e0": np.pi / 2, "e1": 0.0, "w0": 0.1, "w1": 1.0, "w2": 0.0}
@@ -124,6 +129,47 @@ class Payload:
             raise ValueError(f"Payload.offset must be 3 finite numbers, got {self.offset!r}")
 
 
+@dataclass(frozen=True)
+class JointFriction:
+    """Joint friction of the plant only (the nominal model and the observer know nothing of it).
+
+    Per active joint (base to tip), the torque opposing the motion::
+
+        τ_f(q̇) = F_v q̇ + F_c tanh(q̇ / v_s)
+
+    viscous : (n,) N m s/rad, ``F_v ≥ 0``; coulomb : (n,) N m, ``F_c ≥ 0``;
+    v_s : rad/s, the velocity over which the Coulomb term changes sign (a smooth sign: an
+    explicit-torque simulation with a discontinuous sign chatters at rest).
+    """
+
+    viscous: tuple = (0.0,)
+    coulomb: tuple = (0.0,)
+    v_s: float = 0.01
+
+    def __post_init__(self):
+        for name in ("viscous", "coulomb"):
+            v = np.atleast_1d(np.asarray(getattr(self, name), float))
+            if v.ndim != 1 or not np.all(np.isfinite(v)):
+                raise ValueError(f"JointFriction.{name} must be a list of finite numbers, got {getattr(self, name)!r}")
+            if np.any(v < 0):
+                raise ValueError(f"JointFriction.{name} must be >= 0 (friction dissipates), got {v.tolist()}")
+            object.__setattr__(self, name, tuple(v.tolist()))
+        if len(self.viscous) != len(self.coulomb):
+            raise ValueError(f"JointFriction.viscous and .coulomb must have the same length, got "
+                             f"{len(self.viscous)} and {len(self.coulomb)}")
+        if not (np.isfinite(self.v_s) and self.v_s > 0):
+            raise ValueError(f"JointFriction.v_s must be > 0, got {self.v_s}")
+
+    def torque(self, qd) -> np.ndarray:
+        """``τ_f(q̇)`` (n,), N m."""
+        qd = np.asarray(qd, float)
+        return np.asarray(self.viscous) * qd + np.asarray(self.coulomb) * np.tanh(qd / self.v_s)
+
+
+#: a joint within this distance (rad) of a position limit, or beyond it, is in contact with its stop
+LIMIT_CONTACT_TOL = 1e-4
+
+
 def _check_posture(posture: dict, defaults: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
     """``posture`` over ``defaults`` (joints it does not name keep their default), checked."""
     unknown = set(posture) - set(ARM_JOINTS)
@@ -174,6 +220,10 @@ class Baxter:
         Fixed time step, s (default 1e-3, i.e. 1 kHz).
     payload : Payload, optional
         Extra mass in the plant only (``model`` stays nominal, ``true_model`` includes it).
+    friction : JointFriction, optional
+        Joint friction in the plant only (one value per active joint); ``step`` applies
+        ``τ − τ_f(q̇)`` to the joints, and returns the motor torque ``τ`` (what a controller and
+        an observer know).
     max_speed : float
         Divergence bound on ``|q̇|``, rad/s.
     """
@@ -187,6 +237,7 @@ class Baxter:
         dt: float = 1e-3,
         payload: Payload | None = None,
         max_speed: float = 50.0,
+        friction: JointFriction | None = None,
     ):
         if arm not in ("right", "left"):
             raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
@@ -206,6 +257,12 @@ class Baxter:
             raise ValueError(f"max_speed must be > 0, got {max_speed}")
         self.arm, self.active, self.dt, self.max_speed = arm, active, float(dt), float(max_speed)
         self.payload = payload
+        if friction is not None and len(friction.viscous) != len(active):
+            raise ValueError(f"friction has {len(friction.viscous)} values per term, expected one per active joint "
+                             f"{active}")
+        self.friction = friction
+        self._fv = list(friction.viscous) if friction is not None else None
+        self._fc = list(friction.coulomb) if friction is not None else None
         src = baxter_urdf_path()
         robot: Robot = parse_urdf(src)
         other = "left" if arm == "right" else "right"
@@ -406,6 +463,17 @@ class Baxter:
                 tau -= self._pybullet_jacobian(f.link, f.point).T @ np.asarray(f.force, float)
         return tau
 
+    def friction_torque(self, qd=None) -> np.ndarray:
+        """The plant's joint friction ``τ_f(q̇)`` (n,), N m, at ``qd`` (default: now); zeros without friction."""
+        qd = self._qd if qd is None else self._vec(qd, "qd")
+        return np.zeros(self.n) if self.friction is None else self.friction.torque(qd)
+
+    def limit_contacts(self, q) -> np.ndarray:
+        """Which joints of ``q`` ((n,) or (N, n)) are at a position limit, i.e. in contact with
+        their stop: within :data:`LIMIT_CONTACT_TOL` of it, or beyond (bool, same shape)."""
+        q = np.asarray(q, float)
+        return (q <= self.lower + LIMIT_CONTACT_TOL) | (q >= self.upper - LIMIT_CONTACT_TOL)
+
     # ---------------------------------------------------------------------- step
     def clip(self, tau) -> np.ndarray:
         """Torque clipped to the effort limits (n,), N m."""
@@ -423,6 +491,9 @@ class Baxter:
             self.clip_count += 1
         applied = np.array(cl)
         cid = self._client
+        if self._fv is not None:   # the joints receive the motor torque less the friction τ_f(q̇)
+            vs = self.friction.v_s
+            cl = [c - fv * v - fc * math.tanh(v / vs) for c, fv, fc, v in zip(cl, self._fv, self._fc, self._qd.tolist())]
         p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=cl, physicsClientId=cid)
         for f in self.forces:
             if f.active(self.t):
@@ -462,15 +533,17 @@ class Baxter:
         self._render_joints = [names[n] for n in self.urdf_active]
 
     def render(self, width: int = 640, height: int = 480, distance: float = 2.2, yaw: float = 60.0,
-               pitch: float = -20.0, target=(0.4, -0.3, 0.3)) -> np.ndarray:
-        """RGB image (height, width, 3) uint8 of the robot in its current state, from PyBullet's
-        TinyRenderer (headless). The first call loads the visual meshes (a few seconds)."""
+               pitch: float = -20.0, target=(0.4, -0.3, 0.3), q=None) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 of the robot in its current state (or with the
+        active joints at ``q``, e.g. a logged sample; the simulation is not touched), from
+        PyBullet's TinyRenderer (headless). The first call loads the visual meshes (a few seconds)."""
         if width <= 0 or height <= 0:
             raise ValueError(f"width and height must be > 0, got {width}x{height}")
+        q = self._q if q is None else self._vec(q, "q")
         if self._render_client is None:
             self._load_render_copy()
         cid = self._render_client
-        for i, qi in zip(self._render_joints, self._q):
+        for i, qi in zip(self._render_joints, q):
             p.resetJointState(self._render_body, i, float(qi), physicsClientId=cid)
         view = p.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw, pitch, 0.0, 2, physicsClientId=cid)
         proj = p.computeProjectionMatrixFOV(50.0, width / height, 0.05, 10.0, physicsClientId=cid)

@@ -18,7 +18,8 @@ Protocols (duck-typed, see :mod:`admit_course.controllers`):
 - controller: ``__call__(t, q, qd, q_r, qd_r, qdd_r) -> tau``; optional ``reset(q, qd)`` and
   ``signals() -> dict`` (logged every step under those names);
 - observer: ``reset(q, qd)``, ``update(q, qd, tau) -> tau_hat``; optional ``signals()``;
-- admittance: ``reset(q_d)``, ``step(q_d, qd_d, qdd_d, tau_hat) -> (q_r, qd_r, qdd_r)``.
+- admittance: ``reset(q_d)``, ``step(q_d, qd_d, qdd_d, tau_hat) -> (q_r, qd_r, qdd_r)``;
+  optional ``signals()``.
 
 Bad values stop the run: a controller returning a torque of the wrong length or with NaN
 raises ``ValueError`` naming the step and time; a diverging plant raises
@@ -134,6 +135,18 @@ def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
     return x
 
 
+def _limit_contact_report(at_limit, joints, dt: float) -> dict | None:
+    """Joint-stop contacts of a run: steps with any joint at a limit, and per joint the steps
+    and the first time (s, ``None`` if never)."""
+    if at_limit is None:
+        return None
+    per = {}
+    for j, name in enumerate(joints or range(at_limit.shape[1])):
+        hit = np.flatnonzero(at_limit[:, j])
+        per[str(name)] = {"steps": int(hit.size), "first_time_s": float(hit[0] * dt) if hit.size else None}
+    return {"steps": int(np.any(at_limit, axis=1).sum()), "per_joint": per}
+
+
 def simulate(
     plant,
     controller,
@@ -172,8 +185,10 @@ def simulate(
     -------
     SimResult
         Signals ``q, qd, q_meas, qd_meas, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau,
-        tau_applied, clipped, tau_ext, tau_ext_hat`` (N, n) plus the controller's and the
-        observer's ``signals()``; ``t`` (N,) with ``N = round(duration / dt)``.
+        tau_applied, clipped, tau_ext, tau_ext_hat`` (N, n), ``at_limit`` (N, n, a joint in
+        contact with its stop) and, on a plant with friction, ``tau_friction``, plus the
+        controller's and the observer's ``signals()``; ``t`` (N,) with ``N = round(duration / dt)``.
+        ``meta["joint_stop_contacts"]`` counts the steps at a stop, per joint with the first time.
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be > 0, got {duration}")
@@ -193,7 +208,7 @@ def simulate(
     log = {k: np.empty((N, n)) for k in names}
     log["tau_ext"][:] = 0.0
     extra: dict[str, np.ndarray] = {}
-    sources = [s for s in (controller, observer) if s is not None and hasattr(s, "signals")]
+    sources = [s for s in (controller, observer, admittance) if s is not None and hasattr(s, "signals")]
     source_rows: list[list] = [[] for _ in sources]   # per source: (name, log array) of its signals
 
     pre = None  # a reference that samples a whole grid is evaluated once, before the loop
@@ -289,6 +304,10 @@ def simulate(
     if admittance is None:
         L_qr[:], L_qdr[:], L_qddr[:] = L_qd_, L_qdd_, L_qddd_
     log["clipped"] = L_app != L_tau
+    if hasattr(plant, "limit_contacts"):
+        log["at_limit"] = plant.limit_contacts(L_q)
+    if getattr(plant, "friction", None) is not None:
+        log["tau_friction"] = plant.friction.torque(L_qd)
 
     signals = dict(log)
     for key, arr in extra.items():
@@ -302,6 +321,7 @@ def simulate(
         "arm": getattr(plant, "arm", None),
         "active": list(getattr(plant, "active", [])),
         "clip_steps": int(np.any(log["clipped"], axis=1).sum()),
+        "joint_stop_contacts": _limit_contact_report(log.get("at_limit"), list(getattr(plant, "active", [])), dt),
         "controller": type(controller).__name__,
         "observer": type(observer).__name__ if observer is not None else None,
         "admittance": type(admittance).__name__ if admittance is not None else None,

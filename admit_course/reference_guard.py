@@ -1,0 +1,112 @@
+"""What a real joint controller does to the reference it is given: limits and a rate bound.
+
+The admittance of eq. (19) bends ``q_d`` by whatever the observer reads, and nothing in the
+paper's scheme keeps the result ``q_r`` inside the robot's joint range. A joint driven into its
+mechanical stop pushes back; the observer reads that reaction as an external torque and the
+admittance bends ``q_r`` further into the stop: a positive feedback that the printed scheme
+runs into on ``e1`` (whose stop is 0.05 rad from the paper's start). Baxter's own joint
+controller refuses positions outside the limits and bounds the joint speed; this guard does the
+same to ``q_r``:
+
+    q_r ← clip(q_r, lower + margin, upper − margin)                     (position)
+    q_r ← q_r,prev + clip(q_r − q_r,prev, −v_max dt, v_max dt)           (rate)
+
+Where a bound acts, ``q̇_r`` is the guarded sample's backward difference and ``q̈_r = 0``;
+elsewhere the admittance's own derivatives pass unchanged. :class:`GuardedAdmittance` wraps any
+admittance of the runner's protocol (``reset(q_d)``, ``step(q_d, qd_d, qdd_d, tau_hat)``) and
+counts the steps where a bound acted (``limited_steps``, and ``signals()["guard_active"]``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ReferenceGuard", "GuardedAdmittance"]
+
+
+@dataclass(frozen=True)
+class ReferenceGuard:
+    """Position limits with a margin and a speed bound for ``q_r``.
+
+    lower, upper : (n,) rad, the joint limits; margin : rad (≥ 0), kept inside them;
+    max_speed : (n,) or scalar rad/s (> 0; ``inf`` for no rate bound).
+    """
+
+    lower: tuple
+    upper: tuple
+    margin: float = 0.02
+    max_speed: object = np.inf
+
+    def __post_init__(self):
+        lo, hi = np.atleast_1d(np.asarray(self.lower, float)), np.atleast_1d(np.asarray(self.upper, float))
+        if lo.shape != hi.shape or lo.ndim != 1:
+            raise ValueError(f"ReferenceGuard.lower and .upper must be (n,) of one length, got {lo.shape} and {hi.shape}")
+        if not (np.isfinite(self.margin) and self.margin >= 0):
+            raise ValueError(f"ReferenceGuard.margin must be >= 0, got {self.margin}")
+        if np.any(hi - lo <= 2 * self.margin):
+            raise ValueError(f"ReferenceGuard.margin {self.margin} leaves no room inside the limits {lo} .. {hi}")
+        v = np.broadcast_to(np.asarray(self.max_speed, float), lo.shape)
+        if np.any(np.isnan(v)) or np.any(v <= 0):
+            raise ValueError(f"ReferenceGuard.max_speed must be > 0 (inf: no bound), got {self.max_speed!r}")
+        object.__setattr__(self, "lower", tuple(lo.tolist()))
+        object.__setattr__(self, "upper", tuple(hi.tolist()))
+        object.__setattr__(self, "max_speed", tuple(v.tolist()))
+
+    @property
+    def n(self) -> int:
+        return len(self.lower)
+
+    def apply(self, q_r, qd_r, qdd_r, q_prev, dt: float):
+        """One guarded sample: returns ``(q_r, q̇_r, q̈_r, active)`` with ``active`` (n,) bool
+        marking the joints where a bound acted. ``q_prev``: the last guarded ``q_r`` (``None``
+        at the first step: no rate bound)."""
+        lo = np.asarray(self.lower) + self.margin
+        hi = np.asarray(self.upper) - self.margin
+        q = np.clip(q_r, lo, hi)
+        if q_prev is not None:
+            step = np.asarray(self.max_speed) * dt
+            q = q_prev + np.clip(q - q_prev, -step, step)
+        active = q != q_r
+        if not active.any():
+            return q_r, qd_r, qdd_r, active
+        qd = np.where(active, (q - q_prev) / dt if q_prev is not None else 0.0, qd_r)
+        qdd = np.where(active, 0.0, qdd_r)
+        return q, qd, qdd, active
+
+
+class GuardedAdmittance:
+    """An admittance whose output ``q_r`` passes through a :class:`ReferenceGuard`.
+
+    Same protocol as the admittance it wraps; ``limited_steps`` counts the steps at which the
+    guard changed ``q_r`` (any joint).
+    """
+
+    def __init__(self, admittance, guard: ReferenceGuard, dt: float):
+        if not isinstance(guard, ReferenceGuard):
+            raise TypeError(f"guard must be a ReferenceGuard, got {type(guard).__name__}")
+        n = getattr(admittance, "n", guard.n)
+        if guard.n != n:
+            raise ValueError(f"guard has {guard.n} joints, the admittance {n}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be > 0, got {dt}")
+        self.admittance, self.guard, self.dt, self.n = admittance, guard, float(dt), n
+        self.reset(np.zeros(n))
+
+    def reset(self, q_d) -> None:
+        self.admittance.reset(q_d)
+        self._prev = None
+        self.limited_steps = 0
+        self._active = np.zeros(self.n)
+
+    def step(self, q_d, qd_d, qdd_d, tau_hat):
+        q_r, qd_r, qdd_r = self.admittance.step(q_d, qd_d, qdd_d, tau_hat)
+        q_r, qd_r, qdd_r, active = self.guard.apply(q_r, qd_r, qdd_r, self._prev, self.dt)
+        self._prev = q_r
+        self._active = active.astype(float)
+        if active.any():
+            self.limited_steps += 1
+        return q_r, qd_r, qdd_r
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {"guard_active": self._active}
