@@ -11,7 +11,8 @@ from admit_course.geometry import ANGLE_NAMES, ARM_POINTS
 from admit_course.skeleton import JOINT_INDEX
 from admit_course.urdf import ARM_JOINTS
 
-__all__ = ["plot_skeleton", "plot_angles", "plot_elbow", "plot_filter", "plot_tuning", "plot_baxter_targets"]
+__all__ = ["plot_skeleton", "plot_angles", "plot_elbow", "plot_filter", "plot_tuning", "plot_baxter_targets",
+           "plot_capstone"]
 
 _BONES = [("SpineBase", "SpineMid"), ("SpineMid", "SpineShoulder"), ("SpineShoulder", "Neck"), ("Neck", "Head"),
           ("SpineShoulder", "ShoulderLeft"), ("SpineShoulder", "ShoulderRight"),
@@ -154,5 +155,44 @@ def plot_baxter_targets(t, q, limits: dict, joints=ARM_JOINTS, title: str = "", 
         ax.set_ylabel(j)
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_capstone(res, traj, joints, funnel, dpi: int = 80) -> Figure:
+    """The capstone run: the operator's angles, then per joint ``q_d``, ``q_r``, ``q`` with the
+    funnel around ``q_r`` (``q_r − σρ … q_r + ρ`` by the run's case), then ``τ̂`` against the truth."""
+    from admit_course.performance import funnel_bounds
+
+    n = len(joints)
+    fig = Figure(figsize=(8, 2.2 * (2 * n + 1)), dpi=dpi)
+    axes = fig.subplots(2 * n + 1, 1, sharex=True)
+    t = res.t
+    keep = traj.t <= t[-1] + 1e-9
+    for i, name in enumerate(ANGLE_NAMES):
+        axes[0].plot(traj.t[keep], traj.human[keep, i], lw=1, label=name)
+    axes[0].set_ylabel("operator (rad)")
+    axes[0].legend(fontsize=6, ncol=4, loc="upper right")
+    sign = np.asarray(res.meta.get("funnel_sign") or np.ones(n))
+    lo, hi = funnel_bounds(funnel, t, sign)
+    for f in res.meta.get("forces", []):
+        for ax in axes[1:]:
+            ax.axvspan(f["t_start"], f["t_end"], color="0.9", zorder=0)
+    for j, name in enumerate(joints):
+        ax = axes[1 + j]
+        ax.fill_between(t, res["q_r"][:, j] + lo[:, j], res["q_r"][:, j] + hi[:, j], color="C2", alpha=0.2, label="funnel")
+        ax.plot(t, res["q_d"][:, j], "k--", lw=1, label="q_d (operator)")
+        ax.plot(t, res["q_r"][:, j], "C1", lw=1, label="q_r (admittance)")
+        ax.plot(t, res["q"][:, j], "C0", lw=1, label="q (Baxter)")
+        ax.set_ylabel(f"{name} (rad)")
+        ax.legend(fontsize=6, loc="best")
+        ax = axes[1 + n + j]
+        ax.plot(t, res["tau_ext"][:, j], "k", lw=1, label="true τ_ext (push)")
+        ax.plot(t, res["tau_ext_hat"][:, j], "C3", lw=1, label="τ̂_ext (tared)")
+        if "tau_ext_hat_raw" in res:
+            ax.plot(t, res["tau_ext_hat_raw"][:, j], "C7", lw=0.8, alpha=0.7, label="τ̂_ext (raw)")
+        ax.set_ylabel(f"{name} (N m)")
+        ax.legend(fontsize=6, loc="best")
+    axes[-1].set_xlabel("t (s)")
     fig.tight_layout()
     return fig
