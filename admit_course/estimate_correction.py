@@ -80,6 +80,8 @@ class CorrectedObserver:
         n = np.shape(q)[0]
         if self.friction is not None and len(self.friction.viscous) != n:
             raise ValueError(f"friction model has {len(self.friction.viscous)} joints, the observer {n}")
+        if self.dead_band is not None and self.dead_band.shape not in ((), (n,)):
+            raise ValueError(f"dead_band must be one number or one per joint ({n}), got shape {self.dead_band.shape}")
         self._k, self._sum, self._count = 0, np.zeros(n), 0
         self.bias = None if self.tare is not None else np.zeros(n)
         self._raw = np.zeros(n)
@@ -92,14 +94,14 @@ class CorrectedObserver:
         raw = np.asarray(self.observer.update(q, qd, tau), float)
         self._raw = raw
         x = raw - self.friction.torque(qd) if self.friction is not None else raw
+        if self.bias is None and t >= self.tare.t_end - 0.5 * self.dt:   # the window [t_start, t_end) closes
+            if self._count == 0:
+                raise ValueError(f"tare window {self.tare} holds no sample at dt = {self.dt}")
+            self.bias = self._sum / self._count
         if self.bias is None:                        # the tare window is still open
-            if t >= self.tare.t_start:
+            if t >= self.tare.t_start - 0.5 * self.dt:
                 self._sum += x
                 self._count += 1
-            if t >= self.tare.t_end - 0.5 * self.dt:
-                if self._count == 0:
-                    raise ValueError(f"tare window {self.tare} holds no sample at dt = {self.dt}")
-                self.bias = self._sum / self._count
             self._hat = np.zeros_like(x)
             return self._hat
         x = x - self.bias

@@ -46,7 +46,10 @@ class ReferenceGuard:
             raise ValueError(f"ReferenceGuard.margin must be >= 0, got {self.margin}")
         if np.any(hi - lo <= 2 * self.margin):
             raise ValueError(f"ReferenceGuard.margin {self.margin} leaves no room inside the limits {lo} .. {hi}")
-        v = np.broadcast_to(np.asarray(self.max_speed, float), lo.shape)
+        v = np.asarray(self.max_speed, float)
+        if v.shape not in ((), lo.shape):
+            raise ValueError(f"ReferenceGuard.max_speed must be one number or one per joint ({lo.size}), got shape {v.shape}")
+        v = np.broadcast_to(v, lo.shape)
         if np.any(np.isnan(v)) or np.any(v <= 0):
             raise ValueError(f"ReferenceGuard.max_speed must be > 0 (inf: no bound), got {self.max_speed!r}")
         object.__setattr__(self, "lower", tuple(lo.tolist()))
@@ -66,7 +69,9 @@ class ReferenceGuard:
         q = np.clip(q_r, lo, hi)
         if q_prev is not None:
             step = np.asarray(self.max_speed) * dt
-            q = q_prev + np.clip(q - q_prev, -step, step)
+            d = q - q_prev
+            # only where the bound acts: q_prev + (q - q_prev) may differ from q by rounding
+            q = np.where(np.abs(d) > step, q_prev + np.clip(d, -step, step), q)
         active = q != q_r
         if not active.any():
             return q_r, qd_r, qdd_r, active
