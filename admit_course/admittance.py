@@ -23,6 +23,8 @@ References
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from admit_course.observer import zoh_discretize
@@ -118,6 +120,18 @@ def _vec(x, n: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(x)):
         raise AdmittanceError(f"{name} contains non-finite values: {x}")
     return x
+
+
+def _all_ok(n: int, *xs) -> bool:
+    """The hot path's check: every ``x`` a float ndarray of shape ``(n,)`` and all finite (one
+    sum: NaN, ±inf or inf − inf make it non-finite). ``False`` sends the caller to :func:`_vec`,
+    which converts, or raises naming the bad value."""
+    total = 0.0
+    for x in xs:
+        if type(x) is not np.ndarray or x.shape != (n,) or x.dtype != np.float64:
+            return False
+        total += sum(x.tolist())
+    return math.isfinite(total)
 
 
 class StaticAdmittance:
@@ -228,11 +242,14 @@ class MassDamperSpringAdmittance:
     def step(self, q_d, qd_d, qdd_d, tau_hat):
         """One control step: returns ``(q_r, q̇_r, q̈_r)``; the model is advanced with
         ``τ_h`` held over ``[t, t + dt)`` after the output at ``t`` is formed."""
-        q_d, qd_d, qdd_d = (_vec(x, self.n, nm) for x, nm in ((q_d, "q_d"), (qd_d, "qd_d"), (qdd_d, "qdd_d")))
-        tau_h = self.sign * _vec(tau_hat, self.n, "tau_hat")
         n = self.n
+        if not _all_ok(n, q_d, qd_d, qdd_d, tau_hat):   # converts, or raises naming the bad input
+            q_d, qd_d, qdd_d = (_vec(x, n, nm) for x, nm in ((q_d, "q_d"), (qd_d, "qd_d"), (qdd_d, "qdd_d")))
+            tau_hat = _vec(tau_hat, n, "tau_hat")
+        tau_h = self.sign * tau_hat
+        # (ndarray.dot: the same BLAS matrix-vector product as @, at half its call overhead)
         e, ed = self.x[:n], self.x[n:]
-        edd = self.A[n:] @ self.x + self.B[n:] @ tau_h  # eq. (19), dynamic: ë = M_d⁻¹ (τ_h − D_d ė − K_d e)
+        edd = self.A[n:].dot(self.x) + self.B[n:].dot(tau_h)  # eq. (19), dynamic: ë = M_d⁻¹ (τ_h − D_d ė − K_d e)
         out = (q_d + e, qd_d + ed, qdd_d + edd)
-        self.x = self.Phi @ self.x + self.Gamma @ tau_h
+        self.x = self.Phi.dot(self.x) + self.Gamma.dot(tau_h)
         return out

@@ -55,6 +55,9 @@ class ReferenceGuard:
         object.__setattr__(self, "lower", tuple(lo.tolist()))
         object.__setattr__(self, "upper", tuple(hi.tolist()))
         object.__setattr__(self, "max_speed", tuple(v.tolist()))
+        # the position bounds as plain floats, for apply's hot path
+        object.__setattr__(self, "_lo", [x + self.margin for x in self.lower])
+        object.__setattr__(self, "_hi", [x - self.margin for x in self.upper])
 
     @property
     def n(self) -> int:
@@ -64,6 +67,8 @@ class ReferenceGuard:
         """One guarded sample: returns ``(q_r, q̇_r, q̈_r, active)`` with ``active`` (n,) bool
         marking the joints where a bound acted. ``q_prev``: the last guarded ``q_r`` (``None``
         at the first step: no rate bound)."""
+        if self._untouched(q_r, q_prev, dt):   # the hot path: no bound acts, nothing changes
+            return q_r, qd_r, qdd_r, np.zeros(len(self._lo), bool)
         lo = np.asarray(self.lower) + self.margin
         hi = np.asarray(self.upper) - self.margin
         q = np.clip(q_r, lo, hi)
@@ -78,6 +83,25 @@ class ReferenceGuard:
         qd = np.where(active, (q - q_prev) / dt if q_prev is not None else 0.0, qd_r)
         qdd = np.where(active, 0.0, qdd_r)
         return q, qd, qdd, active
+
+    def _untouched(self, q_r, q_prev, dt: float) -> bool:
+        """Whether no bound acts on ``q_r`` (what :meth:`apply` would leave unchanged), in plain
+        floats: every joint inside ``[lower + margin, upper − margin]`` and, after the first
+        step, within ``v_max dt`` of ``q_prev``. ``False`` for NaN, a sequence that is not an
+        (n,) float ndarray, or a bound that acts: :meth:`apply` then does the full computation."""
+        n = len(self._lo)
+        if type(q_r) is not np.ndarray or q_r.shape != (n,) or q_r.dtype != np.float64:
+            return False
+        if q_prev is None:
+            prev = q_r.tolist()              # no rate bound at the first step: |x − x| = 0
+        elif type(q_prev) is np.ndarray and q_prev.shape == (n,):
+            prev = q_prev.tolist()
+        else:
+            return False
+        for x, l, h, p, v in zip(q_r.tolist(), self._lo, self._hi, prev, self.max_speed):
+            if not (l <= x <= h and abs(x - p) <= v * dt):   # position, rate
+                return False
+        return True
 
 
 class GuardedAdmittance:
@@ -109,7 +133,7 @@ class GuardedAdmittance:
         q_r, qd_r, qdd_r, active = self.guard.apply(q_r, qd_r, qdd_r, self._prev, self.dt)
         self._prev = q_r
         self._active = active.astype(float)
-        if active.any():
+        if any(active.tolist()):
             self.limited_steps += 1
         return q_r, qd_r, qdd_r
 

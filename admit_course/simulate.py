@@ -135,6 +135,17 @@ def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
     return x
 
 
+def _vecs_ok(xs, shape: tuple) -> bool:
+    """The hot path's check of several vectors: float ndarrays of ``shape``, all finite (one
+    sum). ``False`` sends the caller to :func:`_check_vec`, which converts or raises."""
+    total = 0.0
+    for x in xs:
+        if type(x) is not np.ndarray or x.shape != shape or x.dtype != np.float64:
+            return False
+        total += sum(x.tolist())
+    return math.isfinite(total)
+
+
 def _limit_contact_report(at_limit, joints, dt: float) -> dict | None:
     """Joint-stop contacts of a run: steps with any joint at a limit, and per joint the steps
     and the first time (s, ``None`` if never)."""
@@ -264,8 +275,12 @@ def simulate(
             if admittance is not None:
                 if k == 0:
                     admittance.reset(q_d)
-                q_r, qd_r, qdd_r = (_check_vec(a, n, f"admittance {name}", k, t)
-                                    for a, name in zip(admittance.step(q_d, qd_d, qdd_d, tau_hat), ("q_r", "qd_r", "qdd_r")))
+                out = tuple(admittance.step(q_d, qd_d, qdd_d, tau_hat))
+                if len(out) == 3 and _vecs_ok(out, shape):
+                    q_r, qd_r, qdd_r = out
+                else:
+                    q_r, qd_r, qdd_r = (_check_vec(a, n, f"admittance {name}", k, t)   # converts, or raises naming the step
+                                        for a, name in zip(out, ("q_r", "qd_r", "qdd_r")))
                 L_qr[k], L_qdr[k], L_qddr[k] = q_r, qd_r, qdd_r
             else:
                 q_r, qd_r, qdd_r = q_d, qd_d, qdd_d

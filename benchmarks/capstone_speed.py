@@ -1,0 +1,140 @@
+"""Speed of the capstone loop of Experiment C against bare stepping of the same plant, in one run.
+
+The capstone loop is ``run_case(cfg, Case(payload=True, friction=True, tare=True))`` of
+:mod:`admit_course.experiments.admittance`: the Riccati momentum observer with its tared
+estimate (:class:`~admit_course.estimate_correction.CorrectedObserver`), the guarded
+mass–damper–spring admittance of eq. (19), the proposed controller (``PrescribedPerformanceNN``)
+reading ``τ̂`` through :class:`~admit_course.experiments.admittance.LowPassEstimate` in
+eq. (35), the push, on Baxter (right arm, ``e1``, ``w0``) with the unknown payload and joint
+friction; everything logged. It is built here with the experiment's own builders, so that
+plant construction (URDF loading) stays outside the clock; the warm-up run checks that it
+gives the same signals as ``run_case`` itself.
+
+Prints, per round (each round times ``bare`` and ``loop`` back to back, alternating which goes
+first):
+
+1. ``bare``: ``Baxter.step(zeros)`` on the same plant (payload, friction, 2 active joints) for
+   the same number of steps — the baseline;
+2. ``loop``: the ``simulate()`` call of the capstone loop alone (plant construction and the
+   compiled kernels' loading — numba, warmed up once before the rounds — are not timed);
+
+then the ratio ``bare time / loop time`` (the loop's speed as a fraction of bare stepping;
+target >= 0.45) as min / median / max over the rounds, each ratio taken within its round, and
+the real-time factor of a 20 s run at 1 kHz (simulated seconds per wall second of ``loop``;
+target >= 15), each with PASS/UNMET on its median. Plain ``time.perf_counter``; nothing is
+asserted (tests never assert on wall time).
+
+    python benchmarks/capstone_speed.py [--steps 20000] [--repeat 5]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from admit_course.estimate_correction import CorrectedObserver, Tare
+from admit_course.experiments import load_config
+from admit_course.experiments import admittance as X
+from admit_course.simulate import simulate
+
+CASE = X.Case(payload=True, friction=True, tare=True)
+RATIO_TARGET = 0.45   # bare time / loop time
+RTF_TARGET = 15.0     # simulated s per wall s, 20 s run at 1 kHz
+
+
+def capstone_parts(cfg: dict, plant, case: X.Case = CASE):
+    """Observer, admittance, controller and forces of ``run_case(cfg, case)``, on ``plant``
+    (built by the experiment's builders, in ``run_case``'s order)."""
+    obs = X.make_observer(case.observer, cfg, plant.fast_model, plant.dt)
+    rem = cfg["remedies"]
+    obs = CorrectedObserver(obs, plant.dt, tare=Tare(*rem["tare"]) if case.tare else None,
+                            dead_band=rem["dead_band"] if case.dead_band else None, friction=case.friction_model)
+    adm = X.make_admittance(case.admittance, cfg, plant, case.guard)
+    ctl = X.make_controller(case, cfg, plant, obs)
+    forces = [X.make_force(cfg)] if case.push else []
+    return obs, adm, ctl, forces
+
+
+def run_loop(cfg: dict, plant, duration: float):
+    """One capstone run on ``plant``; returns (wall time of the ``simulate()`` call, result)."""
+    obs, adm, ctl, forces = capstone_parts(cfg, plant)
+    ref = X.make_reference(cfg)
+    t0 = time.perf_counter()
+    res = simulate(plant, ctl, ref, duration, observer=obs, admittance=adm, forces=forces,
+                   q0=cfg.get("q0"), qd0=cfg.get("qd0"))
+    return time.perf_counter() - t0, res
+
+
+def run_bare(cfg: dict, plant, steps: int) -> float:
+    """Wall time of ``steps`` calls of ``plant.step(zeros)`` from the run's initial state."""
+    plant.reset(cfg.get("q0"), cfg.get("qd0"))
+    plant.clear_forces()
+    zeros = np.zeros(plant.n)
+    step = plant.step
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step(zeros)
+    return time.perf_counter() - t0
+
+
+def check_same_as_run_case(cfg: dict, res, duration: float) -> None:
+    """The benchmark's loop is ``run_case``'s: same signals, bit for bit."""
+    ref = X.run_case(cfg, CASE, duration=duration)
+    for key in ("q", "qd", "tau", "tau_ext_hat", "q_r"):
+        if not np.array_equal(ref[key], res[key]):
+            raise RuntimeError(f"the benchmark's loop differs from run_case in {key!r}: "
+                               f"max |diff| {np.max(np.abs(ref[key] - res[key])):.3g}")
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "UNMET"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000, help="steps per measurement (default 20000 = 20 s at 1 kHz)")
+    ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds (default 5)")
+    ap.add_argument("--warmup", type=float, default=7.0,
+                    help="s of the warm-up run (default 7: past the tare window and into the push)")
+    args = ap.parse_args(argv)
+    cfg = load_config(X.NAME)
+    plant = X.make_plant(cfg, CASE.payload, CASE.friction)
+    try:
+        dt = plant.dt
+        duration = args.steps * dt
+        # warm-up: loads (or compiles) the numba kernels, builds the compiled model
+        _, res = run_loop(cfg, plant, args.warmup)
+        check_same_as_run_case(cfg, res, args.warmup)
+        run_bare(cfg, plant, min(args.steps, 2000))
+        rows = []
+        for r in range(args.repeat):
+            if r % 2 == 0:
+                t_bare = run_bare(cfg, plant, args.steps)
+                t_loop, _ = run_loop(cfg, plant, duration)
+            else:
+                t_loop, _ = run_loop(cfg, plant, duration)
+                t_bare = run_bare(cfg, plant, args.steps)
+            rows.append((t_bare, t_loop))
+    finally:
+        plant.close()
+
+    print(f"capstone loop: run_case(cfg, Case(payload=True, friction=True, tare=True)), {args.steps} steps "
+          f"of dt = {dt * 1e3:g} ms, {args.repeat} interleaved rounds")
+    print(f"{'round':>5s} {'bare us/step':>13s} {'loop us/step':>13s} {'bare/loop':>10s} {'RTF':>7s}")
+    ratios, rtfs = [], []
+    for r, (tb, tl) in enumerate(rows):
+        ratios.append(tb / tl)
+        rtfs.append(duration / tl)
+        print(f"{r:5d} {1e6 * tb / args.steps:13.1f} {1e6 * tl / args.steps:13.1f} {ratios[-1]:10.3f} {rtfs[-1]:7.1f}")
+    med_ratio, med_rtf = statistics.median(ratios), statistics.median(rtfs)
+    # the real-time factor of a 20 s run: the loop's steps/s at this dt, times dt
+    print(f"ratio bare/loop (loop speed as a fraction of bare stepping): min {min(ratios):.3f} "
+          f"median {med_ratio:.3f} max {max(ratios):.3f} (target >= {RATIO_TARGET}): {verdict(med_ratio >= RATIO_TARGET)}")
+    print(f"real-time factor of a 20 s run at 1 kHz: min {min(rtfs):.1f} median {med_rtf:.1f} max {max(rtfs):.1f} "
+          f"(target >= {RTF_TARGET:g}x): {verdict(med_rtf >= RTF_TARGET)}")
+
+
+if __name__ == "__main__":
+    main()
