@@ -122,6 +122,11 @@ class GuardedAdmittance:
         self.admittance, self.guard, self.dt, self.n = admittance, guard, float(dt), n
         self.reset(np.zeros(n))
 
+    @property
+    def name(self) -> str:
+        """What the runner records as the admittance: the model and its guard."""
+        return f"{type(self.admittance).__name__} + ReferenceGuard"
+
     def reset(self, q_d) -> None:
         self.admittance.reset(q_d)
         self._prev = None

@@ -339,7 +339,7 @@ def simulate(
         "joint_stop_contacts": _limit_contact_report(log.get("at_limit"), list(getattr(plant, "active", [])), dt),
         "controller": type(controller).__name__,
         "observer": type(observer).__name__ if observer is not None else None,
-        "admittance": type(admittance).__name__ if admittance is not None else None,
+        "admittance": (getattr(admittance, "name", type(admittance).__name__)) if admittance is not None else None,
         "noise": None if noise is None else {"q_std": noise.q_std, "qd_std": noise.qd_std, "seed": noise.seed},
         "forces": [
             {"force": list(f.force), "t_start": f.t_start, "t_end": None if np.isinf(f.t_end) else f.t_end,
