@@ -2,9 +2,10 @@
 
 The admittance of eq. (19) bends ``q_d`` by whatever the observer reads, and nothing in the
 paper's scheme keeps the result ``q_r`` inside the robot's joint range. A joint driven into its
-mechanical stop pushes back; the observer reads that reaction as an external torque and the
-admittance bends ``q_r`` further into the stop: a positive feedback that the printed scheme
-runs into on ``e1`` (whose stop is 0.05 rad from the paper's start). Baxter's own joint
+mechanical stop is pushed back hard; the observer reads that reaction (hundreds of N m) as an
+external torque and the admittance turns it into a leap of ``q_r`` of tens of radians, far
+outside the joint range: what the printed scheme does on ``e1`` (whose stop is 0.05 rad from the
+paper's start). Baxter's own joint
 controller refuses positions outside the limits and bounds the joint speed; this guard does the
 same to ``q_r``:
 
