@@ -2,7 +2,7 @@
 
 The capstone loop is ``run_case(cfg, Case(payload=True, friction=True, tare=True))`` of
 :mod:`admit_course.experiments.admittance`: the Riccati momentum observer with its tared
-estimate (:class:`~admit_course.estimate_correction.CorrectedObserver`), the guarded
+estimate (:class:`~admit_course.estimation.corrections.CorrectedObserver`), the guarded
 mass–damper–spring admittance of eq. (19), the proposed controller (``PrescribedPerformanceNN``)
 reading ``τ̂`` through :class:`~admit_course.experiments.admittance.LowPassEstimate` in
 eq. (35), the push, on Baxter (right arm, ``e1``, ``w0``) with the unknown payload and joint
@@ -34,10 +34,10 @@ import time
 
 import numpy as np
 
-from admit_course.estimate_correction import CorrectedObserver, Tare
+from admit_course.estimation.corrections import CorrectedObserver, Tare
 from admit_course.experiments import load_config
 from admit_course.experiments import admittance as X
-from admit_course.simulate import simulate
+from admit_course.loop.simulate import simulate
 
 CASE = X.Case(payload=True, friction=True, tare=True)
 RATIO_TARGET = 0.45   # bare time / loop time

@@ -27,12 +27,12 @@ import time
 import numpy as np
 import pybullet as p
 
-from admit_course.baxter import Baxter
-from admit_course.controllers.adaptive import PrescribedPerformanceNN, default_bases
+from admit_course.robot.baxter import Baxter
+from admit_course.control.adaptive import PrescribedPerformanceNN, default_bases
 from admit_course.experiments import load_config
 from admit_course.experiments import tracking as T
-from admit_course.observer import MomentumObserver
-from admit_course.simulate import simulate
+from admit_course.estimation.observer import MomentumObserver
+from admit_course.loop.simulate import simulate
 
 
 def bare(plant: Baxter, steps: int) -> float:

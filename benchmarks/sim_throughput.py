@@ -24,11 +24,11 @@ import time
 import numpy as np
 import pybullet as p
 
-from admit_course.baxter import Baxter
-from admit_course.controllers.classic import ComputedTorque, PDGravity
-from admit_course.demo import DEMO_REFERENCE
-from admit_course.simulate import simulate
-from admit_course.urdf import baxter_urdf_path, specialise_urdf
+from admit_course.robot.baxter import Baxter
+from admit_course.control.classic import ComputedTorque, PDGravity
+from admit_course.commands.demo import DEMO_REFERENCE
+from admit_course.loop.simulate import simulate
+from admit_course.robot.urdf import baxter_urdf_path, specialise_urdf
 
 
 def steps_per_s_full(steps: int) -> float:

@@ -10,7 +10,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 @pytest.fixture(scope="module")
 def baxter():
-    from admit_course.baxter import Baxter
+    from admit_course.robot.baxter import Baxter
 
     b = Baxter()
     yield b

@@ -1,10 +1,10 @@
-"""Tests of admit_course.admittance: the static model of eq. (19), the mass-damper-spring
+"""Tests of admit_course.admittance.models: the static model of eq. (19), the mass-damper-spring
 model against python-control, the sign of erratum E4.1, and the stability checks."""
 import control
 import numpy as np
 import pytest
 
-from admit_course.admittance import (
+from admit_course.admittance.models import (
     AdmittanceError,
     MassDamperSpringAdmittance,
     StaticAdmittance,

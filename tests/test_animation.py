@@ -1,4 +1,4 @@
-"""Tests of admit_course.animation: the GIF of a run, the skeleton panel, bad input, the size cap."""
+"""Tests of admit_course.teleop.animation: the GIF of a run, the skeleton panel, bad input, the size cap."""
 import importlib.util
 from pathlib import Path
 
@@ -6,8 +6,8 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from admit_course.animation import GIF_MAX_FPS, _nearest, animation_writers, write_teleop_animation
-from admit_course.skeleton import load_recording
+from admit_course.teleop.animation import GIF_MAX_FPS, _nearest, animation_writers, write_teleop_animation
+from admit_course.teleop.skeleton import load_recording
 
 REPO = Path(__file__).resolve().parents[1]
 CHICKEN = REPO / "data" / "kinect" / "Ges06_chickenwing.csv"

@@ -1,12 +1,12 @@
-"""Tests of admit_course.arm_mapping against the URDF's forward kinematics."""
+"""Tests of admit_course.teleop.arm_mapping against the URDF's forward kinematics."""
 import numpy as np
 import pytest
 
-from admit_course.arm_mapping import (
+from admit_course.teleop.arm_mapping import (
     MAPPING, baxter_axes, clip_to_limits, from_baxter, mapping_table, mount_yaw, to_baxter, to_baxter_rates,
 )
-from admit_course.geometry import arm_angles_points, mirror
-from admit_course.urdf import ARM_JOINTS, joint_limits
+from admit_course.teleop.geometry import arm_angles_points, mirror
+from admit_course.robot.urdf import ARM_JOINTS, joint_limits
 
 REFLECT_Y = np.diag([1.0, -1.0, 1.0])
 

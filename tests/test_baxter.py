@@ -3,7 +3,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from admit_course.baxter import DEFAULT_POSTURE, Baxter, ExternalForce, Payload, SimulationDiverged
+from admit_course.robot.baxter import DEFAULT_POSTURE, Baxter, ExternalForce, Payload, SimulationDiverged
 
 
 def test_default_is_the_papers_experiment(baxter):

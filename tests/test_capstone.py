@@ -1,10 +1,10 @@
-"""admit_course.capstone: the animation folder and the text tables of notebook 09."""
+"""admit_course.notebook: the animation folder and the text tables of notebook 09."""
 import doctest
 
 import pytest
 
-from admit_course import capstone
-from admit_course.capstone import animation_path, format_table
+from admit_course import notebook as capstone
+from admit_course.notebook import animation_path, format_table
 
 
 def test_animation_path_is_under_the_package_cache(monkeypatch, tmp_path):
@@ -16,7 +16,7 @@ def test_animation_path_is_under_the_package_cache(monkeypatch, tmp_path):
 
 
 def test_animation_path_follows_xdg_cache_home(monkeypatch, tmp_path):
-    from admit_course.dynamics_symbolic import cache_dir
+    from admit_course.robot.dynamics_symbolic import cache_dir
 
     monkeypatch.delenv("ADMIT_COURSE_CACHE", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))

@@ -1,12 +1,12 @@
-"""Tests of admit_course.conditioning: gaps, constant-acceleration Kalman filter, C² resampling."""
+"""Tests of admit_course.teleop.conditioning: gaps, constant-acceleration Kalman filter, C² resampling."""
 import numpy as np
 import pytest
 
-from admit_course.conditioning import (
+from admit_course.teleop.conditioning import (
     ConditioningError, KalmanTuning, condition, fill_gaps, kalman_ca, quintic_resample,
 )
-from admit_course.geometry import ANGLE_NAMES, arm_angles
-from admit_course.operator import KinectNoise, elbow_reciprocation, synthesize
+from admit_course.teleop.geometry import ANGLE_NAMES, arm_angles
+from admit_course.teleop.operator import KinectNoise, elbow_reciprocation, synthesize
 
 
 def test_fill_gaps_policies():
@@ -122,7 +122,7 @@ def test_condition_reduces_kinect_noise_and_is_continuous():
     rec, t_true, q_true = _noisy_elbow()
     a = arm_angles(rec)
     assert (~a.valid).any()  # the recording has gaps (untracked hand joints)
-    from admit_course.teleop import ANGLE_MEAS_STD
+    from admit_course.teleop.pipeline import ANGLE_MEAS_STD
 
     c = condition(rec.t, a.q, a.valid, rate=1000.0, tuning=KalmanTuning(ANGLE_MEAS_STD, 1.0), names=ANGLE_NAMES)
     assert np.all(np.isfinite(c.q)) and np.all(np.isfinite(c.qd)) and np.all(np.isfinite(c.qdd))

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from admit_course.controllers.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
-from admit_course.controllers.pid import IndependentJointPID
-from admit_course.performance import Funnel, FunnelError, FunnelExit
-from admit_course.rbfnn import RBFBasis
+from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
+from admit_course.control.pid import IndependentJointPID
+from admit_course.control.performance import Funnel, FunnelError, FunnelExit
+from admit_course.control.rbfnn import RBFBasis
 
 F = Funnel(0.2, 0.03, 1.0, 5.0)
 BM, BC, BG = default_bases([-0.1, -0.7], [0.9, 0.7], 1.0, nodes_q=3, nodes_qd=2)
@@ -144,9 +144,9 @@ def test_closed_loop_funnel_exit_under_saturation_is_safe():
     """With a payload too heavy for the wrist's 15 N m the error must leave the funnel: the
     controller flags it, keeps finite torques and weights (no log of a negative number, no
     NaN), and the runner completes."""
-    from admit_course.baxter import Baxter, Payload
-    from admit_course.reference import SinusoidReference
-    from admit_course.simulate import simulate
+    from admit_course.robot.baxter import Baxter, Payload
+    from admit_course.teleop.reference import SinusoidReference
+    from admit_course.loop.simulate import simulate
 
     plant = Baxter(payload=Payload(6.0, "right_gripper", (0.0, 0.0, 0.05)))
     try:

@@ -1,9 +1,9 @@
-"""The nominal model (admit_course.dynamics) against PyBullet's own dynamics and finite differences."""
+"""The nominal model (admit_course.robot.dynamics) against PyBullet's own dynamics and finite differences."""
 import numpy as np
 import pybullet as p
 import pytest
 
-from admit_course.baxter import Baxter
+from admit_course.robot.baxter import Baxter
 
 CASES = [("right", ("e1", "w0")), ("left", ("e1", "w0")), ("right", ("s0", "s1", "e0", "e1", "w0", "w1", "w2"))]
 

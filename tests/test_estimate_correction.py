@@ -1,10 +1,10 @@
-"""admit_course.estimate_correction (tare, dead band, friction model, identification) and
-the plant's JointFriction (admit_course.baxter)."""
+"""admit_course.estimation.corrections (tare, dead band, friction model, identification) and
+the plant's JointFriction (admit_course.robot.baxter)."""
 import numpy as np
 import pytest
 
-from admit_course.baxter import Baxter, JointFriction
-from admit_course.estimate_correction import CorrectedObserver, FrictionFit, Tare, identify_friction
+from admit_course.robot.baxter import Baxter, JointFriction
+from admit_course.estimation.corrections import CorrectedObserver, FrictionFit, Tare, identify_friction
 
 DT = 0.01
 

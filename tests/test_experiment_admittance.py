@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from admit_course import experiments
-from admit_course.baxter import LIMIT_CONTACT_TOL, ExternalForce
-from admit_course.estimate_correction import CorrectedObserver, FrictionFit
+from admit_course.robot.baxter import LIMIT_CONTACT_TOL, ExternalForce
+from admit_course.estimation.corrections import CorrectedObserver, FrictionFit
 from admit_course.experiments import admittance as expC
-from admit_course.reference_guard import GuardedAdmittance
-from admit_course.simulate import SimResult, _limit_contact_report
+from admit_course.admittance.guard import GuardedAdmittance
+from admit_course.loop.simulate import SimResult, _limit_contact_report
 
 T_ON, T_OFF, DURATION = 0.3, 0.8, 1.5
 #: how the runner may name the guarded mass-damper-spring admittance (class name, or its ``name``)
@@ -502,7 +502,7 @@ def test_shipped_config_builds_every_piece():
         for model in ("static", "mdk"):
             assert not isinstance(expC.make_admittance(model, cfg, plant, None), GuardedAdmittance)
         g = expC.make_admittance("mdk", cfg, plant, "default")
-        assert g.guard.max_speed == (cfg["guard"]["max_speed"],) * 2 and g.guard.margin == cfg["guard"]["margin"]
+        assert g.guard.max_speed == tuple(np.broadcast_to(cfg["guard"]["max_speed"], (2,)).tolist()) and g.guard.margin == cfg["guard"]["margin"]
         assert expC.make_admittance("static", cfg, plant, "static").guard.max_speed == (cfg["guard"]["static_max_speed"],) * 2
         obs = expC.make_observer("riccati", cfg, plant.fast_model, plant.dt)
         assert type(expC.make_controller(expC.Case(), cfg, plant, obs)).__name__ == "PrescribedPerformanceNN"

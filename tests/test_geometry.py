@@ -1,4 +1,4 @@
-"""Tests of admit_course.geometry (eqs. (1)-(3d)) and its inverse, admit_course.operator."""
+"""Tests of admit_course.teleop.geometry (eqs. (1)-(3d)) and its inverse, admit_course.teleop.operator."""
 from dataclasses import replace
 from pathlib import Path
 
@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
-from admit_course.geometry import (
+from admit_course.teleop.geometry import (
     ANGLE_NAMES, ARM_POINTS, DegenerateGeometry, arm_angles, arm_angles_frame, plane_angle,
     vector, vector_angle, wrist_frame, wrist_k,
 )
-from admit_course.operator import WORKSPACE, ArmModel, KinectNoise, static_pose, synthesize
-from admit_course.skeleton import INFERRED, JOINT_INDEX, NOT_TRACKED
+from admit_course.teleop.operator import WORKSPACE, ArmModel, KinectNoise, static_pose, synthesize
+from admit_course.teleop.skeleton import INFERRED, JOINT_INDEX, NOT_TRACKED
 
 KINECT = Path(__file__).resolve().parents[2] / "shared" / "kinect"
 LO = np.array([WORKSPACE[n][0] for n in ANGLE_NAMES])
@@ -298,7 +298,7 @@ def test_untracked_and_degenerate_frames_in_a_recording():
 def test_real_recordings_angles_finite(name, arm):
     if not (KINECT / name).is_file():
         pytest.skip("../shared/kinect is absent")
-    from admit_course.skeleton import load_recording
+    from admit_course.teleop.skeleton import load_recording
 
     a = arm_angles(load_recording(KINECT / name), arm)
     assert a.valid.mean() > 0.98

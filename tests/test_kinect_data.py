@@ -4,9 +4,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from admit_course.skeleton import KINECT_TICK, load_recording
-from admit_course.teleop import teleop_reference, teleop_trajectory
-from admit_course.urdf import ARM_JOINTS, joint_limits
+from admit_course.teleop.skeleton import KINECT_TICK, load_recording
+from admit_course.teleop.pipeline import teleop_reference, teleop_trajectory
+from admit_course.robot.urdf import ARM_JOINTS, joint_limits
 
 KINECT = Path(__file__).resolve().parents[1] / "data" / "kinect"
 #: file -> (frames, duration in s) as documented in data/kinect/README.md

@@ -3,8 +3,8 @@ import pytest
 
 from admit_course.experiments import load_config
 from admit_course.experiments import tracking as T
-from admit_course.lyapunov import WeightRecorder, ideal_weights, lyapunov_along_run
-from admit_course.simulate import simulate
+from admit_course.control.lyapunov import WeightRecorder, ideal_weights, lyapunov_along_run
+from admit_course.loop.simulate import simulate
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_vdot_exact_matches_finite_differences_and_decreases_outside(run):
 
 
 def test_lyapunov_along_run_bad_input(run):
-    from admit_course.controllers.adaptive import AdaptiveNN
+    from admit_course.control.adaptive import AdaptiveNN
     c, rec, model, W, _, _ = run
     with pytest.raises(ValueError, match="holds no samples"):
         lyapunov_along_run(WeightRecorder(c), model, W)
@@ -62,7 +62,7 @@ def test_lyapunov_along_run_bad_input(run):
 
 
 def test_fig_lyapunov_marks_every_outside_sample(run):
-    from admit_course.tracking_plots import fig_lyapunov
+    from admit_course.control.plots import fig_lyapunov
 
     c, rec, model, W, _, _ = run
     L = lyapunov_along_run(rec, model, W)

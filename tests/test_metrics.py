@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from admit_course.metrics import (funnel_violations, overshoot_pct, overshoot_strict_pct, overshoot_time, rms, settling_time,
+from admit_course.loop.metrics import (funnel_violations, overshoot_pct, overshoot_strict_pct, overshoot_time, rms, settling_time,
                                   steady_max_abs, tracking_metrics)
-from admit_course.performance import Funnel
+from admit_course.control.performance import Funnel
 
 T = np.linspace(0, 10, 10001)
 
@@ -65,7 +65,7 @@ def test_funnel_violations_use_the_funnels_own_case():
 
 
 def test_overshoot_time_and_zero_crossings():
-    from admit_course.metrics import overshoot_time, zero_crossings
+    from admit_course.loop.metrics import overshoot_time, zero_crossings
     zeta, wn = 0.3, 4.0
     wd = wn * np.sqrt(1 - zeta**2)
     e = -np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * T))

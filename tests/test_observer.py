@@ -1,4 +1,4 @@
-"""Tests of admit_course.observer: Riccati gain vs python-control, discretization vs scipy,
+"""Tests of admit_course.estimation.observer: Riccati gain vs python-control, discretization vs scipy,
 responses vs python-control, and the observer on the PyBullet Baxter."""
 import control
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 import scipy.signal
 from scipy.integrate import solve_ivp
 
-from admit_course.observer import (
+from admit_course.estimation.observer import (
     DISCRETIZATIONS,
     MomentumObserver,
     MomentumResidualObserver,
@@ -263,7 +263,7 @@ def test_estimate_offline_equals_loop():
 # ------------------------------------------------------------------------- Baxter
 @pytest.fixture(scope="module")
 def plant():
-    from admit_course.baxter import Baxter
+    from admit_course.robot.baxter import Baxter
 
     b = Baxter()
     yield b
@@ -318,7 +318,7 @@ def test_no_force_estimate_near_zero(plant):
 
 
 def test_force_step_rise_and_steady_error(plant):
-    from admit_course.baxter import ExternalForce
+    from admit_course.robot.baxter import ExternalForce
 
     obs = MomentumObserver.from_bandwidth(plant.model, plant.dt, 150.0)
     est, true = _pd_run(plant, [obs], 0.8, [ExternalForce(force=(0.0, 0.0, -10.0), t_start=0.3, t_end=0.7)])
@@ -346,7 +346,7 @@ def test_euler_discretization_matches_pybullet_integrator(plant):
 def test_plots_return_figures():
     from matplotlib.figure import Figure
 
-    from admit_course import observer_plots as op
+    from admit_course.estimation import plots as op
 
     t = np.linspace(0, 1, 50)
     assert isinstance(op.fig_responses(t, {"a": t, "b": (t, 2 * t)}, "title", "y", reference=t), Figure)

@@ -1,11 +1,11 @@
-"""Tests of admit_course.operator: the synthetic operator (arm model, Kinect-like noise)."""
+"""Tests of admit_course.teleop.operator: the synthetic operator (arm model, Kinect-like noise)."""
 import numpy as np
 import pytest
 
-from admit_course.operator import (
+from admit_course.teleop.operator import (
     PAPER_NOISE, ArmModel, KinectNoise, elbow_reciprocation, in_workspace, static_pose, synthesize,
 )
-from admit_course.skeleton import INFERRED, JOINT_INDEX, NOT_TRACKED, TRACKED
+from admit_course.teleop.skeleton import INFERRED, JOINT_INDEX, NOT_TRACKED, TRACKED
 
 
 def test_segment_lengths_and_placement():

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from admit_course.performance import (
+from admit_course.control.performance import (
     Funnel, FunnelError, desired_velocity, error_signs, funnel_bounds, inverse_transform, paper_inverse,
     paper_settling_time_bound, paper_transform, settling_time_bound, transform, transform_derivative,
 )

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from admit_course.rbfnn import (FusedFeatures, RBFBasis, RBFNetwork, fit_weights, grid_centres, grid_features, grid_plan,
+from admit_course.control.rbfnn import (FusedFeatures, RBFBasis, RBFNetwork, fit_weights, grid_centres, grid_features, grid_plan,
                                  rbf_features)
 
 
@@ -64,7 +64,7 @@ def test_fast_path_matches_the_direct_formula_near_and_far():
 
 
 def test_fused_features_equal_each_layer_on_its_columns():
-    from admit_course.rbfnn import FusedFeatures
+    from admit_course.control.rbfnn import FusedFeatures
     bq = RBFBasis.grid([0.0, -0.45], [1.3, 0.35], 5)
     bc = RBFBasis.grid([0.0, -0.45, -1.0, -1.0], [1.3, 0.35, 1.0, 1.0], [5, 5, 3, 3])
     bw = RBFBasis(np.array([[0.3], [0.5]]), [0.2, 0.4])            # 1-D layer on column 3, own widths

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from admit_course.reference import SampledReference, SinusoidReference
+from admit_course.teleop.reference import SampledReference, SinusoidReference
 
 
 def test_sinusoid_derivatives_by_finite_differences():

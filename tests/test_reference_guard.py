@@ -1,9 +1,9 @@
-"""admit_course.reference_guard: the joint-limit and rate guard on the admittance's q_r."""
+"""admit_course.admittance.guard: the joint-limit and rate guard on the admittance's q_r."""
 import numpy as np
 import pytest
 
-from admit_course.admittance import StaticAdmittance
-from admit_course.reference_guard import GuardedAdmittance, ReferenceGuard
+from admit_course.admittance.models import StaticAdmittance
+from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
 
 # dyadic step and speed: every ramp sample is exact in binary floating point
 DT = 2.0**-10
@@ -174,9 +174,9 @@ class ConstantEstimate:
 
 def test_guard_keeps_a_static_admittance_out_of_e1s_stop():
     """+5 N m read on e1 bends q_r by −K_d⁻¹ 5 = −0.5 rad: far below e1's stop (−0.05 rad)."""
-    from admit_course.baxter import Baxter
-    from admit_course.controllers.classic import ComputedTorque
-    from admit_course.simulate import simulate
+    from admit_course.robot.baxter import Baxter
+    from admit_course.control.classic import ComputedTorque
+    from admit_course.loop.simulate import simulate
 
     q0 = np.array([0.0, 0.1])
 

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from admit_course.baxter import ExternalForce
-from admit_course.controllers.classic import ComputedTorque, PDGravity
-from admit_course.reference import SinusoidReference
-from admit_course.simulate import MeasurementNoise, SimResult, simulate
+from admit_course.robot.baxter import ExternalForce
+from admit_course.control.classic import ComputedTorque, PDGravity
+from admit_course.teleop.reference import SinusoidReference
+from admit_course.loop.simulate import MeasurementNoise, SimResult, simulate
 
 REF = SinusoidReference(offset=[0.8, 0.1], amplitude=[0.3, 0.3], period=[4.0, 4.0])
 

@@ -1,10 +1,10 @@
-"""Tests of admit_course.skeleton: schema, Recording, the three loaders and the writer."""
+"""Tests of admit_course.teleop.skeleton: schema, Recording, the three loaders and the writer."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from admit_course.skeleton import (
+from admit_course.teleop.skeleton import (
     INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording, SkeletonFormatError,
     detect_format, load_ntu, load_recording, save_recording,
 )
@@ -225,7 +225,7 @@ def test_shipped_recordings_load():
 
 def test_shipped_recordings_are_reproducible(tmp_path):
     """data/recordings is exactly what the seeded generator writes (no hand-edited data)."""
-    from admit_course.operator import write_paper_recordings
+    from admit_course.teleop.operator import write_paper_recordings
 
     for name, paths in write_paper_recordings(tmp_path).items():
         for p in paths:

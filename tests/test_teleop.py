@@ -1,13 +1,13 @@
-"""Tests of admit_course.teleop: the front end end to end, on shipped and real recordings."""
+"""Tests of admit_course.teleop.pipeline: the front end end to end, on shipped and real recordings."""
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from admit_course.reference import SampledReference
-from admit_course.teleop import teleop_reference, teleop_trajectory
-from admit_course.urdf import ARM_JOINTS, joint_limits
+from admit_course.teleop.reference import SampledReference
+from admit_course.teleop.pipeline import teleop_reference, teleop_trajectory
+from admit_course.robot.urdf import ARM_JOINTS, joint_limits
 
 REPO = Path(__file__).resolve().parents[1]
 KINECT = Path(__file__).resolve().parents[2] / "shared" / "kinect"
@@ -84,7 +84,7 @@ def test_shipped_recordings_acceptance():
 
 
 def test_rest_fluctuation_and_oscillation():
-    from admit_course.teleop import oscillation, rest_fluctuation
+    from admit_course.teleop.pipeline import oscillation, rest_fluctuation
 
     rng = np.random.default_rng(0)
     t = np.arange(600) / 30
@@ -115,9 +115,9 @@ def test_plots_return_figures():
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
-    from admit_course import teleop_plots as tp
-    from admit_course.geometry import arm_angles
-    from admit_course.skeleton import load_recording
+    from admit_course.teleop import plots as tp
+    from admit_course.teleop.geometry import arm_angles
+    from admit_course.teleop.skeleton import load_recording
 
     rec = load_recording(REPO / "data" / "recordings" / "fig8_static.csv")
     a = arm_angles(rec)
@@ -136,7 +136,7 @@ def test_plots_return_figures():
 def test_whole_turn_shift_before_clipping():
     """A joint series a full turn away from its range is shifted back (same physical angle),
     not clipped; one already inside stays."""
-    from admit_course.teleop import _best_turns
+    from admit_course.teleop.pipeline import _best_turns
 
     qb = np.tile([0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0], (5, 1))
     qb[:, 4] = 2 * np.pi + np.linspace(-0.3, 0.3, 5)  # w0, limits about +-3.06 rad
@@ -153,8 +153,8 @@ def test_drop_keeps_the_recording_clock():
     first kept frame, on the recording's clock (it was shifted back to 0, 0.5 s early)."""
     from dataclasses import replace
 
-    from admit_course.operator import elbow_reciprocation, synthesize
-    from admit_course.skeleton import JOINT_INDEX, NOT_TRACKED
+    from admit_course.teleop.operator import elbow_reciprocation, synthesize
+    from admit_course.teleop.skeleton import JOINT_INDEX, NOT_TRACKED
 
     t, q = elbow_reciprocation(duration=6.0)
     rec = synthesize(t, q)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from admit_course import urdf
+from admit_course.robot import urdf
 
 
 def test_baxter_urdf_resolves_from_installed_package():

@@ -48,7 +48,7 @@ CONTENT: dict[str, tuple[str, str]] = {
         "with a `ValueError` for a zero-length, non-finite or wrongly shaped vector. Mind the "
         "round-off near 0 and π (clip the cosine, or use `atan2`).",
         '''import numpy as np
-from admit_course import geometry
+from admit_course.teleop import geometry
 from admit_course.exercises.ex01_angles import vector_angle
 
 rng = np.random.default_rng(1)
@@ -56,14 +56,14 @@ pairs = rng.normal(size=(6, 2, 3))
 mine = np.array([vector_angle(a, b) for a, b in pairs])
 package = np.array([geometry.vector_angle(a, b) for a, b in pairs])
 np.testing.assert_allclose(mine, package, atol=1e-9)
-print("vector_angle == admit_course.geometry.vector_angle on 6 random pairs:", np.round(mine, 4))'''),
+print("vector_angle == admit_course.teleop.geometry.vector_angle on 6 random pairs:", np.round(mine, 4))'''),
     "ex01_angles.plane_angle": (
         "Implement the signed angle between the half-planes `(axis, a)` and `(axis, b)`: the "
         "rotation about `axis` (right-hand rule) taking one onto the other, in `(−π, π]` "
         "(any answer 2π apart is accepted). Use `atan2` of the components perpendicular to the "
         "axis, so the sign survives; `ValueError` when a plane is undefined.",
         '''import numpy as np
-from admit_course import geometry
+from admit_course.teleop import geometry
 from admit_course.exercises.ex01_angles import plane_angle
 
 rng = np.random.default_rng(3)
@@ -71,13 +71,13 @@ for _ in range(6):
     axis, a, b = rng.normal(size=(3, 3))
     mine, package = plane_angle(axis, a, b), float(geometry.plane_angle(axis, a, b))
     assert abs((mine - package + np.pi) % (2 * np.pi) - np.pi) < 1e-9, (mine, package)
-    print(f"plane_angle = {mine:+.4f} rad == admit_course.geometry.plane_angle")'''),
+    print(f"plane_angle = {mine:+.4f} rad == admit_course.teleop.geometry.plane_angle")'''),
     "ex01_angles.wrist_coefficients": (
         "Solve eqs. (3b)–(3d) for `k1, k2`: `X5 = k1·BI + k2·BK` perpendicular to the forearm "
         "`AB` with `|X5| = 1`. Either of the two solutions `±(k1, k2)` is accepted; degenerate "
         "inputs (no unique solution) raise `ValueError`.",
         '''import numpy as np
-from admit_course import geometry
+from admit_course.teleop import geometry
 from admit_course.exercises.ex01_angles import wrist_coefficients
 
 rng = np.random.default_rng(2)
@@ -90,13 +90,13 @@ for _ in range(5):
     np.testing.assert_allclose(k, k_pkg, rtol=1e-9, atol=1e-12)
     x5 = k[0] * BI + k[1] * BK
     assert abs(x5 @ AB) < 1e-9 and abs(np.linalg.norm(x5) - 1) < 1e-9
-print("wrist_coefficients == admit_course.geometry.wrist_k (up to the sign) on 5 random hands")'''),
+print("wrist_coefficients == admit_course.teleop.geometry.wrist_k (up to the sign) on 5 random hands")'''),
     "ex02_momentum.momentum_input": (
         "Implement `u = τ + Cᵀ q̇ − G` (eq. 12), the known input of the momentum dynamics "
         "`ṗ = u − τ_ext` (eq. 11), from `τ`, the Coriolis matrix `C`, `q̇` and `G`.",
         '''import numpy as np
-from admit_course.baxter import Baxter
-from admit_course.observer import momentum_input as package_momentum_input
+from admit_course.robot.baxter import Baxter
+from admit_course.estimation.observer import momentum_input as package_momentum_input
 from admit_course.exercises.ex02_momentum import momentum_input
 
 plant = Baxter()               # the paper's two active joints e1, w0
@@ -106,13 +106,13 @@ M, C, G = model.terms(q, qd)
 plant.close()
 mine = momentum_input(tau, C, qd, G)
 np.testing.assert_allclose(mine, package_momentum_input(model, q, qd, tau), rtol=1e-12, atol=1e-12)
-print("u =", mine, "== admit_course.observer.momentum_input on the Baxter model")'''),
+print("u =", mine, "== admit_course.estimation.observer.momentum_input on the Baxter model")'''),
     "ex03_observer.riccati_gain": (
         "For one joint (`A = [[0, −1], [0, a_τ]]`, `C = [1, 0]`, `Q = diag(0, q_τ)`, `R = r`) "
         "return the observer gain `L` (eq. 15) and the solution `P` of the filter ARE (eq. 16). "
         "A closed form, the Hamiltonian, or scipy are all fine.",
         '''import numpy as np
-from admit_course.observer import momentum_state_space, observer_gain, process_noise
+from admit_course.estimation.observer import momentum_state_space, observer_gain, process_noise
 from admit_course.exercises.ex03_observer import riccati_gain
 
 for a_tau in (0.0, -2.0):
@@ -123,13 +123,13 @@ for a_tau in (0.0, -2.0):
         np.testing.assert_allclose(np.ravel(L), np.ravel(L_pkg), rtol=1e-7)
         np.testing.assert_allclose(P, P_pkg, rtol=1e-7, atol=1e-9 * np.abs(P_pkg).max())
         print(f"a_tau={a_tau:5.1f} q_tau={q_tau:8.0e} r={r:6.0e}: L = {np.round(np.ravel(L), 3)}"
-              " == admit_course.observer.observer_gain")'''),
+              " == admit_course.estimation.observer.observer_gain")'''),
     "ex04_admittance.admittance_step": (
         "One semi-implicit Euler step of `M_d ë + D_d ė + K_d e = τ_h` (eq. 19 with inertia and "
         "damping, `e = q_r − q_d`, `τ_h = −τ̂_ext`), element-wise per joint, with `ValueError` "
         "for non-physical parameters.",
         '''import numpy as np
-from admit_course.admittance import MassDamperSpringAdmittance
+from admit_course.admittance.models import MassDamperSpringAdmittance
 from admit_course.exercises.ex04_admittance import admittance_step
 
 M_d, D_d, K_d, dt = np.array([0.5, 0.5]), np.array([10.0, 10.0]), np.array([40.0, 40.0]), 1e-3
@@ -150,7 +150,7 @@ print(f"2 s step response: max |ours - package| = {worst:.2e} rad; final e = {e}
         "Implement the Gaussian basis of eq. (21), `s_i(z) = exp(−‖z − u_i‖² / σ_i²)`, for "
         "centres `(l, m)` and widths `(l,)`.",
         '''import numpy as np
-from admit_course.rbfnn import rbf_features
+from admit_course.control.rbfnn import rbf_features
 from admit_course.exercises.ex05_rbfnn import gaussian_basis
 
 rng = np.random.default_rng(5)
@@ -158,14 +158,14 @@ centres, widths = rng.uniform(-1, 1, (30, 2)), rng.uniform(0.3, 1.0, 30)
 for z in rng.uniform(-1, 1, (4, 2)):
     np.testing.assert_allclose(gaussian_basis(z, centres, widths), rbf_features(z, centres, widths),
                                rtol=1e-12)
-print("gaussian_basis == admit_course.rbfnn.rbf_features (30 nodes, 4 inputs)")'''),
+print("gaussian_basis == admit_course.control.rbfnn.rbf_features (30 nodes, 4 inputs)")'''),
     "ex05_rbfnn.weight_update": (
         "One explicit Euler step of the σ-modification law for `Ŵ_G` with the course's "
         "corrected sign (eq. 40, errata E5.5): `Ŵ ← Ŵ − dt·Θ (S e_vᵀ + γ Ŵ)`.",
         '''import numpy as np
 from admit_course.exercises.ex05_rbfnn import weight_update
 
-# the controller (admit_course.controllers.adaptive) applies this law inside its step; here it is
+# the controller (admit_course.control.adaptive) applies this law inside its step; here it is
 # checked against eq. (40) written with einsum, and the sigma-modification's pull toward 0 is shown
 rng = np.random.default_rng(6)
 W, S, e_v = rng.normal(size=(9, 2)), rng.uniform(size=9), rng.normal(size=2)
@@ -181,30 +181,30 @@ print(f"|W| = {np.linalg.norm(W):.3f} -> {np.linalg.norm(Wk):.3f} after 1 s at e
         "Implement the performance function `ρ(t) = (ρ0 − ρ∞) e^{−pt} + ρ∞` (eq. 26) for "
         "scalar or array `t`, with `ValueError` for `ρ∞ ≤ 0`, `ρ0 ≤ ρ∞`, `p ≤ 0` or `t < 0`.",
         '''import numpy as np
-from admit_course.performance import Funnel
+from admit_course.control.performance import Funnel
 from admit_course.exercises.ex06_performance import performance_bound
 
 funnel = Funnel(rho0=0.2, rho_inf=0.03, p=1.0, sigma=5.0)   # the paper's rho0, rho_inf, sigma
 t = np.linspace(0.0, 10.0, 11)
 np.testing.assert_allclose(performance_bound(t, 0.2, 0.03, 1.0), funnel.rho(t), rtol=1e-12)
-print("rho(t) == admit_course.performance.Funnel.rho:", np.round(performance_bound(t, 0.2, 0.03, 1.0), 4))'''),
+print("rho(t) == admit_course.control.performance.Funnel.rho:", np.round(performance_bound(t, 0.2, 0.03, 1.0), 4))'''),
     "ex06_performance.transformed_error": (
         "Implement `η = P(e/ρ)` (eqs. 28, 30) with the course's correction `P(0) = 0` "
         "(errata E5.1), both branches, and a `ValueError` (never NaN) outside the funnel.",
         '''import numpy as np
-from admit_course.performance import transform
+from admit_course.control.performance import transform
 from admit_course.exercises.ex06_performance import transformed_error
 
 sigma, rho = 5.0, 0.1
 for positive, sign, x in ((True, 1.0, np.linspace(-4.9, 0.99, 7)), (False, -1.0, np.linspace(-0.99, 4.9, 7))):
     np.testing.assert_allclose(transformed_error(rho * x, rho, sigma, positive),
                                transform(x, sigma, sign), rtol=1e-12, atol=1e-12)
-print("transformed_error == admit_course.performance.transform on both branches")'''),
+print("transformed_error == admit_course.control.performance.transform on both branches")'''),
     "ex07_controller.desired_velocity": (
         "Implement the desired joint velocity of eq. (31), "
         "`v^d = −k1 ρ η + q̇_d + (ρ̇/ρ) e_q`.",
         '''import numpy as np
-from admit_course.performance import desired_velocity as package_desired_velocity
+from admit_course.control.performance import desired_velocity as package_desired_velocity
 from admit_course.exercises.ex07_controller import desired_velocity
 
 rng = np.random.default_rng(7)
@@ -214,12 +214,12 @@ for _ in range(5):
     rho, rho_dot = 0.1, -0.07
     np.testing.assert_allclose(desired_velocity(e, eta, rho, rho_dot, qd_d, k1),
                                package_desired_velocity(e, qd_d, rho, rho_dot, eta, k1), rtol=1e-12)
-print("desired_velocity == admit_course.performance.desired_velocity")'''),
+print("desired_velocity == admit_course.control.performance.desired_velocity")'''),
     "ex08_metrics.error_metrics": (
         "Compute the overshoot (%) and the ±5 % settling time (s) of a tracking error that "
         "should decay to 0, as defined in the docstring (`inf` if it never settles).",
         '''import numpy as np
-from admit_course import metrics
+from admit_course.loop import metrics
 from admit_course.exercises.ex08_metrics import error_metrics
 
 t = np.arange(0.0, 8.0, 1e-3)
@@ -230,7 +230,7 @@ overshoot, settling = error_metrics(t, e)
 np.testing.assert_allclose(overshoot, metrics.overshoot_strict_pct(t, e)[0], rtol=1e-12)
 np.testing.assert_allclose(settling, metrics.settling_time(t, e)[0], atol=1e-12)
 print(f"overshoot {overshoot:.2f} % (theory {100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)):.2f} %), "
-      f"settling {settling:.3f} s == admit_course.metrics")'''),
+      f"settling {settling:.3f} s == admit_course.loop.metrics")'''),
 }
 
 

@@ -1,10 +1,10 @@
 """``python -m admit_course angles INPUT --out OUT.csv [--arm right|left] [--rate HZ]``.
 
-Runs the teleoperation front end (:func:`admit_course.teleop.teleop_trajectory`) on a skeleton
-recording (any format of :mod:`admit_course.skeleton`) and writes a CSV with a header line:
+Runs the teleoperation front end (:func:`admit_course.teleop.pipeline.teleop_trajectory`) on a skeleton
+recording (any format of :mod:`admit_course.teleop.skeleton`) and writes a CSV with a header line:
 ``t`` (s), the seven human angles by name (rad), the seven Baxter targets ``s0 ... w2`` (rad),
 then their velocities (``<name>_vel``, rad/s), at ``--rate`` Hz. ``--missing`` and ``--causal``
-choose the conditioning (:mod:`admit_course.conditioning`), ``--report`` writes the front end's
+choose the conditioning (:mod:`admit_course.teleop.conditioning`), ``--report`` writes the front end's
 report (gaps bridged, clipping, bounds) as JSON. A file that cannot be read exits with status 2
 and one line naming the file, the line/frame and the joint.
 """
@@ -34,16 +34,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def columns() -> list[str]:
-    from admit_course.geometry import ANGLE_NAMES
-    from admit_course.urdf import ARM_JOINTS
+    from admit_course.teleop.geometry import ANGLE_NAMES
+    from admit_course.robot.urdf import ARM_JOINTS
 
     names = list(ANGLE_NAMES) + list(ARM_JOINTS)
     return ["t"] + names + [f"{n}_vel" for n in names]
 
 
 def run(args) -> int:
-    from admit_course.skeleton import load_recording
-    from admit_course.teleop import teleop_trajectory
+    from admit_course.teleop.skeleton import load_recording
+    from admit_course.teleop.pipeline import teleop_trajectory
 
     if not (np.isfinite(args.rate) and args.rate > 0):
         raise ValueError(f"--rate must be a positive number of Hz, got {args.rate}")

@@ -1,6 +1,70 @@
-"""``python -m admit_course demo --out DIR``."""
+"""``python -m admit_course demo --out DIR``: render Baxter, track a smooth reference, report metrics.
+
+:func:`run_demo` is what ``python -m admit_course demo --out DIR`` and notebook 00 call. It
+renders the right arm in the paper's horizontal posture, runs computed-torque control on the
+nominal model tracking a sinusoid on e1 and w0 (a start off the reference, so the
+transient shows), and writes ``baxter.png``, ``tracking.png``, ``run.npz``/``run.json`` and
+``metrics.json``.
+"""
+from __future__ import annotations
+
+import json
+import time
 from pathlib import Path
 
+import matplotlib.image
+import numpy as np
+
+from admit_course.robot.baxter import Baxter
+from admit_course.control.classic import ComputedTorque
+from admit_course.loop.plots import tracking_figure
+from admit_course.teleop.reference import SinusoidReference
+from admit_course.loop.simulate import simulate
+
+__all__ = ["DEMO_REFERENCE", "run_demo", "tracking_metrics"]
+
+#: e1 swings 0.8 ± 0.3 rad with a 4 s period, w0 0.1 ± 0.3 rad with a 5 s period
+DEMO_REFERENCE = SinusoidReference(offset=[0.8, 0.1], amplitude=[0.3, 0.3], period=[4.0, 5.0])
+
+
+def tracking_metrics(res, settle: float = 1.0) -> dict:
+    """RMS and max |q − q_r| per joint after ``settle`` seconds (rad), torque peaks (N m),
+    clipped steps."""
+    e = res["q"] - res["q_r"]
+    m = res.t >= settle
+    return {
+        "joints": list(res.meta.get("active", [])),
+        "rms_error_rad": np.sqrt(np.mean(e[m] ** 2, axis=0)).tolist(),
+        "max_abs_error_rad": np.abs(e[m]).max(axis=0).tolist(),
+        "max_abs_torque_nm": np.abs(res["tau_applied"]).max(axis=0).tolist(),
+        "clip_steps": int(res.meta.get("clip_steps", 0)),
+        "settle_s": settle,
+    }
+
+
+def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> dict:
+    """Run the demo and write its files into ``out``; returns the metrics."""
+    if not duration > 1.0:
+        raise ValueError(f"demo duration must be > 1 s (the metrics skip the first second), got {duration}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with Baxter() as plant:
+        matplotlib.image.imsave(out / "baxter.png", plant.render(640, 480))
+        controller = ComputedTorque(plant.fast_model)
+        t0 = time.perf_counter()
+        res = simulate(plant, controller, DEMO_REFERENCE, duration, progress=progress, meta={"reference": "DEMO_REFERENCE"})
+        wall = time.perf_counter() - t0
+    res.save(out / "run")
+    fig = tracking_figure(res, "Computed-torque control on the nominal model (demo)")
+    fig.savefig(out / "tracking.png")
+    metrics = tracking_metrics(res)
+    metrics.update({"controller": "ComputedTorque", "duration_s": res.meta["duration"],
+                    "real_time_factor": res.meta["duration"] / wall})
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+# ----------------------------------------------------------------------------- command line
 HELP = "render Baxter, run computed-torque tracking on e1 and w0, write baxter.png, tracking.png, metrics.json"
 
 
@@ -11,8 +75,6 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from admit_course.demo import run_demo
-
     m = run_demo(args.out, duration=args.duration, progress=not args.quiet)
     print(f"demo: wrote {args.out}/baxter.png, tracking.png, metrics.json; "
           f"RMS error {['%.2e' % v for v in m['rms_error_rad']]} rad, real-time factor {m['real_time_factor']:.1f}")

@@ -13,7 +13,7 @@ def add_arguments(parser):
 
 def run(args) -> int:
     from admit_course import experiments
-    from admit_course.demo import run_demo
+    from admit_course.commands.demo import run_demo
 
     out = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,7 @@
 On the PyBullet Baxter (right arm, active ``e1``, ``w0``, horizontal posture) the desired
 trajectory ``q_d`` is bent by the admittance around the external torque that the Riccati
 momentum observer estimates without a force sensor, and the proposed controller
-(:class:`~admit_course.controllers.adaptive.PrescribedPerformanceNN`, no model) tracks the
+(:class:`~admit_course.control.adaptive.PrescribedPerformanceNN`, no model) tracks the
 result ``q_r`` with the estimate ``τ̂_ext`` in eq. (35). A vertical force pushes on the
 gripper from 6 s to 16 s of a 20 s run. The runs (each saved as ``<name>.npz`` + ``<name>.json``,
 whose metadata say ``controller``, ``admittance`` and ``tau_hat_in_control``):
@@ -11,7 +11,7 @@ whose metadata say ``controller``, ``admittance`` and ``tau_hat_in_control``):
 * ``printed``: the scheme as printed: static eq. (19), no limits on ``q_r``, ``τ̂`` unfiltered in
   eq. (35). It fails (funnel exits, saturation, ``e1`` in its stop); notebook 09 says why.
 * ``static_guarded``: the static model as printed, with ``q_r`` kept inside the joint limits and
-  rate bounded (:mod:`admit_course.reference_guard`).
+  rate bounded (:mod:`admit_course.admittance.guard`).
 * ``clean_riccati`` / ``noisy_riccati``: **the proposed scheme** (mass–damper–spring eq. (19),
   the guard, ``τ̂`` low-passed into eq. (35)), without and with seeded measurement noise;
   ``clean_baseline`` / ``noisy_baseline``: the same with the classic first-order residual.
@@ -38,14 +38,14 @@ from pathlib import Path
 
 import numpy as np
 
-from admit_course.admittance import MassDamperSpringAdmittance, StaticAdmittance
-from admit_course.baxter import Baxter, ExternalForce, JointFriction, Payload
-from admit_course.estimate_correction import CorrectedObserver, Tare, identify_friction
-from admit_course.metrics import funnel_violations
-from admit_course.observer import MomentumObserver, MomentumResidualObserver
-from admit_course.reference import SinusoidReference
-from admit_course.reference_guard import GuardedAdmittance, ReferenceGuard
-from admit_course.simulate import MeasurementNoise, simulate
+from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
+from admit_course.robot.baxter import Baxter, ExternalForce, JointFriction, Payload
+from admit_course.estimation.corrections import CorrectedObserver, Tare, identify_friction
+from admit_course.loop.metrics import funnel_violations
+from admit_course.estimation.observer import MomentumObserver, MomentumResidualObserver
+from admit_course.teleop.reference import SinusoidReference
+from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
+from admit_course.loop.simulate import MeasurementNoise, simulate
 
 NAME = "admittance"
 CONFIG = "data/experiments/admittance.toml"
@@ -161,7 +161,7 @@ class LowPassEstimate:
 def make_controller(case: Case, cfg: dict, plant: Baxter, observer):
     """The tracking controller of ``q_r``; the proposed one reads ``τ̂`` through :class:`LowPassEstimate`."""
     if case.controller == "computed_torque":
-        from admit_course.controllers.classic import ComputedTorque
+        from admit_course.control.classic import ComputedTorque
 
         g = cfg["computed_torque"]
         return ComputedTorque(plant.fast_model, kp=np.asarray(g["kp"]), kd=np.asarray(g["kd"]))
@@ -185,7 +185,7 @@ def controller_funnel(cfg: dict):
 
 def run_case(cfg: dict, case: Case, duration: float | None = None, reference=None, forces=None,
              q0=None, posture: dict | None = None, progress: bool = False):
-    """One closed-loop run of ``case``; returns the :class:`~admit_course.simulate.SimResult`.
+    """One closed-loop run of ``case``; returns the :class:`~admit_course.loop.simulate.SimResult`.
 
     ``reference``, ``forces``, ``q0`` and ``posture`` replace the configuration's (the
     teleoperation experiment passes its recording's)."""
@@ -364,7 +364,7 @@ def identify_plant_friction(cfg: dict, progress: bool = False):
 
 def run(config: dict, out: Path, progress: bool = True, duration: float | None = None) -> dict:
     """Run Experiment C; write the figures, runs and ``out/metrics.json``; return the metrics."""
-    from admit_course import observer_plots as op
+    from admit_course.estimation import plots as op
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

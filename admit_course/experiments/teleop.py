@@ -4,7 +4,7 @@ A real recording (``data/kinect/``) → the geometry-vector angles of the operat
 → Baxter targets ``q_d`` for ``e1`` and ``w0`` (the paper's two joints; the others held at the
 paper's posture) → a push on the gripper during the recording → the Riccati momentum observer on
 the URDF's nominal model (eqs. 13–18) → the admittance (eq. 19) → the proposed controller
-(:class:`~admit_course.controllers.adaptive.PrescribedPerformanceNN`, no model) with the
+(:class:`~admit_course.control.adaptive.PrescribedPerformanceNN`, no model) with the
 estimate in eq. (35) → a Baxter carrying an unknown payload. The pieces and their settings are
 Experiment C's (:mod:`admit_course.experiments.admittance`); the robot starts on the operator's
 first pose (``e(0) = 0``).
@@ -43,9 +43,9 @@ def load_operator(cfg: dict):
     """The recording, the front end's trajectory and the reference of the active joints.
 
     Raises ``ValueError`` if the recording ends before ``duration`` or the push lies outside it."""
-    from admit_course.reference import SampledReference
-    from admit_course.skeleton import load_recording
-    from admit_course.teleop import teleop_trajectory
+    from admit_course.teleop.reference import SampledReference
+    from admit_course.teleop.skeleton import load_recording
+    from admit_course.teleop.pipeline import teleop_trajectory
 
     r = cfg["recording"]
     path = Path(r["path"])
@@ -66,9 +66,9 @@ def load_operator(cfg: dict):
 
 def run(config: dict, out: Path, progress: bool = True, duration: float | None = None) -> dict:
     """Run the capstone; write the runs, ``teleop.png``, the animation and ``out/metrics.json``."""
-    from admit_course.animation import write_teleop_animation
-    from admit_course.baxter import Baxter
-    from admit_course.teleop_plots import plot_capstone
+    from admit_course.teleop.animation import write_teleop_animation
+    from admit_course.robot.baxter import Baxter
+    from admit_course.teleop.plots import plot_capstone
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -3,16 +3,16 @@
 Runs, on the PyBullet Baxter (right arm, active ``e1``, ``w0``), the same desired trajectory
 with three controllers, none of which is given a model:
 
-* ``proposed``: :class:`~admit_course.controllers.adaptive.PrescribedPerformanceNN`;
-* ``no_transformation``: :class:`~admit_course.controllers.adaptive.AdaptiveNN` (same
+* ``proposed``: :class:`~admit_course.control.adaptive.PrescribedPerformanceNN`;
+* ``no_transformation``: :class:`~admit_course.control.adaptive.AdaptiveNN` (same
   networks and gains, no funnel);
-* ``pd``: :class:`~admit_course.controllers.pid.IndependentJointPID` (model-free; the paper's
+* ``pd``: :class:`~admit_course.control.pid.IndependentJointPID` (model-free; the paper's
   [48], [49] are not available);
 
 and the proposed controller once more on a plant with an unknown payload
 (``proposed_payload``). Writes ``fig10_tracking.png`` … ``fig13_torques.png`` and
 ``metrics.json`` (per controller: funnel violations, overshoot — transient and strict, see
-:mod:`admit_course.metrics` — settling time, steady max |e|, RMS, max |τ|, final weight norm,
+:mod:`admit_course.loop.metrics` — settling time, steady max |e|, RMS, max |τ|, final weight norm,
 each per joint, plus the paper's reported values and the acceptance lines of issue 5).
 """
 from __future__ import annotations
@@ -22,14 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from admit_course.baxter import Baxter, Payload
-from admit_course.controllers.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
-from admit_course.controllers.pid import IndependentJointPID
+from admit_course.robot.baxter import Baxter, Payload
+from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
+from admit_course.control.pid import IndependentJointPID
 from admit_course.experiments import REPO_ROOT
-from admit_course.metrics import tracking_metrics
-from admit_course.performance import Funnel
-from admit_course.reference import SinusoidReference
-from admit_course.simulate import simulate
+from admit_course.loop.metrics import tracking_metrics
+from admit_course.control.performance import Funnel
+from admit_course.teleop.reference import SinusoidReference
+from admit_course.loop.simulate import simulate
 
 NAME = "tracking"
 CONFIG = "data/experiments/tracking.toml"
@@ -73,7 +73,7 @@ def make_reference(cfg: dict):
     """The desired trajectory and a dict saying which one it is (honest about fallbacks).
 
     ``kind = "teleop"``: the teleoperation front end on a shipped recording
-    (:func:`admit_course.teleop.teleop_reference`), shifted by a constant so that it starts at
+    (:func:`admit_course.teleop.pipeline.teleop_reference`), shifted by a constant so that it starts at
     ``start`` (the paper's q(0) = [0, 0.1] rad and ρ0 = 0.2 rad require |e(0)| < 0.2 rad; the
     recording starts elsewhere). If the front end or the recording is missing, the sinusoid is
     used and ``info["fallback_from"]`` says so.
@@ -82,7 +82,7 @@ def make_reference(cfg: dict):
     info = {"kind": r.get("kind", "sinusoid")}
     if info["kind"] == "teleop":
         try:
-            from admit_course.teleop import teleop_reference  # issue 3's front end
+            from admit_course.teleop.pipeline import teleop_reference  # issue 3's front end
 
             path = REPO_ROOT / r["recording"]
             if not path.is_file():
@@ -168,7 +168,7 @@ def simulate_all(config: dict, progress: bool = False, duration: float | None = 
 
 def figures(results: dict, config: dict) -> dict:
     """Figs. 10–13 (and the payload run's errors) by file name."""
-    from admit_course import tracking_plots as tp
+    from admit_course.control import plots as tp
 
     funnel = funnel_from(config)
     main = {k: results[k] for k in CONTROLLERS}
@@ -203,7 +203,7 @@ def acceptance(metrics: dict, config: dict) -> dict:
     zero-mean ripple that crosses zero again and again (``e1``, with no gravity to bias it, does so
     dozens of times in every run, even with ideal frozen weights), so with σ = 5 and ρ∞ = 0.03 a
     strict 0 % over 20 s is not attainable; it is ripple inside the band, not an overshoot of the
-    transient (see :mod:`admit_course.metrics`).
+    transient (see :mod:`admit_course.loop.metrics`).
     """
     rho_inf = config["funnel"]["rho_inf"]
 

@@ -8,7 +8,7 @@ The paper's static model ``K_d (q_r − q_d) = τ̂_ext`` is the limit ``M_d, D_
 semi-implicit (symplectic) Euler step. The driving torque is ``τ_h = −τ̂_ext``: with eq. (4)'s
 sign (``M q̈ + C q̇ + G + τ_ext = τ``) the printed ``+τ̂_ext`` would move the arm *against* a
 push (the course's erratum E4.1, notebook 04); the course's
-``admit_course.admittance.MassDamperSpringAdmittance`` uses the same convention.
+``admit_course.admittance.models.MassDamperSpringAdmittance`` uses the same convention.
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 Kinect v2 skeleton recordings, with optional Kinect-like noise, jitter and dropped / inferred
 frames (seeded).
 
-The arm model is the exact inverse of :mod:`admit_course.geometry`: given the seven angles
+The arm model is the exact inverse of :mod:`admit_course.teleop.geometry`: given the seven angles
 ``q_d1 ... q_d7`` it places the elbow, wrist, thumb tip and hand tip so that the geometry-vector
 approach recovers them (to rounding), which is what the round-trip tests check. The rest of the
 body (trunk, head, legs, the other arm at rest) is a fixed symmetric skeleton.
@@ -14,7 +14,7 @@ away from the sensor and ``x`` to the sensor's left, so an operator facing the c
 right shoulder at positive camera ``x`` (as in the real recordings).
 
 Construction (right arm; a left arm is built as a right arm and mirrored, see
-:func:`admit_course.geometry.mirror`), with ``w = EO/|EO|`` (trunk down), ``l`` the lateral unit
+:func:`admit_course.teleop.geometry.mirror`), with ``w = EO/|EO|`` (trunk down), ``l`` the lateral unit
 vector (``-ED`` perpendicular to ``w``) and ``g = l x w`` (forward):
 
 - upper arm ``u = cos q2 w + sin q2 (cos q1 l + sin q1 g)``, ``A = E + L_upper u``;
@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from admit_course.geometry import ANGLE_NAMES, ARM_POINTS, mirror
-from admit_course.skeleton import (
+from admit_course.teleop.geometry import ANGLE_NAMES, ARM_POINTS, mirror
+from admit_course.teleop.skeleton import (
     INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording, save_recording,
 )
 
@@ -136,7 +136,7 @@ def _body_points(model: ArmModel) -> np.ndarray:
 def arm_points(q, model: ArmModel | None = None, _base: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Body-frame positions (m) of the right arm's points ``A, B, I, K`` (and ``O, E, D``) for the
     angles ``q`` ``(..., 7)`` (rad, :data:`ANGLE_NAMES`). The inverse of
-    :func:`admit_course.geometry.arm_angles_points`.
+    :func:`admit_course.teleop.geometry.arm_angles_points`.
     """
     model = model or ArmModel()
     q = np.asarray(q, float)
@@ -267,7 +267,7 @@ def synthesize(t, q, model: ArmModel | None = None, noise: KinectNoise | None = 
     P = Pb @ R.T + p
     states = np.full((t.size, N_JOINTS), TRACKED, np.int8)
     tt = t.copy()
-    meta = {"generator": "admit_course.operator.synthesize", "arm": arm, "model": repr(model), "sway_std": sway_std}
+    meta = {"generator": "admit_course.teleop.operator.synthesize", "arm": arm, "model": repr(model), "sway_std": sway_std}
     if noise is not None:
         meta["noise"] = repr(noise)
         P = P + rng.normal(0, noise.pos_std, P.shape)
@@ -348,7 +348,7 @@ def write_paper_recordings(folder, rate: float = 30.0) -> dict[str, tuple]:
         rec.meta.pop("model", None)
         meta = {"description": desc, "arm": "right", "noise": repr(noise), "sway_std_m": sway,
                 "model": repr(ArmModel()), "truth": f"{name}_truth.csv",
-                "regenerate": "python -c \"from admit_course.operator import write_paper_recordings; write_paper_recordings('data/recordings')\""}
+                "regenerate": "python -c \"from admit_course.teleop.operator import write_paper_recordings; write_paper_recordings('data/recordings')\""}
         rec_path = save_recording(rec, folder / f"{name}.csv", meta=meta, decimals=4)
         truth_path = folder / f"{name}_truth.csv"
         # ground truth: true angles at the kept frames (their nominal, un-jittered times)

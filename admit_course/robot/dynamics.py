@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from admit_course.urdf import Robot, fixed_origin
+from admit_course.robot.urdf import Robot, fixed_origin
 
 __all__ = ["RigidBodyModel", "build_model", "GRAVITY"]
 

@@ -1,7 +1,7 @@
 """Model-based reference controllers: PD + gravity compensation and computed torque.
 
-These use the *nominal* model of :mod:`admit_course.dynamics` (the paper's controller does
-not; it learns the model with RBF networks, :mod:`admit_course.controllers.adaptive`). They
+These use the *nominal* model of :mod:`admit_course.robot.dynamics` (the paper's controller does
+not; it learns the model with RBF networks, :mod:`admit_course.control.adaptive`). They
 prove the closed loop and serve as the best-case baseline when the model is known exactly.
 
 With the tracking error ``e = q − q_r``:
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from admit_course.dynamics import RigidBodyModel
+from admit_course.robot.dynamics import RigidBodyModel
 
 __all__ = ["PDGravity", "ComputedTorque"]
 

@@ -2,12 +2,12 @@
 
 :func:`write_teleop_animation` turns a logged run (times ``t`` and the active joints ``q`` of
 the plant) into an animated GIF: each frame shows, on the left, the robot posed at that time
-(:meth:`admit_course.baxter.Baxter.render`, PyBullet's TinyRenderer, headless) and, on the
+(:meth:`admit_course.robot.baxter.Baxter.render`, PyBullet's TinyRenderer, headless) and, on the
 right, a stick figure of the operator's Kinect skeleton at the same time, seen from the sensor
 (camera ``x``-``y``; the operator's right side on the image's left, as in
-:func:`admit_course.teleop_plots.plot_skeleton`), with the time as a caption.
+:func:`admit_course.teleop.plots.plot_skeleton`), with the time as a caption.
 
->>> from admit_course.animation import write_teleop_animation
+>>> from admit_course.teleop.animation import write_teleop_animation
 >>> info = write_teleop_animation("run.gif", plant, res.t, res.q, skeleton=rec)   # doctest: +SKIP
 >>> info["frames"], info["bytes"]                                                 # doctest: +SKIP
 """
@@ -72,12 +72,12 @@ def _check_series(t, q, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_skeleton(skeleton):
-    """``None``, a path (read with :func:`admit_course.skeleton.load_recording`) or an object with
-    ``.t`` (F,) in s and ``.joint(name)`` -> (F, 3) such as a :class:`~admit_course.skeleton.Recording`."""
+    """``None``, a path (read with :func:`admit_course.teleop.skeleton.load_recording`) or an object with
+    ``.t`` (F,) in s and ``.joint(name)`` -> (F, 3) such as a :class:`~admit_course.teleop.skeleton.Recording`."""
     if skeleton is None:
         return None
     if isinstance(skeleton, (str, os.PathLike)):
-        from admit_course.skeleton import load_recording
+        from admit_course.teleop.skeleton import load_recording
 
         skeleton = load_recording(skeleton)
     if not (hasattr(skeleton, "t") and callable(getattr(skeleton, "joint", None))):
@@ -231,7 +231,7 @@ def write_teleop_animation(path, plant, t, q, skeleton=None, fps: float = 10.0, 
         Output file; the suffix picks the writer: ``.gif`` (imageio's pillow plugin), or
         ``.mp4`` when the ``imageio-ffmpeg`` plugin is importable (:func:`animation_writers`).
         The folder must exist.
-    plant : admit_course.baxter.Baxter
+    plant : admit_course.robot.baxter.Baxter
         The simulated robot; posed with ``plant.render(width, height, q=q_k)``, which leaves the
         simulation untouched. The first render loads the visual meshes (a few seconds).
     t : (N,) array_like, s
@@ -239,9 +239,9 @@ def write_teleop_animation(path, plant, t, q, skeleton=None, fps: float = 10.0, 
     q : (N, n) array_like, rad
         The plant's ``n`` active joints at ``t`` (``(N,)`` is accepted when ``n == 1``).
     skeleton : Recording or path-like, optional
-        The operator's skeleton (:class:`admit_course.skeleton.Recording`, or any object with
+        The operator's skeleton (:class:`admit_course.teleop.skeleton.Recording`, or any object with
         ``.t`` in s and ``.joint(name)`` -> ``(F, 3)`` positions in m; a path is read with
-        :func:`admit_course.skeleton.load_recording`). The recording frame nearest to
+        :func:`admit_course.teleop.skeleton.load_recording`). The recording frame nearest to
         ``t_k + skeleton_offset`` is drawn (the first / last frame before / after the
         recording). ``None``: the robot only, with the time as a caption strip on it.
     fps : float
@@ -255,7 +255,7 @@ def write_teleop_animation(path, plant, t, q, skeleton=None, fps: float = 10.0, 
     skeleton_offset : float, s
         Recording time minus run time (``t_rec = t + skeleton_offset``); 0 when the run's
         reference starts at the recording's first frame, as
-        :func:`admit_course.teleop.teleop_reference` builds it.
+        :func:`admit_course.teleop.pipeline.teleop_reference` builds it.
     arm : {"right", "left"}, optional
         The operator's arm drawn highlighted (shoulder, elbow, wrist, hand); default the
         plant's ``arm``.
@@ -292,7 +292,7 @@ def write_teleop_animation(path, plant, t, q, skeleton=None, fps: float = 10.0, 
     if max_bytes is not None and not (isinstance(max_bytes, (int, np.integer)) and max_bytes > 0):
         raise ValueError(f"max_bytes must be a positive integer or None, got {max_bytes!r}")
     if not (hasattr(plant, "render") and hasattr(plant, "n")):
-        raise ValueError(f"plant must be an admit_course.baxter.Baxter (with .render and .n), got {type(plant).__name__}")
+        raise ValueError(f"plant must be an admit_course.robot.baxter.Baxter (with .render and .n), got {type(plant).__name__}")
     t, q = _check_series(t, q, int(plant.n))
     arm = arm or getattr(plant, "arm", "right")
     if arm not in ("right", "left"):

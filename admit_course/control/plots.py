@@ -1,4 +1,4 @@
-"""Figures of Experiment B (Figs. 10–13 of [1]) from :class:`~admit_course.simulate.SimResult` s.
+"""Figures of Experiment B (Figs. 10–13 of [1]) from :class:`~admit_course.loop.simulate.SimResult` s.
 
 Every function takes ``results``, a dict ``{label: SimResult}`` (one column per controller), and
 returns a matplotlib Figure (no ``plt.show``; Agg-safe).
@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from admit_course.performance import Funnel, funnel_bounds
+from admit_course.control.performance import Funnel, funnel_bounds
 
 __all__ = ["fig_tracking", "fig_errors", "fig_weights", "fig_torques", "fig_lyapunov"]
 
@@ -103,7 +103,7 @@ def fig_torques(results: dict, effort=None) -> Figure:
 def fig_lyapunov(L: dict, vdot_tmax: float | None = None) -> Figure:
     """V along a run (eqs. 32, 39, 41) and V̇ with the samples outside Ω_b (eq. 49) marked.
 
-    ``L`` is the dict of :func:`admit_course.lyapunov.lyapunov_along_run`. Panels: the tracking
+    ``L`` is the dict of :func:`admit_course.control.lyapunov.lyapunov_along_run`. Panels: the tracking
     parts V1 = ½ηᵀη and V2 = ½e_vᵀMe_v (log scale); the weight part V_W − V_W(end); V̇ from
     finite differences beside the exact expression, outside samples in red, over
     ``[0, vdot_tmax]`` if given (the outside samples lie at the start of a run).

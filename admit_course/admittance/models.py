@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from admit_course.observer import zoh_discretize
+from admit_course.estimation.observer import zoh_discretize
 
 __all__ = [
     "AdmittanceError",

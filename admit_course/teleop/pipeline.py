@@ -2,9 +2,9 @@
 
 ``recording -> geometry (7 human angles, §II-B) -> conditioning (gaps, Kalman, C² at the
 control rate) -> mapping (Baxter s0..w2, clipped to the joint limits) -> SampledReference``
-for the active joints, as the closed loop (:func:`admit_course.simulate.simulate`) expects.
+for the active joints, as the closed loop (:func:`admit_course.loop.simulate.simulate`) expects.
 
->>> from admit_course.teleop import teleop_reference
+>>> from admit_course.teleop.pipeline import teleop_reference
 >>> ref, report = teleop_reference("data/recordings/fig9_elbow.csv")   # doctest: +SKIP
 >>> q_d, qd_d, qdd_d = ref(1.0)                                       # (2,) each: e1, w0
 """
@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from admit_course.arm_mapping import _default_robot, clip_to_limits, to_baxter, to_baxter_rates
-from admit_course.conditioning import KalmanTuning, condition
-from admit_course.geometry import ANGLE_NAMES, MIN_SIN, arm_angles
-from admit_course.reference import SampledReference
-from admit_course.skeleton import Recording, load_recording
-from admit_course.urdf import ARM_JOINTS, joint_limits
+from admit_course.teleop.arm_mapping import _default_robot, clip_to_limits, to_baxter, to_baxter_rates
+from admit_course.teleop.conditioning import KalmanTuning, condition
+from admit_course.teleop.geometry import ANGLE_NAMES, MIN_SIN, arm_angles
+from admit_course.teleop.reference import SampledReference
+from admit_course.teleop.skeleton import Recording, load_recording
+from admit_course.robot.urdf import ARM_JOINTS, joint_limits
 
 __all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING",
            "ANGLE_MEAS_STD", "rest_fluctuation", "oscillation"]
@@ -95,9 +95,9 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     arm : Baxter arm "right" | "left"; the operator's arm is the same side unless ``human_arm``
         is given (e.g. ``human_arm="left"`` drives the right arm like a mirror).
     rate : Hz, control rate of the output
-    missing : gap policy of :func:`admit_course.conditioning.fill_gaps`
+    missing : gap policy of :func:`admit_course.teleop.conditioning.fill_gaps`
     inferred : "use" (inferred joints count as measurements) or "missing" (treated as gaps)
-    tuning, smoother : the Kalman filter (:mod:`admit_course.conditioning`); default
+    tuning, smoother : the Kalman filter (:mod:`admit_course.teleop.conditioning`); default
         :data:`DEFAULT_TUNING`, RTS smoothing on
     margin : rad, targets kept this far inside the joint limits. Each joint's continuous series
         is first shifted by the whole turn (``2 pi k``) that keeps most samples inside; then
@@ -140,8 +140,8 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
 
 def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"), rate: float = 1000.0,
                      **kwargs) -> tuple[SampledReference, dict]:
-    """A :class:`~admit_course.reference.SampledReference` for Baxter's ``active`` joints from a
-    skeleton recording (a path in any format of :mod:`admit_course.skeleton`, or a
+    """A :class:`~admit_course.teleop.reference.SampledReference` for Baxter's ``active`` joints from a
+    skeleton recording (a path in any format of :mod:`admit_course.teleop.skeleton`, or a
     :class:`Recording`), and the report (dict, JSON-serialisable).
 
     The reference runs on the recording's clock (``t = 0`` at its first frame; with

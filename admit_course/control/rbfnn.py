@@ -9,7 +9,7 @@ and :class:`RBFNetwork` pairs a basis with a weight matrix.
 
 References
 ----------
-[1] Yang et al., IEEE Trans. SMC: Systems (see :mod:`admit_course.performance`).
+[1] Yang et al., IEEE Trans. SMC: Systems (see :mod:`admit_course.control.performance`).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Human arm angles -> Baxter joint targets ``s0 s1 e0 e1 w0 w1 w2`` (either arm).
 
 The paper feeds the seven human angles ``q_d1 ... q_d7`` to Baxter's seven joints in order
-(§II-B, §IV). The human angles (:mod:`admit_course.geometry`) and Baxter's joints have different
+(§II-B, §IV). The human angles (:mod:`admit_course.teleop.geometry`) and Baxter's joints have different
 zeros and senses; this module fixes them with a table of signs and offsets (:data:`MAPPING`),
 ``q_baxter[j] = sign_j * sigma_j(arm) * q_human[i_j] + offset_j(arm)``:
 
@@ -40,8 +40,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from admit_course.geometry import ANGLE_NAMES
-from admit_course.urdf import ARM_JOINTS, Robot, joint_limits, parse_urdf
+from admit_course.teleop.geometry import ANGLE_NAMES
+from admit_course.robot.urdf import ARM_JOINTS, Robot, joint_limits, parse_urdf
 
 __all__ = ["MAPPING", "MappingReport", "arm_sign", "to_baxter", "to_baxter_rates", "from_baxter",
            "clip_to_limits", "baxter_axes", "mount_yaw", "mapping_table"]

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from admit_course.rbfnn import fit_weights
+from admit_course.control.rbfnn import fit_weights
 
 __all__ = ["ideal_weights", "WeightRecorder", "lyapunov_along_run"]
 

@@ -30,7 +30,7 @@ Funnel exit (a documented safe behaviour). If ``e/ρ`` leaves the open domain of
 under torque saturation), with ``on_exit="clip"`` (default) the normalised error is clipped to
 ``exit_margin`` inside the domain, η and Ṗ stay finite, the controller pushes back as hard as
 it can, and the joint is flagged in ``signals()["outside"]`` and counted in ``exit_count``;
-with ``on_exit="raise"`` a :class:`~admit_course.performance.FunnelExit` is raised.
+with ``on_exit="raise"`` a :class:`~admit_course.control.performance.FunnelExit` is raised.
 """
 from __future__ import annotations
 
@@ -41,8 +41,8 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
-from admit_course.performance import Funnel, FunnelError, FunnelExit, error_signs
-from admit_course.rbfnn import FusedFeatures, RBFBasis, grid_features, grid_plan
+from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
+from admit_course.control.rbfnn import FusedFeatures, RBFBasis, grid_features, grid_plan
 
 __all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases"]
 
@@ -76,7 +76,7 @@ def _law(inp, par, sign, k1, k2, A, c, plan_i, plan_f, blk, Wt, rate, leak, z, x
 
     ``inp`` (6, n): q, q̇, q_r, q̇_r, q̈_r, τ̂_ext. ``par``: t, ρ0, ρ∞, p, σ, exit margin, ln σ,
     transform (1/0), raise on exit (1/0); ``par[9]``, ``par[10]`` receive ρ and the exit flag.
-    ``plan_i``, ``plan_f``: the grid plan of the features (:func:`~admit_course.rbfnn.grid_plan`;
+    ``plan_i``, ``plan_f``: the grid plan of the features (:func:`~admit_course.control.rbfnn.grid_plan`;
     empty: the general form with ``A``, ``c``). ``blk``: start/stop of s_M, s_C, s_G in the
     features. ``out`` (len(_ROWS), n) receives
     the signals; ``Wt`` (n, L) is updated in place.

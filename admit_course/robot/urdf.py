@@ -7,7 +7,7 @@ vendored: it is resolved from the installed ``example-robot-data`` wheel, under
 Two things are done to it here, both plain data transformations:
 
 * :func:`parse_urdf` reads links (mass, centre of mass, inertia) and joints (type, origin,
-  axis, limits, damping) into dataclasses; :mod:`admit_course.dynamics` builds the nominal
+  axis, limits, damping) into dataclasses; :mod:`admit_course.robot.dynamics` builds the nominal
   model from them, independently of PyBullet.
 * :func:`specialise_urdf` writes a copy in which every joint that is not *active* becomes a
   ``fixed`` joint whose origin already contains its posture angle, ``package://`` mesh paths

@@ -11,7 +11,7 @@ remedies, each applied to the observer's estimate ``τ̂_ext`` by :class:`Correc
   corrected estimate is 0 (the admittance is engaged once the tare is known).
 * **dead band** (``dead_band``, N m per joint): ``sign(τ̂) max(|τ̂| − δ, 0)``: estimates smaller
   than ``δ`` are ignored and larger ones shrink by ``δ``.
-* **friction model** (:class:`~admit_course.baxter.JointFriction`, identified by
+* **friction model** (:class:`~admit_course.robot.baxter.JointFriction`, identified by
   :func:`identify_friction` from the observer's residual on a no-contact run): its torque
   ``F_v q̇ + F_c tanh(q̇/v_s)`` at the measured velocity is subtracted.
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from admit_course.baxter import JointFriction
+from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "identify_friction", "FrictionFit"]
 

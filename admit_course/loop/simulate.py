@@ -13,7 +13,7 @@
 Without an observer ``τ̂_ext = 0``; without an admittance ``q_r = q_d``. The result is a
 :class:`SimResult` that saves to ``stem.npz`` (signals) + ``stem.json`` (metadata).
 
-Protocols (duck-typed, see :mod:`admit_course.controllers`):
+Protocols (duck-typed, see :mod:`admit_course.control`):
 
 - controller: ``__call__(t, q, qd, q_r, qd_r, qdd_r) -> tau``; optional ``reset(q, qd)`` and
   ``signals() -> dict`` (logged every step under those names);
@@ -23,7 +23,7 @@ Protocols (duck-typed, see :mod:`admit_course.controllers`):
 
 Bad values stop the run: a controller returning a torque of the wrong length or with NaN
 raises ``ValueError`` naming the step and time; a diverging plant raises
-:class:`admit_course.baxter.SimulationDiverged`. The log never holds NaN.
+:class:`admit_course.robot.baxter.SimulationDiverged`. The log never holds NaN.
 """
 from __future__ import annotations
 
@@ -177,14 +177,14 @@ def simulate(
 
     Parameters
     ----------
-    plant : admit_course.baxter.Baxter
+    plant : admit_course.robot.baxter.Baxter
         Reset to ``q0``, ``qd0`` (default: its posture, at rest) before the run; its external
         forces are replaced by ``forces``.
     controller, observer, admittance
         See the module docstring for their protocols.
     reference : callable
         ``reference(t) -> (q_d, qd_d, qdd_d)``.
-    forces : sequence of admit_course.baxter.ExternalForce
+    forces : sequence of admit_course.robot.baxter.ExternalForce
     noise : MeasurementNoise, optional
         Noise on what the controller and observer measure (the log keeps both).
     progress : bool

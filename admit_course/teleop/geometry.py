@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from admit_course.skeleton import INFERRED, JOINT_INDEX, NOT_TRACKED, Recording
+from admit_course.teleop.skeleton import INFERRED, JOINT_INDEX, NOT_TRACKED, Recording
 
 __all__ = [
     "ANGLE_NAMES", "ARM_POINTS", "ANGLE_POINTS", "DegenerateGeometry", "vector", "vector_angle",
@@ -386,7 +386,7 @@ def arm_angles(rec: Recording, side: str = "right", *, min_sin: float = MIN_SIN,
     finite, or its geometry is degenerate (see :func:`arm_angles_points`). With ``strict`` the
     first invalid entry raises :class:`DegenerateGeometry` naming the frame, the angle and the
     joints; otherwise it is NaN in ``q``, False in ``valid`` and listed in ``issues`` (the
-    documented safe behaviour: :mod:`admit_course.conditioning` bridges such gaps).
+    documented safe behaviour: :mod:`admit_course.teleop.conditioning` bridges such gaps).
     """
     if side not in ARM_POINTS:
         raise ValueError(f"arm must be 'right' or 'left', got {side!r}")

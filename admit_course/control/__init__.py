@@ -1,4 +1,4 @@
-"""Joint-torque controllers for the runner (:func:`admit_course.simulate.simulate`).
+"""Joint-torque controllers for the runner (:func:`admit_course.loop.simulate.simulate`).
 
 A controller is any object with ``__call__(t, q, qd, q_r, qd_r, qdd_r) -> tau`` (``(n,)``
 arrays, rad, rad/s, rad/s², N m), optionally ``reset(q, qd)`` (called once at t = 0) and

@@ -25,7 +25,7 @@ with ζ < 0.69) both definitions coincide.
 
 * **funnel violations**: samples with ``e`` on or outside the prescribed bounds, eqs.
   (26)–(29): ``(−σρ, ρ)`` for the case s = +1, ``(−ρ, σρ)`` for s = −1, the case per joint
-  being the funnel's own (:meth:`~admit_course.performance.Funnel.signs` of e(0): as printed,
+  being the funnel's own (:meth:`~admit_course.control.performance.Funnel.signs` of e(0): as printed,
   s = sign(e(0)); with ``near="opposite"`` the other one) — the bounds the controller used.
 * **steady max |e|** for ``t >= t_steady`` and the **RMS** error over the whole run.
 """
@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from admit_course.performance import Funnel, funnel_bounds
+from admit_course.control.performance import Funnel, funnel_bounds
 
 __all__ = ["overshoot_pct", "overshoot_strict_pct", "overshoot_time", "zero_crossings", "settling_time",
            "funnel_violations", "steady_max_abs", "rms", "tracking_metrics"]

@@ -3,12 +3,12 @@
 The notebook stays about the scheme; the two chores it needs live here:
 
 * :func:`animation_path` names a file in a folder the package owns, under the cache folder of
-  :func:`admit_course.dynamics_symbolic.cache_dir` (``$ADMIT_COURSE_CACHE``, else
+  :func:`admit_course.robot.dynamics_symbolic.cache_dir` (``$ADMIT_COURSE_CACHE``, else
   ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``), so a notebook writes its
   GIF without temporary folders or paths of its own.
 * :func:`format_table` lays out rows of numbers as a fixed-width text table.
 
->>> from admit_course.capstone import animation_path, format_table
+>>> from admit_course.notebook import animation_path, format_table
 >>> animation_path("teleop.gif").name
 'teleop.gif'
 >>> print(format_table(["run", "clip steps"], [["printed", 13933], ["proposed", 0]]))
@@ -36,13 +36,13 @@ def animation_path(name: str) -> Path:
     ----------
     name : str
         A bare file name with its suffix (``"teleop.gif"``); the suffix picks the writer of
-        :func:`admit_course.animation.write_teleop_animation`.
+        :func:`admit_course.teleop.animation.write_teleop_animation`.
 
     Returns
     -------
     pathlib.Path
         ``cache_dir() / "animations" / name``, with
-        :func:`admit_course.dynamics_symbolic.cache_dir` the package's cache folder.
+        :func:`admit_course.robot.dynamics_symbolic.cache_dir` the package's cache folder.
 
     Raises
     ------
@@ -55,7 +55,7 @@ def animation_path(name: str) -> Path:
         raise ValueError(f"name must be a bare file name without a folder, got {name!r}")
     if not Path(name).suffix or Path(name).stem == "":
         raise ValueError(f"name must have a stem and a suffix (e.g. '.gif'), got {name!r}")
-    from admit_course.dynamics_symbolic import cache_dir  # the package's one cache folder
+    from admit_course.robot.dynamics_symbolic import cache_dir  # the package's one cache folder
 
     folder = cache_dir() / ANIMATIONS
     folder.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Figures of a closed-loop run (:class:`admit_course.simulate.SimResult`).
+"""Figures of a closed-loop run (:class:`admit_course.loop.simulate.SimResult`).
 
 Each function returns a matplotlib ``Figure`` and never calls ``plt.show()``; save it with
 ``fig.savefig(path)``. Joint labels come from ``res.meta["active"]``.
@@ -49,7 +49,7 @@ def tracking_figure(res, title: str = "Joint tracking", show_reference: bool = T
 
 
 def image_figure(rgb: np.ndarray, title: str = "") -> Figure:
-    """An RGB image (e.g. :meth:`admit_course.baxter.Baxter.render`) without axes."""
+    """An RGB image (e.g. :meth:`admit_course.robot.baxter.Baxter.render`) without axes."""
     h, w = rgb.shape[:2]
     fig = Figure(figsize=(w / 100, h / 100), dpi=100)
     ax = fig.add_axes((0, 0, 1, 1))

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from admit_course.geometry import ANGLE_NAMES, ARM_POINTS
-from admit_course.skeleton import JOINT_INDEX
-from admit_course.urdf import ARM_JOINTS
+from admit_course.teleop.geometry import ANGLE_NAMES, ARM_POINTS
+from admit_course.teleop.skeleton import JOINT_INDEX
+from admit_course.robot.urdf import ARM_JOINTS
 
 __all__ = ["plot_skeleton", "plot_angles", "plot_elbow", "plot_filter", "plot_tuning", "plot_baxter_targets",
            "plot_capstone"]
@@ -162,7 +162,7 @@ def plot_baxter_targets(t, q, limits: dict, joints=ARM_JOINTS, title: str = "", 
 def plot_capstone(res, traj, joints, funnel, dpi: int = 80) -> Figure:
     """The capstone run: the operator's angles, then per joint ``q_d``, ``q_r``, ``q`` with the
     funnel around ``q_r`` (``q_r − σρ … q_r + ρ`` by the run's case), then ``τ̂`` against the truth."""
-    from admit_course.performance import funnel_bounds
+    from admit_course.control.performance import funnel_bounds
 
     n = len(joints)
     fig = Figure(figsize=(8, 2.2 * (2 * n + 1)), dpi=dpi)

@@ -4,20 +4,20 @@
 (``p.DIRECT``, headless) with ``URDF_USE_INERTIA_FROM_FILE`` and a fixed step (1 kHz by
 default). Only the *active* joints move; every other joint — the rest of the arm, the other
 arm, the head and the gripper fingers — is frozen at a configured posture **in the URDF
-itself** (see :func:`admit_course.urdf.specialise_urdf`): the link inertias are unchanged,
+itself** (see :func:`admit_course.robot.urdf.specialise_urdf`): the link inertias are unchanged,
 there are no motors holding locked joints, no collision meshes (no contact is simulated) and
 no visual meshes (:meth:`Baxter.render` loads a visual copy in its own client on first use),
 so PyBullet integrates exactly
 
     M(q) q̈ + C(q, q̇) q̇ + G(q) + τ_ext = τ                                    eq. (4)
 
-for the active joints, and :attr:`Baxter.model` (:mod:`admit_course.dynamics`, computed from
+for the active joints, and :attr:`Baxter.model` (:mod:`admit_course.robot.dynamics`, computed from
 the URDF without PyBullet) is its exact nominal model.
 
 Joint damping: the URDF gives every joint ``damping="0.7"``. Eq. (4) has no friction term,
 so the plant **removes it** (URDF damping, PyBullet's joint, linear and angular damping all
 set to 0; friction, when wanted, is a :class:`JointFriction` of known form); the momentum observer then reads ~0 with no external force, which the tests of
-:mod:`admit_course.observer` check. Joint torques are clipped to Baxter's effort limits from
+:mod:`admit_course.estimation.observer` check. Joint torques are clipped to Baxter's effort limits from
 the URDF (50 N m for s*, e*; 15 N m for w*) and every clipping is counted.
 
 Joint limits: PyBullet enforces the URDF's position limits of the active joints as hard stops,
@@ -50,8 +50,8 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-from admit_course.dynamics import RigidBodyModel, build_model
-from admit_course.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
+from admit_course.robot.dynamics import RigidBodyModel, build_model
+from admit_course.robot.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
 
 __all__ = ["Baxter", "ExternalForce", "JointFriction", "Payload", "LIMIT_CONTACT_TOL", "SimulationDiverged", "DEFAULT_POSTURE", "OTHER_ARM_POSTURE"]
 
@@ -335,12 +335,12 @@ class Baxter:
 
     @property
     def fast_model(self):
-        """The nominal model compiled to closed form (:func:`admit_course.dynamics_symbolic.compile_dynamics`):
+        """The nominal model compiled to closed form (:func:`admit_course.robot.dynamics_symbolic.compile_dynamics`):
         same ``M``, ``C``, ``G``, ``terms`` to ~1e-15, about 10x faster; built on first use
         (about a second for two joints). For more than three active joints it is
         :attr:`model` itself."""
         if self._fast_model is None:
-            from admit_course.dynamics_symbolic import compile_dynamics
+            from admit_course.robot.dynamics_symbolic import compile_dynamics
 
             self._fast_model = compile_dynamics(self.model) if self.n <= 3 else self.model
         return self._fast_model

@@ -1,7 +1,7 @@
 """Figures of the observer and admittance topic (notebooks 03, 04, 09; Experiment C).
 
 Every function returns a :class:`matplotlib.figure.Figure` (no ``plt.show()``); results are
-:class:`admit_course.simulate.SimResult` objects keyed by a label (e.g. ``"riccati"``,
+:class:`admit_course.loop.simulate.SimResult` objects keyed by a label (e.g. ``"riccati"``,
 ``"baseline"``). Figures 14–17 regenerate the paper's Figs. 14–17 of §IV-C.
 """
 from __future__ import annotations
