@@ -3,10 +3,12 @@ responses vs python-control, and the observer on the PyBullet Baxter."""
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.signal
 from scipy.integrate import solve_ivp
 
 from admit_course.estimation.observer import (
+    BACKENDS,
     DISCRETIZATIONS,
     MomentumObserver,
     MomentumResidualObserver,
@@ -18,6 +20,7 @@ from admit_course.estimation.observer import (
     momentum_state_space,
     observability_rank,
     observer_gain,
+    observer_step,
     process_noise,
     zoh_discretize,
 )
@@ -152,7 +155,8 @@ def test_zero_Q_tau_rejected():
         MomentumObserver(ConstantInertia([1.0, 1.0]), 1e-3, Q_tau=[1e8, 0.0], R=1.0)
 
 
-def test_bad_arguments():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bad_arguments(backend):
     model = ConstantInertia([1.0, 1.0])
     with pytest.raises(ObserverError, match="dt must be > 0"):
         MomentumObserver.from_bandwidth(model, 0.0, 100.0)
@@ -168,15 +172,38 @@ def test_bad_arguments():
         MomentumObserver.from_bandwidth(model, 1e-3, 100.0, discretization="tustin")
     with pytest.raises(ObserverError, match="K_O must be positive definite"):
         MomentumResidualObserver(model, 1e-3, 0.0)
-    obs = MomentumObserver.from_bandwidth(model, 1e-3, 100.0)
+    obs = MomentumObserver.from_bandwidth(model, 1e-3, 100.0, backend=backend)
     np.testing.assert_array_equal(obs.tau_hat(), np.zeros(2))  # safe before reset
     with pytest.raises(ObserverError, match="call reset"):
         obs.update(np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(ObserverError, match=r"q must have shape \(2,\), got \(3,\)"):
+        obs.reset(np.zeros(3), np.zeros(2))
+    with pytest.raises(ObserverError, match="qd contains non-finite"):
+        obs.reset(np.zeros(2), [np.inf, 0.0])
     obs.reset(np.zeros(2), np.zeros(2))
     with pytest.raises(ObserverError, match=r"tau must have shape \(2,\)"):
         obs.update(np.zeros(2), np.zeros(2), np.zeros(3))
+    with pytest.raises(ObserverError, match=r"q must have shape \(2,\), got \(2, 1\)"):
+        obs.update([[0.0], [0.0]], np.zeros(2), np.zeros(2))
     with pytest.raises(ObserverError, match="qd contains non-finite"):
         obs.update(np.zeros(2), np.array([0.0, np.nan]), np.zeros(2))
+    with pytest.raises(ObserverError, match="qd contains non-finite"):   # a list takes the checker's path
+        obs.update([0.0, 0.0], [0.0, np.nan], [0.0, 0.0])
+    with pytest.raises(ObserverError, match="tau must be numbers of shape"):
+        obs.update(np.zeros(2), np.zeros(2), ["a", "b"])
+
+
+def test_unknown_backend_names_the_choices():
+    model = ConstantInertia([1.0, 1.0])
+    for make in (lambda b: MomentumObserver.from_bandwidth(model, 1e-3, 100.0, backend=b),
+                 lambda b: MomentumObserver(model, 1e-3, Q_tau=1e8, R=1.0, backend=b),
+                 lambda b: MomentumResidualObserver(model, 1e-3, 50.0, backend=b)):
+        with pytest.raises(ValueError, match=r"backend must be one of \('numba', 'numpy'\), got 'cuda'"):
+            make("cuda")
+        with pytest.raises(ObserverError, match="backend must be one of"):
+            make(None)
+        assert make("numpy").backend == "numpy" and make("numba").backend == "numba"
+    assert MomentumObserver.from_bandwidth(model, 1e-3, 100.0).backend == "numba"   # the default
 
 
 # ------------------------------------------------------------------ discretization
@@ -214,9 +241,10 @@ def _step_run(observer, model, tau_ext, N, dt):
     return np.array(out)
 
 
-def test_riccati_step_response_matches_python_control():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_riccati_step_response_matches_python_control(backend):
     model, dt, w = ConstantInertia([1.3, 0.4]), 1e-3, 120.0
-    obs = MomentumObserver.from_bandwidth(model, dt, w)
+    obs = MomentumObserver.from_bandwidth(model, dt, w, backend=backend)
     N = 200
     tau = np.array([2.0, -0.5])
     est = _step_run(obs, model, lambda t: tau, N, dt)
@@ -229,31 +257,34 @@ def test_riccati_step_response_matches_python_control():
     np.testing.assert_allclose(est[:, 1], tau[1] * y, atol=1e-9)
 
 
-def test_baseline_step_response_first_order():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_baseline_step_response_first_order(backend):
     model, dt, K = ConstantInertia([0.7]), 1e-3, 80.0
-    obs = MomentumResidualObserver(model, dt, K)
+    obs = MomentumResidualObserver(model, dt, K, backend=backend)
     N = 100
     est = _step_run(obs, model, lambda t: np.array([1.5]), N, dt)
     t = np.arange(N) * dt
     np.testing.assert_allclose(est[:, 0], 1.5 * (1 - np.exp(-K * t)), atol=1e-9)
 
 
-def test_negative_A_tau_dc_gain():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_negative_A_tau_dc_gain(backend):
     model, dt = ConstantInertia([1.0]), 1e-3
     a = -30.0
-    obs = MomentumObserver(model, dt, Q_tau=1e8, R=1.0, A_tau=a)
+    obs = MomentumObserver(model, dt, Q_tau=1e8, R=1.0, A_tau=a, backend=backend)
     L1, L2 = obs.L.ravel()
     est = _step_run(obs, model, lambda t: np.array([1.0]), 500, dt)
     np.testing.assert_allclose(est[-1, 0], 1.0 / (1.0 + a * L1 / L2), rtol=1e-6)
     assert est[-1, 0] < 0.9
 
 
-def test_estimate_offline_equals_loop():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_estimate_offline_equals_loop(backend):
     model, dt = ConstantInertia([1.0, 2.0]), 1e-3
     rng = np.random.default_rng(0)
     q, qd, tau = rng.normal(size=(3, 50, 2))
-    a = estimate_offline(MomentumObserver.from_bandwidth(model, dt, 100.0), q, qd, tau)
-    obs = MomentumObserver.from_bandwidth(model, dt, 100.0)
+    a = estimate_offline(MomentumObserver.from_bandwidth(model, dt, 100.0, backend=backend), q, qd, tau)
+    obs = MomentumObserver.from_bandwidth(model, dt, 100.0, backend=backend)
     b = [obs.reset(q[0], qd[0])] + [obs.update(q[k], qd[k], tau[k - 1]) for k in range(1, 50)]
     np.testing.assert_allclose(a, np.array(b))
     with pytest.raises(ObserverError, match="same"):
@@ -353,8 +384,9 @@ def test_plots_return_figures():
     assert isinstance(op.fig_bode({"first order": control.tf([10.0], [1.0, 10.0])}), Figure)
 
 
-def test_tau_hat_reads_the_last_update_and_follows_a_state_set_from_outside(plant):
-    obs = MomentumObserver.from_bandwidth(plant.model, plant.dt, 150.0)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_tau_hat_reads_the_last_update_and_follows_a_state_set_from_outside(plant, backend):
+    obs = MomentumObserver.from_bandwidth(plant.model, plant.dt, 150.0, backend=backend)
     q, qd = np.array([0.3, 0.2]), np.array([0.1, -0.2])
     obs.reset(q, qd)
     est = obs.update(q, qd, np.array([1.0, -2.0]))
@@ -366,11 +398,12 @@ def test_tau_hat_reads_the_last_update_and_follows_a_state_set_from_outside(plan
     assert not np.allclose(obs.tau_hat(), est)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("discretization", DISCRETIZATIONS)
-def test_compiled_step_is_eq14_as_one_matrix_product(plant, discretization):
-    # the compiled step against eq. (14) written out with numpy: x̂⁺ = [Φ Γτ Γ₀ Γ₁] z
+def test_step_is_eq14_as_one_matrix_product(plant, discretization, backend):
+    # either backend's step against eq. (14) written out with numpy: x̂⁺ = [Φ Γτ Γ₀ Γ₁] z
     model = plant.fast_model
-    obs = MomentumObserver.from_bandwidth(model, plant.dt, 120.0, discretization=discretization)
+    obs = MomentumObserver.from_bandwidth(model, plant.dt, 120.0, discretization=discretization, backend=backend)
     rng = np.random.default_rng(11)
     q0, qd0 = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
     obs.reset(q0, qd0)
@@ -390,8 +423,11 @@ def test_compiled_step_is_eq14_as_one_matrix_product(plant, discretization):
     np.testing.assert_allclose(est, x1[2:], rtol=1e-12, atol=1e-12)   # eq. (18): τ̂ = [0 I] x̂
 
 
-def test_compiled_model_bad_input_is_named(plant):
-    obs = MomentumObserver.from_bandwidth(plant.fast_model, plant.dt, 100.0)
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("model", ["fast_model", "model"])
+def test_bad_input_is_named(plant, model, backend):
+    # the compiled model (its kernel fills the step's buffer) and the Python model; both backends
+    obs = MomentumObserver.from_bandwidth(getattr(plant, model), plant.dt, 100.0, backend=backend)
     obs.reset(np.zeros(2), np.zeros(2))
     x = obs.x_hat.copy()
     with pytest.raises(ObserverError, match="q contains non-finite"):
@@ -402,3 +438,197 @@ def test_compiled_model_bad_input_is_named(plant):
         obs.update(np.zeros(2), np.array([1e300, 1e300]), np.zeros(2))
     np.testing.assert_array_equal(obs.x_hat, x)   # nothing was changed by the refused steps
     assert np.all(np.isfinite(obs.update(np.zeros(2), np.zeros(2), np.zeros(2))))
+
+
+# -------------------------------------------------- the readable step and the two backends
+def _random_sample(rng, n):
+    """``(M, C, G, q̇)`` of a random plant state: M symmetric positive definite."""
+    A = rng.normal(size=(n, n))
+    return A @ A.T + n * np.eye(n), rng.normal(size=(n, n)), rng.normal(size=n), rng.normal(size=n)
+
+
+def _scaled_error(a, b):
+    """max |a − b| relative to max(1, max |b|): the backends' difference in units of the values."""
+    a, b = np.asarray(a), np.asarray(b)
+    return np.abs(a - b).max() / max(1.0, np.abs(b).max())
+
+
+@pytest.mark.parametrize("discretization", DISCRETIZATIONS)
+def test_observer_step_is_the_exact_solution_of_the_continuous_observer(discretization):
+    # eq. (14) integrated by solve_ivp over one step, its inputs in between as the discretization says:
+    # τ held; v = Cᵀq̇ − G and y = p = M q̇ linear ("foh") or held ("zoh"); "euler": v held at the
+    # step's mean ΔM q̇⁺/dt − C q̇ − G, p linear. τ̂ = H x̂ + D p at the end (eq. 18).
+    rng, n, dt = np.random.default_rng(5), 2, 2e-3
+    model = ConstantInertia([1.0, 1.0])                      # only its n: the samples are given
+    obs = MomentumObserver(model, dt, Q_tau=[3e7, 1e8], R=[1.0, 0.5], discretization=discretization, backend="numpy")
+    before, now = _random_sample(rng, n), _random_sample(rng, n)
+    (M0, C0, G0, qd0), (M1, C1, G1, qd1) = before, now
+    x0, tau = rng.normal(size=2 * n), rng.normal(size=n)
+    p0, p1 = M0 @ qd0, M1 @ qd1
+    if discretization == "euler":
+        v0 = v1 = (M1 - M0) @ qd1 / dt - (C0 @ qd0 + G0)
+    else:
+        v0, v1 = C0.T @ qd0 - G0, C1.T @ qd1 - G1
+    if discretization == "zoh":
+        v1, p_end = v0, p0
+    else:
+        p_end = p1
+
+    def rhs(t, x):
+        s = t / dt
+        v, p = v0 + s * (v1 - v0), p0 + s * (p_end - p0)
+        return obs.F @ x + obs.B @ (tau + v) + obs.L @ p     # eq. (14): (A − LC) x̂ + B u + L y
+
+    sol = solve_ivp(rhs, (0.0, dt), x0, method="DOP853", rtol=1e-13, atol=1e-13)
+    x_ref = sol.y[:, -1]
+    x1, tau_hat = observer_step(x0, tau, before, now, obs.Phi, obs.Gamma_tau, obs.Gamma0, obs.Gamma1,
+                                obs.H, obs.D, dt, discretization)
+    np.testing.assert_allclose(x1, x_ref, rtol=1e-10, atol=1e-10 * np.abs(x_ref).max())
+    np.testing.assert_allclose(tau_hat, x_ref[n:], rtol=1e-10, atol=1e-10 * np.abs(x_ref).max())  # eq. (18)
+
+
+def test_observer_step_zoh_against_a_matrix_exponential():
+    # "zoh": every input held over the step, x̂⁺ = e^{F dt} x̂ + F⁻¹(e^{F dt} − I)(B u + L y) (F invertible)
+    rng, n, dt = np.random.default_rng(8), 2, 1e-3
+    obs = MomentumObserver(ConstantInertia([1.0, 1.0]), dt, Q_tau=1e8, R=1.0, discretization="zoh", backend="numpy")
+    before, now = _random_sample(rng, n), _random_sample(rng, n)
+    M0, C0, G0, qd0 = before
+    x0, tau = rng.normal(size=2 * n), rng.normal(size=n)
+    E = scipy.linalg.expm(obs.F * dt)
+    u, y = tau + C0.T @ qd0 - G0, M0 @ qd0                   # eqs. (12), (5) at t_{k−1}
+    x_ref = E @ x0 + np.linalg.solve(obs.F, (E - np.eye(2 * n)) @ (obs.B @ u + obs.L @ y))
+    x1, tau_hat = observer_step(x0, tau, before, now, obs.Phi, obs.Gamma_tau, obs.Gamma0, obs.Gamma1,
+                                obs.H, obs.D, dt, "zoh")
+    np.testing.assert_allclose(x1, x_ref, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(tau_hat, x_ref[n:], rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("discretization", ["foh", "zoh"])
+def test_observer_step_butterworth_response_to_a_constant_torque(discretization):
+    # ṗ = −τ_ext, τ_ext constant from t = 0 (τ = 0, C = 0, G = 0): the continuous Riccati observer's
+    # estimate is the step response of ω²/(s² + √2 ω s + ω²), 1 − e^{−at}(cos at + sin at), a = ω/√2.
+    # With "foh" the ramp p(t) is exact, so the samples are exact; "zoh" lags half a step.
+    n, dt, w = 2, 1e-3, 150.0
+    m, tau_ext = np.array([1.3, 0.4]), np.array([2.0, -0.5])
+    obs = MomentumObserver.from_bandwidth(ConstantInertia(m), dt, w, discretization=discretization, backend="numpy")
+    Z = np.zeros((n, n))
+    qd = np.array([0.2, -0.1])
+    sample = (np.diag(m), Z, np.zeros(n), qd)
+    x = np.concatenate([np.diag(m) @ qd, np.zeros(n)])       # reset: x̂ = [p; 0]
+    est = [np.zeros(n)]
+    for k in range(1, 300):
+        qd = qd - tau_ext * dt / m                           # exact: p_k = p_{k−1} − τ_ext dt
+        now = (np.diag(m), Z, np.zeros(n), qd)
+        x, tau_hat = observer_step(x, np.zeros(n), sample, now, obs.Phi, obs.Gamma_tau, obs.Gamma0, obs.Gamma1,
+                                   obs.H, obs.D, dt, discretization)
+        sample = now
+        est.append(tau_hat)
+    t = np.arange(300) * dt
+    a = w / np.sqrt(2)
+    step = 1 - np.exp(-a * t) * (np.cos(a * t) + np.sin(a * t))
+    err = np.abs(np.array(est) - np.outer(step, tau_ext)).max()
+    if discretization == "foh":
+        assert err < 1e-11
+    else:   # the held ramp lags half a step: an error of about max|ṡ| dt/2 ≈ 0.32 ω dt of the torque
+        assert 0.1 < err / (w * dt * np.abs(tau_ext).max()) < 0.5
+
+
+def _equal_backends(make, model, q, qd, tau):
+    """Run the same samples through both backends; returns (scaled error of τ̂, of the states)."""
+    a, b = make("numba"), make("numpy")
+    ea, eb = estimate_offline(a, q, qd, tau), estimate_offline(b, q, qd, tau)
+    assert a.backend == "numba" and b.backend == "numpy"
+    return _scaled_error(eb, ea), _scaled_error(b.x_hat, a.x_hat), (a, b)
+
+
+@pytest.mark.parametrize("discretization", DISCRETIZATIONS)
+@pytest.mark.parametrize("model", ["stub", "fast_model", "model"])
+def test_backends_equal_on_random_inputs(plant, model, discretization):
+    # random (q, q̇, τ) sequences, both observers, three models (a stub, the compiled and the Python Baxter)
+    m = ConstantInertia([1.3, 0.4]) if model == "stub" else getattr(plant, model)
+    rng = np.random.default_rng(21)
+    N = 300
+    q = np.cumsum(rng.normal(0, 0.02, size=(N, 2)), axis=0)
+    qd, tau = rng.normal(0, 1.0, size=(N, 2)), rng.normal(0, 5.0, size=(N, 2))
+    for make in (lambda b: MomentumObserver.from_bandwidth(m, 1e-3, [150.0, 90.0], discretization=discretization, backend=b),
+                 lambda b: MomentumObserver(m, 1e-3, Q_tau=[1e8, 3e7], R=[1.0, 2.0], A_tau=[-5.0, -1.0],
+                                            discretization=discretization, backend=b),
+                 lambda b: MomentumResidualObserver(m, 1e-3, [80.0, 40.0], discretization=discretization, backend=b)):
+        e_hat, e_x, (a, b) = _equal_backends(make, m, q, qd, tau)
+        assert e_hat <= 1e-12 and e_x <= 1e-12, (e_hat, e_x)
+        assert _scaled_error(b.tau_hat(), a.tau_hat()) <= 1e-12
+        a.x_hat = b.x_hat = a.x_hat + 0.5                    # a state set from outside: eq. (18) again
+        assert _scaled_error(b.tau_hat(), a.tau_hat()) <= 1e-12
+
+
+def _closed_loop(plant, observer, duration, forces):
+    """A PD loop on the Baxter whose torque compensates the observer's estimate (τ = G + PD + τ̂):
+    the estimate feeds back, so the two backends' runs stay equal only if every step is."""
+    plant.clear_forces()
+    for f in forces:
+        plant.add_force(f)
+    plant.reset()
+    q0 = plant.q
+    kp, kd = np.array([100.0, 30.0]), np.array([20.0, 3.0])
+    observer.reset(plant.q, plant.qd)
+    tau_prev, tau_hat = np.zeros(2), np.zeros(2)
+    log_q, log_hat = [], []
+    for k in range(int(round(duration / plant.dt))):
+        t = k * plant.dt
+        q, qd = plant.q, plant.qd
+        if k:
+            tau_hat = observer.update(q, qd, tau_prev)
+        log_q.append(q)
+        log_hat.append(tau_hat)
+        q_des = q0 + np.array([0.2 * (1 - np.cos(2 * np.pi * t)), 0.3 * np.sin(2 * np.pi * t / 0.8)])
+        tau_prev = plant.step(plant.model.G(q) + kp * (q_des - q) - kd * qd + tau_hat)
+    return np.array(log_q), np.array(log_hat)
+
+
+@pytest.mark.parametrize("kind", ["riccati", "baseline"])
+def test_backends_equal_on_a_2s_closed_loop(plant, kind):
+    # the observers of Experiment C's configuration (make_observer passes cfg["backend"]), the
+    # estimate in the loop, a push from 0.5 s to 1.5 s
+    import copy
+
+    from admit_course import experiments
+    from admit_course.experiments import admittance as expC
+    from admit_course.robot.baxter import ExternalForce
+
+    cfg = copy.deepcopy(experiments.load_config("admittance"))
+    runs = {}
+    for backend in BACKENDS:
+        obs = expC.make_observer(kind, dict(cfg, backend=backend), plant.fast_model, plant.dt)
+        assert obs.backend == backend
+        runs[backend] = _closed_loop(plant, obs, 2.0, [ExternalForce(force=(0.0, 4.0, -10.0), t_start=0.5, t_end=1.5)])
+    (q_a, hat_a), (q_b, hat_b) = runs["numba"], runs["numpy"]
+    assert np.abs(hat_a).max() > 1.0                          # the push is seen
+    assert _scaled_error(hat_b, hat_a) <= 1e-12
+    assert _scaled_error(q_b, q_a) <= 1e-12
+    assert expC.make_observer(kind, cfg, plant.fast_model, plant.dt).backend == "numba"   # the default
+
+
+@pytest.mark.parametrize("model", ["stub", "fast_model", "model"])
+def test_backends_raise_the_same_errors(plant, model):
+    m = ConstantInertia([1.3, 0.4]) if model == "stub" else getattr(plant, model)
+    bad = [((np.nan, 0.0), (0.0, 0.0), (0.0, 0.0)), ((0.0, 0.0), (0.0, np.inf), (0.0, 0.0)),
+           ((0.0, 0.0), (0.0, 0.0), (np.nan, 0.0)), ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0)),
+           ((np.nan, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0)),        # the first bad argument is named
+           ((0.0,), (0.0, 0.0), (0.0, 0.0)), ((0.0, 0.0), (1.5e308, 1.5e308), (0.0, 0.0)), ("ab", (0.0, 0.0), (0.0, 0.0))]
+    for discretization in DISCRETIZATIONS:
+        obs = {b: MomentumObserver.from_bandwidth(m, 1e-3, 100.0, discretization=discretization, backend=b) for b in BACKENDS}
+        for o in obs.values():
+            o.reset(np.array([0.1, 0.2]), np.array([0.3, -0.4]))
+            o.update(np.array([0.1, 0.2]), np.array([0.2, -0.3]), np.array([1.0, 2.0]))
+        for q, qd, tau in bad:
+            msgs = {}
+            for b, o in obs.items():
+                x = o.x_hat.copy()
+                for args in ((np.array(q), np.array(qd), np.array(tau)), (list(q), list(qd), list(tau))):
+                    with pytest.raises(ObserverError) as err:
+                        o.update(*args)
+                    msgs.setdefault(b, set()).add(str(err.value))
+                np.testing.assert_array_equal(o.x_hat, x)       # a refused step changes nothing
+            assert msgs["numba"] == msgs["numpy"], (q, qd, tau, msgs)
+        a, b = (o.update(np.array([0.1, 0.2]), np.array([0.1, -0.2]), np.array([0.5, 0.5])) for o in obs.values())
+        assert _scaled_error(b, a) <= 1e-12                     # and the next step is the same on both

@@ -39,6 +39,14 @@ The continuous forms differ from the simulator's integrator by ``O(dt)``, propor
 ``q̇ q̈``: a few 10⁻² to 10⁻¹ N m during violent motion (hundreds of rad/s²) at ``dt`` = 1 ms,
 which is why Experiment C uses ``"euler"`` (notebook 03 shows all three).
 
+Backends
+--------
+One step of the discretized observer is :func:`observer_step`, plain numpy with the paper's
+equation numbers (read it beside the paper). The observers run it as is with
+``backend="numpy"``; the default ``backend="numba"`` runs the same arithmetic compiled, on one
+packed buffer (the private module ``_fast_observer``), about ten times cheaper per step. Both give
+the same estimates (to round-off, 1e-12) and the same errors.
+
 In the runner, ``update(q_k, q̇_k, τ_{k−1})`` receives the torque applied over the last step
 ``[t_{k−1}, t_k)`` and the measurement at ``t_k``; the observer propagates its state over the
 step and returns the estimate at ``t_k``.
@@ -56,7 +64,9 @@ import math
 
 import numpy as np
 import scipy.linalg
-from numba import njit
+
+from admit_course.checks import vector
+from admit_course.estimation import _fast_observer as _fast
 
 __all__ = [
     "ObserverError",
@@ -67,11 +77,13 @@ __all__ = [
     "foh_discretize",
     "momentum",
     "momentum_input",
+    "observer_step",
     "MomentumObserver",
     "MomentumResidualObserver",
     "estimate_offline",
     "observability_rank",
     "DISCRETIZATIONS",
+    "BACKENDS",
 ]
 
 
@@ -310,17 +322,95 @@ def momentum_input(model, q, qd, tau) -> np.ndarray:
 #: discretizations of the observer's slowly varying inputs (see the module docstring)
 DISCRETIZATIONS = ("foh", "zoh", "euler")
 
+#: implementations of the step: the compiled kernel (default) or :func:`observer_step` as is
+BACKENDS = ("numba", "numpy")
+
+
+# ------------------------------------------------------------- one observer step
+def observer_step(x_hat, tau, before, now, Phi, Gamma_tau, Gamma0, Gamma1, H, D, dt: float,
+                  discretization: str = "foh") -> tuple[np.ndarray, np.ndarray]:
+    """One step of the discretized observer (eq. 14) over ``[t_{k−1}, t_k]`` and its estimate (eq. 18).
+
+    The continuous observer is ``x̂̇ = F x̂ + B u + L y`` with ``y = p = M q̇`` (eq. 5) and
+    ``u = τ + Cᵀq̇ − G`` (eq. 12); for the Riccati observer ``F = A_c − L C_c`` (eq. 14), for the
+    momentum residual ``F = −K_O``, ``B = I``, ``L = H = K_O``, ``D = −K_O``. Over a
+    step the applied torque ``τ`` is held (zero-order hold), and the rest of the input,
+    ``w = [v; p]`` with ``v = u − τ = Cᵀq̇ − G``, is known at both ends. The exact solution is::
+
+        x̂_k = Φ x̂_{k−1} + Γτ τ + Γ₀ w_{k−1} + Γ₁ (w_k − w_{k−1})
+        τ̂_k = H x̂_k + D p_k
+
+    (:func:`foh_discretize` gives ``Φ, Γ₀, Γ₁``; ``Γτ`` is the first ``n`` columns of ``Γ₀``).
+    The observer classes set ``Γ₁ = 0`` for ``"zoh"`` (``w`` held), and for ``"euler"`` the
+    columns of ``v`` in ``Γ₁`` (``v`` enters as the step's mean that PyBullet's semi-implicit Euler
+    integrator produces, see the module docstring).
+
+    Parameters
+    ----------
+    x_hat : (N,) array_like
+        The observer's state at ``t_{k−1}`` (``[p̂; τ̂_ext]`` for the Riccati observer).
+    tau : (n,) array_like
+        Joint torque applied over the step, N m.
+    before, now : tuple ``(M, C, G, qd)``
+        The model's inertia (n, n), Coriolis (n, n) and gravity (n,) terms and the measured joint
+        velocity (n,) at ``t_{k−1}`` and at ``t_k``.
+    Phi, Gamma_tau, Gamma0, Gamma1 : ndarray
+        Discrete matrices, (N, N), (N, n), (N, 2n), (N, 2n).
+    H, D : ndarray
+        Output matrices of the estimate, (n, N) and (n, n) (``[0, I]`` and ``0`` for eq. (18)).
+    dt : float
+        Step, s (used by ``"euler"`` only).
+    discretization : {"foh", "zoh", "euler"}
+
+    Returns
+    -------
+    x_hat : (N,) ndarray
+        The state at ``t_k``.
+    tau_hat : (n,) ndarray
+        The estimate of ``τ_ext`` at ``t_k``, N m.
+    """
+    M0, C0, G0, qd0 = (np.asarray(a, float) for a in before)
+    M1, C1, G1, qd1 = (np.asarray(a, float) for a in now)
+    p0 = M0 @ qd0                                  # eq. (5): p = M q̇, the measured output y
+    p1 = M1 @ qd1                                  # eq. (5)
+    if discretization == "euler":
+        # the step's mean of u − τ as the semi-implicit Euler integrator makes it:
+        # p_k − p_{k−1} = dt (τ − C q̇ − G − τ_ext) + ΔM q̇_k, and ΔM q̇_k / dt − C q̇ → Ṁ q̇ − C q̇ = Cᵀ q̇ (eq. 8)
+        v0 = (M1 - M0) @ qd1 / dt - (C0 @ qd0 + G0)    # eq. (12) without τ, held over the step
+        dv = np.zeros_like(v0)                         # (its columns of Γ₁ are zero)
+    else:
+        v0 = C0.T @ qd0 - G0                       # eq. (12) without τ: v = u − τ = Cᵀq̇ − G
+        v1 = C1.T @ qd1 - G1                       # eq. (12)
+        dv = v1 - v0                               # ("zoh": Γ₁ = 0, the input is held)
+    w0 = np.concatenate([v0, p0])                  # the slowly varying inputs [v; y] at t_{k−1}
+    dw = np.concatenate([dv, p1 - p0])             # their change over the step
+    x_next = (Phi @ np.asarray(x_hat, float) + Gamma_tau @ np.asarray(tau, float)
+              + Gamma0 @ w0 + Gamma1 @ dw)         # eq. (14), integrated exactly over the step
+    tau_hat = H @ x_next + D @ p1                  # eq. (18): τ̂_ext = [0 I] x̂ (Riccati)
+    return x_next, tau_hat
+
+
+def _measured_finite(sample, euler: bool) -> bool:
+    """Are the quantities the step takes from a sample ``(M, C, G, qd)`` finite: ``M``,
+    ``v`` (``C q̇ + G`` for "euler", else ``Cᵀq̇ − G``) and ``p = M q̇``? (the compiled step's test)"""
+    M, C, G, qd = sample
+    v = C @ qd + G if euler else C.T @ qd - G
+    return bool(np.isfinite(M).all() and np.isfinite(v).all() and np.isfinite(M @ qd).all())
+
 
 class _LinearMomentumObserver:
     """Common part: a linear observer ``x̂̇ = F x̂ + B u + L y``, ``τ̂ = H x̂ + D y``,
-    discretized exactly at ``dt`` (``discretization`` in :data:`DISCRETIZATIONS`)."""
+    discretized exactly at ``dt`` (``discretization`` in :data:`DISCRETIZATIONS`), stepped by
+    :func:`observer_step` (``backend="numpy"``) or its compiled form (``"numba"``)."""
 
-    def __init__(self, model, dt: float, F, B, L, H, D, discretization: str = "foh"):
+    def __init__(self, model, dt: float, F, B, L, H, D, discretization: str = "foh", backend: str = "numba"):
         if not (np.isfinite(dt) and dt > 0):
             raise ObserverError(f"dt must be > 0, got {dt}")
         if discretization not in DISCRETIZATIONS:
             raise ObserverError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
-        self.model, self.dt, self.discretization = model, float(dt), discretization
+        if backend not in BACKENDS:
+            raise ObserverError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        self.model, self.dt, self.discretization, self.backend = model, float(dt), discretization, backend
         self.n = n = model.n
         self.F, self.B, self.L, self.H, self.D = F, B, L, H, D
         # stacked slowly varying input w = [u − τ; y = p] enters through [B, L]
@@ -337,14 +427,6 @@ class _LinearMomentumObserver:
         self.x_hat = np.zeros(F.shape[0])
         self._prev = None
 
-    def _check(self, x, name):
-        x = np.asarray(x, dtype=float)
-        if x.shape != (self.n,):
-            raise ObserverError(f"{name} must have shape ({self.n},), got {x.shape}")
-        if not all(map(math.isfinite, x.tolist())):
-            raise ObserverError(f"{name} contains non-finite values: {x}")
-        return x
-
     def _initial_state(self, p0: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -358,29 +440,35 @@ class _LinearMomentumObserver:
             n2 = self.n * self.n
             self._mcg[:n2], self._mcg[n2:2 * n2], self._mcg[2 * n2:] = M.ravel(), C.ravel(), G
 
+    def _sample(self, q, qd) -> tuple:
+        """``(M, C, G, q̇)`` at ``(q, q̇)`` from the model, as new float arrays (the numpy step's input).
+        A compiled model's kernel is called as the compiled step calls it (its ``terms`` would test
+        ``q̇`` again, with a sum that overflows on finite values near 1e308)."""
+        kernel = getattr(self.model, "kernel", None)
+        if kernel is not None:
+            M, C, G = kernel.terms(np.ascontiguousarray(q), np.ascontiguousarray(qd))
+        else:
+            M, C, G = self.model.terms(q, qd)
+        return np.array(M, float), np.array(C, float), np.array(G, float), np.array(qd, float)
+
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum with zero torque estimate; returns ``τ̂ = 0``."""
-        q, qd = self._check(q, "q"), self._check(qd, "qd")
         n = self.n
+        q, qd = vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError)
         self._euler = self.discretization == "euler"
+        if self.backend == "numpy":
+            self._before = self._sample(q, qd)
+            M0, _, _, qd0 = self._before
+            self._hat = np.zeros(n)
+            self.x_hat = self._initial_state(M0 @ qd0)         # eq. (5)
+            self._prev = True
+            return np.zeros(n)
         self._shape, self._kernel = (n,), getattr(self.model, "kernel", None)
-        nx, nw = self._step_matrix.shape
-        mm = n * n + 3 * n
-        # one float buffer for the compiled step (fewer arguments, cheaper calls):
-        # [Φ Γτ Γ₀ Γ₁] | H | D | [M, C, G] | the measured quantities at t_{k−1} and t_k | z | τ̂ | dt
-        sizes = [nx * nw, n * nx, n * n, 2 * n * n + n, 2 * mm, nw, n, 1]
-        off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        self._fw = fw = np.zeros(int(off[-1]))
-        fw[off[0]:off[1]] = self._step_matrix.ravel()
-        fw[off[1]:off[2]] = np.asarray(self.H, float).ravel()
-        fw[off[2]:off[3]] = np.asarray(self.D, float).ravel()
-        fw[off[7]] = self.dt
-        self._mcg = fw[off[3]:off[4]]
-        self._m = fw[off[4]:off[5]].reshape(2, mm)   # row iw[4] holds t_{k−1}, the other t_k
-        self._hat = fw[off[6]:off[7]]
-        self._iw = np.array([n, nx, nw, int(self._euler), 0, *off], dtype=np.int64)
+        # one float buffer for the compiled step (fewer arguments, cheaper calls), see _fast_observer
+        self._fw, self._iw, self._mcg, self._m, self._hat = _fast.pack(
+            self._step_matrix, self.H, self.D, self.dt, self._euler)
         self._model_terms(q, qd)
-        _measure_into(self._mcg, qd, self._euler, self._m[0])
+        _fast._measure_into(self._mcg, qd, self._euler, self._m[0])
         self.x_hat = self._initial_state(self._m[0, n * n + 2 * n:].copy())
         self._prev = True
         return np.zeros(n)
@@ -402,36 +490,60 @@ class _LinearMomentumObserver:
         """
         if self._prev is None:
             raise ObserverError("call reset(q, qd) before update()")
+        if self.backend == "numpy":
+            return self._update_numpy(q, qd, tau)
         sh = self._shape
         if not (type(q) is type(qd) is type(tau) is np.ndarray and q.shape == qd.shape == tau.shape == sh):
-            q, qd, tau = self._shaped(q, "q"), self._shaped(qd, "qd"), self._shaped(tau, "tau")
+            q, qd, tau = self._checked(q, qd, tau)
         kernel = self._kernel
         if kernel is not None:                # a compiled model fills _mcg without Python
             kernel.terms_into(q, qd, self._mcg)
         else:
             if not math.isfinite(sum(q.tolist()) + sum(qd.tolist())):
-                self._check(q, "q"), self._check(qd, "qd")   # raises, naming the culprit
+                self._checked(q, qd, tau)     # raises, naming the culprit
             self._model_terms(q, qd)
         x = self.x_hat
         if x.dtype != np.float64 or not x.flags.c_contiguous:
             x = np.ascontiguousarray(x, dtype=float)
-        x_new = _observer_step_packed(self._fw, self._iw, x, tau, qd)
+        x_new = _fast._observer_step_packed(self._fw, self._iw, x, tau, qd)
         if x_new is None:                     # the step found a non-finite input: name it
-            for v, name in ((q, "q"), (qd, "qd"), (tau, "tau")):
-                self._check(v, name)
-            raise ObserverError(f"the momentum quantities (M, C q̇, G, p = M q̇) are not finite at q = {q}, qd = {qd}")
+            self._checked(q, qd, tau)
+            raise self._not_finite(q, qd)
         self.x_hat = self._x_of_hat = x_new
         return self._hat.copy()
 
-    def _shaped(self, x, name):
-        x = np.asarray(x, dtype=float)
-        if x.shape != (self.n,):
-            raise ObserverError(f"{name} must have shape ({self.n},), got {x.shape}")
-        return x
+    def _update_numpy(self, q, qd, tau) -> np.ndarray:
+        """:meth:`update` with :func:`observer_step`: same checks, same messages, same state."""
+        q, qd, tau = self._checked(q, qd, tau)
+        now = self._sample(q, qd)
+        with np.errstate(over="ignore", invalid="ignore"):   # a non-finite quantity is reported below
+            if not _measured_finite(now, self._euler):
+                raise self._not_finite(q, qd)
+            x_new, tau_hat = observer_step(self.x_hat, tau, self._before, now, self.Phi, self.Gamma_tau,
+                                           self.Gamma0, self.Gamma1, self.H, self.D, self.dt, self.discretization)
+        self._before, self._hat = now, tau_hat
+        self.x_hat = self._x_of_hat = x_new
+        return tau_hat.copy()
+
+    def _checked(self, q, qd, tau):
+        """``q, q̇, τ`` as finite float (n,) vectors, or the shared checker's error naming the first bad one."""
+        n = self.n
+        return (vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError),
+                vector(tau, n, "tau", error=ObserverError))
+
+    @staticmethod
+    def _not_finite(q, qd) -> ObserverError:
+        return ObserverError(f"the momentum quantities (M, C q̇, G, p = M q̇) are not finite at q = {q}, qd = {qd}")
+
+    def _p_now(self) -> np.ndarray:
+        """The measured momentum ``p = M q̇`` at the last sample (eq. 5)."""
+        if self.backend == "numpy":
+            M, _, _, qd = self._before
+            return M @ qd
+        return self._m[self._iw[4], self.n * self.n + 2 * self.n:]
 
     def _estimate(self) -> np.ndarray:
-        p = self._m[self._iw[4], self.n * self.n + 2 * self.n:]
-        return self.H @ self.x_hat + self.D @ p  # eq. (18): H = [0, I], D = 0 (Riccati)
+        return self.H @ self.x_hat + self.D @ self._p_now()  # eq. (18): H = [0, I], D = 0 (Riccati)
 
     def tau_hat(self) -> np.ndarray:
         """Current torque estimate (n,), N m (eq. (18) for the Riccati observer); zero before
@@ -442,89 +554,6 @@ class _LinearMomentumObserver:
         if getattr(self, "_x_of_hat", None) is not self.x_hat:  # the state was set from outside
             return self._estimate()
         return self._hat.copy()
-
-
-@njit(cache=True)
-def _measure_into(mcg, qd, euler, m):  # pragma: no cover (compiled)
-    """The observer's quantities at one sample from ``mcg = [M, C (row-major), G]``:
-    ``m = [M (n²), q̇, C q̇ + G ("euler") or Cᵀq̇ − G, p = M q̇ (eq. 5)]``."""
-    n = qd.shape[0]
-    n2 = n * n
-    for i in range(n2):
-        m[i] = mcg[i]
-    for i in range(n):
-        m[n2 + i] = qd[i]
-        acc, p = 0.0, 0.0
-        for j in range(n):
-            acc += mcg[n2 + i * n + j] * qd[j] if euler else mcg[n2 + j * n + i] * qd[j]
-            p += mcg[i * n + j] * qd[j]
-        # eq. (12) without τ: Cᵀ q̇ − G (continuous forms; "euler" needs C q̇ + G)
-        m[n2 + n + i] = acc + mcg[2 * n2 + i] if euler else acc - mcg[2 * n2 + i]
-        m[n2 + 2 * n + i] = p                                     # eq. (5)
-
-
-@njit(cache=True)
-def _observer_step_packed(fw, iw, x, tau, qd):  # pragma: no cover (compiled)
-    """:func:`_observer_step` on views of the observer's buffer ``fw`` described by ``iw`` =
-    [n, nx, nw, euler, k0, offsets (9)]; on success flips ``k0`` (the row of t_{k−1})."""
-    n, nx, nw, euler, k0 = iw[0], iw[1], iw[2], iw[3] != 0, iw[4]
-    o = iw[5:14]
-    m = fw[o[4]:o[5]].reshape((2, n * n + 3 * n))
-    xn = _observer_step(fw[o[0]:o[1]].reshape((nx, nw)), fw[o[1]:o[2]].reshape((n, nx)), fw[o[2]:o[3]].reshape((n, n)),
-                        x, tau, fw[o[3]:o[4]], qd, m[k0], m[1 - k0], euler, fw[o[7]], fw[o[5]:o[6]], fw[o[6]:o[7]])
-    if xn is not None:
-        iw[4] = 1 - k0
-    return xn
-
-
-@njit(cache=True)
-def _observer_step(S, H, D, x, tau, mcg, qd, m0, m1, euler, dt, z, hat):  # pragma: no cover (compiled)
-    """eq. (14) over ``[t_{k−1}, t_k]``: ``x̂⁺ = [Φ Γτ Γ₀ Γ₁] [x̂; τ; w_{k−1}; p_{k−1}; Δw; Δp]``,
-    with ``m1`` measured first from ``mcg`` and ``q̇`` (:func:`_measure_into`); writes
-    ``τ̂ = H x̂⁺ + D p_k`` (eq. 18) into ``hat`` and returns ``x̂⁺`` (``None``, with nothing
-    changed but ``m1``, if an input or a measured quantity is not finite)."""
-    n = tau.shape[0]
-    n2, nx = n * n, x.shape[0]
-    _measure_into(mcg, qd, euler, m1)
-    s = 0.0
-    for i in range(n):
-        s += tau[i]
-    for i in range(m1.shape[0]):
-        s += abs(m1[i])
-    if not math.isfinite(s):
-        return None
-    for i in range(nx):
-        z[i] = x[i]
-    for i in range(n):
-        z[nx + i] = tau[i]
-        p0, p1 = m0[n2 + 2 * n + i], m1[n2 + 2 * n + i]
-        if euler:
-            # mean of u − τ over the step consistent with p⁺ − p = dt (τ − C q̇ − G − τ_ext) + ΔM q̇⁺
-            # (semi-implicit Euler, PyBullet's integrator); ΔM q̇⁺/dt − C q̇ → Ṁq̇ − Cq̇ = Cᵀq̇ (eq. 8)
-            u0 = 0.0
-            for j in range(n):
-                u0 += (m1[i * n + j] - m0[i * n + j]) * m1[n2 + j]
-            z[nx + n + i] = u0 / dt - m0[n2 + n + i]
-            z[nx + 3 * n + i] = 0.0
-        else:
-            z[nx + n + i] = m0[n2 + n + i]
-            z[nx + 3 * n + i] = m1[n2 + n + i] - m0[n2 + n + i]
-        z[nx + 2 * n + i] = p0
-        z[nx + 4 * n + i] = p1 - p0
-    xn = np.empty(nx)
-    for i in range(nx):                     # (loops, not BLAS: a tiny product, and no BLAS threads)
-        acc = 0.0
-        for j in range(z.shape[0]):
-            acc += S[i, j] * z[j]
-        xn[i] = acc
-    for i in range(n):
-        acc = 0.0
-        for j in range(nx):
-            acc += H[i, j] * xn[j]
-        for j in range(n):
-            acc += D[i, j] * m1[n2 + 2 * n + j]
-        hat[i] = acc
-    return xn
 
 
 class MomentumObserver(_LinearMomentumObserver):
@@ -546,6 +575,8 @@ class MomentumObserver(_LinearMomentumObserver):
         ``1 / (1 + a L₁/L₂)``, see notebook 03).
     discretization : {"foh", "zoh", "euler"}
         How the slowly varying inputs enter over a step (see the module docstring).
+    backend : {"numba", "numpy"}
+        The compiled step (default) or :func:`observer_step` as is: same estimates, same errors.
 
     Attributes
     ----------
@@ -559,7 +590,7 @@ class MomentumObserver(_LinearMomentumObserver):
     >>> obs = MomentumObserver.from_bandwidth(model, 1e-3, omega=150.0)   # doctest: +SKIP
     """
 
-    def __init__(self, model, dt: float, Q_tau, R, A_tau=None, discretization: str = "foh"):
+    def __init__(self, model, dt: float, Q_tau, R, A_tau=None, discretization: str = "foh", backend: str = "numba"):
         n = model.n
         self.A_c, self.B_c, self.C_c = momentum_state_space(n, A_tau)
         self.A_tau = self.A_c[n:, n:].copy()
@@ -570,15 +601,16 @@ class MomentumObserver(_LinearMomentumObserver):
         self.L, self.P = observer_gain(self.A_c, self.C_c, self.Q_c, self.R_c)
         F = self.A_c - self.L @ self.C_c  # eq. (14): x̂̇ = (A − LC) x̂ + B u + L y
         H = np.hstack([np.zeros((n, n)), np.eye(n)])  # eq. (18)
-        super().__init__(model, dt, F, self.B_c, self.L, H, np.zeros((n, n)), discretization)
+        super().__init__(model, dt, F, self.B_c, self.L, H, np.zeros((n, n)), discretization, backend)
 
     @classmethod
-    def from_bandwidth(cls, model, dt: float, omega, R=1.0, A_tau=None, discretization: str = "foh") -> "MomentumObserver":
+    def from_bandwidth(cls, model, dt: float, omega, R=1.0, A_tau=None, discretization: str = "foh",
+                       backend: str = "numba") -> "MomentumObserver":
         """Observer with per-joint natural frequency ``omega`` (rad/s) for ``A_τ = 0``:
         ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``); ``omega`` and ``R``
         are scalars or (n,) (diagonal)."""
         omega, R = _positive_diagonal("omega", omega, model.n), _positive_diagonal("R", R, model.n)
-        return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, discretization=discretization)
+        return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, discretization=discretization, backend=backend)
 
     def _initial_state(self, p0):
         return np.concatenate([p0, np.zeros(self.n)])
@@ -603,14 +635,16 @@ class MomentumResidualObserver(_LinearMomentumObserver):
         Residual gain, 1/s (positive definite): the bandwidth of the first-order filter.
     discretization : {"foh", "zoh", "euler"}
         How the slowly varying inputs enter over a step (see the module docstring).
+    backend : {"numba", "numpy"}
+        The compiled step (default) or :func:`observer_step` as is: same estimates, same errors.
     """
 
-    def __init__(self, model, dt: float, K_O, discretization: str = "foh"):
+    def __init__(self, model, dt: float, K_O, discretization: str = "foh", backend: str = "numba"):
         n = model.n
         K = _diag_or_matrix("K_O", K_O, n)
         _check_pd("K_O", K)
         self.K_O = K
-        super().__init__(model, dt, F=-K, B=np.eye(n), L=K, H=K, D=-K, discretization=discretization)
+        super().__init__(model, dt, F=-K, B=np.eye(n), L=K, H=K, D=-K, discretization=discretization, backend=backend)
 
     def _initial_state(self, p0):
         return p0.copy()

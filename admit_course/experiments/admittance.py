@@ -116,14 +116,17 @@ def make_force(cfg: dict) -> ExternalForce:
 
 
 def make_observer(kind: str, cfg: dict, model, dt: float):
-    """``"riccati"`` (eqs. 13–18) or ``"baseline"`` (first-order momentum residual)."""
+    """``"riccati"`` (eqs. 13–18) or ``"baseline"`` (first-order momentum residual); ``cfg["backend"]``
+    (default ``"numba"``) picks the observer's step: compiled, or the readable ``observer_step`` (``"numpy"``)."""
+    backend = cfg.get("backend", "numba")
     if kind == "riccati":
         o = cfg["observer"]
         return MomentumObserver.from_bandwidth(model, dt, o["omega"], R=o.get("R", 1.0), A_tau=o.get("A_tau", 0.0),
-                                               discretization=o.get("discretization", "foh"))
+                                               discretization=o.get("discretization", "foh"), backend=backend)
     if kind == "baseline":
         b = cfg["baseline"]
-        return MomentumResidualObserver(model, dt, b["K_O"], discretization=b.get("discretization", "foh"))
+        return MomentumResidualObserver(model, dt, b["K_O"], discretization=b.get("discretization", "foh"),
+                                        backend=backend)
     raise ValueError(f"unknown observer {kind!r}; expected one of {OBSERVERS}")
 
 
