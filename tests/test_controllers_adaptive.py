@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
+from admit_course.control import law
+from admit_course.control.adaptive import BACKENDS, AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
 from admit_course.control.pid import IndependentJointPID
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit
 from admit_course.control.rbfnn import RBFBasis
@@ -58,16 +59,17 @@ def test_initial_error_bound_with_the_near_bound_on_the_overshoot_side():
         c(0.0, np.array([0.0, 1.0]), z, z, z, z)
 
 
-def test_funnel_exit_clip_is_finite_and_flagged_raise_raises():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_funnel_exit_clip_is_finite_and_flagged_raise_raises(backend):
     z = np.zeros(2)
-    c = proposed()
+    c = proposed(backend=backend)
     c(0.0, np.array([0.1, -0.1]), z, z, z, z)
     tau = c(5.0, np.array([0.5, -3.0]), z, z, z, z)       # far outside ρ(5) ≈ 0.031
     assert np.all(np.isfinite(tau)) and c.exit_count == 1
     sig = c.signals()
     assert list(sig["outside"]) == [1.0, 1.0] and np.all(np.isfinite(sig["eta"]))
     assert np.all(np.isfinite(c.W_M)) and np.all(np.isfinite(c.W_C)) and np.all(np.isfinite(c.W_G))
-    c = proposed(on_exit="raise")
+    c = proposed(on_exit="raise", backend=backend)
     c(0.0, np.array([0.1, -0.1]), z, z, z, z)
     with pytest.raises(FunnelExit, match="left the funnel"):
         c(5.0, np.array([0.5, 0.0]), z, z, z, z)
@@ -108,12 +110,14 @@ def test_zero_weights_torque_and_update_signs_cancel_lyapunov_terms():
     lhs = -L["e_v"] @ (Wt.T @ sG) - np.trace(Wt.T @ (Wdot_G / theta))   # Θ acts per column
     assert abs(lhs) < 1e-9
     Wt = rng.normal(size=c.W_M.shape)
-    lhs = -L["e_v"] @ (Wt.T @ np.kron(L["vdot_d"], BM(q))) - np.trace(Wt.T @ (c.W_M / c.dt / 2.0))
+    Z_M = law.regressors(L["v_d"], L["vdot_d"], *law.node_vectors(q, qd, BM, BC, BG))[0]   # v̇^d ⊗ s_M
+    lhs = -L["e_v"] @ (Wt.T @ Z_M) - np.trace(Wt.T @ (c.W_M / c.dt / 2.0))
     assert abs(lhs) < 1e-9
 
 
-def test_sigma_modification_leaks_weights_to_zero():
-    c = AdaptiveNN(12, 15, BM, BC, BG, NNGains(gamma_G=1.0, theta_G=10.0))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_sigma_modification_leaks_weights_to_zero(backend):
+    c = AdaptiveNN(12, 15, BM, BC, BG, NNGains(gamma_G=1.0, theta_G=10.0), backend=backend)
     c.W_G[:] = 1.0
     z = np.zeros(2)
     q = np.array([0.1, 0.1])
@@ -161,19 +165,22 @@ def test_closed_loop_funnel_exit_under_saturation_is_safe():
     assert np.all(res["clipped"][:, 1][res["outside"][:, 1] > 0])
 
 
-def test_observer_estimate_enters_the_torque():
-    c = proposed(tau_ext_hat=lambda: np.array([1.5, -0.5]))
-    c0 = proposed()
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_observer_estimate_enters_the_torque(backend):
+    c = proposed(tau_ext_hat=lambda: np.array([1.5, -0.5]), backend=backend)
+    c0 = proposed(backend=backend)
     q, z = np.array([0.05, 0.12]), np.zeros(2)
     q_r = np.array([0.0, 0.1])
     np.testing.assert_allclose(c(0.0, q, z, q_r, z, z) - c0(0.0, q, z, q_r, z, z), [1.5, -0.5])
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("bad", ["q", "qd", "qdd_r", "tau_ext"])
 @pytest.mark.parametrize("kind", ["proposed", "no_transformation"])
-def test_non_finite_input_is_a_clear_error_and_leaves_the_weights(kind, bad):
+def test_non_finite_input_is_a_clear_error_and_leaves_the_weights(kind, bad, backend):
     hat = (lambda: np.array([np.nan, 0.0])) if bad == "tau_ext" else None
-    c = proposed(tau_ext_hat=hat) if kind == "proposed" else AdaptiveNN([12, 1], [15, 1], BM, BC, BG, tau_ext_hat=hat)
+    c = (proposed(tau_ext_hat=hat, backend=backend) if kind == "proposed"
+         else AdaptiveNN([12, 1], [15, 1], BM, BC, BG, tau_ext_hat=hat, backend=backend))
     z = np.zeros(2)
     good = (np.array([0.05, 0.1]), np.array([0.1, 0.0]), z, z, z)
     if bad != "tau_ext":
@@ -194,17 +201,19 @@ def _scattered(b, seed):
     return RBFBasis(b.centres + 0.01 * rng.normal(size=b.centres.shape), b.widths * rng.uniform(0.9, 1.1, b.size))
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("grid", [True, False], ids=["grid", "scattered"])
 @pytest.mark.parametrize("kind", ["proposed", "no_transformation"])
-def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind, grid):
-    """Eq. (35) and eq. (40) (corrected) with random Ŵ, written out with np.kron (errata E5.2's
-    layout) — independent of the controller's in-place, transposed storage and of its
-    factorised features on grids (``grid``) or its general path (``scattered``)."""
+def test_torque_and_weight_update_with_nonzero_weights_against_the_law(kind, grid, backend):
+    """Eq. (35) and eq. (40) (corrected) with random Ŵ: the controller's step (either backend,
+    in-place transposed storage, factorised features on grids (``grid``) or the general path
+    (``scattered``)) gives what :func:`law.law_step` gives (itself checked independently in
+    tests/test_control_law.py)."""
     bM, bC = (BM, BC) if grid else (_scattered(BM, 1), _scattered(BC, 2))
     bG = bM
     g = NNGains(theta_M=[2.0, 0.5], theta_C=3.0, theta_G=[5.0, 7.0], gamma_M=0.1, gamma_C=0.2, gamma_G=0.3)
-    c = (PrescribedPerformanceNN([12, 1], [15, 1], bM, bC, bG, F, g) if kind == "proposed"
-         else AdaptiveNN([12, 1], [15, 1], bM, bC, bG, g))
+    c = (PrescribedPerformanceNN([12, 1], [15, 1], bM, bC, bG, F, g, backend=backend) if kind == "proposed"
+         else AdaptiveNN([12, 1], [15, 1], bM, bC, bG, g, backend=backend))
     assert c.factorised == grid
     rng = np.random.default_rng(5)
     W = {k: rng.normal(size=getattr(c, f"W_{k}").shape) for k in "MCG"}
@@ -213,15 +222,16 @@ def test_torque_and_weight_update_with_nonzero_weights_against_kron(kind, grid):
     q_r, qd_r, qdd_r = np.array([0.0, 0.1]), np.array([0.1, 0.0]), np.array([0.0, 0.5])
     tau = c(0.0, q, qd, q_r, qd_r, qdd_r)
     L = c.last
-    zM, zC, zG = np.kron(L["vdot_d"], bM(q)), np.kron(L["v_d"], bC(np.r_[q, qd])), bG(q)
-    cross = L["Pd"] * L["eta"] / L["rho"] if kind == "proposed" else q - q_r
-    expect = -c.k2 * L["e_v"] + W["M"].T @ zM + W["C"].T @ zC + W["G"].T @ zG - cross
-    np.testing.assert_allclose(tau, expect, rtol=1e-12)
+    s = law.law_step(0.0, q, qd, q_r, qd_r, qdd_r, W["M"], W["C"], W["G"], k1=c.k1, k2=c.k2, basis_M=bM, basis_C=bC,
+                     basis_G=bG, gains=g, dt=c.dt, funnel=F if kind == "proposed" else None, sign=c.sign)
+    np.testing.assert_allclose(tau, s.tau, rtol=1e-12)
+    for k in ("e_v", "v_d", "vdot_d", "cross"):
+        np.testing.assert_allclose(L[k], getattr(s, k), rtol=1e-12, atol=1e-15, err_msg=k)
+    if kind == "proposed":
+        np.testing.assert_allclose([L["rho"], *L["eta"], *L["Pd"]], [s.rho, *s.eta, *s.Pd], rtol=1e-12)
     np.testing.assert_allclose(L["e_v"], qd - L["v_d"], rtol=1e-12)
-    dt = c.dt
-    for k, z, th, gm in (("M", zM, np.array([2.0, 0.5]), 0.1), ("C", zC, 3.0, 0.2), ("G", zG, np.array([5.0, 7.0]), 0.3)):
-        new = W[k] - dt * (np.outer(z, L["e_v"]) + gm * W[k]) * th       # dŴ/dt = −(z e_vᵀ + γŴ) diag(Θ)
-        np.testing.assert_allclose(getattr(c, f"W_{k}"), new, rtol=1e-12, atol=1e-15)
+    for k in "MCG":
+        np.testing.assert_allclose(getattr(c, f"W_{k}"), getattr(s, f"W_{k}"), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(c.weight_norms(), np.sqrt(sum((getattr(c, f"W_{k}") ** 2).sum(0) for k in "MCG")))
 
 

@@ -11,6 +11,9 @@ def add_arguments(parser):
     parser.add_argument("--config", type=Path, help="TOML configuration (default: data/experiments/NAME.toml)")
     parser.add_argument("--list", action="store_true", help="list the experiments and exit")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--backend", choices=("numba", "numpy"), default="numba",
+                        help="the neural controllers' step: compiled (numba, default) or the readable "
+                             "admit_course.control.law (numpy)")
 
 
 def run(args) -> int:
@@ -27,6 +30,7 @@ def run(args) -> int:
         raise ValueError("--out DIR is required")
     mod = experiments.get(args.name)
     config = experiments.load_config(args.config if args.config else args.name)
+    config["backend"] = args.backend
     args.out.mkdir(parents=True, exist_ok=True)
     metrics = mod.run(config, args.out, progress=not args.quiet)
     print(json.dumps(metrics, indent=1)[:2000])

@@ -31,6 +31,13 @@ under torque saturation), with ``on_exit="clip"`` (default) the normalised error
 ``exit_margin`` inside the domain, η and Ṗ stay finite, the controller pushes back as hard as
 it can, and the joint is flagged in ``signals()["outside"]`` and counted in ``exit_count``;
 with ``on_exit="raise"`` a :class:`~admit_course.control.performance.FunnelExit` is raised.
+
+Two implementations of one step (``backend``). ``"numpy"``: :func:`admit_course.control.law.law_step`,
+the law written out beside the paper (one small function per equation; read it there).
+``"numba"`` (the default): the same step compiled on packed buffers
+(``admit_course.control._fast_law``), several times faster per step. Both keep the same state
+(the weights, the signals, ``last``), flag and clip a funnel exit the same way and raise the same
+errors; the tests hold them equal to 1e-12 per step and to 1e-9 along a closed-loop run.
 """
 from __future__ import annotations
 
@@ -39,12 +46,16 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from numba import njit
 
+from admit_course.control import law
+from admit_course.control._fast_law import _BAD_INPUT, _BAD_TORQUE, _EXIT, _OK, _R, _ROWS, _TAU, _law_packed, _pack
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
-from admit_course.control.rbfnn import FusedFeatures, RBFBasis, grid_features, grid_plan
+from admit_course.control.rbfnn import FusedFeatures, RBFBasis, grid_plan
 
-__all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases"]
+__all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases", "BACKENDS"]
+
+#: implementations of the controller step (module docstring): compiled (the default) or readable
+BACKENDS = ("numba", "numpy")
 
 # row-wise dot product of an (n, L) array: a ufunc in numpy >= 2 (np.vecdot), einsum otherwise
 _rowdot = (lambda A: np.vecdot(A, A)) if hasattr(np, "vecdot") else (lambda A: np.einsum("ij,ij->i", A, A))
@@ -59,149 +70,6 @@ def _pos(x, n: int, name: str, strict_half: bool = False) -> np.ndarray:
     if np.any(g <= 0):
         raise ValueError(f"{name} must be > 0, got {g}")
     return g
-
-
-#: rows of the controller's per-step buffer ``_out`` (n columns each); ``last`` and
-#: ``signals()`` read them
-_ROWS = ("e", "edot", "v_d", "vdot_d", "cross", "eta", "Pd", "outside", "tau", "e_v", "weight_norm")
-_R = {name: i for i, name in enumerate(_ROWS)}
-_TAU = _R["tau"]
-#: status codes of :func:`_law`
-_OK, _BAD_INPUT, _EXIT, _BAD_TORQUE = 0, 1, 2, 3
-
-
-@njit(cache=True, fastmath={"reassoc", "contract"})   # vectorised sums; NaN/inf checks kept
-def _law(inp, par, sign, k1, k2, A, c, plan_i, plan_f, blk, Wt, rate, leak, z, x, out):  # pragma: no cover (compiled)
-    """One step of eqs. (25)–(40) (both controllers), compiled; returns a status code.
-
-    ``inp`` (6, n): q, q̇, q_r, q̇_r, q̈_r, τ̂_ext. ``par``: t, ρ0, ρ∞, p, σ, exit margin, ln σ,
-    transform (1/0), raise on exit (1/0); ``par[9]``, ``par[10]`` receive ρ and the exit flag.
-    ``plan_i``, ``plan_f``: the grid plan of the features (:func:`~admit_course.control.rbfnn.grid_plan`;
-    empty: the general form with ``A``, ``c``). ``blk``: start/stop of s_M, s_C, s_G in the
-    features. ``out`` (len(_ROWS), n) receives
-    the signals; ``Wt`` (n, L) is updated in place.
-    """
-    n = inp.shape[1]
-    t = par[0]
-    transform = par[7] != 0.0
-    rho = 1.0
-    exited = 0.0
-    if transform:
-        a = (par[1] - par[2]) * math.exp(-par[3] * t)
-        rho, rhod, rhodd = a + par[2], -par[3] * a, par[3] * par[3] * a     # eq. (26) and derivatives
-        sig, m, lnsig = par[4], par[5], par[6]
-        r = rhod / rho
-        rr = rhodd / rho - r * r
-    for i in range(n):
-        e = inp[0, i] - inp[2, i]                                  # eq. (25)
-        ed = inp[1, i] - inp[3, i]
-        out[0, i], out[1, i] = e, ed
-        if transform:
-            if not math.isfinite(e + ed + inp[3, i] + inp[4, i]):  # a NaN is not a funnel exit
-                return _BAD_INPUT
-            y = sign[i] * e / rho                                 # s·x, domain (−σ, 1) for both cases
-            if not (-sig + m < y < 1.0 - m):
-                if par[8] != 0.0:
-                    par[9] = rho
-                    return _EXIT
-                exited = 1.0
-                out[7, i] = 1.0
-                y = min(max(y, -sig + m), 1.0 - m)
-            else:
-                out[7, i] = 0.0
-            ay, by = y + sig, 1.0 - y
-            eta = sign[i] * (math.log(ay / by) - lnsig)           # eq. (30) with eq. (28) corrected
-            pd = 1.0 / ay + 1.0 / by                              # eq. (33a)
-            out[5, i], out[6, i] = eta, pd
-            out[2, i] = -k1[i] * rho * eta + inp[3, i] + r * e    # eq. (31)
-            out[3, i] = -k1[i] * (rhod * eta + pd * (ed - r * e)) + inp[4, i] + rr * e + r * ed  # d/dt eq. (31)
-            out[4, i] = pd * eta / rho                            # cross term Ṗη/ρ (eq. 34's G')
-        else:
-            out[2, i] = inp[3, i] - k1[i] * e                     # v^d = q̇_r − k1 e
-            out[3, i] = inp[4, i] - k1[i] * ed
-            out[4, i] = e                                         # cross term of V1 = ½ eᵀe
-        out[9, i] = inp[1, i] - out[2, i]                         # e_v, eq. (25)
-    par[9], par[10] = rho, exited
-    # eq. (21), every network at once: on grids factorised (grid_features), else with the
-    # square expanded, x = (q, q̇, q∘q, q̇∘q̇), S = exp(A x + c)
-    for i in range(n):
-        x[i], x[n + i] = inp[0, i], inp[1, i]
-    S = np.empty(A.shape[0])
-    if plan_i.shape[0] > 0:
-        grid_features(x, plan_i, plan_f, S)
-    else:
-        for i in range(2 * n):
-            x[2 * n + i] = x[i] * x[i]
-        for r_ in range(A.shape[0]):
-            acc = c[r_]
-            for k in range(A.shape[1]):
-                acc += A[r_, k] * x[k]
-            S[r_] = math.exp(acc)
-    m0, m1, c0, c1, g0, g1 = blk[0], blk[1], blk[2], blk[3], blk[4], blk[5]
-    lM, lC = m1 - m0, c1 - c0
-    # regressor z = [v̇^d ⊗ s_M; v^d ⊗ s_C; s_G] (eq. 37 with the dimensions of errata E5.2)
-    for j in range(n):
-        for r_ in range(lM):
-            z[j * lM + r_] = out[3, j] * S[m0 + r_]
-        for r_ in range(lC):
-            z[n * lM + j * lC + r_] = out[2, j] * S[c0 + r_]
-    for r_ in range(g1 - g0):
-        z[n * lM + n * lC + r_] = S[g0 + r_]
-    L = z.shape[0]
-    ok = True
-    for j in range(n):
-        # eq. (35), corrected (errata E5.4): −k2 e_v + M̂ v̇^d + Ĉ v^d + Ĝ + τ̂_ext − cross term
-        acc = 0.0
-        for k in range(L):
-            acc += Wt[j, k] * z[k]
-        tau = acc - k2[j] * out[9, j] - out[4, j] + inp[5, j]
-        out[8, j] = tau
-        ok = ok and math.isfinite(tau)
-    if not ok:                                                    # before the update: the weights stay finite
-        return _BAD_TORQUE
-    for j in range(n):
-        # eq. (40), corrected (errata E5.5), explicit Euler: Ŵ ← Ŵ − dtΘ(z e_vᵀ + γŴ)
-        ev = out[9, j]
-        nrm = 0.0
-        for k in range(L):
-            w = Wt[j, k] * leak[j, k] - rate[j, k] * ev * z[k]
-            Wt[j, k] = w
-            nrm += w * w
-        out[10, j] = math.sqrt(nrm)
-    return _OK
-
-
-#: order of the float arrays in the controller's workspace (one buffer, so that a step passes
-#: two arrays to compiled code instead of sixteen: the call overhead grows with the arguments)
-_FLOATS = ("inp", "par", "sign", "k1", "k2", "A", "c", "plan_f", "Wt", "rate", "leak", "z", "x", "out")
-
-
-@njit(cache=True)
-def _law_packed(fw, iw):  # pragma: no cover (compiled)
-    """:func:`_law` on views of the workspace ``fw`` (floats, :data:`_FLOATS` in order) described
-    by ``iw`` = [n, L, R, nA, n_rows, offsets (15), blk (6), plan_i]."""
-    n, L, R, nA, nr = iw[0], iw[1], iw[2], iw[3], iw[4]
-    o = iw[5:20]
-    blk = iw[20:26]
-    plan_i = iw[26:]
-    return _law(fw[o[0]:o[1]].reshape((6, n)), fw[o[1]:o[2]], fw[o[2]:o[3]], fw[o[3]:o[4]], fw[o[4]:o[5]],
-                fw[o[5]:o[6]].reshape((R, nA)), fw[o[6]:o[7]], plan_i, fw[o[7]:o[8]], blk,
-                fw[o[8]:o[9]].reshape((n, L)), fw[o[9]:o[10]].reshape((n, L)), fw[o[10]:o[11]].reshape((n, L)),
-                fw[o[11]:o[12]], fw[o[12]:o[13]], fw[o[13]:o[14]].reshape((nr, n)))
-
-
-def _pack(arrays: dict) -> tuple[np.ndarray, dict, np.ndarray]:
-    """One float buffer holding ``arrays`` (in :data:`_FLOATS` order), views of it with their
-    shapes, and the 15 offsets."""
-    sizes = [np.asarray(arrays[k]).size for k in _FLOATS]
-    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-    buf = np.empty(int(offsets[-1]))
-    views = {}
-    for k, a, b in zip(_FLOATS, offsets[:-1], offsets[1:]):
-        v = buf[a:b].reshape(np.shape(arrays[k]))
-        v[...] = arrays[k]
-        views[k] = v
-    return buf, views, offsets
 
 
 @dataclass(frozen=True)
@@ -267,13 +135,19 @@ class AdaptiveNN:
     tau_ext_hat : callable, optional
         ``tau_ext_hat() -> (n,)``, the current external-torque estimate (e.g. the observer's
         latest output); default 0 (no external force in Experiment B).
+    backend : {"numba", "numpy"}
+        ``"numba"``: the compiled step (default); ``"numpy"``: the readable
+        :func:`admit_course.control.law.law_step` (module docstring).
     """
 
     transform = False
 
     def __init__(self, k1, k2, basis_M: RBFBasis, basis_C: RBFBasis, basis_G: RBFBasis,
                  gains: NNGains = NNGains(), dt: float = 1e-3, n: int = 2,
-                 tau_ext_hat: Callable[[], np.ndarray] | None = None):
+                 tau_ext_hat: Callable[[], np.ndarray] | None = None, backend: str = "numba"):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        self.backend = backend
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ValueError(f"n must be a positive integer, got {n}")
         if not (np.isfinite(dt) and dt > 0):
@@ -376,13 +250,52 @@ class AdaptiveNN:
             inp[5] = self.tau_ext_hat()
         par = self._par
         par[0] = t
-        # eqs. (25)–(40), one compiled step (_law)
-        status = _law_packed(self._fw, self._iw)
+        if self.backend == "numba":
+            status = _law_packed(self._fw, self._iw)     # eqs. (25)–(40), one compiled step (_fast_law)
+        else:
+            status = self._numpy_step()                  # the same step, readable (law.law_step)
         if status != _OK:
             self._fail(status, t)
         if par[10]:
             self.exit_count += 1
         return self._out[_TAU].copy()
+
+    def _numpy_step(self) -> int:
+        """One step with :func:`law.law_step` on the controller's own buffers (the inputs in
+        ``_inp``, t in ``_par[0]``; the signals into ``_out``, ρ and the exit flag into
+        ``_par[9:11]``, the weights in place), with the status codes of the compiled step."""
+        q, qd, q_r, qd_r, qdd_r, tau_ext_hat = self._inp
+        t, par, out = float(self._par[0]), self._par, self._out
+        # non-finite values are reported by the status codes (as in the compiled step), not warned about
+        with np.errstate(all="ignore"):
+            if self.transform:
+                # checked joint by joint as the compiled step does: the first failing joint decides
+                e = law.tracking_error(q, q_r)
+                rho = self.funnel.derivatives(t)[0]
+                _, outside = law.normalised_error(e, rho, self.funnel.sigma, self._sign, self.exit_margin)
+                bad = ~np.isfinite(e + (qd - qd_r) + qd_r + qdd_r)      # a NaN is not a funnel exit
+                stop = bad | (outside & (self.on_exit == "raise"))
+                if stop.any():
+                    if bad[np.argmax(stop)]:
+                        return _BAD_INPUT
+                    par[9] = rho
+                    return _EXIT
+            s = law.law_step(t, q, qd, q_r, qd_r, qdd_r, self.W_M, self.W_C, self.W_G, k1=self.k1, k2=self.k2,
+                             basis_M=self.basis_M, basis_C=self.basis_C, basis_G=self.basis_G, gains=self.gains,
+                             dt=self.dt, tau_ext_hat=tau_ext_hat, funnel=self.funnel if self.transform else None,
+                             sign=self._sign, exit_margin=self.exit_margin if self.transform else 0.0)
+        for name in ("e", "edot", "v_d", "vdot_d", "cross", "e_v", "tau"):
+            out[_R[name]] = getattr(s, name)
+        if self.transform:
+            out[_R["eta"]], out[_R["Pd"]], out[_R["outside"]] = s.eta, s.Pd, s.outside
+            par[9], par[10] = s.rho, float(s.outside.any())
+        else:
+            par[9], par[10] = 1.0, 0.0
+        if not np.all(np.isfinite(s.tau)):             # before the update: the weights stay finite
+            return _BAD_TORQUE
+        self.W_M[...], self.W_C[...], self.W_G[...] = s.W_M, s.W_C, s.W_G
+        out[_R["weight_norm"]] = self.weight_norms()
+        return _OK
 
     def _fail(self, status: int, t) -> None:
         q, qd, q_r, qd_r, qdd_r, _ = self._inp
@@ -431,7 +344,8 @@ class PrescribedPerformanceNN(AdaptiveNN):
     transform = True
 
     def __init__(self, k1, k2, basis_M, basis_C, basis_G, funnel: Funnel, gains: NNGains = NNGains(),
-                 dt: float = 1e-3, n: int = 2, tau_ext_hat=None, on_exit: str = "clip", exit_margin: float = 1e-3):
+                 dt: float = 1e-3, n: int = 2, tau_ext_hat=None, on_exit: str = "clip", exit_margin: float = 1e-3,
+                 backend: str = "numba"):
         if not isinstance(funnel, Funnel):
             raise TypeError(f"funnel must be a Funnel, got {type(funnel).__name__}")
         if on_exit not in ("clip", "raise"):
@@ -439,7 +353,7 @@ class PrescribedPerformanceNN(AdaptiveNN):
         if not 0 < exit_margin < 0.5:
             raise ValueError(f"exit_margin must be in (0, 0.5), got {exit_margin}")
         self.funnel, self.on_exit, self.exit_margin = funnel, on_exit, float(exit_margin)
-        super().__init__(k1, k2, basis_M, basis_C, basis_G, gains, dt, n, tau_ext_hat)
+        super().__init__(k1, k2, basis_M, basis_C, basis_G, gains, dt, n, tau_ext_hat, backend)
 
     def reset(self, q=None, qd=None) -> None:
         super().reset(q, qd)

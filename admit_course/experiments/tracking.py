@@ -104,6 +104,8 @@ def make_controller(kind: str, cfg: dict, dt: float, tau_ext_hat=None):
 
     ``tau_ext_hat``: optional zero-argument callable giving the current external-torque estimate
     for eq. (35) (e.g. ``observer.tau_hat``); the NN controllers use 0 without it.
+    ``cfg["backend"]`` (default ``"numba"``): the NN controllers' step, compiled or the readable
+    :mod:`admit_course.control.law` (``"numpy"``).
     """
     n = len(cfg["active"])
     if kind == "pd":
@@ -112,11 +114,12 @@ def make_controller(kind: str, cfg: dict, dt: float, tau_ext_hat=None):
     nw, g = cfg["network"], cfg["gains"]
     bM, bC, bG = default_bases(nw["q_low"], nw["q_high"], nw["qd_max"], nw["nodes_q"], nw["nodes_qd"], nw["width_scale"])
     gains = NNGains(nw["theta_M"], nw["theta_C"], nw["theta_G"], nw["gamma_M"], nw["gamma_C"], nw["gamma_G"])
+    backend = cfg.get("backend", "numba")
     if kind == "proposed":
         return PrescribedPerformanceNN(g["k1"], g["k2"], bM, bC, bG, funnel_from(cfg), gains, dt=dt, n=n,
-                                       tau_ext_hat=tau_ext_hat)
+                                       tau_ext_hat=tau_ext_hat, backend=backend)
     if kind == "no_transformation":
-        return AdaptiveNN(g["k1"], g["k2"], bM, bC, bG, gains, dt=dt, n=n, tau_ext_hat=tau_ext_hat)
+        return AdaptiveNN(g["k1"], g["k2"], bM, bC, bG, gains, dt=dt, n=n, tau_ext_hat=tau_ext_hat, backend=backend)
     raise ValueError(f"unknown controller {kind!r}; expected one of {CONTROLLERS}")
 
 
@@ -236,11 +239,18 @@ def all_metrics(results: dict, config: dict) -> dict:
     return metrics
 
 
-def run(config: dict, out: Path, progress: bool = True) -> dict:
-    """Run Experiment B; write the figures and ``out/metrics.json``; return the metrics."""
+def run(config: dict, out: Path, progress: bool = True, duration: float | None = None,
+        backend: str | None = None) -> dict:
+    """Run Experiment B; write the figures and ``out/metrics.json``; return the metrics.
+
+    ``duration`` (s) replaces the configuration's; ``backend`` (``"numba"`` or ``"numpy"``)
+    replaces ``config["backend"]`` (:func:`make_controller`).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = simulate_all(config, progress=progress)
+    if backend is not None:
+        config = dict(config, backend=backend)
+    results = simulate_all(config, progress=progress, duration=duration)
     metrics = all_metrics(results, config)
     for name, fig in figures(results, config).items():
         fig.savefig(out / name)
