@@ -1,32 +1,86 @@
-"""Plumbing of notebook 09 (the capstone): where its animation goes, and its tables as text.
+"""The notebooks' plumbing: where their files are, their tables as text, a changed configuration.
 
-The notebook stays about the scheme; the two chores it needs live here:
+A notebook stays about its equations and results; the chores it needs live here:
 
+* :func:`data_path` names a file of the repository's ``data/`` folder (the shipped recordings,
+  the real Kinect v2 recordings, the experiments' configurations), wherever the notebook runs from.
 * :func:`animation_path` names a file in a folder the package owns, under the cache folder of
   :func:`admit_course.robot.dynamics_symbolic.cache_dir` (``$ADMIT_COURSE_CACHE``, else
   ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``), so a notebook writes its
   GIF without temporary folders or paths of its own.
 * :func:`format_table` lays out rows of numbers as a fixed-width text table.
+* :func:`override` returns a copy of an experiment's configuration with some values changed,
+  and refuses a key the configuration does not have (a misspelt key would otherwise change nothing).
+* :func:`time_per_call_us` times a call, for the cost figures the notebooks print (never assert).
 
->>> from admit_course.notebook import animation_path, format_table
+>>> from admit_course.notebook import animation_path, data_path, format_table, override
 >>> animation_path("teleop.gif").name
 'teleop.gif'
+>>> data_path("recordings", "fig9_elbow.csv").name
+'fig9_elbow.csv'
 >>> print(format_table(["run", "clip steps"], [["printed", 13933], ["proposed", 0]]))
 run       clip steps
 --------  ----------
 printed        13933
 proposed           0
+>>> override({"duration": 20.0, "network": {"gamma_G": 0.001, "theta_G": 200.0}}, network={"gamma_G": 0.5})
+{'duration': 20.0, 'network': {'gamma_G': 0.5, 'theta_G': 200.0}}
 """
 from __future__ import annotations
 
+import copy
 import math
 import numbers
+import statistics
+import time
 from pathlib import Path
 
-__all__ = ["ANIMATIONS", "animation_path", "format_table"]
+__all__ = ["ANIMATIONS", "DATA", "animation_path", "data_path", "format_table", "override", "time_per_call_us"]
 
 #: sub-folder of the cache folder that holds the animations
 ANIMATIONS = "animations"
+
+#: the repository's data folder: ``recordings/`` (synthetic, with ground truth), ``kinect/`` (real
+#: Kinect v2 recordings), ``experiments/`` (the experiments' TOML configurations)
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def data_path(*parts: str) -> Path:
+    """Path of a file or folder under the repository's ``data/`` folder (:data:`DATA`).
+
+    Parameters
+    ----------
+    *parts : str
+        Path components below ``data/``, e.g. ``("recordings", "fig8_static.csv")`` or
+        ``("kinect",)``; at least one. The result does not depend on the working directory.
+
+    Returns
+    -------
+    pathlib.Path
+        ``DATA.joinpath(*parts)``, which exists.
+
+    Raises
+    ------
+    ValueError
+        No part, an empty part, an absolute part or one that climbs out of ``data/`` (``..``).
+    FileNotFoundError
+        The path does not exist (the message lists what the folder above it holds).
+    """
+    if not parts:
+        raise ValueError("data_path needs at least one path component, e.g. data_path('recordings')")
+    for part in parts:
+        if not isinstance(part, str) or not part.strip():
+            raise ValueError(f"every path component must be a non-empty string, got {part!r}")
+        if Path(part).is_absolute() or ".." in Path(part).parts:
+            raise ValueError(f"path components must stay inside data/, got {part!r}")
+    path = DATA.joinpath(*parts)
+    if not path.exists():
+        parent = path.parent
+        while not parent.is_dir() and parent != DATA.parent:
+            parent = parent.parent
+        held = sorted(p.name for p in parent.iterdir()) if parent.is_dir() else []
+        raise FileNotFoundError(f"{path} does not exist; {parent} holds {held}")
+    return path
 
 
 def animation_path(name: str) -> Path:
@@ -125,3 +179,68 @@ def format_table(header, rows, digits: int = 3, align: str | None = None) -> str
     out = [line(header), "  ".join("-" * w for w in widths)]
     out += [line(r) for r in cells]
     return "\n".join(out)
+
+
+
+def override(config: dict, **changes) -> dict:
+    """A copy of ``config`` with ``changes`` applied; ``config`` itself is left as it was.
+
+    Parameters
+    ----------
+    config : dict
+        A configuration as :func:`admit_course.experiments.load_config` returns it: values and
+        nested tables (dicts).
+    **changes
+        Top-level keys of ``config`` with their new values. The value of a key whose current
+        value is a table may be a dict: it changes only the keys it names, recursively
+        (``network={"gamma_G": 0.5}`` keeps every other entry of ``config["network"]``); any other
+        value replaces the current one.
+
+    Returns
+    -------
+    dict
+        A deep copy of ``config`` with the changes.
+
+    Raises
+    ------
+    KeyError
+        A key (at any depth) that the configuration does not have; the message names its path and
+        the keys available there.
+    """
+    out = copy.deepcopy(config)
+    _merge(out, changes, "")
+    return out
+
+
+def _merge(target: dict, changes: dict, where: str) -> None:
+    for key, value in changes.items():
+        path = f"{where}{key}"
+        if key not in target:
+            raise KeyError(f"{path!r} is not in the configuration; keys there: {sorted(target)}")
+        if isinstance(target[key], dict) and isinstance(value, dict):
+            _merge(target[key], value, f"{path}.")
+        else:
+            target[key] = copy.deepcopy(value)
+
+
+def time_per_call_us(fn, *args, reps: int = 2000, rounds: int = 5) -> float:
+    """Microseconds per call of ``fn(*args)``: the median over ``rounds`` of the mean of ``reps`` calls.
+
+    The median of a few rounds is robust to a round slowed down by other work on the machine; the
+    result depends on the machine and its load, so notebooks print it and never assert on it.
+
+    Raises
+    ------
+    ValueError
+        ``reps`` or ``rounds`` is not a positive integer.
+    """
+    for name, value in (("reps", reps), ("rounds", rounds)):
+        if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    times = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn(*args)
+        times.append((time.perf_counter() - t0) / reps * 1e6)
+    return float(statistics.median(times))

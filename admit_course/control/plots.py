@@ -1,7 +1,9 @@
 """Figures of Experiment B (Figs. 10–13 of [1]) from :class:`~admit_course.loop.simulate.SimResult` s.
 
 Every function takes ``results``, a dict ``{label: SimResult}`` (one column per controller), and
-returns a matplotlib Figure (no ``plt.show``; Agg-safe).
+returns a matplotlib Figure (no ``plt.show``; Agg-safe). The figures of notebooks 05 and 06 follow
+(the RBF networks' fits and σ-modification; the error transformation and its funnel), with the
+inputs named in their docstrings.
 """
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ from matplotlib.figure import Figure
 
 from admit_course.control.performance import Funnel, funnel_bounds
 
-__all__ = ["fig_tracking", "fig_errors", "fig_weights", "fig_torques", "fig_lyapunov"]
+__all__ = ["fig_tracking", "fig_errors", "fig_weights", "fig_torques", "fig_lyapunov",
+           "fig_rbf_widths", "fig_fit_errors", "fig_sigma_modification", "fig_transformation"]
 
 JOINT_NAMES = ("e1", "w0")
 
@@ -131,4 +134,99 @@ def fig_lyapunov(L: dict, vdot_tmax: float | None = None) -> Figure:
     for ax in (a, b, c):
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
+    return fig
+
+
+def fig_rbf_widths(x, target, fits: dict) -> Figure:
+    """1-D RBF fits of one function, one panel per node width (notebook 05, section 2).
+
+    ``x`` (N,) inputs, ``target`` (N,) the function; ``fits`` maps a width (× the grid spacing) to
+    ``(nodes, fit)``: the node outputs ``S(x)`` (N, l), drawn in grey, and the fitted ``S(x) W`` (N,).
+    Each panel's title gives the largest error of its fit.
+    """
+    x, target = np.ravel(x), np.asarray(target)
+    fig = Figure(figsize=(11, 2.8), dpi=80, constrained_layout=True)
+    axes = fig.subplots(1, len(fits), sharey=True, squeeze=False)[0]
+    for ax, (width, (nodes, fit)) in zip(axes, fits.items()):
+        ax.plot(x, nodes, lw=0.8, color="0.6")
+        ax.plot(x, target, "k", lw=1.5, label="target")
+        ax.plot(x, fit, "C3--", label="fit")
+        ax.set_title(f"width = {width:g} × spacing, max err {np.abs(np.asarray(fit) - target).max():.3f}", fontsize=9)
+        ax.set_xlabel("x")
+    axes[0].legend(fontsize=8)
+    return fig
+
+
+def fig_fit_errors(nodes, errors: dict, units: dict) -> Figure:
+    """Largest held-out error of least-squares RBF fits against the number of nodes (notebook 05, section 3).
+
+    ``nodes`` (k,) node counts; ``errors`` maps a panel title (``"G(q)"``) to ``{width: (k,) errors}``
+    with ``width`` in grid spacings; ``units`` maps the same titles to the unit of the error.
+    """
+    fig = Figure(figsize=(10, 3.2), dpi=80, constrained_layout=True)
+    axes = fig.subplots(1, len(errors), squeeze=False)[0]
+    for ax, (name, by_width) in zip(axes, errors.items()):
+        for width, err in by_width.items():
+            ax.semilogy(nodes, err, "o-", label=f"width {width:g}×spacing")
+        ax.set_title(f"{name}: max held-out error ({units[name]})", fontsize=9)
+        ax.set_xlabel("nodes l = k²")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig
+
+
+def fig_sigma_modification(runs: dict) -> Figure:
+    """The weights and the tracking error of the proposed controller for several leaks (notebook 05, section 6).
+
+    ``runs`` maps γ (the σ-modification gain of eq. (40)) to a SimResult with ``weight_norm``: left
+    the sum of the per-joint weight norms, right ``max_j |q_j − q_r,j|`` in mrad.
+    """
+    fig = Figure(figsize=(10, 3), dpi=80, constrained_layout=True)
+    a, b = fig.subplots(1, 2)
+    for gamma, res in runs.items():
+        a.plot(res.t, res["weight_norm"].sum(1), label=f"γ = {gamma:g}")
+        b.plot(res.t, np.abs(res["q"] - res["q_r"]).max(1) * 1e3, label=f"γ = {gamma:g}")
+    a.set_title("sum of per-joint weight norms", fontsize=9)
+    b.set_title("max |e| (mrad)", fontsize=9)
+    for ax in (a, b):
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    return fig
+
+
+def fig_transformation(funnel: Funnel, printed, corrected, t_end: float = 8.0) -> Figure:
+    """The printed and the corrected transformation P, and the bounds of eq. (29) (notebook 06, section 2).
+
+    ``printed`` and ``corrected`` are callables ``x -> η`` (x = e/ρ) for the case e(0) > 0, drawn
+    over ``(−σ, 1)`` with the zero of the printed one, x = (1 − σ)/2, marked. Right: the bounds of
+    eq. (29), ``(−σρ, ρ)`` for e(0) > 0 and ``(−ρ, σρ)`` for e(0) < 0, over ``[0, t_end]``.
+    """
+    sig = funnel.sigma
+    xx = np.linspace(-sig + 1e-3 * (1 + sig), 1 - 1e-3 * (1 + sig), 600)
+    fig = Figure(figsize=(10, 3.2), dpi=80, constrained_layout=True)
+    a, b = fig.subplots(1, 2)
+    a.plot(xx, printed(xx), label="printed P (eq. 28)")
+    a.plot(xx, corrected(xx), label="corrected P (P(0) = 0)")
+    a.axhline(0, color="k", lw=0.5)
+    a.axvline(0, color="k", lw=0.5)
+    x0 = (1 - sig) / 2
+    a.plot([x0], [0], "C0o")
+    a.annotate("printed: η=0 at x=(1−σ)/2", (x0, 0), (-sig + 0.1 * (1 + sig), 2), fontsize=8)
+    a.set_xlabel("x = e/ρ")
+    a.set_ylabel("η")
+    a.legend(fontsize=8)
+    a.grid(alpha=0.3)
+    tt = np.linspace(0, t_end, 400)
+    for sgn, color in ((1.0, "C2"), (-1.0, "C4")):
+        lo, hi = funnel_bounds(funnel, tt, [sgn])
+        b.fill_between(tt, lo[:, 0], hi[:, 0], color=color, alpha=0.15,
+                       label=f"bounds, e(0) {'>' if sgn > 0 else '<'} 0")
+    lim = 1.05 * max(1.0, sig) * funnel.rho0
+    b.set_ylim(-lim, lim)
+    b.set_xlabel("t (s)")
+    b.set_ylabel("e (rad)")
+    b.set_title("eq. (29): (−σρ, ρ) or (−ρ, σρ)", fontsize=9)
+    b.legend(fontsize=8)
+    b.grid(alpha=0.3)
     return fig

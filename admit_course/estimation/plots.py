@@ -1,4 +1,4 @@
-"""Figures of the observer and admittance topic (notebooks 03, 04, 09; Experiment C).
+"""Figures of the observer and admittance topic (notebooks 02, 03, 04, 09; Experiment C).
 
 Every function returns a :class:`matplotlib.figure.Figure` (no ``plt.show()``); results are
 :class:`admit_course.loop.simulate.SimResult` objects keyed by a label (e.g. ``"riccati"``,
@@ -17,6 +17,7 @@ __all__ = [
     "fig_estimate_zoom",
     "fig_responses",
     "fig_bode",
+    "fig_momentum_prediction",
 ]
 
 _STYLES = {"riccati": dict(color="C0"), "baseline": dict(color="C3", ls="--")}
@@ -156,5 +157,24 @@ def fig_bode(systems: dict, omega=None, title: str = "Bode magnitude"):
     a1.legend(fontsize=8)
     for a in (a1, a2):
         a.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return fig
+
+
+def fig_momentum_prediction(t, p, p_pred, joint_names):
+    """The measured momentum ``p = M q̇`` against its prediction ``p(0) + ∫u dt`` (eq. (9)), one panel per joint.
+
+    ``t`` (N,), ``p`` and ``p_pred`` (N, n) in kg m²/s, ``joint_names`` n labels (notebook 02, section 4).
+    """
+    p, p_pred = np.asarray(p), np.asarray(p_pred)
+    fig = Figure(figsize=(8, 4.2), dpi=DPI)
+    axes = np.atleast_1d(fig.subplots(p.shape[1], 1, sharex=True))
+    for j, ax in enumerate(axes):
+        ax.plot(t, p[:, j], label="$p = M\\dot q$ (measured)")
+        ax.plot(t, p_pred[:, j], "--", label="$p(0) + \\int u\\,dt$, eq. (9)")
+        ax.set_ylabel(f"{joint_names[j]} (kg m²/s)")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle("Generalized momentum predicted without accelerations (no external force)")
     fig.tight_layout()
     return fig

@@ -1,4 +1,4 @@
-"""Exercises' checks, the student release and the instructor's grader (issue 6).
+"""Exercises' checks, the student release and the instructor's grader.
 
 - :func:`check` — run an exercise's public tests in a notebook, one line per test with points.
 - ``python -m admit_course.grading release DEST`` — the student release.
