@@ -177,6 +177,8 @@ def make_controller(case: Case, cfg: dict, plant: Baxter, observer):
         cutoff = float(cfg["control_estimate"]["cutoff"]) if case.control_filter else math.inf
         hat = LowPassEstimate(observer.tau_hat, cutoff, plant.dt, plant.n)
     ccfg = dict(cfg["controller"], active=cfg["active"])
+    if "backend" in cfg:                 # the controller's step: compiled ("numba") or readable ("numpy")
+        ccfg["backend"] = cfg["backend"]
     return make_nn("proposed", ccfg, plant.dt, tau_ext_hat=hat)
 
 
