@@ -16,6 +16,7 @@ COMMANDS = {
     "reproduce": "reproduce",
     "experiment": "experiment",
     "angles": "angles",
+    "book": "book",
 }
 
 
