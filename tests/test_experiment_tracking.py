@@ -5,13 +5,21 @@ import pytest
 
 from admit_course.experiments import config_path, get, load_config
 from admit_course.experiments import tracking as T
+from admit_course.loop.simulate import SimResult
+from admit_course.notebook import override
 
 
 def short_config(duration=0.8):
+    """Every scenario in a short run: the push of the stress scenario moved inside it."""
     cfg = load_config("tracking")
-    cfg["duration"] = duration
-    cfg["t_steady"] = duration / 2
-    return cfg
+    return override(cfg, duration=duration, t_steady=duration / 2,
+                    stress={"t_start": duration / 2, "t_end": 0.75 * duration})
+
+
+def acceptance_of(kind, cfg, scenario="nominal", duration=None):
+    res = T.run_one(kind, cfg, scenario=scenario, duration=duration)[0]
+    m = T.metrics_of(res)                                  # from the configuration stored with the run
+    return T.acceptance({"run": m}, cfg)["run"], m
 
 
 def test_registered_and_config_has_paper_values():
@@ -20,30 +28,115 @@ def test_registered_and_config_has_paper_values():
     assert cfg["funnel"]["rho0"] == 0.2 and cfg["funnel"]["rho_inf"] == 0.03 and cfg["funnel"]["sigma"] == 5.0
     assert cfg["gains"]["k1"] == [12.0, 1.0] and cfg["gains"]["k2"] == [15.0, 1.0]
     assert cfg["q0"] == [0.0, 0.1] and cfg["duration"] == 20.0
+    assert T.CONTROLLERS == ("proposed", "no_transformation", "pid") and "pid" in cfg
+    assert T.PAPER["ref49"]["overshoot_pct"] == [8.7, 10.9]
 
 
-def test_run_writes_figures_and_metrics(tmp_path):
-    m = T.run(short_config(), tmp_path, progress=False)
+def test_run_writes_figures_runs_and_metrics_and_the_saved_runs_give_the_same_acceptance(tmp_path):
+    cfg = short_config()
+    m = T.run(cfg, tmp_path, progress=False)
     on_disk = json.loads((tmp_path / "metrics.json").read_text())
     assert on_disk.keys() == m.keys()
-    for kind in ("proposed", "no_transformation", "pd", "proposed_payload"):
-        for key in ("funnel_violations", "overshoot_pct", "settling_time_s", "steady_max_abs_error_rad",
-                    "rms_error_rad", "max_abs_torque_nm", "final_weight_norm",        # issue 5's list
-                    "overshoot_strict_pct", "overshoot_peak_time_s", "zero_crossings_after_settling"):
-            assert key in m[kind]
-        for tr, st in zip(m[kind]["overshoot_pct"], m[kind]["overshoot_strict_pct"]):
-            assert tr is None or tr <= st                                    # transient window ⊂ whole run
-    assert m["proposed"]["funnel_violations"] == [0, 0]
-    assert m["proposed_payload"]["funnel_violations"] == [0, 0]
-    assert m["pd"]["final_weight_norm"] is None
-    acc = m["acceptance"]["proposed"]
-    assert acc["zero_funnel_violations"] and acc["weights_bounded"]
-    assert set(acc) == {"zero_funnel_violations", "steady_max_abs_error_within_rho_inf", "no_overshoot",
-                        "torques_within_effort_limits", "weights_bounded", "no_overshoot_strict"}
-    assert set(acc) == set(T.ISSUE_LINES) | set(T.EXTRA_FLAGS)
-    assert all(np.isfinite(m["proposed"]["final_weight_norm"]))
-    for name in ("fig10_tracking.png", "fig11_errors.png", "fig12_weights.png", "fig13_torques.png"):
+    names = [T.run_name(k, s) for s in T.SCENARIOS for k in T.CONTROLLERS]
+    assert sorted(m["runs"]) == sorted(names) and "left_out" not in m
+    for name in names:
+        for key in ("funnel_violations", "violated_bound", "overshoot_pct", "settling_time_s", "steady_max_abs_error_rad",
+                    "rms_error_rad", "max_abs_torque_nm", "clip_steps", "final_weight_norm", "weight_growth_last_quarter",
+                    "weight_bound", "zero_crossings_after_settling"):
+            assert key in m[name], (name, key)
+        assert set(m["acceptance"][name]) == set(T.ACCEPTANCE_LINES)
+    assert m["pid"]["final_weight_norm"] is None and m["acceptance"]["pid"]["weights_bounded"] is None
+    assert "overshoot_before_stress_pct" in m["proposed_stress"]
+    assert m["required_runs"] == list(T.REQUIRED_RUNS)
+    for name in ("fig10_tracking.png", "fig11_errors.png", "fig12_weights.png", "fig13_torques.png",
+                 "fig_payload_errors.png", "fig_stress_errors.png"):
         assert (tmp_path / name).stat().st_size > 1000
+    # every run saved: the metrics and acceptance lines recomputed from the files alone are the same
+    saved = T.load_runs(tmp_path)
+    assert sorted(saved) == sorted(names)
+    again = {name: T.metrics_of(res) for name, res in saved.items()}
+    assert T.acceptance(again, cfg) == m["acceptance"]
+    assert json.loads(json.dumps(again, default=float)) == json.loads(json.dumps({n: m[n] for n in names}))
+    res = SimResult.load(tmp_path / m["runs"]["proposed_stress"])
+    assert res.meta["scenario"] == "stress" and res.meta["forces"][0]["t_start"] == cfg["stress"]["t_start"]
+
+
+def test_a_short_run_leaves_out_a_push_it_does_not_reach_and_a_push_outside_the_run_is_an_error(tmp_path):
+    cfg = load_config("tracking")
+    with pytest.raises(ValueError, match=r"stress.t_start = 25 s lies outside the run"):
+        T.check_stress(override(cfg, stress={"t_start": 25.0, "t_end": 26.0}))
+    with pytest.raises(ValueError, match=r"stress.t_end = 21 s must be after stress.t_start = 6 s and at most"):
+        T.run(override(cfg, stress={"t_end": 21.0}), tmp_path, progress=False)
+    with pytest.raises(ValueError, match="stress.t_start"):
+        T.run_one("proposed", cfg, scenario="stress", duration=1.0)
+    with pytest.raises(ValueError, match="unknown scenario 'windy'"):
+        T.run_name("proposed", "windy")
+
+
+# ---- every acceptance line fails on a real run that should fail (short runs)
+def test_funnel_line_fails_when_the_push_drives_the_controller_without_the_transformation_out():
+    # the shipped stress scenario up to just after the push's onset (6 s): the controller without the
+    # transformation crosses e1's near bound rho(t) (e(0) < 0, near = "opposite": the upper one), the proposed
+    # one stays inside
+    cfg = override(load_config("tracking"), t_steady=6.2)
+    acc, m = acceptance_of("no_transformation", cfg, "stress", duration=6.4)
+    assert not acc["zero_funnel_violations"] and m["violated_bound"] == ["rho", None] and m["funnel_violations"][0] > 20
+    acc, m = acceptance_of("proposed", cfg, "stress", duration=6.4)
+    assert acc["zero_funnel_violations"] and m["funnel_violations"] == [0, 0]
+    assert acc["torques_within_effort_limits"]
+
+
+def test_overshoot_line_fails_for_the_pid():
+    acc, m = acceptance_of("pid", override(load_config("tracking"), t_steady=0.5), duration=1.0)
+    assert not acc["overshoot_below_ref49"] and m["overshoot_pct"][0] > 8.7       # 18 % on e1 at 0.34 s
+
+
+def test_steady_error_line_fails_for_the_pid_with_the_payload():
+    acc, m = acceptance_of("pid", override(load_config("tracking"), t_steady=2.0), "payload", duration=2.5)
+    assert not acc["steady_max_abs_error_within_rho_inf"] and m["steady_max_abs_error_rad"][1] > 0.03
+
+
+def test_torque_line_fails_with_the_printed_case_of_eq_28():
+    cfg = override(load_config("tracking"), t_steady=0.3, funnel={"near": "initial"})
+    acc, m = acceptance_of("proposed", cfg, duration=0.5)
+    assert not acc["torques_within_effort_limits"] and m["clip_steps"] > 0 and m["max_abs_torque_nm"][0] > 50
+
+
+def test_weights_line_fails_without_the_sigma_modification_and_holds_with_it():
+    cfg = override(load_config("tracking"), t_steady=6.0)
+    off = override(cfg, network={"gamma_M": 1e-12, "gamma_C": 1e-12, "gamma_G": 1e-12})
+    acc, m = acceptance_of("proposed", off, duration=8.0)
+    assert not acc["weights_bounded"] and max(m["weight_growth_last_quarter"]) > cfg["acceptance"]["max_weight_growth"]
+    acc, m = acceptance_of("proposed", cfg, duration=8.0)
+    assert acc["weights_bounded"] and max(m["weight_growth_last_quarter"]) < cfg["acceptance"]["max_weight_growth"]
+    assert all(w <= b for w, b in zip(m["max_weight_norm"], m["weight_bound"]))       # the sigma-modification bound
+
+
+def test_acceptance_lines_judge_each_condition():
+    cfg = load_config("tracking")
+    ok = {"funnel_violations": [0, 0], "steady_max_abs_error_rad": [0.001, 0.02], "overshoot_pct": [8.6, 10.8],
+          "clip_steps": 0, "max_abs_torque_nm": [40.0, 14.0], "effort_nm": [50.0, 15.0],
+          "max_weight_norm": [1.0, 2.0], "weight_bound": [10.0, 10.0], "weight_growth_last_quarter": [0.0, 0.09]}
+    assert all(T.acceptance({"a": ok}, cfg)["a"].values())
+    bad = {
+        "zero_funnel_violations": {"funnel_violations": [0, 1]},
+        "overshoot_below_ref49": {"overshoot_pct": [8.7, 0.0]},             # at [49]'s is not below it
+        "steady_max_abs_error_within_rho_inf": {"steady_max_abs_error_rad": [0.001, 0.031]},
+        "torques_within_effort_limits": {"clip_steps": 1},
+        "weights_bounded": {"weight_growth_last_quarter": [0.0, 0.11]},
+    }
+    for line, change in bad.items():
+        acc = T.acceptance({"a": ok, "b": {**ok, **change}}, cfg)
+        assert all(acc["a"].values())
+        assert [k for k, v in acc["b"].items() if not v] == [line]
+    for change in ({"overshoot_pct": [None, 0.0]}, {"max_weight_norm": [11.0, 2.0]}, {"weight_growth_last_quarter": [None, 0]}):
+        assert not all(T.acceptance({"b": {**ok, **change}}, cfg)["b"].values())
+    stress = {**ok, "overshoot_pct": [30.0, 0.0], "overshoot_before_stress_pct": [1.0, 0.0]}
+    assert T.acceptance({"s": stress}, cfg)["s"]["overshoot_below_ref49"]      # judged before the push
+    assert T.acceptance({"p": {**ok, "max_weight_norm": None}}, cfg)["p"]["weights_bounded"] is None
+    cfg["funnel"]["near"] = "sideways"
+    with pytest.raises(ValueError, match="near must be 'initial' or 'opposite'"):
+        T.funnel_from(cfg)
 
 
 def test_teleop_fallback_is_reported():
@@ -69,29 +162,3 @@ def test_shifted_reference_sample_matches_calls():
         np.testing.assert_allclose(q[k], a[0], atol=1e-12)
         np.testing.assert_allclose(qd[k], a[1], atol=1e-12)
         np.testing.assert_allclose(qdd[k], a[2], atol=1e-12)
-
-
-def test_acceptance_lines_judge_each_condition():
-    cfg = load_config("tracking")
-    ok = {"funnel_violations": [0, 0], "steady_max_abs_error_rad": [0.001, 0.02], "overshoot_pct": [0.0, 0.0],
-          "overshoot_strict_pct": [0.0, 0.0], "clip_steps": 0, "max_abs_torque_nm": [40.0, 14.0], "effort_nm": [50.0, 15.0], "final_weight_norm": [1.0, 2.0]}
-    assert all(T.acceptance({"proposed": ok, "proposed_payload": ok}, cfg)["proposed"].values())
-    bad = {
-        "zero_funnel_violations": {"funnel_violations": [0, 1]},
-        "steady_max_abs_error_within_rho_inf": {"steady_max_abs_error_rad": [0.001, 0.031]},
-        "no_overshoot": {"overshoot_pct": [0.0, 1e-9]},                     # each line judged on its own key
-        "torques_within_effort_limits": {"clip_steps": 1},
-        "weights_bounded": {"final_weight_norm": None},
-        "no_overshoot_strict": {"overshoot_strict_pct": [1.1, 0.0]},    # ripple after settling only: the expected case
-    }
-    for line, change in bad.items():
-        acc = T.acceptance({"proposed": ok, "proposed_payload": {**ok, **change}}, cfg)
-        assert all(acc["proposed"].values())
-        assert [k for k, v in acc["proposed_payload"].items() if not v] == [line]
-    acc = T.acceptance({"proposed": {**ok, "overshoot_pct": [None, 0.0], "overshoot_strict_pct": [None, 0.0]},
-                        "proposed_payload": ok}, cfg)
-    assert not acc["proposed"]["no_overshoot"] and not acc["proposed"]["no_overshoot_strict"]   # e(0) = 0: no pass
-    assert T.PAPER["proposed"]["overshoot_pct"] == [0.0, 0.0]   # the paper's "no overshoot" (transient, Fig. 11)
-    cfg["funnel"]["near"] = "sideways"
-    with pytest.raises(ValueError, match="near must be 'initial' or 'opposite'"):
-        T.funnel_from(cfg)

@@ -230,3 +230,116 @@ def fig_transformation(funnel: Funnel, printed, corrected, t_end: float = 8.0) -
     b.legend(fontsize=8)
     b.grid(alpha=0.3)
     return fig
+
+
+def fig_ablation(rows, titles, labels: dict | None = None) -> Figure:
+    """The ablation table as bars (experiment ``ablation``): one panel per metric, one group of bars
+    per variant, one bar per scenario.
+
+    ``rows``: ``[variant, scenario, value_1, …]`` with a value per entry of ``titles`` (a list per
+    joint, shown as its largest entry; violations and clipped steps on a log scale, 0 drawn at the
+    panel's floor); ``labels`` maps a variant to its long name (the x tick labels).
+    """
+    variants = list(dict.fromkeys(r[0] for r in rows))
+    scenarios = list(dict.fromkeys(r[1] for r in rows))
+    fig = Figure(figsize=(3.3 * len(titles), 3.6), dpi=80, constrained_layout=True)
+    axes = fig.subplots(1, len(titles), squeeze=False)[0]
+    width = 0.8 / max(1, len(scenarios))
+    x = np.arange(len(variants))
+    for k, (ax, title) in enumerate(zip(axes, titles)):
+        counts = "violations" in title or "clipped" in title
+        for i, s in enumerate(scenarios):
+            vals = []
+            for v in variants:
+                cell = next((r[2 + k] for r in rows if r[0] == v and r[1] == s), None)
+                if isinstance(cell, (list, tuple)):
+                    cell = max((c for c in cell if c is not None), default=None)
+                vals.append(np.nan if cell is None else float(cell))
+            vals = np.array(vals)
+            if counts:
+                vals = np.where(vals > 0, vals, 0.5)
+            ax.bar(x + (i - (len(scenarios) - 1) / 2) * width, vals, width, label=s)
+        if counts:
+            ax.set_yscale("log")
+            ax.set_ylim(0.4, None)
+        ax.set_title(title + (" (0 drawn at 0.5)" if counts else ""), fontsize=9)
+        ax.set_xticks(x)
+        ax.set_xticklabels([(labels or {}).get(v, v) for v in variants], rotation=60, ha="right", fontsize=7)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=8, title="scenario", title_fontsize=8)
+    return fig
+
+
+def fig_prescribed_vs_achieved(points, joints=JOINT_NAMES) -> Figure:
+    """Achieved against prescribed performance (experiment ``ablation``'s sweep over ρ∞ and p).
+
+    ``points``: dicts with ``rho_inf``, ``sigma_rho_inf``, ``p``, ``T_s`` (prescribed) and
+    ``steady_max_abs_error_rad``, ``settling_time_s`` (achieved, per joint). Left: steady max |e|
+    against ρ∞ with the diagonal (the near bound) and σρ∞ (the far bound); right: the settling
+    time to 1.05 ρ∞ against ``T_s``, with the diagonal. One marker per joint, one colour per p.
+    """
+    fig = Figure(figsize=(10, 3.8), dpi=80, constrained_layout=True)
+    a, b = fig.subplots(1, 2)
+    ps = sorted({pt["p"] for pt in points})
+    markers = "os^v"
+    for ci, p in enumerate(ps):
+        sel = [pt for pt in points if pt["p"] == p]
+        for j, name in enumerate(joints):
+            a.loglog([pt["rho_inf"] for pt in sel], [pt["steady_max_abs_error_rad"][j] for pt in sel],
+                     markers[j % 4], color=f"C{ci}", label=f"{name}, p = {p:g}")
+            xs = [pt["T_s"] for pt in sel if pt["settling_time_s"][j] is not None]
+            ys = [pt["settling_time_s"][j] for pt in sel if pt["settling_time_s"][j] is not None]
+            b.plot(xs, ys, markers[j % 4], color=f"C{ci}", label=f"{name}, p = {p:g}")
+    r = np.array(sorted({pt["rho_inf"] for pt in points}))
+    sig = points[0]["sigma_rho_inf"] / points[0]["rho_inf"]
+    a.loglog(r, r, "k-", lw=1, label="achieved = prescribed ρ∞")
+    a.loglog(r, sig * r, "k--", lw=1, label=f"σρ∞ (far bound, σ = {sig:g})")
+    a.set_xlabel("prescribed ρ∞ (rad)")
+    a.set_ylabel("achieved steady max |e| (rad)")
+    a.set_title("steady error against ρ∞", fontsize=9)
+    tmax = max(pt["T_s"] for pt in points)
+    b.plot([0, tmax], [0, tmax], "k-", lw=1, label="achieved = prescribed")
+    b.set_xlabel("prescribed settling time T_s (s)")
+    b.set_ylabel("achieved: |e| ≤ 1.05ρ∞ from then on (s)")
+    b.set_title("settling time against T_s", fontsize=9)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=2)
+    return fig
+
+
+def fig_robustness(rows, joints, ref49, effort=None) -> Figure:
+    """Histograms of the robustness runs (experiment ``robustness``).
+
+    ``rows``: one dict per run with ``overshoot_pct_<joint>``, ``steady_max_abs_error_rad_<joint>``,
+    ``max_abs_torque_nm_<joint>``, ``funnel_violations_<joint>``; ``ref49`` the paper's [49]
+    overshoot per joint (drawn as lines); ``effort`` the effort limits (torques shown as a fraction).
+    """
+    fig = Figure(figsize=(13, 3.2), dpi=80, constrained_layout=True)
+    axes = fig.subplots(1, 4)
+
+    def col(key, j):
+        return np.array([np.nan if r[f"{key}_{j}"] is None else float(r[f"{key}_{j}"]) for r in rows])
+
+    for j, name in enumerate(joints):
+        axes[0].hist(col("overshoot_pct", name), bins=20, alpha=0.6, color=f"C{j}", label=name)
+        axes[0].axvline(ref49[j], color=f"C{j}", ls="--", lw=1, label=f"[49] {name}: {ref49[j]:g} %")
+        axes[1].hist(1e3 * col("steady_max_abs_error_rad", name), bins=20, alpha=0.6, color=f"C{j}", label=name)
+        tau = col("max_abs_torque_nm", name) / (effort[j] if effort is not None else 1.0)
+        axes[2].hist(tau, bins=20, alpha=0.6, color=f"C{j}", label=name)
+        axes[3].hist(col("funnel_violations", name), bins=20, alpha=0.6, color=f"C{j}", label=name)
+    axes[0].set_title("overshoot (% of |e(0)|)", fontsize=9)
+    axes[1].set_title("steady max |e| (mrad)", fontsize=9)
+    axes[2].set_title("max |τ| / effort limit" if effort is not None else "max |τ| (N m)", fontsize=9)
+    if effort is not None:
+        axes[2].axvline(1.0, color="k", ls=":", lw=1)
+    axes[3].set_title("funnel violations (samples)", fontsize=9)
+    for ax in axes:
+        ax.set_ylabel("runs")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{len(rows)} runs", fontsize=9)
+    return fig
+
+
+__all__ += ["fig_ablation", "fig_prescribed_vs_achieved", "fig_robustness"]

@@ -1,33 +1,33 @@
-"""Tracking metrics of Experiment B (§IV-B of [1]): overshoot, settling, funnel violations.
+"""Tracking metrics of Experiment B (§IV-B of [1]): overshoot, settling, ripple, funnel violations, weights.
 
-All functions take the time grid ``t`` (N,) in s and the tracking error ``e = q − q_d``
+All error functions take the time grid ``t`` (N,) in s and the tracking error ``e = q − q_d``
 (N, n) in rad and return one value per joint (n,).
 
 Definitions (the paper names the quantities but does not define them for a tracking task):
 
-* **settling time** (s, ±5 %): the first time ``t_s`` after which ``|e|`` stays within
-  ``band × |e(0)|`` to the end of the run; ``nan`` if it never settles (or ``e(0) = 0``).
-* **overshoot** (%, :func:`overshoot_pct`): the *transient* overshoot, the step-response notion
-  adapted to tracking: the largest excursion of the error past zero, to the side opposite its
-  initial value, relative to ``|e(0)|``,
-  ``100 max(0, max_{t ≤ t_s}(−sign(e(0)) e(t))) / |e(0)|``, over ``t ≤ t_s`` (the settling
-  time above, same ``band``; over the whole run if the error never settles). ``nan`` if
-  ``e(0) = 0``.
-* **strict overshoot** (%, :func:`overshoot_strict_pct`): the same maximum over the *whole* run.
-
-Why two: after ``t_s`` the error is inside ``±band |e(0)|`` by definition, and on a *moving*
-reference it keeps a small zero-mean ripple that crosses zero again and again (dozens of times
-for the ungravitated ``e1`` of Experiment B, even with ideal frozen weights). Those crossings are
-steady-state ripple, reported by ``steady_max_abs`` and by the strict overshoot, not the
-transient overshoot a step response (and the paper's "no overshoot", a reading of its Fig. 11)
-speaks of. For a step response whose first peak exceeds the band (e.g. a second-order system
-with ζ < 0.69) both definitions coincide.
-
+* **overshoot** (%, :func:`overshoot_pct`): the classic one, the largest excursion of the error
+  past zero on the side opposite its initial value, over the whole run, relative to ``|e(0)|``:
+  ``100 max(0, max_t(−sign(e(0)) e(t))) / |e(0)|``; 0 if the error never crosses zero, ``nan``
+  if ``e(0) = 0``. A damped second-order step response with ζ = 0.75 reads 2.84 %, with
+  ζ = 0.7 4.60 % (``100 exp(−πζ/√(1−ζ²))``), however small that is against a settling band.
+  This is the quantity the paper reports for [49] (8.7 %, 10.9 %).
+* **settling time** (s, :func:`settling_time`, ±``band``, 5 % by default): the first time
+  ``t_s`` after which ``|e|`` stays within ``band × |e(0)|`` to the end of the run; ``nan`` if it
+  never settles (or ``e(0) = 0``).
+* **steady max |e|** (:func:`steady_max_abs`): ``max |e|`` over the steady window
+  ``t >= t_steady`` (a time after every joint has settled): the ripple that an error tracking a
+  moving reference keeps after settling, reported on its own. It may cross zero many times
+  (:func:`zero_crossings`); each crossing counts in the overshoot above only if it goes further
+  past zero than the transient did.
 * **funnel violations**: samples with ``e`` on or outside the prescribed bounds, eqs.
   (26)–(29): ``(−σρ, ρ)`` for the case s = +1, ``(−ρ, σρ)`` for s = −1, the case per joint
   being the funnel's own (:meth:`~admit_course.control.performance.Funnel.signs` of e(0): as printed,
   s = sign(e(0)); with ``near="opposite"`` the other one) — the bounds the controller used.
-* **steady max |e|** for ``t >= t_steady`` and the **RMS** error over the whole run.
+  :func:`violated_bound` says which bound an error left by.
+* the **RMS** error over the whole run.
+* **weight growth** (:func:`weight_growth`): how much the norm of the learned weights still
+  grows over the last part of a run, relative to its value where that part starts — a weight law
+  that has stopped drifting grows by little there, one without a leak keeps growing.
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ import numpy as np
 from admit_course.control.performance import Funnel, funnel_bounds
 
 __all__ = ["overshoot_pct", "overshoot_strict_pct", "overshoot_time", "zero_crossings", "settling_time",
-           "funnel_violations", "steady_max_abs", "rms", "tracking_metrics"]
+           "funnel_violations", "violated_bound", "steady_max_abs", "rms", "weight_growth", "tracking_metrics"]
 
 
 def _check(t, e):
@@ -51,38 +51,26 @@ def _check(t, e):
     return t, e
 
 
-def _peak_pct(e, mask) -> np.ndarray:
-    """``100 max(0, max_{mask}(−sign(e0) e)) / |e0|`` per joint; ``mask`` (N, n) bool."""
+def overshoot_pct(t, e) -> np.ndarray:
+    """Overshoot (%) per joint: the largest excursion of ``e`` past zero, on the side opposite
+    ``e(0)``, over the whole run, in % of ``|e(0)|`` (module docstring).
+
+    ``100 max(0, max_t(−sign(e(0)) e(t))) / |e(0)|``: 0 if the error never crosses zero, ``nan``
+    if ``e(0) = 0``.
+    """
+    t, e = _check(t, e)
     e0 = e[0]
-    s = np.where(mask, -np.sign(e0) * e, -np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
-        peak = np.maximum(0.0, s.max(axis=0))
+        peak = np.maximum(0.0, (-np.sign(e0) * e).max(axis=0))
         return np.where(e0 != 0, 100.0 * peak / np.abs(e0), np.nan)
 
 
-def overshoot_strict_pct(t, e) -> np.ndarray:
-    """Strict overshoot (%) per joint: the largest excursion past zero over the whole run.
-
-    ``100 max(0, max_t(−sign(e(0)) e(t))) / |e(0)|``; ``nan`` if ``e(0) = 0`` (module docstring).
-    """
-    t, e = _check(t, e)
-    return _peak_pct(e, np.ones(e.shape, bool))
-
-
-def overshoot_pct(t, e, band: float = 0.05) -> np.ndarray:
-    """Transient overshoot (%) per joint: as :func:`overshoot_strict_pct` over ``t ≤ t_s`` only.
-
-    ``t_s`` is :func:`settling_time` with the same ``band``; the whole run if the error never
-    settles. ``nan`` if ``e(0) = 0`` (module docstring).
-    """
-    t, e = _check(t, e)
-    ts = settling_time(t, e, band)
-    mask = t[:, None] <= np.where(np.isnan(ts), np.inf, ts)[None, :]
-    return _peak_pct(e, mask)
+#: the same function under the name exercise 08's checks call it by
+overshoot_strict_pct = overshoot_pct
 
 
 def overshoot_time(t, e) -> np.ndarray:
-    """Time (s) at which the *strict* overshoot (:func:`overshoot_strict_pct`) peaks; ``nan`` if there is none."""
+    """Time (s) at which the overshoot (:func:`overshoot_pct`) peaks; ``nan`` if there is none."""
     t, e = _check(t, e)
     s = -np.sign(e[0]) * e
     k = s.argmax(axis=0)
@@ -131,6 +119,24 @@ def funnel_violations(t, e, funnel: Funnel, sign=None) -> np.ndarray:
     return ((e <= lo) | (e >= hi)).sum(axis=0)
 
 
+def violated_bound(t, e, funnel: Funnel, sign=None) -> list:
+    """Which bound each joint's error left the funnel by: ``"rho"`` (the near bound ρ(t)),
+    ``"sigma*rho"`` (the far bound σρ(t)), ``"both"``, or ``None`` (inside throughout).
+
+    The near bound is the one on the side ``s = +1`` → upper, ``s = −1`` → lower (eq. 29:
+    ``(−σρ, ρ)`` for s = +1, ``(−ρ, σρ)`` for s = −1), the case ``s`` being the funnel's own.
+    """
+    t, e = _check(t, e)
+    sign = funnel.signs(e[0]) if sign is None else np.asarray(sign, float)
+    lo, hi = funnel_bounds(funnel, t, sign)
+    out = []
+    for j in range(e.shape[1]):
+        low, high = bool(np.any(e[:, j] <= lo[:, j])), bool(np.any(e[:, j] >= hi[:, j]))
+        near, far = (high, low) if sign[j] > 0 else (low, high)
+        out.append("both" if near and far else "rho" if near else "sigma*rho" if far else None)
+    return out
+
+
 def steady_max_abs(t, e, t_steady: float = 10.0) -> np.ndarray:
     """``max |e|`` over ``t >= t_steady`` per joint, rad."""
     t, e = _check(t, e)
@@ -146,14 +152,40 @@ def rms(t, e) -> np.ndarray:
     return np.sqrt((e**2).mean(axis=0))
 
 
+def weight_growth(t, weight_norm, last: float = 0.25) -> np.ndarray:
+    """Relative growth (n,) of the weight norm over the last ``last`` fraction of a run.
+
+    ``(max_{t >= t_a} ‖Ŵ_j‖ − ‖Ŵ_j(t_a)‖) / ‖Ŵ_j(t_a)‖`` with ``t_a`` the start of that part
+    (``t_a = t_0 + (1 − last)(t_end − t_0)``): 0 for a norm that only falls or stays, 0.1 for
+    one that rises by 10 % of its value; ``inf`` for a norm that rises from exactly 0.
+    """
+    t = np.asarray(t, float)
+    w = np.asarray(weight_norm, float)
+    w = w[:, None] if w.ndim == 1 else w
+    if t.ndim != 1 or w.shape[0] != t.size or t.size < 2:
+        raise ValueError(f"t must be (N,) with N >= 2 and weight_norm (N, n), got {t.shape} and {w.shape}")
+    if not 0 < last < 1:
+        raise ValueError(f"last must be a fraction in (0, 1), got {last}")
+    if not np.all(np.isfinite(w)):
+        return np.full(w.shape[1], np.inf)
+    k = int(np.searchsorted(t, t[0] + (1.0 - last) * (t[-1] - t[0])))
+    start, peak = w[k], w[k:].max(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(start > 0, (peak - start) / np.where(start > 0, start, 1.0),
+                        np.where(peak > 0, np.inf, 0.0))
+
+
 def tracking_metrics(t, e, funnel: Funnel, tau=None, weight_norm=None, t_steady: float = 10.0,
                      band: float = 0.05) -> dict:
     """All metrics of Experiment B as a JSON-ready dict (lists per joint; ``nan`` → ``None``).
 
-    ``overshoot_pct`` is the transient overshoot (up to the settling time),
-    ``overshoot_strict_pct`` the whole-run one, ``overshoot_peak_time_s`` the time of the *strict*
-    peak; ``zero_crossings`` counts sign changes over the run, ``zero_crossings_after_settling``
-    over ``t >= t_s`` (``None`` for a joint that never settles).
+    ``overshoot_pct`` is the classic overshoot over the whole run (:func:`overshoot_pct`),
+    ``overshoot_peak_time_s`` when it peaks; ``steady_max_abs_error_rad`` the ripple after
+    settling (``t >= t_steady``); ``zero_crossings`` counts sign changes over the run,
+    ``zero_crossings_after_settling`` over ``t >= t_s`` (``None`` for a joint that never settles);
+    ``violated_bound`` which funnel bound each joint left by (:func:`violated_bound`). With
+    ``weight_norm``: ``final_weight_norm``, ``max_weight_norm`` and ``weight_growth_last_quarter``
+    (:func:`weight_growth`).
     """
     def lst(x):
         return [None if not np.isfinite(v) else float(v) for v in np.atleast_1d(x)]
@@ -163,8 +195,8 @@ def tracking_metrics(t, e, funnel: Funnel, tau=None, weight_norm=None, t_steady:
     after = [None if np.isnan(ts[j]) else int(zero_crossings(t, e[:, j], t_from=ts[j])[0]) for j in range(ts.size)]
     out = {
         "funnel_violations": [int(v) for v in funnel_violations(t, e, funnel)],
-        "overshoot_pct": lst(overshoot_pct(t, e, band)),
-        "overshoot_strict_pct": lst(overshoot_strict_pct(t, e)),
+        "violated_bound": violated_bound(t, e, funnel),
+        "overshoot_pct": lst(overshoot_pct(t, e)),
         "overshoot_peak_time_s": lst(overshoot_time(t, e)),
         "zero_crossings": [int(v) for v in zero_crossings(t, e)],
         "zero_crossings_after_settling": after,
@@ -174,5 +206,12 @@ def tracking_metrics(t, e, funnel: Funnel, tau=None, weight_norm=None, t_steady:
     }
     if tau is not None:
         out["max_abs_torque_nm"] = lst(np.abs(np.asarray(tau, float)).max(axis=0))
-    out["final_weight_norm"] = None if weight_norm is None else lst(np.asarray(weight_norm, float)[-1])
+    if weight_norm is None:
+        out["final_weight_norm"] = out["max_weight_norm"] = out["weight_growth_last_quarter"] = None
+    else:
+        w = np.asarray(weight_norm, float)
+        out["final_weight_norm"] = lst(w[-1])
+        out["max_weight_norm"] = lst(w.max(axis=0))
+        g = weight_growth(t, w)
+        out["weight_growth_last_quarter"] = [None if np.isnan(v) else float(v) for v in g]
     return out

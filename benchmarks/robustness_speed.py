@@ -1,0 +1,81 @@
+"""Speed of the robustness experiment's runs on a dask.distributed LocalCluster against a serial loop, in one run.
+
+The same ``N`` runs of :mod:`admit_course.experiments.robustness` (its configuration, ``--runs N``;
+each run builds its plant, reference and controller and simulates ``duration`` seconds of
+Experiment B's loop on a randomly perturbed plant) are computed twice:
+
+1. ``serial``: ``[one_run(task) for task in tasks]`` in this process;
+2. ``cluster``: :func:`~admit_course.experiments.robustness.map_runs` on a ``LocalCluster`` of
+   ``--workers`` single-threaded processes (the experiment's default). The cluster's start
+   (processes spawned, the package imported in each) is timed on its own and reported beside the
+   runs' time, and the speed-up is given both without and with it.
+
+Both compute the same rows (checked). Each side's first run also loads the compiled kernels
+(numba's cache) in its process; that is part of both times. Prints the times, the runs per second
+and the speed-up ``serial / cluster`` with PASS/UNMET against the target (>= 1.7 on 2 cores).
+Plain ``time.perf_counter``; nothing is asserted (tests never assert on wall time), and on a
+loaded machine the numbers are lower.
+
+    python benchmarks/robustness_speed.py [--runs 24] [--workers 2]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from admit_course.experiments import load_config
+from admit_course.experiments import robustness as R
+from admit_course.experiments import tracking as T
+
+TARGET = 1.7
+
+
+def tasks_for(runs: int):
+    settings, base = R.load_settings(dict(load_config("robustness"), runs=runs))
+    ref, _ = T.make_reference(base)
+    q_d0 = np.asarray(ref(0.0)[0], float).tolist()
+    return [{"config": base, "settings": settings, "draw": d, "q_d0": q_d0} for d in R.draws(settings, base)]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=24, help="runs per side (default 24)")
+    ap.add_argument("--workers", type=int, default=2, help="LocalCluster processes (default 2)")
+    args = ap.parse_args(argv)
+    tasks = tasks_for(args.runs)
+    duration = tasks[0]["settings"]["duration"]
+
+    t0 = time.perf_counter()
+    serial = [R.one_run(t) for t in tasks]
+    t_serial = time.perf_counter() - t0
+
+    from distributed import as_completed
+
+    t0 = time.perf_counter()
+    with R.client(workers=args.workers) as c:
+        c.wait_for_workers(args.workers)
+        c.run(lambda: __import__("admit_course.experiments.tracking"))   # the package imported in each worker
+        t_start = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        futures = c.map(R.one_run, tasks, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        cluster = [None] * len(tasks)
+        for fut in as_completed(futures):
+            cluster[index[fut.key]] = fut.result()
+        t_cluster = time.perf_counter() - t1
+    same = serial == cluster
+    speed = t_serial / t_cluster
+    speed_all = t_serial / (t_cluster + t_start)
+    print(f"{args.runs} runs of {duration:g} s (robustness experiment's draws), {args.workers} workers")
+    print(f"serial loop     : {t_serial:7.2f} s  ({args.runs / t_serial:5.2f} runs/s)")
+    print(f"LocalCluster    : {t_cluster:7.2f} s  ({args.runs / t_cluster:5.2f} runs/s); cluster start {t_start:.2f} s")
+    print(f"same rows       : {same}")
+    print(f"speed-up        : {speed:.2f}x without the cluster's start, {speed_all:.2f}x with it "
+          f"(target >= {TARGET}: {'PASS' if speed >= TARGET else 'UNMET'})")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

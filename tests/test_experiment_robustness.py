@@ -1,0 +1,117 @@
+"""The robustness experiment (dask.distributed runs on a LocalCluster) and the ablation experiment."""
+import csv
+import json
+import time
+
+import pytest
+
+from admit_course.experiments import ablation as A
+from admit_course.experiments import get, load_config
+from admit_course.experiments import robustness as R
+from admit_course.notebook import override
+
+
+def settings(**changes):
+    return override(load_config("robustness"), **{"duration": 1.0, "t_steady": 0.5, **changes})
+
+
+def _square(x):
+    if x == 3:
+        raise ValueError("three is refused")
+    return x * x
+
+
+def test_registered_and_config():
+    assert get("robustness") is R and get("ablation") is A
+    cfg = load_config("robustness")
+    assert cfg["runs"] == 200 and cfg["payload_mass"] == [0.0, 2.0] and cfg["gain_scale"] == [0.7, 1.3]
+    assert load_config("ablation")["sweep"]["rho_inf"][0] == 0.005
+
+
+def test_short_runs_on_a_local_cluster_write_the_table_summary_and_figure(tmp_path):
+    m = R.run(settings(), tmp_path, progress=False, runs=4)
+    with open(tmp_path / "runs.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [int(r["run"]) for r in rows] == [0, 1, 2, 3]
+    for r in rows:
+        assert 0.0 <= float(r["payload_kg"]) <= 2.0
+        for j in ("e1", "w0"):
+            assert 0.05 <= abs(float(r[f"e0_{j}_rad"])) <= 0.15
+            assert 0.7 <= float(r[f"k2_scale_{j}"]) <= 1.3
+            assert int(r[f"funnel_violations_{j}"]) >= 0
+    s = m["summary"]
+    assert s["runs"] == 4
+    for key in ("fraction_with_violations", "fraction_with_clipping", "fraction_overshoot_above_ref49"):
+        assert 0.0 <= s[key] <= 1.0
+    assert json.loads((tmp_path / "metrics.json").read_text())["summary"] == s
+    assert (tmp_path / "fig_robustness.png").stat().st_size > 1000
+
+
+def test_draws_are_reproducible_per_run():
+    base = load_config("tracking")
+    a = R.draws(settings(runs=5), base)
+    b = R.draws(settings(runs=3), base)
+    assert a[:3] == b                                          # run i does not depend on N
+    assert R.draws(settings(runs=3, seed=1), base) != b
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"runs": 0}, r"runs must be an integer >= 1"),
+    ({"payload_mass": [2.0, 0.5]}, r"payload_mass = \[2, 0.5\] is an inverted range"),
+    ({"gain_scale": [1.0, 1.0]}, r"gain_scale = \[1, 1\] is an empty range"),
+    ({"e0_abs": [0.1]}, r"e0_abs must be a range \[low, high\]"),
+    ({"e0_abs": [0.05, 1.5]}, r"e0_abs \[0.05, 1.5\] reaches outside the funnel"),
+    ({"gain_scale": [0.4, 1.3]}, r"k2 must stay > 1/2"),
+    ({"t_steady": 2.0}, r"t_steady = 2 s must lie inside the run"),
+])
+def test_bad_settings_are_named(change, message):
+    with pytest.raises(ValueError, match=message):
+        R.draws(settings(**change), load_config("tracking"))
+
+
+def test_bad_runs_argument_is_refused_before_a_cluster_starts(tmp_path):
+    with pytest.raises(ValueError, match="runs must be an integer >= 1"):
+        R.run(settings(), tmp_path, progress=False, runs=0)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error_within_seconds():
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match=r"cannot reach the dask scheduler at 'tcp://127.0.0.1:9'"):
+        R.map_runs(_square, [1, 2], scheduler="tcp://127.0.0.1:9", progress=False)
+    assert time.perf_counter() - t0 < 15.0
+    with pytest.raises(ValueError, match="--scheduler must be an address"):
+        R.map_runs(_square, [1], scheduler=" ", progress=False)
+
+
+def test_map_runs_keeps_the_order_and_raises_a_tasks_error():
+    assert R.map_runs(_square, [], progress=False) == []
+    with R.client(workers=1) as c:
+        assert c is not None
+    assert R.map_runs(_square, [4, 2, 5], workers=2, progress=False) == [16, 4, 25]
+    with pytest.raises(ValueError, match="three is refused"):
+        R.map_runs(_square, [1, 3], workers=1, progress=False)
+
+
+def test_ablation_table_and_sweep_on_short_runs(tmp_path):
+    base = override(load_config("tracking"), duration=0.6, t_steady=0.3, stress={"t_start": 0.3, "t_end": 0.5})
+    cfg = override(load_config("ablation"), sweep={"rho_inf": [0.01, 0.05], "p": [2.0]})
+    m = A.run(cfg, tmp_path, progress=False, base=base)
+    table = {(r["variant"], r["scenario"]): r for r in m["ablation"]}
+    assert sorted(table) == sorted((v, s) for v in A.VARIANTS for s in ("nominal", "payload", "stress"))
+    assert len(m["sweep"]) == 3                                 # two rho_inf at p = 1, one p at rho_inf = 0.03
+    assert {(p["rho_inf"], p["p"]) for p in m["sweep"]} == {(0.01, 1.0), (0.05, 1.0), (0.03, 2.0)}
+    # what each variant changes is in the run it saved
+    from admit_course.loop.simulate import SimResult
+
+    off = SimResult.load(tmp_path / "runs" / "learning_off_nominal")
+    assert off["weight_norm"].max() < 1e-9                       # learning off: W-hat stays ~0
+    assert off.meta["config"]["network"]["theta_G"] == cfg["learning_off"]["theta"]
+    on = SimResult.load(tmp_path / "runs" / "tau_hat_on_stress")
+    assert on.meta["tau_hat_from_observer"] and on.meta["observer"] == "MomentumObserver"
+    assert on["tau_ext_hat"][on.window(0.4, 0.5), 0].max() < -10.0   # the observer reads the push (-28 N m on e1)
+    assert SimResult.load(tmp_path / "runs" / "near_initial_nominal").meta["config"]["funnel"]["near"] == "initial"
+    assert SimResult.load(tmp_path / "runs" / "no_transformation_nominal").meta["controller"] == "AdaptiveNN"
+    for name in ("ablation.csv", "sweep.csv"):
+        assert (tmp_path / name).read_text().count("\n") >= 4
+    for name in ("fig_ablation.png", "fig_prescribed_vs_achieved.png"):
+        assert (tmp_path / name).stat().st_size > 1000
