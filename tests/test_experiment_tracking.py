@@ -103,11 +103,13 @@ def test_torque_line_fails_with_the_printed_case_of_eq_28():
 
 
 def test_weights_line_fails_without_the_sigma_modification_and_holds_with_it():
-    cfg = override(load_config("tracking"), t_steady=6.0)
+    # the whole run: over its last quarter the proposed controller's weights have stopped growing, without
+    # the sigma-modification they still grow (2 % on e1, 5 % on w0)
+    cfg = load_config("tracking")
     off = override(cfg, network={"gamma_M": 1e-12, "gamma_C": 1e-12, "gamma_G": 1e-12})
-    acc, m = acceptance_of("proposed", off, duration=8.0)
+    acc, m = acceptance_of("proposed", off)
     assert not acc["weights_bounded"] and max(m["weight_growth_last_quarter"]) > cfg["acceptance"]["max_weight_growth"]
-    acc, m = acceptance_of("proposed", cfg, duration=8.0)
+    acc, m = acceptance_of("proposed", cfg)
     assert acc["weights_bounded"] and max(m["weight_growth_last_quarter"]) < cfg["acceptance"]["max_weight_growth"]
     assert all(w <= b for w, b in zip(m["max_weight_norm"], m["weight_bound"]))       # the sigma-modification bound
 
@@ -116,14 +118,14 @@ def test_acceptance_lines_judge_each_condition():
     cfg = load_config("tracking")
     ok = {"funnel_violations": [0, 0], "steady_max_abs_error_rad": [0.001, 0.02], "overshoot_pct": [8.6, 10.8],
           "clip_steps": 0, "max_abs_torque_nm": [40.0, 14.0], "effort_nm": [50.0, 15.0],
-          "max_weight_norm": [1.0, 2.0], "weight_bound": [10.0, 10.0], "weight_growth_last_quarter": [0.0, 0.09]}
+          "max_weight_norm": [1.0, 2.0], "weight_bound": [10.0, 10.0], "weight_growth_last_quarter": [0.0, 0.009]}
     assert all(T.acceptance({"a": ok}, cfg)["a"].values())
     bad = {
         "zero_funnel_violations": {"funnel_violations": [0, 1]},
         "overshoot_below_ref49": {"overshoot_pct": [8.7, 0.0]},             # at [49]'s is not below it
         "steady_max_abs_error_within_rho_inf": {"steady_max_abs_error_rad": [0.001, 0.031]},
         "torques_within_effort_limits": {"clip_steps": 1},
-        "weights_bounded": {"weight_growth_last_quarter": [0.0, 0.11]},
+        "weights_bounded": {"weight_growth_last_quarter": [0.0, 0.011]},
     }
     for line, change in bad.items():
         acc = T.acceptance({"a": ok, "b": {**ok, **change}}, cfg)

@@ -244,6 +244,29 @@ def load_settings(config: dict) -> tuple[dict, dict]:
     return config, base
 
 
+def simulate_runs(config: dict, runs: int | None = None, scheduler: str | None = None, workers: int | None = None,
+                  progress: bool = True, base: dict | None = None) -> tuple[list[dict], dict, dict]:
+    """The runs of the experiment: ``(rows, settings, base)`` — one row per run (:func:`one_run`),
+    the robustness settings used and the tracking configuration they perturb. ``runs``,
+    ``scheduler``, ``workers`` and ``base`` replace the configuration's (:func:`run`)."""
+    from admit_course.experiments import tracking as T
+
+    settings = dict(config)
+    if runs is not None:
+        settings["runs"] = runs
+    if workers is not None:
+        settings["workers"] = workers
+    if base is None:
+        settings, base = load_settings(settings)
+    the_draws = draws(settings, base)                   # checks everything before a cluster starts
+    ref, _ = T.make_reference(base)
+    q_d0 = np.asarray(ref(0.0)[0], float).tolist()
+    tasks = [{"config": base, "settings": settings, "draw": d, "q_d0": q_d0} for d in the_draws]
+    rows = map_runs(one_run, tasks, scheduler=scheduler if scheduler is not None else settings.get("scheduler"),
+                    workers=settings.get("workers", 2), progress=progress, desc="robustness")
+    return rows, settings, base
+
+
 def run(config: dict, out: Path, progress: bool = True, runs: int | None = None, scheduler: str | None = None,
         workers: int | None = None, base: dict | None = None) -> dict:
     """Run the experiment; write ``runs.csv``, ``fig_robustness.png``, ``metrics.json``; return the metrics.
@@ -254,28 +277,17 @@ def run(config: dict, out: Path, progress: bool = True, runs: int | None = None,
     from admit_course.control import plots
     from admit_course.experiments import tracking as T
 
-    settings = dict(config)
-    if runs is not None:
-        settings["runs"] = runs
-    if workers is not None:
-        settings["workers"] = workers
-    settings, loaded = (settings, base) if base is not None else load_settings(settings)
-    base = loaded
-    tasks_draws = draws(settings, base)                 # checks everything before a cluster starts
     out = Path(out)
+    if runs is not None:
+        check_config(dict(config, runs=runs))           # a bad --runs before the output folder is made
+    rows, settings, base = simulate_runs(config, runs, scheduler, workers, progress, base)
     out.mkdir(parents=True, exist_ok=True)
-    ref, _ = T.make_reference(base)
-    q_d0 = np.asarray(ref(0.0)[0], float).tolist()
-    plain = {k: v for k, v in settings.items()}
-    tasks = [{"config": base, "settings": plain, "draw": d, "q_d0": q_d0} for d in tasks_draws]
-    rows = map_runs(one_run, tasks, scheduler=scheduler if scheduler is not None else settings.get("scheduler"),
-                    workers=settings.get("workers", 2), progress=progress, desc="robustness")
     write_csv(rows, out / "runs.csv")
     plant = T.make_plant(base)
     effort = plant.effort.tolist()
     plant.close()
     joints = base["active"]
-    metrics = {"summary": summary(rows, joints, effort), "settings": plain,
+    metrics = {"summary": summary(rows, joints, effort), "settings": settings,
                "controller": settings.get("controller", "proposed"), "csv": "runs.csv"}
     plots.fig_robustness(rows, joints, T.PAPER["ref49"]["overshoot_pct"], effort).savefig(out / "fig_robustness.png")
     with open(out / "metrics.json", "w") as fh:
