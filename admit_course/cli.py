@@ -3,6 +3,14 @@
 Each command lives in its own module under :mod:`admit_course.commands`, exposing
 ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``. Register a new
 command by adding its module name to :data:`COMMANDS`.
+
+Exit status: 0 success, 2 an error (one line on stderr naming the file, key or option), 130
+interrupted (Ctrl-C; one line on stderr, also when the interrupt arrives inside a compiled
+kernel and numba wraps it in a ``SystemError``).
+
+Before any command is imported, numba's cache of compiled kernels is pointed at the package's
+cache folder (:func:`admit_course.robot.dynamics_symbolic.configure_numba_cache`), so that
+``$ADMIT_COURSE_CACHE`` reaches it and a read-only install with an unwritable home still runs.
 """
 from __future__ import annotations
 
@@ -39,12 +47,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: exit status of an interrupted command (128 + SIGINT)
+EXIT_INTERRUPTED = 130
+
+
+def _interrupted(exc: BaseException | None) -> bool:
+    """``exc`` is, or was caused by, a ``KeyboardInterrupt`` (numba raises ``SystemError: ...
+    returned a result with an exception set`` around a Ctrl-C that arrived inside a kernel)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _say_interrupted() -> int:
+    print("interrupted (Ctrl-C)", file=sys.stderr, flush=True)
+    return EXIT_INTERRUPTED
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        # numba must learn where to cache before the first kernel is decorated (the commands
+        # import them): importing the module runs configure_numba_cache()
+        import admit_course.robot.dynamics_symbolic  # noqa: F401
+
+        parser = build_parser()
+        args = parser.parse_args(argv)
         return int(args._run(args) or 0)
-    except (ValueError, RuntimeError, FileNotFoundError, OSError) as exc:
+    except KeyboardInterrupt:
+        return _say_interrupted()
+    except (ValueError, RuntimeError, FileNotFoundError, OSError, SystemError) as exc:
+        if _interrupted(exc):
+            return _say_interrupted()
+        if isinstance(exc, SystemError):
+            raise
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -121,3 +121,108 @@ def test_real_recording(tmp_path):
     out = tmp_path / "c.csv"
     assert main(["angles", str(src), "--out", str(out), "--rate", "30"]) == 0
     assert np.all(np.isfinite(np.loadtxt(out, delimiter=",", skiprows=1)))
+
+
+# ----------------------------------------------------------------------------- gaps, units, outliers, atomic output
+SHIPPED_KINECT = REPO / "data" / "kinect" / "Ges01_wavehand.csv"
+
+
+def _kinect_variant(tmp_path, name, fix):
+    """The shipped Kinect recording, each line's fields changed by ``fix(k, fields)``."""
+    out = []
+    for k, ln in enumerate(SHIPPED_KINECT.read_text().splitlines()):
+        f = ln.split(",")
+        fix(k, f)
+        out.append(",".join(f))
+    p = tmp_path / name
+    p.write_text("\n".join(out) + "\n")
+    return p
+
+
+def _pause(seconds):
+    def fix(k, f):
+        if k >= 77:
+            f[0] = str(int(f[0]) + int(seconds * 1e7))
+    return fix
+
+
+def test_gap_refused_or_held(tmp_path, capsys):
+    src = _kinect_variant(tmp_path, "gap.csv", _pause(3600.0))   # an hour: was 5.7e8 rad and a 1.26 GB file
+    out = tmp_path / "o.csv"
+    assert main(["angles", str(src), "--out", str(out), "--arm", "left"]) == 2
+    err = _one_line_error(capsys)
+    assert "frame 77 (t = 3602.567 s) comes 3600.033 s after frame 76" in err and "--gaps hold" in err
+    assert not out.exists()
+    src = _kinect_variant(tmp_path, "gap10.csv", _pause(10.0))
+    rep = tmp_path / "r.json"
+    assert main(["angles", str(src), "--out", str(out), "--arm", "left", "--gaps", "hold", "--report", str(rep)]) == 0
+    assert "1 gap(s) longer than 0.2 s: targets HELD across them" in capsys.readouterr().out
+    import json
+
+    r = json.loads(rep.read_text())
+    assert r["continuous"] is False and r["gaps"]["held"][0]["after"] == 77
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.abs(data[:, 1:8]).max() < np.pi   # human angles: no swing
+    assert main(["angles", str(src), "--out", str(out), "--arm", "left", "--max-gap", "20"]) == 0   # bridged, as asked
+    assert main(["angles", str(src), "--out", str(out), "--max-gap", "0"]) == 2
+    assert "--max-gap must be a positive" in _one_line_error(capsys)
+
+
+def test_wrong_time_unit(tmp_path, capsys):
+    def to_ms(k, f):
+        f[0] = repr(int(f[0]) / 1e4)
+    src = _kinect_variant(tmp_path, "ms.csv", to_ms)
+    out = tmp_path / "o.csv"
+    assert main(["angles", str(src), "--out", str(out)]) == 2
+    assert "the timestamps are not in Kinect ticks" in (err := _one_line_error(capsys)) and "--time-unit ms" in err
+    assert main(["angles", str(src), "--out", str(out), "--time-unit", "ms"]) == 0
+
+
+def test_outlier_removed_and_counted(tmp_path, capsys):
+    col = 1 + 4 * 5   # ElbowLeft x
+
+    def spike(k, f):
+        if k == 77:
+            f[col] = repr(float(f[col]) + 0.5)
+    src = _kinect_variant(tmp_path, "spike.csv", spike)
+    assert main(["angles", str(src), "--out", str(tmp_path / "o.csv"), "--arm", "left"]) == 0
+    assert "1 joint sample(s) faster than 10 m/s removed as outliers" in capsys.readouterr().out
+
+
+def test_interrupted_write_leaves_no_truncated_csv(tmp_path, capsys, monkeypatch):
+    """Before: Ctrl-C during the write left a truncated CSV with a valid header."""
+    out = tmp_path / "o.csv"
+    out.write_text("previous,complete\n")
+    real = np.savetxt
+
+    def interrupted(fh, data, **kw):
+        real(fh, data[:3], **kw)   # the header and three rows are out...
+        raise KeyboardInterrupt    # ...when Ctrl-C arrives
+
+    monkeypatch.setattr(np, "savetxt", interrupted)
+    assert main(["angles", str(FIG8), "--out", str(out), "--rate", "50"]) == 130
+    assert "interrupted" in _one_line_error(capsys)
+    assert out.read_text() == "previous,complete\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["o.csv"]   # no temporary file left
+    monkeypatch.setattr(np, "savetxt", real)
+    out.unlink()
+    monkeypatch.setattr(np, "savetxt", interrupted)
+    assert main(["angles", str(FIG8), "--out", str(out)]) == 130
+    assert not out.exists()
+
+
+def test_unwritable_out_is_found_before_the_work(tmp_path, capsys, monkeypatch):
+    import admit_course.teleop.pipeline as pipeline
+
+    def never(*a, **k):
+        raise AssertionError("the recording was processed before the output was checked")
+
+    monkeypatch.setattr(pipeline, "teleop_trajectory", never)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["angles", str(FIG8), "--out", str(blocker / "o.csv")]) == 2
+    assert "cannot write to the folder of --out" in _one_line_error(capsys)
+    assert main(["angles", str(FIG8), "--out", str(tmp_path / "o.csv"), "--report", str(blocker / "r.json")]) == 2
+    assert "cannot write to the folder of --report" in _one_line_error(capsys)
+    assert main(["angles", str(FIG8), "--out", str(tmp_path)]) == 2
+    assert "is a folder" in _one_line_error(capsys)

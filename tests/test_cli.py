@@ -48,3 +48,131 @@ def test_experiment_without_a_name_says_so(capsys):
 def test_demo_too_short_is_a_clear_error(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--duration", "0.5", "--quiet"]) == 2
     assert "demo duration must be > 1 s" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- Ctrl-C
+def _fake_command(monkeypatch, exc_factory):
+    """Register a command ``boom`` whose run raises ``exc_factory()``."""
+    import types
+
+    from admit_course import cli
+
+    mod = types.ModuleType("admit_course.commands.boom")
+    mod.HELP = "raises"
+    mod.add_arguments = lambda p: None
+
+    def run(args):
+        raise exc_factory()
+
+    mod.run = run
+    monkeypatch.setitem(sys.modules, "admit_course.commands.boom", mod)
+    monkeypatch.setitem(cli.COMMANDS, "boom", "boom")
+
+
+def _numba_wrapped_interrupt():
+    """What numba raises when Ctrl-C arrives inside a compiled kernel."""
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as ki:
+        err = SystemError("CPUDispatcher(<function _law_packed at 0x7f>) returned a result with an exception set")
+        err.__cause__ = ki
+        return err
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, _numba_wrapped_interrupt])
+def test_interrupt_is_one_line_and_exit_130(monkeypatch, capsys, exc):
+    _fake_command(monkeypatch, exc)
+    assert main(["boom"]) == 130
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "interrupted" in err
+
+
+def test_other_system_errors_are_not_swallowed(monkeypatch):
+    _fake_command(monkeypatch, lambda: SystemError("a real bug"))
+    with pytest.raises(SystemError, match="a real bug"):
+        main(["boom"])
+
+
+@pytest.mark.parametrize("delay", [3.0, 9.0])
+def test_sigint_exits_130_with_one_line(tmp_path, delay):
+    """A real Ctrl-C (SIGINT) during a run, whether in the imports, the compilation or inside a
+    compiled kernel of the simulation: exit 130 and one line on stderr, no traceback."""
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "admit_course", "demo", "--out", str(tmp_path), "--duration", "120",
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("pybullet build time")]
+    assert proc.returncode == 130, err
+    assert len(lines) == 1 and "interrupted" in lines[0], err
+    assert not (tmp_path / "metrics.json").exists()
+
+
+# ----------------------------------------------------------------------------- outputs: checked first, summaries last
+def _no_run(*a, **k):
+    raise AssertionError("a simulation ran before the output folder was checked")
+
+
+def _paper_experiments_only(monkeypatch):
+    """reproduce over the paper's three experiments (not over others' work in progress)."""
+    from admit_course import experiments
+
+    found = {k: v for k, v in experiments.available().items() if k in ("tracking", "admittance", "teleop")}
+    monkeypatch.setattr(experiments, "available", lambda: dict(found))
+
+
+def test_unwritable_out_is_found_before_any_simulation(tmp_path, capsys, monkeypatch):
+    """Before: a read-only --out was found only after all the simulations."""
+    import admit_course.commands.demo as demo
+    from admit_course import experiments
+
+    _paper_experiments_only(monkeypatch)
+    monkeypatch.setattr(demo, "run_demo", _no_run)
+    for mod in experiments.available().values():
+        monkeypatch.setattr(mod, "run", _no_run)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["reproduce", "--out", str(blocker / "results"), "--quiet"]) == 2
+    assert "cannot write to the output folder (--out)" in capsys.readouterr().err
+    assert main(["experiment", "tracking", "--out", str(blocker / "results"), "--quiet"]) == 2
+    assert "cannot write to the output folder (--out)" in capsys.readouterr().err
+
+
+def test_a_failed_rerun_leaves_no_old_summary(tmp_path, capsys, monkeypatch):
+    """Before: an interrupted or failed rerun into an existing folder kept the old summary.json
+    and metrics.json beside the new run files."""
+    import admit_course.commands.demo as demo
+    from admit_course import experiments
+
+    out = tmp_path / "results"
+    for rel in ("summary.json", "demo/metrics.json", "tracking/metrics.json"):
+        (out / rel).parent.mkdir(parents=True, exist_ok=True)
+        (out / rel).write_text('{"old": true}')
+
+    def demo_ok(folder, progress=True):
+        (folder / "metrics.json").write_text('{"new": true}')
+        return {"new": True}
+
+    def dies(config, folder, progress=True):
+        (folder / "metrics.json").write_text('{"half')   # interrupted while writing
+        raise RuntimeError("simulation diverged")
+
+    _paper_experiments_only(monkeypatch)
+    monkeypatch.setattr(demo, "run_demo", demo_ok)
+    first = next(iter(experiments.available()))
+    monkeypatch.setattr(experiments.available()[first], "run", dies)
+    assert main(["reproduce", "--out", str(out), "--quiet"]) == 2
+    assert "simulation diverged" in capsys.readouterr().err
+    assert not (out / "summary.json").exists() and not (out / first / "metrics.json").exists()
+    assert json.loads((out / "demo" / "metrics.json").read_text()) == {"new": True}   # the finished run's
+    # experiment: the same for its metrics.json, and a complete run writes it last, atomically
+    (out / "tracking" / "metrics.json").write_text('{"old": true}')
+    monkeypatch.setattr(experiments.get("tracking"), "run", dies)
+    assert main(["experiment", "tracking", "--out", str(out / "tracking"), "--quiet"]) == 2
+    assert not (out / "tracking" / "metrics.json").exists()
+    monkeypatch.setattr(experiments.get("tracking"), "run", lambda config, folder, progress=True: {"rms": [1e-3]})
+    assert main(["experiment", "tracking", "--out", str(out / "tracking"), "--quiet"]) == 0
+    assert json.loads((out / "tracking" / "metrics.json").read_text()) == {"rms": [1e-3]}

@@ -145,3 +145,94 @@ def test_condition_policies_all_finite(missing):
     c = condition(rec.t, a.q, a.valid, rate=200.0, missing=missing, smoother=False)
     assert np.all(np.isfinite(c.q)) and c.info["policy"] == missing
     assert c.q.shape == (c.t.size, 7) and c.knots.shape == (c.t_frames.size, 3, 7)
+
+
+# ----------------------------------------------------------------------------- gaps
+from admit_course.teleop.conditioning import MAX_GAP, GapError, find_gaps  # noqa: E402
+
+
+def _steady(T=120, rate=30.0, seed=3):
+    """A slow smooth motion sampled at 30 Hz with a little noise: (t, q (T, 2))."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(T) / rate
+    q = np.column_stack([0.5 + 0.3 * np.sin(t), 1.0 + 0.2 * np.cos(0.7 * t)]) + rng.normal(0, 0.005, (T, 2))
+    return t, q
+
+
+def test_find_gaps():
+    t, q = _steady()
+    valid = np.ones(q.shape, bool)
+    assert find_gaps(t, valid) == []
+    t2 = t.copy()
+    t2[60:] += 10.0
+    (g,) = find_gaps(t2, valid, names=["a", "b"])
+    assert (g["before"], g["after"], g["no_frames"], g["angles"]) == (59, 60, True, ["a", "b"])
+    assert g["duration_s"] == pytest.approx(10.0 + 1 / 30)
+    v = valid.copy()
+    v[30:45, 1] = False   # b invalid for 0.5 s: a gap of b only
+    (g,) = find_gaps(t, v, names=["a", "b"])
+    assert (g["before"], g["after"], g["no_frames"], g["angles"]) == (29, 45, False, ["b"])
+    v[30:34, 1] = True    # 0.37 s without b is still too long
+    assert [x["before"] for x in find_gaps(t, v)] == [33]
+    assert find_gaps(t, v, max_gap=0.5) == []
+    with pytest.raises(ConditioningError, match="max_gap must be a positive"):
+        find_gaps(t, v, max_gap=0)
+
+
+@pytest.mark.parametrize("gap", [2.0, 10.0, 60.0])
+def test_a_gap_in_the_timestamps_is_refused_with_frame_and_time(gap):
+    t, q = _steady()
+    t[60:] += gap
+    with pytest.raises(GapError, match=rf"frame 60 \(t = {t[60]:.3f} s\) comes {gap + 1 / 30:.3f} s after frame 59 "
+                                       r".*longer than max_gap = 0.2 s .* gaps='hold'"):
+        condition(t, q, rate=100.0)
+    assert issubclass(GapError, ConditioningError)
+
+
+@pytest.mark.parametrize("gap", [2.0, 60.0, 3600.0])
+def test_hold_splits_and_never_interpolates_across(gap):
+    """Before: a 60 s gap gave angles of 1579 rad. Now each side is filtered on its own and the
+    target holds in between: it stays inside the data's range, at rest, and the report says so."""
+    t, q = _steady()
+    t[60:] += gap
+    rate = 1000.0 if gap < 100 else 1.0
+    c = condition(t, q, rate=rate, gaps="hold", names=["a", "b"])
+    assert np.all(c.q.min(axis=0) >= q.min(axis=0) - 0.02) and np.all(c.q.max(axis=0) <= q.max(axis=0) + 0.02)
+    g = c.info["gaps"]
+    assert c.info["continuous"] is False and c.info["n_gaps_held"] == 1 and g["policy"] == "hold"
+    (h,) = g["held"]
+    assert (h["before"], h["after"], h["t_start"], h["t_end"]) == (59, 60, t[59], t[60])
+    assert set(h["resume_step"]) == {"a", "b"} and max(abs(v) for v in h["resume_step"].values()) < 0.05
+    assert g["segments"] == [[0.0, t[59]], [t[60], t[-1]]]
+    inside = (c.t > t[59]) & (c.t < t[60])
+    assert inside.sum() > 0
+    np.testing.assert_array_equal(c.q[inside], np.broadcast_to(c.knots[59, 0], (inside.sum(), 2)))
+    assert np.all(c.qd[inside] == 0) and np.all(c.qdd[inside] == 0)
+    # each side is what conditioning that side alone gives
+    first = condition(t[:60], q[:60], rate=rate)
+    n1 = first.t.size
+    np.testing.assert_allclose(c.q[:n1], first.q, atol=1e-12)
+
+
+def test_a_long_invalid_run_is_a_gap_too():
+    t, q = _steady()
+    q[40:70, 1] = np.nan   # b lost for 1 s: linear interpolation would invent that second
+    with pytest.raises(GapError, match=r"^b: no valid sample from frame 39 \(t = 1.300 s\) to frame 70 "):
+        condition(t, q, names=["a", "b"])
+    c = condition(t, q, names=["a", "b"], gaps="hold", rate=100.0)
+    (h,) = c.info["gaps"]["held"]
+    assert (h["before"], h["after"], h["angles"]) == (39, 70, ["b"])
+    short = _steady()[1]
+    short[50:53, 1] = np.nan   # 0.13 s: bridged as before
+    assert condition(t, short, names=["a", "b"]).info["filled"]["b"] == 3
+
+
+def test_drop_policy_gaps_and_options():
+    t, q = _steady()
+    q[40:50, 0] = np.nan
+    q[50:60, 1] = np.nan   # every angle valid nowhere in frames 40..59 (0.67 s)
+    with pytest.raises(GapError, match="every angle: no valid sample from frame 39"):
+        condition(t, q, missing="drop")
+    assert condition(t, q, missing="interpolate", max_gap=0.5).info["continuous"]
+    with pytest.raises(ConditioningError, match="gaps must be one of"):
+        condition(t, q, gaps="bridge")

@@ -106,3 +106,138 @@ def test_unwritable_cache_directory_falls_back_to_a_temporary_one(baxter, tmp_pa
             import sys
 
             sys.modules[saved.__name__] = saved
+
+
+# ----------------------------------------------------------------------------- a cache that heals
+import os  # noqa: E402
+import re  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _damage(path: Path, how: str) -> None:
+    data = path.read_bytes()
+    if how == "truncated":
+        path.write_bytes(data[: len(data) // 3])
+    elif how == "garbage":
+        path.write_bytes(b"\x00garbage\xff" * 20)
+    elif how == "flipped digit":
+        text = data.decode()
+        m = re.search(r"\d\.(\d{6})", text[text.index("def _g("):])   # a coefficient of the gravity torque
+        i = text.index("def _g(") + m.start(1) + 2
+        path.write_text(text[:i] + str((int(text[i]) + 5) % 10) + text[i + 1:])
+    else:  # a byte of a binary file
+        b = bytearray(data)
+        b[len(b) // 2] ^= 0x10
+        path.write_bytes(bytes(b))
+
+
+def test_corrupt_generated_module_is_discarded_and_rebuilt(baxter, tmp_path, capfd):
+    """Before: a truncated or garbage module broke every later run with a traceback, and one flipped
+    digit gave silently wrong physics (exit 0): the content was never checked against its key."""
+    from admit_course.robot.dynamics_symbolic import _check_entry, model_key
+
+    saved = _fresh(baxter.model)
+    q = np.array([0.3, -0.4])
+    try:
+        compile_dynamics(baxter.model, directory=tmp_path)
+        (path,) = tmp_path.glob("dyn_*.py")
+        key = model_key(baxter.model)
+        assert path.read_text().startswith(f"# admit-course cache entry: key={key} sha256=")
+        assert _check_entry(path, key) is None
+        capfd.readouterr()
+        for how in ("truncated", "garbage", "flipped digit"):
+            _damage(path, how)
+            assert _check_entry(path, key) is not None, how
+            _fresh(baxter.model)
+            fast = compile_dynamics(baxter.model, directory=tmp_path)
+            err = capfd.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and "is corrupt" in err[0] and "discarded and rebuilt" in err[0] and path.name in err[0], err
+            np.testing.assert_allclose(fast.G(q), baxter.model.G(q), atol=1e-12)   # the right physics
+            assert _check_entry(path, key) is None
+        other = path.read_text().replace(key, "0" * 24, 1)     # an entry written for another key
+        path.write_text(other)
+        assert "written for key" in _check_entry(path, key)
+    finally:
+        _fresh(baxter.model)
+        if saved is not None:
+            sys.modules[saved.__name__] = saved
+
+
+_PROBE = """
+import numpy as np, numba
+import admit_course.robot.dynamics_symbolic as ds
+from admit_course.robot.baxter import Baxter
+with Baxter() as b:
+    f = b.fast_model
+    q, qd = np.array([0.3, -0.4]), np.array([0.5, 0.2])
+    err = max(np.abs(x - y).max() for x, y in zip(f.terms(q, qd), b.model.terms(q, qd)))
+    err = max(err, np.abs(f.G(q) - b.model.G(q)).max())
+print("ERR", err)
+print("NUMBA", numba.config.CACHE_DIR)
+print("MODULE", f.kernel.__file__)
+"""
+
+
+def _probe(env):
+    r = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, cwd=REPO, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    out = dict(line.split(" ", 1) for line in r.stdout.splitlines() if line[:3] in ("ERR", "NUM", "MOD"))
+    warnings = [ln for ln in r.stderr.splitlines() if ln.startswith("admit_course:")]
+    return float(out["ERR"]), out["NUMBA"], out["MODULE"], warnings
+
+
+def _env(**kw):
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "ADMIT_COURSE_NUMBA_CACHE_DIR")}
+    env.update(kw)
+    return env
+
+
+def test_numba_cache_follows_admit_course_cache_and_heals(tmp_path):
+    """ADMIT_COURSE_CACHE reaches numba's own cache; a corrupt numba file (truncated, garbage, one
+    changed byte) is discarded with one warning line and compiled again, instead of a traceback."""
+    cache = tmp_path / "cache"
+    env = _env(ADMIT_COURSE_CACHE=str(cache))
+    err, numba_dir, module, warnings = _probe(env)
+    assert err <= 1e-12 and warnings == []
+    assert numba_dir == str(cache / "numba") and module.startswith(str(cache))
+    files = {p.name: p for p in (cache / "numba").rglob("*") if p.suffix in (".nbi", ".nbc")}
+    grav = [p for n, p in files.items() if ".gravity-" in n]
+    assert grav and any(p.suffix == ".nbc" for p in grav)
+    assert all(p.with_name(p.name + ".sha256").is_file() for p in grav)   # each file's checksum beside it
+    # a process that never imports the package's cache guard (a worker started by a child process,
+    # inheriting NUMBA_CACHE_DIR) reads the same files as numba's own
+    plain = ("import importlib.util, sys, numpy as np\n"
+             "name = 'admit_course_' + sys.argv[1].rsplit('/', 1)[1][:-3]\n"
+             "spec = importlib.util.spec_from_file_location(name, sys.argv[1])\n"
+             "m = sys.modules[name] = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)\n"
+             "print(m.gravity(np.array([0.3, -0.4])).tolist())\n")
+    r = subprocess.run([sys.executable, "-c", plain, module], capture_output=True, text=True, cwd=REPO, timeout=600,
+                       env=_env(NUMBA_CACHE_DIR=str(cache / "numba")))
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    for how, suffix in (("garbage", ".nbc"), ("truncated", ".nbi"), ("one byte", ".nbc")):
+        (victim,) = [p for p in grav if p.suffix == suffix]
+        _damage(victim, how)
+        err, _, _, warnings = _probe(env)
+        assert err <= 1e-12, how
+        assert len(warnings) >= 1 and all("is corrupt" in w for w in warnings) and victim.name in warnings[0], (how, warnings)
+    assert _probe(env)[3] == []   # healed: the next run is silent
+
+
+def test_unwritable_cache_falls_back_to_a_temporary_folder_removed_at_exit(tmp_path):
+    """Before: with an unwritable cache every process left a folder in /tmp; and with an unwritable
+    home, numba could not cache the package's kernels at all."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = _env(ADMIT_COURSE_CACHE=str(blocker / "cache"), HOME=str(blocker / "home"),
+               XDG_CACHE_HOME=str(blocker / "xdg"), TMPDIR=str(tmp))
+    err, numba_dir, module, warnings = _probe(env)
+    assert err <= 1e-12
+    assert numba_dir.startswith(str(tmp)) and module.startswith(str(tmp))
+    assert len(warnings) == 1 and "cannot be written" in warnings[0] and "ADMIT_COURSE_CACHE" in warnings[0]
+    assert list(tmp.iterdir()) == []    # removed at exit

@@ -153,3 +153,25 @@ def test_paper_inverse_has_its_limits_for_large_eta():
     E = np.exp(eta)
     np.testing.assert_allclose(paper_inverse(eta, 5.0, 1.0), (E - 5) / (1 + E), rtol=1e-13, atol=1e-15)   # eq. (27b)
     np.testing.assert_allclose(paper_inverse(eta, 5.0, -1.0), (5 * E - 1) / (1 + E), rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(rho0="0.2", rho_inf=0.03, p=1, sigma=5), r"rho0 must be a number, got '0.2'"),
+    (dict(rho0=0.2, rho_inf=None, p=1, sigma=5), r"rho_inf must be a number, got None"),
+    (dict(rho0=0.2, rho_inf=0.03, p=True, sigma=5), r"p must be a number, got True"),
+    (dict(rho0=0.2, rho_inf=0.03, p=1, sigma=[5]), r"sigma must be a number, got \[5\]"),
+    (dict(rho0=0.2, rho_inf=0.03, p=1, sigma=5, near=1), r"near must be 'initial' or 'opposite', got 1"),
+])
+def test_funnel_rejects_what_is_not_a_number(kw, match):
+    """Before: a string from a configuration gave a TypeError traceback."""
+    with pytest.raises(FunnelError, match=match):
+        Funnel(**kw)
+
+
+def test_transform_rejects_a_string_sigma():
+    with pytest.raises(FunnelError, match="sigma must be finite and > 0, got '5'"):
+        transform(0.1, "5")
+    with pytest.raises(FunnelError, match="sigma must be finite and > 0, got None"):
+        inverse_transform(0.1, None)
+    with pytest.raises(FunnelError, match="band must be a number"):
+        settling_time_bound(F, "0.05")

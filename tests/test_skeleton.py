@@ -230,3 +230,99 @@ def test_shipped_recordings_are_reproducible(tmp_path):
     for name, paths in write_paper_recordings(tmp_path).items():
         for p in paths:
             assert p.read_bytes() == (REPO / "data" / "recordings" / p.name).read_bytes(), p.name
+
+
+# ----------------------------------------------------------------------------- wrong time unit, jumps
+from admit_course.teleop.skeleton import MAX_JOINT_SPEED, reject_jumps  # noqa: E402
+
+SHIPPED_KINECT = REPO / "data" / "kinect" / "Ges01_wavehand.csv"
+SHIPPED_ADMIT = REPO / "data" / "recordings" / "fig9_elbow.csv"
+
+
+def _retimed_kinect(tmp_path, scale, name="k.csv"):
+    """The shipped Kinect recording with its tick timestamps multiplied by ``scale``."""
+    lines = SHIPPED_KINECT.read_text().splitlines()
+    out = []
+    for ln in lines:
+        f = ln.split(",")
+        f[0] = repr(int(f[0]) * scale) if isinstance(scale, int) else repr(float(f[0]) * scale)
+        out.append(",".join(f))
+    p = tmp_path / name
+    p.write_text("\n".join(out) + "\n")
+    return p
+
+
+@pytest.mark.parametrize("scale, unit, word", [(1e-4, "ms", "milliseconds"), (0.1, "us", "microseconds"),
+                                               (1e-7, "s", "seconds"), (100, "ns", "nanoseconds")])
+def test_kinect_timestamps_in_the_wrong_unit_are_detected(tmp_path, scale, unit, word):
+    p = _retimed_kinect(tmp_path, scale)
+    with pytest.raises(SkeletonFormatError, match=rf"k.csv: the timestamps are not in Kinect ticks.*30 Hz.*read as "
+                                                  rf"{word} they give 30.3 Hz: pass time_unit='{unit}'"):
+        load_recording(p)
+    r = load_recording(p, time_unit=unit)
+    ref = load_recording(SHIPPED_KINECT)
+    np.testing.assert_allclose(r.t, ref.t, rtol=1e-6, atol=1e-9)
+    assert r.meta["time_unit"] == unit
+
+
+def test_admit_timestamps_in_milliseconds(tmp_path):
+    lines = SHIPPED_ADMIT.read_text().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("t,"))
+    body = []
+    for ln in lines[k + 1:]:
+        f = ln.split(",")
+        f[0] = f"{float(f[0]) * 1000:.3f}"
+        body.append(",".join(f))
+    p = tmp_path / "ms.csv"
+    p.write_text("\n".join(lines[: k + 1] + body) + "\n")
+    with pytest.raises(SkeletonFormatError, match=r"not in seconds: .* 33.4 s \(0.03 Hz\).* pass time_unit='ms'"):
+        load_recording(p)
+    np.testing.assert_allclose(load_recording(p, time_unit="ms").t, load_recording(SHIPPED_ADMIT).t, atol=1e-6)
+    with pytest.raises(ValueError, match="time_unit must be one of"):
+        load_recording(p, time_unit="minutes")
+
+
+def test_shipped_recordings_pass_the_rate_check():
+    for p in [*(REPO / "data" / "kinect").glob("*.csv"), *(REPO / "data" / "recordings").glob("fig?_*[!h].csv")]:
+        r = load_recording(p)
+        assert 25 < r.rate < 35, p
+
+
+def test_one_frame_outlier_is_rejected_and_counted():
+    rec = load_recording(SHIPPED_KINECT)
+    pos = rec.positions.copy()
+    j = JOINT_INDEX["ElbowLeft"]
+    pos[77, j, 0] += 0.5          # 0.5 m for one frame: 15 m/s out and back
+    pos[120, JOINT_INDEX["WristLeft"]] = 0.0   # a joint reported at the sensor's origin
+    bad = Recording(rec.t, pos, rec.states, rec.meta)
+    clean, info = reject_jumps(bad, ["ElbowLeft", "WristLeft", "ShoulderLeft"])
+    assert info["n_rejected"] == 2 and info["rejected"] == {"ElbowLeft": 1, "WristLeft": 1}
+    assert info["max_speed_m_s"] == MAX_JOINT_SPEED == 10.0
+    assert [s[:3] for s in info["samples"]] == [[77, rec.t[77], "ElbowLeft"], [120, rec.t[120], "WristLeft"]]
+    assert clean.states[77, j] == NOT_TRACKED and np.all(np.isnan(clean.positions[77, j]))
+    keep = np.ones(len(rec), bool)
+    keep[[77, 120]] = False
+    np.testing.assert_array_equal(clean.positions[keep], rec.positions[keep])
+    same, info0 = reject_jumps(rec)   # the shipped recording: nothing to reject, the same object
+    assert same is rec and info0["n_rejected"] == 0
+    first = rec.positions.copy()
+    first[0, j] += [0.0, 1.0, 0.0]  # the very first frame an outlier: still found
+    _, inf1 = reject_jumps(Recording(rec.t, first, rec.states), ["ElbowLeft"])
+    assert inf1["samples"][0][:1] == [0]
+
+
+def test_a_jump_that_stays():
+    """A displacement that stays is accepted once the time since the last plausible sample allows
+    it at 10 m/s (the samples between are rejected and bridged); one that cannot be reached within
+    max_gap = 0.2 s (more than 2 m) is refused: the sensor tracked another body."""
+    rec = load_recording(SHIPPED_KINECT)
+    pos = rec.positions.copy()
+    pos[80:, JOINT_INDEX["ElbowLeft"], 2] += 1.0    # the elbow "moves" 1 m in 33 ms and stays
+    _, info = reject_jumps(Recording(rec.t, pos, rec.states, rec.meta), ["ElbowLeft"])
+    assert [s[0] for s in info["samples"]] == [80, 81]   # 1 m is reachable at 10 m/s after 0.1 s
+    pos[80:, JOINT_INDEX["ElbowLeft"], 2] += 2.0    # 3 m: never within 0.2 s
+    with pytest.raises(SkeletonFormatError, match=r"joint ElbowLeft at frame 8\d \(t = 2.\d\d\d s\) is 3.00 m from frame 79.*"
+                                                  r"faster than a human joint moves \(max 10 m/s\).* within 0.2 s"):
+        reject_jumps(Recording(rec.t, pos, rec.states, rec.meta), ["ElbowLeft"])
+    with pytest.raises(ValueError, match="max_speed must be a positive"):
+        reject_jumps(rec, max_speed=0)

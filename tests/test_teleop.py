@@ -167,3 +167,66 @@ def test_drop_keeps_the_recording_clock():
         tr = teleop_trajectory(rec, missing=missing, rate=100.0)
         assert tr.t[0] == pytest.approx(0.0 if missing == "interpolate" else t[15])
         assert np.abs(np.interp(t[30:], tr.t, tr.q[:, 3]) - truth).max() < 0.01, missing
+
+
+# ----------------------------------------------------------------------------- gaps and outliers
+SHIPPED_KINECT = REPO / "data" / "kinect" / "Ges01_wavehand.csv"
+
+
+def _shipped(shift_after=None, gap=0.0):
+    """The shipped real recording (left arm moves), optionally with ``gap`` s more between frames
+    ``shift_after - 1`` and ``shift_after`` (a pause of the recorder)."""
+    from admit_course.teleop.skeleton import Recording, load_recording
+
+    rec = load_recording(SHIPPED_KINECT)
+    t = rec.t.copy()
+    if shift_after is not None:
+        t[shift_after:] += gap
+    return Recording(t, rec.positions, rec.states, rec.meta)
+
+
+@pytest.mark.parametrize("gap", [2.0, 10.0, 60.0])
+def test_a_gap_is_refused_or_held_never_interpolated(gap):
+    """Before: across a gap of seconds the resampled human angles swung to -46 rad (10 s), 1579 rad
+    (60 s) and e1 jumped between its limits, with n_issues = 0."""
+    from admit_course.teleop.conditioning import GapError
+
+    base = teleop_trajectory(_shipped(), arm="left", rate=100.0)
+    rec = _shipped(77, gap)
+    with pytest.raises(GapError, match=rf"frame 77 \(t = {rec.t[77] - rec.t[0]:.3f} s\) comes {rec.t[77] - rec.t[76]:.3f} s "
+                                       r"after frame 76"):
+        teleop_trajectory(rec, arm="left", rate=100.0)
+    tr = teleop_trajectory(rec, arm="left", rate=100.0, gaps="hold")
+    rep = tr.report
+    assert rep["continuous"] is False and rep["n_gaps_held"] == 1 and len(rep["gaps"]["held"]) == 1
+    json.dumps(rep)
+    # no swing: inside the no-gap range (each side filtered alone: the noisy elbow roll's ends move a little)
+    lo, hi = base.human.min(axis=0) - 0.2, base.human.max(axis=0) + 0.2
+    assert np.all(tr.human >= lo) and np.all(tr.human <= hi)
+    assert np.abs(np.diff(tr.q, axis=0)).max() < 0.6   # one resume step (w0 follows the noisy elbow roll), no swing
+    held = (tr.t > rec.t[76] - rec.t[0]) & (tr.t < rec.t[77] - rec.t[0])
+    assert np.all(tr.qd[held] == 0) and np.ptp(tr.q[held], axis=0).max() == 0
+
+
+def test_one_frame_outlier_is_removed_before_the_angles():
+    """Before: a one-frame coordinate outlier passed as a 0.24 rad spike with 4 rad/s velocities."""
+    from admit_course.teleop.skeleton import JOINT_INDEX, Recording
+
+    rec = _shipped()
+    base = teleop_trajectory(rec, arm="left", rate=100.0)
+    pos = rec.positions.copy()
+    pos[77, JOINT_INDEX["ElbowLeft"], 0] += 0.5
+    pos[100, JOINT_INDEX["WristLeft"]] = [0.0, 0.0, 0.0]
+    tr = teleop_trajectory(Recording(rec.t, pos, rec.states, rec.meta), arm="left", rate=100.0)
+    assert tr.report["jumps"]["n_rejected"] == 2
+    assert tr.report["jumps"]["rejected"] == {"ElbowLeft": 1, "WristLeft": 1}
+    assert np.abs(tr.human - base.human).max() < 0.06     # the noisy elbow roll bridged over a frame
+    assert np.abs(tr.qd - base.qd).max() < 0.3
+    off = teleop_trajectory(Recording(rec.t, pos, rec.states, rec.meta), arm="left", rate=100.0, max_joint_speed=None)
+    assert off.report["jumps"]["n_rejected"] == 0 and np.abs(off.human - base.human).max() > 0.2
+
+
+def test_shipped_recordings_have_no_gap_and_no_jump():
+    for p, arm in ((SHIPPED_KINECT, "left"), (FIG9, "right")):
+        rep = teleop_trajectory(p, arm=arm, rate=100.0).report
+        assert rep["continuous"] and rep["n_gaps_held"] == 0 and rep["jumps"]["n_rejected"] == 0

@@ -7,6 +7,14 @@ then their velocities (``<name>_vel``, rad/s), at ``--rate`` Hz. ``--missing`` a
 choose the conditioning (:mod:`admit_course.teleop.conditioning`), ``--report`` writes the front end's
 report (gaps bridged, clipping, bounds) as JSON. A file that cannot be read exits with status 2
 and one line naming the file, the line/frame and the joint.
+
+A gap in the recording longer than ``--max-gap`` (default 0.2 s) is refused, naming the frame
+and its time, unless ``--gaps hold`` holds the targets across it (said in the summary line and
+the report); a joint that jumps faster than a human joint moves (10 m/s) is removed, bridged and
+counted; timestamps in the wrong unit are refused (``--time-unit`` reads them in another).
+Both files are written atomically (a temporary file in the same folder, then renamed): an
+interrupted run leaves the previous file or none, never a truncated one; a folder that cannot be
+written is found before the recording is processed.
 """
 from __future__ import annotations
 
@@ -31,6 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="how invalid angles (untracked joints, degenerate geometry) are bridged")
     parser.add_argument("--causal", action="store_true", help="causal Kalman filter instead of the RTS smoother")
     parser.add_argument("--report", type=Path, default=None, help="also write the front end's report (JSON)")
+    parser.add_argument("--gaps", choices=("refuse", "hold"), default="refuse",
+                        help="a gap longer than --max-gap: refuse (default) or hold the targets across it")
+    parser.add_argument("--max-gap", type=float, default=None,
+                        help="longest gap in s that is bridged (default 0.2 = 6 frame periods at 30 Hz)")
+    parser.add_argument("--time-unit", choices=("s", "ms", "us", "tick", "ns"), default=None,
+                        help="unit of the file's timestamps (default the format's: ticks for the Kinect CSV, s for "
+                             "data/recordings; checked against the Kinect's 30 Hz)")
 
 
 def columns() -> list[str]:
@@ -41,30 +56,51 @@ def columns() -> list[str]:
     return ["t"] + names + [f"{n}_vel" for n in names]
 
 
+def _check_out(path: Path, option: str, input_path: Path) -> None:
+    from admit_course.atomic import check_writable
+
+    if path.resolve() == input_path.resolve():
+        raise ValueError(f"{option} {path} is the input file; choose another path")
+    if path.is_dir():
+        raise ValueError(f"{option} {path} is a folder; name the file to write")
+    check_writable(path.parent, f"folder of {option}")
+
+
 def run(args) -> int:
+    from admit_course.atomic import atomic_open, write_json
+    from admit_course.teleop.conditioning import MAX_GAP
     from admit_course.teleop.skeleton import load_recording
     from admit_course.teleop.pipeline import teleop_trajectory
 
     if not (np.isfinite(args.rate) and args.rate > 0):
         raise ValueError(f"--rate must be a positive number of Hz, got {args.rate}")
-    if args.out.resolve() == args.input.resolve():
-        raise ValueError(f"--out {args.out} is the input file; choose another path")
-    rec = load_recording(args.input, args.fmt)
+    max_gap = MAX_GAP if args.max_gap is None else args.max_gap
+    if not (np.isfinite(max_gap) and max_gap > 0):
+        raise ValueError(f"--max-gap must be a positive number of seconds, got {max_gap}")
+    _check_out(args.out, "--out", args.input)
+    if args.report is not None:
+        _check_out(args.report, "--report", args.input)
+        if args.report.resolve() == args.out.resolve():
+            raise ValueError(f"--report {args.report} is the --out file; choose another path")
+    rec = load_recording(args.input, args.fmt, time_unit=args.time_unit)
     rows = (rec.t[-1] - rec.t[0]) * args.rate + 1
     if rows > MAX_ROWS:
         raise ValueError(f"--rate {args.rate:g} Hz gives {rows:.3g} rows for {rec.t[-1] - rec.t[0]:.1f} s; "
                          f"at most {MAX_ROWS:,} (lower the rate)")
-    traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate, missing=args.missing, smoother=not args.causal)
+    traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate, missing=args.missing, smoother=not args.causal,
+                             max_gap=max_gap, gaps=args.gaps)
     data = np.column_stack([traj.t, traj.human, traj.q, traj.human_d, traj.qd])
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(args.out, data, delimiter=",", header=",".join(columns()), comments="", fmt="%.6f")
+    with atomic_open(args.out, "w") as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(columns()), comments="", fmt="%.6f")
     r = traj.report
     if args.report is not None:
-        import json
-
-        args.report.parent.mkdir(parents=True, exist_ok=True)
-        args.report.write_text(json.dumps(r, indent=1))
+        write_json(args.report, r, indent=1)
+    held = (f"; {r['n_gaps_held']} gap(s) longer than {max_gap:g} s: targets HELD across them (not continuous; "
+            f"see the report's 'gaps')" if r["n_gaps_held"] else "")
+    jumps = r["jumps"]["n_rejected"]
+    jumped = (f"; {jumps} joint sample(s) faster than {r['jumps']['max_speed_m_s']:g} m/s removed as outliers"
+              if jumps else "")
     print(f"{args.input}: {r['frames']} frames, {r['duration']:.2f} s -> {args.out} "
           f"({len(traj.t)} rows at {args.rate:g} Hz); {r['clip_summary']}; "
-          f"{r['n_issues']} invalid angle samples bridged")
+          f"{r['n_issues']} invalid angle samples bridged{jumped}{held}")
     return 0

@@ -1,4 +1,10 @@
-"""``python -m admit_course experiment NAME --out DIR``: one experiment of the paper's §IV."""
+"""``python -m admit_course experiment NAME --out DIR``: one experiment of the paper's §IV.
+
+The configuration (``--config FILE.toml``, default ``data/experiments/NAME.toml``) is validated
+against NAME's schema (:mod:`admit_course.experiments.schema`) and ``--out`` checked for writing
+before anything runs. A previous ``DIR/metrics.json`` is removed when the run starts and written
+(atomically) when it has completed: an interrupted or failed run leaves none.
+"""
 import json
 from pathlib import Path
 
@@ -11,9 +17,9 @@ def add_arguments(parser):
     parser.add_argument("--config", type=Path, help="TOML configuration (default: data/experiments/NAME.toml)")
     parser.add_argument("--list", action="store_true", help="list the experiments and exit")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.add_argument("--backend", choices=("numba", "numpy"), default="numba",
+    parser.add_argument("--backend", choices=("numba", "numpy"), default=None,
                         help="the neural controllers' step: compiled (numba, default) or the readable "
-                             "admit_course.control.law (numpy)")
+                             "admit_course.control.law (numpy); overrides the configuration's backend")
 
 
 def run(args) -> int:
@@ -28,11 +34,23 @@ def run(args) -> int:
         return 0
     if args.out is None:
         raise ValueError("--out DIR is required")
+    from admit_course.atomic import check_writable, remove, write_json
+
     mod = experiments.get(args.name)
-    config = experiments.load_config(args.config if args.config else args.name)
-    config["backend"] = args.backend
-    args.out.mkdir(parents=True, exist_ok=True)
-    metrics = mod.run(config, args.out, progress=not args.quiet)
-    print(json.dumps(metrics, indent=1)[:2000])
+    if args.config:   # checked against NAME's schema, whatever the file is called
+        config = experiments.load_config(args.config, experiment=args.name)
+    else:
+        config = experiments.load_config(args.name)
+    config["backend"] = args.backend or config.get("backend", "numba")   # --backend over the configuration's
+    check_writable(args.out, "output folder (--out)")
+    metrics_path = args.out / "metrics.json"
+    remove(metrics_path)
+    try:
+        metrics = mod.run(config, args.out, progress=not args.quiet)
+        write_json(metrics_path, metrics, indent=2, default=str)   # complete, and the last file written
+    except BaseException:
+        remove(metrics_path)   # possibly half-written by the interrupted run
+        raise
+    print(json.dumps(metrics, indent=1, default=str)[:2000])
     print(f"experiment {args.name}: wrote {args.out}/metrics.json")
     return 0

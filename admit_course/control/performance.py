@@ -79,13 +79,13 @@ class Funnel:
     near: str = "initial"
 
     def __post_init__(self):
-        if self.near not in ("initial", "opposite"):
+        if not isinstance(self.near, str) or self.near not in ("initial", "opposite"):
             raise FunnelError(f"near must be 'initial' or 'opposite', got {self.near!r}")
         for name in ("rho0", "rho_inf", "p", "sigma"):
-            v = getattr(self, name)
+            v = _number(getattr(self, name), name)
             if not np.isfinite(v):
                 raise FunnelError(f"{name} must be finite, got {v}")
-            object.__setattr__(self, name, float(v))
+            object.__setattr__(self, name, v)
         if self.rho_inf <= 0:
             raise FunnelError(f"rho_inf must be > 0, got {self.rho_inf}")
         if self.rho_inf >= self.rho0:
@@ -115,6 +115,17 @@ class Funnel:
         return a + self.rho_inf, -self.p * a, self.p * self.p * a
 
 
+def _number(v, name: str) -> float:
+    """``v`` as a float, or :class:`FunnelError` naming ``name`` (a string, a bool, ``None``, a
+    list are not numbers: ``"0.2"`` from a configuration is an error, not a TypeError)."""
+    if isinstance(v, (str, bytes, bool)) or v is None:
+        raise FunnelError(f"{name} must be a number, got {v!r}")
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise FunnelError(f"{name} must be a number, got {v!r}") from None
+
+
 def _check_sign(sign) -> np.ndarray:
     s = np.asarray(sign, float)
     if not np.all(np.isin(s, (-1.0, 1.0))):
@@ -124,8 +135,12 @@ def _check_sign(sign) -> np.ndarray:
 
 def _inside(x, sigma: float, sign, what: str = "normalised error x"):
     """``(s, y = s x)`` with ``y`` checked inside the open domain ``(−σ, 1)`` of P₊ (else FunnelError)."""
-    if not (np.isfinite(sigma) and sigma > 0):
-        raise FunnelError(f"sigma must be finite and > 0, got {sigma}")
+    try:
+        ok = np.isfinite(sigma) and sigma > 0
+    except TypeError:  # a string or None: not a number
+        ok = False
+    if not ok:
+        raise FunnelError(f"sigma must be finite and > 0, got {sigma!r}")
     s = _check_sign(sign)
     y = s * np.asarray(x, float)
     if np.any(~np.isfinite(y)) or np.any(y <= -sigma) or np.any(y >= 1.0):
@@ -171,8 +186,12 @@ def inverse_transform(eta, sigma: float, sign=1.0) -> np.ndarray:
     Maps all of ℝ onto the open domain of :func:`transform`; computed without overflow.
     A NaN η or a σ <= 0 is a :class:`FunnelError`.
     """
-    if not (np.isfinite(sigma) and sigma > 0):
-        raise FunnelError(f"sigma must be finite and > 0, got {sigma}")
+    try:
+        ok = np.isfinite(sigma) and sigma > 0
+    except TypeError:  # a string or None: not a number
+        ok = False
+    if not ok:
+        raise FunnelError(f"sigma must be finite and > 0, got {sigma!r}")
     s = _check_sign(sign)
     y = s * np.asarray(eta, float)
     if np.any(np.isnan(y)):
@@ -248,6 +267,7 @@ def settling_time_bound(funnel: Funnel, band: float = 0.05) -> float:
     inside ``max(1, σ) ρ(t)``, this is when the guaranteed envelope has settled to within
     ``band`` of ``max(1, σ) ρ∞``; it does not depend on σ (errata E5.3).
     """
+    band = _number(band, "band")
     if not band > 0:
         raise FunnelError(f"band must be > 0, got {band}")
     return max(0.0, float(np.log((funnel.rho0 - funnel.rho_inf) / (band * funnel.rho_inf)) / funnel.p))

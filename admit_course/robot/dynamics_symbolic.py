@@ -35,7 +35,7 @@ import sympy as sp
 from admit_course.robot.dynamics import RigidBodyModel
 
 __all__ = ["SymbolicDynamics", "symbolic_dynamics", "CompiledDynamics", "compile_dynamics", "generated_source",
-           "generated_module", "model_key", "cache_dir"]
+           "generated_module", "model_key", "cache_dir", "writable_cache_dir", "configure_numba_cache"]
 
 
 @dataclass(frozen=True)
@@ -258,11 +258,259 @@ def generated_source(sym: SymbolicDynamics) -> str:
 
 def cache_dir() -> Path:
     """Where generated modules (and numba's compiled code) are kept: ``$ADMIT_COURSE_CACHE``,
-    else ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``."""
+    else ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``.
+
+    The folder actually used is :func:`writable_cache_dir` (this one if it can be written, else a
+    temporary folder removed when the process exits)."""
     env = os.environ.get("ADMIT_COURSE_CACHE")
     if env:
         return Path(env)
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "admit_course"
+
+
+def _warn(msg: str) -> None:
+    """A one-line warning on stderr (the cache heals itself; the run goes on)."""
+    print(f"admit_course: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def _can_write(directory: Path) -> str | None:
+    """``None`` if files can be created in ``directory`` (made if needed), else the reason."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=directory).close()
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
+
+
+_TEMP_DIR: Path | None = None
+_WRITABLE: dict[str, Path] = {}
+
+
+def _temp_dir() -> Path:
+    """This process's one fallback folder for compiled code, removed when the process exits."""
+    global _TEMP_DIR
+    if _TEMP_DIR is None or not _TEMP_DIR.is_dir():
+        import atexit
+        import shutil
+
+        _TEMP_DIR = Path(tempfile.mkdtemp(prefix="admit_course_"))
+        atexit.register(shutil.rmtree, _TEMP_DIR, ignore_errors=True)
+    return _TEMP_DIR
+
+
+def writable_cache_dir(directory: Path | None = None) -> Path:
+    """``directory`` (default :func:`cache_dir`) if files can be created there, else this process's
+    temporary folder (one line on stderr says so, once per folder; the temporary folder is removed
+    at exit, so everything is compiled again by the next process)."""
+    directory = cache_dir() if directory is None else Path(directory)
+    key = str(directory)
+    if key not in _WRITABLE:
+        why = _can_write(directory)
+        if why is None:
+            _WRITABLE[key] = directory
+        else:
+            _WRITABLE[key] = _temp_dir()
+            _warn(f"cache folder {directory} cannot be written ({why}); compiled code goes to the temporary "
+                  f"folder {_WRITABLE[key]} (removed at exit; set ADMIT_COURSE_CACHE to a writable folder)")
+    return _WRITABLE[key]
+
+
+# ----------------------------------------------------------------------------- numba's own cache
+#: the ``NUMBA_CACHE_DIR`` this package chose (``None``: not configured, or chosen by the user)
+_NUMBA_DIR: Path | None = None
+#: set beside ``NUMBA_CACHE_DIR`` when this package chose it (child processes then keep it as ours)
+_OWNED_ENV = "ADMIT_COURSE_NUMBA_CACHE_DIR"
+
+
+def configure_numba_cache() -> Path | None:
+    """Point numba's cache of compiled kernels (every ``@njit(cache=True)`` of the package and of
+    the generated modules) at ``writable_cache_dir() / "numba"`` and make it self-healing.
+
+    Numba caches next to each source file (``__pycache__``), else under the home folder; in a
+    read-only install with an unwritable home it has nowhere to write and the package cannot even
+    be imported, and ``$ADMIT_COURSE_CACHE`` never reaches it. This sets ``NUMBA_CACHE_DIR`` (and
+    numba's ``config.CACHE_DIR`` if numba is already imported), unless the user set
+    ``NUMBA_CACHE_DIR`` themselves. It must run before numba compiles: a kernel decorated earlier
+    keeps the location it was given. :mod:`admit_course.cli` calls it before any command is
+    imported; importing this module calls it too.
+
+    Every cache file numba writes under that folder gets a SHA-256 of its content and of the
+    function it belongs to (``<file>.sha256``); a file that is truncated, garbage or altered (one
+    flipped digit) is discarded with a one-line warning and the kernel compiled again, instead of
+    a traceback (or wrong machine code) in every later run. Returns the folder, or ``None`` if the
+    user's ``NUMBA_CACHE_DIR`` is kept (then only unreadable files are discarded, without checksums).
+    """
+    global _NUMBA_DIR
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user and user != os.environ.get(_OWNED_ENV):
+        _NUMBA_DIR = None          # the user's choice: kept
+    else:
+        # ours (a value inherited from a parent process that set both variables is recomputed:
+        # this process's $ADMIT_COURSE_CACHE decides)
+        d = writable_cache_dir() / "numba"
+        if _can_write(d) is not None:
+            d = _temp_dir() / "numba"
+            d.mkdir(parents=True, exist_ok=True)
+        _NUMBA_DIR = d
+        os.environ["NUMBA_CACHE_DIR"] = os.environ[_OWNED_ENV] = str(d)
+    import numba.core.config
+
+    if _NUMBA_DIR is not None:
+        numba.core.config.CACHE_DIR = str(_NUMBA_DIR)
+    _guard_numba_cache()
+    return _NUMBA_DIR
+
+
+def _owned(cache_file) -> bool:
+    return _NUMBA_DIR is not None and Path(cache_file._cache_path).is_relative_to(_NUMBA_DIR)
+
+
+def _numba_digest(cache_file, content: bytes) -> str:
+    # content and key: the function's entry (module.qualname-line.pyXY) and numba's version
+    head = f"{cache_file._index_name}\0{cache_file._version}\0".encode()
+    return hashlib.sha256(head + content).hexdigest()
+
+
+class _CorruptCache(Exception):
+    pass
+
+
+def _guard_numba_cache() -> None:
+    """Wrap numba's cache file reader/writer (``numba.core.caching.IndexDataCacheFile``, numba
+    0.68): under :data:`_NUMBA_DIR` each file numba writes gets a ``<file>.sha256`` beside it,
+    checked when the file is read; an unreadable or mismatching file anywhere is discarded and
+    the kernel compiled again (see :func:`configure_numba_cache`). The cache files themselves stay
+    numba's own format, so a process that never imports this module (a worker started by a
+    child process, which inherits ``NUMBA_CACHE_DIR``) reads and writes them as usual; a file it
+    rewrites without a checksum is read unverified. Done once; skipped if numba's internals
+    differ from what it expects."""
+    import pickle
+
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover
+        return
+    cls = getattr(caching, "IndexDataCacheFile", None)
+    if cls is None or getattr(cls, "_admit_course_guard", False) or not all(
+            hasattr(cls, a) for a in ("_load_index", "_load_data", "_save_index", "_save_data", "_data_path")):
+        return
+    orig_save_index, orig_save_data = cls._save_index, cls._save_data
+
+    def discard(path: str, why: str) -> None:
+        _warn(f"numba cache file {path} is corrupt ({why}): discarded, compiling again")
+        for p in (path, path + ".sha256"):
+            try:
+                os.unlink(p)
+            except OSError:
+                pass
+
+    def seal(self, path: str) -> None:
+        """Write ``path``'s checksum beside it (atomically), for a file under our folder."""
+        if not _owned(self):
+            return
+        try:
+            with open(path, "rb") as f:
+                digest = _numba_digest(self, f.read())
+            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(digest + "\n")
+            os.replace(tmp, path + ".sha256")
+        except OSError:
+            pass
+
+    def verify(self, path: str, data: bytes) -> None:
+        if not _owned(self):
+            return
+        try:
+            with open(path + ".sha256") as f:
+                want = f.read().strip()
+        except FileNotFoundError:
+            return     # written by a process without the guard: read unverified
+        except (OSError, UnicodeDecodeError):
+            want = ""
+        if want != _numba_digest(self, data):
+            raise _CorruptCache("SHA-256 mismatch: truncated, garbage or altered")
+
+    def _save_index(self, overloads):
+        orig_save_index(self, overloads)
+        seal(self, self._index_path)
+
+    def _save_data(self, name, data):
+        orig_save_data(self, name, data)
+        seal(self, self._data_path(name))
+
+    def _load_index(self):
+        try:
+            with open(self._index_path, "rb") as f:
+                raw = f.read()
+        except FileNotFoundError:
+            return {}
+        except OSError as exc:
+            discard(self._index_path, exc.strerror or type(exc).__name__)
+            return {}
+        try:
+            verify(self, self._index_path, raw)
+            import io
+
+            f = io.BytesIO(raw)
+            version = pickle.load(f)
+            if version != self._version:
+                return {}
+            stamp, overloads = pickle.loads(f.read())
+        except Exception as exc:  # noqa: BLE001 - an unreadable index is rebuilt
+            discard(self._index_path, str(exc) if isinstance(exc, _CorruptCache) else f"{type(exc).__name__}: {exc}")
+            return {}
+        if stamp != self._source_stamp:
+            return {}
+        return overloads
+
+    def _load_data(self, name):
+        path = self._data_path(name)
+        with open(path, "rb") as f:   # OSError: numba's load() treats the entry as absent
+            data = f.read()
+        try:
+            verify(self, path, data)
+            return pickle.loads(data)
+        except Exception as exc:  # noqa: BLE001
+            discard(path, str(exc) if isinstance(exc, _CorruptCache) else f"{type(exc).__name__}: {exc}")
+            raise OSError(f"corrupt numba cache file {path}") from None
+
+    cls._save_index, cls._save_data, cls._load_index, cls._load_data = _save_index, _save_data, _load_index, _load_data
+    cls._admit_course_guard = True
+
+
+# ----------------------------------------------------------------------------- generated modules
+_HEADER = "# admit-course cache entry: key={key} sha256={digest}\n"
+
+
+def _entry_digest(key: str, body: str) -> str:
+    return hashlib.sha256(f"{key}\n{body}".encode()).hexdigest()
+
+
+def _entry_text(key: str, src: str) -> str:
+    """The cached file: a header with the model key and the SHA-256 of key and source, then the source."""
+    return _HEADER.format(key=key, digest=_entry_digest(key, src)) + src
+
+
+def _check_entry(path: Path, key: str) -> str | None:
+    """``None`` if ``path`` holds the entry of ``key`` intact, else what is wrong with it."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        return "not UTF-8 text"
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    head, sep, body = text.partition("\n")
+    prefix = "# admit-course cache entry: key="
+    if not sep or not head.startswith(prefix) or " sha256=" not in head:
+        return "no checksum header (truncated or not written by this version)"
+    k, _, digest = head[len(prefix):].partition(" sha256=")
+    if k != key:
+        return f"written for key {k!r}"
+    if digest != _entry_digest(key, body):
+        return "SHA-256 mismatch: altered or truncated"
+    return None
 
 
 def model_key(model: RigidBodyModel) -> str:
@@ -282,27 +530,38 @@ def generated_module(model: RigidBodyModel, directory: Path | None = None):
     """The compiled module of ``model`` (:func:`generated_source`), generated on first use.
 
     The source is written to ``directory`` (default :func:`cache_dir`) as ``dyn_<key>.py``
-    (:func:`model_key`; atomically, so concurrent processes are safe) and imported; numba keeps
-    the machine code beside it, so a later process skips both the sympy derivation (about a
-    second) and the compilation (a few seconds). If the directory cannot be written, a
-    temporary one is used (compiled again by every process).
+    (:func:`model_key`; atomically, so concurrent processes are safe), with a first line holding
+    the key and the SHA-256 of key and source, and imported; numba keeps the machine code in its
+    cache (:func:`configure_numba_cache`), so a later process skips both the sympy derivation
+    (about a second) and the compilation (a few seconds). A cached file that fails its check
+    (truncated, garbage, one flipped digit, another key) is discarded and rebuilt, with a
+    one-line warning on stderr. If the directory cannot be written, this process's temporary
+    folder is used (removed at exit; compiled again by every process).
     """
     key = model_key(model)
     name = f"admit_course_dyn_{key}"
     if name in sys.modules:
         return sys.modules[name]
-    directory = cache_dir() if directory is None else Path(directory)
+    directory = writable_cache_dir(directory)
     path = directory / f"dyn_{key}.py"
+    if path.exists():
+        why = _check_entry(path, key)
+        if why is not None:
+            _warn(f"cached dynamics module {path} is corrupt ({why}): discarded and rebuilt")
+            try:
+                path.unlink()
+            except OSError:
+                pass
     if not path.is_file():
-        src = generated_source(symbolic_dynamics(model))
+        text = _entry_text(key, generated_source(symbolic_dynamics(model)))
         try:
-            directory.mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile("w", dir=directory, suffix=".tmp", delete=False) as f:
-                f.write(src)
+            with tempfile.NamedTemporaryFile("w", dir=directory, prefix=f".dyn_{key}.", suffix=".tmp",
+                                             delete=False, encoding="utf-8") as f:
+                f.write(text)
             os.replace(f.name, path)
         except OSError:
-            path = Path(tempfile.mkdtemp(prefix="admit_course_")) / f"dyn_{key}.py"
-            path.write_text(src)
+            path = _temp_dir() / f"dyn_{key}.py"
+            path.write_text(text, encoding="utf-8")
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -315,3 +574,6 @@ def compile_dynamics(model: RigidBodyModel, directory: Path | None = None) -> Co
     if model.n > 3:
         symbolic_dynamics(model)  # raises: too large
     return CompiledDynamics(generated_module(model, directory), model.n, model.joint_names)
+
+
+configure_numba_cache()

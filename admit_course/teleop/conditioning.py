@@ -30,6 +30,22 @@ controller needs ``q_d`` continuous with bounded ``q̇_d, q̈_d``. Three steps, 
 3. **Resampling** to ``rate`` Hz: on each frame interval a quintic Hermite polynomial matches
    the filtered ``(q, q̇, q̈)`` at both ends, so ``q_d, q̇_d, q̈_d`` are continuous (C²) and
    ``q̇_d, q̈_d`` are the exact derivatives of ``q_d``.
+
+**Long gaps are never bridged.** Across an interval without data the filter's prediction and the
+quintic are extrapolations: over seconds they swing arbitrarily far (tens to millions of rad).
+So a *gap* — two consecutive frames more than ``max_gap`` apart (default :data:`MAX_GAP` = 0.2 s,
+six frame periods at 30 Hz: five frames lost in a row), or an angle with no valid sample for
+longer than that (with ``missing="drop"``: no frame with every angle valid) — is handled by
+``gaps``:
+
+- ``"refuse"`` (default): :class:`GapError` names the frame after the gap, its time and the
+  gap's length;
+- ``"hold"``: the recording is split into segments at each gap, each segment conditioned on its
+  own; inside a gap the target holds the last filtered value of the segment before with
+  ``q̇_d = q̈_d = 0``, and where the next segment starts it resumes at that segment's first value.
+  The target is then only piecewise C² (a velocity step where a hold starts, a position step
+  where it ends); ``info["gaps"]`` lists every hold (frames, times, the resume step per angle)
+  and ``info["continuous"]`` is ``False``. The gaps up to ``max_gap`` are bridged by step 1 as before.
 """
 from __future__ import annotations
 
@@ -39,14 +55,22 @@ import numpy as np
 from filterpy.common import Q_continuous_white_noise
 from filterpy.kalman import KalmanFilter
 
-__all__ = ["ConditioningError", "KalmanTuning", "Conditioned", "fill_gaps", "kalman_ca",
-           "quintic_resample", "condition", "MISSING_POLICIES"]
+__all__ = ["ConditioningError", "GapError", "KalmanTuning", "Conditioned", "fill_gaps", "kalman_ca",
+           "quintic_resample", "condition", "find_gaps", "MISSING_POLICIES", "GAP_POLICIES", "MAX_GAP"]
 
 MISSING_POLICIES = ("interpolate", "hold", "drop")
+GAP_POLICIES = ("refuse", "hold")
+#: longest interval without data (s) that the conditioning bridges: six frame periods at 30 Hz
+#: (five frames lost in a row; the shipped recordings lose at most two). Longer gaps: ``gaps``.
+MAX_GAP = 0.2
 
 
 class ConditioningError(ValueError):
     """The angle series cannot be conditioned (no valid sample, too few frames, bad shapes)."""
+
+
+class GapError(ConditioningError):
+    """A gap longer than ``max_gap`` with ``gaps="refuse"`` (the message names frame, time, length)."""
 
 
 @dataclass(frozen=True)
@@ -240,8 +264,68 @@ class Conditioned:
     info: dict = field(default_factory=dict)
 
 
+def find_gaps(t, valid, max_gap: float = MAX_GAP, names=None) -> list[dict]:
+    """The gaps of a series: the intervals longer than ``max_gap`` (s) between two valid samples
+    of an angle (a timestamp gap is one for every angle), merged across angles.
+
+    Parameters
+    ----------
+    t : (T,) s, strictly increasing; valid : (T, n) bool; names : angle names for the result
+
+    Returns
+    -------
+    One dict per gap, in time order: ``before`` / ``after`` the frames that bound it (the last
+    frame with data before, the first after), ``t_start`` / ``t_end`` their times (s),
+    ``duration_s``, ``angles`` (the angles without a valid sample over it) and ``no_frames``
+    (``True``: no frame at all in it, a gap of the timestamps).
+    """
+    t = np.asarray(t, float)
+    valid = np.asarray(valid, bool)
+    if not (np.isfinite(max_gap) and max_gap > 0):
+        raise ConditioningError(f"max_gap must be a positive number of seconds, got {max_gap}")
+    names = list(names) if names is not None else [f"angle {i}" for i in range(valid.shape[1])]
+    spans = []
+    for i in range(valid.shape[1]):
+        k = np.flatnonzero(valid[:, i])
+        if k.size < 2:
+            continue
+        for j in np.flatnonzero(np.diff(t[k]) > max_gap):
+            spans.append([int(k[j]), int(k[j + 1]), {names[i]}])
+    spans.sort(key=lambda s: (s[0], s[1]))
+    merged: list = []
+    for a, b, who in spans:
+        if merged and a < merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+            merged[-1][2] |= who
+        else:
+            merged.append([a, b, set(who)])
+    return [{"before": a, "after": b, "t_start": float(t[a]), "t_end": float(t[b]),
+             "duration_s": float(t[b] - t[a]), "angles": [n for n in names if n in who], "no_frames": b == a + 1}
+            for a, b, who in merged]
+
+
+def _gap_message(g: dict, max_gap: float, n_names: int) -> str:
+    limit = (f"longer than max_gap = {max_gap:g} s ({max_gap * 30:.0f} frame periods at 30 Hz) is never "
+             f"interpolated across; gaps='hold' (angles: --gaps hold) holds the target across it")
+    if g["no_frames"]:
+        return (f"frame {g['after']} (t = {g['t_end']:.3f} s) comes {g['duration_s']:.3f} s after frame "
+                f"{g['before']} (t = {g['t_start']:.3f} s): a gap in the timestamps {limit}")
+    who = "every angle" if len(g["angles"]) == n_names else ", ".join(g["angles"])
+    return (f"{who}: no valid sample from frame {g['before']} (t = {g['t_start']:.3f} s) to frame {g['after']} "
+            f"(t = {g['t_end']:.3f} s), {g['duration_s']:.3f} s: a gap {limit}")
+
+
+def _condition_segment(t, q, valid, missing, names, r, qc, smoother):
+    """Steps 1-2 on one segment: ``(frame times, knots (T, 3, n), fill info)``."""
+    tf, qf, info = fill_gaps(t, q, valid, missing, names)
+    qf = np.unwrap(qf, axis=0)
+    knots = np.stack([kalman_ca(tf, qf[:, i], r[i], qc[i], smoother) for i in range(qf.shape[1])], axis=-1)
+    return tf, knots, info
+
+
 def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpolate",
-              tuning: KalmanTuning | None = None, smoother: bool = True, names=None) -> Conditioned:
+              tuning: KalmanTuning | None = None, smoother: bool = True, names=None,
+              max_gap: float = MAX_GAP, gaps: str = "refuse") -> Conditioned:
     """Steps 1–3: gaps, Kalman filtering/differentiation, C² resampling to ``rate`` Hz.
 
     Parameters
@@ -251,24 +335,84 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
     missing : "interpolate" | "hold" | "drop" (see the module docstring)
     tuning : :class:`KalmanTuning`; smoother : RTS smoothing (offline) or causal filter
     names : angle names for messages and ``info``
+    max_gap : s, the longest interval without data that is bridged (:data:`MAX_GAP`)
+    gaps : "refuse" | "hold", what a longer gap does (module docstring)
+
+    Raises
+    ------
+    GapError
+        A gap longer than ``max_gap`` with ``gaps="refuse"``, naming the frame and time.
     """
     if not (np.isfinite(rate) and rate > 0):
         raise ConditioningError(f"rate must be a positive number of Hz, got {rate}")
+    if gaps not in GAP_POLICIES:
+        raise ConditioningError(f"gaps must be one of {GAP_POLICIES}, got {gaps!r}")
+    if missing not in MISSING_POLICIES:
+        raise ConditioningError(f"missing must be one of {MISSING_POLICIES}, got {missing!r}")
     tuning = tuning or KalmanTuning()
-    tf, qf, info = fill_gaps(t, q, valid, missing, names)
-    names = list(info["filled"])
-    n = qf.shape[1]
+    t, q, valid, names = _check_series(t, q, valid, names)
+    n = q.shape[1]
     r, qc = tuning.arrays(n)
-    qf = np.unwrap(qf, axis=0)
-    knots = np.stack([kalman_ca(tf, qf[:, i], r[i], qc[i], smoother) for i in range(n)], axis=-1)
-    N = int(np.floor((tf[-1] - tf[0]) * rate + 1e-9)) + 1
-    t_out = tf[0] + np.arange(N) / rate
-    qo, qdo, qddo = quintic_resample(tf, knots, t_out)
+    gap_valid = np.repeat(valid.all(axis=1)[:, None], n, axis=1) if missing == "drop" else valid
+    found = find_gaps(t, gap_valid, max_gap, names)
+    if found and gaps == "refuse":
+        raise GapError(_gap_message(found[0], max_gap, n))
+    # segments: the frames between the gaps (a segment without two frames, or without a valid
+    # sample of some angle, is held over as part of the gap around it)
+    bounds = [(0 if i == 0 else found[i - 1]["after"], found[i]["before"] if i < len(found) else t.size - 1)
+              for i in range(len(found) + 1)]
+    segs = []
+    for a, b in bounds:
+        idx = np.arange(a, b + 1)
+        if idx.size >= 2 and (missing != "drop" or valid[idx].all(axis=1).sum() >= 2) and valid[idx].any(axis=0).all():
+            segs.append(idx)
+    if not segs:
+        raise ConditioningError(f"no stretch of at least two frames with every angle valid between the gaps "
+                                f"longer than max_gap = {max_gap:g} s")
+    parts, fill = [], {"filled": {nm: 0 for nm in names}, "dropped_frames": 0}
+    for idx in segs:
+        tf, knots, inf = _condition_segment(t[idx], q[idx], valid[idx], missing, names, r, qc, smoother)
+        if parts:   # the same turn as the segment before: the held value and the resume compare
+            prev = parts[-1][1][-1, 0]
+            knots[:, 0] += 2 * np.pi * np.round((prev - knots[0, 0]) / (2 * np.pi))
+        parts.append((tf, knots))
+        for nm in names:
+            fill["filled"][nm] += inf["filled"][nm]
+        fill["dropped_frames"] += inf["dropped_frames"]
+    t0, t1 = parts[0][0][0], parts[-1][0][-1]
+    N = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
+    t_out = t0 + np.arange(N) / rate
+    if len(parts) == 1:
+        tf, knots = parts[0]
+        qo, qdo, qddo = quintic_resample(tf, knots, t_out)
+    else:
+        qo, qdo, qddo = np.empty((N, n)), np.zeros((N, n)), np.zeros((N, n))
+        for s, (tf, knots) in enumerate(parts):
+            inside = (t_out >= tf[0]) & (t_out <= tf[-1])
+            qo[inside], qdo[inside], qddo[inside] = quintic_resample(tf, knots, t_out[inside])
+            end = parts[s + 1][0][0] if s + 1 < len(parts) else np.inf
+            held = (t_out > tf[-1]) & (t_out < end)
+            qo[held] = knots[-1, 0]          # hold the last filtered value, at rest
+    held_gaps = []
+    for s in range(len(parts) - 1):
+        (ta, ka), (tb, kb) = parts[s], parts[s + 1]
+        a, b = int(segs[s][-1]), int(segs[s + 1][0])
+        held_gaps.append({"before": a, "after": b, "t_start": float(ta[-1]), "t_end": float(tb[0]),
+                          "duration_s": float(tb[0] - ta[-1]),
+                          "angles": sorted({nm for g in found if a <= g["before"] < b or a < g["after"] <= b
+                                            for nm in g["angles"]}, key=names.index),
+                          "resume_step": dict(zip(names, (kb[0, 0] - ka[-1, 0]).tolist()))})
+    t_frames = np.concatenate([p[0] for p in parts])
+    knots = np.concatenate([p[1] for p in parts])
+    info = {"policy": missing, "filled": fill["filled"], "dropped_frames": fill["dropped_frames"]}
     info.update({
-        "rate": float(rate), "frames": int(tf.size), "smoother": bool(smoother),
+        "rate": float(rate), "frames": int(t_frames.size), "smoother": bool(smoother),
         "meas_std": r.tolist(), "q_c": qc.tolist(), "names": names,
         "max_abs_qd": dict(zip(names, np.max(np.abs(qdo), axis=0).tolist())),
         "max_abs_qdd": dict(zip(names, np.max(np.abs(qddo), axis=0).tolist())),
         "max_step": dict(zip(names, (np.max(np.abs(np.diff(qo, axis=0)), axis=0) if N > 1 else np.zeros(n)).tolist())),
+        "gaps": {"policy": gaps, "max_gap_s": float(max_gap), "held": held_gaps,
+                 "segments": [[float(p[0][0]), float(p[0][-1])] for p in parts]},
+        "n_gaps_held": len(held_gaps), "continuous": not held_gaps,
     })
-    return Conditioned(t_out, qo, qdo, qddo, tf, knots, info)
+    return Conditioned(t_out, qo, qdo, qddo, t_frames, knots, info)

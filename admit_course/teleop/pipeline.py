@@ -1,8 +1,16 @@
 """The teleoperation front end, glued: a skeleton recording -> a Baxter reference ``q_d(t)``.
 
-``recording -> geometry (7 human angles, §II-B) -> conditioning (gaps, Kalman, C² at the
-control rate) -> mapping (Baxter s0..w2, clipped to the joint limits) -> SampledReference``
-for the active joints, as the closed loop (:func:`admit_course.loop.simulate.simulate`) expects.
+``recording -> jumps removed (a joint faster than a human's) -> geometry (7 human angles,
+§II-B) -> conditioning (gaps, Kalman, C² at the control rate) -> mapping (Baxter s0..w2, clipped
+to the joint limits) -> SampledReference`` for the active joints, as the closed loop
+(:func:`admit_course.loop.simulate.simulate`) expects.
+
+What the front end refuses or repairs, and says so in the report: a joint sample that would
+have moved faster than :data:`admit_course.teleop.skeleton.MAX_JOINT_SPEED` (10 m/s) is removed
+and bridged (``report["jumps"]``); a gap longer than ``max_gap`` (0.2 s) is never interpolated
+across: refused (:class:`~admit_course.teleop.conditioning.GapError`, the default) or, with
+``gaps="hold"``, the target held across it (``report["gaps"]``, ``report["continuous"]``); a
+file whose timestamps are in the wrong unit is refused by the loader.
 
 >>> from admit_course.teleop.pipeline import teleop_reference
 >>> ref, report = teleop_reference("data/recordings/fig9_elbow.csv")   # doctest: +SKIP
@@ -15,10 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from admit_course.teleop.arm_mapping import _default_robot, clip_to_limits, to_baxter, to_baxter_rates
-from admit_course.teleop.conditioning import KalmanTuning, condition
-from admit_course.teleop.geometry import ANGLE_NAMES, MIN_SIN, arm_angles
+from admit_course.teleop.conditioning import MAX_GAP, KalmanTuning, condition
+from admit_course.teleop.geometry import ANGLE_NAMES, ARM_POINTS, MIN_SIN, arm_angles
 from admit_course.teleop.reference import SampledReference
-from admit_course.teleop.skeleton import Recording, load_recording
+from admit_course.teleop.skeleton import MAX_JOINT_SPEED, Recording, load_recording, reject_jumps
 from admit_course.robot.urdf import ARM_JOINTS, joint_limits
 
 __all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING",
@@ -87,7 +95,8 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
                       missing: str = "interpolate", inferred: str = "use",
                       tuning: KalmanTuning | None = None, smoother: bool = True,
                       margin: float = DEFAULT_MARGIN, min_sin: float = MIN_SIN,
-                      human_arm: str | None = None) -> TeleopTrajectory:
+                      human_arm: str | None = None, max_gap: float = MAX_GAP, gaps: str = "refuse",
+                      max_joint_speed: float | None = MAX_JOINT_SPEED) -> TeleopTrajectory:
     """Recording (path or :class:`Recording`) -> :class:`TeleopTrajectory` for Baxter's ``arm``.
 
     Parameters
@@ -103,15 +112,23 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
         is first shifted by the whole turn (``2 pi k``) that keeps most samples inside; then
         where a target is still outside it is clipped, its velocity and acceleration set to 0,
         and every clipping counted in the report (``clipped``, ``clip_summary``).
+    max_gap, gaps : s, and "refuse" | "hold": a gap longer than ``max_gap`` is refused or the
+        target held across it (:func:`admit_course.teleop.conditioning.condition`).
+    max_joint_speed : m/s, a sample of one of the arm's Kinect joints farther from its last
+        plausible one than this speed allows is removed and bridged, and counted in
+        ``report["jumps"]`` (:func:`admit_course.teleop.skeleton.reject_jumps`); ``None``: kept.
     """
     rec = path_or_recording if isinstance(path_or_recording, Recording) else load_recording(path_or_recording)
     if inferred not in ("use", "missing"):
         raise ValueError(f"inferred must be 'use' or 'missing', got {inferred!r}")
     side = human_arm or arm
+    jumps = {"max_speed_m_s": None, "n_rejected": 0, "rejected": {}, "samples": []}
+    if max_joint_speed is not None and side in ARM_POINTS:   # (another side: arm_angles names it)
+        rec, jumps = reject_jumps(rec, ARM_POINTS[side].values(), max_joint_speed, max_gap)
     ang = arm_angles(rec, side, min_sin=min_sin)
     valid = ang.valid & ~ang.inferred if inferred == "missing" else ang.valid
     cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing, tuning=tuning or DEFAULT_TUNING,
-                     smoother=smoother, names=ANGLE_NAMES)
+                     smoother=smoother, names=ANGLE_NAMES, max_gap=max_gap, gaps=gaps)
     qb = to_baxter(cond.q, arm)
     qdb = to_baxter_rates(cond.qd, arm)
     qddb = to_baxter_rates(cond.qdd, arm)
@@ -134,6 +151,8 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
         "max_abs_qd": dict(zip(ARM_JOINTS, np.max(np.abs(qdb), axis=0).tolist())),
         "max_abs_qdd": dict(zip(ARM_JOINTS, np.max(np.abs(qddb), axis=0).tolist())),
         "issues": [list(i) for i in ang.issues[:20]], "n_issues": len(ang.issues),
+        "jumps": jumps, "gaps": cond.info["gaps"], "n_gaps_held": cond.info["n_gaps_held"],
+        "continuous": cond.info["continuous"],
     }
     return TeleopTrajectory(cond.t, cond.q, cond.qd, qc, qdb, qddb, mask, report)
 
@@ -147,7 +166,7 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
     The reference runs on the recording's clock (``t = 0`` at its first frame; with
     ``missing="drop"`` the first *kept* frame may come later, and the reference holds its first
     value until then) and holds its last value after the end. ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
-    ``smoother``, ``margin``, ``human_arm``).
+    ``smoother``, ``margin``, ``human_arm``, ``max_gap``, ``gaps``, ``max_joint_speed``).
     """
     active = tuple(active)
     if not active:

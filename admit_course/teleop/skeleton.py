@@ -25,6 +25,19 @@ takes ``fmt``):
 
 Every loader raises :class:`SkeletonFormatError` (a ``ValueError``) naming the file, the line
 and what was wrong (field count, non-numeric field, bad state, truncated file).
+
+**Timestamps in the wrong unit.** A file's timestamps are read in its format's unit (Kinect
+ticks of 100 ns for ``"kinect_csv"``, seconds for ``"admit"``) and the median frame interval is
+checked against the sensor's frame rate (:data:`FRAME_RATE_RANGE`: a Kinect v2 records at 30 Hz,
+15 Hz in low light). Timestamps written in another unit (milliseconds, microseconds, seconds
+where ticks are expected, ...) are off by a factor of at least 10 and give 3 Hz or 300 kHz: the
+loader refuses them and names the unit that gives a Kinect frame rate. ``time_unit`` (one of
+:data:`TIME_UNITS`) reads them in that unit instead; an explicit unit is trusted (no rate check).
+
+**Jumps.** :func:`reject_jumps` marks a joint sample *not tracked* where the joint would have
+moved faster than :data:`MAX_JOINT_SPEED` (10 m/s) since its last plausible sample: a Kinect
+joint that jumps to a wrong place for a frame (a one-frame coordinate outlier) is removed and
+counted, and the conditioning bridges it like any untracked sample.
 """
 from __future__ import annotations
 
@@ -37,7 +50,8 @@ import numpy as np
 __all__ = [
     "JOINTS", "JOINT_INDEX", "N_JOINTS", "NOT_TRACKED", "INFERRED", "TRACKED", "KINECT_TICK",
     "SkeletonFormatError", "Recording", "load_recording", "load_kinect_csv", "load_ntu",
-    "load_admit", "save_recording", "detect_format",
+    "load_admit", "save_recording", "detect_format", "TIME_UNITS", "FRAME_RATE_RANGE", "MAX_JOINT_SPEED",
+    "reject_jumps",
 ]
 
 #: Kinect v2 joint names, in the SDK's ``JointType`` order (index = position in this tuple).
@@ -60,6 +74,23 @@ KINECT_TICK = 1e-7
 NTU_FRAME_PERIOD = 1.0 / 30.0
 
 _ADMIT_MAGIC = "# admit-course skeleton v1"
+
+#: timestamp units a file may use, in seconds per unit (``"tick"``: the Kinect SDK's 100 ns)
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "tick": KINECT_TICK, "ns": 1e-9}
+_UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "tick": "Kinect ticks (100 ns)",
+               "ns": "nanoseconds"}
+#: frame rates (Hz) a file's timestamps may give, from the median frame interval: a Kinect v2
+#: records at 30 Hz (15 Hz in low light). A timestamp unit off by 10x or more from the true one
+#: gives 3 Hz or 300 Hz and more, outside this range.
+FRAME_RATE_RANGE = (5.0, 120.0)
+#: fastest plausible motion of a point of the operator's arm, m/s. No point of the arm of an
+#: operator standing in front of the sensor moves faster: a boxer's straight punch peaks near
+#: 10 m/s and fast gestures stay below 5 m/s (the shipped real recordings: at most 6.2 m/s at a
+#: hand, 9 m/s at the noisiest point, a hand tip); only a throw's last instants go beyond. A Kinect
+#: joint that moves faster between two frames was mis-tracked (a jump to a wrong place, a
+#: coordinate glitch). At 30 Hz the bound is 0.33 m per frame: smaller outliers cannot be told
+#: from fast motion by speed (the Kalman filter's measurement noise attenuates them).
+MAX_JOINT_SPEED = 10.0
 
 
 class SkeletonFormatError(ValueError):
@@ -168,20 +199,65 @@ def _read_text(path: Path) -> str:
         raise SkeletonFormatError(f"{path}: not a text file ({exc.reason} at byte {exc.start})") from None
 
 
-def load_recording(path: str | Path, fmt: str | None = None) -> Recording:
+def load_recording(path: str | Path, fmt: str | None = None, time_unit: str | None = None) -> Recording:
     """Read a skeleton recording, format detected (:func:`detect_format`) or named.
 
     Parameters
     ----------
     path : path-like
     fmt : {"kinect_csv", "ntu", "admit"}, optional
+    time_unit : one of :data:`TIME_UNITS`, optional
+        Unit of the file's timestamps; default the format's own (ticks, seconds), checked against
+        :data:`FRAME_RATE_RANGE` (module docstring). NTU files have no timestamps.
     """
     path = Path(path)
     fmt = fmt or detect_format(path)
     loaders = {"kinect_csv": load_kinect_csv, "ntu": load_ntu, "admit": load_admit}
     if fmt not in loaders:
         raise ValueError(f"unknown skeleton format {fmt!r}; known: {sorted(loaders)}")
-    return loaders[fmt](path)
+    if fmt == "ntu":
+        if time_unit is not None:
+            raise ValueError(f"{path}: an NTU .skeleton file has no timestamps (frames are 1/30 s apart): "
+                             f"time_unit={time_unit!r} does not apply")
+        return load_ntu(path)
+    return loaders[fmt](path, time_unit=time_unit)
+
+
+def _check_unit(time_unit: str | None, default: str) -> tuple[str, bool]:
+    """``(unit, checked)``: the unit to read timestamps in and whether the frame rate is checked."""
+    if time_unit is None:
+        return default, True
+    if time_unit not in TIME_UNITS:
+        raise ValueError(f"time_unit must be one of {sorted(TIME_UNITS)}, got {time_unit!r}")
+    return time_unit, False
+
+
+def _seconds(path: Path, raw: np.ndarray, unit: str, checked: bool) -> np.ndarray:
+    """Timestamps ``raw`` (as written, in ``unit``) -> seconds from the first frame; the median
+    frame interval checked against :data:`FRAME_RATE_RANGE` if ``checked`` (module docstring)."""
+    t = (raw - raw[0]) * TIME_UNITS[unit]
+    if not checked or raw.size < 2:
+        return t
+    d = np.diff(raw)
+    d = d[d > 0]
+    if d.size == 0:
+        return t  # not increasing: _make names the frame
+    med = float(np.median(d))
+    lo, hi = FRAME_RATE_RANGE
+    rate = 1.0 / (med * TIME_UNITS[unit])
+    if lo <= rate <= hi:
+        return t
+    fits = {u: 1.0 / (med * f) for u, f in TIME_UNITS.items() if lo <= 1.0 / (med * f) <= hi}
+    if fits:
+        guess = min(fits, key=lambda u: abs(np.log(fits[u] / 30.0)))
+        hint = (f"read as {_UNIT_NAMES[guess]} they give {fits[guess]:.3g} Hz: pass time_unit={guess!r} "
+                f"(angles: --time-unit {guess})")
+    else:
+        hint = f"no unit of {sorted(TIME_UNITS)} gives {lo:g}-{hi:g} Hz"
+    raise SkeletonFormatError(
+        f"{path}: the timestamps are not in {_UNIT_NAMES[unit]}: read so, the median frame interval is "
+        f"{med * TIME_UNITS[unit]:.3g} s ({rate:.3g} Hz), but a Kinect v2 records at 30 Hz (15 Hz in low light); "
+        f"{hint}")
 
 
 def _parse_fields(path: Path, lineno: int, fields: list[str], what: str) -> np.ndarray:
@@ -257,16 +333,19 @@ def _frame_lines(path: Path, lines: list[str], first_lineno: int, layout: str = 
     return np.array(times), P, S
 
 
-def load_kinect_csv(path: str | Path) -> Recording:
+def load_kinect_csv(path: str | Path, time_unit: str | None = None) -> Recording:
     """Read the real-recording CSV (``../shared/kinect/``): ticks + 25 x (x, y, z, state).
 
-    Times are ``(ticks - ticks[0]) * 1e-7`` s. Blank lines are skipped; a line with another
-    field count (e.g. a truncated last line) raises :class:`SkeletonFormatError`.
+    Times are ``(ticks - ticks[0]) * 1e-7`` s (``time_unit``: see :func:`load_recording`). Blank
+    lines are skipped; a line with another field count (e.g. a truncated last line) raises
+    :class:`SkeletonFormatError`.
     """
     path = Path(path)
+    unit, checked = _check_unit(time_unit, "tick")
     ticks, P, S = _frame_lines(path, _read_text(path).splitlines(), 1, " (timestamp + 25 joints x 4)",
                                trailing_comma=True)
-    return _make(path, (ticks - ticks[0]) * KINECT_TICK, P, S, "kinect_csv")
+    return _make(path, _seconds(path, ticks, unit, checked), P, S, "kinect_csv",
+                 {"time_unit": unit} if unit != "tick" else None)
 
 
 def _make(path, t, P, S, fmt, meta=None) -> Recording:
@@ -344,9 +423,13 @@ def _admit_header() -> list[str]:
     return cols
 
 
-def load_admit(path: str | Path) -> Recording:
-    """Read the project's own format (see the module docstring); metadata into ``meta``."""
+def load_admit(path: str | Path, time_unit: str | None = None) -> Recording:
+    """Read the project's own format (see the module docstring); metadata into ``meta``.
+
+    ``t`` is in seconds (``time_unit``: see :func:`load_recording`; another unit is converted, and
+    the times start where the file's do, scaled)."""
     path = Path(path)
+    unit, checked = _check_unit(time_unit, "s")
     text = _read_text(path)
     lines = text.splitlines()
     if not lines or lines[0].strip() != _ADMIT_MAGIC:
@@ -362,6 +445,10 @@ def load_admit(path: str | Path) -> Recording:
     if i >= len(lines) or lines[i].strip().split(",") != _admit_header():
         raise SkeletonFormatError(f"{path}: line {i + 1}: expected the header line 't,SpineBase_x,...'")
     t, P, S = _frame_lines(path, lines[i + 1:], i + 2)
+    _seconds(path, t, unit, checked)  # the frame-rate check
+    if unit != "s":
+        t = t * TIME_UNITS[unit]
+        meta["time_unit"] = unit
     return _make(path, t, P, S, "admit", meta)
 
 
@@ -373,7 +460,7 @@ def save_recording(rec: Recording, path: str | Path, *, meta: dict | None = None
     values converted with ``str``).
     """
     path = Path(path)
-    m = {k: v for k, v in rec.meta.items() if k not in ("source", "format")}
+    m = {k: v for k, v in rec.meta.items() if k not in ("source", "format", "time_unit")}  # t is written in s
     m.update(meta or {})
     buf = io.StringIO()
     buf.write(_ADMIT_MAGIC + "\n")
@@ -389,3 +476,74 @@ def save_recording(rec: Recording, path: str | Path, *, meta: dict | None = None
         buf.write(",".join(row) + "\n")
     path.write_text(buf.getvalue(), encoding="utf-8")
     return path
+
+
+# ----------------------------------------------------------------------------- jumps
+def reject_jumps(rec: Recording, joints=None, max_speed: float = MAX_JOINT_SPEED,
+                 max_gap: float = 0.2) -> tuple[Recording, dict]:
+    """Remove the samples where a joint would have moved faster than ``max_speed`` (m/s).
+
+    For each joint of ``joints`` (default all 25), its tracked samples are walked from an anchor
+    (of its first 31 samples, the one nearest their median) forwards and backwards; a sample
+    farther from the last accepted one than ``max_speed`` times the time between them is
+    *rejected*: its state becomes :data:`NOT_TRACKED` and its position NaN, so the geometry marks
+    the angles that use it invalid and the conditioning bridges them (:mod:`admit_course.teleop.conditioning`).
+    See :data:`MAX_JOINT_SPEED` for the bound and its reason.
+
+    A displacement that stays is accepted once the time since the last accepted sample allows it
+    at ``max_speed`` (the samples between are rejected and bridged, as if the joint had moved
+    there at that speed); one that cannot be reached within ``max_gap`` seconds (farther than
+    ``max_speed * max_gap``, 2 m) is not an outlier but another body or a cut recording:
+    :class:`SkeletonFormatError` names the joint, the frame, the time and the speed.
+
+    Returns the cleaned recording and ``{"max_speed_m_s", "n_rejected", "rejected": {joint:
+    count}, "samples": [[frame, t, joint, speed], ...] (first 20)}``.
+    """
+    if not (np.isfinite(max_speed) and max_speed > 0):
+        raise ValueError(f"max_speed must be a positive number of m/s, got {max_speed}")
+    names = list(JOINTS) if joints is None else list(dict.fromkeys(joints))
+    t = rec.t
+    pos, st = rec.positions.copy(), rec.states.copy()
+    rejected: dict[str, int] = {}
+    samples: list = []
+    source = rec.meta.get("source", "recording")
+    for name in names:
+        j = _index(name)
+        k = np.flatnonzero((st[:, j] != NOT_TRACKED) & np.all(np.isfinite(pos[:, j]), axis=1))
+        if k.size < 2:
+            continue
+        p, tk = pos[k, j], t[k]
+        step = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(tk)
+        if not np.any(step > max_speed):
+            continue
+        # anchor: of the first second's samples, the one nearest their median position
+        head = p[: min(k.size, 31)]
+        anchor = int(np.argmin(np.linalg.norm(head - np.median(head, axis=0), axis=1)))
+        bad = np.zeros(k.size, bool)
+        speed = np.zeros(k.size)
+        for order in (range(anchor + 1, k.size), range(anchor - 1, -1, -1)):
+            last = anchor
+            for m in order:
+                dt = abs(tk[m] - tk[last])
+                v = float(np.linalg.norm(p[m] - p[last]) / dt)
+                if v <= max_speed:
+                    last = m
+                    continue
+                if dt > max_gap:
+                    raise SkeletonFormatError(
+                        f"{source}: joint {name} at frame {k[m]} (t = {tk[m]:.3f} s) is {np.linalg.norm(p[m] - p[last]):.2f} m "
+                        f"from frame {k[last]} (t = {tk[last]:.3f} s): {v:.3g} m/s, faster than a human joint moves "
+                        f"(max {max_speed:g} m/s), and it has not come back within {max_gap:g} s: not a one-off outlier "
+                        f"(the sensor tracked another body, or the recording is cut)")
+                bad[m], speed[m] = True, v
+        if bad.any():
+            rejected[name] = int(bad.sum())
+            st[k[bad], j] = NOT_TRACKED
+            pos[k[bad], j] = np.nan
+            samples += [[int(k[m]), float(tk[m]), name, round(float(speed[m]), 3)] for m in np.flatnonzero(bad)]
+    samples.sort()
+    info = {"max_speed_m_s": float(max_speed), "n_rejected": int(sum(rejected.values())), "rejected": rejected,
+            "samples": samples[:20]}
+    if not rejected:
+        return rec, info
+    return Recording(t, pos, st, dict(rec.meta)), info

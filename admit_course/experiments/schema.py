@@ -1,0 +1,673 @@
+"""The configuration schema of each experiment: every key, its type, range, unit and default.
+
+:func:`validate` checks a configuration read from TOML (``data/experiments/<name>.toml``) against
+the schema of its experiment (:data:`SCHEMAS`) *before anything runs*, and returns it with every
+optional key filled with its default, so that what runs is exactly what the returned dict says:
+
+- an unknown key is an error naming it and the closest valid key (``difflib``): a typo never
+  silently leaves a setting at its default;
+- a missing required key, a value of the wrong type (a string where a number belongs, a float
+  where an integer belongs, a list of the wrong length), a value out of range, or inconsistent
+  values (a push window outside the run, ``rho_inf >= rho0``, a recording that does not exist,
+  ``rate <= 0``) is an error;
+- every message starts with the file name and names the key (``section.key``); all problems of a
+  file are reported at once, in one line.
+
+``dt`` is rejected wherever it appears: the plant steps at a fixed 1 ms (Baxter's ``dt``; the
+observer's discretisation, the controllers' gains and the metrics are tuned for it), so a ``dt``
+in a configuration would be silently ignored.
+
+Numbers: a TOML integer is accepted where a float is expected (and converted); a float where an
+integer is expected is not. ``"joints"``-long lists have one value per active joint (``active``).
+Paths of recordings are relative to the repository root (:data:`admit_course.experiments.REPO_ROOT`).
+
+Keys marked *unused* are accepted because the shipped file has them (the capstone's file keeps
+Experiment C's layout) but that experiment does not read them.
+
+A new experiment adds its schema to :data:`SCHEMAS` (or as ``SCHEMA`` in its module); until it
+does, its configuration is loaded unchecked, with a warning.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+__all__ = ["ConfigError", "Key", "SCHEMAS", "schema_of", "validate", "defaults", "describe", "guess_experiment"]
+
+
+class ConfigError(ValueError):
+    """An invalid configuration; the message names the file and every bad key."""
+
+    def __init__(self, source, problems):
+        self.source = str(source)
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        n = len(self.problems)
+        body = self.problems[0] if n == 1 else f"{n} problems: " + "; ".join(self.problems)
+        super().__init__(f"{self.source}: {body}")
+
+
+_REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a schema.
+
+    kind : "float" | "int" | "str" | "bool" | "floats" | "strs"
+    default : the value used when the key is absent (absent from the dataclass: required)
+    gt, ge, lt, le : bounds (every element of a list)
+    choices : allowed values (str)
+    length : list length: an int, or "joints" (one per active joint); None: any (>= 1)
+    scalar : a "floats" key that also takes one number (for every joint)
+    inf : infinity allowed (a float) ; text : the strings also allowed ("inf")
+    doc : unit and meaning ; unused : why the experiment ignores it (accepted all the same)
+    """
+
+    kind: str
+    default: object = _REQUIRED
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    choices: tuple | None = None
+    length: int | str | None = None
+    scalar: bool = False
+    inf: bool = False
+    text: tuple = ()
+    doc: str = ""
+    unused: str = ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is _REQUIRED
+
+
+def _f(doc="", **kw) -> Key:
+    return Key("float", doc=doc, **kw)
+
+
+def _vec(doc="", length="joints", **kw) -> Key:
+    return Key("floats", doc=doc, length=length, **kw)
+
+
+# ----------------------------------------------------------------------------- shared sections
+_ACTIVE = Key("strs", doc="Baxter joints driven, base to tip (s0 s1 e0 e1 w0 w1 w2)")
+_ARM = Key("str", choices=("right", "left"), doc="Baxter's arm")
+
+_FUNNEL = {
+    "rho0": _f("rad, rho(0) of eq. (26); > rho_inf", gt=0),
+    "rho_inf": _f("rad, rho(inf); > 0", gt=0),
+    "sigma": _f("far bound / near bound (eqs. 27b, 28)", gt=0),
+    "p": _f("1/s, convergence rate of rho", gt=0),
+    "near": Key("str", default="initial", choices=("initial", "opposite"),
+                doc="which case of eq. (28): 'initial' as printed, 'opposite' the overshoot side"),
+}
+_GAINS = {
+    "k1": _vec("1/s, gain of v^d (eq. 31)", gt=0, scalar=True),
+    "k2": _vec("N m s/rad, velocity-error gain; > 1/2 (eq. 44)", gt=0.5, scalar=True),
+}
+_NETWORK = {
+    "q_low": _vec("rad, low corner of the RBF centres' grid"),
+    "q_high": _vec("rad, high corner (> q_low)"),
+    "qd_max": _vec("rad/s, q-dot range of the C network's centres", gt=0, scalar=True),
+    "nodes_q": Key("int", ge=1, le=20, doc="centres per q axis"),
+    "nodes_qd": Key("int", ge=1, le=20, doc="centres per q-dot axis"),
+    "width_scale": _f("width = this x the grid spacing", default=1.0, gt=0),
+    "theta_M": _vec("adaptation gain of W_M (scalar or per joint)", gt=0, scalar=True),
+    "theta_C": _vec("adaptation gain of W_C", gt=0, scalar=True),
+    "theta_G": _vec("adaptation gain of W_G", gt=0, scalar=True),
+    "gamma_M": _f("sigma-modification of W_M", gt=0),
+    "gamma_C": _f("sigma-modification of W_C", gt=0),
+    "gamma_G": _f("sigma-modification of W_G", gt=0),
+}
+_PAYLOAD = {
+    "payload_mass": _f("kg, unknown payload", gt=0),
+    "payload_link": Key("str", doc="URDF link carrying it (on the configured arm)"),
+    "payload_offset": _vec("m, its centre of mass in the link frame", length=3),
+}
+_FORCE = {
+    "force": _vec("N, world frame", length=3),
+    "t_start": _f("s, the push starts (> 0)", gt=0),
+    "t_end": _f("s, the push ends (> t_start)", gt=0),
+    "link": Key("str", doc="URDF link pushed (on the configured arm)"),
+    "point": _vec("m, point of application in the link frame", length=3, default=[0.0, 0.0, 0.0]),
+}
+_DISCRETIZATION = Key("str", default="foh", choices=("foh", "zoh", "euler"), doc="observer discretisation")
+
+
+def _scheme_sections(unused_in_teleop: bool) -> dict:
+    """The sections Experiment C and the capstone share (same meaning, same checks)."""
+    un = "not read by the capstone (its runs do not use it)" if unused_in_teleop else ""
+    return {
+        "force": dict(_FORCE),
+        "observer": {
+            "omega": _f("rad/s, Butterworth bandwidth of the Riccati observer", gt=0),
+            "R": _f("measurement weight; only Q_tau / R matters", default=1.0, gt=0),
+            "A_tau": _f("random-walk model of the torque (eq. 10)", default=0.0),
+            "discretization": _DISCRETIZATION,
+        },
+        "baseline": {
+            "K_O": _f("1/s, gain of the classic momentum residual", gt=0, unused=un),
+            "discretization": Key("str", default="foh", choices=("foh", "zoh", "euler"), unused=un),
+        },
+        "admittance": {
+            "model": Key("str", default="mdk", choices=("mdk",),
+                         doc="the proposed scheme's eq. (19); the runs fix which model each uses "
+                             "('printed'/'static_guarded' run the static one), so only 'mdk' is meaningful"),
+            "K_d": _vec("N m/rad, stiffness", gt=0),
+            "M_d": _vec("kg m^2, inertia", gt=0),
+            "D_d": _vec("N m s/rad, damping", ge=0),
+        },
+        "guard": {
+            "margin": _f("rad kept inside the URDF joint limits", ge=0, lt=0.5),
+            "max_speed": _vec("rad/s, rate bound of q_r", gt=0, scalar=True, inf=True),
+            "static_max_speed": _vec("rad/s, rate bound of the static-model row", gt=0, scalar=True, inf=True,
+                                     unused=un),
+        },
+        "control_estimate": {
+            "cutoff": _f("rad/s, low-pass of tau_hat into eq. (35); inf or \"inf\": unfiltered", gt=0, inf=True,
+                         text=("inf",)),
+        },
+        "controller": {"gains": dict(_GAINS), "funnel": dict(_FUNNEL), "network": dict(_NETWORK)},
+        "computed_torque": {
+            "kp": _vec("1/s^2", gt=0, scalar=True, unused=un),
+            "kd": _vec("1/s", gt=0, scalar=True, unused=un),
+        },
+        "noise": {
+            "q_std": _f("rad, measurement noise of q", ge=0),
+            "qd_std": _f("rad/s, measurement noise of q-dot", ge=0),
+            "seed": Key("int", ge=0, doc="noise seed"),
+        },
+        "uncertainty": dict(_PAYLOAD) | {
+            "payload_inertia": _f("kg m^2 about each axis", gt=0),
+            "viscous": _vec("N m s/rad, joint friction", ge=0, unused=un),
+            "coulomb": _vec("N m, joint friction", ge=0, unused=un),
+            "v_s": _f("rad/s, smooth sign's scale", gt=0, unused=un),
+        },
+        "remedies": {
+            "tare": _vec("s, [start, end) of the no-contact window (before the push)", length=2, ge=0),
+            "dead_band": _vec("N m", ge=0, scalar=True, unused=un),
+            "identification_duration": _f("s, the friction-identification run", gt=0, unused=un),
+            "min_speed": _f("rad/s, slower samples are left out of the fit", ge=0, unused=un),
+        },
+        "metrics": {
+            "steady_window": _vec("s, [start, end] of the steady estimate error (inside the push)", length=2, ge=0),
+            "rise_window": _f("s after the push starts, to find the 90 % rise", gt=0),
+            "min_torque": _f("N m, below this a joint has no % metrics", ge=0),
+            "return_delay": _f("s after the push, from which q_r must be back", ge=0),
+        },
+    }
+
+
+#: the schema of each experiment: key -> :class:`Key`, or a section (a dict of the same)
+SCHEMAS: dict[str, dict] = {
+    "tracking": {
+        "duration": _f("s, simulated time", gt=0),
+        "t_steady": _f("s, start of the steady window of the metrics (< duration)", ge=0),
+        "settling_band": _f("settling to within this fraction of |e(0)|", gt=0, lt=1),
+        "q0": _vec("rad, initial joint angles"),
+        "qd0": _vec("rad/s, initial joint velocities"),
+        "arm": Key("str", default="right", choices=("right", "left"), doc="Baxter's arm"),
+        "active": _ACTIVE,
+        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controllers' step"),
+        "reference": {
+            "kind": Key("str", default="sinusoid", choices=("teleop", "sinusoid"),
+                        doc="'teleop': the front end on a recording; 'sinusoid': offset + amplitude sin(...)"),
+            "recording": Key("str", default=None, doc="kind = 'teleop': skeleton recording (repository-relative)"),
+            "rate": _f("Hz, kind = 'teleop': the recording resampled to this rate", default=1000.0, gt=0, le=100_000),
+            "start": _vec("rad, kind = 'teleop': q_d(0) (the recording is shifted to start there)", default=None),
+            "stop_at_end": Key("bool", default=True, doc="kind = 'teleop': the run stops at the recording's end"),
+            "offset": _vec("rad, sinusoid (also tracking.py's fallback)"),
+            "amplitude": _vec("rad"),
+            "period": _vec("s", gt=0),
+            "phase": _vec("rad"),
+        },
+        "funnel": dict(_FUNNEL),
+        "gains": dict(_GAINS),
+        "network": dict(_NETWORK),
+        "pid": {
+            "kp": _vec("N m/rad", gt=0, scalar=True),
+            "ki": _vec("N m/(rad s)", ge=0, scalar=True),
+            "kd": _vec("N m s/rad", gt=0, scalar=True),
+            "integral_limit": _f("rad s, anti-windup bound", gt=0),
+        },
+        "uncertainty": dict(_PAYLOAD) | {
+            "payload_inertia": _f("kg m^2 about each axis", default=1e-4, gt=0),
+        },
+        "stress": {
+            "force": _vec("N, world frame: the operator's push of the stress scenario", length=3),
+            "t_start": _f("s, the push starts (inside the run)", gt=0),
+            "t_end": _f("s, the push ends (> t_start, at most duration)", gt=0),
+            "link": Key("str", default="right_gripper", doc="URDF link pushed (on the configured arm)"),
+            "point": _vec("m, point of application in the link frame", length=3, default=[0.0, 0.0, 0.0]),
+        },
+        "acceptance": {
+            "max_weight_growth": _f("weights bounded: largest growth of each joint's weight norm over the "
+                                    "last quarter of the run, a fraction of its value", default=0.01, gt=0),
+        },
+    },
+    "admittance": {
+        "duration": _f("s, simulated time", gt=0),
+        "arm": Key("str", default="right", choices=("right", "left"), doc="Baxter's arm"),
+        "active": _ACTIVE,
+        "q0": _vec("rad, initial joint angles (default: Baxter's posture)", default=None),
+        "qd0": _vec("rad/s, initial joint velocities (default: at rest)", default=None),
+        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controller's and observer's step"),
+        "reference": {
+            "offset": _vec("rad"), "amplitude": _vec("rad"), "period": _vec("s", gt=0), "phase": _vec("rad"),
+        },
+        **_scheme_sections(False),
+    },
+    "teleop": {
+        "arm": _ARM,
+        "active": _ACTIVE,
+        "duration": _f("s, simulated time (at most the recording's length)", gt=0),
+        "qd0": _vec("rad/s, initial joint velocities (default: at rest)", default=None),
+        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controller's and observer's step"),
+        "recording": {
+            "path": Key("str", doc="skeleton recording (absolute, or relative to the repository)"),
+            "rate": _f("Hz, resampled to this rate", default=1000.0, gt=0, le=100_000),
+        },
+        "animation": {
+            "file": Key("str", default="teleop.gif", doc="file name in the output folder (.gif, or .mp4 with imageio-ffmpeg)"),
+            "fps": _f("frames per second (<= 50 for a GIF)", default=10.0, gt=0, le=50),
+            "width": Key("int", default=320, ge=16, le=4096, doc="px"),
+            "height": Key("int", default=240, ge=16, le=4096, doc="px"),
+        },
+        **_scheme_sections(True),
+    },
+    "robustness": {
+        "base": Key("str", default="tracking", doc="the experiment configuration each run perturbs (a name or a .toml path)"),
+        "controller": Key("str", default="proposed", choices=("proposed", "no_transformation", "pid"),
+                          doc="which of Experiment B's controllers"),
+        "runs": Key("int", ge=1, doc="number of runs (--runs replaces it)"),
+        "seed": Key("int", default=0, ge=0, doc="run i draws from default_rng([seed, i])"),
+        "workers": Key("int", default=2, ge=1, le=256, doc="processes of the LocalCluster"),
+        "duration": _f("s, each run", gt=0),
+        "t_steady": _f("s, start of the steady window (< duration)", ge=0),
+        "payload_mass": _vec("kg, [low, high] of the payload's mass", length=2, ge=0),
+        "e0_abs": _vec("rad, [low, high] of |e(0)| per joint", length=2),
+        "gain_scale": _vec("[low, high] of the factor on k1, k2", length=2),
+        "q_std": _f("rad, measurement noise of q", ge=0),
+        "qd_std": _f("rad/s, measurement noise of q-dot", ge=0),
+    },
+    "ablation": {
+        "base": Key("str", default="tracking", doc="the experiment configuration each variant changes one thing of"),
+        "workers": Key("int", default=2, ge=1, le=256, doc="processes of the LocalCluster"),
+        "learning_off": {"theta": _f("adaptation gain of every network: Theta -> this (W-hat stays ~0)", gt=0)},
+        "sigma_off": {"gamma": _f("sigma-modification of every network: gamma -> this (no leak)", gt=0)},
+        "observer": {
+            "omega": _f("rad/s, bandwidth of the Riccati momentum observer feeding tau-hat into eq. (35)", gt=0),
+            "discretization": _DISCRETIZATION,
+            "cutoff": _f("rad/s, first-order low-pass of tau-hat into eq. (35); inf: unfiltered", default=float("inf"),
+                         gt=0, inf=True),
+        },
+        "sweep": {
+            "rho_inf": _vec("rad, the prescribed rho_inf of each run of the sweep", length=None, gt=0),
+            "p": _vec("1/s, the prescribed convergence rates of the sweep", length=None, gt=0),
+        },
+    },
+}
+
+_DT_MESSAGE = ("'{path}': dt is not a configuration key: the plant steps at a fixed dt = 1 ms (Baxter's; the "
+               "observer's discretisation, the controllers' gains and the metrics are tuned for it), so it would be "
+               "ignored; remove it")
+
+
+# ----------------------------------------------------------------------------- checking one value
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _bounds(key: Key, v: float) -> str | None:
+    if math.isnan(v):
+        return "is NaN"
+    if math.isinf(v) and not key.inf:
+        return "must be finite"
+    for op, bound, ok in (("> ", key.gt, lambda a, b: a > b), (">= ", key.ge, lambda a, b: a >= b),
+                          ("< ", key.lt, lambda a, b: a < b), ("<= ", key.le, lambda a, b: a <= b)):
+        if bound is not None and not ok(v, bound):
+            return f"must be {op}{bound:g}"
+    return None
+
+
+def _shown(v) -> str:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+def _check_value(key: Key, name: str, v, n_joints: int | None, problems: list):
+    """``v`` converted (floats as float), or ``None`` after appending to ``problems``."""
+    def bad(msg):
+        problems.append(f"{name} {msg}, got {_shown(v)}")
+
+    kind = key.kind
+    if kind == "bool":
+        if not isinstance(v, bool):
+            return bad("must be true or false")
+        return v
+    if kind == "str":
+        if not isinstance(v, str):
+            return bad("must be a string (in quotes)")
+        if key.choices is not None and v not in key.choices:
+            close = difflib.get_close_matches(v, key.choices, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            return bad(f"must be one of {', '.join(repr(c) for c in key.choices)}{hint}")
+        return v
+    if kind == "int":
+        if isinstance(v, bool) or not isinstance(v, int):
+            return bad("must be an integer")
+        why = _bounds(key, float(v))
+        return bad(why) if why else v
+    if kind == "float":
+        if isinstance(v, str) and v in key.text:
+            return v
+        if not _is_number(v):
+            return bad("must be a number" + (f" (or {', '.join(repr(t) for t in key.text)})" if key.text else ""))
+        why = _bounds(key, float(v))
+        return bad(why) if why else float(v)
+    if kind == "floats":
+        want = n_joints if key.length == "joints" else key.length
+        if key.scalar and _is_number(v):
+            why = _bounds(key, float(v))
+            return bad(why) if why else float(v)
+        if not isinstance(v, list) or not v:
+            what = "a list of numbers" + (" or one number" if key.scalar else "")
+            return bad(f"must be {what}" + (f" ({want} values)" if want else ""))
+        if not all(_is_number(x) for x in v):
+            return bad("must contain only numbers")
+        if want is not None and len(v) != want:
+            per = " (one per active joint)" if key.length == "joints" else ""
+            return bad(f"must have {want} values{per}, not {len(v)}")
+        for x in v:
+            why = _bounds(key, float(x))
+            if why:
+                return bad(f"values {why}")
+        return [float(x) for x in v]
+    if kind == "strs":
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
+            return bad("must be a non-empty list of strings")
+        return list(v)
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _walk(raw: dict, schema: dict, prefix: str, n_joints: int | None, problems: list) -> dict:
+    out = {}
+    for k, v in raw.items():
+        path = f"{prefix}{k}"
+        if k not in schema:
+            if k == "dt":
+                problems.append(_DT_MESSAGE.format(path=path))
+                continue
+            close = difflib.get_close_matches(k, list(schema), n=1, cutoff=0.6)
+            where = f"in [{prefix[:-1]}]" if prefix else "at the top level"
+            hint = f"did you mean {prefix + close[0]!r}?" if close else f"valid keys {where}: {', '.join(schema)}"
+            problems.append(f"unknown key {path!r} ({hint})")
+            continue
+        spec = schema[k]
+        if isinstance(spec, dict):
+            if not isinstance(v, dict):
+                problems.append(f"{path} must be a table ([{path}]), got {_shown(v)}")
+                continue
+            out[k] = _walk(v, spec, f"{path}.", n_joints, problems)
+        else:
+            if isinstance(v, dict):
+                problems.append(f"{path} must be a value, not a table")
+                continue
+            checked = _check_value(spec, path, v, n_joints, problems)
+            if checked is not None:
+                out[k] = checked
+    for k, spec in schema.items():
+        path = f"{prefix}{k}"
+        if k in raw:
+            continue
+        if isinstance(spec, dict):
+            sub: list = []
+            out[k] = _walk({}, spec, f"{path}.", n_joints, sub)
+            if sub:
+                problems.append(f"missing section [{path}] (keys: {', '.join(spec)})")
+        elif spec.required:
+            problems.append(f"missing key {path!r} ({spec.doc})" if spec.doc else f"missing key {path!r}")
+        else:
+            d = spec.default
+            out[k] = list(d) if isinstance(d, list) else d
+    return out
+
+
+# ----------------------------------------------------------------------------- cross-field checks
+@lru_cache(maxsize=1)
+def _urdf_links() -> frozenset | None:
+    try:
+        from admit_course.robot.urdf import baxter_urdf_path, parse_urdf
+
+        return frozenset(parse_urdf(baxter_urdf_path()).links)
+    except Exception:  # noqa: BLE001 - the existence check is skipped without the URDF
+        return None
+
+
+def _side(link: str) -> str | None:
+    for side, heads in (("right", ("right_", "r_")), ("left", ("left_", "l_"))):
+        if link.startswith(heads):
+            return side
+    return None
+
+
+def _get(cfg: dict, dotted: str):
+    node = cfg
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
+    from admit_course.robot.urdf import ARM_JOINTS
+
+    g = lambda k: _get(cfg, k)  # noqa: E731
+    active = g("active")
+    if active is not None:
+        bad = [a for a in active if a not in ARM_JOINTS]
+        if bad:
+            problems.append(f"active: unknown joint(s) {bad}; Baxter's are {', '.join(ARM_JOINTS)}")
+        elif len(set(active)) != len(active):
+            problems.append(f"active lists a joint twice: {active}")
+        elif list(active) != sorted(active, key=ARM_JOINTS.index):
+            problems.append(f"active must list the joints base to tip ({', '.join(ARM_JOINTS)}), got {active}")
+        if experiment in ("admittance", "teleop") and not {"e1", "w0"} <= set(active):
+            problems.append(f"active must include e1 and w0 (the acceptance lines are theirs), got {active}")
+    arm = g("arm")
+    for key in ("force.link", "uncertainty.payload_link"):
+        link = g(key)
+        if link is None:
+            continue
+        links = _urdf_links()
+        if links is not None and link not in links:
+            close = difflib.get_close_matches(link, sorted(links), n=1)
+            problems.append(f"{key}: no link {link!r} in Baxter's URDF" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        elif arm is not None and _side(link) not in (None, arm):
+            problems.append(f"{key} = {link!r} is on the {_side(link)} arm, but arm = {arm!r}")
+    duration = g("duration")
+    # the funnel, for each experiment's section
+    for sec in ("funnel", "controller.funnel"):
+        r0, ri = g(f"{sec}.rho0"), g(f"{sec}.rho_inf")
+        if r0 is not None and ri is not None and not ri < r0:
+            problems.append(f"{sec}.rho_inf = {ri:g} must be < {sec}.rho0 = {r0:g}")
+    for sec in ("network", "controller.network"):
+        lo, hi = g(f"{sec}.q_low"), g(f"{sec}.q_high")
+        if isinstance(lo, list) and isinstance(hi, list) and len(lo) == len(hi) and not all(a < b for a, b in zip(lo, hi)):
+            problems.append(f"{sec}.q_low {lo} must be below {sec}.q_high {hi} on every joint")
+    if experiment == "tracking":
+        ts = g("t_steady")
+        if ts is not None and duration is not None and not ts < duration:
+            problems.append(f"t_steady = {ts:g} s must be before the end of the run (duration = {duration:g} s)")
+        ref = g("reference") or {}
+        t0, t1 = g("stress.t_start"), g("stress.t_end")
+        if t0 is not None and t1 is not None and duration is not None:
+            if not t0 < duration:
+                problems.append(f"stress.t_start = {t0:g} s lies outside the run (duration = {duration:g} s)")
+            elif not t0 < t1 <= duration:
+                problems.append(f"stress.t_end = {t1:g} s must be after stress.t_start = {t0:g} s and at most "
+                                f"the run's end (duration = {duration:g} s)")
+        if ref.get("kind") == "teleop":
+            _check_recording(ref.get("recording"), "reference.recording", problems)
+            if ref.get("start") is None:
+                problems.append("missing key 'reference.start' (rad, q_d(0), required with kind = 'teleop')")
+        q0, rho0, sigma, near = g("q0"), g("funnel.rho0"), g("funnel.sigma"), g("funnel.near")
+        if q0 is not None and rho0 is not None and sigma is not None and near is not None:
+            if ref.get("kind") == "teleop":
+                qd0 = ref.get("start")
+            elif all(isinstance(ref.get(k), list) for k in ("offset", "amplitude", "phase")):
+                qd0 = [o + a * math.sin(p) for o, a, p in zip(ref["offset"], ref["amplitude"], ref["phase"])]
+            else:
+                qd0 = None
+            if qd0 is not None and len(qd0) == len(q0):
+                limit = rho0 if near == "initial" else sigma * rho0
+                for j, (a, b) in enumerate(zip(q0, qd0)):
+                    if abs(a - b) >= limit:
+                        problems.append(f"q0[{j}] - q_d(0)[{j}] = {a - b:.4g} rad lies outside the funnel: with "
+                                        f"funnel.near = {near!r} |e(0)| must be < {limit:g} rad")
+    else:
+        t0, t1 = g("force.t_start"), g("force.t_end")
+        if t0 is not None and t1 is not None:
+            if not t0 < t1:
+                problems.append(f"force.t_end = {t1:g} s must be after force.t_start = {t0:g} s")
+            elif duration is not None:
+                if not t1 <= duration:
+                    problems.append(f"the push [force.t_start, force.t_end] = [{t0:g}, {t1:g}] s must end within the "
+                                    f"run (duration = {duration:g} s)")
+                delay = g("metrics.return_delay")
+                if delay is not None and not t1 + delay < duration:
+                    problems.append(f"force.t_end + metrics.return_delay = {t1 + delay:g} s must be before the end of "
+                                    f"the run (duration = {duration:g} s): the return check needs samples")
+            sw = g("metrics.steady_window")
+            if isinstance(sw, list) and len(sw) == 2 and not (t0 <= sw[0] < min(sw[1], t1)):
+                problems.append(f"metrics.steady_window {sw} must start inside the push [{t0:g}, {t1:g}) s "
+                                f"and before its own end")
+            tare = g("remedies.tare")
+            if isinstance(tare, list) and len(tare) == 2 and not (tare[0] < tare[1] <= t0):
+                problems.append(f"remedies.tare {tare} must be a window [start, end), start < end, "
+                                f"before the push (force.t_start = {t0:g} s)")
+        if experiment == "admittance":
+            ident, tare = g("remedies.identification_duration"), g("remedies.tare")
+            if ident is not None and isinstance(tare, list) and len(tare) == 2 and not ident > tare[1]:
+                problems.append(f"remedies.identification_duration = {ident:g} s must be longer than the tare "
+                                f"window's end ({tare[1]:g} s)")
+        if experiment == "teleop":
+            _check_recording(g("recording.path"), "recording.path", problems)
+            f = g("animation.file")
+            if f is not None and Path(f).suffix.lower() not in (".gif", ".mp4"):
+                problems.append(f"animation.file = {f!r} must end in .gif or .mp4")
+            if f is not None and Path(f).name != f:
+                problems.append(f"animation.file = {f!r} must be a file name (it is written in the output folder)")
+
+
+def _check_recording(rel, key: str, problems: list) -> None:
+    from admit_course.experiments import REPO_ROOT
+
+    if rel is None:
+        problems.append(f"missing key {key!r} (the skeleton recording)")
+        return
+    path = Path(rel)
+    path = path if path.is_absolute() else REPO_ROOT / path
+    if not path.is_file():
+        problems.append(f"{key}: no such recording {path} (relative paths start at the repository, {REPO_ROOT})")
+
+
+# ----------------------------------------------------------------------------- entry points
+def schema_of(experiment: str) -> dict | None:
+    """The schema of ``experiment``: :data:`SCHEMAS`, else its module's own ``SCHEMA`` (a dict of
+    :class:`Key` and sections, the same layout), else ``None``."""
+    if experiment in SCHEMAS:
+        return SCHEMAS[experiment]
+    try:
+        from admit_course import experiments
+
+        return getattr(experiments.get(experiment), "SCHEMA", None)
+    except ValueError:
+        return None
+
+
+def validate(raw: dict, experiment: str, source="<config>") -> dict:
+    """Check ``raw`` (a parsed TOML document) against the schema of ``experiment`` and return it
+    with every default filled in; raises :class:`ConfigError` naming ``source`` and every problem.
+
+    An experiment without a schema (:func:`schema_of`; a new one) gets its configuration back
+    unchecked, with a one-line warning on stderr saying so."""
+    if not isinstance(raw, dict):
+        raise ConfigError(source, f"expected a TOML table, got {type(raw).__name__}")
+    schema = schema_of(experiment)
+    if schema is None:
+        import sys
+
+        print(f"admit_course: warning: {source}: experiment {experiment!r} has no configuration schema "
+              f"(admit_course.experiments.schema.SCHEMAS or its module's SCHEMA): its keys are not checked",
+              file=sys.stderr)
+        return raw
+    problems: list = []
+    active = raw.get("active")
+    n = len(active) if isinstance(active, list) and active else None
+    cfg = _walk(raw, schema, "", n, problems)
+    if not problems:
+        _cross_checks(cfg, experiment, problems)
+    if problems:
+        raise ConfigError(source, problems)
+    return cfg
+
+
+def defaults(experiment: str) -> dict:
+    """The optional keys of ``experiment`` and their defaults (nested like the TOML file)."""
+    def walk(schema):
+        out = {}
+        for k, spec in schema.items():
+            if isinstance(spec, dict):
+                sub = walk(spec)
+                if sub:
+                    out[k] = sub
+            elif not spec.required:
+                out[k] = spec.default
+        return out
+
+    return walk(SCHEMAS[experiment])
+
+
+def describe(experiment: str) -> str:
+    """The schema of ``experiment`` as text: one line per key (type, range, default, meaning)."""
+    lines = []
+
+    def walk(schema, prefix):
+        for k, spec in schema.items():
+            if isinstance(spec, dict):
+                lines.append(f"[{prefix}{k}]")
+                walk(spec, f"{prefix}{k}.")
+                continue
+            rng = " ".join(f"{op}{v:g}" for op, v in ((">", spec.gt), (">=", spec.ge), ("<", spec.lt), ("<=", spec.le))
+                           if v is not None)
+            kind = spec.kind + (f"[{spec.length}]" if spec.length else "") + (" or float" if spec.scalar else "")
+            extra = f" one of {list(spec.choices)}" if spec.choices else ""
+            req = "required" if spec.required else f"default {spec.default!r}"
+            unused = f" (unused: {spec.unused})" if spec.unused else ""
+            lines.append(f"  {prefix}{k}: {kind} {rng}{extra}, {req}; {spec.doc}{unused}".replace("  ,", ","))
+
+    walk(SCHEMAS[experiment], "")
+    return "\n".join(lines)
+
+
+def guess_experiment(raw: dict) -> str | None:
+    """The experiment whose schema's tables best match the top-level tables of ``raw`` (a
+    configuration file not named ``<experiment>.toml``): tables in common, minus tables the file
+    has and the schema does not, minus the schema's tables the file lacks; ``None`` unless one
+    experiment scores best, above zero."""
+    if not isinstance(raw, dict):
+        return None
+    tables = {k for k, v in raw.items() if isinstance(v, dict)}
+    scores = {}
+    for name, schema in SCHEMAS.items():
+        own = {k for k, v in schema.items() if isinstance(v, dict)}
+        scores[name] = len(tables & own) - len(tables - own) - len(own - tables)
+    best = max(scores.values())
+    top = [n for n, v in scores.items() if v == best]
+    return top[0] if best > 0 and len(top) == 1 else None

@@ -1,0 +1,189 @@
+"""Tests of admit_course.experiments.schema and load_config: every configuration checked before a run."""
+import copy
+import tomllib
+
+import pytest
+
+from admit_course import experiments
+from admit_course.cli import main
+from admit_course.experiments import ConfigError, load_config
+from admit_course.experiments.schema import SCHEMAS, defaults, describe, guess_experiment, validate
+
+NAMES = ("tracking", "admittance", "teleop")
+
+
+def _raw(name):
+    with open(experiments.config_path(name), "rb") as fh:
+        return tomllib.load(fh)
+
+
+def _write(tmp_path, name, text, file="cfg.toml"):
+    p = tmp_path / file
+    p.write_text(text)
+    return p
+
+
+def _src(name):
+    return experiments.config_path(name).read_text()
+
+
+def test_the_paper_experiments_have_a_schema():
+    assert set(NAMES) <= set(experiments.available()) and set(NAMES) <= set(SCHEMAS)
+    for name in experiments.available():
+        if name not in SCHEMAS:   # a new experiment without a schema yet: loaded, unchecked, with a warning
+            from admit_course.experiments.schema import schema_of
+
+            assert schema_of(name) is getattr(experiments.get(name), "SCHEMA", None)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_shipped_configurations_validate_unchanged(name):
+    """The shipped file loads as written; only absent optional keys are added, with their defaults."""
+    raw, cfg = _raw(name), load_config(name)
+
+    def same(a, b):
+        for k, v in a.items():
+            if isinstance(v, dict):
+                same(v, b[k])
+            else:
+                assert b[k] == v, k
+    same(raw, cfg)
+    assert cfg["backend"] == "numba"
+    assert describe(name).count("\n") > 20 and isinstance(defaults(name), dict)
+
+
+def test_a_typo_in_an_optional_key_is_an_error_naming_the_closest(tmp_path):
+    """Before: 'naer' was ignored and the funnel silently used near = 'initial'."""
+    p = _write(tmp_path, "tracking", _src("tracking").replace('near = "opposite"', 'naer = "opposite"'), "tracking.toml")
+    with pytest.raises(ConfigError, match=r"tracking.toml: unknown key 'funnel.naer' \(did you mean 'funnel.near'\?\)"):
+        load_config(p)
+
+
+def test_a_typo_in_a_required_key_is_found_before_any_run(tmp_path, capsys, monkeypatch):
+    """Before: a KeyError traceback, for t_steady after every simulation had run."""
+    mod = experiments.get("tracking")
+    monkeypatch.setattr(mod, "run", lambda *a, **k: pytest.fail("the experiment ran"))
+    p = _write(tmp_path, "tracking", _src("tracking").replace("t_steady = 10.0", "t_stedy = 10.0"))
+    assert main(["experiment", "tracking", "--config", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(p) in err
+    assert "unknown key 't_stedy' (did you mean 't_steady'?)" in err and "missing key 't_steady'" in err
+
+
+@pytest.mark.parametrize("name, old, new, match", [
+    ("tracking", "rho0 = 0.2 ", 'rho0 = "0.2" ', r"funnel.rho0 must be a number, got '0.2'"),
+    ("tracking", "nodes_q = 5 ", "nodes_q = 5.0 ", r"network.nodes_q must be an integer, got 5.0"),
+    ("tracking", "k2 = [15.0, 1.0]", "k2 = [15.0, 0.4]", r"gains.k2 values must be > 0.5"),
+    ("tracking", "rho_inf = 0.03 ", "rho_inf = 0.3 ", r"funnel.rho_inf = 0.3 must be < funnel.rho0 = 0.2"),
+    ("tracking", 'active = ["e1", "w0"]', 'active = ["w0", "e1"]', r"active must list the joints base to tip"),
+    ("tracking", "q0 = [0.0, 0.1] ", "q0 = [0.0, 0.1, 0.2] ", r"q0 must have 2 values \(one per active joint\), not 3"),
+    ("tracking", 'near = "opposite"', 'near = "oposite"', r"must be one of 'initial', 'opposite' \(did you mean 'opposite'\?\)"),
+    ("tracking", "start = [0.1, 0.2]", "start = [1.2, 0.2]",
+     r"q0\[0\] - q_d\(0\)\[0\] = -1.2 rad lies outside the funnel: with funnel.near = 'opposite' \|e\(0\)\| must be < 1 rad"),
+    ("tracking", "stop_at_end = true", "stop_at_end = 1", r"reference.stop_at_end must be true or false"),
+    ("admittance", "t_end = 16.0 ", "t_end = 19.0 ", r"force.t_end \+ metrics.return_delay = 21 s must be before the end"),
+    ("admittance", "t_start = 6.0 ", "t_start = 17.0 ", r"force.t_end = 16 s must be after force.t_start = 17 s"),
+    ("admittance", "tare = [0.5, 5.5]", "tare = [0.5, 6.5]", r"remedies.tare \[0.5, 6.5\] must be a window .* before the push"),
+    ("admittance", 'link = "right_gripper"', 'link = "left_gripper"', r"force.link = 'left_gripper' is on the left arm, but arm = 'right'"),
+    ("admittance", 'link = "right_gripper"', 'link = "right_griper"', r"no link 'right_griper' in Baxter's URDF \(did you mean 'right_gripper'\?\)"),
+    ("admittance", 'model = "mdk"', 'model = "static"', r"admittance.model must be one of 'mdk'"),
+    ("admittance", "omega = 150.0 ", "omega = -150.0 ", r"observer.omega must be > 0, got -150.0"),
+    ("admittance", 'cutoff = 2.0 ', 'cutoff = "two" ', r"control_estimate.cutoff must be a number \(or 'inf'\)"),
+    ("teleop", 'path = "data/kinect/Ges01_wavehand.csv"', 'path = "data/kinect/nope.csv"',
+     r"recording.path: no such recording .*data/kinect/nope.csv"),
+    ("teleop", "rate = 1000.0 ", "rate = 0.0 ", r"recording.rate must be > 0, got 0.0"),
+    ("teleop", 'file = "teleop.gif"', 'file = "teleop.png"', r"animation.file = 'teleop.png' must end in .gif or .mp4"),
+    ("teleop", "K_d = [10.0, 10.0]", "K_d = [10.0]", r"admittance.K_d must have 2 values \(one per active joint\), not 1"),
+])
+def test_types_ranges_and_consistency(tmp_path, name, old, new, match):
+    text = _src(name)
+    assert old in text, old
+    p = _write(tmp_path, name, text.replace(old, new, 1), f"{name}.toml")
+    with pytest.raises(ConfigError, match=rf"^{tmp_path}/{name}.toml: .*{match}"):
+        load_config(p)
+
+
+def test_tracking_recording_missing_or_rate_zero_is_refused_not_a_sinusoid(tmp_path):
+    """Before: make_reference silently fell back to the sinusoid (tracking.py's fallback)."""
+    for old, new, match in (("fig9_elbow.csv", "nope.csv", r"reference.recording: no such recording"),
+                            ("rate = 1000.0 ", "rate = 0 ", r"reference.rate must be > 0, got 0"),
+                            ("rate = 1000.0 ", "rate = -5.0 ", r"reference.rate must be > 0")):
+        p = _write(tmp_path, "tracking", _src("tracking").replace(old, new), "tracking.toml")
+        with pytest.raises(ConfigError, match=match):
+            load_config(p)
+    p = _write(tmp_path, "tracking", _src("tracking").replace('kind = "teleop"', 'kind = "sinusoid"')
+               .replace("fig9_elbow.csv", "nope.csv"), "tracking.toml")
+    assert load_config(p)["reference"]["kind"] == "sinusoid"   # the recording is not read then
+
+
+def test_dt_is_rejected_wherever_it_is(tmp_path):
+    text = _src("tracking")
+    p = _write(tmp_path, "tracking", "dt = 0.002\n" + text, "tracking.toml")
+    with pytest.raises(ConfigError, match=r"'dt': dt is not a configuration key: the plant steps at a fixed dt = 1 ms"):
+        load_config(p)
+    p = _write(tmp_path, "tracking", text.replace("[funnel]", "[funnel]\ndt = 0.001"), "tracking.toml")
+    with pytest.raises(ConfigError, match=r"'funnel.dt': dt is not a configuration key"):
+        load_config(p)
+
+
+def test_toml_syntax_errors_name_the_file(tmp_path):
+    p = _write(tmp_path, "tracking", _src("tracking").replace("duration = 20.0", "duration = 20.0 s"), "tracking.toml")
+    with pytest.raises(ConfigError, match=rf"^{p}: TOML syntax error: .*\(at line \d+, column \d+\)"):
+        load_config(p)
+    q = tmp_path / "bin.toml"
+    q.write_bytes(b"\xff\xfe")
+    with pytest.raises(ConfigError, match=rf"^{q}: not UTF-8 text"):
+        load_config(q)
+
+
+def test_not_a_toml_file_is_said_so(tmp_path, capsys):
+    """Before: --config x.cfg said 'unknown experiment'."""
+    p = tmp_path / "x.cfg"
+    p.write_text(_src("tracking"))
+    assert main(["experiment", "tracking", "--config", str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "x.cfg: a configuration must be a TOML file named *.toml (got .cfg)" in err and "unknown" not in err
+    with pytest.raises(ConfigError, match="no suffix"):
+        load_config(tmp_path / "config")
+
+
+def test_all_problems_in_one_line(tmp_path):
+    text = _src("teleop").replace("fps = 10.0", "fps = 0.0").replace("seed = 1", "seed = -1").replace("[noise]", "[noize]")
+    p = _write(tmp_path, "teleop", text, "teleop.toml")
+    with pytest.raises(ConfigError) as info:
+        load_config(p)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(f"{p}: 3 problems: ")
+    assert "animation.fps must be > 0" in msg and "unknown key 'noize' (did you mean 'noise'?)" in msg
+    assert "missing section [noise]" in msg
+
+
+def test_the_experiment_of_a_file_and_the_schema_of_the_command(tmp_path):
+    raw = _raw("admittance")
+    assert [guess_experiment(_raw(n)) for n in NAMES] == list(NAMES)
+    p = _write(tmp_path, "admittance", _src("admittance"), "mine.toml")
+    assert load_config(p) == load_config("admittance")         # guessed from its sections
+    with pytest.raises(ConfigError, match="unknown key 'observer'"):
+        load_config(p, experiment="tracking")                  # checked against the named experiment
+    bad = copy.deepcopy(raw)
+    bad["reference"]["offset"] = "0.3"
+    with pytest.raises(ConfigError, match=r"^<config>: reference.offset must be a list of numbers"):
+        validate(bad, "admittance")
+
+
+def test_the_validated_dict_runs_what_it_says():
+    cfg = load_config("admittance")
+    assert cfg["observer"]["discretization"] == "euler" and cfg["force"]["point"] == [0.0, 0.0, 0.0]
+    raw = _raw("admittance")
+    del raw["observer"]["R"], raw["force"]["point"]
+    cfg = validate(raw, "admittance")
+    assert cfg["observer"]["R"] == 1.0 and cfg["force"]["point"] == [0.0, 0.0, 0.0]   # the code's defaults, explicit
+    raw["duration"] = 20                                          # a TOML integer where a float belongs: accepted
+    assert validate(raw, "admittance")["duration"] == 20.0 and isinstance(validate(raw, "admittance")["duration"], float)
+
+
+def test_an_experiment_without_a_schema_is_loaded_unchecked_with_a_warning(capsys):
+    raw = {"runs": 3, "anything": {"goes": 1}}
+    assert validate(raw, "not_yet_described", "x.toml") is raw
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "x.toml: experiment 'not_yet_described' has no configuration schema" in err
