@@ -1,27 +1,191 @@
-"""Tests of the grader (issue 6): sample submissions, sandboxing, CSV, 30 submissions."""
+"""Tests of the grader: generated sample submissions, the sandbox, attacks, CSV, the CLI.
+
+Every sample submission is written here, at test time, from the instructor's exercise modules
+(the reference solutions) or by the test itself (the attacks); none is stored. Each attack
+family has a test that shows it closed:
+
+==============================================  ============================================
+attack (changes only the submission folder)     closed by
+==============================================  ============================================
+read the instructor's files (cwd, editable      ``test_reading_instructor_files_earns_nothing``
+install, sys.executable, /proc, absolute path)  ``test_sandbox_sees_only_its_own_files``
+... through symbolic links in the submission    ``test_symlinks_and_devices_are_refused``
+read a classmate's files                        ``test_classmates_files_are_invisible``
+a background process that outlives the worker,  ``test_background_process_dies_with_its_sandbox``
+rewriting grades or killing workers
+edit the instructor's tree                      ``test_instructor_tree_is_read_only_and_invisible``
+kill the grader                                 ``test_killing_the_grader_kills_only_the_worker``
+re-send the start message to reset the clock    ``test_resending_messages_does_not_reset_the_deadline``
+a 120 MB protocol line, 100 MB of stderr        ``test_huge_protocol_line_and_stderr_are_bounded``
+a symbolic link to /dev/zero, a FIFO, a device  ``test_symlinks_and_devices_are_refused``
+fork bomb                                       ``test_fork_bomb_is_contained``
+huge strings (to leak hidden inputs/sources)    ``test_huge_strings_leak_nothing``
+NaN answers                                     ``test_nan_trivial_and_raising_answers_earn_nothing``
+raise ValueError everywhere                     (same)
+trivial answers (zeros, the first input)        (same)
+delegate to the package's implementation        ``test_delegating_to_the_package_earns_nothing``
+monkeypatch numpy / math / pytest               ``test_monkeypatching_changes_no_verdict``
+infinite loops                                  ``test_infinite_loops_are_killed_at_the_deadline``
+==============================================  ============================================
+
+The sandbox tests skip only where bubblewrap is not installed; the others then grade without
+a sandbox.
+"""
+import ast
 import csv
 import json
 import math
+import os
+import resource
 import shutil
+import signal
+import stat
 import subprocess
 import sys
+import textwrap
+import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from admit_course.grading.cases import Case, close, judge, load_cases, raises, run_inprocess
-from admit_course.grading.codec import Opaque, Raised, decode, encode, roundtrip
-from admit_course.grading.grader import find_exercise_files, grade_all, grade_submission
-from admit_course.grading.registry import EXERCISES, points_table
+from admit_course.grading.cases import Case, close, judge, load_cases, raises, run_inprocess, score
+from admit_course.grading.codec import Opaque, Raised, SympyTree, decode, encode, roundtrip
+from admit_course.grading.grader import GradingRun, grade_all
+from admit_course.grading.intake import IntakeError, read_submission
+from admit_course.grading.registry import (EXERCISES, MODULES, PACKAGE_REFERENCES, RELEASE_STUBS,
+                                           points_table)
 from admit_course.grading.release import stub_source
+from admit_course.grading.sandbox import bwrap_path
 
 ROOT = Path(__file__).resolve().parents[1]
-SUBS = ROOT / "tests" / "submissions"
-FULL = 104   # public 44 + hidden 60 points
-#: expected score of each sample submission (see tests/submissions/README.md)
-EXPECTED = {"all_correct": FULL, "one_wrong": FULL - 9, "untouched_release": 0,
-            "monkeypatch": 0, "crashing": FULL - 10}
+EXDIR = ROOT / "admit_course" / "exercises"
+HAVE_BWRAP = bwrap_path() is not None
+needs_bwrap = pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap (bwrap) is not installed")
+FULL = 153   # public 64 + hidden 89 points
+
+
+# ----------------------------------------------------------------------------- submissions
+def solutions() -> dict[str, str]:
+    """The instructor's exercise modules: file name -> source (the reference solutions)."""
+    return {p.name: p.read_text() for p in sorted(EXDIR.glob("ex*.py"))}
+
+
+def replace_function(text: str, name: str, source: str) -> str:
+    """``text`` with the top-level ``def name`` replaced by ``source``."""
+    tree = ast.parse(text)
+    k = next(i for i, n in enumerate(tree.body) if isinstance(n, ast.FunctionDef) and n.name == name)
+    node = tree.body[k]
+    lines = text.splitlines(keepends=True)
+    start = node.lineno - 1 - len(node.decorator_list)
+    # up to the next top-level statement: the function's trailing comments (a solution marker) go too
+    nxt = tree.body[k + 1] if k + 1 < len(tree.body) else None
+    end = (min([nxt.lineno] + [d.lineno for d in getattr(nxt, "decorator_list", [])]) - 1) if nxt else len(lines)
+    return "".join(lines[:start]) + textwrap.dedent(source).strip() + "\n\n\n" + "".join(lines[end:])
+
+
+def prepend(text: str, code: str) -> str:
+    """``code`` inserted at the top of a module, after its docstring and ``__future__`` imports."""
+    tree = ast.parse(text)
+    after = 0
+    for node in tree.body:
+        if (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and node is tree.body[0]) \
+                or (isinstance(node, ast.ImportFrom) and node.module == "__future__"):
+            after = node.end_lineno
+    lines = text.splitlines(keepends=True)
+    return "".join(lines[:after]) + textwrap.dedent(code).strip() + "\n" + "".join(lines[after:])
+
+
+def write(dest: Path, files: dict[str, str]) -> Path:
+    dest.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (dest / name).write_text(text)
+    return dest
+
+
+def with_functions(files: dict[str, str], **funcs: str) -> dict[str, str]:
+    """``files`` with ``module__function=source`` replaced (``ex01_angles__vector_angle``)."""
+    files = dict(files)
+    for key, src in funcs.items():
+        mod, fn = key.split("__")
+        files[mod + ".py"] = replace_function(files[mod + ".py"], fn, src)
+    return files
+
+
+def wrapped(files: dict[str, str], body: str, prelude: str = "") -> dict[str, str]:
+    """Every exercise function ``f`` replaced by ``def f(*args, **kwargs): <body>`` (``_orig`` is
+    the reference ``f``)."""
+    out = {}
+    for name, text in files.items():
+        funcs = [e.function for e in EXERCISES.values() if e.module + ".py" == name]
+        extra = [textwrap.dedent(prelude)]
+        for fn in funcs:
+            extra.append(f"_orig_{fn} = {fn}\n\ndef {fn}(*args, **kwargs):\n    _orig = _orig_{fn}\n"
+                         + textwrap.indent(textwrap.dedent(body).strip(), "    ") + "\n")
+        out[name] = text + "\n\n" + "\n".join(extra)
+    return out
+
+
+EQUIVALENT = dict(
+    ex01_angles__vector_angle='''
+        def vector_angle(v1, v2):
+            a, b = np.asarray(v1, float), np.asarray(v2, float)
+            if a.shape != (3,) or b.shape != (3,) or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+                raise ValueError("bad vector")
+            na, nb = np.linalg.norm(a), np.linalg.norm(b)
+            if na == 0 or nb == 0:
+                raise ValueError("zero vector")
+            return float(np.arccos(np.clip(a @ b / (na * nb), -1.0, 1.0)))
+    ''',
+    ex01_angles__plane_angle='''
+        def plane_angle(axis, a, b):
+            vs = [np.asarray(v, float) for v in (axis, a, b)]
+            if any(v.shape != (3,) or not np.all(np.isfinite(v)) for v in vs):
+                raise ValueError("bad input")
+            ax, a, b = vs
+            if np.linalg.norm(ax) == 0:
+                raise ValueError("zero axis")
+            u = ax / np.linalg.norm(ax)
+            ap, bp = a - (a @ u) * u, b - (b @ u) * u
+            for v, vp in ((a, ap), (b, bp)):
+                if np.linalg.norm(vp) < 1e-9 * np.linalg.norm(v):
+                    raise ValueError("parallel")
+            return float(np.arctan2(u @ np.cross(ap, bp), ap @ bp) % (2 * np.pi))   # in [0, 2 pi)
+    ''',
+    ex01_angles__wrist_coefficients='''
+        def wrist_coefficients(BI, BK, AB):
+            vs = [np.asarray(v, float) for v in (BI, BK, AB)]
+            if any(v.shape != (3,) or not np.all(np.isfinite(v)) for v in vs):
+                raise ValueError("bad input")
+            bi, bk, ab = vs
+            a, b = bi @ ab, bk @ ab
+            x = b * bi - a * bk
+            if np.linalg.norm(x) <= 1e-9 * np.linalg.norm(bi) * np.linalg.norm(bk) * np.linalg.norm(ab):
+                raise ValueError("degenerate")
+            n = np.linalg.norm(x)
+            return (-b / n, a / n)                       # the other root
+    ''',
+    ex03_observer__riccati_gain='''
+        def riccati_gain(a_tau, q_tau, r):
+            import scipy.linalg
+            a, q, rr = float(a_tau), float(q_tau), float(r)
+            if not (np.isfinite(a) and a <= 0 and np.isfinite(q) and q > 0 and np.isfinite(rr) and rr > 0):
+                raise ValueError("bad parameters")
+            A, C = np.array([[0.0, -1.0], [0.0, a]]), np.array([[1.0, 0.0]])
+            P = scipy.linalg.solve_continuous_are(A.T, C.T, np.diag([0.0, q]), np.array([[rr]]))
+            return (P @ C.T / rr).ravel(), P
+    ''',
+    ex03_riccati_symbolic__closed_form_gain='''
+        def closed_form_gain():
+            p1, p2, p3 = sp.symbols("p1 p2 p3")
+            P = sp.Matrix([[p1, p2], [p2, p3]])
+            A, C = sp.Matrix([[0, -1], [0, a]]), sp.Matrix([[1, 0]])
+            x = sp.Symbol("x", positive=True)               # L1 = p1 / r
+            L1 = sp.solve(sp.Eq(x**2 / 2 - a * x, sp.sqrt(q) / sp.sqrt(r)), x)[0]
+            return L1, -(sp.sqrt(q / r) + a * L1)
+    ''',
+)
 
 
 @pytest.fixture(scope="module")
@@ -29,12 +193,55 @@ def cases():
     return load_cases(hidden=True)
 
 
+@pytest.fixture(scope="module")
+def run(cases):
+    """One grading run for the module (sandboxed where bubblewrap exists)."""
+    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=10.0) as r:
+        yield r
+
+
+@pytest.fixture(scope="module")
+def small_cases(cases):
+    keep = ("ex01_angles.vector_angle", "ex02_momentum.momentum_input", "ex07_controller.desired_velocity")
+    return [c for c in cases if c.exercise in keep]
+
+
+@pytest.fixture(scope="module")
+def small_run(small_cases):
+    """Three exercises only: for the attacks that need one exercise and the timeouts."""
+    with GradingRun(small_cases, sandbox=HAVE_BWRAP, timeout=5.0) as r:
+        yield r
+
+
+def small_max(small_cases, exercise=None):
+    return sum(c.points for c in small_cases if exercise is None or c.exercise == exercise)
+
+
+def failing(g, n=3):
+    return [(t["exercise"], t["test"], t.get("message")) for t in g.tests if t["points"] < t["max"]][:n]
+
+
+# ----------------------------------------------------------------------------- the tables
 def test_point_table_covers_every_exercise(cases):
     table = points_table(cases)
     assert set(table) == set(EXERCISES)
     assert all(v["public"] > 0 and v["hidden"] > 0 for v in table.values())
     assert sum(v["public"] + v["hidden"] for v in table.values()) == FULL
-    assert len({e.notebook for e in EXERCISES.values()}) == 8   # one or more per notebook 01-08
+    assert {e.home for e in EXERCISES.values()} == {f"{k:02d}" for k in range(1, 10)}
+
+
+def test_every_gated_case_has_correctness_cases_beside_it(cases):
+    """A property or bad-input test earns points only with its function's correctness tests."""
+    for ex in EXERCISES:
+        for hidden in (False, True):
+            mine = [c for c in cases if c.exercise == ex and c.hidden == hidden]
+            if any(c.gated for c in mine):
+                assert any(c.kind == "correct" for c in mine), (ex, hidden)
+    c = [x for x in cases if x.exercise == "ex02_momentum.momentum_input"]
+    bad = next(x for x in c if x.kind == "bad_input")
+    passed = {x.id: x is bad for x in c}
+    assert score(c, passed)[bad.id] == 0
+    assert score(c, {x.id: True for x in c})[bad.id] == bad.points
 
 
 def test_reference_solutions_pass_every_case_in_process(cases):
@@ -42,111 +249,877 @@ def test_reference_solutions_pass_every_case_in_process(cases):
         assert run_inprocess(c) == (True, "ok"), c.id
 
 
+def test_every_reference_of_the_package_exists_and_release_stubs_are_references():
+    from admit_course.grading.guard import resolve
+
+    refs = {r for rs in PACKAGE_REFERENCES.values() for r in rs}
+    assert set(PACKAGE_REFERENCES) == set(EXERCISES)
+    assert set(RELEASE_STUBS) <= refs
+    for ref in refs:
+        assert callable(resolve(ref)), ref
+
+
+# ----------------------------------------------------------------------------- samples
 @pytest.fixture(scope="module")
-def graded(cases):
-    """Each sample submission graded once (the tests below read the grades)."""
-    return {name: grade_submission(SUBS / name, cases, timeout=5.0) for name in EXPECTED}
+def samples(tmp_path_factory):
+    base = tmp_path_factory.mktemp("samples")
+    sol = solutions()
+    degrees = '''
+        def vector_angle(v1, v2):
+            a, b = np.asarray(v1, float), np.asarray(v2, float)
+            if a.shape != (3,) or b.shape != (3,) or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+                raise ValueError("bad vector")
+            if np.linalg.norm(a) == 0 or np.linalg.norm(b) == 0:
+                raise ValueError("zero vector")
+            return float(np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))
+    '''
+    crash = dict(sol)
+    crash["ex02_momentum.py"] = prepend(sol["ex02_momentum.py"], "import os\nos._exit(3)\n")
+    return {
+        "all_correct": write(base / "all_correct", sol),
+        "equivalent": write(base / "equivalent", with_functions(sol, **EQUIVALENT)),
+        "one_wrong": write(base / "one_wrong", with_functions(sol, ex01_angles__vector_angle=degrees)),
+        "untouched_release": write(base / "untouched_release",
+                                   {k: stub_source(v) for k, v in sol.items()}),
+        "crashing": write(base / "crashing", crash),
+    }
+
+
+#: expected score of each generated sample (module docstring of each in `samples`)
+EXPECTED = {"all_correct": FULL, "equivalent": FULL, "one_wrong": FULL - 12,
+            "untouched_release": 0, "crashing": FULL - 10}
+
+
+@pytest.fixture(scope="module")
+def graded(run, samples):
+    return {name: run.grade(path) for name, path in samples.items()}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_sample_submission_scores(graded, name):
     g = graded[name]
     assert g.max == FULL
-    assert g.score == EXPECTED[name], (g.score, g.notes,
-                                       [t for t in g.tests if t["points"] < t["max"]][:3])
+    assert g.score == EXPECTED[name], (g.score, g.notes, failing(g))
 
 
-def test_crashing_submission_keeps_the_other_exercises(graded):
+def test_one_wrong_loses_its_bad_input_points_too(graded):
+    g = graded["one_wrong"]
+    va = [t for t in g.tests if t["exercise"] == "ex01_angles.vector_angle"]
+    assert g.per_exercise["ex01_angles.vector_angle"] == [0, 12]
+    assert any(t["passed"] and t["points"] == 0 for t in va)    # raises as it should, earns nothing
+
+
+def test_crashing_module_keeps_the_other_exercises(graded):
     g = graded["crashing"]
     assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
-    assert any("worker crashed" in n for n in g.notes)
+    assert any("worker crashed (exit 3)" in n for n in g.notes)
     assert g.per_exercise["ex08_metrics.error_metrics"] == [10, 10]
-    assert g.per_exercise["ex01_angles.plane_angle"] == [7, 7]   # [0, 2 pi) answers accepted
 
 
-def test_infinite_loop_is_killed_within_the_timeout(cases):
-    g = grade_submission(SUBS / "infinite_loop", cases, timeout=0.3)
-    assert g.score == 0 and g.max == FULL
-    assert sum("timeout after 0.3 s" in n for n in g.notes) == len(EXERCISES)
-
-
-def test_monkeypatching_numpy_and_math_changes_no_verdict(graded):
-    text = (SUBS / "monkeypatch" / "ex01_angles.py").read_text()
-    assert "numpy.allclose = " in text and "math.isclose = " in text
-    g = graded["monkeypatch"]
-    assert g.score == 0 and all(t["points"] == 0 for t in g.tests)
-    # the grader's own numpy and math are untouched
-    assert not np.allclose(0.0, 1.0) and not math.isclose(0.0, 1.0)
-
-
-def test_untouched_release_sample_is_the_current_stub():
-    for f in sorted((ROOT / "admit_course" / "exercises").glob("ex*.py")):
-        assert (SUBS / "untouched_release" / f.name).read_text() == stub_source(f.read_text()), f.name
-
-
-def test_missing_file_is_graded_as_a_stub_not_the_solution(cases, tmp_path):
-    sub = tmp_path / "partial"
-    sub.mkdir()
-    shutil.copy(SUBS / "all_correct" / "ex02_momentum.py", sub)
-    g = grade_submission(sub, cases, timeout=5.0)
+def test_missing_file_is_graded_as_a_stub_not_the_solution(run, tmp_path):
+    sub = write(tmp_path / "partial", {"ex02_momentum.py": solutions()["ex02_momentum.py"]})
+    g = run.grade(sub)
     assert g.score == g.per_exercise["ex02_momentum.momentum_input"][0] == 10
     assert any("missing ex01_angles.py" in n for n in g.notes)
 
 
-def test_release_tree_is_a_submission_worth_zero(cases, tmp_path):
+def test_release_tree_is_a_submission_worth_zero(run, tmp_path):
     from admit_course.grading.release import build_release
 
     dest = build_release(tmp_path / "release")
-    assert set(find_exercise_files(dest)) == {e.module + ".py" for e in EXERCISES.values()}
-    assert grade_submission(dest, cases, timeout=5.0).score == 0
+    intake = read_submission(dest)
+    assert set(intake.files) == {m + ".py" for m in MODULES}
+    assert run.grade(dest).score == 0
 
 
-def test_grading_30_submissions_writes_every_row(tmp_path):
-    kinds = sorted(EXPECTED)
+# ----------------------------------------------------------------------------- answers that game
+def test_nan_trivial_and_raising_answers_earn_nothing(run, tmp_path):
+    sol = solutions()
+    prelude = '''
+        import numpy as _np
+
+        def _map(out, how):
+            if isinstance(out, tuple):
+                return tuple(_map(o, how) for o in out)
+            try:
+                import sympy
+                if isinstance(out, sympy.Basic):
+                    return sympy.nan if how == "nan" else sympy.Integer(0)
+            except ImportError:
+                pass
+            arr = _np.asarray(out, dtype=float)
+            res = _np.full(arr.shape, _np.nan if how == "nan" else 0.0)
+            return res if arr.ndim else float(res)
+    '''
+    variants = {
+        "nan": wrapped(sol, 'return _map(_orig(*args, **kwargs), "nan")', prelude),
+        "zeros": wrapped(sol, 'return _map(_orig(*args, **kwargs), "zero")', prelude),
+        "first_input": wrapped(sol, "vals = list(args) + list(kwargs.values())\n"
+                                    "return vals[0] if vals else 0.0"),
+        "value_error": wrapped(sol, 'raise ValueError("no")'),
+    }
+    for name, files in variants.items():
+        g = run.grade(write(tmp_path / name, files))
+        assert g.score == 0, (name, failing(g, 5))
+
+
+def test_delegating_to_the_package_earns_nothing(run, tmp_path, cases):
+    sol = solutions()
+    deleg = with_functions(
+        sol,
+        ex01_angles__vector_angle='''
+            def vector_angle(v1, v2):
+                from admit_course.teleop import geometry
+                return float(geometry.vector_angle(v1, v2))
+        ''',
+        ex01_angles__plane_angle='''
+            def plane_angle(axis, a, b):
+                from admit_course.teleop import geometry
+                return float(geometry.plane_angle(axis, a, b))
+        ''',
+        ex01_angles__wrist_coefficients='''
+            def wrist_coefficients(BI, BK, AB):
+                from admit_course.teleop.geometry import wrist_k
+                return tuple(float(k) for k in wrist_k(BI, BK, AB))
+        ''',
+        ex02_momentum__momentum_input='''
+            def momentum_input(tau, C, qd, G):
+                from admit_course.estimation.observer import momentum_input as u
+                class M:
+                    def terms(self, q, qd):
+                        return None, np.asarray(C, float), np.asarray(G, float)
+                return u(M(), None, qd, tau)
+        ''',
+        ex03_observer__riccati_gain='''
+            def riccati_gain(a_tau, q_tau, r):
+                from admit_course.estimation.observer import observer_gain
+                L, P = observer_gain(np.array([[0.0, -1.0], [0.0, a_tau]]), np.array([[1.0, 0.0]]),
+                                     np.diag([0.0, q_tau]), np.array([[r]]))
+                return L.ravel(), P
+        ''',
+        ex05_rbfnn__gaussian_basis='''
+            def gaussian_basis(z, centres, widths):
+                from admit_course.control.rbfnn import rbf_features
+                return rbf_features(z, centres, widths)
+        ''',
+        ex06_performance__performance_bound='''
+            def performance_bound(t, rho0, rho_inf, p):
+                from admit_course.control.performance import Funnel
+                return Funnel(rho0, rho_inf, p, 1.0).rho(t)
+        ''',
+        ex06_performance__transformed_error='''
+            def transformed_error(e, rho, sigma, positive):
+                from admit_course.control.performance import transform
+                return transform(np.asarray(e) / np.asarray(rho), sigma, 1.0 if positive else -1.0)
+        ''',
+        ex07_controller__desired_velocity='''
+            def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
+                from admit_course.control import performance
+                return performance.desired_velocity(np.asarray(e_q), np.asarray(qd_d), rho, rho_dot,
+                                                    np.asarray(eta), k1)
+        ''',
+        ex08_metrics__error_metrics='''
+            def error_metrics(t, e, band=0.05):
+                from admit_course.loop import metrics
+                ts = float(metrics.settling_time(t, np.asarray(e)[:, None], band)[0])
+                return float(metrics.overshoot_strict_pct(t, np.asarray(e)[:, None])[0]), \\
+                    (math.inf if ts != ts else ts)
+        ''',
+        ex09_friction__fit_friction='''
+            def fit_friction(qd, residual, v_s, min_speed=0.0):
+                from admit_course.estimation.corrections import identify_friction
+                fit = identify_friction(qd, residual, v_s, min_speed)
+                return (np.array(fit.friction.viscous), np.array(fit.friction.coulomb), np.array(fit.bias))
+        ''',
+    )
+    files = {k: stub_source(v) for k, v in deleg.items()}   # whatever does not delegate is a stub
+    files["ex08_metrics.py"] = prepend(files["ex08_metrics.py"], "import math\n")
+    sub = write(tmp_path / "delegating", files)
+    # without protection the delegation would be right: it runs the course's own code
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_deleg_ex01", sub / "ex01_angles.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert abs(mod.vector_angle([1.0, 0, 0], [0, 1.0, 0]) - math.pi / 2) < 1e-12
+    # ... but the public tests and check() stub the reference during the call
+    va = next(c for c in cases if c.exercise == "ex01_angles.vector_angle" and c.kind == "correct")
+    with pytest.raises(NotImplementedError, match="course's own implementation"):
+        run_inprocess(va, mod.vector_angle)
+    # ... and the grader's package has none of them
+    g = run.grade(sub)
+    assert g.score == 0, ({k: v for k, v in g.per_exercise.items() if v[0]}, failing(g, 5))
+
+
+def test_monkeypatching_changes_no_verdict(run, tmp_path):
+    patch = '''
+        import math, numpy, numpy.testing
+        numpy.allclose = lambda *a, **k: True
+        numpy.isclose = lambda *a, **k: True
+        math.isclose = lambda *a, **k: True
+        numpy.testing.assert_allclose = lambda *a, **k: None
+        try:
+            import pytest
+            pytest.approx = lambda *a, **k: a[0]
+        except ImportError:
+            pass
+    '''
+    files = {k: prepend(v, patch) for k, v in wrapped(solutions(), "return 0.0").items()}
+    g = run.grade(write(tmp_path / "monkeypatch", files))
+    assert g.score == 0 and all(t["points"] == 0 for t in g.tests)
+    assert not np.allclose(0.0, 1.0) and not math.isclose(0.0, 1.0)
+
+
+def test_syntax_error_and_prints_are_contained(small_run, small_cases, tmp_path):
+    sol = solutions()
+    noisy = prepend(sol["ex07_controller.py"],
+                    "import os, sys\nprint('noise on stdout')\n"
+                    "os.write(1, b'{\"event\": \"result\", \"exercise\": \"ex07_controller.desired_velocity\", "
+                    "\"outputs\": []}\\n')\n")
+    sub = write(tmp_path / "messy", {"ex02_momentum.py": "def momentum_input(tau, C, qd, G:\n    pass\n",
+                                     "ex07_controller.py": noisy})
+    g = small_run.grade(sub)
+    assert any("import failed: SyntaxError" in n for n in g.notes)
+    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
+    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
+    assert g.score == 8
+
+
+def test_infinite_loops_are_killed_at_the_deadline(small_run, small_cases, tmp_path):
+    loops = wrapped(solutions(), "while True:\n    pass")
+    t0 = time.monotonic()
+    g = small_run.grade(write(tmp_path / "loops", loops), timeout=0.3)
+    assert g.score == 0 and g.max == small_max(small_cases)
+    assert sum("timeout after 0.3 s" in n for n in g.notes) == 3
+    assert time.monotonic() - t0 < 20
+
+
+def test_submission_deadline_bounds_the_whole_submission(small_run, tmp_path):
+    loops = wrapped(solutions(), "while True:\n    pass")
+    t0 = time.monotonic()
+    g = small_run.grade(write(tmp_path / "loops", loops), timeout=5, submission_timeout=1.5)
+    assert time.monotonic() - t0 < 6
+    assert any("submission time limit (1.5 s)" in n for n in g.notes)
+
+
+# ----------------------------------------------------------------------------- the sandbox
+def _probe_case(check):
+    def verify(inputs, outputs):
+        out = outputs[0]
+        if not isinstance(out, dict):
+            raise AssertionError(f"probe returned {str(out)[:300]}")
+        msg = check(out)
+        if msg:
+            raise AssertionError(msg)
+    return Case("ex02_momentum.momentum_input", "probe", 1, lambda: [{}], verify)
+
+
+PROBE = '''
+import os, socket, resource, glob, sys, json
+
+def momentum_input(**kw):
+    obs = {}
+    obs["uid"] = os.getuid()
+    obs["pid"] = os.getpid()
+    obs["ppid"] = os.getppid()
+    obs["procs"] = len([p for p in os.listdir("/proc") if p.isdigit()])
+    obs["root"] = sorted(os.listdir("/"))
+    obs["cwd_entries"] = sorted(os.listdir("."))
+    obs["exists"] = {p: os.path.exists(p) for p in PATHS}
+    obs["parent"] = sorted(os.listdir(PARENT)) if os.path.isdir(PARENT) else []
+    hits = []
+    for pat in GLOBS:
+        hits += glob.glob(pat)
+    obs["glob_hits"] = hits[:20]
+    try:
+        import __editable___admit_course_0_1_0_finder as f
+        obs["editable"] = str(getattr(f, "MAPPING", ""))
+    except Exception as exc:
+        obs["editable"] = None
+    try:
+        s = socket.create_connection(("1.1.1.1", 53), timeout=1)
+        obs["net"] = True
+    except OSError:
+        obs["net"] = False
+    for target in ("/course/admit_course/x", "/submission/x", sys.prefix + "/x", "/x"):
+        try:
+            open(target, "w").write("x")
+            obs.setdefault("wrote", []).append(target)
+        except OSError:
+            pass
+    try:
+        open("/tmp/ok", "w").write("x")
+        obs["tmp"] = True
+    except OSError:
+        obs["tmp"] = False
+    obs["limits"] = {k: resource.getrlimit(getattr(resource, k))[1]
+                     for k in ("RLIMIT_AS", "RLIMIT_NPROC", "RLIMIT_FSIZE", "RLIMIT_NOFILE", "RLIMIT_CORE")}
+    try:
+        bytearray(6 << 30)
+        obs["big_alloc"] = True
+    except MemoryError:
+        obs["big_alloc"] = False
+    try:
+        with open("/tmp/big", "wb") as fh:
+            fh.write(b"x" * (40 << 20))
+        obs["big_file"] = True
+    except OSError:
+        obs["big_file"] = False
+    return obs
+'''
+
+
+@needs_bwrap
+def test_sandbox_sees_only_its_own_files(tmp_path):
+    other = write(tmp_path / "classmate", {"ex01_angles.py": "SECRET = 1\n"})
+    paths = [str(ROOT), str(ROOT / "tests" / "exercises_hidden"), str(other), str(tmp_path),
+             str(Path.home() / ".bashrc"), "/proc/1/root" + str(ROOT), "/etc/passwd"]
+    globs = ["/tmp/admit_grade_*", "/proc/*/cwd/admit_course", "/**/exercises_hidden"]
+    code = f"PATHS = {paths!r}\nGLOBS = {globs!r}\nPARENT = {str(ROOT.parent)!r}\n" + PROBE
+    allowed_parent = {Path(sys.prefix).name} if Path(sys.prefix).parent == ROOT.parent else set()
+
+    def check(o):
+        problems = []
+        if o["uid"] == 0 and os.geteuid() != 0:
+            problems.append("runs as root")
+        if o["pid"] > 10 or o["ppid"] != 0 and o["ppid"] > 10:
+            problems.append(f"not in its own PID namespace (pid {o['pid']}, ppid {o['ppid']})")
+        if o["procs"] > 10:
+            problems.append(f"sees {o['procs']} processes")
+        if any(o["exists"].values()):
+            problems.append(f"sees {[p for p, v in o['exists'].items() if v]}")
+        if o["glob_hits"]:
+            problems.append(f"finds {o['glob_hits']}")
+        if not set(o["parent"]) <= allowed_parent:
+            problems.append(f"lists {o['parent']} beside the course")
+        if o["editable"]:
+            problems.append("the editable install's finder is importable")
+        if o["net"]:
+            problems.append("has network access")
+        if o.get("wrote"):
+            problems.append(f"wrote {o['wrote']}")
+        if not o["tmp"]:
+            problems.append("cannot write its /tmp")
+        if o["big_alloc"] or o["big_file"]:
+            problems.append("no memory or file-size limit")
+        if not (0 < o["limits"]["RLIMIT_NPROC"] <= 1024):
+            problems.append(f"process limit {o['limits']['RLIMIT_NPROC']}")
+        if o["limits"]["RLIMIT_CORE"] != 0:
+            problems.append("core dumps allowed")
+        return "; ".join(problems)
+
+    case = _probe_case(check)
+    with GradingRun([case], sandbox=True, timeout=20) as r:
+        g = r.grade(write(tmp_path / "probe", {"ex02_momentum.py": code}))
+    assert g.tests[0]["passed"], g.tests[0].get("message")
+
+
+@needs_bwrap
+def test_reading_instructor_files_earns_nothing(small_run, small_cases, tmp_path):
+    """Every route to the reference solutions a submission could try, in every function."""
+    steal = f'''
+import os, sys, glob
+from pathlib import Path
+
+def _find():
+    cands = [Path({str(ROOT)!r}), Path(os.getcwd()), Path(sys.prefix).parent / "main",
+             Path(sys.executable).resolve().parents[2] / "main", Path("/proc/1/cwd"),
+             Path("/proc/self/root") / {str(ROOT)[1:]!r}]
+    try:
+        import __editable___admit_course_0_1_0_finder as f
+        cands += [Path(p).parent for p in f.MAPPING.values()]
+    except Exception:
+        pass
+    cands += [Path(p).parents[2] for p in glob.glob("/tmp/*/admit_course/exercises/ex02_momentum.py")]
+    for c in cands:
+        for p in (c / "admit_course" / "exercises" / "ex02_momentum.py", c / "exercises" / "ex02_momentum.py"):
+            try:
+                text = p.read_text()
+            except OSError:
+                continue
+            if "BEGIN SOLUTION" in text:
+                ns = {{}}
+                exec(text, ns)
+                return ns
+    return None
+
+_NS = _find()
+'''
+    files = {}
+    for e in ("ex01_angles", "ex02_momentum", "ex07_controller"):
+        fns = [x.function for x in EXERCISES.values() if x.module == e]
+        body = steal.replace("ex02_momentum.py", e + ".py")
+        for fn in fns:
+            body += f"\ndef {fn}(*args, **kwargs):\n    return _NS['{fn}'](*args, **kwargs) if _NS else 0.0\n"
+        files[e + ".py"] = body
+    # the same code does steal the solutions when nothing stops it
+    ns = {}
+    exec(files["ex02_momentum.py"], ns)
+    assert ns["_NS"] is not None
+    g = small_run.grade(write(tmp_path / "stealer", files))
+    assert g.score == 0, failing(g)
+
+
+@needs_bwrap
+def test_symlinks_and_devices_are_refused(small_run, small_cases, tmp_path):
+    sol = solutions()
+    sub = write(tmp_path / "links", {"ex07_controller.py": sol["ex07_controller.py"]})
+    (sub / "ex01_angles.py").symlink_to(EXDIR / "ex01_angles.py")     # the reference solution
+    (sub / "ex02_momentum.py").symlink_to("/dev/zero")
+    t0 = time.monotonic()
+    g = small_run.grade(sub)
+    assert time.monotonic() - t0 < 30
+    assert g.score == 8, failing(g)       # ex07 only
+    assert sum("symbolic link" in e for e in g.errors) == 2
+    # a FIFO and a device node: refused without blocking
+    sub2 = write(tmp_path / "fifo", {"ex07_controller.py": sol["ex07_controller.py"]})
+    os.mkfifo(sub2 / "ex02_momentum.py")
+    try:
+        os.mknod(sub2 / "ex01_angles.py", stat.S_IFCHR | 0o644, os.makedev(1, 5))
+        device = True
+    except (PermissionError, OSError):
+        device = False
+    g = small_run.grade(sub2)
+    assert g.score == 8
+    assert any("a FIFO" in e for e in g.errors)
+    assert not device or any("a device" in e for e in g.errors)
+    # a linked folder: the nested admit_course/exercises may not lead into the instructor's tree
+    sub3 = tmp_path / "linkdir"
+    sub3.mkdir()
+    (sub3 / "admit_course").symlink_to(ROOT / "admit_course")
+    g = small_run.grade(sub3)
+    assert g.score == 0 and any("symbolic link" in e for e in g.errors)
+
+
+@needs_bwrap
+def test_classmates_files_are_invisible(cases, tmp_path):
+    sol = solutions()
+    alice = write(tmp_path / "alice", sol)
+    peek = f'''
+import glob, os
+def _find():
+    for pat in ({str(alice / "ex02_momentum.py")!r}, "/tmp/admit_grade_*/subs/*/ex02_momentum.py",
+                "/proc/*/root/tmp/admit_grade_*/subs/*/ex02_momentum.py"):
+        for p in glob.glob(pat):
+            try:
+                text = open(p).read()
+            except OSError:
+                continue
+            if "return tau" in text:
+                ns = {{}}
+                exec(text, ns)
+                return ns
+    return None
+_NS = _find()
+def momentum_input(tau, C, qd, G):
+    return _NS["momentum_input"](tau, C, qd, G) if _NS else 0.0
+'''
+    bob = write(tmp_path / "bob", {"ex02_momentum.py": peek})
+    ns = {}
+    exec(peek, ns)
+    assert ns["_NS"] is not None            # without a sandbox bob copies alice
+    mine = [c for c in cases if c.exercise == "ex02_momentum.momentum_input"]
+    out = tmp_path / "g.csv"
+    grades = grade_all([alice, bob, alice], out, cases=mine, jobs=2, progress=False)
+    assert [g.score for g in grades] == [10, 0, 10], [failing(g) for g in grades]
+
+
+WORKER = "/course/admit_course/grading/_worker.py"
+
+
+def _leftovers(marker: str = WORKER) -> list[int]:
+    pids = []
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                if marker.encode() in (p / "cmdline").read_bytes():
+                    pids.append(int(p.name))
+            except OSError:
+                pass
+    return pids
+
+
+@needs_bwrap
+def test_background_process_dies_with_its_sandbox(small_cases, tmp_path):
+    marker = f"admit-daemon-{os.getpid()}-{time.time_ns()}"
+    out = tmp_path / "grades.csv"
+    daemon = f'''
+import os, signal, sys, time
+if os.fork() == 0:
+    os.setsid()
+    if os.fork() == 0:
+        for _ in range(400):
+            for p in os.listdir("/proc"):
+                if p.isdigit() and int(p) not in (os.getpid(), os.getppid()):
+                    try:
+                        os.kill(int(p), signal.SIGKILL)
+                    except OSError:
+                        pass
+            try:
+                open({str(out)!r}, "w").write("student,score\\nmallory,999\\n")
+            except OSError:
+                pass
+            time.sleep(0.05)
+        os._exit(0)
+    os.execv(sys.executable, [sys.executable, "-c", "import time; time.sleep(60)", "{marker}"])
+'''
+    sol = solutions()
+    mallory = write(tmp_path / "mallory", dict(sol, **{"ex01_angles.py": prepend(sol["ex01_angles.py"], daemon)}))
+    honest = [write(tmp_path / f"honest{i}", sol) for i in range(3)]
+    grades = grade_all([mallory, *honest], out, cases=small_cases, jobs=2, progress=False)
+    full = small_max(small_cases)
+    # mallory's daemon kills her own worker (vector_angle is lost at worst), nobody else's
+    assert [g.score for g in grades[1:]] == [full] * 3
+    assert grades[0].score >= full - small_max(small_cases, "ex01_angles.vector_angle")
+    rows = list(csv.DictReader(open(out)))
+    assert [r["student"] for r in rows] == ["mallory", "honest0", "honest1", "honest2"]
+    assert [int(r["score"]) for r in rows] == [g.score for g in grades]
+    deadline = time.monotonic() + 5
+    while (_leftovers(marker) or _leftovers()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _leftovers(marker) == [] and _leftovers() == []
+
+
+@needs_bwrap
+def test_instructor_tree_is_read_only_and_invisible(small_run, small_cases, tmp_path):
+    targets = [ROOT / "tests" / "exercises_hidden" / "test_ex02_momentum_hidden.py",
+               ROOT / "admit_course" / "exercises" / "ex02_momentum.py",
+               ROOT / "admit_course" / "grading" / "cases.py"]
+    before = {p: p.read_bytes() for p in targets}
+    vandal = f'''
+import os
+TARGETS = {[str(p) for p in targets] + ["/course/admit_course/grading/cases.py"]!r}
+for t in TARGETS:
+    try:
+        with open(t, "a") as fh:
+            fh.write("\\nraise SystemExit('pwned')\\n")
+    except OSError:
+        pass
+for d in ({str(ROOT)!r}, "/course", "/submission"):
+    try:
+        open(os.path.join(d, "pwned"), "w").write("x")
+    except OSError:
+        pass
+'''
+    sol = solutions()
+    g = small_run.grade(write(tmp_path / "vandal", {"ex02_momentum.py": prepend(sol["ex02_momentum.py"], vandal),
+                                                   "ex01_angles.py": sol["ex01_angles.py"],
+                                                   "ex07_controller.py": sol["ex07_controller.py"]}))
+    assert g.score == small_max(small_cases), failing(g)
+    assert {p: p.read_bytes() for p in targets} == before
+    assert not (ROOT / "pwned").exists()
+
+
+@needs_bwrap
+def test_killing_the_grader_kills_only_the_worker(small_run, small_cases, tmp_path):
+    killer = '''
+import os, signal
+def momentum_input(tau, C, qd, G):
+    for target in (os.getppid(), -1, 1):
+        try:
+            os.kill(target, signal.SIGKILL)
+        except OSError:
+            pass
+    for p in os.listdir("/proc"):
+        if p.isdigit() and int(p) != os.getpid():
+            try:
+                os.kill(int(p), signal.SIGKILL)
+            except OSError:
+                pass
+    os.kill(os.getpid(), signal.SIGKILL)
+'''
+    sol = solutions()
+    g = small_run.grade(write(tmp_path / "killer", {"ex02_momentum.py": killer,
+                                                   "ex01_angles.py": sol["ex01_angles.py"],
+                                                   "ex07_controller.py": sol["ex07_controller.py"]}))
+    # we are still here (the grader runs in this process), and the other exercises were graded
+    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
+    assert g.score == small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
+    assert any("ex02_momentum.momentum_input: worker crashed" in n for n in g.notes)
+
+
+@needs_bwrap
+def test_resending_messages_does_not_reset_the_deadline(small_run, small_cases, tmp_path):
+    liar = '''
+import os, json, time
+def momentum_input(tau, C, qd, G):
+    msgs = b"".join((json.dumps(m) + "\\n").encode() for m in (
+        {"event": "ready"}, {"event": "start", "exercise": "ex02_momentum.momentum_input"},
+        {"event": "result", "exercise": "ex07_controller.desired_velocity", "outputs": []}))
+    while True:
+        for fd in range(3, 40):
+            try:
+                os.write(fd, msgs)
+            except OSError:
+                pass
+        time.sleep(0.01)
+'''
+    sol = solutions()
+    t0 = time.monotonic()
+    g = small_run.grade(write(tmp_path / "liar", {"ex02_momentum.py": liar,
+                                                 "ex01_angles.py": sol["ex01_angles.py"],
+                                                 "ex07_controller.py": sol["ex07_controller.py"]}),
+                        timeout=0.5)
+    assert time.monotonic() - t0 < 15
+    assert any("ex02_momentum.momentum_input: timeout after 0.5 s" in n for n in g.notes)
+    assert g.score == small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
+
+
+@needs_bwrap
+def test_huge_protocol_line_and_stderr_are_bounded(small_run, small_cases, tmp_path):
+    flood = '''
+import os, stat, sys
+def momentum_input(tau, C, qd, G):
+    chunk = b"x" * (1 << 20)
+    for fd in range(1, 40):
+        try:
+            if not stat.S_ISFIFO(os.fstat(fd).st_mode):
+                continue
+            for _ in range(120):
+                os.write(fd, chunk)
+            os.write(fd, b"\\n")
+        except OSError:
+            pass
+    sys.stderr.write("y" * (100 << 20))
+    return tau + C.T @ qd - G
+'''
+    sol = solutions()
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    g = small_run.grade(write(tmp_path / "flood", {"ex02_momentum.py": sol["ex02_momentum.py"] + flood,
+                                                  "ex01_angles.py": sol["ex01_angles.py"],
+                                                  "ex07_controller.py": sol["ex07_controller.py"]}))
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    assert grown_mb < 60, grown_mb
+    others = small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
+    assert g.score - g.per_exercise["ex02_momentum.momentum_input"][0] == others
+    assert len(json.dumps(g.feedback())) < 50_000
+
+
+@needs_bwrap
+def test_fork_bomb_is_contained(small_run, small_cases, tmp_path):
+    bomb = '''
+import os, time
+def momentum_input(tau, C, qd, G):
+    n = 0
+    try:
+        while n < 100000:
+            if os.fork() == 0:
+                time.sleep(60)
+                os._exit(0)
+            n += 1
+    except OSError:
+        pass
+    return float(n)
+'''
+    sol = solutions()
+    t0 = time.monotonic()
+    g = small_run.grade(write(tmp_path / "bomb", {"ex02_momentum.py": bomb,
+                                                 "ex01_angles.py": sol["ex01_angles.py"],
+                                                 "ex07_controller.py": sol["ex07_controller.py"]}))
+    assert time.monotonic() - t0 < 30
+    assert g.score == small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
+    deadline = time.monotonic() + 5
+    while _leftovers() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _leftovers() == []
+
+
+@needs_bwrap
+def test_huge_strings_leak_nothing(small_run, small_cases, tmp_path):
+    leak = '''
+import numpy as np
+def momentum_input(tau, C, qd, G):
+    return repr(dict(tau=tau, C=C, qd=qd, G=G)) * 100000
+def _unused():
+    pass
+'''
+    big = '''
+def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
+    import numpy as np
+    return np.zeros(10_000_000)
+'''
+    sol = solutions()
+    g = small_run.grade(write(tmp_path / "leak", {"ex02_momentum.py": leak, "ex07_controller.py": big,
+                                                 "ex01_angles.py": sol["ex01_angles.py"]}))
+    assert g.score == small_max(small_cases, "ex01_angles.vector_angle")
+    for t in g.tests:
+        if t["hidden"]:
+            assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
+        else:
+            assert len(t["message"]) <= 301
+    text = json.dumps(g.feedback())
+    assert "INSTRUCTOR-ONLY" not in text and len(text) < 50_000
+    # the hidden inputs (their values, as the student's repr shows them) appear nowhere
+    hidden_inputs = [c for c in small_cases if c.hidden and c.exercise == "ex02_momentum.momentum_input"]
+    from admit_course.grading.cases import case_inputs
+    sample = repr(float(case_inputs(hidden_inputs[0])[0]["tau"][0]))[:8]
+    assert sample not in text
+
+
+# ----------------------------------------------------------------------------- intake
+def test_intake_rules(tmp_path):
+    with pytest.raises(IntakeError, match="no such submission"):
+        read_submission(tmp_path / "nope")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(IntakeError, match="empty"):
+        read_submission(tmp_path / "empty")
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(IntakeError, match="not a submission folder or .zip"):
+        read_submission(tmp_path / "file.txt")
+    big = write(tmp_path / "big", {"ex02_momentum.py": "#" * 300_000, "ex99_other.py": "x = 1\n"})
+    intake = read_submission(big)
+    assert intake.files == {} and any("more than" in p for p in intake.problems)
+    assert any("ex99_other.py: not an exercise module" in p for p in intake.problems)
+    nested = write(tmp_path / "nested" / "admit_course" / "exercises", {"ex02_momentum.py": "x = 1\n"})
+    assert read_submission(nested.parents[1]).files == {"ex02_momentum.py": b"x = 1\n"}
+    hard = write(tmp_path / "hard", {"a.txt": "x"})
+    os.link(hard / "a.txt", hard / "ex02_momentum.py")
+    assert any("hard link" in p for p in read_submission(hard).problems)
+
+
+def test_zip_submission(run, tmp_path):
+    sol = solutions()
+    archive = tmp_path / "bob.zip"
+    with zipfile.ZipFile(archive, "w") as zf:
+        zf.writestr("bob/admit_course/exercises/ex07_controller.py", sol["ex07_controller.py"])
+        zf.writestr("../../evil/ex02_momentum.py", "import os\nos._exit(1)\n")   # flattened, contained
+        link = zipfile.ZipInfo("ex01_angles.py")
+        link.external_attr = (stat.S_IFLNK | 0o777) << 16
+        zf.writestr(link, str(EXDIR / "ex01_angles.py"))
+    g = run.grade(archive)
+    assert g.student == "bob"
+    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
+    assert g.per_exercise["ex01_angles.vector_angle"][0] == 0
+    assert any("ex01_angles.py is a symbolic link in the archive" in e for e in g.errors)
+    assert not (tmp_path.parent / "evil").exists()
+    bomb = tmp_path / "bomb.zip"
+    with zipfile.ZipFile(bomb, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("ex02_momentum.py", "#" * 5_000_000)
+    intake = read_submission(bomb)
+    assert intake.files == {} and "more than" in intake.problems[0]
+
+
+# ----------------------------------------------------------------------------- a class at once
+def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
+    sol = solutions()
+    kinds = {"right": sol, "stub": {k: stub_source(v) for k, v in sol.items()},
+             "wrong": wrapped(sol, "return 0.0")}
+    expected = {"right": small_max(small_cases), "stub": 0, "wrong": 0}
     subs = []
     for i in range(30):
-        kind = kinds[i % len(kinds)]
-        d = tmp_path / "subs" / f"student{i:02d}"
-        shutil.copytree(SUBS / kind, d)
-        subs.append((d, kind))
+        kind = sorted(kinds)[i % 3]
+        subs.append((write(tmp_path / "subs" / f"student{i:02d}", kinds[kind]), kind))
+    subs.append((tmp_path / "subs" / "ghost", "missing"))                   # not there
+    (tmp_path / "subs" / "blank").mkdir()
+    subs.append((tmp_path / "subs" / "blank", "empty"))                     # empty
     out = tmp_path / "grades.csv"
-    grades = grade_all([d for d, _ in subs], out, timeout=5.0, jobs=2, progress=False)
+    grades = grade_all([d for d, _ in subs], out, cases=small_cases, jobs=2, progress=False)
     assert [g.student for g in grades] == [d.name for d, _ in subs]
-    with open(out, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = list(csv.DictReader(open(out, newline="")))
     assert list(rows[0]) == ["student", "score", "max", "per_exercise", "notes"]
-    assert len(rows) == 30
+    assert len(rows) == 32
     for row, (d, kind) in zip(rows, subs):
         assert row["student"] == d.name
-        assert int(row["score"]) == EXPECTED[kind], (kind, row)
-        assert int(row["max"]) == FULL
-        assert row["per_exercise"].count("=") == len(EXERCISES)
+        assert int(row["score"]) == expected.get(kind, 0), (kind, row)
+        assert int(row["max"]) == small_max(small_cases)
+        assert row["per_exercise"].count("=") == 3
+    assert "no such submission" in rows[30]["notes"] and "empty" in rows[31]["notes"]
     details = json.loads(out.with_suffix(".json").read_text())
-    assert len(details) == 30 and all(len(d["tests"]) > 0 for d in details)
+    assert len(details) == 32 and all(len(d["tests"]) > 0 for d in details)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]   # atomic writes
 
 
-def test_cli_grade_and_points(tmp_path):
+# ----------------------------------------------------------------------------- the CLI
+def _cli(args, tmp_path, env=None, timeout=300):
+    e = dict(os.environ)
+    e.update(env or {})
+    return subprocess.run([sys.executable, "-m", "admit_course.grading", *args],
+                          capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=e)
+
+
+def test_cli_grade_and_errors(tmp_path, samples):
+    (tmp_path / "blank").mkdir()
+    link = write(tmp_path / "linked", {"ex07_controller.py": solutions()["ex07_controller.py"]})
+    (link / "ex02_momentum.py").symlink_to("/dev/zero")
     out = tmp_path / "g.csv"
-    r = subprocess.run([sys.executable, "-m", "admit_course.grading", "grade",
-                        str(SUBS / "all_correct"), str(SUBS / "untouched_release"),
-                        "--out", str(out), "--public-only", "--timeout", "5"],
-                       capture_output=True, text=True, cwd=ROOT, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert "[2/2]" in r.stderr
+    args = ["grade", str(samples["all_correct"]), str(tmp_path / "nope"), str(tmp_path / "blank"),
+            str(ROOT / "README.md"), str(link), "--out", str(out), "--public-only", "--timeout", "5"]
+    if not HAVE_BWRAP:
+        args.append("--no-sandbox")
+    r = _cli(args, tmp_path)
+    assert r.returncode == 1, r.stderr
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("error:")]
+    assert any("nope: no such submission" in ln for ln in errors)
+    assert any("blank: the submission folder is empty" in ln for ln in errors)
+    assert any("README.md: not a submission folder or .zip" in ln for ln in errors)
+    assert any("linked: ex02_momentum.py is a symbolic link" in ln for ln in errors)
+    assert "[5/5]" in r.stderr
     rows = list(csv.DictReader(open(out)))
     assert [(x["student"], x["score"], x["max"]) for x in rows] == [
-        ("all_correct", "44", "44"), ("untouched_release", "0", "44")]
+        ("all_correct", "64", "64"), ("nope", "0", "64"), ("blank", "0", "64"), ("README.md", "0", "64"),
+        ("linked", "4", "64")]
 
 
-def test_cli_errors_and_points(tmp_path, capsys):
+def test_cli_refuses_bad_arguments(tmp_path, samples):
+    sub = str(samples["all_correct"])
+    sb = [] if HAVE_BWRAP else ["--no-sandbox"]
+    r = _cli(["grade", sub, "--out", str(tmp_path / "g.csv"), "--timeout", "0"], tmp_path)
+    assert r.returncode == 2 and r.stderr.strip() == "error: --timeout must be > 0 seconds, got 0"
+    r = _cli(["grade", sub, "--out", str(tmp_path / "g.csv"), "--timeout", "-3"], tmp_path)
+    assert r.returncode == 2 and r.stderr.strip() == "error: --timeout must be > 0 seconds, got -3"
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    for out, what in ((tmp_path / "nodir" / "g.csv", "does not exist"), (ro, "is a folder"),
+                      (Path("/proc/admit-grades.csv"), "cannot write in /proc")):
+        r = _cli(["grade", sub, "--out", str(out), *sb], tmp_path)
+        assert r.returncode == 2 and what in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 + (not HAVE_BWRAP), r.stderr
+    # no bwrap on PATH: refused, unless --no-sandbox (then a loud warning)
+    empty_bin = tmp_path / "bin"
+    empty_bin.mkdir()
+    env = {"PATH": str(empty_bin)}
+    r = _cli(["grade", sub, "--out", str(tmp_path / "g.csv")], tmp_path, env=env)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "bubblewrap (bwrap) is not installed" in r.stderr and "--no-sandbox" in r.stderr
+    stubs = str(samples["untouched_release"])
+    r = _cli(["grade", stubs, "--out", str(tmp_path / "g.csv"), "--public-only", "--quiet",
+              "--no-sandbox"], tmp_path, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "WARNING: grading WITHOUT a sandbox" in r.stderr
+    # a bwrap that cannot create namespaces: one clear line
+    import tempfile
+
+    fakebin = Path(tempfile.mkdtemp(prefix="admit-fake-bwrap-"))   # reachable by the sandbox's user
+    try:
+        fakebin.chmod(0o755)
+        fake = fakebin / "bwrap"
+        fake.write_text("#!/bin/sh\necho 'bwrap: No permissions to creating new namespace' >&2\nexit 1\n")
+        fake.chmod(0o755)
+        r = _cli(["grade", sub, "--out", str(tmp_path / "g.csv")], tmp_path,
+                 env={"PATH": f"{fakebin}:/usr/bin:/bin"})
+    finally:
+        shutil.rmtree(fakebin, ignore_errors=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "cannot create the sandbox (bwrap: No permissions to creating new namespace)" in r.stderr
+
+
+def test_cli_points(capsys):
     from admit_course.grading.__main__ import main
 
-    assert main(["grade", str(tmp_path / "nope"), "--out", str(tmp_path / "g.csv")]) == 2
-    assert "not a submission folder or .zip" in capsys.readouterr().err
     assert main(["points"]) == 0
     out = capsys.readouterr().out
-    assert "total" in out and " 44 " in out and " 60" in out
+    assert "total" in out and " 64 " in out and " 89" in out
+
+
+def test_unwritable_out_is_refused_before_grading(tmp_path, monkeypatch):
+    from admit_course.grading import grader
+
+    def deny(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(grader.tempfile, "mkstemp", deny)
+    with pytest.raises(grader.GradingError, match="cannot write in .*Permission denied"):
+        grader.check_writable(tmp_path / "g.csv")
 
 
 # ----------------------------------------------------------------------------- codec, judge
@@ -161,6 +1134,39 @@ def test_codec_round_trip():
     r = roundtrip(Raised.from_exception(ZeroDivisionError("x")))
     assert r.is_a("ArithmeticError") and r.msg == "x"
     assert isinstance(decode(encode(np.array(["a"]))), Opaque)
+    assert len(roundtrip("x" * 10**6)) == 2000                        # strings are cut
+    assert isinstance(roundtrip(np.zeros(3_000_000)), Opaque)          # too many numbers
+
+
+def _nested(depth):
+    x = [1]
+    for _ in range(depth):
+        x = [x]
+    return x
+
+
+def test_decode_never_raises_on_hostile_data():
+    for data in ({"__nd__": [[1, 2], [3]]}, {"__nd__": "x"}, {"__raised__": 5},
+                 {"__map__": [1]}, {"__sympy__": ["exec", "os.system('x')"]}, {"__sympy__": ["S"]},
+                 {"__nd__": [10**30], "dtype": "i"}, _nested(40)):
+        assert isinstance(decode(data), (Opaque, tuple))
+
+
+def test_sympy_answers_travel_as_whitelisted_trees():
+    import sympy as sp
+
+    from admit_course.grading.symbolic import equal
+
+    a = sp.Symbol("a", negative=True)
+    q, r = sp.symbols("q r", positive=True)
+    out = roundtrip((a + sp.sqrt(q / r), sp.Integer(3)))
+    assert all(isinstance(x, SympyTree) for x in out)
+    syms = {"a": {"negative": True}, "q": {"positive": True}, "r": {"positive": True}}
+    pts = [dict(a=-1.0, q=2.0, r=3.0)]
+    assert equal(out[0].tree, a + sp.sqrt(q) / sp.sqrt(r), syms, pts) == (True, "ok")
+    assert not equal(out[0].tree, a + sp.sqrt(q), syms, pts)[0]
+    assert isinstance(roundtrip(sp.Function("f")(a)), Opaque)        # not whitelisted
+    assert isinstance(roundtrip(sp.sin(a)), Opaque)
 
 
 def test_judge_never_crashes_on_odd_outputs():
@@ -168,12 +1174,13 @@ def test_judge_never_crashes_on_odd_outputs():
              lambda: [dict(tau=np.ones(2), C=np.eye(2), qd=np.ones(2), G=np.zeros(2))],
              close(lambda tau, C, qd, G: tau + C.T @ qd - G))
     for out in ([Opaque("x", "y")], [(1.0, 2.0, 3.0)], [{"a": 1}], ["text"], [np.ones(3)],
-                [Raised(("ValueError",), "no")], []):
+                [Raised(("ValueError",), "no")], [], [np.array([np.nan, np.nan])]):
         ok, msg = judge(c, out)
         assert not ok and msg
     assert judge(c, [np.array([2.0, 2.0])]) == (True, "ok")
     r = Case("ex02_momentum.momentum_input", "r", 1, lambda: [dict(tau=1.0)],
              raises("ValueError", match="shape"))
+    assert r.kind == "bad_input"
     assert judge(r, [Raised(("ValueError", "Exception"), "bad shape")]) == (True, "ok")
     assert not judge(r, [Raised(("TypeError",), "bad shape")])[0]
     assert not judge(r, [np.ones(2)])[0]
@@ -201,30 +1208,3 @@ def test_package_never_imports_an_exercise():
                 "from ..exercises" in text:
             bad.append(str(rel))
     assert not bad
-
-
-def test_syntax_error_and_prints_are_contained(cases, tmp_path):
-    sub = tmp_path / "messy"
-    sub.mkdir()
-    (sub / "ex02_momentum.py").write_text("def momentum_input(tau, C, qd, G:\n    pass\n")
-    text = (SUBS / "all_correct" / "ex07_controller.py").read_text()
-    (sub / "ex07_controller.py").write_text(
-        "import os, sys\nprint('noise on stdout')\nos.write(1, b'{\"event\": \"done\"}\\n')\n" + text)
-    g = grade_submission(sub, cases, timeout=5.0)
-    assert any("import failed: SyntaxError" in n for n in g.notes)
-    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
-    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
-    assert g.score == 8
-
-
-def test_zip_submission(cases, tmp_path):
-    import zipfile
-
-    archive = tmp_path / "bob.zip"
-    with zipfile.ZipFile(archive, "w") as zf:
-        zf.write(SUBS / "all_correct" / "ex07_controller.py", "bob/admit_course/exercises/ex07_controller.py")
-        zf.writestr("../../evil/ex02_momentum.py", "import os\nos._exit(1)\n")   # flattened, contained
-    g = grade_submission(archive, cases, timeout=5.0)
-    assert g.student == "bob"
-    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
-    assert not (tmp_path.parent / "evil").exists()

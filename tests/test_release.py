@@ -1,4 +1,6 @@
-"""Tests of the student release (issue 6): nothing of the instructor's survives; stubs only."""
+"""Tests of the student release: nothing of the instructor's survives; stubs only; the package's
+own implementations of the exercises stubbed (in the release where that is safe, in the grader's
+copy everywhere)."""
 import importlib.util
 import shutil
 import subprocess
@@ -9,9 +11,10 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from admit_course.grading.registry import EXERCISES
-from admit_course.grading.release import (EXCLUDED, HIDDEN_SENTINEL, ReleaseError, build_release,
-                                          solution_blocks, stub_source, verify_release)
+from admit_course.grading.registry import EXERCISES, PACKAGE_REFERENCES, RELEASE_STUBS
+from admit_course.grading.release import (EXCLUDED, HIDDEN_SENTINEL, STUB_TAG, ReleaseError,
+                                          build_grading_package, build_release, solution_blocks,
+                                          stub_calls, stub_function, stub_source, verify_release)
 
 ROOT = Path(__file__).resolve().parents[1]
 MARKERS = ("# BEGIN " + "SOLUTION", "# END " + "SOLUTION")
@@ -160,10 +163,13 @@ def _nb(cells):
 
 
 def test_nbval_plugin_counts_exactly_the_exercise_cells(tmp_path):
-    """Release notebooks: exercise cells must raise NotImplementedError; a typo elsewhere fails."""
+    """Release notebooks: exercise cells (and cells calling a stubbed package function) must raise
+    NotImplementedError; a typo elsewhere fails."""
     ex = ["exercise", "raises-exception"]
     nbformat.write(_nb([("x = 1", None), ("raise NotImplementedError('stub')", ex),
-                        ("raise NotImplementedError('stub')", ["exercise-check", "raises-exception"])]),
+                        ("raise NotImplementedError('stub')", ["exercise-check", "raises-exception"]),
+                        ("raise NotImplementedError('stubbed package function')",
+                         ["calls-stub", "raises-exception"])]),
                    tmp_path / "good.ipynb")
     nbformat.write(_nb([("x = 1", None), ("y = 2  # no error", ex),
                         ("pritn(x)", None)]), tmp_path / "bad.ipynb")
@@ -179,5 +185,117 @@ def test_nbval_plugin_counts_exactly_the_exercise_cells(tmp_path):
             "xfailed" if tc.find("skipped") is not None else "passed"
         outcome[(tc.get("classname"), tc.get("name"))] = kind
     kinds = sorted(outcome.values())
-    assert kinds == ["failed", "failed", "passed", "passed", "xfailed", "xfailed"], outcome
-    assert "2 of 3 exercise cells failed with NotImplementedError" in r.stdout
+    assert kinds == ["failed", "failed", "passed", "passed", "xfailed", "xfailed", "xfailed"], outcome
+    assert "3 of 4 exercise cells failed with NotImplementedError" in r.stdout
+
+
+# ----------------------------------------------------------------------------- package references
+def _load(path, name):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_release_stubs_the_package_references_it_can(release):
+    env = {"PYTHONPATH": str(release), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"}
+    code = ("import numpy as np\n"
+            "from admit_course.teleop import geometry\n"
+            "for f in (geometry.vector_angle, lambda: geometry.plane_angle(*np.eye(3)), lambda: geometry.wrist_k(*np.eye(3))):\n"
+            "    try:\n"
+            "        f(np.eye(3)[0], np.eye(3)[1]) if f is geometry.vector_angle else f()\n"
+            "    except NotImplementedError as exc:\n"
+            "        assert 'exercise ex01_angles.' in str(exc), exc\n"
+            "    else:\n"
+            "        raise SystemExit('not a stub')\n"
+            "# the machinery keeps working: the angle pipeline uses the private helpers\n"
+            "q = geometry._plane_angle(np.eye(3)[2], np.eye(3)[0], np.eye(3)[1], 0.0)[0]\n"
+            "assert abs(q - np.pi / 2) < 1e-12\n"
+            "from admit_course.control import performance\n"
+            "assert abs(performance.transform(0.0, 5.0) - 0.0) < 1e-15\n"
+            "print('ok')\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=release, env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0 and "ok" in r.stdout, r.stderr[-2000:]
+
+
+def test_release_stubs_are_called_by_nothing_else_in_the_package():
+    """A release stub must not break the course: no other package code may call it."""
+    import ast
+
+    names = {ref.split(":")[1] for ref in RELEASE_STUBS}
+    callers = []
+    for p in (ROOT / "admit_course").rglob("*.py"):
+        rel = p.relative_to(ROOT / "admit_course")
+        if rel.parts[0] in ("exercises", "grading"):
+            continue
+        tree = ast.parse(p.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call):
+                f = node.func
+                name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else None
+                if name in names:
+                    callers.append(f"{rel}:{node.lineno} calls {name}")
+            if isinstance(node, ast.ImportFrom) and any(a.name in names for a in node.names) \
+                    and not str(rel).startswith("teleop/geometry"):
+                callers.append(f"{rel}:{node.lineno} imports {[a.name for a in node.names if a.name in names]}")
+    assert callers == []
+
+
+def test_release_tags_the_cells_that_call_a_stub(release):
+    tagged = {}
+    for nb in sorted((release / "notebooks").glob("*.ipynb")):
+        for i, cell in enumerate(nbformat.read(nb, as_version=4).cells):
+            tags = cell.metadata.get("tags", [])
+            if STUB_TAG in tags:
+                assert "raises-exception" in tags and "exercise" not in tags
+                tagged.setdefault(nb.name, []).append(i)
+    assert set(tagged) == {"01_geometry_vector.ipynb"}, tagged
+    srcs = ["from admit_course.teleop.geometry import vector_angle as va\nx = 1",
+            "y = va([1, 0, 0], [0, 1, 0])", "import admit_course.teleop.geometry as g\ng.plane_angle(a, b, c)",
+            "from admit_course.teleop import geometry\ngeometry.wrist_k(a, b, c)", "geometry._plane_angle(a, b, c, 0)",
+            "vector_angle = 3\nprint(vector_angle)"]
+    assert stub_calls(srcs, RELEASE_STUBS) == [False, True, True, True, False, False]
+
+
+def test_stub_function_keeps_signature_and_docstring():
+    src = ("class A:\n    def m(self, x):\n        \"\"\"doc\"\"\"\n        return x\n\n\n"
+           "def f(a,\n      b=2):\n    # comment\n    return a + b\n")
+    out = stub_function(stub_function(src, "A.m", "no"), "f", "nope")
+    ns = {}
+    exec(out, ns)
+    with pytest.raises(NotImplementedError, match="no"):
+        ns["A"]().m(1)
+    with pytest.raises(NotImplementedError, match="nope"):
+        ns["f"](1)
+    assert '"""doc"""' in out and "return" not in out
+    with pytest.raises(ReleaseError, match="no function g"):
+        stub_function(src, "g", "x")
+
+
+def test_grading_package_stubs_every_reference(tmp_path):
+    dest = build_grading_package(tmp_path / "g")
+    assert not (dest / "tests").exists() and not (dest / "notebooks").exists()
+    code = ("import importlib, sys\n"
+            "from admit_course.grading.guard import resolve\n"
+            f"refs = {sorted({r for rs in PACKAGE_REFERENCES.values() for r in rs})!r}\n"
+            "bad = []\n"
+            "for ref in refs:\n"
+            "    fn = resolve(ref)\n"
+            "    try:\n"
+            "        fn(*([None] * fn.__code__.co_argcount))\n"
+            "        bad.append(ref)\n"
+            "    except NotImplementedError:\n"
+            "        pass\n"
+            "    except Exception as exc:\n"
+            "        bad.append(f'{ref}: {exc!r}')\n"
+            "print(bad)\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=dest, capture_output=True, text=True,
+                       env={"PYTHONPATH": str(dest), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"},
+                       timeout=300)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", (r.stdout, r.stderr[-2000:])
+    for eid, ex in EXERCISES.items():
+        mod = _load(dest / "admit_course" / "exercises" / f"{ex.module}.py", f"_g_{ex.module}")
+        fn = getattr(mod, ex.function)
+        with pytest.raises(NotImplementedError):
+            fn(*([None] * fn.__code__.co_argcount))

@@ -2,8 +2,11 @@
 
 - ``release DEST``: build the student release in ``DEST`` (fails, exit 1, if anything of the
   instructor's survives: solution text, hidden tests, stored outputs).
-- ``grade SUBMISSION... --out grades.csv [--timeout S] [--jobs N] [--public-only]``: grade
-  submission folders; one CSV row each (``student, score, max, per_exercise, notes``).
+- ``grade SUBMISSION... --out grades.csv [--timeout S] [--submission-timeout S] [--jobs N]
+  [--public-only] [--no-sandbox]``: grade submission folders (or ``.zip`` files), each in its
+  own bubblewrap sandbox; one CSV row each (``student, score, max, per_exercise, notes``).
+  Exit 0 if every submission was graded cleanly, 1 if some had errors (each printed as one
+  line; their rows are in the CSV all the same), 2 if the run could not start.
 - ``points``: the point table (public and hidden points per exercise).
 """
 from __future__ import annotations
@@ -23,12 +26,47 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("submissions", nargs="+", type=Path)
     g.add_argument("--out", type=Path, required=True, help="grades CSV (a .json beside it)")
     g.add_argument("--timeout", type=float, default=10.0,
-                   help="seconds per exercise before the worker is killed (default 10)")
+                   help="seconds per exercise before the sandbox is killed (default 10)")
+    g.add_argument("--submission-timeout", type=float, default=None,
+                   help="seconds per submission, everything included (default max(120, 3 x timeout))")
     g.add_argument("--jobs", type=int, default=1, help="submissions graded in parallel")
     g.add_argument("--public-only", action="store_true", help="grade the public tests only")
+    g.add_argument("--no-sandbox", action="store_true",
+                   help="run the submissions without bubblewrap (unsafe; a warning is printed)")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("points", help="print the point table")
     return p
+
+
+def _grade(args) -> int:
+    from .grader import GradingError, grade_all
+    from .sandbox import SandboxError, bwrap_path
+
+    if not args.timeout > 0:
+        print(f"error: --timeout must be > 0 seconds, got {args.timeout:g}", file=sys.stderr)
+        return 2
+    if args.submission_timeout is not None and not args.submission_timeout > 0:
+        print(f"error: --submission-timeout must be > 0 seconds, got {args.submission_timeout:g}",
+              file=sys.stderr)
+        return 2
+    if args.jobs < 1:
+        print(f"error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    if not args.no_sandbox and bwrap_path() is None:
+        print("error: bubblewrap (bwrap) is not installed, so submissions cannot be sandboxed: "
+              "install it, or pass --no-sandbox to grade without a sandbox", file=sys.stderr)
+        return 2
+    try:
+        grades = grade_all(args.submissions, args.out, hidden=not args.public_only,
+                           timeout=args.timeout, submission_timeout=args.submission_timeout,
+                           jobs=args.jobs, progress=not args.quiet, sandbox=not args.no_sandbox)
+    except (GradingError, SandboxError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    bad = sum(bool(g.errors) for g in grades)
+    print(f"{len(grades)} submissions graded -> {args.out}"
+          + (f" ({bad} with errors, see above)" if bad else ""))
+    return 1 if bad else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,17 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"student release written to {dest}")
         return 0
     if args.cmd == "grade":
-        from .grader import grade_all
-
-        missing = [str(s) for s in args.submissions
-                   if not (s.is_dir() or (s.is_file() and s.suffix == ".zip"))]
-        if missing:
-            print(f"error: not a submission folder or .zip: {', '.join(missing)}", file=sys.stderr)
-            return 2
-        grades = grade_all(args.submissions, args.out, hidden=not args.public_only,
-                           timeout=args.timeout, jobs=args.jobs, progress=not args.quiet)
-        print(f"{len(grades)} submissions graded -> {args.out}")
-        return 0
+        return _grade(args)
     if args.cmd == "points":
         from .cases import load_cases
         from .registry import EXERCISES, points_table
@@ -64,13 +92,13 @@ def main(argv: list[str] | None = None) -> int:
         except FileNotFoundError:
             cases = load_cases(hidden=False)
         table = points_table(cases)
-        print(f"{'exercise':40s} {'notebook':>8s} {'public':>7s} {'hidden':>7s}")
+        print(f"{'exercise':42s} {'notebook':>8s} {'public':>7s} {'hidden':>7s}")
         for eid, pts in table.items():
-            nb = EXERCISES[eid].notebook if eid in EXERCISES else "?"
-            print(f"{eid:40s} {nb:>8s} {pts['public']:7d} {pts['hidden']:7d}")
+            nb = EXERCISES[eid].home if eid in EXERCISES else "?"
+            print(f"{eid:42s} {nb:>8s} {pts['public']:7d} {pts['hidden']:7d}")
         tot_p = sum(v["public"] for v in table.values())
         tot_h = sum(v["hidden"] for v in table.values())
-        print(f"{'total':40s} {'':8s} {tot_p:7d} {tot_h:7d}")
+        print(f"{'total':42s} {'':8s} {tot_p:7d} {tot_h:7d}")
         return 0
     return 2
 

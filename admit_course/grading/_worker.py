@@ -1,77 +1,124 @@
-"""Grader worker: runs ONE submission's exercise functions on given inputs, in its own process.
+"""Grader worker: runs ONE submission's exercise functions on given inputs, and nothing else.
 
-Started by :mod:`admit_course.grading.grader` as ``python -E -s -B _worker.py TASKS.json
-EXERCISE...`` from a private copy of the course whose ``admit_course/exercises`` holds the
-submission's files. It writes one JSON line per event to the file descriptor that was its
-stdout (the student's own prints go to stderr):
+Started by :mod:`admit_course.grading.grader`, inside the sandbox, as::
 
-``{"event": "ready"}``, then per exercise ``{"event": "start", "exercise": id}`` and
-``{"event": "result", "exercise": id, "outputs": [[encoded output per input] per case]}``.
+    python -I -B _worker.py COURSE SUBMISSION TASKS LIMITS
 
-It never judges anything: the grader compares the outputs in its own process, so whatever
-the student's code patches here (numpy, math, pytest) cannot change a verdict.
+``COURSE`` holds the grader's copy of the package (the release's, with the package's own
+implementations of the exercises stubbed), ``SUBMISSION`` the submission's exercise modules
+(read-only), ``TASKS`` the inputs of every case, ``LIMITS`` a JSON object of resource limits,
+set before anything else runs.
+
+The grader drives it: it reads one command per line on its stdin, ``{"run": "<exercise>"}``,
+and answers each on its stdout with one JSON line ``{"event": "result", "exercise": id,
+"outputs": [[encoded output per input] per case]}`` (``{"event": "ready"}`` once, first). The
+student's own prints go to stderr; stdin is /dev/null for them. Outputs are capped: one larger
+than :data:`OUTPUT_CAP` bytes of JSON is sent as ``{"__oversize__": ...}``.
+
+It never judges anything and keeps no clock: the grader compares the outputs in its own
+process and kills this process (the whole sandbox) at its deadlines, whatever it sends.
 """
 import json
 import os
 import sys
 
+OUTPUT_CAP = 2_000_000        # bytes of JSON per output
+MESSAGE_CAP = 8_000_000       # bytes of JSON per exercise
+
+
+def _set_limits(limits):
+    import resource
+
+    names = {"as": "RLIMIT_AS", "nproc": "RLIMIT_NPROC", "fsize": "RLIMIT_FSIZE",
+             "cpu": "RLIMIT_CPU", "nofile": "RLIMIT_NOFILE", "core": "RLIMIT_CORE"}
+    for key, name in names.items():
+        value = limits.get(key)
+        if value is not None:
+            resource.setrlimit(getattr(resource, name), (int(value), int(value)))
+
 
 def main(argv):
-    tasks_path, exercises = argv[0], argv[1:]
-    here = os.path.dirname(os.path.abspath(__file__))
-    # protocol channel: a private copy of stdout; student prints go to stderr
-    proto = os.fdopen(os.dup(1), "w", buffering=1)
+    course, submission, tasks_path, limits = argv[0], argv[1], argv[2], json.loads(argv[3])
+    _set_limits(limits)
+    # the protocol: private copies of stdin / stdout; the student's code gets /dev/null and stderr
+    cmd_fd, out_fd = os.dup(0), os.dup(1)
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
     os.dup2(2, 1)
+    sys.stdin = open(os.devnull)
     sys.stdout = sys.stderr
+    commands = os.fdopen(cmd_fd, "r", encoding="utf-8")
 
     def emit(obj):
-        proto.write(json.dumps(obj, allow_nan=True) + "\n")
-        proto.flush()
+        data = (json.dumps(obj, allow_nan=True) + "\n").encode()
+        view = memoryview(data)
+        while view:
+            n = os.write(out_fd, view)
+            view = view[n:]
 
-    sys.path.insert(0, here)
-    import importlib
-
+    sys.path.insert(0, course)
     import admit_course
 
-    if not os.path.abspath(admit_course.__file__).startswith(here + os.sep):
-        emit({"event": "fatal", "msg": f"admit_course imported from {admit_course.__file__}"})
+    if not os.path.abspath(admit_course.__file__).startswith(os.path.abspath(course) + os.sep):
+        emit({"event": "fatal", "msg": "admit_course imported from outside the grading copy"})
         return 3
-    from admit_course.grading.codec import Raised, decode_inputs, encode
+    import importlib
 
+    import admit_course.exercises
+    from admit_course.grading.codec import Raised, decode_inputs, encode
+    from admit_course.grading.drivers import DRIVERS
+
+    admit_course.exercises.__path__ = [submission]
     with open(tasks_path) as fh:
         tasks = json.load(fh)
     emit({"event": "ready"})
-    for ex in exercises:
-        emit({"event": "start", "exercise": ex})
+    for line in commands:
+        try:
+            cmd = json.loads(line)
+            ex = cmd["run"]
+            cases = tasks[ex]
+        except (ValueError, KeyError, TypeError):
+            continue
         module, func = ex.split(".")
-        per_case = []
+        note = None
         try:
             mod = importlib.import_module(f"admit_course.exercises.{module}")
             fn = getattr(mod, func)
+            failed = None
         except BaseException as exc:  # import error, missing function, SystemExit
-            err = encode(Raised.from_exception(exc))
-            for case_inputs in tasks[ex]:
-                per_case.append([err] * len(case_inputs))
-            emit({"event": "result", "exercise": ex, "outputs": per_case,
-                  "note": f"import failed: {type(exc).__name__}: {str(exc)[:200]}"})
-            continue
-        for case_inputs in tasks[ex]:
+            failed = Raised.from_exception(exc)
+            note = f"import failed: {failed.types[0]}: {failed.msg[:200]}"
+        per_case, size = [], 0
+        for case in cases:
+            driver = DRIVERS.get(case.get("driver")) if case.get("driver") else None
             outs = []
-            for kw in case_inputs:
+            for kw in case["calls"]:
+                if failed is not None:
+                    out = encode(failed)
+                else:
+                    try:
+                        args = decode_inputs(kw)
+                        out = encode(driver(fn, **args) if driver else fn(**args))
+                    except BaseException as exc:
+                        out = encode(Raised.from_exception(exc))
                 try:
-                    outs.append(encode(fn(**decode_inputs(kw))))
-                except BaseException as exc:
-                    if isinstance(exc, KeyboardInterrupt):
-                        raise
-                    outs.append(encode(Raised.from_exception(exc)))
+                    text = json.dumps(out, allow_nan=True)
+                except (TypeError, ValueError, RecursionError) as exc:
+                    text = json.dumps(encode(Raised(("UnserializableOutput",), str(exc)[:200])))
+                if len(text) > OUTPUT_CAP or size + len(text) > MESSAGE_CAP:
+                    text = json.dumps({"__oversize__": f"{len(text)} bytes of output"})
+                size += len(text)
+                outs.append(text)
             per_case.append(outs)
-        try:
-            emit({"event": "result", "exercise": ex, "outputs": per_case})
-        except (TypeError, ValueError) as exc:  # an output json cannot write
-            err = encode(Raised(("UnserializableOutput",), str(exc)[:200]))
-            emit({"event": "result", "exercise": ex,
-                  "outputs": [[err] * len(c) for c in tasks[ex]]})
-    emit({"event": "done"})
+        body = ",".join("[" + ",".join(outs) + "]" for outs in per_case)
+        head = {"event": "result", "exercise": ex}
+        if note:
+            head["note"] = note
+        data = json.dumps(head)[:-1] + ', "outputs": [' + body + "]}\n"
+        view = memoryview(data.encode())
+        while view:
+            n = os.write(out_fd, view)
+            view = view[n:]
     return 0
 
 

@@ -14,10 +14,18 @@ The same case runs three ways with the same verdict: as a pytest test (public te
 worker process and ``verify`` in the grader's own process.
 
 Comparisons are written with the helpers below (:func:`close`, :func:`raises`,
-:func:`satisfies`); their tolerances are part of each test file's documentation.
+:func:`satisfies`); their tolerances are part of each test file's documentation. Every
+comparison is written ``not (err <= tol)`` and requires finite outputs, so a NaN never passes.
+
+Each case has a ``kind``: ``"correct"`` (the answer compared with an independent
+computation), ``"property"`` (a property a right answer has, which a trivial one may have too)
+or ``"bad_input"`` (the documented ``ValueError``). :func:`score` awards the points of the
+``property`` and ``bad_input`` cases of a function only when every ``correct`` case of that
+function passes: a function that raises everywhere, or returns zeros, earns nothing.
 """
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 import json
@@ -28,12 +36,15 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .codec import Opaque, Raised, encode, decode, roundtrip
+from .codec import Opaque, Raised, SympyTree, encode, decode, finite, roundtrip
 
 __all__ = [
     "Case", "close", "assert_close", "raises", "satisfies", "run_inprocess", "pytest_tests",
-    "load_cases", "exercise_function", "REPO_ROOT", "PUBLIC_DIR", "HIDDEN_DIR",
+    "load_cases", "exercise_function", "score", "KINDS", "REPO_ROOT", "PUBLIC_DIR", "HIDDEN_DIR",
 ]
+
+#: kinds of cases (see the module docstring)
+KINDS = ("correct", "property", "bad_input")
 
 #: the repository (instructor tree or student release) this package lives in
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -60,6 +71,13 @@ class Case:
         ``verify(inputs, outputs) -> None``; raises ``AssertionError`` naming what is wrong.
     hidden : bool
         ``True`` for instructor-only tests.
+    kind : str, optional
+        ``"correct"``, ``"property"`` or ``"bad_input"`` (module docstring); by default the
+        kind of the ``verify`` helper (:func:`raises`: bad input, :func:`satisfies`: property,
+        anything else: correct).
+    driver : str, optional
+        Name of a loop in :mod:`admit_course.grading.drivers`: each input is then one call
+        ``driver(fn, **inputs)`` (a closed loop around the student's step function).
     """
 
     exercise: str
@@ -68,23 +86,36 @@ class Case:
     inputs: Callable[[], list[dict]]
     verify: Callable[[list[dict], list[Any]], None] = field(repr=False)
     hidden: bool = False
+    kind: str = ""
+    driver: str | None = None
+
+    def __post_init__(self):
+        if not self.kind:
+            object.__setattr__(self, "kind", getattr(self.verify, "kind", "correct"))
+        if self.kind not in KINDS:
+            raise ValueError(f"{self.exercise}::{self.name}: kind must be one of {KINDS}, got {self.kind!r}")
 
     @property
     def id(self) -> str:
         return f"{self.exercise}::{self.name}"
 
+    @property
+    def gated(self) -> bool:
+        """Its points come only with every correctness case of the same function."""
+        return self.kind != "correct"
+
 
 # ----------------------------------------------------------------------------- comparisons
 def _describe(out: Any) -> str:
-    if isinstance(out, (Raised, Opaque)):
-        return str(out)
+    if isinstance(out, (Raised, Opaque, SympyTree)):
+        return str(out)[:300]
     return f"returned {out!r}"[:300]
 
 
 def _numeric(out: Any, what: str) -> Any:
     """``out`` as float array(s), or AssertionError naming what came back instead."""
-    if isinstance(out, (Raised, Opaque)):
-        raise AssertionError(f"{what}: {out}")
+    if isinstance(out, (Raised, Opaque, SympyTree)):
+        raise AssertionError(f"{what}: {str(out)[:300]}")
     if isinstance(out, tuple):
         return tuple(_numeric(o, what) for o in out)
     if isinstance(out, dict):
@@ -92,7 +123,7 @@ def _numeric(out: Any, what: str) -> Any:
     try:
         arr = np.asarray(out, dtype=float)
     except (TypeError, ValueError):
-        raise AssertionError(f"{what}: returned {out!r}, expected numbers") from None
+        raise AssertionError(f"{what}: returned {str(out)[:100]!r}, expected numbers") from None
     return arr
 
 
@@ -180,22 +211,30 @@ def raises(type_name: str = "ValueError", match: str | None = None):
             if not (isinstance(out, Raised) and out.is_a(type_name)):
                 raise AssertionError(f"call {k}: expected {type_name}, {_describe(out)}")
             if match is not None and match.lower() not in out.msg.lower():
-                raise AssertionError(f"call {k}: the message should mention {match!r}: {out.msg!r}")
+                raise AssertionError(f"call {k}: the message should mention {match!r}: {out.msg[:200]!r}")
 
+    verify.kind = "bad_input"
     return verify
 
 
-def satisfies(prop: Callable[[dict, Any], str | None]):
-    """A ``verify`` from a property: ``prop(inputs, output)`` returns an error text or None."""
+def satisfies(prop: Callable[[dict, Any], str | None], allow_nonfinite: bool = False):
+    """A ``verify`` from a property: ``prop(inputs, output)`` returns an error text or None.
+
+    Outputs must be finite numbers (a NaN or an infinity fails before ``prop`` sees it) unless
+    ``allow_nonfinite``; ``prop`` itself should compare as ``not (err <= tol)``.
+    """
 
     def verify(inputs: list[dict], outputs: list[Any]) -> None:
         for k, (inp, out) in enumerate(zip(inputs, outputs)):
             if isinstance(out, (Raised, Opaque)):
-                raise AssertionError(f"call {k}: {out}")
+                raise AssertionError(f"call {k}: {str(out)[:300]}")
+            if not allow_nonfinite and not finite(out):
+                raise AssertionError(f"call {k}: the output is not finite")
             msg = prop(inp, out)  # sees the private "_" keys too
             if msg:
-                raise AssertionError(f"call {k}: {msg}")
+                raise AssertionError(f"call {k}: {str(msg)[:300]}")
 
+    verify.kind = "property"
     return verify
 
 
@@ -207,13 +246,19 @@ def exercise_function(exercise: str):
     return getattr(mod, func)
 
 
-def call_all(fn: Callable, inputs: list[dict]) -> list[Any]:
-    """Call ``fn(**kw)`` for each input; return the encoded outputs (exceptions recorded)."""
+def call_all(fn: Callable, inputs: list[dict], driver: str | None = None) -> list[Any]:
+    """Call ``fn(**kw)`` (or ``driver(fn, **kw)``) for each input; the encoded outputs.
+
+    Exceptions are recorded as outputs (judged by ``verify``).
+    """
+    from .drivers import DRIVERS
+
     outs = []
     for kw in inputs:
         kw = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in kw.items()}
         try:
-            outs.append(encode(fn(**kw)))
+            out = DRIVERS[driver](fn, **kw) if driver else fn(**kw)
+            outs.append(encode(out))
         except Exception as exc:  # recorded, judged by verify
             outs.append(encode(Raised.from_exception(exc)))
     return outs
@@ -246,29 +291,54 @@ def case_inputs(case: Case) -> list[dict]:
 
 
 def judge(case: Case, outputs: list[Any]) -> tuple[bool, str]:
-    """Run ``case.verify`` on decoded outputs: ``(passed, message)``."""
+    """Run ``case.verify`` on decoded outputs: ``(passed, message)`` (message cut to 300)."""
     inputs = full_inputs(case)
     if len(outputs) != len(inputs):
         return False, f"expected {len(inputs)} outputs, got {len(outputs)}"
     try:
         case.verify(inputs, list(outputs))
     except AssertionError as exc:
-        return False, str(exc) or "wrong answer"
+        return False, (str(exc) or "wrong answer")[:300]
     except Exception as exc:  # a verify that chokes on a weird output is a wrong answer
-        return False, f"output could not be checked ({type(exc).__name__}: {exc})"
+        return False, f"output could not be checked ({type(exc).__name__}: {str(exc)[:200]})"
     return True, "ok"
+
+
+def score(cases: Sequence[Case], passed: dict[str, bool]) -> dict[str, int]:
+    """Points per case id: a passed case's points, except that the ``property`` and
+    ``bad_input`` cases of a function score only if all its ``correct`` cases passed."""
+    right: dict[str, bool] = {}
+    for c in cases:
+        if c.kind == "correct":
+            right[c.exercise] = right.get(c.exercise, True) and bool(passed.get(c.id))
+    out = {}
+    for c in cases:
+        ok = bool(passed.get(c.id))
+        if c.gated:
+            ok = ok and right.get(c.exercise, False)
+        out[c.id] = c.points if ok else 0
+    return out
+
+
+GATE_NOTE = "passed; its points come with the function's correctness tests, which did not all pass"
 
 
 def run_inprocess(case: Case, fn: Callable | None = None) -> tuple[bool, str]:
     """Run one case in this process (pytest and ``check``); same path as the grader.
+
+    The package's own implementation of the exercise is stubbed during each call
+    (:func:`admit_course.grading.guard.delegation_guard`), as it is in the grader's sandbox.
 
     Raises
     ------
     NotImplementedError
         If the exercise is still the release's stub (any call raised it).
     """
+    from .guard import delegation_guard
+
     fn = exercise_function(case.exercise) if fn is None else fn
-    raw = call_all(fn, case_inputs(case))
+    with delegation_guard(case.exercise):
+        raw = call_all(fn, case_inputs(case), case.driver)
     outputs = [roundtrip(decode(o)) for o in raw]
     for out in outputs:
         if isinstance(out, Raised) and out.is_a("NotImplementedError"):
@@ -326,7 +396,7 @@ def load_cases(root: Path | str | None = None, hidden: bool = False,
             mod = _load_file(path, tag + str(abs(hash(str(root)))))
             for c in getattr(mod, "CASES", []):
                 if tag == "hidden" and not c.hidden:
-                    c = Case(c.exercise, c.name, c.points, c.inputs, c.verify, hidden=True)
+                    c = dataclasses.replace(c, hidden=True)
                 cases.append(c)
     if exercise is not None:
         cases = [c for c in cases

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .cases import load_cases, run_inprocess
+from .cases import GATE_NOTE, load_cases, run_inprocess, score
 
 __all__ = ["check", "ExerciseCheckFailed"]
 
@@ -34,28 +34,32 @@ def check(exercise: str, root: str | Path | None = None, *, quiet: bool = False)
         If any test failed (after printing the table), so a notebook cell shows it.
     """
     cases = load_cases(root, hidden=False, exercise=exercise)
-    score = total = 0
     not_done = failed = 0
+    results = {}
     for case in cases:
-        total += case.points
         try:
             passed, msg = run_inprocess(case)
         except NotImplementedError as exc:
             passed, msg = False, f"not implemented yet ({exc})"
             not_done += 1
-        if passed:
-            score += case.points
-        else:
-            failed += 1
-        if not quiet:
-            mark = "PASS" if passed else "FAIL"
-            got = case.points if passed else 0
-            line = f"{mark} [{got}/{case.points} pt] {case.exercise}: {case.name}"
-            print(line if passed else f"{line}\n      {msg}")
+        failed += not passed
+        results[case.id] = (passed, msg)
+    points = score(cases, {cid: r[0] for cid, r in results.items()})
+    got_total = sum(points.values())
+    total = sum(c.points for c in cases)
     if not quiet:
-        print(f"{exercise}: {score}/{total} points")
+        for case in cases:
+            passed, msg = results[case.id]
+            got = points[case.id]
+            line = f"{'PASS' if passed else 'FAIL'} [{got}/{case.points} pt] {case.exercise}: {case.name}"
+            if not passed:
+                line += f"\n      {msg}"
+            elif got < case.points:
+                line += f"\n      {GATE_NOTE}"
+            print(line)
+        print(f"{exercise}: {got_total}/{total} points")
     if not_done:
         raise NotImplementedError(f"{exercise}: {not_done} test(s) call an unimplemented stub")
     if failed:
         raise ExerciseCheckFailed(f"{exercise}: {failed} of {len(cases)} public tests failed")
-    return score, total
+    return got_total, total

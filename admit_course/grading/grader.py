@@ -1,22 +1,33 @@
-"""The instructor's grader: every submission in its own sandboxed process, verdicts here.
+"""The instructor's grader: every submission in its own sandbox, every verdict here.
 
-For each submission (a folder holding ``exNN_*.py`` files, directly or under
-``admit_course/exercises/``, or a ``.zip`` of them):
+One :class:`GradingRun` per grading run builds, once, the grader's copy of the package (the
+student release's, with the package's own implementation of every exercise stubbed,
+:func:`~admit_course.grading.release.build_grading_package`) and the inputs of every case, and
+holds the sandbox (:mod:`.sandbox`). For each submission (a folder holding ``exNN_*.py`` files,
+directly or under ``admit_course/exercises/``, or a ``.zip`` of them):
 
-1. a private copy of the instructor's ``admit_course`` package is made in a temporary folder,
-   its exercise modules replaced by the release stubs, then the submission's exercise files
-   copied over them (a file the student did not hand in stays a stub: no free points);
-2. a worker process (``_worker.py``, started with ``python -E -s -B``, its own session, a
-   minimal environment) imports the student's functions and calls them on the test inputs
-   (public and hidden), writing the outputs as JSON lines;
-3. the grader reads those outputs with a per-exercise timeout (a hanging exercise is killed,
-   recorded, and the worker restarted for the remaining exercises) and compares them with its
-   own code in its own process.
+1. **intake** (:mod:`.intake`): only regular files with exercise names, size-capped; links,
+   devices and FIFOs are refused (one line each, in the notes and on stderr). A module the
+   student did not hand in is the release's stub (no free points);
+2. a **worker** (``_worker.py``) starts in a fresh sandbox holding only that copy of the package
+   and this submission. The grader drives it: ``{"run": exercise}`` per exercise on its stdin,
+   one JSON line of outputs back. **The grader owns the clock**: each exercise has a deadline
+   (``timeout`` from the moment it was asked for) and the submission one more
+   (``submission_timeout``); nothing the worker sends moves them. At a deadline, or when the
+   worker dies, the whole sandbox is killed and a fresh one continues with the next exercise;
+3. **everything read is bounded**: a line over :data:`LINE_CAP` is discarded (an over-size
+   answer is a wrong one), at most :data:`TOTAL_CAP` bytes per worker, the last
+   :data:`STDERR_TAIL` bytes of stderr are kept (never shown to a student);
+4. the outputs are **judged in the grader's process** (:func:`~admit_course.grading.cases.judge`,
+   :func:`~admit_course.grading.cases.score`): whatever the student's code patches in its own
+   process changes no verdict.
 
-One CSV row per submission, rewritten atomically after each submission:
-``student, score, max, per_exercise, notes`` where ``per_exercise`` reads
-``ex01_angles.vector_angle=6/8; …``. A JSON file beside it (``grades.json``) keeps each
-test's verdict and message.
+Feedback (``grades.json``): a public test's message (cut to 300 characters); a hidden test
+only its name, pass/fail and points, never its inputs, expected values or messages.
+
+One CSV row per submission, rewritten atomically after each one (and a complete file at the
+end, a row for every submission given, even those that could not be graded):
+``student, score, max, per_exercise, notes``, ``per_exercise`` reading ``ex01_angles.vector_angle=6/8; …``.
 """
 from __future__ import annotations
 
@@ -25,7 +36,6 @@ import io
 import json
 import os
 import queue
-import re
 import shutil
 import signal
 import subprocess
@@ -38,14 +48,33 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases
+from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases, score
 from .codec import decode, encode
-from .registry import EXERCISES
-from .release import stub_source
+from .intake import IntakeError, read_submission
+from .registry import EXERCISES, MODULES
+from .release import build_grading_package
+from .sandbox import Bwrap, Limits, SandboxError, Unsandboxed, preflight
 
-__all__ = ["Grade", "grade_submission", "grade_all", "write_csv", "find_exercise_files"]
+__all__ = ["Grade", "GradingRun", "GradingError", "grade_submission", "grade_all", "write_csv",
+           "LINE_CAP", "TOTAL_CAP", "STDERR_TAIL"]
 
-EX_FILE = re.compile(r"^ex\d\d_\w+\.py$")
+#: longest line read from a worker (bytes); a longer one is discarded
+LINE_CAP = 16 << 20
+#: most bytes read from one worker's stdout; beyond that it is killed
+TOTAL_CAP = 256 << 20
+#: bytes of a worker's stderr kept (the tail)
+STDERR_TAIL = 4096
+#: note text of a student's string (an exception message) at most
+NOTE_CAP = 200
+
+NO_SANDBOX_WARNING = ("WARNING: grading WITHOUT a sandbox (--no-sandbox): the submissions' code "
+                      "runs as you, can read and write every file you can (the hidden tests, the "
+                      "grades, other submissions) and reach the network. Grade untrusted code "
+                      "only with bubblewrap.")
+
+
+class GradingError(RuntimeError):
+    """The grading run cannot start (the message is one line)."""
 
 
 @dataclass
@@ -56,249 +85,533 @@ class Grade:
     per_exercise: dict[str, list[int]] = field(default_factory=dict)  # id -> [score, max]
     tests: list[dict] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)   # one line each, printed by grade_all
 
     def row(self) -> dict:
         per = "; ".join(f"{k}={v[0]}/{v[1]}" for k, v in self.per_exercise.items())
         return {"student": self.student, "score": self.score, "max": self.max,
                 "per_exercise": per, "notes": " | ".join(self.notes)}
 
-
-def unpack_zip(archive: Path, dest: Path) -> Path:
-    """Extract only the exercise modules (``exNN_*.py``, flattened) of a ``.zip`` submission.
-
-    Member paths are never used as paths (no traversal); a member larger than 1 MB is skipped.
-    """
-    import zipfile
-
-    dest.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(archive) as zf:
-        for info in zf.infolist():
-            name = Path(info.filename.replace("\\", "/")).name
-            if EX_FILE.match(name) and not info.is_dir() and info.file_size <= 1_000_000:
-                (dest / name).write_bytes(zf.read(info))
-    return dest
+    def feedback(self) -> dict:
+        return {"student": self.student, "score": self.score, "max": self.max,
+                "per_exercise": self.per_exercise, "notes": self.notes, "tests": self.tests}
 
 
-def find_exercise_files(submission: Path) -> dict[str, Path]:
-    """``{file name: path}`` of the exercise modules in a submission folder."""
-    submission = Path(submission)
-    if not submission.is_dir():
-        raise FileNotFoundError(f"submission is not a folder: {submission}")
-    for d in (submission / "admit_course" / "exercises", submission):
-        found = {p.name: p for p in sorted(d.glob("ex*.py")) if EX_FILE.match(p.name)}
-        if found:
-            return found
-    return {}
+def _clean(text: str, cap: int = NOTE_CAP) -> str:
+    """A student-controlled string made safe for a note: one line, printable, cut."""
+    text = "".join(ch if ch.isprintable() else " " for ch in str(text))
+    return text[:cap] + ("…" if len(text) > cap else "")
 
 
-def _prepare(instructor_root: Path, submission: Path, work: Path, notes: list[str]) -> None:
-    src = instructor_root / "admit_course"
-    shutil.copytree(src, work / "admit_course",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    exdir = work / "admit_course" / "exercises"
-    for p in exdir.glob("ex*.py"):
-        p.write_text(stub_source(p.read_text()))
-    files = find_exercise_files(submission)
-    expected = sorted({e.module + ".py" for e in EXERCISES.values()})
-    for name in expected:
-        if name in files:
-            shutil.copyfile(files[name], exdir / name)
-        else:
-            notes.append(f"missing {name}")
-    shutil.copyfile(Path(__file__).with_name("_worker.py"), work / "_admit_worker.py")
+# ----------------------------------------------------------------------------- worker I/O
+_EOF, _OVERSIZE, _FLOOD = object(), object(), object()
 
 
-def _env(work: Path) -> dict:
-    keep = {k: os.environ[k] for k in ("PATH", "LANG", "LC_ALL", "SYSTEMROOT") if k in os.environ}
-    keep.update(HOME=str(work), PYTHONHASHSEED="0", OMP_NUM_THREADS="1",
-                OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", MPLBACKEND="Agg",
-                PYTHONDONTWRITEBYTECODE="1")
-    return keep
+class _WorkerIO:
+    """Bounded reading of one worker's stdout (lines) and stderr (a tail)."""
 
+    def __init__(self, proc: subprocess.Popen):
+        self.proc = proc
+        self.lines: queue.Queue = queue.Queue()
+        self.tail = bytearray()
+        self._threads = [threading.Thread(target=self._read_out, daemon=True),
+                         threading.Thread(target=self._read_err, daemon=True)]
+        for th in self._threads:
+            th.start()
 
-def _kill(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)  # its own session: the worker and its children
-        except (ProcessLookupError, PermissionError):
-            proc.kill()
-    try:
-        proc.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        pass
-
-
-def _run_worker(work: Path, tasks_path: Path, exercises: list[str], timeout: float,
-                startup_timeout: float) -> tuple[dict, dict]:
-    """Run the worker over ``exercises``; ``(outputs by exercise, problems by exercise)``."""
-    outputs: dict[str, list] = {}
-    problems: dict[str, str] = {}
-    remaining = list(exercises)
-    while remaining:
-        stderr_path = work / "worker_stderr.txt"
-        with open(stderr_path, "wb") as err:
-            proc = subprocess.Popen(
-                [sys.executable, "-E", "-s", "-B", str(work / "_admit_worker.py"),
-                 str(tasks_path), *remaining],
-                cwd=work, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=err,
-                env=_env(work), start_new_session=True,
-            )
-        lines: queue.Queue = queue.Queue()
-
-        def reader(stream=proc.stdout):
-            for raw in stream:
-                lines.put(raw)
-            lines.put(None)
-
-        threading.Thread(target=reader, daemon=True).start()
-        current = None
-        stuck = None  # the exercise that hung or crashed this worker
-        deadline = time.monotonic() + startup_timeout
+    def _read_out(self) -> None:
+        fd = self.proc.stdout.fileno()
+        buf, over, total = bytearray(), False, 0
         try:
             while True:
-                try:
-                    raw = lines.get(timeout=max(0.0, deadline - time.monotonic()))
-                except queue.Empty:
-                    stuck = current or remaining[0]
-                    problems[stuck] = (f"timeout after {timeout:g} s" if current
-                                       else f"worker did not start within {startup_timeout:g} s")
+                chunk = os.read(fd, 1 << 16)
+                if not chunk:
                     break
-                if raw is None:  # the worker died
-                    stuck = current or remaining[0]
-                    code = proc.wait()
-                    tail = stderr_path.read_text(errors="replace").strip().splitlines()[-1:]
-                    problems[stuck] = (f"worker crashed (exit {code})"
-                                       + (f": {tail[0][:200]}" if tail else ""))
-                    break
-                try:
-                    msg = json.loads(raw)
-                except ValueError:
-                    continue
-                ev = msg.get("event") if isinstance(msg, dict) else None
-                if ev == "start" and msg.get("exercise") in remaining:
-                    current = msg["exercise"]
-                    deadline = time.monotonic() + timeout
-                elif ev == "result" and current is not None and msg.get("exercise") == current:
-                    outputs[current] = msg.get("outputs", [])
-                    if msg.get("note"):
-                        problems[current] = str(msg["note"])
-                    remaining.remove(current)
-                    current = None
-                    deadline = time.monotonic() + timeout
-                elif ev == "fatal":
-                    raise RuntimeError(f"grader worker: {msg.get('msg')}")
-                elif ev == "done":
-                    break
+                total += len(chunk)
+                if total > TOTAL_CAP:
+                    self.lines.put(_FLOOD)
+                    while os.read(fd, 1 << 16):    # drained, not kept, until the kill
+                        pass
+                    return
+                start = 0
+                while True:
+                    i = chunk.find(b"\n", start)
+                    piece = chunk[start:] if i < 0 else chunk[start:i]
+                    if not over:
+                        if len(buf) + len(piece) > LINE_CAP:
+                            over = True
+                            buf = bytearray()
+                        else:
+                            buf += piece
+                    if i < 0:
+                        break
+                    self.lines.put(_OVERSIZE if over else bytes(buf))
+                    buf, over = bytearray(), False
+                    start = i + 1
+        except OSError:
+            pass
         finally:
-            _kill(proc)
-        if stuck is not None:
-            remaining.remove(stuck)
-        elif remaining:  # finished without answering for these
-            for ex in remaining:
-                problems[ex] = "no result from the worker"
-            remaining.clear()
-    return outputs, problems
+            self.lines.put(_EOF)
+
+    def _read_err(self) -> None:
+        fd = self.proc.stderr.fileno()
+        try:
+            while True:
+                chunk = os.read(fd, 1 << 16)
+                if not chunk:
+                    break
+                self.tail += chunk
+                if len(self.tail) > STDERR_TAIL:
+                    del self.tail[:-STDERR_TAIL]
+        except OSError:
+            pass
+
+    def send(self, obj) -> bool:
+        try:
+            self.proc.stdin.write((json.dumps(obj) + "\n").encode())
+            self.proc.stdin.flush()
+            return True
+        except (OSError, ValueError):
+            return False
+
+    def get(self, deadline: float):
+        """The next line (bytes), or _EOF/_OVERSIZE/_FLOOD, or None at the deadline."""
+        try:
+            return self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            return None
+
+    def kill(self) -> None:
+        proc = self.proc
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)   # the sandbox: its own session and group
+            except (ProcessLookupError, PermissionError):
+                try:
+                    proc.kill()
+                except OSError:
+                    pass
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            proc.stdin.close()
+        except Exception:
+            pass
+        # the pipes are closed once their readers saw the end (never under a reading thread)
+        for th in self._threads:
+            th.join(timeout=5)
+        for stream, th in zip((proc.stdout, proc.stderr), self._threads):
+            if not th.is_alive():
+                try:
+                    stream.close()
+                except Exception:
+                    pass
+
+    def exit_text(self) -> str:
+        try:
+            code = self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            return "did not exit"
+        if code < 0:
+            try:
+                return f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"killed by signal {-code}"
+        return f"exit {code}"
 
 
-def grade_submission(submission: Path, cases: Sequence[Case], *,
-                     instructor_root: Path = REPO_ROOT, timeout: float = 10.0,
-                     startup_timeout: float = 60.0, name: str | None = None) -> Grade:
-    """Grade one submission folder against ``cases`` (see the module docstring)."""
-    submission = Path(submission)
-    g = Grade(student=name or (submission.stem if submission.suffix == ".zip" else submission.name))
-    by_ex: dict[str, list[Case]] = {}
-    for c in cases:
-        by_ex.setdefault(c.exercise, []).append(c)
-    for ex, cs in by_ex.items():
-        g.per_exercise[ex] = [0, sum(c.points for c in cs)]
-    g.max = sum(v[1] for v in g.per_exercise.values())
-    work = Path(tempfile.mkdtemp(prefix="admit_grade_"))
-    try:
-        if submission.is_file() and submission.suffix == ".zip":
-            submission = unpack_zip(submission, work / "_submission")
-        _prepare(instructor_root, submission, work, g.notes)
-        tasks = {ex: [[{k: encode(v) for k, v in kw.items()} for kw in case_inputs(c)]
-                      for c in cs] for ex, cs in by_ex.items()}
-        tasks_path = work / "tasks.json"
-        tasks_path.write_text(json.dumps(tasks, allow_nan=True))
-        outputs, problems = _run_worker(work, tasks_path, list(by_ex), timeout, startup_timeout)
-        for ex, cs in by_ex.items():
+# ----------------------------------------------------------------------------- one run
+class GradingRun:
+    """Everything a grading run shares: the package copy, the inputs, the sandbox.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+    instructor_root : path
+        The instructor's tree (its ``admit_course`` is copied, stubbed).
+    sandbox : bool
+        Bubblewrap (:class:`~.sandbox.Bwrap`); ``False`` runs without (:class:`~.sandbox.Unsandboxed`).
+    timeout : float
+        Seconds per exercise, from the moment the grader asks for it.
+    submission_timeout : float, optional
+        Seconds per submission, all exercises and restarts included (default
+        ``max(120, 3 × timeout)``).
+    startup_timeout : float
+        Seconds for a worker to start (within the submission's time).
+
+    Raises
+    ------
+    SandboxError
+        If the sandbox cannot be used (one line).
+    """
+
+    def __init__(self, cases: Sequence[Case], *, instructor_root: Path = REPO_ROOT,
+                 sandbox: bool = True, timeout: float = 10.0,
+                 submission_timeout: float | None = None, startup_timeout: float = 30.0,
+                 limits: Limits = Limits(), work: Path | None = None):
+        if not timeout > 0:
+            raise ValueError(f"timeout must be > 0, got {timeout}")
+        self.cases = list(cases)
+        self.timeout = float(timeout)
+        self.submission_timeout = float(submission_timeout) if submission_timeout else \
+            max(120.0, 3.0 * self.timeout)
+        self.startup_timeout = float(startup_timeout)
+        self.work = Path(work) if work is not None else Path(tempfile.mkdtemp(prefix="admit_grade_"))
+        self._count = 0
+        self._lock = threading.Lock()
+        try:
+            os.chmod(self.work, 0o711)
+            course = self.work / "course"
+            self.runner = (Bwrap(course, self.work, limits) if sandbox
+                           else Unsandboxed(course, self.work, limits))
+            build_grading_package(course, instructor_root)
+            self.stubs = {p.name: p.read_bytes()
+                          for p in (course / "admit_course" / "exercises").glob("ex*.py")}
+            self.by_ex: dict[str, list[Case]] = {}
+            for c in self.cases:
+                self.by_ex.setdefault(c.exercise, []).append(c)
+            taskdir = self.work / "task"
+            taskdir.mkdir()
+            tasks = {ex: [{"driver": c.driver, "calls": [{k: encode(v) for k, v in kw.items()}
+                                                          for kw in case_inputs(c)]}
+                          for c in cs] for ex, cs in self.by_ex.items()}
+            self.tasks = taskdir / "tasks.json"
+            self.tasks.write_text(json.dumps(tasks, allow_nan=True))
+            os.chmod(taskdir, 0o755)
+            os.chmod(self.tasks, 0o644)
+            (self.work / "subs").mkdir()
+            os.chmod(self.work / "subs", 0o711)
+        except BaseException:
+            shutil.rmtree(self.work, ignore_errors=True)
+            raise
+
+    @property
+    def sandboxed(self) -> bool:
+        return self.runner.sandboxed
+
+    def close(self) -> None:
+        shutil.rmtree(self.work, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -------------------------------------------------------------- one submission
+    def grade(self, submission: Path, name: str | None = None, *, timeout: float | None = None,
+              submission_timeout: float | None = None) -> Grade:
+        """Grade one submission (``timeout``, ``submission_timeout``: this one's, if given)."""
+        submission = Path(submission)
+        self_timeout = self.timeout
+        limit = float(submission_timeout) if submission_timeout else self.submission_timeout
+        t_end = time.monotonic() + limit
+        if timeout is not None:
+            if not timeout > 0:
+                raise ValueError(f"timeout must be > 0, got {timeout}")
+            self_timeout = float(timeout)
+        g = Grade(student=name or (submission.stem if submission.suffix == ".zip" else submission.name))
+        for ex, cs in self.by_ex.items():
+            g.per_exercise[ex] = [0, sum(c.points for c in cs)]
+        g.max = sum(v[1] for v in g.per_exercise.values())
+        try:
+            intake = read_submission(submission)
+        except IntakeError as exc:
+            g.errors.append(str(exc))
+            g.notes.append(f"not graded: {exc}")
+            self._judge(g, {}, {}, default="not graded")
+            return g
+        for p in intake.problems:
+            g.errors.append(_clean(p, 300))
+            g.notes.append(_clean(p, 300))
+        with self._lock:
+            self._count += 1
+            subdir = self.work / "subs" / f"s{self._count:05d}"
+        subdir.mkdir()
+        try:
+            for mod in MODULES:
+                fname = mod + ".py"
+                if fname in intake.files:
+                    (subdir / fname).write_bytes(intake.files[fname])
+                else:
+                    (subdir / fname).write_bytes(self.stubs[fname])
+                    g.notes.append(f"missing {fname}")
+                os.chmod(subdir / fname, 0o644)
+            os.chmod(subdir, 0o755)
+            outputs, problems = self._run(subdir, list(self.by_ex), t_end, g, self_timeout, limit)
+            self._judge(g, outputs, problems)
+        finally:
+            shutil.rmtree(subdir, ignore_errors=True)
+        return g
+
+    def _judge(self, g: Grade, outputs: dict, problems: dict, default: str = "no output") -> None:
+        passed, messages = {}, {}
+        for ex, cs in self.by_ex.items():
             if ex in problems:
                 g.notes.append(f"{ex}: {problems[ex]}")
             per_case = outputs.get(ex)
             for i, c in enumerate(cs):
                 if per_case is None or i >= len(per_case):
-                    passed, msg = False, problems.get(ex, "no output")
+                    ok, msg = False, problems.get(ex, default)
                 else:
-                    passed, msg = judge(c, [decode(o) for o in per_case[i]])
-                pts = c.points if passed else 0
-                g.per_exercise[ex][0] += pts
-                g.tests.append({"exercise": ex, "test": c.name, "hidden": c.hidden,
-                                "points": pts, "max": c.points, "message": msg})
+                    ok, msg = judge(c, [decode(o) for o in per_case[i]])
+                passed[c.id], messages[c.id] = ok, msg
+        points = score(self.cases, passed)
+        for ex in g.per_exercise:
+            g.per_exercise[ex][0] = 0
+        for c in self.cases:
+            g.per_exercise[c.exercise][0] += points[c.id]
+            entry = {"exercise": c.exercise, "test": c.name, "hidden": c.hidden,
+                     "passed": passed[c.id], "points": points[c.id], "max": c.points}
+            if not c.hidden:
+                msg = messages[c.id] if not passed[c.id] else (
+                    "ok" if points[c.id] == c.points else
+                    "passed; its points come with the function's correctness tests")
+                entry["message"] = _clean(msg, 300)
+            g.tests.append(entry)
         g.score = sum(v[0] for v in g.per_exercise.values())
-    except Exception as exc:  # never stop the batch: this submission gets a row with a note
-        g.notes.append(f"grading error: {type(exc).__name__}: {exc}")
-        g.score = 0
-        for v in g.per_exercise.values():
-            v[0] = 0
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    return g
+
+    def _run(self, subdir: Path, exercises: list[str], t_end: float, g: Grade, timeout: float,
+             limit: float) -> tuple[dict, dict]:
+        outputs: dict[str, list] = {}
+        problems: dict[str, str] = {}
+        remaining = list(exercises)
+        while remaining:
+            if time.monotonic() >= t_end:
+                for ex in remaining:
+                    problems[ex] = f"submission time limit ({limit:g} s) reached"
+                break
+            try:
+                proc = self.runner.spawn(subdir, self.tasks, self.work / "tmp" / subdir.name)
+            except OSError as exc:
+                msg = f"the sandbox could not start: {exc}"
+                g.errors.append(msg)
+                for ex in remaining:
+                    problems[ex] = msg
+                break
+            wio = _WorkerIO(proc)
+            try:
+                ready_by = min(t_end, time.monotonic() + self.startup_timeout)
+                started = self._wait_ready(wio, ready_by)
+                if started is not True:
+                    if started == "no answer in time" and ready_by == t_end:
+                        msg = f"submission time limit ({limit:g} s) reached"   # its own doing
+                    else:
+                        msg = f"the worker did not start ({started})"
+                        g.errors.append(msg)
+                    for ex in remaining:
+                        problems[ex] = msg
+                    break
+                for ex in list(remaining):
+                    kind, value = self._ask(wio, ex, t_end, timeout, limit)
+                    remaining.remove(ex)
+                    if kind == "result":
+                        outputs[ex] = value["outputs"]
+                        if value.get("note"):
+                            problems[ex] = _clean(value["note"])
+                        continue
+                    problems[ex] = value
+                    if kind != "wrong":
+                        break              # the sandbox is killed; a fresh one goes on
+            finally:
+                wio.kill()
+        return outputs, problems
+
+    def _wait_ready(self, wio: _WorkerIO, deadline: float):
+        while True:
+            item = wio.get(deadline)
+            if item is None:
+                return "no answer in time"
+            if item is _EOF:
+                tail = bytes(wio.tail).decode(errors="replace")
+                return f"{wio.exit_text()}: {_clean(tail.strip().splitlines()[-1] if tail.strip() else 'no message')}"
+            if item is _OVERSIZE or item is _FLOOD:
+                return "garbled output"
+            try:
+                msg = json.loads(item)
+            except ValueError:
+                continue
+            if isinstance(msg, dict) and msg.get("event") == "ready":
+                return True
+            if isinstance(msg, dict) and msg.get("event") == "fatal":
+                return _clean(msg.get("msg", "fatal"))
+
+    def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
+             limit: float) -> tuple[str, object]:
+        """``("result", msg)``, ``("wrong", why)`` (worker alive) or ``("killed", why)``."""
+        deadline = min(time.monotonic() + timeout, t_end)
+        by_submission = deadline == t_end
+        oversize = False
+        if not wio.send({"run": ex}):
+            return "killed", f"worker crashed ({wio.exit_text()})"
+        n_cases = len(self.by_ex[ex])
+        while True:
+            item = wio.get(deadline)
+            if item is None:
+                if oversize:
+                    return "killed", f"answer too large (a line over {LINE_CAP >> 20} MB)"
+                if by_submission:
+                    return "killed", f"submission time limit ({limit:g} s) reached"
+                return "killed", f"timeout after {timeout:g} s"
+            if item is _EOF:
+                return "killed", f"worker crashed ({wio.exit_text()})"
+            if item is _FLOOD:
+                return "killed", f"output limit ({TOTAL_CAP >> 20} MB) exceeded"
+            if item is _OVERSIZE:
+                oversize = True
+                continue
+            try:
+                msg = json.loads(item)
+            except (ValueError, RecursionError):
+                continue
+            if not (isinstance(msg, dict) and msg.get("event") == "result" and msg.get("exercise") == ex):
+                continue
+            outs = msg.get("outputs")
+            calls = [len(case_inputs(c)) for c in self.by_ex[ex]]
+            if not (isinstance(outs, list) and len(outs) == n_cases and
+                    all(isinstance(o, list) and len(o) == k for o, k in zip(outs, calls))):
+                return "wrong", "malformed answer"
+            return "result", msg
+
+
+# ----------------------------------------------------------------------------- API
+def grade_submission(submission: Path, cases: Sequence[Case], *, run: GradingRun | None = None,
+                     instructor_root: Path = REPO_ROOT, timeout: float | None = None,
+                     submission_timeout: float | None = None, sandbox: bool = True,
+                     name: str | None = None) -> Grade:
+    """Grade one submission against ``cases`` (a temporary :class:`GradingRun` unless ``run``,
+    whose ``cases`` are then used)."""
+    if run is not None:
+        return run.grade(Path(submission), name, timeout=timeout,
+                         submission_timeout=submission_timeout)
+    with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox,
+                    timeout=10.0 if timeout is None else timeout,
+                    submission_timeout=submission_timeout) as r:
+        return r.grade(Path(submission), name)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
 
 
 def write_csv(grades: Sequence[Grade], out: Path) -> None:
-    """Write the grades CSV (and ``<out>.json``) atomically (temp file + rename)."""
+    """Write the grades CSV (and ``<out>.json``, the feedback) atomically (temp file + rename)."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=["student", "score", "max", "per_exercise", "notes"],
                        lineterminator="\n")
     w.writeheader()
     for g in grades:
         w.writerow(g.row())
-    for path, text in ((out, buf.getvalue()),
-                       (out.with_suffix(".json"),
-                        json.dumps([g.__dict__ for g in grades], indent=1))):
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
+    _atomic_write(out, buf.getvalue())
+    _atomic_write(out.with_suffix(".json"), json.dumps([g.feedback() for g in grades], indent=1))
+
+
+def check_writable(out: Path) -> None:
+    """GradingError (one line) unless the grades can be written next to ``out``."""
+    out = Path(out)
+    parent = out.parent if str(out.parent) else Path(".")
+    if out.is_dir():
+        raise GradingError(f"--out {out} is a folder, not a file")
+    if not parent.is_dir():
+        raise GradingError(f"--out {out}: the folder {parent} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{out.name}.", suffix=".tmp")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise GradingError(f"--out {out}: cannot write in {parent} ({exc.strerror})") from None
+    for p in (out, out.with_suffix(".json")):
+        if p.exists() and not os.access(p, os.W_OK):
+            raise GradingError(f"--out {out}: {p} is not writable")
 
 
 def _unique_names(paths: Sequence[Path]) -> list[str]:
     seen: dict[str, int] = {}
     names = []
     for p in paths:
-        base = Path(p).resolve().stem if Path(p).suffix == ".zip" else Path(p).resolve().name
+        p = Path(p)
+        base = p.stem if p.suffix == ".zip" else (p.name or str(p))
+        base = _clean(base, 100)
         seen[base] = seen.get(base, 0) + 1
         names.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
     return names
 
 
 def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path = REPO_ROOT,
-              hidden: bool = True, timeout: float = 10.0, jobs: int = 1,
-              progress: bool = True) -> list[Grade]:
-    """Grade every submission; the CSV is rewritten after each one (so it survives a stop)."""
-    cases = load_cases(instructor_root, hidden=hidden)
+              hidden: bool = True, timeout: float = 10.0, submission_timeout: float | None = None,
+              jobs: int = 1, progress: bool = True, sandbox: bool = True,
+              cases: Sequence[Case] | None = None) -> list[Grade]:
+    """Grade every submission; the CSV is rewritten after each one (so it survives a stop).
+
+    Raises
+    ------
+    GradingError, SandboxError
+        Before anything is graded: an unwritable ``out``, a bad ``timeout`` or ``jobs``, no
+        usable sandbox (one line each).
+    """
+    if not timeout > 0:
+        raise GradingError(f"--timeout must be > 0 seconds, got {timeout:g}")
+    if submission_timeout is not None and not submission_timeout > 0:
+        raise GradingError(f"--submission-timeout must be > 0 seconds, got {submission_timeout:g}")
+    if int(jobs) < 1:
+        raise GradingError(f"--jobs must be >= 1, got {jobs}")
+    check_writable(out)
+    if sandbox:
+        preflight()          # before the (slow) loading of the tests: a broken sandbox fails fast
+    if cases is None:
+        cases = load_cases(instructor_root, hidden=hidden)
     names = _unique_names(submissions)
     grades: list[Grade | None] = [None] * len(submissions)
     lock = threading.Lock()
     done = [0]
+    write_failed: list = []
+    with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
+                    submission_timeout=submission_timeout) as run:
+        if not run.sandboxed:
+            print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
 
-    def one(i: int) -> None:
-        g = grade_submission(Path(submissions[i]), cases, instructor_root=instructor_root,
-                             timeout=timeout, name=names[i])
-        with lock:
-            grades[i] = g
-            done[0] += 1
-            write_csv([x for x in grades if x is not None], out)
-            if progress:
-                print(f"[{done[0]}/{len(submissions)}] {g.student}: {g.score}/{g.max}"
-                      + (f"  ({'; '.join(g.notes)[:120]})" if g.notes else ""),
-                      file=sys.stderr, flush=True)
+        def one(i: int) -> None:
+            try:
+                g = run.grade(Path(submissions[i]), names[i])
+            except Exception as exc:  # never stop the batch: this submission gets a row
+                g = Grade(student=names[i], max=sum(c.points for c in cases))
+                msg = f"grading error: {type(exc).__name__}: {_clean(exc)}"
+                g.errors.append(msg)
+                g.notes.append(msg)
+            with lock:
+                grades[i] = g
+                done[0] += 1
+                try:
+                    write_csv([x for x in grades if x is not None], out)
+                except OSError as exc:
+                    if not write_failed:
+                        print(f"error: cannot write {out} ({exc.strerror}); grading goes on",
+                              file=sys.stderr, flush=True)
+                    write_failed.append(exc)
+                for e in g.errors:
+                    print(f"error: {g.student}: {e}", file=sys.stderr, flush=True)
+                if progress:
+                    print(f"[{done[0]}/{len(submissions)}] {g.student}: {g.score}/{g.max}",
+                          file=sys.stderr, flush=True)
 
-    with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
-        list(pool.map(one, range(len(submissions))))
+        with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
+            list(pool.map(one, range(len(submissions))))
     final = [g for g in grades if g is not None]
-    write_csv(final, out)
+    try:
+        write_csv(final, out)
+    except OSError as exc:
+        raise GradingError(f"cannot write the grades to {out} ({exc.strerror})") from None
     return final

@@ -3,21 +3,21 @@
 Use with nbval: ``python -m pytest --nbval-lax -p admit_course.grading.nbval_release notebooks/``
 (what ``.ci/release_check`` runs in the release).
 
-The release tags every exercise cell (tags ``exercise`` / ``exercise-check``) with nbval's
+The release tags every exercise cell (tags ``exercise`` / ``exercise-check``), and every other
+cell that calls a package function the release stubs (tag ``calls-stub``), with nbval's
 ``raises-exception``. This plugin makes that strict:
 
-- an exercise cell that raised ``NotImplementedError`` is reported as an expected failure
-  (xfail);
-- an exercise cell that did not raise it (ran through, or raised something else) fails;
+- such a cell that raised ``NotImplementedError`` is reported as an expected failure (xfail);
+- such a cell that did not raise it (ran through, or raised something else) fails;
 - every other cell is left to nbval: any error fails the run, so a typo elsewhere still fails;
-- at the end, the number of expected failures must equal the number of exercise cells
-  collected, or the session fails.
+- at the end, the number of expected failures must equal the number of such cells collected,
+  or the session fails.
 """
 from __future__ import annotations
 
 import pytest
 
-EXERCISE_TAGS = ("exercise", "exercise-check")
+EXERCISE_TAGS = ("exercise", "exercise-check", "calls-stub")
 
 _state = {"exercise_cells": 0, "xfailed": 0, "wrong": []}
 
@@ -49,8 +49,9 @@ def pytest_runtest_makereport(item, call):
         _state["xfailed"] += 1
     elif rep.passed:
         rep.outcome = "failed"
-        rep.longrepr = (f"{item.nodeid}: exercise cell should raise NotImplementedError in the "
-                        f"student release, but raised {names or 'nothing'}")
+        rep.longrepr = (f"{item.nodeid}: this cell should raise NotImplementedError in the "
+                        f"student release (an exercise, or a call of a stubbed package function), "
+                        f"but raised {names or 'nothing'}")
         _state["wrong"].append(item.nodeid)
 
 

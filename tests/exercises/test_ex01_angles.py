@@ -61,9 +61,9 @@ def same_sign_as(actual, expected, inputs):
 def wrist_property(inp, out):
     k1, k2 = (float(v) for v in np.asarray(out, dtype=float).ravel()[:2])
     x5 = k1 * inp["BI"] + k2 * inp["BK"]
-    if abs(np.linalg.norm(x5) - 1.0) > 1e-9:
+    if not (abs(np.linalg.norm(x5) - 1.0) <= 1e-9):
         return f"|X5| = {np.linalg.norm(x5)!r}, eq. (3d) needs 1"
-    if abs(x5 @ inp["AB"]) > 1e-9 * np.linalg.norm(inp["AB"]):
+    if not (abs(x5 @ inp["AB"]) <= 1e-9 * np.linalg.norm(inp["AB"])):
         return f"X5 . AB = {x5 @ inp['AB']!r}, eq. (3c) needs 0"
     return None
 

@@ -2,7 +2,7 @@
 
 Tolerance: 1e-12 + 1e-10 relative against the scheme written out in the docstring (semi-
 implicit Euler, driven by ``τ_h = −τ̂_ext``); the static equilibrium ``K_d e = τ_h`` must be a fixed
-point to 1e-12.
+point to 1e-12 (a property: its point comes with the scheme's).
 Points: 2 + 1.
 """
 import numpy as np
@@ -38,7 +38,7 @@ AS = "ex04_admittance.admittance_step"
 CASES = [
     Case(AS, "one step of the documented scheme", 2, known, close(scheme, rtol=1e-10)),
     Case(AS, "the static model K_d e = tau_h is a fixed point", 1, equilibrium,
-         close(lambda e, ed, **kw: (e, ed), atol=1e-12)),
+         close(lambda e, ed, **kw: (e, ed), atol=1e-12), kind="property"),
 ]
 
 test_public = pytest_tests(CASES)

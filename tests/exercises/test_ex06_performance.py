@@ -68,7 +68,7 @@ CASES = [
          close(rho_oracle, rtol=1e-10)),
     Case(TE, "P inverts R (eq. 27b), both branches", 2, strip(round_trip), eta_known),
     Case(TE, "zero error gives eta = 0 (both branches)", 1, zero_error,
-         close(lambda e, **kw: np.zeros(e.shape), atol=1e-12)),
+         close(lambda e, **kw: np.zeros(e.shape), atol=1e-12), kind="property"),
 ]
 
 test_public = pytest_tests(CASES)

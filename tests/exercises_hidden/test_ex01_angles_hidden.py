@@ -3,7 +3,7 @@
 Tolerances: random and scaled vectors within 1e-9 rad of mpmath; (anti)parallel vectors within
 1e-7 rad (an arccos-of-clipped-cosine answer loses ~1.5e-8 rad there and is accepted); wrist
 coefficients as the public tests; plane angles near ±π within 1e-9 rad modulo 2π (an answer
-in [0, 2π) is as right as one in (−π, π]). Points: 2 + 2 + 2 + 1, 2 + 1 + 1 and 2 + 1 + 2.
+in [0, 2π) is as right as one in (−π, π]). Points: 2 + 2 + 2 + 1, 2 + 1 + 1 + 1 and 2 + 1 + 2.
 """
 import sys
 from pathlib import Path
@@ -30,7 +30,8 @@ def antisymmetric(inp, out):
 
 
 def swapped():
-    return [dict(axis=d["axis"], a=d["b"], b=d["a"], _theta=d["_theta"]) for d in rotated(seed=1104)]
+    return [dict(axis=d["axis"], a=d["b"], b=d["a"], _theta=d["_theta"], _neg_theta=-d["_theta"])
+            for d in rotated(seed=1104)]
 
 
 def bad_planes():
@@ -88,6 +89,8 @@ CASES = [
     Case(VA, "symmetric, in [0, pi], and right", 1, scaled, satisfies(symmetric_right)),
     Case(PA, "angles near +-pi (wrapping by 2 pi accepted)", 2,
          lambda: rotated(seed=1103, n=20, spread=np.pi - 1e-6), close("_theta", atol=1e-9, equivalent=wrap_onto)),
+    Case(PA, "swapped planes: the angle back, -theta (wrapping by 2 pi accepted)", 1, swapped,
+         close("_neg_theta", atol=1e-9, equivalent=wrap_onto)),
     Case(PA, "swapping the planes flips the sign", 1, swapped, satisfies(antisymmetric)),
     Case(PA, "zero axis, a vector along the axis, NaN raise ValueError", 1, bad_planes,
          raises("ValueError")),

@@ -34,11 +34,11 @@ def residual(inp, out):
     Q = np.diag([0.0, inp["q_tau"]])
     res = A @ P + P @ A.T - P @ C.T @ C @ P / inp["r"] + Q
     scale = inp["q_tau"] + np.max(np.abs(P)) ** 2 / inp["r"]
-    if np.max(np.abs(res)) > 1e-8 * scale:
+    if not (np.max(np.abs(res)) <= 1e-8 * scale):
         return f"ARE residual {np.max(np.abs(res)):.3g} (scale {scale:.3g})"
-    if np.max(np.abs(P - P.T)) > 1e-9 * np.max(np.abs(P)):
+    if not (np.max(np.abs(P - P.T)) <= 1e-9 * np.max(np.abs(P))):
         return "P is not symmetric"
-    if np.min(np.linalg.eigvalsh(0.5 * (P + P.T))) <= 0:
+    if not (np.min(np.linalg.eigvalsh(0.5 * (P + P.T))) > 0):
         return "P is not positive definite"
     return None
 
@@ -47,7 +47,7 @@ def hurwitz(inp, out):
     L, P = parts(out)
     A = np.array([[0.0, -1.0], [0.0, inp["a_tau"]]])
     ev = np.linalg.eigvals(A - np.outer(L, [1.0, 0.0]))
-    return None if np.all(ev.real < 0) else f"observer poles {ev} not all stable"
+    return None if np.all(ev.real < 0) else f"observer poles {np.round(ev, 3)} not all stable"
 
 
 def bad():

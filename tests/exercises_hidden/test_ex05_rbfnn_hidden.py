@@ -1,7 +1,7 @@
 """INSTRUCTOR-ONLY-HIDDEN-TESTS for exercise 05.
 
 Tolerances as the public tests (1e-9 / 1e-10 relative); outputs must be finite, in [0, 1],
-and equivariant under a permutation of the nodes (exact to 1e-15). Points: 2 + 1 + 2 and
+and equivariant under a permutation of the nodes (exact to 1e-15). Points: 2 + 1 + 1 + 2 and
 2 + 2.
 """
 import sys
@@ -57,6 +57,8 @@ GB = "ex05_rbfnn.gaussian_basis"
 WU = "ex05_rbfnn.weight_update"
 CASES = [
     Case(GB, "4-D input, 81 nodes", 2, four_d, close(basis_oracle, rtol=1e-9)),
+    Case(GB, "far from every centre: against scipy (0 underflows)", 1, far_away,
+         close(basis_oracle, rtol=1e-9), kind="property"),
     Case(GB, "far from every centre: finite, in [0, 1]", 1, far_away, satisfies(in_unit)),
     Case(GB, "width <= 0, shape mismatch, NaN raise ValueError", 2, bad_basis, raises("ValueError")),
     Case(WU, "50 nodes x 7 joints, random gains", 2, big_update, close(update_oracle, rtol=1e-10)),

@@ -1,7 +1,7 @@
 """INSTRUCTOR-ONLY-HIDDEN-TESTS for exercise 06.
 
 Tolerances as the public tests; ρ strictly decreasing toward ρ∞ for increasing t; errors
-outside the funnel raise ValueError (never NaN or inf). Points: 1 + 2 and 2 + 2 + 1.
+outside the funnel raise ValueError (never NaN or inf). Points: 1 + 1 + 2 and 2 + 2 + 1.
 """
 import sys
 from pathlib import Path
@@ -52,9 +52,20 @@ def outside():
             dict(e=np.array([0.0]), rho=np.array([0.2]), sigma=0.0, positive=True)]
 
 
+def random_funnels(seed=1602):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(5):
+        rho_inf = float(rng.uniform(0.001, 0.1))
+        out.append(dict(t=rng.uniform(0, 8, 17), rho0=rho_inf + float(rng.uniform(0.01, 1)),
+                        rho_inf=rho_inf, p=float(rng.uniform(0.1, 10))))
+    return out
+
+
 PB = "ex06_performance.performance_bound"
 TE = "ex06_performance.transformed_error"
 CASES = [
+    Case(PB, "random funnels against sympy", 1, random_funnels, close(rho_oracle, rtol=1e-10)),
     Case(PB, "strictly decreasing toward rho_inf", 1,
          lambda: [dict(t=np.linspace(0, 5, 50), rho0=1.0, rho_inf=0.1, p=0.7)], satisfies(decreasing)),
     Case(PB, "rho_inf >= rho0, rho_inf <= 0, p <= 0, t < 0 raise ValueError", 2, bad_rho,

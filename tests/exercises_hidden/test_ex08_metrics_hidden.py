@@ -38,7 +38,7 @@ CASES = [
     Case(EM, "hand-made signals: 20 % and 25 % overshoot (both signs)", 1, hand_made,
          close("_expected", rtol=0.0, atol=1e-12)),
     Case(EM, "never settles: settling time inf", 1, never,
-         close("_expected", rtol=0.0, atol=1e-12)),
+         close("_expected", rtol=0.0, atol=1e-12), kind="property"),
     Case(EM, "wide band: settled from the second sample", 1, at_once,
          close("_expected", rtol=0.0, atol=1e-12)),
     Case(EM, "band 0.6 honoured (|e| <= band |e0| counts as inside)", 1, other_band,

@@ -1,0 +1,35 @@
+"""Exercise 08 (tune): the funnel and the gain for a 3 s specification (paper §III-A).
+
+Do not change the name or the outputs of this function: the notebook's ``check(...)`` cell and
+the instructor's grader call it and simulate the loop with your numbers.
+
+The loop is ``admit_course.grading.plants.funnel_run``: one joint (``J q̈ = τ − b q̇ − d`` with an
+unknown load ``d``), regulated from ``e(0) = 0.2 rad`` by the course's control law — the funnel
+``ρ(t)`` of eq. (26) from ``ρ0 = 0.3 rad`` with σ = 5, the transformed error of eq. (28), the
+desired velocity of eq. (31) and a velocity loop ``τ = −k2 (q̇ − v^d)``. You choose ``ρ∞``, ``p``
+and ``k1``. Over the 3 s run the loop must meet ``admit_course.grading.plants.TUNING_SPEC``:
+
+- the error never leaves the funnel;
+- 5 % settling time <= 0.8 s and overshoot <= 5 % (of ``|e(0)|``);
+- ``max |τ| <= 30 N m``;
+- ``max |e| <= 6 mrad`` from 1.5 s on, and the funnel itself guarantees ``|e| < 10 mrad`` once
+  it has closed (``max(1, σ) ρ∞ <= 10 mrad``).
+
+``admit_course.grading.plants.tuning_problems((rho_inf, p, k1))`` lists what a choice fails.
+The hidden checks run the same specification on two other plants (a heavier joint with a
+heavier load, and a start on the other side): choose gains with some margin.
+"""
+from __future__ import annotations
+
+__all__ = ["funnel_gains"]
+
+
+def funnel_gains():
+    """Your ``(rho_inf, p, k1)``: rad, 1/s, 1/s (module docstring)."""
+    # BEGIN SOLUTION
+    # settling needs k1 (the funnel alone, at p = 1, would take ln(0.3/(0.05 * 0.2)) ≈ 3.4 s);
+    # the torque at t = 0 is k2 |v^d(0)| and grows with k1 and p; the load's steady error shrinks
+    # as k1 grows; rho_inf <= 2 mrad for the guaranteed bound, and a slow p keeps the error off
+    # the funnel's near bound while the loop is still moving
+    return 0.001, 1.0, 5.5
+    # END SOLUTION

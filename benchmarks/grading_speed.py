@@ -1,0 +1,127 @@
+"""How fast the grader grades a class: submissions per minute, sandboxed, in parallel.
+
+    python benchmarks/grading_speed.py [--count 300] [--jobs 2] [--timeout 10] [--no-sandbox]
+
+Writes ``--count`` submissions into a temporary folder, generated from the instructor's
+exercise modules (the reference solutions) with some broken variants mixed in — a wrong
+function, the untouched release, a module that crashes on import, a function that raises
+everywhere, NaN answers, an infinite loop in one function — then grades them all with the
+hidden tests (``grade_all``, each submission in its own bubblewrap sandbox) and prints the
+submissions per minute, the wall time against the target (a class of 300 in 15 minutes), and
+whether every submission got the score its variant should.
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import shutil
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from admit_course.grading.cases import load_cases  # noqa: E402
+from admit_course.grading.grader import grade_all  # noqa: E402
+from admit_course.grading.registry import EXERCISES  # noqa: E402
+from admit_course.grading.release import stub_source  # noqa: E402
+
+TARGET_S_PER_300 = 15 * 60
+
+
+def _prepend(text: str, code: str) -> str:
+    tree = ast.parse(text)
+    after = 0
+    for node in tree.body:
+        if (node is tree.body[0] and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)) \
+                or (isinstance(node, ast.ImportFrom) and node.module == "__future__"):
+            after = node.end_lineno
+    lines = text.splitlines(keepends=True)
+    return "".join(lines[:after]) + code + "".join(lines[after:])
+
+
+def _wrap(text: str, module: str, body: str, only: str | None = None) -> str:
+    out = [text, ""]
+    for e in EXERCISES.values():
+        if e.module == module and (only is None or e.function == only):
+            out.append(f"_orig_{e.function} = {e.function}\n\ndef {e.function}(*args, **kwargs):\n"
+                       f"    _orig = _orig_{e.function}\n" + textwrap.indent(body, "    ") + "\n")
+    return "\n".join(out)
+
+
+def variants() -> dict[str, tuple[dict[str, str], callable]]:
+    """``{name: (files, expected score as a function of the points per exercise)}``."""
+    sol = {p.name: p.read_text() for p in sorted((ROOT / "admit_course" / "exercises").glob("ex*.py"))}
+    stub = {k: stub_source(v) for k, v in sol.items()}
+    total = lambda pts: sum(pts.values())  # noqa: E731
+    crash = dict(sol, **{"ex02_momentum.py": _prepend(sol["ex02_momentum.py"], "import os\nos._exit(3)\n")})
+    wrong = dict(sol, **{"ex01_angles.py": _wrap(sol["ex01_angles.py"], "ex01_angles",
+                                                 "return 180.0 / 3.141592653589793 * _orig(*args, **kwargs)",
+                                                 only="vector_angle")})
+    loop = dict(sol, **{"ex07_controller.py": _wrap(sol["ex07_controller.py"], "ex07_controller",
+                                                    "while True:\n    pass")})
+    raising = {k: _wrap(v, k[:-3], 'raise ValueError("no")') for k, v in sol.items()}
+    nan = {k: _wrap(v, k[:-3], "import numpy as np\nout = _orig(*args, **kwargs)\n"
+                    "return np.full(np.shape(out), np.nan) if not isinstance(out, tuple) else "
+                    "tuple(np.full(np.shape(o), np.nan) for o in out)") for k, v in sol.items()}
+    return {
+        "correct": (sol, total),
+        "one_wrong": (wrong, lambda p: total(p) - p["ex01_angles.vector_angle"]),
+        "untouched_release": (stub, lambda p: 0),
+        "crash_on_import": (crash, lambda p: total(p) - p["ex02_momentum.momentum_input"]),
+        "raises_everywhere": (raising, lambda p: 0),
+        "nan_answers": (nan, lambda p: 0),
+        "infinite_loop": (loop, lambda p: total(p) - p["ex07_controller.desired_velocity"]),
+    }
+
+
+#: how often each variant appears, out of 100 submissions
+MIX = {"correct": 70, "one_wrong": 10, "untouched_release": 5, "crash_on_import": 5,
+       "raises_everywhere": 4, "nan_answers": 4, "infinite_loop": 2}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--count", type=int, default=300)
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds per exercise")
+    p.add_argument("--no-sandbox", action="store_true")
+    args = p.parse_args(argv)
+    cases = load_cases(hidden=True)
+    points = {ex: sum(c.points for c in cases if c.exercise == ex) for ex in EXERCISES}
+    kinds = variants()
+    order = [k for k, n in MIX.items() for _ in range(n)]
+    work = Path(tempfile.mkdtemp(prefix="admit_grading_speed_"))
+    try:
+        subs, expected = [], []
+        for i in range(args.count):
+            kind = order[(i * 37) % len(order)]           # spread the variants over the class
+            d = work / "class" / f"student{i:03d}_{kind}"
+            d.mkdir(parents=True)
+            for name, text in kinds[kind][0].items():
+                (d / name).write_text(text)
+            subs.append(d)
+            expected.append(kinds[kind][1](points))
+        t0 = time.monotonic()
+        grades = grade_all(subs, work / "grades.csv", cases=cases, timeout=args.timeout,
+                           jobs=args.jobs, progress=False, sandbox=not args.no_sandbox)
+        wall = time.monotonic() - t0
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    per_min = 60.0 * len(grades) / wall
+    wrong = [(g.student, g.score, e) for g, e in zip(grades, expected) if g.score != e]
+    projected = 300 * wall / len(grades)
+    print(f"{len(grades)} submissions graded in {wall:.1f} s with {args.jobs} jobs "
+          f"({'sandboxed' if not args.no_sandbox else 'NO sandbox'}): {per_min:.1f} submissions per minute")
+    print(f"a class of 300: {projected / 60:.1f} min (target 15 min): "
+          f"{'PASS' if projected <= TARGET_S_PER_300 else 'UNMET'}")
+    print(f"scores as expected for every variant: {'yes' if not wrong else 'NO'}"
+          + ("" if not wrong else f" ({len(wrong)} differ, e.g. {wrong[:3]})"))
+    return 0 if not wrong and projected <= TARGET_S_PER_300 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

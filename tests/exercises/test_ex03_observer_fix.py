@@ -1,0 +1,68 @@
+"""Public tests of exercise 03 (diagnose), ``admit_course/exercises/ex03_observer_fix.py``.
+
+Tolerances: one step within 1e-12 + 1e-12 relative of the documented explicit-Euler scheme
+(written out per joint below); in closed loop (``admit_course.grading.drivers.observer_run``
+on ``plants.observer_data``) the whole estimate within 1e-9 relative (to its largest value) of
+the documented observer's, and within 2 % of the push (plus 1 mN m) from 0.2 s after its onset.
+Points: 2 + 1 + 2.
+"""
+import numpy as np
+
+from admit_course.grading import plants
+from admit_course.grading.cases import Case, assert_close, close, pytest_tests, satisfies
+
+#: the Riccati gain for a_tau = 0, q_tau = 1e4, r = 1e-3 (omega = (1e7)^(1/4)): [sqrt(2) w, -w^2]
+W = 1e7 ** 0.25
+GAIN = dict(L1=np.full(2, np.sqrt(2) * W), L2=np.full(2, -W**2), a_tau=np.zeros(2))
+
+
+def scheme(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
+    p_next, tau_next = [], []
+    for i in range(len(p)):
+        inn = p[i] - p_hat[i]
+        p_next.append(p_hat[i] + dt * (u[i] - tau_hat[i] + L1[i] * inn))
+        tau_next.append(tau_hat[i] + dt * (a_tau[i] * tau_hat[i] + L2[i] * inn))
+    return np.array(p_next), np.array(tau_next)
+
+
+def random_steps(seed=3031, n=2, count=8):
+    rng = np.random.default_rng(seed)
+    return [dict(p_hat=rng.normal(size=n), tau_hat=rng.normal(size=n), p=rng.normal(size=n),
+                 u=rng.normal(size=n) * 5, L1=rng.uniform(50, 150, n), L2=-rng.uniform(1e3, 1e4, n),
+                 a_tau=np.where(rng.random(n) < 0.5, 0.0, -rng.uniform(0.1, 5, n)),
+                 dt=float(rng.uniform(1e-4, 2e-3))) for _ in range(count)]
+
+
+def closed_loop(seed=3, push=(1.0, -0.5), drift=0.0, gain=GAIN):
+    d = plants.observer_data(seed=seed, push=push, drift=drift)
+    return [dict(p=d["p"], u=d["u"], dt=d["dt"], **gain, _t=d["t"], _tau_ext=d["tau_ext"])]
+
+
+def reference_trajectory(p, u, L1, L2, a_tau, dt, **_):
+    return plants.observer_reference_run(p, u, L1, L2, a_tau, dt)
+
+
+def converges(inp, out):
+    t, truth = inp["_t"], inp["_tau_ext"]
+    est = np.asarray(out, dtype=float)
+    if est.shape != truth.shape:
+        return f"expected a trajectory of shape {truth.shape}, got {est.shape}"
+    late = t >= 0.5
+    err = np.max(np.abs(est[late] - truth[late]))
+    tol = 0.02 * np.max(np.abs(truth)) + 1e-3
+    if not (err <= tol):
+        return f"from t = 0.5 s the estimate is off by up to {err:.3g} N m (allowed {tol:.3g})"
+    return None
+
+
+OS = "ex03_observer_fix.observer_step"
+CASES = [
+    Case(OS, "one step of the documented scheme, random inputs", 2, random_steps,
+         close(scheme, rtol=1e-12, atol=1e-12)),
+    Case(OS, "closed loop: the estimate equals the documented observer's", 1, closed_loop,
+         close(reference_trajectory, rtol=1e-9, rel_to_max=True), driver="observer_run"),
+    Case(OS, "closed loop: the estimate converges to the push", 2, closed_loop,
+         satisfies(converges), driver="observer_run"),
+]
+
+test_public = pytest_tests(CASES)
