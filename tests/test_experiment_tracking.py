@@ -141,13 +141,12 @@ def test_acceptance_lines_judge_each_condition():
         T.funnel_from(cfg)
 
 
-def test_teleop_fallback_is_reported():
+def test_missing_recording_is_an_error_not_a_fallback():
     cfg = short_config()
     cfg["reference"]["kind"] = "teleop"
     cfg["reference"]["recording"] = "data/recordings/does_not_exist.json"
-    ref, info = T.make_reference(cfg)
-    assert info["kind"] == "sinusoid" and info["fallback_from"] == "teleop"
-    np.testing.assert_allclose(ref(0.0)[0], cfg["reference"]["start"], atol=1e-12)   # the fallback starts where the recording would
+    with pytest.raises(FileNotFoundError, match=r"reference.recording: no such file .*does_not_exist.json"):
+        T.make_reference(cfg)
 
 
 def test_unknown_controller():

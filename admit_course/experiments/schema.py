@@ -220,7 +220,7 @@ SCHEMAS: dict[str, dict] = {
             "rate": _f("Hz, kind = 'teleop': the recording resampled to this rate", default=1000.0, gt=0, le=100_000),
             "start": _vec("rad, kind = 'teleop': q_d(0) (the recording is shifted to start there)", default=None),
             "stop_at_end": Key("bool", default=True, doc="kind = 'teleop': the run stops at the recording's end"),
-            "offset": _vec("rad, sinusoid (also tracking.py's fallback)"),
+            "offset": _vec("rad, kind = 'sinusoid'"),
             "amplitude": _vec("rad"),
             "period": _vec("s", gt=0),
             "phase": _vec("rad"),

@@ -94,31 +94,28 @@ class ShiftedReference:
 
 
 def make_reference(cfg: dict):
-    """The desired trajectory and a dict saying which one it is (honest about fallbacks).
+    """The desired trajectory and a dict saying which one it is.
 
     ``kind = "teleop"``: the teleoperation front end on a shipped recording
     (:func:`admit_course.teleop.pipeline.teleop_reference`), shifted by a constant so that it starts at
     ``start`` (the paper's q(0) = [0, 0.1] rad and ρ0 = 0.2 rad require |e(0)| < 0.2 rad; the
-    recording starts elsewhere). If the front end or the recording is missing, the sinusoid is
-    used and ``info["fallback_from"]`` says so.
+    recording starts elsewhere). A missing recording or a front-end error stops the run with its
+    message: there is no fallback. ``kind = "sinusoid"``: ``offset + amplitude sin(2πt/period + phase)``.
     """
+    from admit_course.teleop.pipeline import teleop_reference
+
     r = cfg["reference"]
     info = {"kind": r.get("kind", "sinusoid")}
     if info["kind"] == "teleop":
-        try:
-            from admit_course.teleop.pipeline import teleop_reference
-
-            path = REPO_ROOT / r["recording"]
-            if not path.is_file():
-                raise FileNotFoundError(f"recording not found: {path}")
-            ref, report = teleop_reference(path, cfg.get("arm", "right"), tuple(cfg["active"]), r.get("rate", 1000.0))
-            q0 = ref(0.0)[0]
-            offset = np.asarray(r["start"], float) - q0
-            info.update(recording=str(r["recording"]), recording_start_rad=q0.tolist(), shift_rad=offset.tolist(),
-                        frames=report.get("frames"), recording_end_s=float(ref.t[-1]))
-            return ShiftedReference(ref, offset), info
-        except Exception as exc:  # noqa: BLE001 - documented fallback
-            info = {"kind": "sinusoid", "fallback_from": "teleop", "reason": f"{type(exc).__name__}: {exc}"}
+        path = REPO_ROOT / r["recording"]
+        if not path.is_file():
+            raise FileNotFoundError(f"reference.recording: no such file {path}")
+        ref, report = teleop_reference(path, cfg.get("arm", "right"), tuple(cfg["active"]), r.get("rate", 1000.0))
+        q0 = ref(0.0)[0]
+        offset = np.asarray(r["start"], float) - q0
+        info.update(recording=str(r["recording"]), recording_start_rad=q0.tolist(), shift_rad=offset.tolist(),
+                    frames=report.get("frames"), recording_end_s=float(ref.t[-1]))
+        return ShiftedReference(ref, offset), info
     ref = SinusoidReference(offset=r["offset"], amplitude=r["amplitude"], period=r["period"], phase=r["phase"])
     return ref, info
 
