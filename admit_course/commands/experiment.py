@@ -20,6 +20,11 @@ def add_arguments(parser):
     parser.add_argument("--backend", choices=("numba", "numpy"), default=None,
                         help="the neural controllers' step: compiled (numba, default) or the readable "
                              "admit_course.control.law (numpy); overrides the configuration's backend")
+    parser.add_argument("--runs", type=int, default=None, metavar="N",
+                        help="robustness: number of runs (replaces the configuration's)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="robustness, ablation: a running dask scheduler, e.g. tcp://127.0.0.1:8786 "
+                             "(default: a LocalCluster)")
 
 
 def run(args) -> int:
@@ -37,6 +42,11 @@ def run(args) -> int:
     from admit_course.atomic import check_writable, remove, write_json
 
     mod = experiments.get(args.name)
+    extra = {k: v for k, v in (("runs", args.runs), ("scheduler", args.scheduler)) if v is not None}
+    import inspect
+    unknown = sorted(set(extra) - set(inspect.signature(mod.run).parameters))
+    if unknown:
+        raise ValueError(f"--{unknown[0]} does not apply to experiment {args.name!r}")
     if args.config:   # checked against NAME's schema, whatever the file is called
         config = experiments.load_config(args.config, experiment=args.name)
     else:
@@ -46,7 +56,7 @@ def run(args) -> int:
     metrics_path = args.out / "metrics.json"
     remove(metrics_path)
     try:
-        metrics = mod.run(config, args.out, progress=not args.quiet)
+        metrics = mod.run(config, args.out, progress=not args.quiet, **extra)
         write_json(metrics_path, metrics, indent=2, default=str)   # complete, and the last file written
     except BaseException:
         remove(metrics_path)   # possibly half-written by the interrupted run
