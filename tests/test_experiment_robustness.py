@@ -115,3 +115,18 @@ def test_ablation_table_and_sweep_on_short_runs(tmp_path):
         assert (tmp_path / name).read_text().count("\n") >= 4
     for name in ("fig_ablation.png", "fig_prescribed_vs_achieved.png"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
+    from admit_course.cli import main
+
+    assert main(["experiment", "robustness", "--runs", "0", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "runs must be an integer >= 1" in capsys.readouterr().err
+    assert main(["experiment", "tracking", "--runs", "3", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "--runs does not apply to experiment 'tracking'" in capsys.readouterr().err
+    t0 = time.perf_counter()
+    assert main(["experiment", "robustness", "--runs", "2", "--scheduler", "tcp://127.0.0.1:9",
+                 "--out", str(tmp_path), "--quiet"]) == 2
+    assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:9'" in capsys.readouterr().err
+    assert time.perf_counter() - t0 < 15.0
+    assert not (tmp_path / "metrics.json").exists()
