@@ -190,17 +190,24 @@ class Bwrap:
             for finder in sp.glob("__editable__*finder*.py"):
                 self.masks.append(str(finder))
 
-    def command(self, submission: Path, tasks: Path, tmp: Path | None = None) -> list[str]:
-        cmd = [self.bwrap, "--unshare-all", "--die-with-parent", "--new-session"]
+    def _mounts(self) -> list[str]:
+        """bwrap's namespaces, the private /tmp, then the read-only system and Python mounts. The
+        tmpfs comes first so that an interpreter or a virtual environment living under the host's
+        /tmp (as CI's does) is bound on top of it, not hidden by it."""
+        cmd = [self.bwrap, "--unshare-all", "--die-with-parent", "--new-session",
+               "--size", str(self.limits.tmpfs_mb << 20), "--tmpfs", "/tmp"]
         for src, dst in self.binds:
             cmd += ["--ro-bind", src, dst]
         for m in self.masks:
             cmd += ["--ro-bind", "/dev/null", m]
+        return cmd
+
+    def command(self, submission: Path, tasks: Path, tmp: Path | None = None) -> list[str]:
+        cmd = self._mounts()
         cmd += ["--ro-bind", str(self.course), "/course",
                 "--ro-bind", str(submission), "/submission",
                 "--ro-bind", str(tasks.parent), "/task",
                 "--proc", "/proc", "--dev", "/dev",
-                "--size", str(self.limits.tmpfs_mb << 20), "--tmpfs", "/tmp",
                 "--remount-ro", "/", "--chdir", "/tmp"]
         worker = "/course/admit_course/grading/_worker.py"
         cmd += ["--", sys.executable, "-I", "-B", worker, "/course", "/submission",
@@ -218,12 +225,8 @@ class Bwrap:
 
     def check(self) -> None:
         """Start one sandbox that only imports numpy; SandboxError (one line) if it cannot."""
-        cmd = [self.bwrap, "--unshare-all", "--die-with-parent", "--new-session"]
-        for src, dst in self.binds:
-            cmd += ["--ro-bind", src, dst]
-        for m in self.masks:
-            cmd += ["--ro-bind", "/dev/null", m]
-        cmd += ["--proc", "/proc", "--dev", "/dev", "--tmpfs", "/tmp", "--remount-ro", "/",
+        cmd = self._mounts()
+        cmd += ["--proc", "/proc", "--dev", "/dev", "--remount-ro", "/",
                 "--chdir", "/tmp", "--", sys.executable, "-I", "-c", "import numpy; print('sandbox ok')"]
         kw = dict(user=self.user, group=self.user, extra_groups=[]) if self.user is not None else {}
         try:
