@@ -57,10 +57,16 @@ def test_static_bad_input():
     with pytest.raises(AdmittanceError, match="dt must be > 0"):
         StaticAdmittance(1.0, dt=-1.0, n=1)
     adm = StaticAdmittance([1.0, 2.0], dt=1e-3)
-    with pytest.raises(AdmittanceError, match=r"tau_hat must have shape \(2,\)"):
+    with pytest.raises(AdmittanceError, match=r"^tau_hat must have shape \(2,\), got \(3,\)$"):
         adm.step(Z2, Z2, Z2, np.zeros(3))
-    with pytest.raises(AdmittanceError, match="tau_hat contains non-finite"):
+    with pytest.raises(AdmittanceError, match=r"^tau_hat contains non-finite values: \[nan +0\.\]$"):
         adm.step(Z2, Z2, Z2, np.array([np.nan, 0.0]))
+    with pytest.raises(AdmittanceError, match=r"^qd_d must have shape \(2,\), got \(1,\)$"):
+        adm.step(Z2, [0.0], Z2, Z2)
+    mdk = MassDamperSpringAdmittance(1.0, 20.0, 100.0, dt=1e-3, n=2)
+    with pytest.raises(AdmittanceError, match=r"^q_d contains non-finite values: \[inf +0\.\]$"):
+        mdk.step(np.array([np.inf, 0.0]), Z2, Z2, Z2)
+    assert issubclass(AdmittanceError, ValueError)
     with pytest.raises(AdmittanceError, match="Incompatible dimensions of K_d"):
         StaticAdmittance(np.ones((2, 3)), dt=1e-3)
 

@@ -3,7 +3,8 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from admit_course.robot.baxter import DEFAULT_POSTURE, Baxter, ExternalForce, Payload, SimulationDiverged
+from admit_course.checks import ArgumentError
+from admit_course.robot.baxter import DEFAULT_POSTURE, Baxter, ExternalForce, JointFriction, Payload, SimulationDiverged
 
 
 def test_default_is_the_papers_experiment(baxter):
@@ -41,6 +42,41 @@ def test_external_force_enters_the_dynamics_as_eq4(baxter):
     assert np.allclose(lhs, tau, atol=1e-6)
     baxter.clear_forces()
     baxter.reset()
+
+
+def test_external_torque_and_push_match_the_general_jacobian(baxter):
+    """The push's constant terms, computed once per force, give what the general path gives:
+    ``external_torque`` = −Jᵀ F with PyBullet's Jacobian of the point, at every step and after
+    the forces change (a force on the fixed base moves no joint)."""
+    F = ExternalForce((3.0, -2.0, -10.0), t_start=0.002, link="right_gripper", point=(0.0, 0.01, 0.02))
+    base = ExternalForce((5.0, 0.0, 0.0), link=next(k for k, v in baxter._link_index.items() if v < 0))
+    baxter.reset(np.array([0.6, 0.3]))
+    baxter.clear_forces()
+    baxter.add_force(F)
+    baxter.add_force(base)
+    for k in range(4):
+        expected = np.zeros(2) if k < 2 else -baxter._pybullet_jacobian(F.link, F.point).T @ np.asarray(F.force)
+        assert np.array_equal(baxter.external_torque(), expected)
+        baxter.step(np.zeros(2))
+    G = ExternalForce((0.0, 4.0, 0.0), link="right_gripper", point=(0.03, 0.0, 0.0))
+    baxter.clear_forces()
+    baxter.add_force(G)
+    assert np.array_equal(baxter.external_torque(), -baxter._pybullet_jacobian(G.link, G.point).T @ np.asarray(G.force))
+    baxter.clear_forces()
+    baxter.reset()
+
+
+def test_friction_opposes_the_motion_in_the_step():
+    """One step from a velocity: the joints receive τ − τ_f(q̇) (applied torque reported: τ)."""
+    fr = JointFriction((0.5, 0.2), (0.3, 0.1), 0.01)
+    q0, qd0, dt = np.array([0.6, 0.3]), np.array([0.4, -0.2]), 1e-3
+    with Baxter(friction=fr) as b, Baxter() as free:
+        b.reset(q0, qd0)
+        free.reset(q0, qd0)
+        tau = free.model.C(q0, qd0) @ qd0 + free.model.G(q0)
+        assert np.array_equal(b.step(tau), tau)
+        free.step(tau - fr.torque(qd0))
+        assert np.allclose(b.qd, free.qd, rtol=0, atol=1e-12) and np.allclose(b.q, free.q, rtol=0, atol=1e-15)
 
 
 def test_no_damping_in_the_plant(baxter):
@@ -134,10 +170,14 @@ def test_reset_outside_the_limits_raises(baxter):
 
 
 def test_bad_torque_raises(baxter):
-    with pytest.raises(ValueError, match=r"tau must have shape \(2,\)"):
+    with pytest.raises(ArgumentError, match=r"^tau must have shape \(2,\), got \(3,\) for active joints \('e1', 'w0'\)$"):
         baxter.step([1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match="tau contains non-finite"):
+    with pytest.raises(ArgumentError, match=r"^tau contains non-finite values: \[nan +0\.\] for active joints"):
         baxter.step([np.nan, 0.0])
+    with pytest.raises(ArgumentError, match=r"tau must have shape \(2,\), got \(\)"):
+        baxter.step(np.float64(1.0))
+    with pytest.raises(ArgumentError, match=r"qd must have shape \(2,\), got \(1,\)"):
+        baxter.reset(qd=[0.0])
 
 
 def test_bad_force_raises(baxter):

@@ -3,6 +3,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from admit_course.checks import ArgumentError
 from admit_course.robot.baxter import Baxter
 
 CASES = [("right", ("e1", "w0")), ("left", ("e1", "w0")), ("right", ("s0", "s1", "e0", "e1", "w0", "w1", "w2"))]
@@ -81,9 +82,11 @@ def test_jacobian_matches_finite_differences_and_pybullet(plant):
 
 
 def test_model_rejects_bad_input(plant):
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(ArgumentError, match=rf"^q must have shape \({plant.n},\), got \({plant.n + 1},\)$"):
         plant.model.M(np.zeros(plant.n + 1))
-    with pytest.raises(ValueError, match="non-finite"):
+    with pytest.raises(ArgumentError, match=r"^q contains non-finite values: \[nan"):
         plant.model.G(np.full(plant.n, np.nan))
+    with pytest.raises(ArgumentError, match=rf"^qd must have shape \({plant.n},\), got \(1,\)$"):
+        plant.model.C(np.zeros(plant.n), [0.0])
     with pytest.raises(ValueError, match="unknown link"):
         plant.model.jacobian(np.zeros(plant.n), "no_such_link")

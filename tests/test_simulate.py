@@ -5,6 +5,7 @@ import pytest
 from admit_course.robot.baxter import ExternalForce
 from admit_course.control.classic import ComputedTorque, PDGravity
 from admit_course.teleop.reference import SinusoidReference
+from admit_course.checks import ArgumentError
 from admit_course.loop.simulate import MeasurementNoise, SimResult, simulate
 
 REF = SinusoidReference(offset=[0.8, 0.1], amplitude=[0.3, 0.3], period=[4.0, 4.0])
@@ -75,10 +76,15 @@ def test_observer_and_admittance_protocol(baxter):
 
 
 def test_bad_controller_output_names_step_and_time(baxter):
-    with pytest.raises(ValueError, match=r"controller torque is not finite at step 0 \(t = 0.000 s\)"):
+    with pytest.raises(ArgumentError, match=r"^controller torque contains non-finite values: \[nan +0\.\] at step 0 \(t = 0.000 s\)$"):
         simulate(baxter, lambda *a: np.array([np.nan, 0.0]), REF, 0.1)
-    with pytest.raises(ValueError, match=r"controller torque must have shape \(2,\)"):
+    with pytest.raises(ArgumentError, match=r"^controller torque must have shape \(2,\), got \(3,\) at step 0 \(t = 0.000 s\)$"):
         simulate(baxter, lambda *a: np.zeros(3), REF, 0.1)
+    late = lambda t, *a: np.array([0.0, np.inf]) if t > 0.0025 else np.zeros(2)  # noqa: E731
+    with pytest.raises(ValueError, match=r"controller torque contains non-finite values: .* at step 3 \(t = 0.003 s\)"):
+        simulate(baxter, late, REF, 0.1)
+    # a well-formed sequence is converted, not refused
+    assert simulate(baxter, lambda *a: [0.0, 1.0], REF, 0.01)["tau"][-1].tolist() == [0.0, 1.0]
 
 
 def test_bad_arguments(baxter):
@@ -109,10 +115,24 @@ class _BadReference:
 
 @pytest.mark.parametrize("which, name", [(0, "q_d"), (1, "qd_d"), (2, "qdd_d")])
 def test_bad_reference_output_is_refused(baxter, which, name):
-    with pytest.raises(ValueError, match=rf"reference {name} is not finite at step 0"):
+    with pytest.raises(ArgumentError, match=rf"reference {name} contains non-finite values: .* at step 0 \(t = 0.000 s\)"):
         simulate(baxter, PDGravity(baxter.model), _BadReference(which, np.array([np.nan, 0.0])), 0.01)
-    with pytest.raises(ValueError, match=rf"reference {name} must have shape \(2,\)"):
+    with pytest.raises(ArgumentError, match=rf"reference {name} must have shape \(2,\), got \(3,\) at step 0"):
         simulate(baxter, PDGravity(baxter.model), _BadReference(which, np.zeros(3)), 0.01)
+
+
+class _BadSampledReference(_BadReference):
+    def sample(self, t):
+        out = [np.zeros((t.size, 2)) for _ in range(3)]
+        out[self.which] = self.value
+        return tuple(out)
+
+
+def test_bad_sampled_reference_is_refused(baxter):
+    with pytest.raises(ArgumentError, match=r"reference.sample qd_d must have shape \(10, 2\), got \(10, 3\)"):
+        simulate(baxter, PDGravity(baxter.model), _BadSampledReference(1, np.zeros((10, 3))), 0.01)
+    with pytest.raises(ArgumentError, match=r"reference.sample qdd_d contains non-finite values"):
+        simulate(baxter, PDGravity(baxter.model), _BadSampledReference(2, np.full((10, 2), np.nan)), 0.01)
 
 
 def test_bad_admittance_output_is_refused(baxter):
@@ -120,8 +140,30 @@ def test_bad_admittance_output_is_refused(baxter):
         def step(self, q_d, qd_d, qdd_d, tau_hat):
             return q_d, qd_d, np.array([np.inf, 0.0])
 
-    with pytest.raises(ValueError, match=r"admittance qdd_r is not finite at step 0"):
+    with pytest.raises(ArgumentError, match=r"admittance qdd_r contains non-finite values: \[inf +0\.\] at step 0 \(t = 0.000 s\)"):
         simulate(baxter, PDGravity(baxter.model), REF, 0.01, admittance=Bad())
+
+
+def test_bad_observer_estimate_is_refused(baxter):
+    class Bad(_Counter):
+        def update(self, q, qd, tau):
+            return np.zeros(3)
+
+    with pytest.raises(ArgumentError, match=r"observer estimate must have shape \(2,\), got \(3,\) at step 1 \(t = 0.001 s\)"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=Bad())
+
+
+def test_signals_whose_names_change_are_logged_where_given(baxter):
+    """A block's ``signals()`` may change its names: each name gets one array, zero at the
+    steps where it was not given."""
+    class Changing(_Counter):
+        def signals(self):
+            n = self.calls.count("update")
+            return {"n": n} if n % 2 else {"n": n, "even": np.array([1.0, float(n)])}
+
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.006, observer=Changing())
+    assert res["n"].tolist() == [0, 1, 2, 3, 4, 5]
+    assert res["even"].tolist() == [[1.0, 0.0], [0.0, 0.0], [1.0, 2.0], [0.0, 0.0], [1.0, 4.0], [0.0, 0.0]]
 
 
 def test_meta_cannot_override_the_runners_keys(baxter):

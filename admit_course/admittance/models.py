@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from admit_course.checks import vector
 from admit_course.estimation.observer import zoh_discretize
 
 __all__ = [
@@ -114,12 +115,8 @@ def check_admittance(M_d, D_d, K_d, n: int | None = None) -> np.ndarray:
 
 
 def _vec(x, n: int, name: str) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
-    if x.shape != (n,):
-        raise AdmittanceError(f"{name} must have shape ({n},), got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise AdmittanceError(f"{name} contains non-finite values: {x}")
-    return x
+    """``x`` as a finite (n,) float vector, or :class:`AdmittanceError` naming it."""
+    return vector(x, n, name, error=AdmittanceError)
 
 
 def _all_ok(n: int, *xs) -> bool:

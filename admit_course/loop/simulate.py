@@ -21,19 +21,22 @@ Protocols (duck-typed, see :mod:`admit_course.control`):
 - admittance: ``reset(q_d)``, ``step(q_d, qd_d, qdd_d, tau_hat) -> (q_r, qd_r, qdd_r)``;
   optional ``signals()``.
 
-Bad values stop the run: a controller returning a torque of the wrong length or with NaN
-raises ``ValueError`` naming the step and time; a diverging plant raises
-:class:`admit_course.robot.baxter.SimulationDiverged`. The log never holds NaN.
+Bad values stop the run: a block returning a vector of the wrong length or with NaN raises
+:class:`admit_course.checks.ArgumentError` (a ``ValueError``) naming the output, the step and
+the time, e.g. ``"controller torque contains non-finite values: [nan 0.] at step 3 (t = 0.003 s)"``;
+a diverging plant raises :class:`admit_course.robot.baxter.SimulationDiverged`. The log never
+holds NaN.
 """
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from admit_course.checks import array, finite_vectors, vector
 
 __all__ = ["MeasurementNoise", "SimResult", "simulate"]
 
@@ -126,24 +129,109 @@ def _jsonable(x):
     return str(x)
 
 
-def _check_vec(x, n: int, what: str, k: int, t: float) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
-    if x.shape != (n,):
-        raise ValueError(f"{what} must have shape ({n},), got {x.shape} at step {k} (t = {t:.3f} s)")
-    if not math.isfinite(sum(x.tolist())):   # NaN, ±inf (or inf − inf) make the sum non-finite
-        raise ValueError(f"{what} is not finite at step {k} (t = {t:.3f} s): {x}")
-    return x
+class _Check:
+    """The runner's check of what a block returns: ``(n,)`` finite float vectors, or an
+    :class:`~admit_course.checks.ArgumentError` naming the output, the step and the time."""
+
+    def __init__(self, n: int, dt: float):
+        self.n, self.dt = n, dt
+
+    def vector(self, x, name: str, k: int) -> np.ndarray:
+        """``x`` itself if it is a finite float (n,) ndarray (the hot path), else converted or refused."""
+        if finite_vectors((x,), self.n):
+            return x
+        return vector(x, self.n, name, where=self.where(k))
+
+    def vectors(self, xs, names: tuple, k: int) -> tuple:
+        """The same for a block's three outputs (``names``), e.g. ``(q_r, q̇_r, q̈_r)``."""
+        xs = tuple(xs)
+        if len(xs) == 3 and finite_vectors(xs, self.n):
+            return xs
+        return tuple(vector(x, self.n, name, where=self.where(k)) for x, name in zip(xs, names))
+
+    def where(self, k: int) -> str:
+        return f"at step {k} (t = {k * self.dt:.3f} s)"
 
 
-def _vecs_ok(xs, shape: tuple) -> bool:
-    """The hot path's check of several vectors: float ndarrays of ``shape``, all finite (one
-    sum). ``False`` sends the caller to :func:`_check_vec`, which converts or raises."""
-    total = 0.0
-    for x in xs:
-        if type(x) is not np.ndarray or x.shape != shape or x.dtype != np.float64:
-            return False
-        total += sum(x.tolist())
-    return math.isfinite(total)
+_SIGNALS = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
+            "tau", "tau_applied", "tau_ext", "tau_ext_hat")
+
+
+class _Log:
+    """The run's log: one preallocated ``(N, n)`` array per signal of :data:`_SIGNALS`, plus
+    one per signal of the blocks' ``signals()`` (shaped by its first value), one row per step.
+
+    Rows known before the loop or equal to another row are not written per step but filled by
+    :meth:`signals` after it: a pre-sampled reference (``sampled``), ``q_r = q_d`` without an
+    admittance, the measurement without noise."""
+
+    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources") + _SIGNALS
+
+    def __init__(self, N: int, n: int, plant, sources, *, noisy: bool, sampled, admittance: bool):
+        self.N, self.plant, self.noisy, self.admitted = N, plant, noisy, admittance
+        self.arrays = {name: np.empty((N, n)) for name in _SIGNALS}
+        self.arrays["tau_ext"][:] = 0.0
+        for name, a in zip(("q_d", "qd_d", "qdd_d"), sampled or ()):
+            self.arrays[name][:] = a
+        self.desired_per_step = sampled is None
+        (self.q, self.qd, self.q_meas, self.qd_meas, self.q_d, self.qd_d, self.qdd_d, self.q_r, self.qd_r,
+         self.qdd_r, self.tau, self.tau_applied, self.tau_ext, self.tau_ext_hat) = (self.arrays[k] for k in _SIGNALS)
+        self.extra: dict[str, np.ndarray] = {}   # the blocks' signals, by name
+        self.sources = list(sources)
+
+    def record(self, k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat) -> None:
+        """Step ``k``'s row of every signal (the true external torque read from the plant)."""
+        self.q[k], self.qd[k], self.tau[k], self.tau_ext_hat[k] = q, qd, tau, tau_hat
+        if self.noisy:
+            self.q_meas[k], self.qd_meas[k] = q_m, qd_m
+        if self.desired_per_step:
+            self.q_d[k], self.qd_d[k], self.qdd_d[k] = q_d, qd_d, qdd_d
+        if self.admitted:
+            self.q_r[k], self.qd_r[k], self.qdd_r[k] = q_r, qd_r, qdd_r
+        if self.plant.forces:
+            self.tau_ext[k] = self.plant.external_torque(t)
+        for source in self.sources:
+            for key, val in source.signals().items():
+                arr = self.extra.get(key)
+                if arr is None:   # a new name: its array, shaped by its first value (0 where not given)
+                    arr = self.extra[key] = np.zeros((self.N,) + np.shape(val))
+                arr[k] = val
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """Every signal after the loop: the rows not written per step filled, ``clipped``,
+        ``at_limit``, ``tau_friction`` (on a plant with friction) and the blocks' signals."""
+        a, plant = self.arrays, self.plant
+        if not self.noisy:
+            a["q_meas"][:], a["qd_meas"][:] = a["q"], a["qd"]
+        if not self.admitted:
+            a["q_r"][:], a["qd_r"][:], a["qdd_r"][:] = a["q_d"], a["qd_d"], a["qdd_d"]
+        a["clipped"] = a["tau_applied"] != a["tau"]
+        if hasattr(plant, "limit_contacts"):
+            a["at_limit"] = plant.limit_contacts(a["q"])
+        if getattr(plant, "friction", None) is not None:
+            a["tau_friction"] = plant.friction.torque(a["qd"])
+        signals = dict(a)
+        for key, arr in self.extra.items():
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"logged signal {key!r} contains non-finite values")
+            signals[key] = arr
+        return signals
+
+
+def _sampled_reference(reference, N: int, n: int, dt: float):
+    """``reference.sample`` on the run's time grid, checked: three (N, n) finite arrays."""
+    out = reference.sample(np.arange(N) * dt)
+    return tuple(array(a, (N, n), f"reference.sample {name}") for a, name in zip(out, ("q_d", "qd_d", "qdd_d")))
+
+
+def _desired(reference, sampled, N: int, dt: float, check: _Check):
+    """The operator's desired ``(q_d, q̇_d, q̈_d)`` at each step: the pre-sampled rows, or
+    ``reference(t)`` called at the step (checked)."""
+    if sampled is not None:
+        yield from zip(*sampled)
+        return
+    for k in range(N):
+        yield check.vectors(reference(k * dt), ("reference q_d", "reference qd_d", "reference qdd_d"), k)
 
 
 def _limit_contact_report(at_limit, joints, dt: float) -> dict | None:
@@ -213,30 +301,11 @@ def simulate(
     for f in forces:
         plant.add_force(f)
     measure = noise.sampler(n) if noise is not None else None
-
-    names = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
-             "tau", "tau_applied", "tau_ext", "tau_ext_hat")
-    log = {k: np.empty((N, n)) for k in names}
-    log["tau_ext"][:] = 0.0
-    extra: dict[str, np.ndarray] = {}
+    check = _Check(n, dt)
+    sampled = _sampled_reference(reference, N, n, dt) if hasattr(reference, "sample") else None
     sources = [s for s in (controller, observer, admittance) if s is not None and hasattr(s, "signals")]
-    source_rows: list[list] = [[] for _ in sources]   # per source: (name, log array) of its signals
-
-    pre = None  # a reference that samples a whole grid is evaluated once, before the loop
-    if hasattr(reference, "sample"):
-        pre = tuple(np.asarray(a, float) for a in reference.sample(np.arange(N) * dt))
-        for name, a in zip(("q_d", "qd_d", "qdd_d"), pre):
-            if a.shape != (N, n) or not np.all(np.isfinite(a)):
-                raise ValueError(f"reference.sample returned a bad {name}: shape {a.shape}, expected ({N}, {n}), finite")
-        for name, a in zip(("q_d", "qd_d", "qdd_d"), pre):
-            log[name][:] = a
-    # Rows that are known before the loop or equal to another row are not written per step
-    # (filled after the loop): the pre-sampled reference, q_r = q_d without an admittance,
-    # and the measurement without noise.
-    L_q, L_qd, L_qm, L_qdm = log["q"], log["qd"], log["q_meas"], log["qd_meas"]
-    L_qd_, L_qdd_, L_qddd_ = log["q_d"], log["qd_d"], log["qdd_d"]
-    L_qr, L_qdr, L_qddr = log["q_r"], log["qd_r"], log["qdd_r"]
-    L_tau, L_hat, L_ext, L_app = log["tau"], log["tau_ext_hat"], log["tau_ext"], log["tau_applied"]
+    log = _Log(N, n, plant, sources, noisy=measure is not None, sampled=sampled, admittance=admittance is not None)
+    desired = _desired(reference, sampled, N, dt, check)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -245,98 +314,43 @@ def simulate(
     tau_prev = np.zeros(n)
     tau_hat = np.zeros(n)
     plant_step = plant.step
-    shape = (n,)
     try:
         for k in range(N):
             t = k * dt
-            # 1. measure
-            q, qd = plant.q, plant.qd
-            if measure is not None:
-                q_m, qd_m = measure(q, qd)
-                L_qm[k], L_qdm[k] = q_m, qd_m
-            else:
-                q_m, qd_m = q, qd
-            # 2. observer: external torque estimate from the torque applied over the last step
-            if observer is not None:
+            q, qd = plant.q, plant.qd                                          # 1. measure
+            q_m, qd_m = (q, qd) if measure is None else measure(q, qd)
+            if observer is not None:                                           # 2. observe τ̂_ext from τ_{k−1}
                 if k == 0:
                     observer.reset(q_m, qd_m)
                 else:
-                    tau_hat = observer.update(q_m, qd_m, tau_prev)
-                    if not (type(tau_hat) is np.ndarray and tau_hat.shape == shape and math.isfinite(sum(tau_hat.tolist()))):
-                        tau_hat = _check_vec(tau_hat, n, "observer estimate", k, t)   # converts, or raises naming the step
-            # 3. operator's desired trajectory
-            if pre is not None:
-                q_d, qd_d, qdd_d = pre[0][k], pre[1][k], pre[2][k]
+                    tau_hat = check.vector(observer.update(q_m, qd_m, tau_prev), "observer estimate", k)
+            q_d, qd_d, qdd_d = next(desired)                                   # 3. reference
+            if admittance is None:                                             # 4. admittance, eq. (19)
+                q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
             else:
-                q_d, qd_d, qdd_d = (_check_vec(a, n, f"reference {name}", k, t)
-                                    for a, name in zip(reference(t), ("q_d", "qd_d", "qdd_d")))
-                L_qd_[k], L_qdd_[k], L_qddd_[k] = q_d, qd_d, qdd_d
-            # 4. admittance: reference bent by the estimated external torque, eq. (19)
-            if admittance is not None:
                 if k == 0:
                     admittance.reset(q_d)
-                out = tuple(admittance.step(q_d, qd_d, qdd_d, tau_hat))
-                if len(out) == 3 and _vecs_ok(out, shape):
-                    q_r, qd_r, qdd_r = out
-                else:
-                    q_r, qd_r, qdd_r = (_check_vec(a, n, f"admittance {name}", k, t)   # converts, or raises naming the step
-                                        for a, name in zip(out, ("q_r", "qd_r", "qdd_r")))
-                L_qr[k], L_qdr[k], L_qddr[k] = q_r, qd_r, qdd_r
-            else:
-                q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
-            # 5. control
-            if k == 0 and hasattr(controller, "reset"):
+                q_r, qd_r, qdd_r = check.vectors(admittance.step(q_d, qd_d, qdd_d, tau_hat),
+                                                 ("admittance q_r", "admittance qd_r", "admittance qdd_r"), k)
+            if k == 0 and hasattr(controller, "reset"):                       # 5. control
                 controller.reset(q_m, qd_m)
-            tau = controller(t, q_m, qd_m, q_r, qd_r, qdd_r)
-            if not (type(tau) is np.ndarray and tau.shape == shape and math.isfinite(sum(tau.tolist()))):
-                tau = _check_vec(tau, n, "controller torque", k, t)   # converts, or raises naming the step
-            # 6. log
-            L_q[k], L_qd[k], L_tau[k], L_hat[k] = q, qd, tau, tau_hat
-            if plant.forces:
-                L_ext[k] = plant.external_torque(t)
-            for s, rows in zip(sources, source_rows):
-                sig = s.signals()
-                try:
-                    if len(sig) != len(rows):
-                        raise KeyError
-                    for key, arr in rows:
-                        arr[k] = sig[key]
-                except KeyError:   # the first step, or the names changed: one array per signal
-                    for key, val in sig.items():
-                        if key not in extra:  # shaped by its first value
-                            extra[key] = np.zeros((N,) + np.shape(val))
-                        extra[key][k] = val
-                    rows[:] = [(key, extra[key]) for key in sig]
-            # 7. step the plant
-            L_app[k] = tau_prev = plant_step(tau)
+            tau = check.vector(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
+            log.record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
+            log.tau_applied[k] = tau_prev = plant_step(tau)                    # 6. step the plant
             if bar is not None:
                 bar.update(1)
     finally:
         if bar is not None:
             bar.close()
-    if measure is None:
-        L_qm[:], L_qdm[:] = L_q, L_qd
-    if admittance is None:
-        L_qr[:], L_qdr[:], L_qddr[:] = L_qd_, L_qdd_, L_qddd_
-    log["clipped"] = L_app != L_tau
-    if hasattr(plant, "limit_contacts"):
-        log["at_limit"] = plant.limit_contacts(L_q)
-    if getattr(plant, "friction", None) is not None:
-        log["tau_friction"] = plant.friction.torque(L_qd)
-
-    signals = dict(log)
-    for key, arr in extra.items():
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"logged signal {key!r} contains non-finite values")
-        signals[key] = arr
+    signals = log.signals()
     info = {
         "dt": dt,
         "duration": N * dt,
         "steps": N,
         "arm": getattr(plant, "arm", None),
         "active": list(getattr(plant, "active", [])),
-        "clip_steps": int(np.any(log["clipped"], axis=1).sum()),
-        "joint_stop_contacts": _limit_contact_report(log.get("at_limit"), list(getattr(plant, "active", [])), dt),
+        "clip_steps": int(np.any(signals["clipped"], axis=1).sum()),
+        "joint_stop_contacts": _limit_contact_report(signals.get("at_limit"), list(getattr(plant, "active", [])), dt),
         "controller": type(controller).__name__,
         "observer": type(observer).__name__ if observer is not None else None,
         "admittance": (getattr(admittance, "name", type(admittance).__name__)) if admittance is not None else None,

@@ -50,6 +50,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from admit_course.checks import vector
 from admit_course.robot.dynamics import RigidBodyModel, build_model
 from admit_course.robot.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
 
@@ -170,6 +171,21 @@ class JointFriction:
 LIMIT_CONTACT_TOL = 1e-4
 
 
+class _Push:
+    """What applying an :class:`ExternalForce` needs at every step, computed once: the link's
+    index (−1: the base), the force as a list and as an array, and its point in the two frames
+    PyBullet takes (both constant in the link): ``point_com``, in the link's COM (inertial)
+    frame, for the world position; ``point_jacobian``, the link-frame point in the COM frame's
+    axes, for ``calculateJacobian``."""
+
+    __slots__ = ("force", "link", "force_list", "force_array", "point_com", "point_jacobian")
+
+    def __init__(self, force: ExternalForce, link: int, point_com: np.ndarray, point_jacobian: list):
+        self.force, self.link, self.point_com, self.point_jacobian = force, link, point_com, point_jacobian
+        self.force_list = list(map(float, force.force))
+        self.force_array = np.asarray(force.force, float)
+
+
 def _check_posture(posture: dict, defaults: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
     """``posture`` over ``defaults`` (joints it does not name keep their default), checked."""
     unknown = set(posture) - set(ARM_JOINTS)
@@ -256,13 +272,15 @@ class Baxter:
         if not max_speed > 0:
             raise ValueError(f"max_speed must be > 0, got {max_speed}")
         self.arm, self.active, self.dt, self.max_speed = arm, active, float(dt), float(max_speed)
+        self._n = len(active)
+        self._where = f"for active joints {active}"   # what the argument checks' messages add
         self.payload = payload
         if friction is not None and len(friction.viscous) != len(active):
             raise ValueError(f"friction has {len(friction.viscous)} values per term, expected one per active joint "
                              f"{active}")
         self.friction = friction
-        self._fv = list(friction.viscous) if friction is not None else None
-        self._fc = list(friction.coulomb) if friction is not None else None
+        # (F_v, F_c) per joint as plain floats, for step's hot path
+        self._friction_terms = list(zip(friction.viscous, friction.coulomb)) if friction is not None else None
         src = baxter_urdf_path()
         robot: Robot = parse_urdf(src)
         other = "left" if arm == "right" else "right"
@@ -327,6 +345,7 @@ class Baxter:
             self.body, self.joint_indices, p.VELOCITY_CONTROL, forces=[0.0] * len(active), physicsClientId=cid
         )
         self.forces: list[ExternalForce] = []
+        self._pushes: dict[int, _Push] = {}   # per force (by id): what applying it needs, see _push
         self.clip_count = 0
         self._render_client = None
         self._render_body = None
@@ -383,14 +402,12 @@ class Baxter:
         self.clip_count = 0
         self._q, self._qd = q.copy(), qd.copy()
         self._q.flags.writeable = self._qd.flags.writeable = False
+        self._qd_list = self._qd.tolist()   # q̇ as plain floats, for step's friction
 
     def _vec(self, x, name: str) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if x.shape != (self.n,):
-            raise ValueError(f"{name} must have shape ({self.n},) for active joints {self.active}, got {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"{name} contains non-finite values: {x}")
-        return x
+        """``x`` as a finite (n,) float vector, or :class:`~admit_course.checks.ArgumentError`
+        (a ``ValueError``) naming it and the active joints."""
+        return vector(x, self._n, name, where=self._where)
 
     # --------------------------------------------------------------------- state
     @property
@@ -418,6 +435,7 @@ class Baxter:
 
     def clear_forces(self) -> None:
         self.forces = []
+        self._pushes.clear()
 
     def _com_frame(self, link: str):
         """World pose of the link's COM (inertial) frame (double precision) and the point
@@ -435,9 +453,27 @@ class Baxter:
         R_loc = np.array(p.getMatrixFromQuaternion(lorn)).reshape(3, 3)
         return np.asarray(pos), R, np.asarray(lpos), R_loc
 
-    def _point_world(self, link: str, point) -> np.ndarray:
-        c, R, lpos, R_loc = self._com_frame(link)
-        return R @ (R_loc.T @ (np.asarray(point, float) - lpos)) + c
+    def _push(self, f: ExternalForce) -> "_Push":
+        """The constant part of applying ``f``, computed once per force (its link's inertial
+        frame does not move in the link): see :class:`_Push`."""
+        push = self._pushes.get(id(f))
+        if push is None or push.force is not f:
+            _, _, lpos, R_loc = self._com_frame(f.link)
+            point = np.asarray(f.point, float)
+            push = _Push(f, self._link_index[f.link], R_loc.T @ (point - lpos), (R_loc.T @ point).tolist())
+            self._pushes[id(f)] = push
+        return push
+
+    def _point_world(self, push: "_Push") -> list:
+        """World position (a list) of the point of ``push`` now: the link's COM frame from
+        PyBullet (one forward-kinematics call per step), then the constant point in it."""
+        cid = self._client
+        if push.link < 0:
+            pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=cid)
+        else:
+            pos, orn = p.getLinkState(self.body, push.link, computeForwardKinematics=True, physicsClientId=cid)[:2]
+        R = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return (R @ push.point_com + np.asarray(pos)).tolist()
 
     def _pybullet_jacobian(self, link: str, point) -> np.ndarray:
         """PyBullet's own linear Jacobian (3, n) of a point on ``link`` (link frame)."""
@@ -455,12 +491,20 @@ class Baxter:
 
     def external_torque(self, t: float | None = None) -> np.ndarray:
         """True external joint torque (n,), N m, of the forces active at ``t`` (default: now),
-        in the sign convention of eq. (4): ``τ_ext = −Σ Jᵀ F``."""
+        in the sign convention of eq. (4): ``τ_ext = −Σ Jᵀ F``. The Jacobian at the current
+        ``q`` needs no link frame (the point's local position is constant, see :class:`_Push`)."""
         t = self.t if t is None else t
         tau = np.zeros(self.n)
         for f in self.forces:
             if f.active(t):
-                tau -= self._pybullet_jacobian(f.link, f.point).T @ np.asarray(f.force, float)
+                push = self._push(f)
+                if push.link < 0:   # the fixed base: no joint moves it
+                    J = np.zeros((3, self.n))
+                else:   # PyBullet's linear Jacobian (as _pybullet_jacobian), the point's local position precomputed
+                    zeros = [0.0] * self.n
+                    J = np.asarray(p.calculateJacobian(self.body, push.link, push.point_jacobian, self._q.tolist(),
+                                                       zeros, zeros, physicsClientId=self._client)[0])
+                tau -= J.T @ push.force_array
         return tau
 
     def friction_torque(self, qd=None) -> np.ndarray:
@@ -482,8 +526,9 @@ class Baxter:
     def step(self, tau) -> np.ndarray:
         """Apply joint torque ``tau`` (n,), N m (clipped to the effort limits), plus any
         external force active now, for one step ``dt``. Returns the applied (clipped) torque."""
-        tl = tau.tolist() if type(tau) is np.ndarray else None   # the hot path: a float ndarray
-        if tl is None or len(tl) != self.n or type(tl[0]) is not float or not math.isfinite(sum(tl)):
+        # the hot path: a finite float (n,) ndarray, checked on the plain floats the clipping needs
+        tl = tau.tolist() if type(tau) is np.ndarray and tau.ndim == 1 else None
+        if tl is None or len(tl) != self._n or type(tl[0]) is not float or not math.isfinite(sum(tl)):
             tl = self._vec(tau, "tau").tolist()  # converts a sequence, or raises with the full message
         # clip to the effort limits (plain floats: this is the hot path)
         cl = [e if x > e else -e if x < -e else x for x, e in zip(tl, self._effort_list)]
@@ -491,26 +536,28 @@ class Baxter:
             self.clip_count += 1
         applied = np.array(cl)
         cid = self._client
-        if self._fv is not None:   # the joints receive the motor torque less the friction τ_f(q̇)
+        if self._friction_terms is not None:   # the joints receive the motor torque less the friction τ_f(q̇)
             vs = self.friction.v_s
-            cl = [c - fv * v - fc * math.tanh(v / vs) for c, fv, fc, v in zip(cl, self._fv, self._fc, self._qd.tolist())]
+            cl = [c - fv * v - fc * math.tanh(v / vs)
+                  for c, (fv, fc), v in zip(cl, self._friction_terms, self._qd_list)]
         p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=cl, physicsClientId=cid)
         for f in self.forces:
             if f.active(self.t):
-                p.applyExternalForce(
-                    self.body, self._link_index[f.link], list(map(float, f.force)),
-                    self._point_world(f.link, f.point).tolist(), p.WORLD_FRAME, physicsClientId=cid,
-                )
+                push = self._push(f)
+                p.applyExternalForce(self.body, push.link, push.force_list, self._point_world(push), p.WORLD_FRAME,
+                                     physicsClientId=cid)
         p.stepSimulation(physicsClientId=cid)
         self.steps += 1
         self.t = self.steps * self.dt
-        states = p.getJointStates(self.body, self.joint_indices, physicsClientId=cid)
-        x = [s[0] for s in states] + [s[1] for s in states]
+        joints = zip(*p.getJointStates(self.body, self.joint_indices, physicsClientId=cid))
+        qs, qds = next(joints), next(joints)   # positions, velocities (tuples of floats)
+        x = qs + qds
         state = np.array(x)
-        state.flags.writeable = False
-        n = self.n
+        state.setflags(write=False)
+        n = self._n
         self._q, self._qd = state[:n], state[n:]   # read-only views of one array
-        if not (math.isfinite(sum(x)) and max(map(abs, x[n:])) <= self.max_speed):
+        self._qd_list = qds
+        if not (math.isfinite(sum(x)) and max(map(abs, qds)) <= self.max_speed):
             raise SimulationDiverged(
                 f"simulation diverged at step {self.steps} (t = {self.t:.3f} s): q = {self._q}, qd = {self._qd} "
                 f"(bound |qd| <= {self.max_speed} rad/s)"

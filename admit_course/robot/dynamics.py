@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from admit_course.checks import vector
 from admit_course.robot.urdf import Robot, fixed_origin
 
 __all__ = ["RigidBodyModel", "build_model", "GRAVITY"]
@@ -116,12 +117,8 @@ class RigidBodyModel:
 
     # ------------------------------------------------------------------ kinematics
     def _check_q(self, q, name="q") -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.n,):
-            raise ValueError(f"{name} must have shape ({self.n},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise ValueError(f"{name} contains non-finite values: {q}")
-        return q
+        """``q`` as a finite (n,) float vector, or :class:`~admit_course.checks.ArgumentError`."""
+        return vector(q, self.n, name)
 
     def _kin(self, q):
         """Body rotations R (n,3,3), joint origins o (n,3), world axes z (n,3), COMs c (n,3),
