@@ -126,6 +126,16 @@ def _number(v, name: str) -> float:
         raise FunnelError(f"{name} must be a number, got {v!r}") from None
 
 
+def _check_sigma(sigma) -> None:
+    """``sigma`` must be a finite number > 0 (FunnelError naming it otherwise)."""
+    try:
+        ok = np.isfinite(sigma) and sigma > 0
+    except TypeError:  # a string or None: not a number
+        ok = False
+    if not ok:
+        raise FunnelError(f"sigma must be finite and > 0, got {sigma!r}")
+
+
 def _check_sign(sign) -> np.ndarray:
     s = np.asarray(sign, float)
     if not np.all(np.isin(s, (-1.0, 1.0))):
@@ -135,12 +145,7 @@ def _check_sign(sign) -> np.ndarray:
 
 def _inside(x, sigma: float, sign, what: str = "normalised error x"):
     """``(s, y = s x)`` with ``y`` checked inside the open domain ``(−σ, 1)`` of P₊ (else FunnelError)."""
-    try:
-        ok = np.isfinite(sigma) and sigma > 0
-    except TypeError:  # a string or None: not a number
-        ok = False
-    if not ok:
-        raise FunnelError(f"sigma must be finite and > 0, got {sigma!r}")
+    _check_sigma(sigma)
     s = _check_sign(sign)
     y = s * np.asarray(x, float)
     if np.any(~np.isfinite(y)) or np.any(y <= -sigma) or np.any(y >= 1.0):
@@ -186,12 +191,7 @@ def inverse_transform(eta, sigma: float, sign=1.0) -> np.ndarray:
     Maps all of ℝ onto the open domain of :func:`transform`; computed without overflow.
     A NaN η or a σ <= 0 is a :class:`FunnelError`.
     """
-    try:
-        ok = np.isfinite(sigma) and sigma > 0
-    except TypeError:  # a string or None: not a number
-        ok = False
-    if not ok:
-        raise FunnelError(f"sigma must be finite and > 0, got {sigma!r}")
+    _check_sigma(sigma)
     s = _check_sign(sign)
     y = s * np.asarray(eta, float)
     if np.any(np.isnan(y)):
