@@ -8,8 +8,8 @@ Exit status: 0 success, 2 an error (one line on stderr naming the file, key or o
 interrupted (Ctrl-C; one line on stderr, also when the interrupt arrives inside a compiled
 kernel and numba wraps it in a ``SystemError``).
 
-Before any command is imported, numba's cache of compiled kernels is pointed at the package's
-cache folder (:func:`admit_course.robot.dynamics_symbolic.configure_numba_cache`), so that
+Importing the package points numba's cache of compiled kernels at the package's
+cache folder (:func:`admit_course.cache.configure_numba_cache`), so that
 ``$ADMIT_COURSE_CACHE`` reaches it and a read-only install with an unwritable home still runs.
 """
 from __future__ import annotations
@@ -70,10 +70,6 @@ def _say_interrupted() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        # numba must learn where to cache before the first kernel is decorated (the commands
-        # import them): importing the module runs configure_numba_cache()
-        import admit_course.robot.dynamics_symbolic  # noqa: F401
-
         parser = build_parser()
         args = parser.parse_args(argv)
         return int(args._run(args) or 0)

@@ -5,7 +5,7 @@ A notebook stays about its equations and results; the chores it needs live here:
 * :func:`data_path` names a file of the repository's ``data/`` folder (the shipped recordings,
   the real Kinect v2 recordings, the experiments' configurations), wherever the notebook runs from.
 * :func:`animation_path` names a file in a folder the package owns, under the cache folder of
-  :func:`admit_course.robot.dynamics_symbolic.cache_dir` (``$ADMIT_COURSE_CACHE``, else
+  :func:`admit_course.cache.cache_dir` (``$ADMIT_COURSE_CACHE``, else
   ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``), so a notebook writes its
   GIF without temporary folders or paths of its own.
 * :func:`format_table` lays out rows of numbers as a fixed-width text table.
@@ -96,7 +96,7 @@ def animation_path(name: str) -> Path:
     -------
     pathlib.Path
         ``cache_dir() / "animations" / name``, with
-        :func:`admit_course.robot.dynamics_symbolic.cache_dir` the package's cache folder.
+        :func:`admit_course.cache.cache_dir` the package's cache folder.
 
     Raises
     ------
@@ -109,7 +109,7 @@ def animation_path(name: str) -> Path:
         raise ValueError(f"name must be a bare file name without a folder, got {name!r}")
     if not Path(name).suffix or Path(name).stem == "":
         raise ValueError(f"name must have a stem and a suffix (e.g. '.gif'), got {name!r}")
-    from admit_course.robot.dynamics_symbolic import cache_dir  # the package's one cache folder
+    from admit_course.cache import cache_dir  # the package's one cache folder
 
     folder = cache_dir() / ANIMATIONS
     folder.mkdir(parents=True, exist_ok=True)

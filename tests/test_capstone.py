@@ -16,7 +16,7 @@ def test_animation_path_is_under_the_package_cache(monkeypatch, tmp_path):
 
 
 def test_animation_path_follows_xdg_cache_home(monkeypatch, tmp_path):
-    from admit_course.robot.dynamics_symbolic import cache_dir
+    from admit_course.cache import cache_dir
 
     monkeypatch.delenv("ADMIT_COURSE_CACHE", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))

@@ -241,3 +241,22 @@ def test_unwritable_cache_falls_back_to_a_temporary_folder_removed_at_exit(tmp_p
     assert numba_dir.startswith(str(tmp)) and module.startswith(str(tmp))
     assert len(warnings) == 1 and "cannot be written" in warnings[0] and "ADMIT_COURSE_CACHE" in warnings[0]
     assert list(tmp.iterdir()) == []    # removed at exit
+
+
+_KERNEL_PROBE = """
+import numba
+from admit_course.control.rbfnn import grid_features          # a kernel module imported on its own
+from admit_course.estimation import _fast_observer
+print("PATHS", grid_features._cache._cache_path, _fast_observer._observer_step_packed._cache._cache_path)
+"""
+
+
+def test_a_kernel_module_imported_on_its_own_caches_under_admit_course_cache(tmp_path):
+    """Library use that imports one kernel module (no command, no dynamics module) still caches
+    its compiled code under $ADMIT_COURSE_CACHE: importing the package configures numba first."""
+    cache = tmp_path / "cache"
+    r = subprocess.run([sys.executable, "-c", _KERNEL_PROBE], capture_output=True, text=True, cwd=REPO,
+                       env=_env(ADMIT_COURSE_CACHE=str(cache)), timeout=600)
+    assert r.returncode == 0, r.stderr
+    paths = next(ln for ln in r.stdout.splitlines() if ln.startswith("PATHS")).split()[1:]
+    assert len(paths) == 2 and all(p.startswith(str(cache / "numba")) for p in paths), paths

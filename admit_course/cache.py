@@ -1,0 +1,247 @@
+"""The package's one cache folder, and numba's cache of its compiled kernels.
+
+Generated modules (:mod:`admit_course.robot.dynamics_symbolic`) and numba's compiled code are
+kept under :func:`cache_dir`: ``$ADMIT_COURSE_CACHE``, else ``$XDG_CACHE_HOME/admit_course``,
+else ``~/.cache/admit_course``; where that cannot be written, in one temporary folder per
+process, removed at exit (:func:`writable_cache_dir`, one line on stderr says so).
+
+Numba fixes where a kernel is cached when the kernel is *decorated* (``@njit(cache=True)``, at
+import of its module), so :func:`configure_numba_cache` must run before any kernel module is
+imported: importing :mod:`admit_course` runs it (``admit_course/__init__.py``), whatever the
+package is used for (a command, a notebook, a script importing one module). It also makes the
+cache self-healing: every file numba writes there is checksummed, and a corrupt file is
+discarded with a one-line warning and compiled again.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ["cache_dir", "writable_cache_dir", "configure_numba_cache"]
+
+
+def cache_dir() -> Path:
+    """Where generated modules (and numba's compiled code) are kept: ``$ADMIT_COURSE_CACHE``,
+    else ``$XDG_CACHE_HOME/admit_course``, else ``~/.cache/admit_course``.
+
+    The folder actually used is :func:`writable_cache_dir` (this one if it can be written, else a
+    temporary folder removed when the process exits)."""
+    env = os.environ.get("ADMIT_COURSE_CACHE")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "admit_course"
+
+
+def _warn(msg: str) -> None:
+    """A one-line warning on stderr (the cache heals itself; the run goes on)."""
+    print(f"admit_course: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def _can_write(directory: Path) -> str | None:
+    """``None`` if files can be created in ``directory`` (made if needed), else the reason."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=directory).close()
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
+
+
+_TEMP_DIR: Path | None = None
+_WRITABLE: dict[str, Path] = {}
+
+
+def _temp_dir() -> Path:
+    """This process's one fallback folder for compiled code, removed when the process exits."""
+    global _TEMP_DIR
+    if _TEMP_DIR is None or not _TEMP_DIR.is_dir():
+        import atexit
+        import shutil
+
+        _TEMP_DIR = Path(tempfile.mkdtemp(prefix="admit_course_"))
+        atexit.register(shutil.rmtree, _TEMP_DIR, ignore_errors=True)
+    return _TEMP_DIR
+
+
+def writable_cache_dir(directory: Path | None = None) -> Path:
+    """``directory`` (default :func:`cache_dir`) if files can be created there, else this process's
+    temporary folder (one line on stderr says so, once per folder; the temporary folder is removed
+    at exit, so everything is compiled again by the next process)."""
+    directory = cache_dir() if directory is None else Path(directory)
+    key = str(directory)
+    if key not in _WRITABLE:
+        why = _can_write(directory)
+        if why is None:
+            _WRITABLE[key] = directory
+        else:
+            _WRITABLE[key] = _temp_dir()
+            _warn(f"cache folder {directory} cannot be written ({why}); compiled code goes to the temporary "
+                  f"folder {_WRITABLE[key]} (removed at exit; set ADMIT_COURSE_CACHE to a writable folder)")
+    return _WRITABLE[key]
+
+
+# ----------------------------------------------------------------------------- numba's own cache
+#: the ``NUMBA_CACHE_DIR`` this package chose (``None``: not configured, or chosen by the user)
+_NUMBA_DIR: Path | None = None
+#: set beside ``NUMBA_CACHE_DIR`` when this package chose it (child processes then keep it as ours)
+_OWNED_ENV = "ADMIT_COURSE_NUMBA_CACHE_DIR"
+
+
+def configure_numba_cache() -> Path | None:
+    """Point numba's cache of compiled kernels (every ``@njit(cache=True)`` of the package and of
+    the generated modules) at ``writable_cache_dir() / "numba"`` and make it self-healing.
+
+    Numba caches next to each source file (``__pycache__``), else under the home folder; in a
+    read-only install with an unwritable home it has nowhere to write and the package cannot even
+    be imported, and ``$ADMIT_COURSE_CACHE`` never reaches it. This sets ``NUMBA_CACHE_DIR`` (and
+    numba's ``config.CACHE_DIR`` if numba is already imported), unless the user set
+    ``NUMBA_CACHE_DIR`` themselves. It must run before numba compiles: a kernel decorated earlier
+    keeps the location it was given. Importing :mod:`admit_course` calls it, before any of the
+    package's kernels is decorated; calling it again is harmless.
+
+    Every cache file numba writes under that folder gets a SHA-256 of its content and of the
+    function it belongs to (``<file>.sha256``); a file that is truncated, garbage or altered (one
+    flipped digit) is discarded with a one-line warning and the kernel compiled again, instead of
+    a traceback (or wrong machine code) in every later run. Returns the folder, or ``None`` if the
+    user's ``NUMBA_CACHE_DIR`` is kept (then only unreadable files are discarded, without checksums).
+    """
+    global _NUMBA_DIR
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user and user != os.environ.get(_OWNED_ENV):
+        _NUMBA_DIR = None          # the user's choice: kept
+    else:
+        # ours (a value inherited from a parent process that set both variables is recomputed:
+        # this process's $ADMIT_COURSE_CACHE decides)
+        d = writable_cache_dir() / "numba"
+        if _can_write(d) is not None:
+            d = _temp_dir() / "numba"
+            d.mkdir(parents=True, exist_ok=True)
+        _NUMBA_DIR = d
+        os.environ["NUMBA_CACHE_DIR"] = os.environ[_OWNED_ENV] = str(d)
+    import numba.core.config
+
+    if _NUMBA_DIR is not None:
+        numba.core.config.CACHE_DIR = str(_NUMBA_DIR)
+    _guard_numba_cache()
+    return _NUMBA_DIR
+
+
+def _owned(cache_file) -> bool:
+    return _NUMBA_DIR is not None and Path(cache_file._cache_path).is_relative_to(_NUMBA_DIR)
+
+
+def _numba_digest(cache_file, content: bytes) -> str:
+    # content and key: the function's entry (module.qualname-line.pyXY) and numba's version
+    head = f"{cache_file._index_name}\0{cache_file._version}\0".encode()
+    return hashlib.sha256(head + content).hexdigest()
+
+
+class _CorruptCache(Exception):
+    pass
+
+
+def _guard_numba_cache() -> None:
+    """Wrap numba's cache file reader/writer (``numba.core.caching.IndexDataCacheFile``, numba
+    0.68): under :data:`_NUMBA_DIR` each file numba writes gets a ``<file>.sha256`` beside it,
+    checked when the file is read; an unreadable or mismatching file anywhere is discarded and
+    the kernel compiled again (see :func:`configure_numba_cache`). The cache files themselves stay
+    numba's own format, so a process that never imports this module (a worker started by a
+    child process, which inherits ``NUMBA_CACHE_DIR``) reads and writes them as usual; a file it
+    rewrites without a checksum is read unverified. Done once; skipped if numba's internals
+    differ from what it expects."""
+    import pickle
+
+    try:
+        from numba.core import caching
+    except ImportError:  # pragma: no cover
+        return
+    cls = getattr(caching, "IndexDataCacheFile", None)
+    if cls is None or getattr(cls, "_admit_course_guard", False) or not all(
+            hasattr(cls, a) for a in ("_load_index", "_load_data", "_save_index", "_save_data", "_data_path")):
+        return
+    orig_save_index, orig_save_data = cls._save_index, cls._save_data
+
+    def discard(path: str, why: str) -> None:
+        _warn(f"numba cache file {path} is corrupt ({why}): discarded, compiling again")
+        for p in (path, path + ".sha256"):
+            try:
+                os.unlink(p)
+            except OSError:
+                pass
+
+    def seal(self, path: str) -> None:
+        """Write ``path``'s checksum beside it (atomically), for a file under our folder."""
+        if not _owned(self):
+            return
+        try:
+            with open(path, "rb") as f:
+                digest = _numba_digest(self, f.read())
+            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(digest + "\n")
+            os.replace(tmp, path + ".sha256")
+        except OSError:
+            pass
+
+    def verify(self, path: str, data: bytes) -> None:
+        if not _owned(self):
+            return
+        try:
+            with open(path + ".sha256") as f:
+                want = f.read().strip()
+        except FileNotFoundError:
+            return     # written by a process without the guard: read unverified
+        except (OSError, UnicodeDecodeError):
+            want = ""
+        if want != _numba_digest(self, data):
+            raise _CorruptCache("SHA-256 mismatch: truncated, garbage or altered")
+
+    def _save_index(self, overloads):
+        orig_save_index(self, overloads)
+        seal(self, self._index_path)
+
+    def _save_data(self, name, data):
+        orig_save_data(self, name, data)
+        seal(self, self._data_path(name))
+
+    def _load_index(self):
+        try:
+            with open(self._index_path, "rb") as f:
+                raw = f.read()
+        except FileNotFoundError:
+            return {}
+        except OSError as exc:
+            discard(self._index_path, exc.strerror or type(exc).__name__)
+            return {}
+        try:
+            verify(self, self._index_path, raw)
+            import io
+
+            f = io.BytesIO(raw)
+            version = pickle.load(f)
+            if version != self._version:
+                return {}
+            stamp, overloads = pickle.loads(f.read())
+        except Exception as exc:  # noqa: BLE001 - an unreadable index is rebuilt
+            discard(self._index_path, str(exc) if isinstance(exc, _CorruptCache) else f"{type(exc).__name__}: {exc}")
+            return {}
+        if stamp != self._source_stamp:
+            return {}
+        return overloads
+
+    def _load_data(self, name):
+        path = self._data_path(name)
+        with open(path, "rb") as f:   # OSError: numba's load() treats the entry as absent
+            data = f.read()
+        try:
+            verify(self, path, data)
+            return pickle.loads(data)
+        except Exception as exc:  # noqa: BLE001
+            discard(path, str(exc) if isinstance(exc, _CorruptCache) else f"{type(exc).__name__}: {exc}")
+            raise OSError(f"corrupt numba cache file {path}") from None
+
+    cls._save_index, cls._save_data, cls._load_index, cls._load_data = _save_index, _save_data, _load_index, _load_data
+    cls._admit_course_guard = True
