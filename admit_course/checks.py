@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ArgumentError", "vector", "array", "finite_vectors"]
+__all__ = ["ArgumentError", "vector", "array", "finite_vectors", "number", "integer"]
 
 
 class ArgumentError(ValueError):
@@ -39,7 +39,12 @@ def array(x, shape: tuple, name: str, *, where: str = "", error: type[ValueError
     if a.shape != tuple(shape):
         raise error(f"{name} must have shape {tuple(shape)}, got {a.shape}{suffix}")
     if not np.all(np.isfinite(a)):
-        raise error(f"{name} contains non-finite values: {a}{suffix}")
+        if a.size <= 8:
+            raise error(f"{name} contains non-finite values: {a}{suffix}")
+        bad = ~np.isfinite(a)
+        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise error(f"{name} contains non-finite values ({int(bad.sum())} of {a.size}, the first at index "
+                    f"{first[0] if len(first) == 1 else first}: {a[first]}){suffix}")
     return a
 
 
@@ -51,11 +56,59 @@ def vector(x, n: int, name: str, *, where: str = "", error: type[ValueError] = A
 def finite_vectors(xs, n: int) -> bool:
     """A quick test for a hot path: every item of ``xs`` is a float64 ndarray of shape ``(n,)``
     and all their values are finite. ``False`` means: call :func:`vector` on each, which
-    converts a well-formed sequence or raises the full message."""
+    converts a well-formed sequence or raises the full message.
+
+    One sum of all the values is finite exactly when every value is, except when finite values
+    are so large that the sum overflows (``1e308 + 1e308``); only then are the values tested one
+    by one, so a large finite vector is never called non-finite.
+    """
     total = 0.0
     shape = (n,)
     for x in xs:
         if type(x) is not np.ndarray or x.shape != shape or x.dtype != np.float64:
             return False
         total += sum(x.tolist())
-    return math.isfinite(total)
+    if math.isfinite(total):
+        return True
+    return all(bool(np.isfinite(x).all()) for x in xs)
+
+
+def _bounds_text(minimum, exclusive: bool) -> str:
+    return f" {'>' if exclusive else '>='} {minimum:g}" if minimum is not None else ""
+
+
+def number(x, name: str, *, minimum: float | None = None, exclusive: bool = False,
+           error: type[ValueError] = ArgumentError) -> float:
+    """``x`` as a finite float (``> minimum`` if ``exclusive``, else ``>= minimum``), or ``error``
+    naming ``name``. A string, ``None`` or a bool is refused, not converted.
+
+    >>> number(0.2, "q_std", minimum=0.0)
+    0.2
+    """
+    what = f"{name} must be a finite number{_bounds_text(minimum, exclusive)}"
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+        raise error(f"{what}, got {x!r} ({type(x).__name__})")
+    v = float(x)
+    if not math.isfinite(v):
+        raise error(f"{what}, got {v}")
+    if minimum is not None and (v <= minimum if exclusive else v < minimum):
+        raise error(f"{what}, got {v}")
+    return v
+
+
+def integer(x, name: str, *, minimum: int | None = None, error: type[ValueError] = ArgumentError) -> int:
+    """``x`` as an int (a float only if it is a whole number, e.g. ``5.0``; never truncated:
+    ``1.5`` is refused), ``>= minimum``, or ``error`` naming ``name``.
+
+    >>> integer(5.0, "nodes_q", minimum=1)
+    5
+    """
+    what = f"{name} must be an integer{_bounds_text(minimum, False)}"
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+        raise error(f"{what}, got {x!r} ({type(x).__name__})")
+    if isinstance(x, (float, np.floating)) and not (math.isfinite(x) and float(x).is_integer()):
+        raise error(f"{what}, got {x!r}")
+    v = int(x)
+    if minimum is not None and v < minimum:
+        raise error(f"{what}, got {v}")
+    return v

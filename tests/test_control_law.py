@@ -235,7 +235,7 @@ def test_funnel_exit_raise_and_non_finite_inputs_give_the_same_errors():
         c = _controller("no_transformation", False, "initial", b)
         c(0.0, np.array([0.1, -0.1]), z, z, z, z)
         W0 = c.W.copy()
-        with pytest.raises(ValueError, match="non-finite torque") as ex:
+        with pytest.raises(ValueError, match=r"non-finite input at t=0.1: q=\[0.1 inf\]$") as ex:
             c(0.1, np.array([0.1, np.inf]), z, z, z, z)
         msgs[b, "torque"] = str(ex.value)
         np.testing.assert_array_equal(c.W, W0)

@@ -23,11 +23,16 @@ def proposed(**kw):
     (lambda: NNGains(theta_M=[1.0, -1.0]), r"theta_M \(Theta\) must be > 0"),
     (lambda: NNGains(gamma_C=0.0), r"gamma_C \(gamma\) must be > 0"),
     (lambda: NNGains(gamma_M=-1.0), r"gamma_M \(gamma\) must be > 0"),
+    (lambda: NNGains(theta_G="20"), r"theta_G \(Theta\) must be a number > 0, got '20' \(str\)"),
+    (lambda: NNGains(theta_C=[1.0, "a"]), r"theta_C \(Theta\) must be numbers > 0, got \[1.0, 'a'\]"),
     (lambda: PrescribedPerformanceNN(12, 15, BM, BM, BG, F), r"basis_C must take a 4-D input"),
     (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, on_exit="ignore"), r"on_exit must be"),
     (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, NNGains(theta_M=[1, 2, 3])), r"theta_M must be a scalar or shape \(2,\)"),
     (lambda: default_bases([0, 0], [1, 1], 0.0), r"qd_max must be finite and > 0"),
     (lambda: default_bases([0, 0], [1, 1], [1.0, -1.0]), r"qd_max must be finite and > 0"),
+    (lambda: default_bases([0, 0], [0, 1], 1.0), r"q_high must be > q_low on every joint for 5 nodes per axis"),
+    (lambda: default_bases([0, 0], [1, 1], 1.0, nodes_q=1.5), r"nodes_q must be an integer >= 1, got 1.5"),
+    (lambda: default_bases([0, 0], [1, 1], 1.0, nodes_qd="3"), r"nodes_qd must be an integer >= 1, got '3' \(str\)"),
     (lambda: proposed(tau_ext_hat=lambda: np.zeros(3))(0.0, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2),
                                                        np.zeros(2)), r"tau_ext_hat\(\) must return shape \(2,\)"),
     (lambda: IndependentJointPID(0, 1, 1), r"kp must be finite and > 0"),
@@ -244,3 +249,26 @@ def test_separate_gravity_basis_enters_the_torque():
     tau = c(0.0, q, z, np.array([0.0, 0.1]), z, z)
     L = c.last
     np.testing.assert_allclose(tau, -c.k2 * L["e_v"] + WG.T @ bG(q) - L["Pd"] * L["eta"] / L["rho"], rtol=1e-12)
+
+
+def test_a_gain_that_makes_the_euler_step_of_the_weight_law_unstable_is_refused():
+    """Ŵ ← Ŵ(1 − dtΘγ) − dtΘ S e_vᵀ: for dtΘγ >= 2 the σ-leak amplifies the weights every step."""
+    with pytest.raises(ValueError, match=r"gains.theta_G = 1000000000000.0 with gamma_G = 0.01 at dt = 0.001 s: "
+                                         r"dt\*theta\*gamma = 1e\+07 >= 2"):
+        proposed(gains=NNGains(theta_G=1e12))
+    with pytest.raises(ValueError, match=r"gains.theta_M = \[1.0e\+00 2.1e\+05\] .* dt\*theta\*gamma = 2.1 >= 2"):
+        proposed(gains=NNGains(theta_M=[1.0, 2.1e5]))
+    proposed(gains=NNGains(theta_G=1.9e5))     # dtΘγ = 1.9: a leak factor of −0.9, still contracting
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_overflow_from_finite_inputs_blames_the_weights_not_the_inputs(backend):
+    """Finite inputs whose torque overflows (weights grown to 1e308) are not called non-finite."""
+    c = proposed(backend=backend)
+    z = np.zeros(2)
+    c(0.0, np.array([0.05, 0.0]), z, z, z, z)
+    c.set_weights(W_G=np.full(c.W_G.shape, 1e308))
+    with pytest.raises(ValueError, match=r"the control step overflowed at t=0.001 with finite inputs .* weight norms "
+                                         r"W_M=\S+, W_C=\S+, W_G=inf: the inputs are too large or the weights diverged") as ex:
+        c(0.001, np.array([0.05, 0.0]), z, z, z, z)
+    assert "non-finite input" not in str(ex.value)

@@ -17,7 +17,7 @@ from admit_course.robot.baxter import LIMIT_CONTACT_TOL, ExternalForce
 from admit_course.estimation.corrections import CorrectedObserver, FrictionFit
 from admit_course.experiments import admittance as expC
 from admit_course.admittance.guard import GuardedAdmittance
-from admit_course.loop.simulate import SimResult, _limit_contact_report
+from admit_course.loop.simulate import FINGERPRINT, SimResult, _limit_contact_report
 
 T_ON, T_OFF, DURATION = 0.3, 0.8, 1.5
 #: how the runner may name the guarded mass-damper-spring admittance (class name, or its ``name``)
@@ -83,7 +83,7 @@ def test_saved_metadata(runs):
         assert (meta["controller"], meta["tau_hat_in_control"]) == (ctl, hat), name
         assert meta["admittance"] in GUARDED_NAMES if adm == "GuardedAdmittance" else meta["admittance"] == adm, name
         assert (out / f"{name}.npz").is_file()
-        assert SimResult.load(out / name).meta == meta
+        assert SimResult.load(out / name).meta == {k: v for k, v in meta.items() if k != FINGERPRINT}
     cr = json.loads((out / "clean_riccati.json").read_text())
     assert cr["observer"] == "MomentumObserver" and cr["admittance_model"] == "mdk"
     assert cr["tau_hat_control_cutoff"] == 2.0 and cr["guard"] == "default"

@@ -40,11 +40,27 @@ def test_least_squares_fit_of_smooth_function():
     (lambda: RBFBasis(np.zeros((3, 2)), 0.0), "widths must be > 0"),
     (lambda: RBFBasis(np.full((3, 2), np.nan), 1.0), "must be finite"),
     (lambda: RBFBasis(np.zeros((3, 2)), 1.0)(np.zeros(3)), "Incompatible dimensions of z"),
-    (lambda: grid_centres([0], [1], 0), "counts must be >= 1"),
+    (lambda: grid_centres([0], [1], 0), "counts must be an integer >= 1, got 0"),
+    (lambda: grid_centres([0], [1], 1.5), "counts must be an integer >= 1, got 1.5"),
     (lambda: grid_centres([1], [0], 3), "highs must be >= lows"),
+    (lambda: grid_centres([0, 0], [1, 0], 3), r"axis 1 has 3 nodes on the empty interval \[0.0, 0.0\] \(identical nodes\)"),
     (lambda: RBFNetwork(RBFBasis(np.zeros((3, 2)), 1.0), np.zeros((4, 1))), "Incompatible dimensions of W"),
     (lambda: fit_weights(RBFBasis(np.zeros((3, 1)), 1.0), np.zeros((5, 1)), np.zeros(4)), "same number of samples"),
-    (lambda: RBFBasis.grid([0], [1], 3, width_scale=0), "width_scale must be > 0"),
+    (lambda: RBFBasis.grid([0], [1], 3, width_scale=0), "width_scale must be a finite number > 0, got 0.0"),
+    # NaN in, NaN out is refused: the input is named
+    (lambda: RBFBasis.grid([0], [1], 3)([np.nan]), r"z contains non-finite values: \[nan\]"),
+    (lambda: RBFBasis.grid([0], [1], 3)([[0.5], [np.nan]]), r"z contains non-finite values \(first at row 1\)"),
+    (lambda: fit_weights(RBFBasis.grid([0], [1], 3), np.linspace(0, 1, 20)[:, None], np.r_[np.zeros(19), np.nan]),
+     r"Y contains non-finite values \(1 of 20, the first at index \(19, 0\): nan\)"),
+    (lambda: fit_weights(RBFBasis.grid([0], [1], 3), np.r_[np.zeros((19, 1)), [[np.inf]]], np.zeros(20)),
+     r"Z contains non-finite values \(1 of 20, the first at index \(19, 0\): inf\)"),
+    (lambda: fit_weights(RBFBasis.grid([0], [1], 3), np.zeros((5, 1)), np.zeros(5), ridge=np.nan),
+     "ridge must be a finite number >= 0, got nan"),
+    (lambda: fit_weights(RBFBasis.grid([0], [1], 3), np.zeros((5, 1)), np.zeros(5), ridge="1e-8"),
+     r"ridge must be a finite number >= 0, got '1e-8' \(str\)"),
+    # without a ridge, samples at one point cannot decide three weights
+    (lambda: fit_weights(RBFBasis.grid([0], [1], 3), np.zeros((5, 1)), np.ones(5), ridge=0),
+     r"the least-squares weights are not unique: the features of the 5 samples have rank 1 < 3 nodes"),
 ])
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
@@ -106,3 +122,11 @@ def test_grid_plan_needs_grids_and_axes_must_match_the_centres():
         RBFBasis(b.centres, b.widths, axes=(np.linspace(0, 1, 3), np.linspace(0, 2, 3)))
     with pytest.raises(ValueError, match="one common width"):
         RBFBasis(b.centres, np.linspace(0.4, 0.6, b.size), axes=b.axes)
+
+
+def test_ridge_zero_on_samples_that_cover_the_nodes_is_the_plain_least_squares_fit():
+    b = RBFBasis.grid([0], [1], 5)
+    Z = np.linspace(0, 1, 40)[:, None]
+    Y = np.sin(3 * Z[:, 0])
+    W = fit_weights(b, Z, Y, ridge=0)
+    np.testing.assert_allclose(W, np.linalg.lstsq(b(Z), Y, rcond=None)[0], rtol=1e-8, atol=1e-10)

@@ -88,10 +88,18 @@ def test_bad_controller_output_names_step_and_time(baxter):
 
 
 def test_bad_arguments(baxter):
-    with pytest.raises(ValueError, match="duration must be > 0"):
+    with pytest.raises(ValueError, match="duration must be a finite number > 0, got 0.0"):
         simulate(baxter, PDGravity(baxter.model), REF, 0.0)
+    with pytest.raises(ValueError, match=r"duration must be a finite number > 0, got '1' \(str\)"):
+        simulate(baxter, PDGravity(baxter.model), REF, "1")
     with pytest.raises(ValueError, match="q_std"):
         MeasurementNoise(q_std=-1.0)
+    with pytest.raises(ValueError, match=r"MeasurementNoise.qd_std must be a finite number >= 0, got '1' \(str\)"):
+        MeasurementNoise(qd_std="1")
+    with pytest.raises(ValueError, match="MeasurementNoise.seed must be an integer >= 0, got -1"):
+        MeasurementNoise(seed=-1)
+    with pytest.raises(ValueError, match="MeasurementNoise.seed must be an integer >= 0, got 1.5"):
+        MeasurementNoise(seed=1.5)
     with pytest.raises(ValueError, match="kp gains"):
         PDGravity(baxter.model, kp=[1.0, -1.0])
 
@@ -174,3 +182,125 @@ def test_meta_cannot_override_the_runners_keys(baxter):
 def test_initial_state_outside_the_limits_is_refused(baxter):
     with pytest.raises(ValueError, match=r"q\['e1'\] = 3.5 is outside the joint limits"):
         simulate(baxter, PDGravity(baxter.model), REF, 0.01, q0=[3.5, 0.0])
+
+
+def test_a_block_built_for_another_step_is_refused(baxter):
+    """An observer discretized for 2 ms on a 1 ms plant reads a torque where there is none; the
+    runner refuses it (and a controller or an admittance of another period) before the first step."""
+    from admit_course.admittance.models import MassDamperSpringAdmittance
+    from admit_course.estimation.observer import MomentumObserver
+
+    wrong = MomentumObserver(baxter.model, 2 * baxter.dt, Q_tau=1e8, R=1.0)
+    with pytest.raises(ValueError, match=r"the observer \(MomentumObserver\) was built for dt = 0.002 s but the plant "
+                                         r"steps dt = 0.001 s"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=wrong)
+    with pytest.raises(ValueError, match=r"the admittance \(MassDamperSpringAdmittance\) was built for dt = 0.01 s"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01,
+                 admittance=MassDamperSpringAdmittance(0.4, 4.0, 10.0, 0.01, n=2))
+    right = MomentumObserver(baxter.model, baxter.dt, Q_tau=1e8, R=1.0)
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.2, observer=right)
+    assert np.abs(res["tau_ext_hat"][-1]).max() < 0.1          # no contact: the right observer reads ~0
+
+
+# ----------------------------------------------------------------------------- saved runs
+def _saved(baxter, tmp_path, name="run"):
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.01, meta={"label": name})
+    res.save(tmp_path / name)
+    return res
+
+
+def _write(stem, t, signals, meta):
+    """Files as a careless tool would write them, with fingerprints that match (only the content is wrong)."""
+    import hashlib
+    import json
+
+    from admit_course.loop.simulate import FINGERPRINT, META_FINGERPRINT, _meta_digest
+
+    np.savez(f"{stem}.npz", t=t, **{META_FINGERPRINT: np.array(_meta_digest(meta))}, **signals)
+    digest = hashlib.sha256(open(f"{stem}.npz", "rb").read()).hexdigest()
+    open(f"{stem}.json", "w").write(json.dumps({**meta, FINGERPRINT: digest}))
+
+
+def test_load_refuses_another_runs_metadata_and_names_the_file(baxter, tmp_path):
+    from admit_course.loop.simulate import ResultFileError
+
+    a, b = _saved(baxter, tmp_path, "a"), _saved(baxter, tmp_path, "b")
+    assert SimResult.load(tmp_path / "a").meta == a.meta and SimResult.load(tmp_path / "b").meta["label"] == "b"
+    # the two runs have the same signals (the same loop): only their metadata tells them apart
+    assert np.array_equal(a["q"], b["q"])
+    own = (tmp_path / "a.json").read_text()
+    (tmp_path / "a.json").write_text((tmp_path / "b.json").read_text())
+    with pytest.raises(ResultFileError, match=r"a\.json does not belong to a\.npz: the SHA-256 it records"):
+        SimResult.load(tmp_path / "a")
+    # its own JSON with the metadata edited (the signals file's SHA-256 left as it was)
+    (tmp_path / "a.json").write_text(own.replace('"label": "a"', '"label": "b"'))
+    with pytest.raises(ResultFileError, match=r"a\.json does not belong to a\.npz: its metadata is not the one"):
+        SimResult.load(tmp_path / "a")
+    (tmp_path / "b.json").write_text('{"dt": 0.001}')
+    with pytest.raises(ResultFileError, match=r"b\.json: no 'npz_sha256' \(not written by SimResult.save\)"):
+        SimResult.load(tmp_path / "b")
+
+
+@pytest.mark.parametrize("damage, match", [
+    ("truncated", r"c\.npz: not a readable saved run \(BadZipFile"),
+    ("empty", r"c\.npz: not a readable saved run \(EOFError"),
+    ("pickled", r"c\.npz: not a readable saved run \(ValueError: Object arrays cannot be loaded"),
+    ("json_garbage", r"c\.json: not a run's metadata \(invalid JSON"),
+    ("json_list", r"c\.json: not a run's metadata \(a JSON object\), got list"),
+])
+def test_load_of_a_damaged_file_names_it(baxter, tmp_path, damage, match):
+    from admit_course.loop.simulate import ResultFileError
+
+    _saved(baxter, tmp_path, "c")
+    npz, js = tmp_path / "c.npz", tmp_path / "c.json"
+    if damage == "truncated":
+        npz.write_bytes(npz.read_bytes()[:100])
+    elif damage == "empty":
+        npz.write_bytes(b"")
+    elif damage == "pickled":
+        np.save(open(npz, "wb"), np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    elif damage == "json_garbage":
+        js.write_text("{not json")
+    else:
+        js.write_text("[1, 2]")
+    with pytest.raises(ResultFileError, match=match):
+        SimResult.load(tmp_path / "c")
+
+
+def test_load_of_a_missing_file_names_it(baxter, tmp_path):
+    _saved(baxter, tmp_path, "d")
+    (tmp_path / "d.json").unlink()
+    with pytest.raises(FileNotFoundError, match=r"d\.json: no such file \(a saved run is d\.npz \+ d\.json\)"):
+        SimResult.load(tmp_path / "d")
+
+
+@pytest.mark.parametrize("case, match", [
+    ("dt", r"the times are not spaced by dt = 0.002 s: t\[1\] - t\[0\] = 0.001 s"),
+    ("short", r"signal 'q' has shape \(9, 2\): it must have 10 rows"),
+    ("nan", r"signal 'q' contains non-finite values \(first at sample 3, t = 0.003 s\)"),
+    ("reversed", r"t must be strictly increasing, but t\[1\] = 0.008 <= t\[0\] = 0.009"),
+    ("steps", r"meta steps = 11 but t has 10 samples"),
+])
+def test_load_and_save_refuse_an_inconsistent_run(baxter, tmp_path, case, match):
+    from admit_course.loop.simulate import ResultFileError
+
+    res = _saved(baxter, tmp_path, "e")
+    t, sig, meta = res.t.copy(), {k: v.copy() for k, v in res.signals.items()}, dict(res.meta)
+    if case == "dt":
+        meta["dt"] = 0.002
+    elif case == "short":
+        sig["q"] = sig["q"][:-1]
+    elif case == "nan":
+        sig["q"][3, 0] = np.nan
+    elif case == "reversed":
+        t = t[::-1].copy()
+    else:
+        meta["steps"] = 11
+    _write(tmp_path / "e", t, sig, meta)
+    with pytest.raises(ResultFileError, match=match) as ex:
+        SimResult.load(tmp_path / "e")
+    assert str(tmp_path / "e.npz") in str(ex.value)
+    # and save writes nothing for such a result
+    with pytest.raises(ValueError, match=match):
+        SimResult(t, sig, meta).save(tmp_path / "f")
+    assert not list(tmp_path.glob("f*"))

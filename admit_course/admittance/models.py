@@ -23,11 +23,10 @@ References
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from admit_course.checks import vector
+from admit_course.checks import finite_vectors, vector
 from admit_course.estimation.observer import zoh_discretize
 
 __all__ = [
@@ -117,18 +116,6 @@ def check_admittance(M_d, D_d, K_d, n: int | None = None) -> np.ndarray:
 def _vec(x, n: int, name: str) -> np.ndarray:
     """``x`` as a finite (n,) float vector, or :class:`AdmittanceError` naming it."""
     return vector(x, n, name, error=AdmittanceError)
-
-
-def _all_ok(n: int, *xs) -> bool:
-    """The hot path's check: every ``x`` a float ndarray of shape ``(n,)`` and all finite (one
-    sum: NaN, ±inf or inf − inf make it non-finite). ``False`` sends the caller to :func:`_vec`,
-    which converts, or raises naming the bad value."""
-    total = 0.0
-    for x in xs:
-        if type(x) is not np.ndarray or x.shape != (n,) or x.dtype != np.float64:
-            return False
-        total += sum(x.tolist())
-    return math.isfinite(total)
 
 
 class StaticAdmittance:
@@ -240,7 +227,7 @@ class MassDamperSpringAdmittance:
         """One control step: returns ``(q_r, q̇_r, q̈_r)``; the model is advanced with
         ``τ_h`` held over ``[t, t + dt)`` after the output at ``t`` is formed."""
         n = self.n
-        if not _all_ok(n, q_d, qd_d, qdd_d, tau_hat):   # converts, or raises naming the bad input
+        if not finite_vectors((q_d, qd_d, qdd_d, tau_hat), n):   # converts, or raises naming the bad input
             q_d, qd_d, qdd_d = (_vec(x, n, nm) for x, nm in ((q_d, "q_d"), (qd_d, "qd_d"), (qdd_d, "qdd_d")))
             tau_hat = _vec(tau_hat, n, "tau_hat")
         tau_h = self.sign * tau_hat

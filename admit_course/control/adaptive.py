@@ -47,6 +47,7 @@ from typing import Callable
 
 import numpy as np
 
+from admit_course.checks import integer
 from admit_course.control import law
 from admit_course.control._fast_law import _BAD_INPUT, _BAD_TORQUE, _EXIT, _OK, _R, _ROWS, _TAU, _law_packed, _pack
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
@@ -90,8 +91,14 @@ class NNGains:
 
     def __post_init__(self):
         for name in ("theta_M", "theta_C", "theta_G", "gamma_M", "gamma_C", "gamma_G"):
-            v = np.asarray(getattr(self, name), float)
             what = "Theta" if name.startswith("theta") else "gamma"
+            raw = getattr(self, name)
+            if isinstance(raw, (str, bytes, bool)):
+                raise ValueError(f"{name} ({what}) must be a number > 0, got {raw!r} ({type(raw).__name__})")
+            try:
+                v = np.asarray(raw, float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} ({what}) must be numbers > 0, got {raw!r}") from None
             if v.ndim > (1 if what == "Theta" else 0) or v.size == 0:
                 raise ValueError(f"{name} ({what}) must be a scalar{' or (n,)' if what == 'Theta' else ''}, got shape {v.shape}")
             if not (np.all(np.isfinite(v)) and np.all(v > 0)):
@@ -112,6 +119,13 @@ def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, wi
     qd_max = np.broadcast_to(np.asarray(qd_max, float), (n,))
     if not (np.all(np.isfinite(qd_max)) and np.all(qd_max > 0)):
         raise ValueError(f"qd_max must be finite and > 0, got {qd_max}")
+    nodes_q = integer(nodes_q, "nodes_q", minimum=1, error=ValueError)
+    nodes_qd = integer(nodes_qd, "nodes_qd", minimum=1, error=ValueError)
+    if q_low.shape != q_high.shape or not (np.all(np.isfinite(q_low)) and np.all(np.isfinite(q_high))):
+        raise ValueError(f"q_low and q_high must be finite and of one shape, got {q_low} and {q_high}")
+    if nodes_q > 1 and np.any(q_high <= q_low):
+        raise ValueError(f"q_high must be > q_low on every joint for {nodes_q} nodes per axis (equal bounds stack "
+                         f"identical nodes), got q_low = {q_low}, q_high = {q_high}")
     sq = RBFBasis.grid(q_low, q_high, nodes_q, width_scale)
     # C's input is (q, q̇); one common width = the largest grid spacing (here the q̇ axes')
     sc = RBFBasis.grid(np.r_[q_low, -qd_max], np.r_[q_high, qd_max], [nodes_q] * n + [nodes_qd] * n, width_scale)
@@ -165,6 +179,16 @@ class AdaptiveNN:
             th = np.asarray(getattr(gains, name))
             if th.ndim and th.shape != (n,):
                 raise ValueError(f"gains.{name} must be a scalar or shape ({n},), got {th.shape}")
+        for net in ("M", "C", "G"):
+            # the explicit-Euler step of eq. (40) multiplies Ŵ by 1 − dtΘγ each step (the
+            # σ-modification's leak): stable only for dtΘγ < 2, else the weights grow without bound
+            step = self.dt * float(np.max(getattr(gains, f"theta_{net}"))) * getattr(gains, f"gamma_{net}")
+            if not step < 2.0:
+                raise ValueError(
+                    f"gains.theta_{net} = {getattr(gains, f'theta_{net}')} with gamma_{net} = "
+                    f"{getattr(gains, f'gamma_{net}')} at dt = {self.dt} s: dt*theta*gamma = {step:.3g} >= 2, so the "
+                    f"Euler step of the weight law (eq. 40) multiplies the weights by |1 - dt*theta*gamma| >= 1 "
+                    f"every step (the sigma-modification no longer bounds them); lower theta_{net} or dt")
         self.gains = gains
         self.tau_ext_hat = tau_ext_hat
         self.reset()
@@ -298,14 +322,24 @@ class AdaptiveNN:
         return _OK
 
     def _fail(self, status: int, t) -> None:
-        q, qd, q_r, qd_r, qdd_r, _ = self._inp
-        e, edot = q - q_r, qd - qd_r
-        if status == _BAD_INPUT:
-            raise ValueError(f"non-finite input at t={t}: e={e}, de/dt={edot}, qd_r={qd_r}, qdd_r={qdd_r}")
-        if status == _EXIT:
-            raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={self._par[9]:.4g})")
-        raise ValueError(f"non-finite torque {self._out[_R['tau']]} at t={t}: the inputs (q={q}, qd={qd}, q_r={q_r}, "
-                         f"qd_r={qd_r}, qdd_r={qdd_r}) or the external-torque estimate are not finite")
+        """Raise what stopped the step: a funnel exit, a non-finite input (named), or a step that
+        overflowed from finite inputs (inputs too large, or weights grown by too large a gain)."""
+        inputs = dict(zip(("q", "qd", "q_r", "qd_r", "qdd_r", "tau_ext_hat"), self._inp))
+        with np.errstate(all="ignore"):
+            e, edot = inputs["q"] - inputs["q_r"], inputs["qd"] - inputs["qd_r"]
+            if status == _EXIT:
+                raise FunnelExit(f"tracking error e={e} left the funnel at t={t:.4f} s (rho={self._par[9]:.4g})")
+            bad = [name for name, x in inputs.items() if not np.all(np.isfinite(x))]
+            if bad:
+                raise ValueError(f"non-finite input at t={t}: " + ", ".join(f"{k}={inputs[k]}" for k in bad))
+            norms = {k: float(np.linalg.norm(W)) for k, W in (("W_M", self.W_M), ("W_C", self.W_C), ("W_G", self.W_G))}
+        g = self.gains
+        raise ValueError(
+            f"the control step overflowed at t={t} with finite inputs (|e| max {np.max(np.abs(e)):.3g} rad, |de/dt| "
+            f"max {np.max(np.abs(edot)):.3g} rad/s, |tau_ext_hat| max {np.max(np.abs(inputs['tau_ext_hat'])):.3g} N m) "
+            f"and weight norms {', '.join(f'{k}={v:.3g}' for k, v in norms.items())}: the inputs are too large or the "
+            f"weights diverged (gains theta_M={g.theta_M}, theta_C={g.theta_C}, theta_G={g.theta_G}, gamma_M="
+            f"{g.gamma_M}, gamma_C={g.gamma_C}, gamma_G={g.gamma_G})")
 
     def _start(self, t, e) -> None:
         self._sign[:] = error_signs(e)

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from admit_course.checks import array, integer, number
+
 __all__ = ["rbf_features", "grid_centres", "RBFBasis", "FusedFeatures", "grid_plan", "grid_features", "fit_weights",
            "RBFNetwork"]
 
@@ -54,16 +56,30 @@ def grid_centres(lows, highs, counts) -> np.ndarray:
 
     A count of 1 puts the single centre at the middle of its interval.
     """
-    lows, highs = np.atleast_1d(np.asarray(lows, float)), np.atleast_1d(np.asarray(highs, float))
-    counts = np.broadcast_to(np.asarray(counts, int), lows.shape)
-    if lows.shape != highs.shape or lows.ndim != 1:
-        raise ValueError(f"lows and highs must be 1-D of equal length, got {lows.shape} and {highs.shape}")
-    if np.any(counts < 1):
-        raise ValueError(f"counts must be >= 1, got {counts}")
-    if np.any(highs < lows):
-        raise ValueError(f"highs must be >= lows, got lows={lows}, highs={highs}")
+    lows, highs, counts = _grid_arguments(lows, highs, counts)
     axes = [np.linspace(a, b, k) if k > 1 else np.array([(a + b) / 2]) for a, b, k in zip(lows, highs, counts)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, lows.size)
+
+
+def _grid_arguments(lows, highs, counts):
+    """``lows``, ``highs`` (m,) finite floats and ``counts`` (m,) ints >= 1, checked: a count is
+    a whole number (``1.5`` is refused, not truncated), and an axis with more than one node
+    spans an interval (``highs > lows``; equal bounds would stack identical nodes)."""
+    lows, highs = np.atleast_1d(np.asarray(lows, float)), np.atleast_1d(np.asarray(highs, float))
+    if lows.shape != highs.shape or lows.ndim != 1:
+        raise ValueError(f"lows and highs must be 1-D of equal length, got {lows.shape} and {highs.shape}")
+    if not (np.all(np.isfinite(lows)) and np.all(np.isfinite(highs))):
+        raise ValueError(f"lows and highs must be finite, got lows={lows}, highs={highs}")
+    raw = np.broadcast_to(np.asarray(counts, dtype=object), lows.shape)
+    counts = np.array([integer(c, "counts", minimum=1) for c in raw.tolist()], dtype=int)
+    if np.any(highs < lows):
+        raise ValueError(f"highs must be >= lows, got lows={lows}, highs={highs}")
+    flat = (counts > 1) & (highs == lows)
+    if np.any(flat):
+        k = int(np.flatnonzero(flat)[0])
+        raise ValueError(f"axis {k} has {counts[k]} nodes on the empty interval [{lows[k]}, {highs[k]}] "
+                         f"(identical nodes): give highs > lows or one node")
+    return lows, highs, counts
 
 
 @dataclass(frozen=True)
@@ -105,12 +121,10 @@ class RBFBasis:
     def grid(cls, lows, highs, counts, width_scale: float = 1.0) -> "RBFBasis":
         """Grid centres with a common width ``width_scale × (largest grid spacing)``."""
         c = grid_centres(lows, highs, counts)
-        lows, highs = np.atleast_1d(lows), np.atleast_1d(highs)
-        counts = np.broadcast_to(np.asarray(counts, int), lows.shape)
+        lows, highs, counts = _grid_arguments(lows, highs, counts)
         spacing = np.where(counts > 1, (np.asarray(highs, float) - lows) / np.maximum(counts - 1, 1), 0.0)
         h = float(spacing.max()) if spacing.max() > 0 else 1.0
-        if not width_scale > 0:
-            raise ValueError(f"width_scale must be > 0, got {width_scale}")
+        width_scale = number(width_scale, "width_scale", minimum=0.0, exclusive=True, error=ValueError)
         axes = [np.linspace(a, b, k) if k > 1 else np.array([(a + b) / 2]) for a, b, k in zip(lows, highs, counts)]
         return cls(c, width_scale * h, axes=tuple(axes))
 
@@ -127,10 +141,14 @@ class RBFBasis:
     def __call__(self, z) -> np.ndarray:
         """Features ``S(z)`` (l,) for ``z`` (m,), or (N, l) for (N, m)."""
         z = np.asarray(z, float)
-        if z.ndim == 1:  # fast path used every control step
+        if z.ndim == 1:
             if z.shape[0] != self.dim:
                 raise ValueError(f"Incompatible dimensions of z; expected ({self.dim},) but found {z.shape}")
+            if not np.all(np.isfinite(z)):
+                raise ValueError(f"z contains non-finite values: {z}")
             return self.features(z)
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"z contains non-finite values (first at row {int(np.argmin(np.isfinite(z).all(axis=-1)))})")
         return rbf_features(z, self.centres, self.widths)
 
     def features(self, z: np.ndarray) -> np.ndarray:
@@ -256,13 +274,23 @@ def fit_weights(basis: RBFBasis, Z, Y, ridge: float = 1e-8) -> np.ndarray:
     Z : (N, m) inputs; Y : (N, k) or (N,) targets; ridge : Tikhonov term (relative to the
     mean diagonal of ``SᵀS``), >= 0.
     """
-    S = basis(np.atleast_2d(Z))
+    ridge = number(ridge, "ridge", minimum=0.0, error=ValueError)
+    Z = np.atleast_2d(np.asarray(Z, float))
     Y = np.asarray(Y, float)
     Y2 = Y[:, None] if Y.ndim == 1 else Y
-    if Y2.shape[0] != S.shape[0]:
-        raise ValueError(f"Z and Y must have the same number of samples, got {S.shape[0]} and {Y2.shape[0]}")
-    if ridge < 0:
-        raise ValueError(f"ridge must be >= 0, got {ridge}")
+    if Y2.ndim != 2 or Y2.shape[0] != Z.shape[0]:
+        raise ValueError(f"Z and Y must have the same number of samples, got Z {Z.shape} and Y {Y.shape}")
+    array(Z, Z.shape, "Z", error=ValueError)
+    array(Y2, Y2.shape, "Y", error=ValueError)
+    S = basis(Z)
+    if ridge == 0:
+        # without a ridge the normal equations have one solution only if S has full column rank
+        # (numpy's tolerance); else solve() returns huge weights or fails
+        rank = int(np.linalg.matrix_rank(S))
+        if rank < basis.size:
+            raise ValueError(f"the least-squares weights are not unique: the features of the {Z.shape[0]} samples "
+                             f"have rank {rank} < {basis.size} nodes (the samples do not reach every node); give "
+                             f"ridge > 0 or samples that cover the nodes")
     A = S.T @ S
     A[np.diag_indices_from(A)] += ridge * np.trace(A) / A.shape[0]
     W = np.linalg.solve(A, S.T @ Y2)

@@ -29,16 +29,21 @@ holds NaN.
 """
 from __future__ import annotations
 
+import hashlib
+import io
 import json
+import math
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from admit_course.checks import array, finite_vectors, vector
+from admit_course import atomic
+from admit_course.checks import array, finite_vectors, integer, number, vector
 
-__all__ = ["MeasurementNoise", "SimResult", "simulate"]
+__all__ = ["MeasurementNoise", "SimResult", "ResultFileError", "FINGERPRINT", "META_FINGERPRINT", "simulate"]
 
 
 @dataclass(frozen=True)
@@ -54,9 +59,9 @@ class MeasurementNoise:
 
     def __post_init__(self):
         for name in ("q_std", "qd_std"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"MeasurementNoise.{name} must be finite and >= 0, got {v}")
+            object.__setattr__(self, name, number(getattr(self, name), f"MeasurementNoise.{name}", minimum=0.0))
+        # numpy's generators take a seed >= 0
+        object.__setattr__(self, "seed", integer(self.seed, "MeasurementNoise.seed", minimum=0))
 
     def sampler(self, n: int):
         rng = np.random.default_rng(self.seed)
@@ -67,11 +72,37 @@ class MeasurementNoise:
         return measure
 
 
+class ResultFileError(ValueError):
+    """A saved run that cannot be read back as one consistent result; the message names the file."""
+
+
+#: the key of a run's JSON that records the SHA-256 of the signals file it belongs to
+FINGERPRINT = "npz_sha256"
+#: the array of a run's ``.npz`` that records the SHA-256 of its metadata (:func:`_meta_digest`)
+META_FINGERPRINT = "meta_sha256"
+
+
+def _meta_digest(meta: dict) -> str:
+    """SHA-256 of the metadata as JSON with sorted keys (the same before saving and after loading)."""
+    canonical = json.loads(json.dumps(meta, default=_jsonable))
+    return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()
+
+
 @dataclass
 class SimResult:
     """Logged signals of one run: ``t`` (N,) and ``signals[name]`` (N, ...) arrays.
 
     ``res["q"]`` is a shortcut for ``res.signals["q"]``; ``meta`` is JSON-serialisable.
+
+    A result is consistent (:meth:`check`): ``t`` finite, strictly increasing and evenly spaced
+    by ``meta["dt"]`` (when given), every signal ``N`` rows of finite numbers (or booleans), and
+    ``meta["steps"]`` (when given) equal to ``N``. :meth:`save` writes only a consistent result
+    and :meth:`load` returns only one; a saved run is two files, ``stem.npz`` (signals) and
+    ``stem.json`` (metadata), each written atomically and each recording the other's SHA-256
+    (the JSON the ``.npz``'s under :data:`FINGERPRINT`, the ``.npz`` the metadata's under
+    :data:`META_FINGERPRINT`), so a JSON beside the signals of another run, even of a run with
+    the same signals, or a file changed after saving, is refused with :class:`ResultFileError`
+    naming the file.
     """
 
     t: np.ndarray
@@ -91,29 +122,121 @@ class SimResult:
 
     @property
     def dt(self) -> float:
-        return float(self.meta.get("dt", self.t[1] - self.t[0]))
+        if "dt" in self.meta:
+            return float(self.meta["dt"])
+        if self.t.size < 2:
+            raise ValueError("a result of one sample without meta['dt'] has no step")
+        return float(self.t[1] - self.t[0])
 
     def window(self, t0: float, t1: float) -> np.ndarray:
         """Boolean mask of samples with ``t0 <= t < t1``."""
         return (self.t >= t0) & (self.t < t1)
 
+    def check(self, where: str = "result") -> None:
+        """Raise ``ValueError`` (:class:`ResultFileError` for a file) naming ``where`` and what is
+        inconsistent; see the class docstring for what is checked."""
+        def fail(msg):
+            raise ResultFileError(f"{where}: {msg}")
+
+        t = np.asarray(self.t)
+        if t.ndim != 1 or t.size < 1 or not np.issubdtype(t.dtype, np.number):
+            fail(f"t must be a 1-D array of times with at least one sample, got shape {t.shape}, dtype {t.dtype}")
+        if not np.all(np.isfinite(t)):
+            fail(f"t contains non-finite times (first at sample {int(np.argmin(np.isfinite(t)))})")
+        steps = np.diff(t)
+        if steps.size and not np.all(steps > 0):
+            k = int(np.argmin(steps > 0))
+            fail(f"t must be strictly increasing, but t[{k + 1}] = {t[k + 1]} <= t[{k}] = {t[k]}")
+        if "dt" in self.meta:
+            dt = self.meta["dt"]
+            if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (math.isfinite(dt) and dt > 0):
+                fail(f"meta dt must be a number > 0, got {dt!r}")
+            if steps.size and np.max(np.abs(steps - dt)) > 1e-9 * dt:
+                k = int(np.argmax(np.abs(steps - dt)))
+                fail(f"the times are not spaced by dt = {dt} s: t[{k + 1}] - t[{k}] = {steps[k]} s")
+        if "steps" in self.meta and self.meta["steps"] != t.size:
+            fail(f"meta steps = {self.meta['steps']!r} but t has {t.size} samples")
+        for name, x in self.signals.items():
+            x = np.asarray(x)
+            if x.ndim < 1 or x.shape[0] != t.size:
+                fail(f"signal {name!r} has shape {x.shape}: it must have {t.size} rows, one per sample of t")
+            if x.dtype == bool:
+                continue
+            if not np.issubdtype(x.dtype, np.number):
+                fail(f"signal {name!r} must hold numbers, got dtype {x.dtype}")
+            if not np.all(np.isfinite(x)):
+                k = int(np.argwhere(~np.isfinite(x))[0][0])
+                fail(f"signal {name!r} contains non-finite values (first at sample {k}, t = {t[k]} s)")
+
     def save(self, stem: str | Path) -> tuple[Path, Path]:
-        """Write ``stem.npz`` (all signals) and ``stem.json`` (metadata); returns both paths."""
+        """Write ``stem.npz`` (all signals) and ``stem.json`` (metadata and the signals file's
+        SHA-256), each atomically; returns both paths. An inconsistent result is refused before
+        anything is written."""
         stem = Path(stem)
+        self.check(where=f"result to save as {stem}")
+        if FINGERPRINT in self.meta:
+            raise ValueError(f"meta may not hold the key {FINGERPRINT!r} (save records it)")
+        for reserved in ("t", META_FINGERPRINT):
+            if reserved in self.signals:
+                raise ValueError(f"a signal may not be named {reserved!r} (save writes its own array of that name)")
         stem.parent.mkdir(parents=True, exist_ok=True)
         npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
-        np.savez_compressed(npz, t=self.t, **self.signals)
-        js.write_text(json.dumps(self.meta, indent=2, default=_jsonable))
+        buf = io.BytesIO()
+        np.savez_compressed(buf, t=self.t, **{META_FINGERPRINT: np.array(_meta_digest(self.meta))}, **self.signals)
+        data = buf.getvalue()
+        text = json.dumps({**self.meta, FINGERPRINT: hashlib.sha256(data).hexdigest()}, indent=2, default=_jsonable)
+        atomic.write_bytes(npz, data)
+        atomic.write_text(js, text)
         return npz, js
 
     @classmethod
     def load(cls, stem: str | Path) -> "SimResult":
+        """The run saved as ``stem.npz`` + ``stem.json`` by :meth:`save`, checked (:meth:`check`).
+
+        Raises
+        ------
+        FileNotFoundError
+            If either file is missing (the message names it).
+        ResultFileError
+            If the signals file is not a readable ``.npz`` (truncated, not a zip, pickled data),
+            the JSON is not a run's metadata, the JSON's SHA-256 is not the signals file's (the
+            metadata of another run, or a file changed after saving), or the result is
+            inconsistent; the message names the file.
+        """
         stem = Path(stem)
-        with np.load(_with_ext(stem, ".npz")) as data:
-            arrays = {k: data[k] for k in data.files}
-        meta = json.loads(_with_ext(stem, ".json").read_text())
+        npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
+        for f in (npz, js):
+            if not f.is_file():
+                raise FileNotFoundError(f"{f}: no such file (a saved run is {npz.name} + {js.name})")
+        raw = npz.read_bytes()
+        try:
+            with np.load(io.BytesIO(raw), allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except (zipfile.BadZipFile, EOFError, ValueError, OSError, KeyError) as exc:
+            raise ResultFileError(f"{npz}: not a readable saved run ({type(exc).__name__}: {exc})") from None
+        if "t" not in arrays:
+            raise ResultFileError(f"{npz}: no time vector 't' (not written by SimResult.save)")
+        try:
+            meta = json.loads(js.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ResultFileError(f"{js}: not a run's metadata (invalid JSON: {exc})") from None
+        if not isinstance(meta, dict):
+            raise ResultFileError(f"{js}: not a run's metadata (a JSON object), got {type(meta).__name__}")
+        want = meta.pop(FINGERPRINT, None)
+        if want is None:
+            raise ResultFileError(f"{js}: no {FINGERPRINT!r} (not written by SimResult.save), so nothing says it "
+                                  f"belongs to {npz.name}")
+        if want != hashlib.sha256(raw).hexdigest():
+            raise ResultFileError(f"{js} does not belong to {npz.name}: the SHA-256 it records is not the signals "
+                                  f"file's (the metadata of another run, or a file changed after saving)")
+        recorded = arrays.pop(META_FINGERPRINT, None)
+        if recorded is None or str(recorded) != _meta_digest(meta):
+            raise ResultFileError(f"{js} does not belong to {npz.name}: its metadata is not the one saved with "
+                                  f"these signals (another run's metadata, or edited after saving)")
         t = arrays.pop("t")
-        return cls(t=t, signals=arrays, meta=meta)
+        res = cls(t=t, signals=arrays, meta=meta)
+        res.check(where=str(npz))
+        return res
 
 
 def _with_ext(stem: Path, ext: str) -> Path:
@@ -246,6 +369,20 @@ def _limit_contact_report(at_limit, joints, dt: float) -> dict | None:
     return {"steps": int(np.any(at_limit, axis=1).sum()), "per_joint": per}
 
 
+def _check_periods(dt: float, **blocks) -> None:
+    """Every block that integrates over its own period (``.dt``: the observer's discretization,
+    the admittance's, the controller's weight update) must be built for the plant's step: one
+    built for another period integrates with the wrong step and reports wrong values (an
+    observer built for 2 ms on a 1 ms plant reads a torque where there is none)."""
+    for name, block in blocks.items():
+        period = getattr(block, "dt", None)
+        if period is None:
+            continue
+        if not math.isclose(float(period), dt, rel_tol=1e-9, abs_tol=0.0):
+            raise ValueError(f"the {name} ({type(block).__name__}) was built for dt = {period} s but the plant steps "
+                             f"dt = {dt} s: build it with the plant's dt")
+
+
 def simulate(
     plant,
     controller,
@@ -289,9 +426,9 @@ def simulate(
         controller's and the observer's ``signals()``; ``t`` (N,) with ``N = round(duration / dt)``.
         ``meta["joint_stop_contacts"]`` counts the steps at a stop, per joint with the first time.
     """
-    if not (np.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be > 0, got {duration}")
+    duration = number(duration, "duration", minimum=0.0, exclusive=True)
     dt = plant.dt
+    _check_periods(dt, controller=controller, observer=observer, admittance=admittance)
     N = int(round(duration / dt))
     if N < 1:
         raise ValueError(f"duration {duration} s is shorter than one step dt = {dt} s")

@@ -33,6 +33,7 @@ import numpy as np
 import sympy as sp
 
 from admit_course.cache import _temp_dir, _warn, cache_dir, configure_numba_cache, writable_cache_dir
+from admit_course.checks import finite_vectors, vector
 from admit_course.robot.dynamics import RigidBodyModel
 
 __all__ = ["SymbolicDynamics", "symbolic_dynamics", "CompiledDynamics", "compile_dynamics", "generated_source",
@@ -184,10 +185,10 @@ class CompiledDynamics:
         self.joint_names = tuple(joint_names)
 
     def _vec(self, x, name: str) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if x.shape != (self.n,) or not math.isfinite(x.sum()):
-            raise ValueError(f"{name} must be {self.n} finite numbers, got {x}")
-        return np.ascontiguousarray(x)
+        """``x`` as a contiguous finite (n,) float vector, or the shared checker's error naming it."""
+        if finite_vectors((x,), self.n) and x.flags.c_contiguous:
+            return x
+        return np.ascontiguousarray(vector(x, self.n, name))
 
     def G(self, q) -> np.ndarray:
         """Gravity torque (n,), N m."""
