@@ -20,7 +20,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_open", "write_text", "write_bytes", "write_json", "check_writable", "remove"]
+__all__ = ["atomic_open", "write_text", "write_bytes", "write_json", "save_figure", "check_writable", "remove"]
 
 
 def _umask_mode() -> int:
@@ -77,6 +77,16 @@ def write_json(path, obj, *, indent: int | None = 2, default=None) -> Path:
     """``json.dumps(obj)`` to ``path`` atomically (serialised first: an object that cannot be
     written leaves ``path`` untouched); returns the path."""
     return write_text(path, json.dumps(obj, indent=indent, default=default))
+
+
+def save_figure(fig, path, **kwargs) -> Path:
+    """``fig.savefig`` to ``path`` atomically (the format from the suffix, as ``savefig`` chooses
+    it for a file name); returns the path."""
+    path = Path(path)
+    kwargs.setdefault("format", path.suffix.lstrip(".").lower() or None)
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, **kwargs)
+    return path
 
 
 def check_writable(directory, what: str = "output folder") -> Path:

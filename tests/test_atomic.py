@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from admit_course.atomic import atomic_open, check_writable, remove, write_json, write_text
+from admit_course.atomic import atomic_open, check_writable, remove, save_figure, write_json, write_text
 
 
 def _leftovers(folder):
@@ -77,3 +77,44 @@ def test_remove(tmp_path):
     (tmp_path / "d").mkdir()
     remove(a, b, tmp_path / "d")
     assert not a.exists() and (tmp_path / "d").is_dir()
+
+
+def test_save_figure_is_atomic(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    path = save_figure(fig, tmp_path / "fig.png")
+    old = path.read_bytes()
+    assert old[:8] == b"\x89PNG\r\n\x1a\n"
+    ax.plot([0, 1], [1, 0])
+
+    def broken(fh, **kw):     # a figure that fails half-way through writing
+        fh.write(b"\x89PNG half")
+        raise KeyboardInterrupt
+
+    fig.savefig = broken
+    with pytest.raises(KeyboardInterrupt):
+        save_figure(fig, path)
+    assert path.read_bytes() == old and sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+    plt.close(fig)
+
+
+def test_the_package_writes_its_outputs_only_through_atomic():
+    """No experiment, command or loader writes a result file in place (savefig, open(..., "w"),
+    write_text, json.dump): a Ctrl-C or a full disk could leave a half file that looks complete."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "admit_course"
+    pattern = re.compile(r"\.savefig\(\s*(out|path|Path)|open\([^)]*[\"']w|\.write_text\(|json\.dump\(")
+    offenders = []
+    for sub in ("experiments", "commands", "loop", "teleop"):
+        for f in sorted((root / sub).rglob("*.py")):
+            for k, line in enumerate(f.read_text().splitlines(), 1):
+                if pattern.search(line) and "atomic" not in line:
+                    offenders.append(f"{f.relative_to(root)}:{k}: {line.strip()}")
+    assert offenders == []

@@ -8,13 +8,13 @@ transient shows), and writes ``baxter.png``, ``tracking.png``, ``run.npz``/``run
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import matplotlib.image
 import numpy as np
 
+from admit_course import atomic
 from admit_course.robot.baxter import Baxter
 from admit_course.control.classic import ComputedTorque
 from admit_course.loop.plots import tracking_figure
@@ -56,11 +56,11 @@ def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> 
         wall = time.perf_counter() - t0
     res.save(out / "run")
     fig = tracking_figure(res, "Computed-torque control on the nominal model (demo)")
-    fig.savefig(out / "tracking.png")
+    atomic.save_figure(fig, out / "tracking.png")
     metrics = tracking_metrics(res)
     metrics.update({"controller": "ComputedTorque", "duration_s": res.meta["duration"],
                     "real_time_factor": res.meta["duration"] / wall})
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    atomic.write_json(out / "metrics.json", metrics)
     return metrics
 
 

@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+from admit_course import atomic
+
 NAME = "ablation"
 CONFIG = "data/experiments/ablation.toml"
 
@@ -175,7 +177,7 @@ def sweep_points(results: list[dict]) -> list[dict]:
 
 
 def _write_csv(path: Path, header, rows) -> None:
-    with open(path, "w", newline="") as fh:
+    with atomic.atomic_open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         for row in rows:
@@ -208,12 +210,11 @@ def run(config: dict, out: Path, progress: bool = True, scheduler: str | None = 
     _write_csv(out / "ablation.csv", header, rows)
     points = sweep_points(results)
     _write_csv(out / "sweep.csv", list(points[0]), [list(p.values()) for p in points])
-    plots.fig_ablation(rows, [t for t, _ in COLUMNS.values()], LABELS).savefig(out / "fig_ablation.png")
-    plots.fig_prescribed_vs_achieved(points, base["active"]).savefig(out / "fig_prescribed_vs_achieved.png")
+    atomic.save_figure(plots.fig_ablation(rows, [t for t, _ in COLUMNS.values()], LABELS), out / "fig_ablation.png")
+    atomic.save_figure(plots.fig_prescribed_vs_achieved(points, base["active"]), out / "fig_prescribed_vs_achieved.png")
     metrics = {"ablation": [dict(zip(header, r)) for r in rows], "sweep": points,
                "labels": LABELS, "runs": {f"{r['variant']}_{r['scenario']}" if "variant" in r else f"sweep_{r['sweep']}":
                                           (f"runs/{r['variant']}_{r['scenario']}" if "variant" in r else
                                            f"runs/sweep_{r['sweep']}") for r in results}}
-    with open(out / "metrics.json", "w") as fh:
-        json.dump(metrics, fh, indent=2)
+    atomic.write_json(out / "metrics.json", metrics)
     return metrics

@@ -31,13 +31,13 @@ References
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from admit_course import atomic
 from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
 from admit_course.robot.baxter import Baxter, ExternalForce, JointFriction, Payload
 from admit_course.estimation.corrections import CorrectedObserver, Tare, identify_friction
@@ -410,7 +410,6 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
         "printed_scheme.png": op.fig_modified_trajectory({"riccati": results["printed"]}),
     }
     for name, fig in figs.items():
-        fig.savefig(out / name)
-    with open(out / "metrics.json", "w") as fh:
-        json.dump(metrics, fh, indent=2)
+        atomic.save_figure(fig, out / name)
+    atomic.write_json(out / "metrics.json", metrics)
     return metrics

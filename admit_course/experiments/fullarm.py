@@ -47,13 +47,13 @@ experiment's) and ``payload_tare`` (the capstone's remedy, for comparison).
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from admit_course import atomic
 from admit_course.experiments import REPO_ROOT
 from admit_course.experiments import admittance as expC
 from admit_course.robot.dynamics import RigidBodyModel
@@ -559,7 +559,6 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     metrics["acceptance"] = metrics["payload"]["acceptance"]
     metrics["acceptance_all_ok"] = metrics["payload"]["acceptance_all_ok"]
     fig = plot_capstone(results["payload"], op.traj, cfg["active"], funnel_from(cfg["controller"]), dpi=60)
-    fig.savefig(out / "fullarm.png")
-    with open(out / "metrics.json", "w") as fh:
-        json.dump(metrics, fh, indent=2, default=str)
+    atomic.save_figure(fig, out / "fullarm.png")
+    atomic.write_json(out / "metrics.json", metrics, default=str)
     return metrics

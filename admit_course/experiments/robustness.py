@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from admit_course import atomic
+
 NAME = "robustness"
 CONFIG = "data/experiments/robustness.toml"
 
@@ -229,7 +231,7 @@ def summary(rows: list[dict], joints, effort=None) -> dict:
 
 def write_csv(rows: list[dict], path: Path) -> None:
     path = Path(path)
-    with open(path, "w", newline="") as fh:
+    with atomic.atomic_open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         for r in rows:
@@ -289,7 +291,6 @@ def run(config: dict, out: Path, progress: bool = True, runs: int | None = None,
     joints = base["active"]
     metrics = {"summary": summary(rows, joints, effort), "settings": settings,
                "controller": settings.get("controller", "proposed"), "csv": "runs.csv"}
-    plots.fig_robustness(rows, joints, T.PAPER["ref49"]["overshoot_pct"], effort).savefig(out / "fig_robustness.png")
-    with open(out / "metrics.json", "w") as fh:
-        json.dump(metrics, fh, indent=2)
+    atomic.save_figure(plots.fig_robustness(rows, joints, T.PAPER["ref49"]["overshoot_pct"], effort), out / "fig_robustness.png")
+    atomic.write_json(out / "metrics.json", metrics)
     return metrics

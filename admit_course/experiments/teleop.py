@@ -18,12 +18,10 @@ and ``metrics.json`` with Experiment C's acceptance lines of the proposed scheme
 """
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
+from admit_course import atomic
 from admit_course.experiments import REPO_ROOT
 from admit_course.experiments import admittance as expC
 
@@ -94,13 +92,12 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
                             "arm": cfg["arm"], "q_d_range_rad": {"min": ref.q.min(axis=0).tolist(), "max": ref.q.max(axis=0).tolist()}}
     metrics["joints"] = list(cfg["active"])
     fig = plot_capstone(results["payload"], traj, cfg["active"], expC.controller_funnel(cfg))
-    fig.savefig(out / "teleop.png")
+    atomic.save_figure(fig, out / "teleop.png")
     a = cfg["animation"]
     with Baxter(arm=cfg["arm"], active=tuple(cfg["active"])) as viewer:
         res = results["payload"]
         metrics["animation"] = write_teleop_animation(out / a["file"], viewer, res.t, res["q"], skeleton=rec,
                                                       fps=a["fps"], size=(a["width"], a["height"]), arm=cfg["arm"])
     metrics["animation"]["path"] = str(metrics["animation"]["path"])
-    with open(out / "metrics.json", "w") as fh:
-        json.dump(metrics, fh, indent=2, default=str)
+    atomic.write_json(out / "metrics.json", metrics, default=str)
     return metrics

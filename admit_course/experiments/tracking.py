@@ -25,11 +25,11 @@ and bound), the paper's reported values and the acceptance lines (:func:`accepta
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from admit_course import atomic
 from admit_course.robot.baxter import Baxter, ExternalForce, Payload
 from admit_course.control import law
 from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN, default_bases
@@ -448,7 +448,6 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
         metrics["left_out"] = left_out
     metrics["runs"] = save_runs(results, out)
     for name, fig in figures(results, config).items():
-        fig.savefig(out / name)
-    with open(out / "metrics.json", "w") as fh:
-        json.dump(metrics, fh, indent=2)
+        atomic.save_figure(fig, out / name)
+    atomic.write_json(out / "metrics.json", metrics)
     return metrics

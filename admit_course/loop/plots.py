@@ -1,7 +1,8 @@
 """Figures of a closed-loop run (:class:`admit_course.loop.simulate.SimResult`).
 
 Each function returns a matplotlib ``Figure`` and never calls ``plt.show()``; save it with
-``fig.savefig(path)``. Joint labels come from ``res.meta["active"]``.
+``admit_course.atomic.save_figure(fig, path)`` (a complete file or none). Joint labels come from
+``res.meta["active"]``.
 """
 from __future__ import annotations
 

@@ -33,11 +33,6 @@ import math
 import numpy as np
 from numba import njit
 
-# numba's cache of compiled kernels is the package's (configure_numba_cache, run on import, as the
-# command line does first): it must be configured before the kernels below are decorated, and in a
-# process that inherits the package's NUMBA_CACHE_DIR (a notebook kernel, a worker) its checksummed
-# files are readable only once the package's reader is installed
-import admit_course.robot.dynamics_symbolic  # noqa: F401
 from admit_course.checks import vector
 from admit_course.robot.dynamics import RigidBodyModel
 

@@ -47,6 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
+from admit_course import atomic
+
 __all__ = [
     "JOINTS", "JOINT_INDEX", "N_JOINTS", "NOT_TRACKED", "INFERRED", "TRACKED", "KINECT_TICK",
     "SkeletonFormatError", "Recording", "load_recording", "load_kinect_csv", "load_ntu",
@@ -474,7 +476,7 @@ def save_recording(rec: Recording, path: str | Path, *, meta: dict | None = None
             row += [("nan" if not np.isfinite(c) else f"{c:.{decimals}f}") for c in rec.positions[k, j]]
             row.append(str(int(rec.states[k, j])))
         buf.write(",".join(row) + "\n")
-    path.write_text(buf.getvalue(), encoding="utf-8")
+    atomic.write_text(path, buf.getvalue())
     return path
 
 
