@@ -121,8 +121,10 @@ def configure_numba_cache() -> Path | None:
             d.mkdir(parents=True, exist_ok=True)
         _NUMBA_DIR = d
         os.environ["NUMBA_CACHE_DIR"] = os.environ[_OWNED_ENV] = str(d)
-    import numba.core.config
-
+    try:
+        import numba.core.config
+    except ImportError:   # without numba the plain-numpy modules still import (the kernels' own imports fail)
+        return _NUMBA_DIR
     if _NUMBA_DIR is not None:
         numba.core.config.CACHE_DIR = str(_NUMBA_DIR)
     _guard_numba_cache()
