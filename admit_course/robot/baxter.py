@@ -48,7 +48,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from admit_course.checks import vector
 from admit_course.robot.dynamics import RigidBodyModel, build_model
@@ -63,12 +62,15 @@ OTHER_ARM_POSTURE = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 0.75, "w0": 0.0, "
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
-    """Silence C-level stdout (PyBullet's URDF importer warns that the fixed ``base`` link has
-    no inertial data, which is irrelevant for a fixed base)."""
+def _quiet_stdout(stream: str = "stdout"):
+    """Silence C-level ``stream`` ("stdout" or "stderr") for the block: PyBullet's URDF importer
+    warns on stdout that the fixed ``base`` link has no inertial data (irrelevant for a fixed
+    base), and importing it prints its build time on stderr."""
+    py = getattr(sys, stream)
     try:
-        sys.stdout.flush()
-        fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else 1
+        py.flush()
+        orig = getattr(sys, f"__{stream}__")
+        fd = orig.fileno() if orig is not None else (1 if stream == "stdout" else 2)
         saved = os.dup(fd)
     except (OSError, ValueError, AttributeError):
         yield
@@ -80,6 +82,10 @@ def _quiet_stdout():
     finally:
         os.dup2(saved, fd)
         os.close(saved)
+
+
+with _quiet_stdout("stderr"):   # PyBullet prints its build time on stderr when imported
+    import pybullet as p  # noqa: E402
 
 
 class SimulationDiverged(RuntimeError):
