@@ -273,6 +273,18 @@ def estimate_metrics(res, cfg: dict) -> dict:
     }
 
 
+def labelled_metrics(res, cfg: dict) -> dict:
+    """:func:`run_metrics` with the labels a reader of ``metrics.json`` needs to tell the runs
+    apart: the controller's and the admittance's classes, whether τ̂ enters the control law, and
+    (with a payload) the payload's weight torque the observer reads."""
+    m = run_metrics(res, cfg)
+    m["controller_class"], m["admittance_class"] = res.meta["controller"], res.meta["admittance"]
+    m["tau_hat_in_control"] = res.meta["tau_hat_in_control"]
+    if "payload_weight_torque_nm" in res.meta:
+        m["payload_weight_torque_nm"] = res.meta["payload_weight_torque_nm"]
+    return m
+
+
 def run_metrics(res, cfg: dict, t_push=None) -> dict:
     """Tracking, modification and safety metrics of one run (per-joint lists), plus the
     observer's (:func:`estimate_metrics`) when it has a push.
@@ -382,15 +394,10 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     ident, fit = identify_plant_friction(cfg, progress=progress)
     results["friction_identification"] = ident
     results["friction_model"] = run_case(cfg, replace(CASES["friction_tare"], friction_model=fit.friction), progress=progress)
+    metrics = {}
     for name, res in results.items():
         res.save(out / name)
-    metrics = {name: run_metrics(res, cfg) for name, res in results.items()}
-    for name, res in results.items():
-        for key in ("controller", "admittance"):
-            metrics[name][f"{key}_class"] = res.meta[key]
-        metrics[name]["tau_hat_in_control"] = res.meta["tau_hat_in_control"]
-        if "payload_weight_torque_nm" in res.meta:
-            metrics[name]["payload_weight_torque_nm"] = res.meta["payload_weight_torque_nm"]
+        metrics[name] = labelled_metrics(res, cfg)
     metrics["friction_fit"] = {"true": {"viscous": list(cfg["uncertainty"]["viscous"]), "coulomb": list(cfg["uncertainty"]["coulomb"])},
                                "identified": {"viscous": list(fit.friction.viscous), "coulomb": list(fit.friction.coulomb),
                                               "bias": list(fit.bias), "rms_residual": list(fit.rms_residual),

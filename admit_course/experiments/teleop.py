@@ -80,13 +80,9 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     for name, res in results.items():
         res.meta["recording"] = str(cfg["recording"]["path"])
         res.save(out / name)
-        m = expC.run_metrics(res, cfg)
+        m = expC.labelled_metrics(res, cfg)
         m["acceptance"] = expC.scheme_acceptance(m, cfg["active"], noisy=RUNS[name].noise)
         m["acceptance_all_ok"] = all(line["ok"] for line in m["acceptance"].values())
-        m["tau_hat_in_control"] = res.meta["tau_hat_in_control"]
-        m["controller_class"], m["admittance_class"] = res.meta["controller"], res.meta["admittance"]
-        if "payload_weight_torque_nm" in res.meta:
-            m["payload_weight_torque_nm"] = res.meta["payload_weight_torque_nm"]
         metrics[name] = m
     metrics["recording"] = {"path": str(cfg["recording"]["path"]), "frames": len(rec), "duration_s": float(traj.t[-1]),
                             "arm": cfg["arm"], "q_d_range_rad": {"min": ref.q.min(axis=0).tolist(), "max": ref.q.max(axis=0).tolist()}}
