@@ -632,3 +632,16 @@ def test_backends_raise_the_same_errors(plant, model):
             assert msgs["numba"] == msgs["numpy"], (q, qd, tau, msgs)
         a, b = (o.update(np.array([0.1, 0.2]), np.array([0.1, -0.2]), np.array([0.5, 0.5])) for o in obs.values())
         assert _scaled_error(b, a) <= 1e-12                     # and the next step is the same on both
+
+
+def test_estimate_offline_checks_the_observers_period_against_the_sample_times():
+    model = ConstantInertia([1.0, 1.0])
+    N, dt = 50, 1e-3
+    q = np.zeros((N, 2))
+    t = np.arange(N) * dt
+    est = estimate_offline(MomentumObserver(model, dt, Q_tau=1e8, R=1.0), q, q, q, t=t)
+    assert est.shape == (N, 2)
+    with pytest.raises(ObserverError, match=r"built for dt = 0.002 s but the samples are t\[\d+\] - t\[\d+\] = 0.001 s apart"):
+        estimate_offline(MomentumObserver(model, 2 * dt, Q_tau=1e8, R=1.0), q, q, q, t=t)
+    with pytest.raises(ObserverError, match=r"t must have shape \(50,\)"):
+        estimate_offline(MomentumObserver(model, dt, Q_tau=1e8, R=1.0), q, q, q, t=t[:-1])

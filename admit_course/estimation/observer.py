@@ -650,13 +650,27 @@ class MomentumResidualObserver(_LinearMomentumObserver):
         return p0.copy()
 
 
-def estimate_offline(observer, q, qd, tau_applied) -> np.ndarray:
+def estimate_offline(observer, q, qd, tau_applied, *, t=None) -> np.ndarray:
     """Run an observer over logged samples: ``q``, ``qd`` (N, n) at ``t_k`` and
     ``tau_applied`` (N, n), row ``k`` applied over ``[t_k, t_{k+1})``. Returns ``τ̂`` (N, n);
-    row 0 is the reset (0), row k uses ``tau_applied[k − 1]``, as in the runner."""
+    row 0 is the reset (0), row k uses ``tau_applied[k − 1]``, as in the runner.
+
+    The observer must be built for the samples' period (one discretized for another step reads a
+    torque where there is none). Give the sample times ``t`` (N,) to have that checked: their
+    step must be the observer's ``dt`` (``ObserverError`` otherwise).
+    """
     q, qd, tau = (np.asarray(a, float) for a in (q, qd, tau_applied))
     if not (q.shape == qd.shape == tau.shape) or q.ndim != 2:
         raise ObserverError(f"q, qd, tau_applied must have the same (N, n) shape, got {q.shape}, {qd.shape}, {tau.shape}")
+    if t is not None:
+        t = np.asarray(t, float)
+        if t.shape != (q.shape[0],):
+            raise ObserverError(f"t must have shape ({q.shape[0]},) like the samples, got {t.shape}")
+        steps = np.diff(t)
+        if steps.size and not np.allclose(steps, observer.dt, rtol=1e-9, atol=0.0):
+            k = int(np.argmax(np.abs(steps - observer.dt)))
+            raise ObserverError(f"the observer was built for dt = {observer.dt} s but the samples are "
+                                f"t[{k + 1}] - t[{k}] = {steps[k]:.6g} s apart: build it for the samples' period")
     out = np.zeros_like(q)
     out[0] = observer.reset(q[0], qd[0])
     for k in range(1, q.shape[0]):
