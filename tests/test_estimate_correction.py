@@ -119,10 +119,62 @@ def test_friction_model_subtracted_at_the_measured_velocity():
 
 
 # ---------------------------------------------------------------------------- bad inputs
-@pytest.mark.parametrize("window", [(0.5, 0.5), (0.6, 0.5), (-0.1, 0.5), (float("nan"), 1.0), (0.0, float("inf"))])
+@pytest.mark.parametrize("window", [(0.5, 0.5), (0.6, 0.5)])
 def test_bad_tare_window(window):
     with pytest.raises(ValueError, match="Tare window must satisfy 0 <= t_start < t_end"):
         Tare(*window)
+
+
+@pytest.mark.parametrize("window, match", [
+    ((-0.1, 0.5), "Tare.t_start must be a finite number >= 0, got -0.1"),
+    ((float("nan"), 1.0), "Tare.t_start must be a finite number >= 0, got nan"),
+    ((0.0, float("inf")), "Tare.t_end must be a finite number >= 0, got inf"),
+    (("0", 1.0), r"Tare.t_start must be a finite number >= 0, got '0' \(str\)"),
+    ((None, 1.0), r"Tare.t_start must be a finite number >= 0, got None \(NoneType\)"),
+    ((0.0, "1"), r"Tare.t_end must be a finite number >= 0, got '1' \(str\)"),
+])
+def test_tare_arguments_are_named(window, match):
+    with pytest.raises(ValueError, match=match):
+        Tare(*window)
+
+
+def test_tare_window_still_open_is_signalled():
+    """A window that has not closed holds the estimate at 0 (documented); ``tare_open`` and the
+    logged signal ``tare_open`` say so, while the raw estimate is logged beside it."""
+    seq = np.tile([5.0, 2.4], (201, 1))
+    obs = CorrectedObserver(ScriptedObserver(seq), 1e-3, tare=Tare(5.0, 10.0))
+    assert obs.tare_open
+    out = _run(obs, 200)
+    np.testing.assert_array_equal(out, 0.0)
+    assert obs.bias is None and obs.tare_open
+    sig = obs.signals()
+    assert sig["tare_open"] == 1.0
+    np.testing.assert_array_equal(sig["tau_ext_hat_raw"], [5.0, 2.4])
+    # once the window closes the flag drops
+    obs = CorrectedObserver(ScriptedObserver(_sequence()), DT, tare=Tare(0.1, 0.3))
+    obs.reset(np.zeros(2), np.zeros(2))
+    flags = []
+    for _ in range(40):
+        obs.update(np.zeros(2), np.zeros(2), np.zeros(2))
+        flags.append(obs.signals()["tare_open"])
+    assert flags[:29] == [1.0] * 29 and flags[29:] == [0.0] * 11
+    assert not obs.tare_open
+    # without a tare: never open, and no signal
+    plain = CorrectedObserver(ScriptedObserver(_sequence()), DT)
+    plain.reset(np.zeros(2), np.zeros(2))
+    assert not plain.tare_open and "tare_open" not in plain.signals()
+
+
+def test_wrapped_observer_must_have_the_wrappers_dt():
+    """The runner checks the wrapper's ``dt``; the wrapper checks the observer's, naming both."""
+    from admit_course.estimation.observer import MomentumObserver
+
+    with Baxter() as b:
+        with pytest.raises(ValueError, match=r"the observer \(MomentumObserver\) was built for dt = 0.01 s but the "
+                                             r"CorrectedObserver steps dt = 0.001 s"):
+            CorrectedObserver(MomentumObserver.from_bandwidth(b.model, 0.01, omega=50.0), 1e-3)
+        ok = CorrectedObserver(MomentumObserver.from_bandwidth(b.model, 1e-3, omega=50.0), 1e-3)
+        assert ok.dt == ok.observer.dt
 
 
 def test_tare_window_without_a_sample():
@@ -136,9 +188,14 @@ def test_bad_corrected_observer():
     for band in (-0.1, [0.2, -0.2], float("nan")):
         with pytest.raises(ValueError, match="dead_band must be >= 0"):
             CorrectedObserver(sc, DT, dead_band=band)
-    for dt in (0.0, -DT, float("inf")):
-        with pytest.raises(ValueError, match="dt must be > 0"):
+    for dt in (0.0, -DT, float("inf"), "0.001", None):
+        with pytest.raises(ValueError, match="CorrectedObserver dt must be a finite number > 0"):
             CorrectedObserver(sc, dt)
+    for band in ("a", ["0.1", 0.1]):
+        with pytest.raises(ValueError, match="dead_band must be a number or a list of numbers"):
+            CorrectedObserver(sc, DT, dead_band=band)
+    with pytest.raises(TypeError, match=r"observer must be an observer \(reset, update\), got NoneType"):
+        CorrectedObserver(None, DT)
     with pytest.raises(TypeError, match="tare must be a Tare"):
         CorrectedObserver(sc, DT, tare=(0.1, 0.2))
     with pytest.raises(TypeError, match="friction must be a JointFriction"):
@@ -209,13 +266,36 @@ def test_identify_friction_bad_inputs():
     bad[3, 0] = np.inf
     with pytest.raises(ValueError, match="must be finite"):
         identify_friction(qd, bad)
-    for v_s in (0.0, -0.01, float("nan")):
-        with pytest.raises(ValueError, match="v_s must be > 0"):
+    for v_s in (0.0, -0.01, float("nan"), "0.01", None):
+        with pytest.raises(ValueError, match="v_s must be a finite number > 0"):
             identify_friction(qd, res, v_s=v_s)
+    with pytest.raises(ValueError, match="min_speed must be a finite number >= 0, got '0'"):
+        identify_friction(qd, res, min_speed="0")
+    with pytest.raises(ValueError, match="qd must be a number or a list of numbers"):
+        identify_friction("abc", res)
     with pytest.raises(ValueError, match="joint 0: 0 samples faster than min_speed"):
         identify_friction(qd, res, min_speed=10.0)
     with pytest.raises(ValueError, match="joint 0: 2 samples .* need >= 3"):
         identify_friction(qd[:2], res[:2])
+
+
+def test_identify_friction_refuses_a_rank_deficient_regressor():
+    """A joint whose regressor [qd, tanh(qd/v_s), 1] is rank-deficient is named with the reason,
+    never fitted (a constant velocity would give a viscous gain of 1e13)."""
+    rng = np.random.default_rng(0)
+    r = rng.random((100, 2)) + 3.0
+    with pytest.raises(ValueError, match=r"joint 0: the regressor \[qd, tanh\(qd/v_s\), 1\] is rank-deficient: "
+                                         r"constant velocity \(qd = 1 rad/s in every sample\)"):
+        identify_friction(np.ones((100, 2)), r)
+    with pytest.raises(ValueError, match=r"joint 0: no motion \(qd = 0 in every sample\)"):
+        identify_friction(np.zeros((100, 2)), r)
+    moving = 0.3 * np.sin(np.linspace(0.0, 12.0, 100))
+    with pytest.raises(ValueError, match=r"joint 1: no motion"):
+        identify_friction(np.column_stack([moving, np.zeros(100)]), r)
+    with pytest.raises(ValueError, match=r"joint 1: .* motion in one direction only"):
+        identify_friction(np.column_stack([moving, 0.5 + rng.random(100)]), r)
+    with pytest.raises(ValueError, match=r"joint 0: .* too few distinct velocities"):
+        identify_friction(np.column_stack([np.tile([-1.0, 1.0], 50), moving]), r)
 
 
 # ---------------------------------------------------------------------------- JointFriction

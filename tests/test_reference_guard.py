@@ -125,8 +125,12 @@ def test_limited_steps_count_position_and_rate():
 
 # ---------------------------------------------------------------------------- bad arguments
 @pytest.mark.parametrize("kwargs, match", [
-    ({"margin": -0.01}, "margin must be >= 0"),
-    ({"margin": float("nan")}, "margin must be >= 0"),
+    ({"margin": -0.01}, "margin must be a finite number >= 0"),
+    ({"margin": float("nan")}, "margin must be a finite number >= 0"),
+    ({"margin": "0.1"}, r"ReferenceGuard.margin must be a finite number >= 0, got '0.1' \(str\)"),
+    ({"margin": None}, r"ReferenceGuard.margin must be a finite number >= 0, got None"),
+    ({"max_speed": "1"}, "ReferenceGuard.max_speed must be a number or a list of numbers, got '1'"),
+    ({"max_speed": None}, "ReferenceGuard.max_speed must be a number or a list of numbers, got None"),
     ({"margin": 0.5}, "leaves no room"),
     ({"margin": 0.6}, "leaves no room"),
     ({"max_speed": 0.0}, "max_speed must be > 0"),
@@ -153,9 +157,57 @@ def test_bad_guarded_admittance():
         GuardedAdmittance(PassThrough(2), {"lower": (-1, -1), "upper": (1, 1)}, DT)
     with pytest.raises(ValueError, match="guard has 2 joints, the admittance 3"):
         GuardedAdmittance(PassThrough(3), g, DT)
-    for dt in (0.0, -1e-3, float("nan")):
-        with pytest.raises(ValueError, match="dt must be > 0"):
+    for dt in (0.0, -1e-3, float("nan"), "1e-3", None):
+        with pytest.raises(ValueError, match="GuardedAdmittance dt must be a finite number > 0"):
             GuardedAdmittance(PassThrough(2), g, dt)
+
+
+def test_limits_must_be_finite_numbers():
+    with pytest.raises(ValueError, match=r"ReferenceGuard.lower must be finite joint limits \(rad\), got \[nan"):
+        ReferenceGuard([np.nan, 0.0], [1.0, 1.0])
+    with pytest.raises(ValueError, match="ReferenceGuard.upper must be finite"):
+        ReferenceGuard([0.0, 0.0], [1.0, np.inf])
+    with pytest.raises(ValueError, match=r"ReferenceGuard.lower must be a number or a list of numbers, got \['0', 0\]"):
+        ReferenceGuard(["0", 0], [1.0, 1.0])
+    with pytest.raises(ValueError, match="ReferenceGuard.upper must be a number or a list of numbers, got None"):
+        ReferenceGuard([0.0, 0.0], None)
+
+
+def test_apply_refuses_bad_samples_naming_them():
+    """A NaN, a wrong length or a step that is not > 0 is an error naming the argument, never a
+    NaN in ``q_r`` or ``q̇_r``."""
+    g = ReferenceGuard((-1.0, -1.0), (1.0, 1.0), max_speed=V)
+    z = np.zeros(2)
+    good = np.array([0.5, 0.5])
+    cases = [
+        ((np.array([np.nan, 0.5]), z, z, None, DT), r"q_r contains non-finite values"),
+        ((np.array([np.nan, 0.5]), z, z, good, DT), r"q_r contains non-finite values"),
+        ((good, np.array([0.0, np.nan]), z, good + 1.0, DT), r"qd_r contains non-finite values"),
+        ((good, z, z, np.array([np.nan, 0.0]), DT), r"q_prev contains non-finite values"),
+        ((good, z, z, good - 0.5, 0.0), r"dt must be a finite number > 0, got 0.0"),
+        ((good, z, z, None, 0.0), r"dt must be a finite number > 0, got 0.0"),
+        ((good, z, z, None, "0.001"), r"dt must be a finite number > 0, got '0.001'"),
+        ((np.full(3, 0.5), np.zeros(3), np.zeros(3), None, DT), r"q_r must have shape \(2,\), got \(3,\)"),
+        ((good, np.zeros(3), z, None, DT), r"qd_r must have shape \(2,\), got \(3,\)"),
+        ((good, z, np.zeros(3), None, DT), r"qdd_r must have shape \(2,\), got \(3,\)"),
+    ]
+    for args, match in cases:
+        with pytest.raises(ValueError, match=match):
+            g.apply(*args)
+
+
+def test_wrapped_admittance_must_have_the_wrappers_dt():
+    """The runner checks the wrapper's ``dt``; the wrapper checks the model's, naming both."""
+    from admit_course.admittance.models import MassDamperSpringAdmittance
+
+    g = ReferenceGuard((-1.0, -1.0), (1.0, 1.0))
+    with pytest.raises(ValueError, match=r"admittance \(MassDamperSpringAdmittance\) was built for dt = 0.01 s "
+                                         r"but the GuardedAdmittance steps dt = 0.001 s"):
+        GuardedAdmittance(MassDamperSpringAdmittance(1.0, 20.0, 100.0, 0.01, n=2), g, 1e-3)
+    with pytest.raises(ValueError, match=r"StaticAdmittance\) was built for dt = 0.002 s"):
+        GuardedAdmittance(StaticAdmittance(10.0, 2e-3, n=2), g, 1e-3)
+    ok = GuardedAdmittance(MassDamperSpringAdmittance(1.0, 20.0, 100.0, 1e-3, n=2), g, 1e-3)
+    assert ok.dt == ok.admittance.dt == 1e-3
 
 
 # ---------------------------------------------------------------------------- closed loop

@@ -19,11 +19,26 @@ counts the steps where a bound acted (``limited_steps``, and ``signals()["guard_
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from admit_course.checks import number, vector
+
 __all__ = ["ReferenceGuard", "GuardedAdmittance"]
+
+
+def _numbers(x, name: str) -> np.ndarray:
+    """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
+    refused with a ``ValueError`` naming ``name``, never converted."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a number or a list of numbers, got {x!r}")
+    return a.astype(float)
 
 
 @dataclass(frozen=True)
@@ -40,14 +55,17 @@ class ReferenceGuard:
     max_speed: object = np.inf
 
     def __post_init__(self):
-        lo, hi = np.atleast_1d(np.asarray(self.lower, float)), np.atleast_1d(np.asarray(self.upper, float))
+        lo = _numbers(self.lower, "ReferenceGuard.lower")
+        hi = _numbers(self.upper, "ReferenceGuard.upper")
         if lo.shape != hi.shape or lo.ndim != 1:
             raise ValueError(f"ReferenceGuard.lower and .upper must be (n,) of one length, got {lo.shape} and {hi.shape}")
-        if not (np.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"ReferenceGuard.margin must be >= 0, got {self.margin}")
-        if np.any(hi - lo <= 2 * self.margin):
-            raise ValueError(f"ReferenceGuard.margin {self.margin} leaves no room inside the limits {lo} .. {hi}")
-        v = np.asarray(self.max_speed, float)
+        for name, a in (("lower", lo), ("upper", hi)):
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"ReferenceGuard.{name} must be finite joint limits (rad), got {a}")
+        margin = number(self.margin, "ReferenceGuard.margin", minimum=0.0)
+        if np.any(hi - lo <= 2 * margin):
+            raise ValueError(f"ReferenceGuard.margin {margin} leaves no room inside the limits {lo} .. {hi}")
+        v = _numbers(self.max_speed, "ReferenceGuard.max_speed")
         if v.shape not in ((), lo.shape):
             raise ValueError(f"ReferenceGuard.max_speed must be one number or one per joint ({lo.size}), got shape {v.shape}")
         v = np.broadcast_to(v, lo.shape)
@@ -55,6 +73,7 @@ class ReferenceGuard:
             raise ValueError(f"ReferenceGuard.max_speed must be > 0 (inf: no bound), got {self.max_speed!r}")
         object.__setattr__(self, "lower", tuple(lo.tolist()))
         object.__setattr__(self, "upper", tuple(hi.tolist()))
+        object.__setattr__(self, "margin", margin)
         object.__setattr__(self, "max_speed", tuple(v.tolist()))
         # the position bounds as plain floats, for apply's hot path
         object.__setattr__(self, "_lo", [x + self.margin for x in self.lower])
@@ -67,9 +86,17 @@ class ReferenceGuard:
     def apply(self, q_r, qd_r, qdd_r, q_prev, dt: float):
         """One guarded sample: returns ``(q_r, q̇_r, q̈_r, active)`` with ``active`` (n,) bool
         marking the joints where a bound acted. ``q_prev``: the last guarded ``q_r`` (``None``
-        at the first step: no rate bound)."""
-        if self._untouched(q_r, q_prev, dt):   # the hot path: no bound acts, nothing changes
+        at the first step: no rate bound); ``dt`` (s, > 0) the step.
+
+        Every argument must be finite and of length ``n`` (an ``ArgumentError``, a ``ValueError``,
+        names the one that is not). Where no bound acts, ``q̇_r`` and ``q̈_r`` are returned as
+        given (the admittance's own values)."""
+        if self._untouched(q_r, qd_r, qdd_r, q_prev, dt):   # the hot path: no bound acts, nothing changes
             return q_r, qd_r, qdd_r, np.zeros(len(self._lo), bool)
+        n = len(self._lo)
+        q_r, qd_r, qdd_r = (vector(x, n, name) for x, name in ((q_r, "q_r"), (qd_r, "qd_r"), (qdd_r, "qdd_r")))
+        q_prev = None if q_prev is None else vector(q_prev, n, "q_prev")
+        dt = number(dt, "dt", minimum=0.0, exclusive=True)
         lo = np.asarray(self.lower) + self.margin
         hi = np.asarray(self.upper) - self.margin
         q = np.clip(q_r, lo, hi)
@@ -85,17 +112,22 @@ class ReferenceGuard:
         qdd = np.where(active, 0.0, qdd_r)
         return q, qd, qdd, active
 
-    def _untouched(self, q_r, q_prev, dt: float) -> bool:
+    def _untouched(self, q_r, qd_r, qdd_r, q_prev, dt: float) -> bool:
         """Whether no bound acts on ``q_r`` (what :meth:`apply` would leave unchanged), in plain
         floats: every joint inside ``[lower + margin, upper − margin]`` and, after the first
         step, within ``v_max dt`` of ``q_prev``. ``False`` for NaN, a sequence that is not an
-        (n,) float ndarray, or a bound that acts: :meth:`apply` then does the full computation."""
+        (n,) float ndarray (``q_r``, ``q̇_r``, ``q̈_r``, ``q_prev``), a ``dt`` that is not a float
+        > 0, or a bound that acts: :meth:`apply` then checks everything and does the full
+        computation."""
         n = len(self._lo)
         if type(q_r) is not np.ndarray or q_r.shape != (n,) or q_r.dtype != np.float64:
             return False
+        if (type(qd_r) is not np.ndarray or qd_r.shape != (n,) or type(qdd_r) is not np.ndarray
+                or qdd_r.shape != (n,) or type(dt) is not float or not dt > 0.0):
+            return False
         if q_prev is None:
             prev = q_r.tolist()              # no rate bound at the first step: |x − x| = 0
-        elif type(q_prev) is np.ndarray and q_prev.shape == (n,):
+        elif type(q_prev) is np.ndarray and q_prev.shape == (n,) and q_prev.dtype == np.float64:
             prev = q_prev.tolist()
         else:
             return False
@@ -109,7 +141,8 @@ class GuardedAdmittance:
     """An admittance whose output ``q_r`` passes through a :class:`ReferenceGuard`.
 
     Same protocol as the admittance it wraps; ``limited_steps`` counts the steps at which the
-    guard changed ``q_r`` (any joint).
+    guard changed ``q_r`` (any joint). ``dt`` (s) is the step of both: an admittance with a
+    ``dt`` of its own must have this one (the runner checks the wrapper's, not the model's).
     """
 
     def __init__(self, admittance, guard: ReferenceGuard, dt: float):
@@ -118,8 +151,11 @@ class GuardedAdmittance:
         n = getattr(admittance, "n", guard.n)
         if guard.n != n:
             raise ValueError(f"guard has {guard.n} joints, the admittance {n}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be > 0, got {dt}")
+        dt = number(dt, "GuardedAdmittance dt", minimum=0.0, exclusive=True)
+        inner = getattr(admittance, "dt", None)
+        if inner is not None and not math.isclose(float(inner), dt, rel_tol=1e-9, abs_tol=0.0):
+            raise ValueError(f"the admittance ({type(admittance).__name__}) was built for dt = {inner} s but the "
+                             f"GuardedAdmittance steps dt = {dt} s: build both with the plant's dt")
         self.admittance, self.guard, self.dt, self.n = admittance, guard, float(dt), n
         self.reset(np.zeros(n))
 

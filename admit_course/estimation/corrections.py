@@ -7,8 +7,11 @@ reaction. The admittance of eq. (19) then makes the arm yield to its own payload
 remedies, each applied to the observer's estimate ``τ̂_ext`` by :class:`CorrectedObserver`:
 
 * **tare** (:class:`Tare`): the mean of ``τ̂_ext`` over a window with no contact is the bias
-  ``b``; after the window the estimate is ``τ̂_ext − b``. Until the window has closed the
-  corrected estimate is 0 (the admittance is engaged once the tare is known).
+  ``b``; after the window the estimate is ``τ̂_ext − b``. Until ``t_end``, when the window
+  closes, the corrected estimate is 0 (the admittance is engaged once the tare is known): a
+  window that ends after the run leaves the estimate 0 for the whole run. While it is open
+  :attr:`CorrectedObserver.tare_open` is ``True`` and ``bias`` is ``None``; the runner logs it
+  per step as the signal ``tare_open`` (1 while the estimate is held at 0, then 0).
 * **dead band** (``dead_band``, N m per joint): ``sign(τ̂) max(|τ̂| − δ, 0)``: estimates smaller
   than ``δ`` are ignored and larger ones shrink by ``δ``.
 * **friction model** (:class:`~admit_course.robot.baxter.JointFriction`, identified by
@@ -20,11 +23,13 @@ the admittance and eq. (35) see; ``signals()`` logs the raw one as ``tau_ext_hat
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from admit_course.checks import number
 from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "identify_friction", "FrictionFit"]
@@ -38,8 +43,24 @@ class Tare:
     t_end: float
 
     def __post_init__(self):
-        if not (np.isfinite(self.t_start) and np.isfinite(self.t_end) and 0 <= self.t_start < self.t_end):
-            raise ValueError(f"Tare window must satisfy 0 <= t_start < t_end, got [{self.t_start}, {self.t_end})")
+        t0 = number(self.t_start, "Tare.t_start", minimum=0.0)
+        t1 = number(self.t_end, "Tare.t_end", minimum=0.0)
+        if not t0 < t1:
+            raise ValueError(f"Tare window must satisfy 0 <= t_start < t_end, got [{t0}, {t1})")
+        object.__setattr__(self, "t_start", t0)
+        object.__setattr__(self, "t_end", t1)
+
+
+def _numbers(x, name: str) -> np.ndarray:
+    """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
+    refused with a ``ValueError`` naming ``name``, never converted."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a number or a list of numbers, got {x!r}")
+    return a.astype(float)
 
 
 class CorrectedObserver:
@@ -51,8 +72,10 @@ class CorrectedObserver:
         The momentum observer (its estimate is ``τ̂_ext``, raw).
     dt : float
         Its step, s (the correction keeps its own clock: step ``k`` is ``t = k dt``, the
-        runner's clock).
+        runner's clock). An observer with a ``dt`` of its own must have this one (the runner
+        checks the wrapper's, not the observer's).
     tare : Tare, optional
+        The estimate is 0 until ``tare.t_end`` (the window closes); :attr:`tare_open` says so.
     dead_band : float or (n,), optional
         N m, ≥ 0.
     friction : JointFriction, optional
@@ -61,18 +84,28 @@ class CorrectedObserver:
 
     def __init__(self, observer, dt: float, tare: Tare | None = None, dead_band=None,
                  friction: JointFriction | None = None):
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be > 0, got {dt}")
+        for method in ("reset", "update"):
+            if not callable(getattr(observer, method, None)):
+                raise TypeError(f"observer must be an observer (reset, update), got {type(observer).__name__} "
+                                f"without {method}()")
+        dt = number(dt, "CorrectedObserver dt", minimum=0.0, exclusive=True)
+        inner = getattr(observer, "dt", None)
+        if inner is not None and not math.isclose(float(inner), dt, rel_tol=1e-9, abs_tol=0.0):
+            raise ValueError(f"the observer ({type(observer).__name__}) was built for dt = {inner} s but the "
+                             f"CorrectedObserver steps dt = {dt} s: build both with the plant's dt")
         if tare is not None and not isinstance(tare, Tare):
             raise TypeError(f"tare must be a Tare, got {type(tare).__name__}")
         if friction is not None and not isinstance(friction, JointFriction):
             raise TypeError(f"friction must be a JointFriction, got {type(friction).__name__}")
         self.observer, self.dt, self.tare, self.friction = observer, float(dt), tare, friction
         if dead_band is not None:
-            db = np.asarray(dead_band, float)
+            db = _numbers(dead_band, "dead_band")
             if not (np.all(np.isfinite(db)) and np.all(db >= 0)):
                 raise ValueError(f"dead_band must be >= 0 (N m), got {dead_band!r}")
-        self.dead_band = None if dead_band is None else np.asarray(dead_band, float)
+            if db.ndim > 1:
+                raise ValueError(f"dead_band must be one number or one per joint, got shape {db.shape}")
+            dead_band = db
+        self.dead_band = dead_band
         self._hat = None
 
     def reset(self, q, qd):
@@ -110,6 +143,12 @@ class CorrectedObserver:
         self._hat = x
         return x
 
+    @property
+    def tare_open(self) -> bool:
+        """``True`` while the tare window has not closed (before ``tare.t_end``): the bias is
+        not known yet and the corrected estimate is held at 0. ``False`` without a tare."""
+        return self.tare is not None and getattr(self, "bias", None) is None
+
     def tau_hat(self) -> np.ndarray:
         """The latest corrected estimate (for eq. (35))."""
         if self._hat is None:
@@ -119,6 +158,8 @@ class CorrectedObserver:
     def signals(self) -> dict[str, np.ndarray]:
         sig = dict(self.observer.signals()) if hasattr(self.observer, "signals") else {}
         sig["tau_ext_hat_raw"] = self._raw
+        if self.tare is not None:   # 1 while the estimate is held at 0 for the tare, then 0
+            sig["tare_open"] = 1.0 if self.tare_open else 0.0
         return sig
 
 
@@ -136,6 +177,33 @@ class FrictionFit:
     samples: int
 
 
+#: a regressor whose columns (scaled to unit length) have singular values below this fraction of
+#: the largest is rank-deficient: its terms cannot be told apart
+_RANK_TOL = 1e-9
+
+
+def _check_regressor(X: np.ndarray, v: np.ndarray, v_s: float, j: int) -> None:
+    """Refuse joint ``j``'s regressor ``X = [q̇, tanh(q̇/v_s), 1]`` (``v``: its ``q̇``) when it is
+    rank-deficient, saying why."""
+    norms = np.linalg.norm(X, axis=0)
+    if norms[0] == 0.0:
+        raise ValueError(f"joint {j}: no motion (qd = 0 in every sample): friction cannot be identified "
+                         f"from a run where the joint does not move; use a run that moves it both ways")
+    sv = np.linalg.svd(X / norms, compute_uv=False)
+    if sv[-1] >= _RANK_TOL * sv[0]:
+        return
+    if np.ptp(v) <= 1e-12 * np.max(np.abs(v)):
+        why = (f"constant velocity (qd = {v[0]:g} rad/s in every sample): the viscous, Coulomb and "
+               f"constant terms cannot be told apart")
+    elif np.all(v > 0) or np.all(v < 0):
+        why = (f"motion in one direction only (qd from {v.min():g} to {v.max():g} rad/s, v_s = {v_s:g}): "
+               f"the Coulomb term tanh(qd/v_s) is then a constant, like the bias")
+    else:
+        why = "too few distinct velocities to tell the viscous, Coulomb and constant terms apart"
+    raise ValueError(f"joint {j}: the regressor [qd, tanh(qd/v_s), 1] is rank-deficient: {why}; "
+                     f"use a run that moves the joint both ways at varying speed")
+
+
 def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -> FrictionFit:
     """Fit ``residual ≈ F_v q̇ + F_c tanh(q̇/v_s) + b`` per joint (``F_v, F_c ≥ 0``).
 
@@ -151,14 +219,22 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
     FrictionFit
         Bounded linear least squares (:func:`scipy.optimize.lsq_linear`) on the regressor
         ``[q̇, tanh(q̇/v_s), 1]``.
+
+    Raises
+    ------
+    ValueError
+        If the regressor of a joint is rank-deficient, so that its terms cannot be told apart
+        (the message names the joint and why): no motion (``q̇ = 0``), a constant velocity, or
+        motion in one direction only, faster than ``v_s`` (the Coulomb term is then a constant,
+        like the bias).
     """
-    qd, residual = np.asarray(qd, float), np.asarray(residual, float)
+    v_s = number(v_s, "v_s", minimum=0.0, exclusive=True)
+    min_speed = number(min_speed, "min_speed", minimum=0.0)
+    qd, residual = _numbers(qd, "qd"), _numbers(residual, "residual")
     if qd.ndim != 2 or qd.shape != residual.shape:
         raise ValueError(f"qd and residual must be (N, n) of one shape, got {qd.shape} and {residual.shape}")
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(residual))):
         raise ValueError("qd and residual must be finite")
-    if not (np.isfinite(v_s) and v_s > 0):
-        raise ValueError(f"v_s must be > 0, got {v_s}")
     fv, fc, b, rms = [], [], [], []
     count = None
     for j in range(qd.shape[1]):
@@ -167,6 +243,7 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
             raise ValueError(f"joint {j}: {int(keep.sum())} samples faster than min_speed = {min_speed} rad/s; need >= 3")
         v = qd[keep, j]
         X = np.column_stack([v, np.tanh(v / v_s), np.ones_like(v)])
+        _check_regressor(X, v, v_s, j)
         fit = lsq_linear(X, residual[keep, j], bounds=([0.0, 0.0, -np.inf], [np.inf, np.inf, np.inf]))
         fv.append(float(fit.x[0]))
         fc.append(float(fit.x[1]))
