@@ -6,7 +6,7 @@ import pytest
 
 from admit_course.teleop.skeleton import (
     INFERRED, JOINT_INDEX, JOINTS, N_JOINTS, NOT_TRACKED, TRACKED, Recording, SkeletonFormatError,
-    detect_format, load_ntu, load_recording, save_recording,
+    TimeUnitError, detect_format, frame_rate_problem, load_ntu, load_recording, reject_jumps, save_recording,
 )
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
@@ -256,9 +256,11 @@ def _retimed_kinect(tmp_path, scale, name="k.csv"):
                                                (1e-7, "s", "seconds"), (100, "ns", "nanoseconds")])
 def test_kinect_timestamps_in_the_wrong_unit_are_detected(tmp_path, scale, unit, word):
     p = _retimed_kinect(tmp_path, scale)
-    with pytest.raises(SkeletonFormatError, match=rf"k.csv: the timestamps are not in Kinect ticks.*30 Hz.*read as "
-                                                  rf"{word} they give 30.3 Hz: pass time_unit='{unit}'"):
+    with pytest.raises(TimeUnitError, match=rf"k.csv: the timestamps are not in Kinect ticks.*30 Hz.*read as "
+                                            rf"{word} they give 30.3 Hz: the file's timestamps are in {word} "
+                                            rf"\(time unit '{unit}'\)$") as exc:
         load_recording(p)
+    assert exc.value.unit == unit   # the caller's interface adds its own way to pass it (angles: --time-unit)
     r = load_recording(p, time_unit=unit)
     ref = load_recording(SHIPPED_KINECT)
     np.testing.assert_allclose(r.t, ref.t, rtol=1e-6, atol=1e-9)
@@ -275,7 +277,7 @@ def test_admit_timestamps_in_milliseconds(tmp_path):
         body.append(",".join(f))
     p = tmp_path / "ms.csv"
     p.write_text("\n".join(lines[: k + 1] + body) + "\n")
-    with pytest.raises(SkeletonFormatError, match=r"not in seconds: .* 33.4 s \(0.03 Hz\).* pass time_unit='ms'"):
+    with pytest.raises(SkeletonFormatError, match=r"not in seconds: .* 33.4 s \(0.03 Hz\).* in milliseconds \(time unit 'ms'\)"):
         load_recording(p)
     np.testing.assert_allclose(load_recording(p, time_unit="ms").t, load_recording(SHIPPED_ADMIT).t, atol=1e-6)
     with pytest.raises(ValueError, match="time_unit must be one of"):
@@ -324,5 +326,71 @@ def test_a_jump_that_stays():
     with pytest.raises(SkeletonFormatError, match=r"joint ElbowLeft at frame 8\d \(t = 2.\d\d\d s\) is 3.00 m from frame 79.*"
                                                   r"faster than a human joint moves \(max 10 m/s\).* within 0.2 s"):
         reject_jumps(Recording(rec.t, pos, rec.states, rec.meta), ["ElbowLeft"])
-    with pytest.raises(ValueError, match="max_speed must be a positive"):
+    with pytest.raises(ValueError, match="max_speed must be a finite number > 0, got 0.0"):
         reject_jumps(rec, max_speed=0)
+
+
+def test_save_recording_meta_keys_round_trip_or_are_refused(tmp_path):
+    rec = _rec()
+    p = save_recording(rec, tmp_path / "r.csv", meta={"note": "line 1\nline 2\rline 3", "url": "http://x:80"})
+    back = load_recording(p)
+    assert back.meta["note"] == "line 1 line 2 line 3" and back.meta["url"] == "http://x:80"
+    assert back.meta["source"] == str(p) and back.meta["format"] == "admit"
+    for key in ("a\nb", "a\rb", "a:b", "", " a", "#a", "a\u2028b"):
+        with pytest.raises(ValueError, match=r"meta key .* cannot be written as a '# key: value' line"):
+            save_recording(rec, tmp_path / "k.csv", meta={key: "x"})
+    with pytest.raises(ValueError, match="meta key 3 must be a str, got int"):
+        save_recording(rec, tmp_path / "k.csv", meta={3: "x"})
+    with pytest.raises(ValueError, match="meta key 'source' is reserved"):
+        save_recording(rec, tmp_path / "k.csv", meta={"source": "elsewhere.csv"})
+    assert not (tmp_path / "k.csv").exists()
+
+
+def test_a_file_comment_does_not_rename_the_source(tmp_path):
+    p = save_recording(_rec(), tmp_path / "r.csv")
+    lines = p.read_text().splitlines()
+    p.write_text("\n".join(lines[:1] + ["# source: other.csv", "# format: ntu"] + lines[1:]) + "\n")
+    r = load_recording(p)
+    assert r.meta["source"] == str(p) and r.meta["format"] == "admit"
+
+
+def test_save_recording_decimals_and_folder_checked(tmp_path):
+    rec = _rec()
+    for bad, match in ((-1, "decimals must be an integer >= 0, got -1"), (2.5, "decimals must be an integer >= 0, got 2.5"),
+                       ("3", "decimals must be an integer >= 0, got '3'")):
+        with pytest.raises(ValueError, match=match):
+            save_recording(rec, tmp_path / "d.csv", decimals=bad)
+    assert load_recording(save_recording(rec, tmp_path / "d0.csv", decimals=0)).positions.shape == rec.positions.shape
+    with pytest.raises(IsADirectoryError, match=rf"save_recording: {tmp_path} is a folder; name the file to write"):
+        save_recording(rec, tmp_path)
+
+
+def test_recording_states_must_be_integers():
+    rec = _rec()
+    for bad in ("2", True, 2.5):
+        st = rec.states.astype(object)
+        st[3, 4] = bad
+        with pytest.raises(SkeletonFormatError, match=r"frame 3, joint ShoulderLeft: tracking state .* must be an integer"):
+            Recording(rec.t, rec.positions, st)
+    with pytest.raises(SkeletonFormatError, match="must be an integer"):
+        Recording(rec.t, rec.positions, rec.states.astype(str))
+    assert Recording(rec.t, rec.positions, rec.states.astype(float)).states.dtype == np.int8   # whole floats: read
+
+
+def test_reject_jumps_arguments_checked():
+    rec = load_recording(SHIPPED_KINECT)
+    for kw, match in (({"max_speed": 0.01, "max_gap": float("nan")}, "max_gap must be a finite number > 0, got nan"),
+                      ({"max_gap": 0}, "max_gap must be a finite number > 0, got 0.0"),
+                      ({"max_speed": "10"}, r"max_speed must be a finite number > 0, got '10' \(str\)"),
+                      ({"max_speed": float("inf")}, "max_speed must be a finite number > 0, got inf")):
+        with pytest.raises(ValueError, match=match):
+            reject_jumps(rec, **kw)
+
+
+def test_frame_rate_problem():
+    t = np.arange(10) / 30.0
+    assert frame_rate_problem(t, "s") is None
+    what, unit = frame_rate_problem(t * 1e7, "s")   # ticks read as seconds
+    assert unit == "tick" and "not in seconds" in what and "(time unit 'tick')" in what
+    with pytest.raises(ValueError, match="unit must be one of"):
+        frame_rate_problem(t, "minutes")

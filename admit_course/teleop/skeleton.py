@@ -31,8 +31,10 @@ ticks of 100 ns for ``"kinect_csv"``, seconds for ``"admit"``) and the median fr
 checked against the sensor's frame rate (:data:`FRAME_RATE_RANGE`: a Kinect v2 records at 30 Hz,
 15 Hz in low light). Timestamps written in another unit (milliseconds, microseconds, seconds
 where ticks are expected, ...) are off by a factor of at least 10 and give 3 Hz or 300 kHz: the
-loader refuses them and names the unit that gives a Kinect frame rate. ``time_unit`` (one of
-:data:`TIME_UNITS`) reads them in that unit instead; an explicit unit is trusted (no rate check).
+loader refuses them (:class:`TimeUnitError`, its ``unit`` the unit that gives a Kinect frame
+rate) and names that unit. ``time_unit`` (one of :data:`TIME_UNITS`) reads them in that unit
+instead; an explicit unit is trusted (no rate check; :func:`frame_rate_problem` tells a caller
+whether a recording read so has a Kinect's frame rate).
 
 **Jumps.** :func:`reject_jumps` marks a joint sample *not tracked* where the joint would have
 moved faster than :data:`MAX_JOINT_SPEED` (10 m/s) since its last plausible sample: a Kinect
@@ -47,13 +49,13 @@ from pathlib import Path
 
 import numpy as np
 
-from admit_course import atomic
+from admit_course import atomic, checks
 
 __all__ = [
     "JOINTS", "JOINT_INDEX", "N_JOINTS", "NOT_TRACKED", "INFERRED", "TRACKED", "KINECT_TICK",
-    "SkeletonFormatError", "Recording", "load_recording", "load_kinect_csv", "load_ntu",
+    "SkeletonFormatError", "TimeUnitError", "Recording", "load_recording", "load_kinect_csv", "load_ntu",
     "load_admit", "save_recording", "detect_format", "TIME_UNITS", "FRAME_RATE_RANGE", "MAX_JOINT_SPEED",
-    "reject_jumps",
+    "reject_jumps", "frame_rate_problem", "RESERVED_META",
 ]
 
 #: Kinect v2 joint names, in the SDK's ``JointType`` order (index = position in this tuple).
@@ -99,6 +101,15 @@ class SkeletonFormatError(ValueError):
     """A skeleton file or array that cannot be read; the message names file, line/frame, field."""
 
 
+class TimeUnitError(SkeletonFormatError):
+    """A file's timestamps are not in the unit they are read in. ``unit`` is the key of
+    :data:`TIME_UNITS` that gives a Kinect frame rate (``None``: no unit does)."""
+
+    def __init__(self, message: str, unit: str | None = None):
+        super().__init__(message)
+        self.unit = unit
+
+
 @dataclass(frozen=True)
 class Recording:
     """A skeleton recording: ``T`` frames of the 25 Kinect v2 joints.
@@ -139,6 +150,7 @@ class Recording:
         if t.size > 1 and np.any(np.diff(t) <= 0):
             k = int(np.argmax(np.diff(t) <= 0)) + 1
             raise SkeletonFormatError(f"Recording t must be strictly increasing (frame {k}: {t[k]} after {t[k-1]})")
+        _check_state_type(st)
         if not np.all(np.isin(st, (NOT_TRACKED, INFERRED, TRACKED))):
             k, j = np.argwhere(~np.isin(st, (NOT_TRACKED, INFERRED, TRACKED)))[0]
             raise SkeletonFormatError(f"frame {k}, joint {JOINTS[j]}: tracking state {st[k, j]} not in 0/1/2")
@@ -167,6 +179,25 @@ class Recording:
     def state(self, name: str) -> np.ndarray:
         """Tracking states ``(T,)`` of joint ``name``."""
         return self.states[:, _index(name)]
+
+
+def _check_state_type(st: np.ndarray) -> None:
+    """Tracking states must be integers (an int array, or whole floats): a string ``"2"`` or a
+    bool is refused, naming the first such entry."""
+    if st.dtype.kind in "iu" or st.size == 0:
+        return
+    if st.dtype.kind == "f":
+        bad = ~(np.isfinite(st) & (st == np.round(st)))
+    else:
+        flat = st.reshape(-1)
+        bad = np.array([isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer))
+                        and not (isinstance(v, (float, np.floating)) and float(v).is_integer())
+                        for v in flat]).reshape(st.shape)
+    if bad.any():
+        k, j = np.argwhere(bad)[0]
+        v = st[k, j]
+        raise SkeletonFormatError(f"frame {k}, joint {JOINTS[j]}: tracking state {v!r} ({type(v).__name__}) must be "
+                                  f"an integer: 0 not tracked, 1 inferred, 2 tracked")
 
 
 def _index(name: str) -> int:
@@ -234,32 +265,46 @@ def _check_unit(time_unit: str | None, default: str) -> tuple[str, bool]:
     return time_unit, False
 
 
+def frame_rate_problem(t, unit: str) -> tuple[str, str | None] | None:
+    """Whether timestamps read in ``unit`` give a Kinect's frame rate (:data:`FRAME_RATE_RANGE`).
+
+    ``t`` are the frame times in seconds as read in ``unit`` (a :class:`Recording`'s ``t``, or
+    the file's numbers times ``TIME_UNITS[unit]``). Returns ``None`` if the median frame interval
+    gives a rate inside the range (or there are fewer than two increasing frames); otherwise
+    ``(what is wrong, the unit that gives a Kinect frame rate or None)``.
+    """
+    if unit not in TIME_UNITS:
+        raise ValueError(f"unit must be one of {sorted(TIME_UNITS)}, got {unit!r}")
+    d = np.diff(np.asarray(t, float))
+    d = d[d > 0]
+    if d.size == 0:
+        return None
+    med = float(np.median(d))           # s, as read in unit
+    lo, hi = FRAME_RATE_RANGE
+    rate = 1.0 / med
+    if lo <= rate <= hi:
+        return None
+    raw = med / TIME_UNITS[unit]        # the interval as written in the file
+    fits = {u: 1.0 / (raw * f) for u, f in TIME_UNITS.items() if lo <= 1.0 / (raw * f) <= hi}
+    problem = (f"the timestamps are not in {_UNIT_NAMES[unit]}: read so, the median frame interval is "
+               f"{med:.3g} s ({rate:.3g} Hz), but a Kinect v2 records at 30 Hz (15 Hz in low light)")
+    if not fits:
+        return f"{problem}; no unit of {sorted(TIME_UNITS)} gives {lo:g}-{hi:g} Hz", None
+    guess = min(fits, key=lambda u: abs(np.log(fits[u] / 30.0)))
+    return (f"{problem}; read as {_UNIT_NAMES[guess]} they give {fits[guess]:.3g} Hz: the file's timestamps "
+            f"are in {_UNIT_NAMES[guess]} (time unit {guess!r})"), guess
+
+
 def _seconds(path: Path, raw: np.ndarray, unit: str, checked: bool) -> np.ndarray:
     """Timestamps ``raw`` (as written, in ``unit``) -> seconds from the first frame; the median
     frame interval checked against :data:`FRAME_RATE_RANGE` if ``checked`` (module docstring)."""
     t = (raw - raw[0]) * TIME_UNITS[unit]
-    if not checked or raw.size < 2:
+    if not checked:
         return t
-    d = np.diff(raw)
-    d = d[d > 0]
-    if d.size == 0:
-        return t  # not increasing: _make names the frame
-    med = float(np.median(d))
-    lo, hi = FRAME_RATE_RANGE
-    rate = 1.0 / (med * TIME_UNITS[unit])
-    if lo <= rate <= hi:
-        return t
-    fits = {u: 1.0 / (med * f) for u, f in TIME_UNITS.items() if lo <= 1.0 / (med * f) <= hi}
-    if fits:
-        guess = min(fits, key=lambda u: abs(np.log(fits[u] / 30.0)))
-        hint = (f"read as {_UNIT_NAMES[guess]} they give {fits[guess]:.3g} Hz: pass time_unit={guess!r} "
-                f"(angles: --time-unit {guess})")
-    else:
-        hint = f"no unit of {sorted(TIME_UNITS)} gives {lo:g}-{hi:g} Hz"
-    raise SkeletonFormatError(
-        f"{path}: the timestamps are not in {_UNIT_NAMES[unit]}: read so, the median frame interval is "
-        f"{med * TIME_UNITS[unit]:.3g} s ({rate:.3g} Hz), but a Kinect v2 records at 30 Hz (15 Hz in low light); "
-        f"{hint}")
+    found = frame_rate_problem(t, unit)   # not increasing: _make names the frame
+    if found is not None:
+        raise TimeUnitError(f"{path}: {found[0]}", found[1])
+    return t
 
 
 def _parse_fields(path: Path, lineno: int, fields: list[str], what: str) -> np.ndarray:
@@ -355,8 +400,8 @@ def _make(path, t, P, S, fmt, meta=None) -> Recording:
     if t.size > 1 and np.any(np.diff(t) <= 0):
         k = int(np.argmax(np.diff(t) <= 0)) + 1
         raise SkeletonFormatError(f"{path}: frame {k}: time {t[k]:.6f} s does not increase (previous {t[k-1]:.6f} s)")
-    m = {"source": str(path), "format": fmt}
-    m.update(meta or {})
+    m = dict(meta or {})
+    m.update({"source": str(path), "format": fmt})   # the file read, whatever its comments say
     return Recording(t, np.array(P), np.array(S), m)
 
 
@@ -454,21 +499,58 @@ def load_admit(path: str | Path, time_unit: str | None = None) -> Recording:
     return _make(path, t, P, S, "admit", meta)
 
 
+#: metadata keys :func:`save_recording` does not take from ``meta``: set by the loader (the file
+#: read, its format, the unit its timestamps were read in) or written by the writer (the units line)
+RESERVED_META = ("source", "format", "time_unit", "units")
+#: the characters ``str.splitlines`` breaks a line at: a metadata line must hold none of them
+_LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
+
+
+def _meta_key(key) -> str:
+    if not isinstance(key, str):
+        raise ValueError(f"save_recording: meta key {key!r} must be a str, got {type(key).__name__}")
+    if key != key.strip() or not key or ":" in key or any(c in key for c in _LINE_BREAKS) or key.startswith("#"):
+        raise ValueError(f"save_recording: meta key {key!r} cannot be written as a '# key: value' line and read "
+                         f"back: a key must be non-empty, without ':', line breaks, a leading '#' or "
+                         f"surrounding spaces")
+    if key in RESERVED_META:
+        raise ValueError(f"save_recording: meta key {key!r} is reserved (set when the file is read or written: "
+                         f"{', '.join(RESERVED_META)}); choose another key")
+    return key
+
+
+def _meta_value(value) -> str:
+    text = str(value)
+    for c in _LINE_BREAKS:
+        text = text.replace(c, " ")
+    return text.strip()
+
+
 def save_recording(rec: Recording, path: str | Path, *, meta: dict | None = None, decimals: int = 5) -> Path:
     """Write ``rec`` in the project's format (:func:`load_admit` reads it back).
 
-    Positions are written with ``decimals`` decimals (m; 5 = 10 micrometres), times with 6.
-    ``meta`` (merged over ``rec.meta``) is written as ``# key: value`` lines (one line each,
-    values converted with ``str``).
+    Positions are written with ``decimals`` decimals (an integer >= 0; m; 5 = 10 micrometres),
+    times with 6. ``meta`` (merged over ``rec.meta``) is written as ``# key: value`` lines, one
+    line each, and read back as ``{key: value}`` of strings: a value is converted with ``str``,
+    its line breaks written as spaces and its surrounding spaces dropped (what the loader
+    returns). A key must be a non-empty ``str`` without ``:``, line breaks, a leading ``#`` or
+    surrounding spaces, and not one of :data:`RESERVED_META` (``ValueError`` naming the key);
+    ``rec.meta``'s reserved keys are not written (the loader sets them again).
+
+    Raises ``IsADirectoryError`` if ``path`` is a folder. The file is written atomically
+    (:mod:`admit_course.atomic`): an interrupted write leaves the previous file or none.
     """
     path = Path(path)
-    m = {k: v for k, v in rec.meta.items() if k not in ("source", "format", "time_unit")}  # t is written in s
-    m.update(meta or {})
+    decimals = checks.integer(decimals, "save_recording: decimals", minimum=0)
+    if path.is_dir():
+        raise IsADirectoryError(f"save_recording: {path} is a folder; name the file to write")
+    m = {_meta_key(k): v for k, v in rec.meta.items() if k not in RESERVED_META}   # t is written in s
+    m.update({_meta_key(k): v for k, v in (meta or {}).items()})
     buf = io.StringIO()
     buf.write(_ADMIT_MAGIC + "\n")
     buf.write("# units: t in s, x y z in m (Kinect camera frame), state 0 not tracked / 1 inferred / 2 tracked\n")
     for k, v in m.items():
-        buf.write(f"# {k}: {str(v).replace(chr(10), ' ')}\n")
+        buf.write(f"# {k}: {_meta_value(v)}\n")
     buf.write(",".join(_admit_header()) + "\n")
     for k in range(len(rec)):
         row = [f"{rec.t[k]:.6f}"]
@@ -501,8 +583,8 @@ def reject_jumps(rec: Recording, joints=None, max_speed: float = MAX_JOINT_SPEED
     Returns the cleaned recording and ``{"max_speed_m_s", "n_rejected", "rejected": {joint:
     count}, "samples": [[frame, t, joint, speed], ...] (first 20)}``.
     """
-    if not (np.isfinite(max_speed) and max_speed > 0):
-        raise ValueError(f"max_speed must be a positive number of m/s, got {max_speed}")
+    max_speed = checks.number(max_speed, "max_speed", minimum=0.0, exclusive=True)
+    max_gap = checks.number(max_gap, "max_gap", minimum=0.0, exclusive=True)
     names = list(JOINTS) if joints is None else list(dict.fromkeys(joints))
     t = rec.t
     pos, st = rec.positions.copy(), rec.states.copy()
