@@ -33,7 +33,12 @@ def array(x, shape: tuple, name: str, *, where: str = "", error: type[ValueError
     """
     suffix = f" {where}" if where else ""
     try:
-        a = np.asarray(x, dtype=float)
+        raw = np.asarray(x)
+        # strings and booleans are not numbers: "0.1" or True is refused, not converted
+        if raw.dtype.kind in "USbO" and (raw.dtype.kind != "O" or any(isinstance(v, (str, bytes, bool, np.bool_))
+                                                                         for v in raw.ravel().tolist())):
+            raise TypeError
+        a = np.asarray(raw, dtype=float)
     except (TypeError, ValueError):
         raise error(f"{name} must be numbers of shape {tuple(shape)}, got {x!r}{suffix}") from None
     if a.shape != tuple(shape):

@@ -48,8 +48,8 @@ def test_logs_every_signal_and_round_trips(baxter, tmp_path):
 class _Counter:
     """Observer/admittance stand-ins that record the protocol calls."""
 
-    def __init__(self):
-        self.calls = []
+    def __init__(self, name="counter"):
+        self.calls, self.name = [], name
 
     def reset(self, *a):
         self.calls.append("reset")
@@ -63,16 +63,65 @@ class _Counter:
         return q_d + 0.01 * tau_hat, qd_d, qdd_d
 
     def signals(self):
-        return {"counter": len(self.calls)}
+        return {self.name: len(self.calls)}
 
 
 def test_observer_and_admittance_protocol(baxter):
-    obs, adm = _Counter(), _Counter()
+    obs, adm = _Counter("observer_calls"), _Counter("admittance_calls")
     res = simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=obs, admittance=adm)
     assert obs.calls[0] == "reset" and obs.calls.count("update") == 9
     assert adm.calls[0] == "reset" and adm.calls[1] == ("step", (0.0, 0.0)) and adm.calls[2] == ("step", (0.0, 1.0))
     assert np.allclose(res["q_r"][1:] - res["q_d"][1:], [0.0, 0.01])
-    assert res["counter"].shape == (10,)
+    assert res["observer_calls"].shape == res["admittance_calls"].shape == (10,)
+    assert res["admittance_calls"][-1] == len(adm.calls) and res["observer_calls"][-1] == len(obs.calls)
+
+
+def test_a_blocks_signal_may_not_overwrite_the_log(baxter):
+    """A block's signal named like the runner's own (``q``) or another block's is refused."""
+    with pytest.raises(ValueError, match=r"_Counter.signals\(\) may not use the name 'q': it is one of the runner's own signals"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=_Counter("q"))
+    with pytest.raises(ValueError, match=r"may not use the name 'tau_applied'"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, admittance=_Counter("tau_applied"))
+    with pytest.raises(ValueError, match=r"_Counter.signals\(\) may not use the name 'calls': it is _Counter's signal; rename it"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=_Counter("calls"), admittance=_Counter("calls"))
+
+
+class _Shifty(_Counter):
+    def signals(self):
+        return {"x": np.zeros(1 + len(self.calls) // 3)}
+
+
+def test_a_signal_that_changes_shape_or_is_not_a_number_is_named(baxter):
+    with pytest.raises(ValueError, match=r"_Shifty.signals\(\)\['x'\] must keep one shape of numbers \(1,\), got .* at step 2"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=_Shifty())
+    word = type("Word", (_Counter,), {"signals": lambda self: {"w": "abc"}})
+    with pytest.raises(ValueError, match=r"Word.signals\(\)\['w'\] must be numbers, got 'abc'"):
+        simulate(baxter, PDGravity(baxter.model), REF, 0.01, observer=word())
+
+
+def test_wrong_arguments_of_the_runner_are_named(baxter):
+    from admit_course.robot.baxter import ExternalForce as F
+
+    pd = PDGravity(baxter.model)
+    with pytest.raises(TypeError, match=r"forces must be a sequence of ExternalForce \(e.g. \[force\]\)"):
+        simulate(baxter, pd, REF, 0.01, forces=F((0.0, 0.0, 1.0)))
+    with pytest.raises(TypeError, match=r"forces\[0\] must be an ExternalForce, got 1.0"):
+        simulate(baxter, pd, REF, 0.01, forces=[1.0])
+    with pytest.raises(TypeError, match=r"noise must be a MeasurementNoise or None, got 0.1"):
+        simulate(baxter, pd, REF, 0.01, noise=0.1)
+    with pytest.raises(TypeError, match=r"meta must be a dict or None, got list"):
+        simulate(baxter, pd, REF, 0.01, meta=[1, 2])
+    two = lambda t: REF(t)[:2]  # noqa: E731
+    with pytest.raises(ArgumentError, match=r"reference must return \(q_d, qd_d, qdd_d\), got 2 values at step 0"):
+        simulate(baxter, pd, two, 0.01)
+    with pytest.raises(ArgumentError, match=r"reference must return \(q_d, qd_d, qdd_d\), got None at step 0"):
+        simulate(baxter, pd, lambda t: None, 0.01)
+    adm = type("TwoOut", (_Counter,), {"step": lambda self, q_d, qd_d, qdd_d, tau: (q_d, qd_d)})
+    with pytest.raises(ArgumentError, match=r"admittance must return \(q_r, qd_r, qdd_r\), got 2 values at step 0"):
+        simulate(baxter, pd, REF, 0.01, admittance=adm())
+    with pytest.raises(ValueError, match=r"duration 1000000000000.0 s is 1000000000000000 steps of dt = 0.001 s: the log \(about .* GB\) "
+                                         r"cannot be allocated; shorten the run"):
+        simulate(baxter, pd, REF, 1e12)
 
 
 def test_bad_controller_output_names_step_and_time(baxter):
@@ -304,3 +353,17 @@ def test_load_and_save_refuse_an_inconsistent_run(baxter, tmp_path, case, match)
     with pytest.raises(ValueError, match=match):
         SimResult(t, sig, meta).save(tmp_path / "f")
     assert not list(tmp_path.glob("f*"))
+
+
+@pytest.mark.parametrize("meta, match", [
+    ({"x": object()}, r"meta\['x'\] is a object .* cannot be saved as JSON and loaded back"),
+    ({"x": {"y": [1.0, float("nan")]}}, r"meta\['x'\]\['y'\]\[1\] is nan \(JSON has no NaN or inf; store None\)"),
+    ({3: "a"}, r"meta key 3 must be a string"),
+    ({"x": np.array([1.0, np.inf])}, r"meta\['x'\] contains non-finite values"),
+])
+def test_save_refuses_metadata_that_would_not_load_back(baxter, tmp_path, meta, match):
+    res = simulate(baxter, PDGravity(baxter.model), REF, 0.01)
+    res.meta.update(meta)
+    with pytest.raises(ValueError, match=match):
+        res.save(tmp_path / "m")
+    assert not list(tmp_path.iterdir())

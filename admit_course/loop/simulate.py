@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from admit_course import atomic
-from admit_course.checks import array, finite_vectors, integer, number, vector
+from admit_course.checks import ArgumentError, array, finite_vectors, integer, number, vector
 
 __all__ = ["MeasurementNoise", "SimResult", "ResultFileError", "FINGERPRINT", "META_FINGERPRINT", "simulate"]
 
@@ -176,6 +176,7 @@ class SimResult:
         self.check(where=f"result to save as {stem}")
         if FINGERPRINT in self.meta:
             raise ValueError(f"meta may not hold the key {FINGERPRINT!r} (save records it)")
+        _check_meta(self.meta)
         for reserved in ("t", META_FINGERPRINT):
             if reserved in self.signals:
                 raise ValueError(f"a signal may not be named {reserved!r} (save writes its own array of that name)")
@@ -245,11 +246,36 @@ def _with_ext(stem: Path, ext: str) -> Path:
 
 
 def _jsonable(x):
+    """JSON for what ``json`` does not know: numpy arrays and scalars, paths; anything else is
+    refused (its ``str`` would not load back as the same value)."""
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, (np.floating, np.integer, np.bool_)):
         return x.item()
-    return str(x)
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(f"a {type(x).__name__} ({x!r}) cannot be saved as JSON")
+
+
+def _check_meta(meta, where: str = "meta") -> None:
+    """Metadata that loads back equal: string keys, finite numbers (JSON has no NaN or inf),
+    and values :func:`_jsonable` can write."""
+    if isinstance(meta, dict):
+        for k, v in meta.items():
+            if not isinstance(k, str):
+                raise ValueError(f"{where} key {k!r} must be a string (JSON keys are strings)")
+            _check_meta(v, f"{where}[{k!r}]")
+    elif isinstance(meta, (list, tuple)):
+        for i, v in enumerate(meta):
+            _check_meta(v, f"{where}[{i}]")
+    elif isinstance(meta, np.ndarray):
+        if meta.dtype.kind == "f" and not np.all(np.isfinite(meta)):
+            raise ValueError(f"{where} contains non-finite values (JSON has no NaN or inf; store None)")
+    elif isinstance(meta, (float, np.floating)):
+        if not math.isfinite(meta):
+            raise ValueError(f"{where} is {meta} (JSON has no NaN or inf; store None)")
+    elif meta is not None and not isinstance(meta, (str, bool, int, np.integer, np.bool_, Path)):
+        raise ValueError(f"{where} is a {type(meta).__name__} ({meta!r}), which cannot be saved as JSON and loaded back")
 
 
 class _Check:
@@ -267,9 +293,16 @@ class _Check:
 
     def vectors(self, xs, names: tuple, k: int) -> tuple:
         """The same for a block's three outputs (``names``), e.g. ``(q_r, q̇_r, q̈_r)``."""
-        xs = tuple(xs)
-        if len(xs) == 3 and finite_vectors(xs, self.n):
+        if type(xs) is tuple and len(xs) == 3 and finite_vectors(xs, self.n):
             return xs
+        block = names[0].rsplit(" ", 1)[0]
+        want = "(" + ", ".join(nm.rsplit(" ", 1)[-1] for nm in names) + ")"
+        try:
+            xs = tuple(xs)
+        except TypeError:
+            raise ArgumentError(f"{block} must return {want}, got {xs!r} {self.where(k)}") from None
+        if len(xs) != len(names):
+            raise ArgumentError(f"{block} must return {want}, got {len(xs)} values {self.where(k)}")
         return tuple(vector(x, self.n, name, where=self.where(k)) for x, name in zip(xs, names))
 
     def where(self, k: int) -> str:
@@ -278,6 +311,8 @@ class _Check:
 
 _SIGNALS = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
             "tau", "tau_applied", "tau_ext", "tau_ext_hat")
+#: every signal the runner logs itself (a block's ``signals()`` may not reuse these names)
+RUNNER_SIGNALS = frozenset(_SIGNALS) | {"clipped", "at_limit", "tau_friction", "t"}
 
 
 class _Log:
@@ -288,7 +323,7 @@ class _Log:
     :meth:`signals` after it: a pre-sampled reference (``sampled``), ``q_r = q_d`` without an
     admittance, the measurement without noise."""
 
-    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources") + _SIGNALS
+    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources", "_owner", "_own") + _SIGNALS
 
     def __init__(self, N: int, n: int, plant, sources, *, noisy: bool, sampled, admittance: bool):
         self.N, self.plant, self.noisy, self.admitted = N, plant, noisy, admittance
@@ -300,7 +335,9 @@ class _Log:
         (self.q, self.qd, self.q_meas, self.qd_meas, self.q_d, self.qd_d, self.qdd_d, self.q_r, self.qd_r,
          self.qdd_r, self.tau, self.tau_applied, self.tau_ext, self.tau_ext_hat) = (self.arrays[k] for k in _SIGNALS)
         self.extra: dict[str, np.ndarray] = {}   # the blocks' signals, by name
+        self._owner: dict[str, str] = {}          # which block logs each of them
         self.sources = list(sources)
+        self._own = [{} for _ in self.sources]    # each block's own signals (the same arrays as extra's)
 
     def record(self, k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat) -> None:
         """Step ``k``'s row of every signal (the true external torque read from the plant)."""
@@ -313,12 +350,32 @@ class _Log:
             self.q_r[k], self.qd_r[k], self.qdd_r[k] = q_r, qd_r, qdd_r
         if self.plant.forces:
             self.tau_ext[k] = self.plant.external_torque(t)
-        for source in self.sources:
+        for source, own in zip(self.sources, self._own):
             for key, val in source.signals().items():
-                arr = self.extra.get(key)
+                arr = own.get(key)
                 if arr is None:   # a new name: its array, shaped by its first value (0 where not given)
-                    arr = self.extra[key] = np.zeros((self.N,) + np.shape(val))
-                arr[k] = val
+                    arr = own[key] = self._new_signal(source, key, val)
+                try:
+                    arr[k] = val
+                except (ValueError, TypeError):
+                    raise ValueError(f"{type(source).__name__}.signals()[{key!r}] must keep one shape of numbers "
+                                     f"{arr.shape[1:]}, got {val!r} at step {k} (t = {t:.3f} s)") from None
+
+    def _new_signal(self, source, key: str, val) -> np.ndarray:
+        """The log's array for a block's new signal ``key``, shaped by its first value; a name of
+        the runner's own signals (or another block's) is refused, so no block overwrites the log."""
+        owner = type(source).__name__
+        if key in self.arrays or key in RUNNER_SIGNALS or key in self.extra:
+            raise ValueError(f"{owner}.signals() may not use the name {key!r}: it is "
+                             + (f"{self._owner[key]}'s signal" if key in self.extra else "one of the runner's own signals")
+                             + "; rename it")
+        try:
+            shape = np.shape(np.asarray(val, dtype=float))
+        except (ValueError, TypeError):
+            raise ValueError(f"{owner}.signals()[{key!r}] must be numbers, got {val!r}") from None
+        self._owner[key] = owner
+        arr = self.extra[key] = np.zeros((self.N,) + shape)
+        return arr
 
     def signals(self) -> dict[str, np.ndarray]:
         """Every signal after the loop: the rows not written per step filled, ``clipped``,
@@ -344,6 +401,9 @@ class _Log:
 def _sampled_reference(reference, N: int, n: int, dt: float):
     """``reference.sample`` on the run's time grid, checked: three (N, n) finite arrays."""
     out = reference.sample(np.arange(N) * dt)
+    if not (isinstance(out, (tuple, list)) and len(out) == 3):
+        got = f"{len(out)} values" if isinstance(out, (tuple, list)) else repr(type(out).__name__)
+        raise ArgumentError(f"reference.sample must return (q_d, qd_d, qdd_d), got {got}")
     return tuple(array(a, (N, n), f"reference.sample {name}") for a, name in zip(out, ("q_d", "qd_d", "qdd_d")))
 
 
@@ -367,6 +427,20 @@ def _limit_contact_report(at_limit, joints, dt: float) -> dict | None:
         hit = np.flatnonzero(at_limit[:, j])
         per[str(name)] = {"steps": int(hit.size), "first_time_s": float(hit[0] * dt) if hit.size else None}
     return {"steps": int(np.any(at_limit, axis=1).sum()), "per_joint": per}
+
+
+def _force_list(forces) -> list:
+    """``forces`` as a list of external forces (a single force, a string or a non-sequence refused)."""
+    if hasattr(forces, "force") or isinstance(forces, (str, bytes)):
+        raise TypeError(f"forces must be a sequence of ExternalForce (e.g. [force]), got {forces!r}")
+    try:
+        forces = list(forces)
+    except TypeError:
+        raise TypeError(f"forces must be a sequence of ExternalForce, got {forces!r}") from None
+    for k, f in enumerate(forces):
+        if not all(hasattr(f, a) for a in ("force", "link", "point", "t_start", "t_end")):
+            raise TypeError(f"forces[{k}] must be an ExternalForce, got {f!r}")
+    return forces
 
 
 def _check_periods(dt: float, **blocks) -> None:
@@ -433,15 +507,25 @@ def simulate(
     if N < 1:
         raise ValueError(f"duration {duration} s is shorter than one step dt = {dt} s")
     n = plant.n
+    forces = _force_list(forces)
+    if noise is not None and not isinstance(noise, MeasurementNoise):
+        raise TypeError(f"noise must be a MeasurementNoise or None, got {noise!r}")
+    if meta is not None and not isinstance(meta, dict):
+        raise TypeError(f"meta must be a dict or None, got {type(meta).__name__}")
     plant.reset(q0, qd0)
     plant.clear_forces()
     for f in forces:
         plant.add_force(f)
     measure = noise.sampler(n) if noise is not None else None
     check = _Check(n, dt)
-    sampled = _sampled_reference(reference, N, n, dt) if hasattr(reference, "sample") else None
     sources = [s for s in (controller, observer, admittance) if s is not None and hasattr(s, "signals")]
-    log = _Log(N, n, plant, sources, noisy=measure is not None, sampled=sampled, admittance=admittance is not None)
+    try:
+        sampled = _sampled_reference(reference, N, n, dt) if hasattr(reference, "sample") else None
+        log = _Log(N, n, plant, sources, noisy=measure is not None, sampled=sampled, admittance=admittance is not None)
+    except MemoryError:
+        size = N * n * 8 * (len(_SIGNALS) + 3) / 1e9
+        raise ValueError(f"duration {duration} s is {N} steps of dt = {dt} s: the log (about {size:.3g} GB) cannot be "
+                         f"allocated; shorten the run") from None
     desired = _desired(reference, sampled, N, dt, check)
     bar = None
     if progress:
