@@ -55,11 +55,11 @@ def test_gap_errors():
         fill_gaps(t, np.zeros(4))
     with pytest.raises(ConditioningError, match=r"valid must have the shape of q \(4, 2\), got \(4, 3\)"):
         fill_gaps(t, np.zeros((4, 2)), np.ones((4, 3), bool))  # was numpy's broadcast error
-    with pytest.raises(ConditioningError, match="rate must be a positive"):
+    with pytest.raises(ConditioningError, match="rate must be a finite number > 0, got 0.0"):
         condition(t, np.zeros((4, 1)), rate=0)
-    with pytest.raises(ConditioningError, match="meas_std must be > 0"):
+    with pytest.raises(ConditioningError, match=r"KalmanTuning.meas_std must be finite and >= 1e-09 rad \(MIN_MEAS_STD\), got 0.0"):
         condition(t, np.zeros((4, 1)), tuning=KalmanTuning(meas_std=0.0))
-    with pytest.raises(ConditioningError, match="q_c must be > 0"):
+    with pytest.raises(ConditioningError, match="KalmanTuning.q_c must be finite and > 0, got nan"):
         condition(t, np.zeros((4, 1)), tuning=KalmanTuning(q_c=np.nan))
     with pytest.raises(ConditioningError, match=r"KalmanTuning.meas_std must be one value or 7 \(one per angle\), got 2"):
         condition(t, np.zeros((4, 7)), tuning=KalmanTuning(meas_std=(0.1, 0.2)))
@@ -175,7 +175,7 @@ def test_find_gaps():
     v[30:34, 1] = True    # 0.37 s without b is still too long
     assert [x["before"] for x in find_gaps(t, v)] == [33]
     assert find_gaps(t, v, max_gap=0.5) == []
-    with pytest.raises(ConditioningError, match="max_gap must be a positive"):
+    with pytest.raises(ConditioningError, match="max_gap must be a finite number > 0, got 0.0"):
         find_gaps(t, v, max_gap=0)
 
 
@@ -184,7 +184,7 @@ def test_a_gap_in_the_timestamps_is_refused_with_frame_and_time(gap):
     t, q = _steady()
     t[60:] += gap
     with pytest.raises(GapError, match=rf"frame 60 \(t = {t[60]:.3f} s\) comes {gap + 1 / 30:.3f} s after frame 59 "
-                                       r".*longer than max_gap = 0.2 s .* gaps='hold'"):
+                                       r".*longer than max_gap = 0.2 s .*never interpolated across$"):
         condition(t, q, rate=100.0)
     assert issubclass(GapError, ConditioningError)
 
@@ -236,3 +236,58 @@ def test_drop_policy_gaps_and_options():
     assert condition(t, q, missing="interpolate", max_gap=0.5).info["continuous"]
     with pytest.raises(ConditioningError, match="gaps must be one of"):
         condition(t, q, gaps="bridge")
+
+
+def test_a_rate_too_low_for_two_samples_is_refused_and_the_grid_end_is_reported():
+    t = np.arange(156) / 30.0                      # 5.167 s
+    q = np.sin(t)[:, None]
+    with pytest.raises(ConditioningError, match=r"rate = 0.1 Hz gives 1 output sample over the recording's 5.16667 s "
+                                                r"\(first to last frame\); at least 2 are needed: rate >= 0.193548 Hz"):
+        condition(t, q, rate=0.1)
+    with pytest.raises(ConditioningError, match="rate = 1e-09 Hz gives 1 output sample"):
+        condition(t, q, rate=1e-9)
+    c = condition(t, q, rate=1.0)                  # the grid is uniform: it ends at the last step before 5.167 s
+    np.testing.assert_allclose(c.t, np.arange(6.0))
+    assert c.info["tail_s"] == pytest.approx(t[-1] - 5.0)
+    assert condition(t, q, rate=1 / t[-1]).t.size == 2   # exactly two samples: first and last frame
+
+
+def test_bad_arguments_name_the_argument():
+    t = np.arange(10) / 30.0
+    q = np.zeros((10, 1))
+    for kw, match in (({"rate": "100"}, r"rate must be a finite number > 0, got '100' \(str\)"),
+                      ({"max_gap": float("nan")}, "max_gap must be a finite number > 0, got nan"),
+                      ({"tuning": {"meas_std": 0.1}}, r"tuning must be a KalmanTuning\(meas_std=..., q_c=...\), got dict"),
+                      ({"smoother": "no"}, "smoother must be True"),
+                      ({"tuning": KalmanTuning(meas_std=1e-300)}, r"KalmanTuning.meas_std must be finite and >= 1e-09"),
+                      ({"tuning": KalmanTuning(meas_std="0.1")}, "KalmanTuning.meas_std must be a number")):
+        with pytest.raises(ConditioningError, match=match):
+            condition(t, q, **kw)
+    z = np.sin(t)
+    for args, match in (((0.03, np.nan), "kalman_ca: q_c must be a finite number > 0, got nan"),
+                        ((-1, 50.0), r"kalman_ca: meas_std must be a finite number >= 1e-09, got -1"),
+                        ((0, 50.0), r"kalman_ca: meas_std must be a finite number >= 1e-09, got 0"),
+                        ((1e-300, 50.0), r"kalman_ca: meas_std must be a finite number >= 1e-09, got 1e-300")):
+        with pytest.raises(ConditioningError, match=match):
+            kalman_ca(t, z, *args)
+    assert np.all(np.isfinite(kalman_ca(t, z, 1e-9, 50.0)))   # the smallest accepted noise still filters
+
+
+def test_quintic_resample_refuses_non_finite_times():
+    t = np.arange(3.0)
+    x = np.zeros((3, 3))
+    with pytest.raises(ConditioningError, match=r"t_out contains non-finite times \(index 1: nan\)"):
+        quintic_resample(t, x, [0.5, np.nan])
+    with pytest.raises(ConditioningError, match="the states x at the knots contain non-finite values"):
+        quintic_resample(t, np.full((3, 3), np.nan), [0.5])
+
+
+def test_find_gaps_checks_its_arguments():
+    from admit_course.teleop.conditioning import find_gaps
+
+    with pytest.raises(ConditioningError, match=r"find_gaps: expected t \(T,\) and valid \(T, n\) .* got \(3,\) and \(3,\)"):
+        find_gaps([0.0, 1.0, 2.0], [True, True, True])
+    with pytest.raises(ConditioningError, match="find_gaps: names must give one name per column of valid"):
+        find_gaps([0.0, 1.0], np.ones((2, 2), bool), names=["a"])
+    with pytest.raises(ConditioningError, match="max_gap must be a finite number > 0"):
+        find_gaps([0.0, 1.0], np.ones((2, 1), bool), max_gap="0.2")

@@ -40,3 +40,19 @@ def test_bad_references():
         SampledReference(t=[0.0, 0.0], q=np.zeros((2, 1)), qd=np.zeros((2, 1)), qdd=np.zeros((2, 1)))
     with pytest.raises(ValueError, match="non-finite"):
         SampledReference(t=[0.0, 1.0], q=[[0.0], [np.nan]], qd=np.zeros((2, 1)), qdd=np.zeros((2, 1)))
+
+
+def test_a_time_that_is_not_a_finite_number_is_refused():
+    sin = SinusoidReference([0.1, 0.2], [0.3, 0.1], [2.0, 3.0])
+    t = np.linspace(0.0, 1.0, 11)
+    grid = SampledReference(t, *(np.column_stack([t, -t]) for _ in range(3)))
+    for ref in (sin, grid):
+        name = type(ref).__name__
+        for bad in (np.nan, np.inf, "0.5", None):
+            with pytest.raises(ValueError, match=rf"{name}: t \(s\) must be a finite number"):
+                ref(bad)
+        with pytest.raises(ValueError, match=rf"{name}.sample: t contains non-finite values: \[ 0. nan\]"):
+            ref.sample(np.array([0.0, np.nan]))
+        with pytest.raises(ValueError, match=rf"{name}.sample: t must be a 1-D array of times"):
+            ref.sample(0.5)
+        ref(np.float64(0.5))    # numpy scalars are times too

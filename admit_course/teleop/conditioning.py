@@ -29,7 +29,13 @@ controller needs ``q_d`` continuous with bounded ``q̇_d, q̈_d``. Three steps, 
    Angles are unwrapped first (a yaw crossing ±pi is continuous).
 3. **Resampling** to ``rate`` Hz: on each frame interval a quintic Hermite polynomial matches
    the filtered ``(q, q̇, q̈)`` at both ends, so ``q_d, q̇_d, q̈_d`` are continuous (C²) and
-   ``q̇_d, q̈_d`` are the exact derivatives of ``q_d``.
+   ``q̇_d, q̈_d`` are the exact derivatives of ``q_d``. The output grid is uniform, the
+   controller's: ``t_k = t_0 + k / rate`` from the first frame ``t_0``, up to the last grid point
+   at or before the last frame ``t_1`` (within 1e-9 of a grid step). The grid is never stretched
+   to end exactly on ``t_1``: the last ``t_1 - t_N`` (less than one step ``1 / rate``; reported
+   as ``info["tail_s"]``) is not sampled. At 1 kHz that is under 1 ms; at 1 Hz a 19.963 s
+   recording ends at 19.0 s. A rate that gives fewer than two samples over the recording is
+   refused (:class:`ConditioningError` naming the rate, the duration and the lowest rate).
 
 **Long gaps are never bridged.** Across an interval without data the filter's prediction and the
 quintic are extrapolations: over seconds they swing arbitrarily far (tens to millions of rad).
@@ -55,14 +61,21 @@ import numpy as np
 from filterpy.common import Q_continuous_white_noise
 from filterpy.kalman import KalmanFilter
 
+from admit_course import checks
+
 __all__ = ["ConditioningError", "GapError", "KalmanTuning", "Conditioned", "fill_gaps", "kalman_ca",
-           "quintic_resample", "condition", "find_gaps", "MISSING_POLICIES", "GAP_POLICIES", "MAX_GAP"]
+           "quintic_resample", "condition", "find_gaps", "MISSING_POLICIES", "GAP_POLICIES", "MAX_GAP",
+           "MIN_MEAS_STD"]
 
 MISSING_POLICIES = ("interpolate", "hold", "drop")
 GAP_POLICIES = ("refuse", "hold")
 #: longest interval without data (s) that the conditioning bridges: six frame periods at 30 Hz
 #: (five frames lost in a row; the shipped recordings lose at most two). Longer gaps: ``gaps``.
 MAX_GAP = 0.2
+#: smallest measurement noise (rad) the filter takes: a nanoradian, far below any sensor's
+#: resolution (a Kinect angle's noise is about 0.03 rad). Far smaller values (1e-160 and below)
+#: make ``R = meas_std²`` underflow to 0 and the innovation covariance singular.
+MIN_MEAS_STD = 1e-9
 
 
 class ConditioningError(ValueError):
@@ -77,9 +90,10 @@ class GapError(ConditioningError):
 class KalmanTuning:
     """Constant-acceleration Kalman filter tuning (one value or one per angle).
 
-    meas_std : rad, measurement noise of an angle (Kinect jitter seen through the geometry)
+    meas_std : rad, measurement noise of an angle (Kinect jitter seen through the geometry),
+        at least :data:`MIN_MEAS_STD`
     q_c : rad²/s⁵, spectral density of the white jerk (how fast the operator may change
-        acceleration); tuned in ``notebooks/01_geometry_vector.ipynb``
+        acceleration), > 0; tuned in ``notebooks/01_geometry_vector.ipynb``
     """
 
     meas_std: float | tuple = 0.03
@@ -88,14 +102,22 @@ class KalmanTuning:
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """``(meas_std, q_c)`` as ``(n,)`` arrays, checked."""
         r, qc = (self._per_angle(name, n) for name in ("meas_std", "q_c"))
-        if np.any(~np.isfinite(r)) or np.any(r <= 0):
-            raise ConditioningError(f"KalmanTuning.meas_std must be > 0, got {self.meas_std}")
+        if np.any(~np.isfinite(r)) or np.any(r < MIN_MEAS_STD):
+            raise ConditioningError(f"KalmanTuning.meas_std must be finite and >= {MIN_MEAS_STD:g} rad "
+                                    f"(MIN_MEAS_STD), got {self.meas_std}")
         if np.any(~np.isfinite(qc)) or np.any(qc <= 0):
-            raise ConditioningError(f"KalmanTuning.q_c must be > 0, got {self.q_c}")
+            raise ConditioningError(f"KalmanTuning.q_c must be finite and > 0, got {self.q_c}")
         return r, qc
 
     def _per_angle(self, name: str, n: int) -> np.ndarray:
-        v = np.asarray(getattr(self, name), float)
+        raw = getattr(self, name)
+        try:
+            if isinstance(raw, (str, bytes)) or np.asarray(raw).dtype.kind not in "iuf":
+                raise TypeError
+            v = np.asarray(raw, float)
+        except (TypeError, ValueError):
+            raise ConditioningError(f"KalmanTuning.{name} must be a number or one number per angle, "
+                                    f"got {raw!r}") from None
         if v.ndim > 1 or v.size not in (1, n):
             raise ConditioningError(f"KalmanTuning.{name} must be one value or {n} (one per angle), got {v.size}")
         return np.broadcast_to(v.reshape(-1), (n,)).copy()
@@ -110,13 +132,16 @@ def _check_series(t, q, valid, names):
         raise ConditioningError(f"valid must have the shape of q {q.shape}, got {np.shape(valid)}")
     valid = np.isfinite(q) if valid is None else (np.asarray(valid, bool) & np.isfinite(q))
     if t.size < 2:
-        raise ConditioningError(f"need at least 2 frames, got {t.size}")
+        raise ConditioningError(f"need at least 2 frames to condition, got {t.size}")
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise ConditioningError("frame times must be finite and strictly increasing")
     names = list(names) if names is not None else [f"angle {i}" for i in range(q.shape[1])]
+    if len(names) != q.shape[1]:
+        raise ConditioningError(f"names must give one name per angle ({q.shape[1]}), got {len(names)}")
     for i, name in enumerate(names):
         if not valid[:, i].any():
-            raise ConditioningError(f"{name}: no valid sample in the whole recording (arm never tracked?)")
+            raise ConditioningError(f"{name}: no valid sample in the whole recording (every value NaN or marked "
+                                    f"invalid)")
     return t, q, valid, names
 
 
@@ -170,9 +195,12 @@ def kalman_ca(t, z, meas_std: float, q_c: float, smoother: bool = True) -> np.nd
     Raises
     ------
     ConditioningError
-        If ``z`` is not finite (fill the gaps first, :func:`fill_gaps`), the shapes differ or
-        the times do not increase.
+        If ``z`` is not finite (fill the gaps first, :func:`fill_gaps`), the shapes differ, the
+        times do not increase, ``meas_std`` is not a number >= :data:`MIN_MEAS_STD` or ``q_c``
+        not a number > 0.
     """
+    meas_std = checks.number(meas_std, "kalman_ca: meas_std", minimum=MIN_MEAS_STD, error=ConditioningError)
+    q_c = checks.number(q_c, "kalman_ca: q_c", minimum=0.0, exclusive=True, error=ConditioningError)
     t, z = np.asarray(t, float), np.asarray(z, float)
     if t.ndim != 1 or z.shape != t.shape or t.size < 1:
         raise ConditioningError(f"kalman_ca: expected t and z of the same shape (T,), got {t.shape} and {z.shape}")
@@ -202,6 +230,11 @@ def kalman_ca(t, z, meas_std: float, q_c: float, smoother: bool = True) -> np.nd
         # filterpy's RTS uses Fs[k+1], Qs[k+1] for the step k -> k+1
         Xs, _, _, _ = kf.rts_smoother(Xs[..., None], Ps, Fs, Qs)
         Xs = Xs[..., 0]
+    if not np.all(np.isfinite(Xs)):
+        k = int(np.argmax(~np.all(np.isfinite(Xs), axis=1)))
+        raise ConditioningError(f"kalman_ca: the filter's estimate is not finite at frame {k} (t = {t[k]:.3f} s) with "
+                                f"meas_std = {meas_std:g} rad, q_c = {q_c:g} rad²/s⁵: choose a tuning nearer the "
+                                f"angles' scale")
     return Xs
 
 
@@ -210,8 +243,8 @@ def quintic_resample(t, x, t_out) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    t : (T,) s knots; x : (T, 3, n) or (T, 3) states at the knots; t_out : (N,) s (clipped to
-        ``[t[0], t[-1]]``)
+    t : (T,) s knots; x : (T, 3, n) or (T, 3) states at the knots; t_out : (N,) s, finite
+        (clipped to ``[t[0], t[-1]]``: the end values are held)
 
     Returns
     -------
@@ -222,12 +255,20 @@ def quintic_resample(t, x, t_out) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     x = np.asarray(x, float)
     if t.ndim != 1 or t.size < 2 or x.shape[:2] != (t.size, 3) or x.ndim not in (2, 3):
         raise ConditioningError(f"quintic_resample: expected t (T >= 2,) and x (T, 3[, n]), got {t.shape} and {x.shape}")
-    if np.any(np.diff(t) <= 0):
-        raise ConditioningError("quintic_resample: knots must be strictly increasing")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ConditioningError("quintic_resample: knots must be finite and strictly increasing")
+    if not np.all(np.isfinite(x)):
+        raise ConditioningError("quintic_resample: the states x at the knots contain non-finite values")
+    t_out = np.asarray(t_out, float)
+    if t_out.ndim != 1:
+        raise ConditioningError(f"quintic_resample: t_out must be a 1-D array of times, got shape {t_out.shape}")
+    if not np.all(np.isfinite(t_out)):
+        raise ConditioningError(f"quintic_resample: t_out contains non-finite times (index "
+                                f"{int(np.argmax(~np.isfinite(t_out)))}: {t_out[~np.isfinite(t_out)][0]})")
     squeeze = x.ndim == 2
     if squeeze:
         x = x[..., None]
-    t_out = np.clip(np.asarray(t_out, float), t[0], t[-1])
+    t_out = np.clip(t_out, t[0], t[-1])
     k = np.clip(np.searchsorted(t, t_out, side="right") - 1, 0, t.size - 2)
     h = (t[k + 1] - t[k])[:, None]
     s = ((t_out - t[k])[:, None]) / h
@@ -250,7 +291,8 @@ def quintic_resample(t, x, t_out) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 class Conditioned:
     """A conditioned trajectory at the control rate.
 
-    t : (N,) s, ``t[0]`` = first frame time; q, qd, qdd : (N, n) rad, rad/s, rad/s²;
+    t : (N >= 2,) s, uniform at the rate, ``t[0]`` = first frame time, ``t[-1]`` the last grid point
+    at or before the last frame (module docstring, step 3); q, qd, qdd : (N, n) rad, rad/s, rad/s²;
     knots : (T, 3, n) the filtered ``[q, q̇, q̈]`` at the frame times ``t_frames``;
     info : gaps filled, tuning, bounds (JSON-serialisable)
     """
@@ -281,9 +323,16 @@ def find_gaps(t, valid, max_gap: float = MAX_GAP, names=None) -> list[dict]:
     """
     t = np.asarray(t, float)
     valid = np.asarray(valid, bool)
-    if not (np.isfinite(max_gap) and max_gap > 0):
-        raise ConditioningError(f"max_gap must be a positive number of seconds, got {max_gap}")
+    if t.ndim != 1 or valid.ndim != 2 or valid.shape[0] != t.size:
+        raise ConditioningError(f"find_gaps: expected t (T,) and valid (T, n) (one column per angle), got "
+                                f"{t.shape} and {valid.shape}")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ConditioningError("find_gaps: frame times must be finite and strictly increasing")
+    max_gap = checks.number(max_gap, "max_gap", minimum=0.0, exclusive=True, error=ConditioningError)
     names = list(names) if names is not None else [f"angle {i}" for i in range(valid.shape[1])]
+    if len(names) != valid.shape[1]:
+        raise ConditioningError(f"find_gaps: names must give one name per column of valid ({valid.shape[1]}), "
+                                f"got {len(names)}")
     spans = []
     for i in range(valid.shape[1]):
         k = np.flatnonzero(valid[:, i])
@@ -305,8 +354,8 @@ def find_gaps(t, valid, max_gap: float = MAX_GAP, names=None) -> list[dict]:
 
 
 def _gap_message(g: dict, max_gap: float, n_names: int) -> str:
-    limit = (f"longer than max_gap = {max_gap:g} s ({max_gap * 30:.0f} frame periods at 30 Hz) is never "
-             f"interpolated across; gaps='hold' (angles: --gaps hold) holds the target across it")
+    limit = (f"longer than max_gap = {max_gap:g} s ({max_gap * 30:.0f} frame periods at 30 Hz), which is "
+             f"never interpolated across")
     if g["no_frames"]:
         return (f"frame {g['after']} (t = {g['t_end']:.3f} s) comes {g['duration_s']:.3f} s after frame "
                 f"{g['before']} (t = {g['t_start']:.3f} s): a gap in the timestamps {limit}")
@@ -331,9 +380,13 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
     Parameters
     ----------
     t : (T,) s frame times; q : (T, n) rad angles (NaN where invalid); valid : (T, n) bool
-    rate : Hz, output rate (the controller's, e.g. 1000)
+    rate : Hz, output rate (the controller's, e.g. 1000). The output grid is ``t[0] + k / rate``
+        up to the last grid point at or before the last frame (the tail after it, less than one
+        step, is not sampled: ``info["tail_s"]``); a rate that gives fewer than 2 samples over
+        the recording is refused.
     missing : "interpolate" | "hold" | "drop" (see the module docstring)
-    tuning : :class:`KalmanTuning`; smoother : RTS smoothing (offline) or causal filter
+    tuning : :class:`KalmanTuning` (default ``KalmanTuning()``); smoother : RTS smoothing
+        (offline) or causal filter
     names : angle names for messages and ``info``
     max_gap : s, the longest interval without data that is bridged (:data:`MAX_GAP`)
     gaps : "refuse" | "hold", what a longer gap does (module docstring)
@@ -342,9 +395,17 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
     ------
     GapError
         A gap longer than ``max_gap`` with ``gaps="refuse"``, naming the frame and time.
+    ConditioningError
+        Bad arguments (naming them), a rate too low for two output samples, no valid sample.
     """
-    if not (np.isfinite(rate) and rate > 0):
-        raise ConditioningError(f"rate must be a positive number of Hz, got {rate}")
+    rate = checks.number(rate, "rate", minimum=0.0, exclusive=True, error=ConditioningError)
+    max_gap = checks.number(max_gap, "max_gap", minimum=0.0, exclusive=True, error=ConditioningError)
+    if tuning is not None and not isinstance(tuning, KalmanTuning):
+        raise ConditioningError(f"tuning must be a KalmanTuning(meas_std=..., q_c=...), got {type(tuning).__name__} "
+                                f"{tuning!r}" + (" (KalmanTuning(**tuning) makes one from a dict)"
+                                                 if isinstance(tuning, dict) else ""))
+    if not isinstance(smoother, (bool, np.bool_)):
+        raise ConditioningError(f"smoother must be True (RTS smoother) or False (causal filter), got {smoother!r}")
     if gaps not in GAP_POLICIES:
         raise ConditioningError(f"gaps must be one of {GAP_POLICIES}, got {gaps!r}")
     if missing not in MISSING_POLICIES:
@@ -381,6 +442,9 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
         fill["dropped_frames"] += inf["dropped_frames"]
     t0, t1 = parts[0][0][0], parts[-1][0][-1]
     N = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
+    if N < 2:
+        raise ConditioningError(f"rate = {rate:g} Hz gives {N} output sample over the recording's {t1 - t0:.6g} s "
+                                f"(first to last frame); at least 2 are needed: rate >= {1.0 / (t1 - t0):.6g} Hz")
     t_out = t0 + np.arange(N) / rate
     if len(parts) == 1:
         tf, knots = parts[0]
@@ -407,6 +471,7 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
     info = {"policy": missing, "filled": fill["filled"], "dropped_frames": fill["dropped_frames"]}
     info.update({
         "rate": float(rate), "frames": int(t_frames.size), "smoother": bool(smoother),
+        "tail_s": float(max(t1 - t_out[-1], 0.0)),
         "meas_std": r.tolist(), "q_c": qc.tolist(), "names": names,
         "max_abs_qd": dict(zip(names, np.max(np.abs(qdo), axis=0).tolist())),
         "max_abs_qdd": dict(zip(names, np.max(np.abs(qddo), axis=0).tolist())),

@@ -7,7 +7,9 @@ each (T, n), equal to calling it at every ``t[k]``; the runner then evaluates it
 the loop. Two are given
 here: :class:`SinusoidReference` (a smooth analytic trajectory, used until the teleoperation
 front end provides one) and :class:`SampledReference` (samples on a time grid, e.g. a Kinect
-trajectory conditioned to the control rate, linearly interpolated, held at the ends).
+trajectory conditioned to the control rate, linearly interpolated, held at the ends). Both
+refuse a time that is not a finite number (``ValueError`` naming ``t``): a NaN time gives no
+target, never a NaN one.
 """
 from __future__ import annotations
 
@@ -16,11 +18,27 @@ from typing import Protocol
 
 import numpy as np
 
+from admit_course import checks
+
 __all__ = ["Reference", "SinusoidReference", "SampledReference"]
 
 
 class Reference(Protocol):
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+def _time(t, owner: str) -> float:
+    return checks.number(t, f"{owner}: t (s)")
+
+
+def _times(t, owner: str) -> np.ndarray:
+    try:
+        a = np.asarray(t, float)
+    except (TypeError, ValueError):
+        raise checks.ArgumentError(f"{owner}.sample: t must be a 1-D array of times (s), got {t!r}") from None
+    if a.ndim != 1:
+        raise checks.ArgumentError(f"{owner}.sample: t must be a 1-D array of times (s), got shape {a.shape}")
+    return checks.array(a, a.shape, f"{owner}.sample: t")
 
 
 @dataclass(frozen=True)
@@ -51,13 +69,14 @@ class SinusoidReference:
         object.__setattr__(self, "phase", ph)
 
     def __call__(self, t: float):
+        t = _time(t, "SinusoidReference")
         w = 2 * np.pi / self.period
         s, c = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
         return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w**2 * s
 
     def sample(self, t: np.ndarray):
         """``(q_d, qd_d, qdd_d)`` at every time of ``t`` (T,), each (T, n)."""
-        t = np.asarray(t, float)[:, None]
+        t = _times(t, "SinusoidReference")[:, None]
         w = 2 * np.pi / self.period
         s, c = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
         return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w**2 * s
@@ -91,6 +110,7 @@ class SampledReference:
             object.__setattr__(self, name, a)
 
     def __call__(self, t: float):
+        t = _time(t, "SampledReference")
         if t < self.t[0]:
             z = np.zeros(self.q.shape[1])
             return self.q[0].copy(), z, z.copy()
@@ -107,7 +127,7 @@ class SampledReference:
     def sample(self, t: np.ndarray):
         """``(q_d, qd_d, qdd_d)`` at every time of ``t`` (T,), each (T, n): the same
         interpolation and end holding as calling the reference at each time."""
-        t = np.asarray(t, float)
+        t = _times(t, "SampledReference")
         inside = (t >= self.t[0]) & (t <= self.t[-1])
         out = []
         for k, x in enumerate((self.q, self.qd, self.qdd)):
