@@ -47,13 +47,11 @@ def test_external_force_enters_the_dynamics_as_eq4(baxter):
 def test_external_torque_and_push_match_the_general_jacobian(baxter):
     """The push's constant terms, computed once per force, give what the general path gives:
     ``external_torque`` = −Jᵀ F with PyBullet's Jacobian of the point, at every step and after
-    the forces change (a force on the fixed base moves no joint)."""
+    the forces change."""
     F = ExternalForce((3.0, -2.0, -10.0), t_start=0.002, link="right_gripper", point=(0.0, 0.01, 0.02))
-    base = ExternalForce((5.0, 0.0, 0.0), link=next(k for k, v in baxter._link_index.items() if v < 0))
     baxter.reset(np.array([0.6, 0.3]))
     baxter.clear_forces()
     baxter.add_force(F)
-    baxter.add_force(base)
     for k in range(4):
         expected = np.zeros(2) if k < 2 else -baxter._pybullet_jacobian(F.link, F.point).T @ np.asarray(F.force)
         assert np.array_equal(baxter.external_torque(), expected)
@@ -138,8 +136,15 @@ def test_payload_changes_the_plant_not_the_nominal_model(baxter):
         (dict(active=("w0", "e1")), "base to tip"),
         (dict(active=()), "at least one"),
         (dict(arm="middle"), "arm must be"),
-        (dict(dt=0.0), "dt must be > 0"),
-        (dict(dt=-1e-3), "dt must be > 0"),
+        (dict(dt=0.0), "Baxter dt must be a finite number > 0, got 0.0"),
+        (dict(dt=-1e-3), "Baxter dt must be a finite number > 0"),
+        (dict(dt="0.001"), r"Baxter dt must be a finite number > 0, got '0.001' \(str\)"),
+        (dict(max_speed="50"), r"Baxter max_speed must be a finite number \(or inf\) > 0, got '50' \(str\)"),
+        (dict(max_speed=0.0), r"Baxter max_speed must be a finite number \(or inf\) > 0, got 0.0"),
+        (dict(max_speed=float("nan")), r"Baxter max_speed must be a finite number \(or inf\) > 0, got nan"),
+        (dict(posture={"s0": None}), r"posture\['s0'\] \(rad\) must be a finite number, got None"),
+        (dict(posture={"s0": "0.1"}), r"posture\['s0'\] \(rad\) must be a finite number, got '0.1' \(str\)"),
+        (dict(other_arm={"e1": "1"}), r"other_arm\['e1'\] \(rad\) must be a finite number, got '1'"),
         (dict(posture={"e1": 3.0}), r"posture\['e1'\]"),
         (dict(posture={"elbow": 0.0}), "unknown joint names in posture"),
         (dict(other_arm={"s1": -5.0}), r"other_arm\['s1'\]"),
@@ -150,14 +155,71 @@ def test_bad_construction_raises(kwargs, match):
         Baxter(**kwargs)
 
 
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(payload=1.0), r"payload must be a Payload \(mass, link, offset, inertia\), got 1.0 \(float\)"),
+        (dict(friction=(1, 2)), r"friction must be a JointFriction \(viscous, coulomb, v_s\), got \(1, 2\) \(tuple\)"),
+        (dict(posture=[0.0] * 7), "posture must be a dict of joint angles"),
+    ],
+)
+def test_wrong_type_of_construction_argument_is_named(kwargs, match):
+    with pytest.raises(TypeError, match=match):
+        Baxter(**kwargs)
+
+
+def test_infinite_speed_bound_is_no_bound():
+    with Baxter(max_speed=float("inf")) as b:
+        assert b.max_speed == float("inf")
+
+
+@pytest.mark.parametrize("link, chain", [
+    ("head", r"\['head_pan'\], all frozen"),
+    ("right_upper_shoulder", r"\['right_s0'\], all frozen"),    # before e1: only the frozen s0 moves it
+    ("left_gripper", r"\['left_w2', .*'left_s0'\], all frozen"),  # the other arm
+    ("pedestal", r"it is fixed to the base \(no joint between them\)"),
+])
+def test_a_link_no_active_joint_moves_is_refused(baxter, link, chain):
+    """A payload or a push there would change nothing the active joints feel: refused, naming the
+    link, the joints that would move it and the active joints."""
+    active = r"and the active joints are \['right_e1', 'right_w0'\]"
+    with pytest.raises(ValueError, match=rf"^Payload.link '{link}' is moved by no active joint: .*{chain}, {active}; "
+                                         r"a payload there would change nothing"):
+        Baxter(payload=Payload(mass=20.0, link=link))
+    with pytest.raises(ValueError, match=rf"^ExternalForce.link '{link}' is moved by no active joint: .*{chain}, "
+                                         rf"{active}; a force there gives no joint torque"):
+        baxter.add_force(ExternalForce((0.0, 200.0, 0.0), link=link))
+    assert baxter.forces == []
+
+
+def test_links_the_active_joints_move_are_accepted():
+    """``right_lower_elbow`` is e1's child link (e1 moves it), the added ``payload`` link moves with
+    its parent; with s0 active the upper shoulder moves too."""
+    with Baxter(payload=Payload(mass=1.0, link="right_lower_elbow")) as b:
+        b.add_force(ExternalForce((0.0, 10.0, 0.0), link="right_lower_elbow", point=(0.1, 0.0, 0.0)))
+        b.add_force(ExternalForce((0.0, 0.0, -10.0), link="payload"))
+        assert abs(b.external_torque()[0]) > 0.1
+    with Baxter(active=("s0",), payload=Payload(mass=1.0, link="right_upper_shoulder")) as b:
+        b.add_force(ExternalForce((0.0, 10.0, 0.0), link="right_upper_shoulder", point=(0.1, 0.0, 0.0)))
+        assert b.external_torque()[0] != 0.0
+
+
 def test_partial_posture_keeps_the_other_default_joints():
     with Baxter(posture={"e1": 0.5}) as b:
         assert b.posture == pytest.approx(DEFAULT_POSTURE | {"e1": 0.5})
 
 
 def test_bad_payload_and_point():
-    with pytest.raises(ValueError, match="Payload.inertia must be > 0"):
+    with pytest.raises(ValueError, match="Payload.inertia must be a finite number > 0, got -1.0"):
         Payload(inertia=-1.0)
+    with pytest.raises(ValueError, match=r"Payload.inertia must be a finite number > 0, got None \(NoneType\)"):
+        Payload(inertia=None)
+    with pytest.raises(ValueError, match=r"Payload.mass must be a finite number > 0, got '1' \(str\)"):
+        Payload(mass="1")
+    with pytest.raises(ValueError, match=r"Payload.offset must be 3 finite numbers \(m\), got '000'"):
+        Payload(offset="000")
+    with pytest.raises(TypeError, match=r"Payload.link must be a URDF link name \(a str\), got None"):
+        Payload(link=None)
     with pytest.raises(ValueError, match="Payload.offset must be 3 finite"):
         Payload(offset=(0.0, np.nan, 0.0))
     with pytest.raises(ValueError, match="point must be 3 finite"):
@@ -183,10 +245,42 @@ def test_bad_torque_raises(baxter):
 def test_bad_force_raises(baxter):
     with pytest.raises(ValueError, match="force must be 3 finite"):
         ExternalForce((0.0, np.nan, 1.0))
+    with pytest.raises(ValueError, match=r"ExternalForce.force must be 3 finite numbers \(N\), got \('0', '0', '1'\)"):
+        ExternalForce(force=("0", "0", "1"))
+    with pytest.raises(ValueError, match=r"ExternalForce.point must be 3 finite numbers \(m\), got 'abc'"):
+        ExternalForce((0.0, 0.0, 1.0), point="abc")
+    with pytest.raises(ValueError, match=r"ExternalForce.t_start must be a finite number, got '1' \(str\)"):
+        ExternalForce((0.0, 0.0, 1.0), t_start="1")
+    with pytest.raises(ValueError, match=r"ExternalForce.t_end must be a finite number \(or inf\), got None"):
+        ExternalForce((0.0, 0.0, 1.0), t_end=None)
+    with pytest.raises(TypeError, match=r"ExternalForce.link must be a URDF link name \(a str\), got 3 \(int\)"):
+        ExternalForce((0.0, 0.0, 1.0), link=3)
+    with pytest.raises(TypeError, match=r"force must be an ExternalForce, got \(0, 0, 1\)"):
+        baxter.add_force((0, 0, 1))
     with pytest.raises(ValueError, match="t_end > t_start"):
         ExternalForce((0.0, 0.0, 1.0), t_start=2.0, t_end=1.0)
     with pytest.raises(ValueError, match="unknown link"):
         baxter.add_force(ExternalForce((0.0, 0.0, 1.0), link="no_link"))
+
+
+def test_bad_method_arguments_are_named(baxter):
+    with pytest.raises(ValueError, match=r"render width \(px\) must be an integer >= 1, got '10' \(str\)"):
+        baxter.render(width="10")
+    with pytest.raises(ValueError, match=r"render height \(px\) must be an integer >= 1, got 0"):
+        baxter.render(64, 0)
+    with pytest.raises(ValueError, match=r"external_torque t \(s\) must be a finite number, got '1' \(str\)"):
+        baxter.external_torque("1")
+    with pytest.raises(ValueError, match=r"limit_contacts: q must have shape \(2,\) or \(N, 2\) for active joints "
+                                         r"\('e1', 'w0'\), got \(3,\)"):
+        baxter.limit_contacts([0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"got \(5, 3\)"):
+        baxter.limit_contacts(np.zeros((5, 3)))
+    with pytest.raises(ValueError, match=r"q contains non-finite values"):
+        baxter.limit_contacts([np.nan, 0.0])
+    with pytest.raises(ValueError, match=r"limit_contacts: q must be finite angles \(rad\) of shape \(N, 2\)"):
+        baxter.limit_contacts(np.array([[0.0, np.nan]]))
+    at = baxter.limit_contacts(np.array([[baxter.lower[0], 0.0], [0.5, baxter.upper[1]]]))
+    assert at.tolist() == [[True, False], [False, True]]
 
 
 def test_divergence_stops_with_step_and_time():

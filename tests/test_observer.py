@@ -158,7 +158,7 @@ def test_zero_Q_tau_rejected():
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_bad_arguments(backend):
     model = ConstantInertia([1.0, 1.0])
-    with pytest.raises(ObserverError, match="dt must be > 0"):
+    with pytest.raises(ObserverError, match="dt must be a finite number > 0, got 0.0"):
         MomentumObserver.from_bandwidth(model, 0.0, 100.0)
     with pytest.raises(ObserverError, match="omega must be > 0"):
         MomentumObserver.from_bandwidth(model, 1e-3, -1.0)
@@ -191,6 +191,47 @@ def test_bad_arguments(backend):
         obs.update([0.0, 0.0], [0.0, np.nan], [0.0, 0.0])
     with pytest.raises(ObserverError, match="tau must be numbers of shape"):
         obs.update(np.zeros(2), np.zeros(2), ["a", "b"])
+
+
+def test_arguments_of_the_wrong_kind_are_named():
+    """A string, ``None`` or a missing model is an error naming the argument, never converted."""
+    model = ConstantInertia([1.0, 1.0])
+    cases = [
+        (lambda: MomentumObserver(model, "0.001", Q_tau=1e8, R=1.0), r"dt must be a finite number > 0, got '0.001' \(str\)"),
+        (lambda: MomentumResidualObserver(model, None, 50.0), r"dt must be a finite number > 0, got None"),
+        (lambda: MomentumObserver(model, 1e-3, Q_tau="a", R=1.0), r"Q_tau must be numbers: a scalar, \(2,\) or \(2, 2\), got 'a'"),
+        (lambda: MomentumObserver(model, 1e-3, Q_tau="1e8", R=1.0), r"Q_tau must be numbers.*got '1e8'"),
+        (lambda: MomentumObserver(model, 1e-3, Q_tau=1e8, R=None), r"R must be numbers.*got None"),
+        (lambda: MomentumObserver.from_bandwidth(model, 1e-3, omega="150"), r"omega must be numbers > 0: a scalar or \(2,\), got '150'"),
+        (lambda: MomentumResidualObserver(model, 1e-3, K_O=["5", "5"]), r"K_O must be numbers"),
+        (lambda: momentum_state_space(None), r"n must be an integer >= 1, got None"),
+        (lambda: zoh_discretize(np.zeros((1, 1)), np.ones((1, 1)), "1e-3"), r"dt must be a finite number > 0, got '1e-3'"),
+    ]
+    for make, match in cases:
+        with pytest.raises(ObserverError, match=match):
+            make()
+    for make in (lambda: MomentumObserver(None, 1e-3, Q_tau=1e8, R=1.0),
+                 lambda: MomentumObserver.from_bandwidth(None, 1e-3, omega=150.0),
+                 lambda: MomentumResidualObserver(object(), 1e-3, 50.0)):
+        with pytest.raises(TypeError, match=r"model must be a rigid-body model with n, M\(q\) and terms\(q, qd\)"):
+            make()
+
+
+def test_estimate_offline_bad_samples_are_named():
+    model = ConstantInertia([1.0, 1.0])
+    obs = MomentumObserver(model, 1e-3, Q_tau=1e8, R=1.0)
+    z = np.zeros((5, 2))
+    with pytest.raises(ObserverError, match=r"q must be an \(N, n\) array of numbers, got 'abc'"):
+        estimate_offline(obs, "abc", z, z)
+    with pytest.raises(ObserverError, match=r"tau_applied must be an \(N, n\) array of numbers"):
+        estimate_offline(obs, z, z, [["a", "b"]] * 5)
+    with pytest.raises(ObserverError, match=r"hold no sample \(N = 0\): estimate_offline needs at least one"):
+        estimate_offline(obs, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)))
+    with pytest.raises(ObserverError, match=r"t must be sample times \(s\)"):
+        estimate_offline(obs, z, z, z, t="abc")
+    with pytest.raises(TypeError, match=r"observer must be an observer \(reset, update\), got NoneType"):
+        estimate_offline(None, z, z, z)
+    assert estimate_offline(obs, z[:1], z[:1], z[:1]).shape == (1, 2)   # one sample: the reset
 
 
 def test_unknown_backend_names_the_choices():

@@ -60,3 +60,13 @@ def test_axis_default_and_missing_mass(tmp_path):
     (tmp_path / "b.urdf").write_text(no_mass)
     with pytest.raises(ValueError, match="without a <mass"):
         urdf.parse_urdf(tmp_path / "b.urdf")
+
+
+def test_chain_joints_are_the_movable_joints_to_the_root():
+    robot = urdf.parse_urdf(urdf.baxter_urdf_path())
+    assert robot.chain_joints("right_gripper") == [f"right_{j}" for j in reversed(urdf.ARM_JOINTS)]
+    assert robot.chain_joints("right_upper_shoulder") == ["right_s0"]
+    assert robot.chain_joints("head") == ["head_pan"]
+    assert robot.chain_joints("base") == [] and robot.chain_joints("pedestal") == []
+    with pytest.raises(KeyError):
+        robot.chain_joints("no_link")

@@ -65,7 +65,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from admit_course.checks import vector
+from admit_course.checks import integer, number, vector
 from admit_course.estimation import _fast_observer as _fast
 
 __all__ = [
@@ -92,9 +92,36 @@ class ObserverError(ValueError):
 
 
 # --------------------------------------------------------------------------- checks
+def _floats(name: str, X, what: str = "numbers") -> np.ndarray:
+    """``X`` as a float array; a string, ``None``, a bool or a ragged list is an
+    :class:`ObserverError` naming ``name``, never converted."""
+    try:
+        a = np.asarray(X)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.dtype.kind not in "iuf":
+        raise ObserverError(f"{name} must be {what}, got {X!r}")
+    return a.astype(float)
+
+
+def _dt(dt) -> float:
+    """The step ``dt`` (s) as a float > 0, or an :class:`ObserverError` naming it."""
+    return number(dt, "dt", minimum=0.0, exclusive=True, error=ObserverError)
+
+
+def _model_size(model) -> int:
+    """The number of joints of ``model``, which must have ``n``, ``M(q)`` and ``terms(q, q̇)``
+    (a :class:`~admit_course.robot.dynamics.RigidBodyModel`, e.g. ``Baxter.model``)."""
+    missing = [a for a in ("n", "M", "terms") if not hasattr(model, a)]
+    if missing:
+        raise TypeError(f"model must be a rigid-body model with n, M(q) and terms(q, qd) (e.g. Baxter.model), "
+                        f"got {model!r} ({type(model).__name__}) without {', '.join(missing)}")
+    return integer(model.n, "model.n", minimum=1, error=ObserverError)
+
+
 def _as_matrix(name: str, X, shape: tuple[int, int] | None = None) -> np.ndarray:
     """2-D float array with an optional shape check, message naming the argument."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
+    X = np.atleast_2d(_floats(name, X, "a matrix of numbers"))
     if X.ndim != 2:
         raise ObserverError(f"{name} must be a 2-D matrix, got an array of shape {X.shape}")
     if shape is not None and X.shape != shape:
@@ -106,7 +133,7 @@ def _as_matrix(name: str, X, shape: tuple[int, int] | None = None) -> np.ndarray
 
 def _diag_or_matrix(name: str, X, n: int) -> np.ndarray:
     """Scalar -> s I, (n,) -> diag, (n, n) -> itself."""
-    X = np.asarray(X, dtype=float)
+    X = _floats(name, X, f"numbers: a scalar, ({n},) or ({n}, {n})")
     if X.ndim == 0:
         X = float(X) * np.eye(n)
     elif X.ndim == 1:
@@ -118,7 +145,7 @@ def _diag_or_matrix(name: str, X, n: int) -> np.ndarray:
 
 def _positive_diagonal(name: str, x, n: int) -> np.ndarray:
     """A scalar or (n,) of finite values > 0, as (n,) (a diagonal)."""
-    x = np.asarray(x, dtype=float)
+    x = _floats(name, x, f"numbers > 0: a scalar or ({n},)")
     if x.shape not in ((), (n,)):
         raise ObserverError(f"{name} must be a scalar or ({n},) (a diagonal), got shape {x.shape}")
     x = np.broadcast_to(x, (n,))
@@ -192,9 +219,7 @@ def momentum_state_space(n: int, A_tau=None) -> tuple[np.ndarray, np.ndarray, np
     ObserverError
         If ``A_tau`` has an eigenvalue with real part ≥ 0 and is not the zero matrix.
     """
-    if int(n) != n or n < 1:
-        raise ObserverError(f"n must be a positive integer, got {n!r}")
-    n = int(n)
+    n = integer(n, "n", minimum=1, error=ObserverError)
     A_tau = _check_A_tau(A_tau, n)
     I, Z = np.eye(n), np.zeros((n, n))
     A_c = np.block([[Z, -I], [Z, A_tau]])  # eq. (13)
@@ -279,8 +304,7 @@ def zoh_discretize(F, G, dt: float) -> tuple[np.ndarray, np.ndarray]:
     augmented matrix ``[[F, G], [0, 0]] dt`` (Van Loan).
     """
     F, G = np.asarray(F, float), np.asarray(G, float)
-    if not (np.isfinite(dt) and dt > 0):
-        raise ObserverError(f"dt must be > 0, got {dt}")
+    dt = _dt(dt)
     N, k = F.shape[0], G.shape[1]
     aug = np.zeros((N + k, N + k))
     aug[:N, :N], aug[:N, N:] = F, G
@@ -297,8 +321,7 @@ def foh_discretize(F, G, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     ``[[F dt, G dt, 0], [0, 0, I], [0, 0, 0]]``.
     """
     F, G = np.asarray(F, float), np.asarray(G, float)
-    if not (np.isfinite(dt) and dt > 0):
-        raise ObserverError(f"dt must be > 0, got {dt}")
+    dt = _dt(dt)
     N, k = F.shape[0], G.shape[1]
     aug = np.zeros((N + 2 * k, N + 2 * k))
     aug[:N, :N], aug[:N, N : N + k], aug[N : N + k, N + k :] = F * dt, G * dt, np.eye(k)
@@ -404,14 +427,13 @@ class _LinearMomentumObserver:
     :func:`observer_step` (``backend="numpy"``) or its compiled form (``"numba"``)."""
 
     def __init__(self, model, dt: float, F, B, L, H, D, discretization: str = "foh", backend: str = "numba"):
-        if not (np.isfinite(dt) and dt > 0):
-            raise ObserverError(f"dt must be > 0, got {dt}")
+        dt = _dt(dt)
         if discretization not in DISCRETIZATIONS:
             raise ObserverError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
         if backend not in BACKENDS:
             raise ObserverError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        self.model, self.dt, self.discretization, self.backend = model, float(dt), discretization, backend
-        self.n = n = model.n
+        self.model, self.dt, self.discretization, self.backend = model, dt, discretization, backend
+        self.n = n = _model_size(model)
         self.F, self.B, self.L, self.H, self.D = F, B, L, H, D
         # stacked slowly varying input w = [u − τ; y = p] enters through [B, L]
         self.Phi, self.Gamma0, Gamma1 = foh_discretize(F, np.hstack([B, L]), self.dt)
@@ -591,7 +613,8 @@ class MomentumObserver(_LinearMomentumObserver):
     """
 
     def __init__(self, model, dt: float, Q_tau, R, A_tau=None, discretization: str = "foh", backend: str = "numba"):
-        n = model.n
+        n = _model_size(model)
+        _dt(dt)   # before the design: a bad step is named first
         self.A_c, self.B_c, self.C_c = momentum_state_space(n, A_tau)
         self.A_tau = self.A_c[n:, n:].copy()
         Q_tau = _diag_or_matrix("Q_tau", Q_tau, n)
@@ -609,7 +632,8 @@ class MomentumObserver(_LinearMomentumObserver):
         """Observer with per-joint natural frequency ``omega`` (rad/s) for ``A_τ = 0``:
         ``Q_τ = ω⁴ R`` (closed-form ARE, notebook 03: ``ω = (Q_τ/R)^{1/4}``); ``omega`` and ``R``
         are scalars or (n,) (diagonal)."""
-        omega, R = _positive_diagonal("omega", omega, model.n), _positive_diagonal("R", R, model.n)
+        n = _model_size(model)
+        omega, R = _positive_diagonal("omega", omega, n), _positive_diagonal("R", R, n)
         return cls(model, dt, Q_tau=omega**4 * R, R=R, A_tau=A_tau, discretization=discretization, backend=backend)
 
     def _initial_state(self, p0):
@@ -640,7 +664,8 @@ class MomentumResidualObserver(_LinearMomentumObserver):
     """
 
     def __init__(self, model, dt: float, K_O, discretization: str = "foh", backend: str = "numba"):
-        n = model.n
+        n = _model_size(model)
+        _dt(dt)
         K = _diag_or_matrix("K_O", K_O, n)
         _check_pd("K_O", K)
         self.K_O = K
@@ -657,13 +682,21 @@ def estimate_offline(observer, q, qd, tau_applied, *, t=None) -> np.ndarray:
 
     The observer must be built for the samples' period (one discretized for another step reads a
     torque where there is none). Give the sample times ``t`` (N,) to have that checked: their
-    step must be the observer's ``dt`` (``ObserverError`` otherwise).
+    step must be the observer's ``dt`` (``ObserverError`` otherwise). At least one sample
+    (``N >= 1``) is needed.
     """
-    q, qd, tau = (np.asarray(a, float) for a in (q, qd, tau_applied))
+    for method in ("reset", "update"):
+        if not callable(getattr(observer, method, None)):
+            raise TypeError(f"observer must be an observer (reset, update), got {type(observer).__name__} "
+                            f"without {method}()")
+    q, qd, tau = (_floats(name, a, "an (N, n) array of numbers")
+                  for name, a in (("q", q), ("qd", qd), ("tau_applied", tau_applied)))
     if not (q.shape == qd.shape == tau.shape) or q.ndim != 2:
         raise ObserverError(f"q, qd, tau_applied must have the same (N, n) shape, got {q.shape}, {qd.shape}, {tau.shape}")
+    if q.shape[0] == 0:
+        raise ObserverError("q, qd, tau_applied hold no sample (N = 0): estimate_offline needs at least one")
     if t is not None:
-        t = np.asarray(t, float)
+        t = _floats("t", t, "sample times (s), an (N,) array of numbers")
         if t.shape != (q.shape[0],):
             raise ObserverError(f"t must have shape ({q.shape[0]},) like the samples, got {t.shape}")
         steps = np.diff(t)

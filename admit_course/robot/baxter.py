@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from admit_course.checks import vector
+from admit_course.checks import ArgumentError, integer, number, vector
 from admit_course.robot.dynamics import RigidBodyModel, build_model
 from admit_course.robot.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
 
@@ -92,10 +92,39 @@ class SimulationDiverged(RuntimeError):
     """The simulated state became non-finite or faster than the configured bound."""
 
 
+def _numbers(x, shape: tuple, name: str, what: str) -> np.ndarray:
+    """``x`` as a finite float array of ``shape``, or a ``ValueError`` ``"{name} must be {what},
+    got ..."``; a string, ``None`` or a bool is refused, never converted."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.dtype.kind not in "iuf" or a.shape != shape or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be {what}, got {x!r}")
+    return a.astype(float)
+
+
+def _number_or_inf(x, name: str, **bounds) -> float:
+    """:func:`~admit_course.checks.number`, but ``inf`` (no bound, no end) is accepted."""
+    if isinstance(x, (float, np.floating)) and x == math.inf:
+        return math.inf
+    try:
+        return number(x, name, **bounds)
+    except ArgumentError as exc:
+        raise ArgumentError(str(exc).replace("a finite number", "a finite number (or inf)", 1)) from None
+
+
+def _link_name(x, name: str) -> str:
+    if not isinstance(x, str) or not x:
+        raise TypeError(f"{name} must be a URDF link name (a str), got {x!r} ({type(x).__name__})")
+    return x
+
+
 @dataclass(frozen=True)
 class ExternalForce:
     """A force (world frame, N) applied at ``point`` (m, in the frame of URDF link ``link``)
-    from ``t_start`` to ``t_end`` (s, half-open window ``[t_start, t_end)``)."""
+    from ``t_start`` to ``t_end`` (s, half-open window ``[t_start, t_end)``; ``t_end = inf``:
+    no end). :meth:`Baxter.add_force` refuses a link that no active joint moves."""
 
     force: tuple[float, float, float]
     t_start: float = 0.0
@@ -104,14 +133,17 @@ class ExternalForce:
     point: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        f = np.asarray(self.force, float)
-        if f.shape != (3,) or not np.all(np.isfinite(f)):
-            raise ValueError(f"ExternalForce.force must be 3 finite numbers, got {self.force!r}")
-        pt = np.asarray(self.point, float)
-        if pt.shape != (3,) or not np.all(np.isfinite(pt)):
-            raise ValueError(f"ExternalForce.point must be 3 finite numbers, got {self.point!r}")
-        if not self.t_end > self.t_start:
-            raise ValueError(f"ExternalForce window must have t_end > t_start, got [{self.t_start}, {self.t_end})")
+        f = _numbers(self.force, (3,), "ExternalForce.force", "3 finite numbers (N)")
+        pt = _numbers(self.point, (3,), "ExternalForce.point", "3 finite numbers (m)")
+        t0 = number(self.t_start, "ExternalForce.t_start")
+        t1 = _number_or_inf(self.t_end, "ExternalForce.t_end")
+        _link_name(self.link, "ExternalForce.link")
+        if not t1 > t0:
+            raise ValueError(f"ExternalForce window must have t_end > t_start, got [{t0}, {t1})")
+        object.__setattr__(self, "force", tuple(f.tolist()))
+        object.__setattr__(self, "point", tuple(pt.tolist()))
+        object.__setattr__(self, "t_start", t0)
+        object.__setattr__(self, "t_end", t1)
 
     def active(self, t: float) -> bool:
         return self.t_start <= t < self.t_end
@@ -119,7 +151,8 @@ class ExternalForce:
 
 @dataclass(frozen=True)
 class Payload:
-    """An unknown point-like mass rigidly attached to ``link`` (plant only, not in ``model``)."""
+    """An unknown point-like mass rigidly attached to ``link`` (plant only, not in ``model``).
+    :class:`Baxter` refuses a link that no active joint moves (the payload would change nothing)."""
 
     mass: float = 1.0  #: kg
     link: str = "right_gripper"
@@ -127,13 +160,11 @@ class Payload:
     inertia: float = 1e-4  #: kg m^2, about each axis at the COM
 
     def __post_init__(self):
-        if not (np.isfinite(self.mass) and self.mass > 0):
-            raise ValueError(f"Payload.mass must be > 0, got {self.mass}")
-        if not (np.isfinite(self.inertia) and self.inertia > 0):
-            raise ValueError(f"Payload.inertia must be > 0, got {self.inertia}")
-        off = np.asarray(self.offset, float)
-        if off.shape != (3,) or not np.all(np.isfinite(off)):
-            raise ValueError(f"Payload.offset must be 3 finite numbers, got {self.offset!r}")
+        object.__setattr__(self, "mass", number(self.mass, "Payload.mass", minimum=0.0, exclusive=True))
+        object.__setattr__(self, "inertia", number(self.inertia, "Payload.inertia", minimum=0.0, exclusive=True))
+        off = _numbers(self.offset, (3,), "Payload.offset", "3 finite numbers (m)")
+        object.__setattr__(self, "offset", tuple(off.tolist()))
+        _link_name(self.link, "Payload.link")
 
 
 @dataclass(frozen=True)
@@ -155,17 +186,21 @@ class JointFriction:
 
     def __post_init__(self):
         for name in ("viscous", "coulomb"):
-            v = np.atleast_1d(np.asarray(getattr(self, name), float))
-            if v.ndim != 1 or not np.all(np.isfinite(v)):
-                raise ValueError(f"JointFriction.{name} must be a list of finite numbers, got {getattr(self, name)!r}")
+            raw = getattr(self, name)
+            try:
+                v = np.atleast_1d(np.asarray(raw))
+            except (TypeError, ValueError):
+                v = np.array(["not numbers"])
+            if v.dtype.kind not in "iuf" or v.ndim != 1 or not np.all(np.isfinite(v)):
+                raise ValueError(f"JointFriction.{name} must be a list of finite numbers, got {raw!r}")
+            v = v.astype(float)
             if np.any(v < 0):
                 raise ValueError(f"JointFriction.{name} must be >= 0 (friction dissipates), got {v.tolist()}")
             object.__setattr__(self, name, tuple(v.tolist()))
         if len(self.viscous) != len(self.coulomb):
             raise ValueError(f"JointFriction.viscous and .coulomb must have the same length, got "
                              f"{len(self.viscous)} and {len(self.coulomb)}")
-        if not (np.isfinite(self.v_s) and self.v_s > 0):
-            raise ValueError(f"JointFriction.v_s must be > 0, got {self.v_s}")
+        object.__setattr__(self, "v_s", number(self.v_s, "JointFriction.v_s", minimum=0.0, exclusive=True))
 
     def torque(self, qd) -> np.ndarray:
         """``τ_f(q̇)`` (n,), N m."""
@@ -194,12 +229,14 @@ class _Push:
 
 def _check_posture(posture: dict, defaults: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
     """``posture`` over ``defaults`` (joints it does not name keep their default), checked."""
+    if not isinstance(posture, dict):
+        raise TypeError(f"{what} must be a dict of joint angles (rad) by name, got {posture!r}")
     unknown = set(posture) - set(ARM_JOINTS)
     if unknown:
         raise ValueError(f"unknown joint names in {what}: {sorted(unknown)}; expected {ARM_JOINTS}")
     out = {}
     for name in ARM_JOINTS:
-        v = float(posture.get(name, defaults[name]))
+        v = number(posture.get(name, defaults[name]), f"{what}[{name!r}] (rad)")
         lo, hi = limits[name]
         if not np.isfinite(v) or not lo <= v <= hi:
             raise ValueError(f"{what}[{name!r}] = {v} is outside the joint limits [{lo}, {hi}]")
@@ -241,13 +278,19 @@ class Baxter:
     dt : float
         Fixed time step, s (default 1e-3, i.e. 1 kHz).
     payload : Payload, optional
-        Extra mass in the plant only (``model`` stays nominal, ``true_model`` includes it).
+        Extra mass in the plant only (``model`` stays nominal, ``true_model`` includes it), on a
+        link an active joint moves (one that none moves is refused: it would change nothing).
     friction : JointFriction, optional
         Joint friction in the plant only (one value per active joint); ``step`` applies
         ``τ − τ_f(q̇)`` to the joints, and returns the motor torque ``τ`` (what a controller and
         an observer know).
     max_speed : float
-        Divergence bound on ``|q̇|``, rad/s.
+        Divergence bound on ``|q̇|``, rad/s (> 0; ``inf``: none).
+
+    Forces (:meth:`add_force`) and the payload must act on a link that an active joint moves:
+    on any other (the head, the other arm, a link before the first active joint) they would
+    change nothing the simulated joints feel, so they are refused, naming the link and the
+    active joints.
     """
 
     def __init__(
@@ -273,11 +316,15 @@ class Baxter:
             raise ValueError(f"repeated joint names in active: {active}")
         if list(active) != sorted(active, key=ARM_JOINTS.index):
             raise ValueError(f"active joints must be listed base to tip ({ARM_JOINTS}), got {active}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be > 0, got {dt}")
-        if not max_speed > 0:
-            raise ValueError(f"max_speed must be > 0, got {max_speed}")
-        self.arm, self.active, self.dt, self.max_speed = arm, active, float(dt), float(max_speed)
+        dt = number(dt, "Baxter dt", minimum=0.0, exclusive=True)
+        max_speed = _number_or_inf(max_speed, "Baxter max_speed", minimum=0.0, exclusive=True)
+        if payload is not None and not isinstance(payload, Payload):
+            raise TypeError(f"payload must be a Payload (mass, link, offset, inertia), got {payload!r} "
+                            f"({type(payload).__name__})")
+        if friction is not None and not isinstance(friction, JointFriction):
+            raise TypeError(f"friction must be a JointFriction (viscous, coulomb, v_s), got {friction!r} "
+                            f"({type(friction).__name__})")
+        self.arm, self.active, self.dt, self.max_speed = arm, active, dt, max_speed
         self._n = len(active)
         self._where = f"for active joints {active}"   # what the argument checks' messages add
         self.payload = payload
@@ -295,6 +342,16 @@ class Baxter:
         other_limits = {n: (robot.joints[f"{other}_{n}"].lower, robot.joints[f"{other}_{n}"].upper) for n in ARM_JOINTS}
         other_posture = _check_posture(other_arm or {}, OTHER_ARM_POSTURE, other_limits, "other_arm")
         self.urdf_active = [f"{arm}_{n}" for n in active]
+        # the joints between each link and the base; a link is moved when one of them is active
+        self._chains = {link: robot.chain_joints(link) for link in robot.links}
+        self._moved_links = {link for link, chain in self._chains.items() if set(chain) & set(self.urdf_active)}
+        if payload is not None:
+            if payload.link not in robot.links:
+                raise ValueError(f"Payload.link {payload.link!r} is not a link of the URDF")
+            self._check_moved(payload.link, "Payload.link", "a payload there would change nothing the "
+                                                            "simulated joints feel")
+            self._chains["payload"] = self._chains[payload.link]
+            self._moved_links.add("payload")   # the link the payload becomes in the simulated URDF
         frozen: dict[str, float] = {}
         for name, j in robot.joints.items():
             if j.type == "fixed" or name in self.urdf_active:
@@ -322,8 +379,6 @@ class Baxter:
             # render() needs them (it loads a visual copy on first use, in its own client)
             specialise_urdf(src, path, frozen, strip_visuals=True)
             if payload is not None:
-                if payload.link not in robot.links:
-                    raise ValueError(f"Payload.link {payload.link!r} is not a link of the URDF")
                 _add_payload_xml(path, payload)
             #: model of what is simulated (with the payload, if any)
             self.true_model: RigidBodyModel = (
@@ -434,9 +489,24 @@ class Baxter:
         return out
 
     # --------------------------------------------------------------- external force
+    def _check_moved(self, link: str, what: str, effect: str) -> None:
+        """Refuse ``link`` (``what``: the argument) when no active joint moves it."""
+        if link in self._moved_links:
+            return
+        chain = self._chains.get(link, [])
+        between = (f"the joints between it and the base are {chain}, all frozen" if chain
+                   else "it is fixed to the base (no joint between them)")
+        raise ValueError(f"{what} {link!r} is moved by no active joint: {between}, and the active joints are "
+                         f"{self.urdf_active}; {effect}. Use a link the active joints move, e.g. "
+                         f"'{self.arm}_gripper'")
+
     def add_force(self, force: ExternalForce) -> None:
+        """Apply ``force`` from now on (in its window); its link must be one an active joint moves."""
+        if not isinstance(force, ExternalForce):
+            raise TypeError(f"force must be an ExternalForce, got {force!r} ({type(force).__name__})")
         if force.link not in self._link_index:
             raise ValueError(f"unknown link {force.link!r} for ExternalForce")
+        self._check_moved(force.link, "ExternalForce.link", "a force there gives no joint torque")
         self.forces.append(force)
 
     def clear_forces(self) -> None:
@@ -499,7 +569,7 @@ class Baxter:
         """True external joint torque (n,), N m, of the forces active at ``t`` (default: now),
         in the sign convention of eq. (4): ``τ_ext = −Σ Jᵀ F``. The Jacobian at the current
         ``q`` needs no link frame (the point's local position is constant, see :class:`_Push`)."""
-        t = self.t if t is None else t
+        t = self.t if t is None else number(t, "external_torque t (s)")
         tau = np.zeros(self.n)
         for f in self.forces:
             if f.active(t):
@@ -521,7 +591,12 @@ class Baxter:
     def limit_contacts(self, q) -> np.ndarray:
         """Which joints of ``q`` ((n,) or (N, n)) are at a position limit, i.e. in contact with
         their stop: within :data:`LIMIT_CONTACT_TOL` of it, or beyond (bool, same shape)."""
-        q = np.asarray(q, float)
+        shape = np.shape(q)
+        if len(shape) not in (1, 2) or shape[-1] != self._n:
+            raise ValueError(f"limit_contacts: q must have shape ({self._n},) or (N, {self._n}) {self._where}, "
+                             f"got {shape}")
+        q = vector(q, self._n, "q", where=self._where) if len(shape) == 1 else \
+            _numbers(q, shape, "limit_contacts: q", f"finite angles (rad) of shape (N, {self._n})")
         return (q <= self.lower + LIMIT_CONTACT_TOL) | (q >= self.upper - LIMIT_CONTACT_TOL)
 
     # ---------------------------------------------------------------------- step
@@ -590,8 +665,9 @@ class Baxter:
         """RGB image (height, width, 3) uint8 of the robot in its current state (or with the
         active joints at ``q``, e.g. a logged sample; the simulation is not touched), from
         PyBullet's TinyRenderer (headless). The first call loads the visual meshes (a few seconds)."""
-        if width <= 0 or height <= 0:
-            raise ValueError(f"width and height must be > 0, got {width}x{height}")
+        width, height = integer(width, "render width (px)", minimum=1), integer(height, "render height (px)", minimum=1)
+        distance, yaw, pitch = (number(x, f"render {nm}") for x, nm in ((distance, "distance"), (yaw, "yaw"), (pitch, "pitch")))
+        target = _numbers(target, (3,), "render target", "3 finite numbers (m)").tolist()
         q = self._q if q is None else self._vec(q, "q")
         if self._render_client is None:
             self._load_render_copy()

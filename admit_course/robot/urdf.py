@@ -116,6 +116,20 @@ class Robot:
             stack.extend(j.child for j in self.children(l))
         return out
 
+    def chain_joints(self, link: str) -> list[str]:
+        """The movable (non-fixed) joints between ``link`` and the root, ``link``'s side first:
+        the joints that move it. A ``KeyError`` for a link the URDF does not have."""
+        if link not in self.links:
+            raise KeyError(link)
+        out, seen = [], set()
+        while link in self.parent_joint and link not in seen:
+            seen.add(link)
+            j = self.joints[self.parent_joint[link]]
+            if j.type != "fixed":
+                out.append(j.name)
+            link = j.parent
+        return out
+
 
 def _floats(text: str | None, n: int, default: float = 0.0) -> np.ndarray:
     if text is None:
