@@ -54,7 +54,7 @@ def test_static_K_not_positive(K):
 def test_static_bad_input():
     with pytest.raises(AdmittanceError, match="give n"):
         StaticAdmittance(1.0, dt=1e-3)
-    with pytest.raises(AdmittanceError, match="dt must be > 0"):
+    with pytest.raises(AdmittanceError, match="dt must be a finite number > 0, got -1.0"):
         StaticAdmittance(1.0, dt=-1.0, n=1)
     adm = StaticAdmittance([1.0, 2.0], dt=1e-3)
     with pytest.raises(AdmittanceError, match=r"^tau_hat must have shape \(2,\), got \(3,\)$"):
@@ -69,6 +69,25 @@ def test_static_bad_input():
     assert issubclass(AdmittanceError, ValueError)
     with pytest.raises(AdmittanceError, match="Incompatible dimensions of K_d"):
         StaticAdmittance(np.ones((2, 3)), dt=1e-3)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: StaticAdmittance("10", 1e-3, n=2), r"K_d must be numbers \(a scalar, \(n,\) or \(n, n\)\), got '10'"),
+    (lambda: StaticAdmittance(None, 1e-3, n=2), r"K_d must be numbers .*got None"),
+    (lambda: StaticAdmittance([], 1e-3), r"K_d must have one value per joint at least, got an empty array"),
+    (lambda: StaticAdmittance(10.0, 1e-3, n=0), r"n \(the number of joints\) must be an integer >= 1, got 0"),
+    (lambda: StaticAdmittance(10.0, 1e-3, n=2.5), r"n \(the number of joints\) must be an integer >= 1, got 2.5"),
+    (lambda: StaticAdmittance(10.0, "1e-3", n=2), r"dt must be a finite number > 0, got '1e-3' \(str\)"),
+    (lambda: MassDamperSpringAdmittance(1.0, 20.0, 100.0, "0.001", n=2), r"dt must be a finite number > 0, got '0.001'"),
+    (lambda: MassDamperSpringAdmittance(1.0, 20.0, 100.0, 1e-3, n="2"), r"n \(the number of joints\) must be an integer"),
+    (lambda: MassDamperSpringAdmittance("1", 20.0, 100.0, 1e-3, n=2), r"M_d must be numbers .*got '1'"),
+    (lambda: MassDamperSpringAdmittance(1.0, [20.0, "a"], 100.0, 1e-3), r"D_d must be numbers .*got \[20.0, 'a'\]"),
+])
+def test_arguments_of_the_wrong_kind_are_named(make, match):
+    """A string or ``None`` where numbers belong, ``n`` not a positive integer: an error naming the
+    argument (a string is never converted)."""
+    with pytest.raises(AdmittanceError, match=match):
+        make()
 
 
 def test_mdk_step_response_matches_python_control():

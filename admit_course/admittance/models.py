@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from admit_course.checks import finite_vectors, vector
+from admit_course.checks import finite_vectors, integer, number, vector
 from admit_course.estimation.observer import zoh_discretize
 
 __all__ = [
@@ -42,9 +42,28 @@ class AdmittanceError(ValueError):
     """Bad admittance parameters (K_d not positive definite, an unstable model, shapes)."""
 
 
+def _n(n) -> int | None:
+    """The number of joints ``n`` (``None``: from the parameters), an int >= 1."""
+    return None if n is None else integer(n, "n (the number of joints)", minimum=1, error=AdmittanceError)
+
+
+def _dt(dt) -> float:
+    return number(dt, "dt", minimum=0.0, exclusive=True, error=AdmittanceError)
+
+
 def _param(name: str, X, n: int | None) -> np.ndarray:
-    """Scalar -> s I, (n,) -> diag, (n, n) -> itself (symmetric)."""
-    X = np.asarray(X, dtype=float)
+    """Scalar -> s I, (n,) -> diag, (n, n) -> itself (symmetric). A string, ``None`` or a bool
+    is refused, never converted."""
+    n = _n(n)
+    try:
+        a = np.asarray(X)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.dtype.kind not in "iuf":
+        raise AdmittanceError(f"{name} must be numbers (a scalar, (n,) or (n, n)), got {X!r}")
+    if a.size == 0:
+        raise AdmittanceError(f"{name} must have one value per joint at least, got an empty array of shape {a.shape}")
+    X = a.astype(float)
     if X.ndim == 0:
         if n is None:
             raise AdmittanceError(f"{name} is a scalar: give n (the number of joints)")
@@ -145,9 +164,7 @@ class StaticAdmittance:
     def __init__(self, K_d, dt: float, n: int | None = None, paper_sign: bool = False, differentiate: bool = True):
         self.K_d = _param("K_d", K_d, n)
         _pd("K_d", self.K_d)
-        if not (np.isfinite(dt) and dt > 0):
-            raise AdmittanceError(f"dt must be > 0, got {dt}")
-        self.n, self.dt = self.K_d.shape[0], float(dt)
+        self.n, self.dt = self.K_d.shape[0], _dt(dt)
         self.compliance = np.linalg.inv(self.K_d)
         self.sign = 1.0 if paper_sign else -1.0
         self.differentiate = bool(differentiate)
@@ -202,6 +219,8 @@ class MassDamperSpringAdmittance:
     """
 
     def __init__(self, M_d, D_d, K_d, dt: float, n: int | None = None, paper_sign: bool = False):
+        n = _n(n)
+        dt = _dt(dt)
         if n is None:
             for X in (K_d, D_d, M_d):
                 if np.ndim(X) > 0:
@@ -211,9 +230,7 @@ class MassDamperSpringAdmittance:
         self.K_d = _param("K_d", K_d, n)
         self.n = self.K_d.shape[0]
         self.M_d, self.D_d = _param("M_d", M_d, self.n), _param("D_d", D_d, self.n)
-        if not (np.isfinite(dt) and dt > 0):
-            raise AdmittanceError(f"dt must be > 0, got {dt}")
-        self.dt = float(dt)
+        self.dt = dt
         self.A, self.B = admittance_state_space(self.M_d, self.D_d, self.K_d, self.n)
         self.Phi, self.Gamma = zoh_discretize(self.A, self.B, self.dt)
         self.sign = 1.0 if paper_sign else -1.0
