@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ArgumentError", "vector", "array", "finite_vectors", "number", "integer"]
+__all__ = ["ArgumentError", "vector", "array", "per_joint", "finite_vectors", "number", "integer"]
 
 
 class ArgumentError(ValueError):
@@ -56,6 +56,19 @@ def array(x, shape: tuple, name: str, *, where: str = "", error: type[ValueError
 def vector(x, n: int, name: str, *, where: str = "", error: type[ValueError] = ArgumentError) -> np.ndarray:
     """``x`` as a finite float vector of shape ``(n,)`` (see :func:`array`)."""
     return array(x, (n,), name, where=where, error=error)
+
+
+def per_joint(x, n: int, name: str, *, error: type[ValueError] = ArgumentError) -> np.ndarray:
+    """``x`` — a number or ``n`` numbers — as a finite float vector of shape ``(n,)`` (a number is
+    repeated), or ``error`` naming ``name`` (a string, a bool or a list of another length is
+    refused, not converted or broadcast).
+
+    >>> per_joint(12.0, 2, "k1")
+    array([12., 12.])
+    """
+    if np.ndim(x) == 0:
+        return np.full(n, number(x, name, error=error))
+    return vector(x, n, name, error=error)
 
 
 def finite_vectors(xs, n: int) -> bool:

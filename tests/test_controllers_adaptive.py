@@ -272,3 +272,56 @@ def test_an_overflow_from_finite_inputs_blames_the_weights_not_the_inputs(backen
                                          r"W_M=\S+, W_C=\S+, W_G=inf: the inputs are too large or the weights diverged") as ex:
         c(0.001, np.array([0.05, 0.0]), z, z, z, z)
     assert "non-finite input" not in str(ex.value)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_inputs_of_a_control_step_are_named(backend):
+    """A scalar or a wrong-length q is refused (not broadcast), and t = NaN is named, the same for both backends."""
+    c = proposed(backend=backend)
+    z = np.zeros(2)
+    with pytest.raises(ValueError, match=r"q must have shape \(2,\), got \(\)"):
+        c(0.0, 0.1, z, z, z, z)
+    with pytest.raises(ValueError, match=r"q_r must have shape \(2,\), got \(3,\)"):
+        c(0.0, z, z, np.zeros(3), z, z)
+    with pytest.raises(ValueError, match=r"^t must be a finite time, got nan$"):
+        c(float("nan"), np.array([0.05, 0.0]), z, z, z, z)
+    c(0.0, np.array([0.05, 0.0]), z, z, z, z)        # a valid step still works
+    with pytest.raises(ValueError, match=r"W_G contains non-finite values"):
+        c.set_weights(W_G=np.full(c.W_G.shape, np.nan))
+    assert np.all(np.isfinite(c.W_G))
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: PrescribedPerformanceNN("12", 15, BM, BC, BG, F), r"k1 must be a finite number, got '12' \(str\)"),
+    (lambda: PrescribedPerformanceNN([12, 1, 1], 15, BM, BC, BG, F), r"k1 must have shape \(2,\), got \(3,\)"),
+    (lambda: PrescribedPerformanceNN(12, 15, None, BC, BG, F), r"basis_M must be an RBFBasis, got NoneType"),
+    (lambda: PrescribedPerformanceNN(12, 15, BM, BC, BG, F, dt="0.001"), r"dt must be a finite number > 0, got '0.001' \(str\)"),
+    (lambda: default_bases([0, 0], [1, 1], [1.0, 1.0, 1.0]), r"qd_max must have shape \(2,\), got \(3,\)"),
+    (lambda: IndependentJointPID("a", 1, 1), r"kp must be a finite number, got 'a' \(str\)"),
+    (lambda: IndependentJointPID([1, 2, 3], 1, 1), r"kp must have shape \(2,\), got \(3,\)"),
+    (lambda: IndependentJointPID(1, 1, 1, dt="0.001"), r"dt must be a finite number > 0, got '0.001' \(str\)"),
+    (lambda: IndependentJointPID(1, 1, 1, integral_limit=None), r"integral_limit must be a finite number > 0, got None"),
+])
+def test_bad_arguments_are_named(make, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        make()
+
+
+def test_pid_refuses_a_nan_that_would_stay_in_its_integral():
+    p = IndependentJointPID(100, 1, 10)
+    z = np.zeros(2)
+    with pytest.raises(ValueError, match=r"q contains non-finite values"):
+        p(0.0, np.array([np.nan, 0.0]), z, z, z, z)
+    assert np.all(np.isfinite(p(0.001, np.array([0.1, 0.0]), z, z, z, z))) and np.all(np.isfinite(p.integral))
+    with pytest.raises(ValueError, match=r"q must have shape \(2,\), got \(1,\)"):
+        p(0.0, [0.1], z, z, z, z)
+
+
+def test_the_funnel_is_defined_for_finite_times_from_zero():
+    with pytest.raises(FunnelError, match=r"t must be finite times >= 0 s"):
+        F.rho(float("nan"))
+    with pytest.raises(FunnelError, match=r"t must be finite times >= 0 s"):
+        F.rho(-1e4)
+    with pytest.raises(FunnelError, match=r"t must be a time in s \(a number\), got '1'"):
+        F.derivatives("1")
+    assert F.derivatives(0.0)[0] == pytest.approx(0.2) and F.rho([0.0, 1e9])[1] == pytest.approx(0.03)

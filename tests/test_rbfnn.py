@@ -38,6 +38,9 @@ def test_least_squares_fit_of_smooth_function():
 
 @pytest.mark.parametrize("call, match", [
     (lambda: RBFBasis(np.zeros((3, 2)), 0.0), "widths must be > 0"),
+    (lambda: RBFBasis(np.zeros((2, 2)), 1e-200), r"widths must be large enough that 1/b\^2 is a finite float64, got min 1e-200"),
+    (lambda: rbf_features([0.0, 0.0], np.zeros((1, 2)), 0.0), r"widths must be finite and > 0, got 0.0"),
+    (lambda: rbf_features([0.0], np.zeros(3), 1.0), r"centres must be an \(l, m\) array, got shape \(3,\)"),
     (lambda: RBFBasis(np.full((3, 2), np.nan), 1.0), "must be finite"),
     (lambda: RBFBasis(np.zeros((3, 2)), 1.0)(np.zeros(3)), "Incompatible dimensions of z"),
     (lambda: grid_centres([0], [1], 0), "counts must be an integer >= 1, got 0"),

@@ -47,7 +47,7 @@ from typing import Callable
 
 import numpy as np
 
-from admit_course.checks import integer
+from admit_course.checks import array, integer, number, per_joint, vector
 from admit_course.control import law
 from admit_course.control._fast_law import _BAD_INPUT, _BAD_TORQUE, _EXIT, _OK, _R, _ROWS, _TAU, _law_packed, _pack
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
@@ -63,9 +63,7 @@ _rowdot = (lambda A: np.vecdot(A, A)) if hasattr(np, "vecdot") else (lambda A: n
 
 
 def _pos(x, n: int, name: str, strict_half: bool = False) -> np.ndarray:
-    g = np.broadcast_to(np.asarray(x, float), (n,)).copy()
-    if not np.all(np.isfinite(g)):
-        raise ValueError(f"{name} must be finite, got {g}")
+    g = per_joint(x, n, name, error=ValueError)
     if strict_half and np.any(g <= 0.5):
         raise ValueError(f"{name} must be > 1/2 (condition of eq. 44), got {g}")
     if np.any(g <= 0):
@@ -116,7 +114,7 @@ def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, wi
     """
     q_low, q_high = np.atleast_1d(np.asarray(q_low, float)), np.atleast_1d(np.asarray(q_high, float))
     n = q_low.size
-    qd_max = np.broadcast_to(np.asarray(qd_max, float), (n,))
+    qd_max = per_joint(qd_max, n, "qd_max", error=ValueError)
     if not (np.all(np.isfinite(qd_max)) and np.all(qd_max > 0)):
         raise ValueError(f"qd_max must be finite and > 0, got {qd_max}")
     nodes_q = integer(nodes_q, "nodes_q", minimum=1, error=ValueError)
@@ -164,9 +162,11 @@ class AdaptiveNN:
         self.backend = backend
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ValueError(f"n must be a positive integer, got {n}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be > 0, got {dt}")
+        dt = number(dt, "dt", minimum=0.0, exclusive=True, error=ValueError)
         self.n, self.dt = int(n), float(dt)
+        for name, b in (("basis_M", basis_M), ("basis_C", basis_C), ("basis_G", basis_G)):
+            if not isinstance(b, RBFBasis):
+                raise TypeError(f"{name} must be an RBFBasis, got {type(b).__name__}")
         self.k1 = _pos(k1, n, "k1")
         self.k2 = _pos(k2, n, "k2", strict_half=True)
         for name, b, m in (("basis_M", basis_M, n), ("basis_C", basis_C, 2 * n), ("basis_G", basis_G, n)):
@@ -265,7 +265,14 @@ class AdaptiveNN:
     # ----------------------------------------------------------------- law
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
         inp = self._inp
-        inp[0], inp[1], inp[2], inp[3], inp[4] = q, qd, q_r, qd_r, qdd_r   # (raises on a wrong shape)
+        sh = inp.shape[1:]
+        if not (type(q) is type(qd) is type(q_r) is type(qd_r) is type(qdd_r) is np.ndarray
+                and q.shape == qd.shape == q_r.shape == qd_r.shape == qdd_r.shape == sh):
+            q, qd, q_r, qd_r, qdd_r = (vector(x, self.n, name, error=ValueError) for x, name in
+                                       zip((q, qd, q_r, qd_r, qdd_r), ("q", "qd", "q_r", "qd_r", "qdd_r")))
+        if not math.isfinite(t):
+            raise ValueError(f"t must be a finite time, got {t}")
+        inp[0], inp[1], inp[2], inp[3], inp[4] = q, qd, q_r, qd_r, qdd_r
         if self.sign is None:
             if self.tau_ext_hat is not None and np.shape(self.tau_ext_hat()) != (self.n,):
                 raise ValueError(f"tau_ext_hat() must return shape ({self.n},), got {np.shape(self.tau_ext_hat())}")
@@ -352,7 +359,7 @@ class AdaptiveNN:
                 src = np.asarray(src, float)
                 if src.shape != dst.shape:
                     raise ValueError(f"Incompatible dimensions of {name}; expected {dst.shape} but found {src.shape}")
-                dst[...] = src
+                dst[...] = array(src, dst.shape, name, error=ValueError)   # finite, or nothing is written
 
 
 class PrescribedPerformanceNN(AdaptiveNN):

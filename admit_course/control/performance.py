@@ -96,9 +96,11 @@ class Funnel:
             raise FunnelError(f"sigma must be > 0, got {self.sigma}")
 
     def rho(self, t):
-        """ρ(t), rad (eq. 26); ``t`` scalar or array, s."""
+        """ρ(t), rad (eq. 26); ``t`` scalar or array of finite times >= 0, s (the funnel starts at
+        t = 0; :class:`FunnelError` otherwise)."""
+        t = _times(t)
         # eq. (26)
-        return (self.rho0 - self.rho_inf) * np.exp(-self.p * np.asarray(t, float)) + self.rho_inf
+        return (self.rho0 - self.rho_inf) * np.exp(-self.p * t) + self.rho_inf
 
     def signs(self, e0) -> np.ndarray:
         """Case ``s`` (±1) of eqs. (27b)/(28) per joint for the initial error ``e0`` (n,).
@@ -110,9 +112,24 @@ class Funnel:
         return s if self.near == "initial" else -s
 
     def derivatives(self, t: float) -> tuple[float, float, float]:
-        """``(ρ, ρ̇, ρ̈)`` at scalar ``t`` (rad, rad/s, rad/s²)."""
-        a = (self.rho0 - self.rho_inf) * math.exp(-self.p * float(t))
+        """``(ρ, ρ̇, ρ̈)`` at a finite scalar ``t >= 0`` (rad, rad/s, rad/s²)."""
+        if type(t) is not float or not 0.0 <= t < math.inf:
+            t = float(_times(t))
+        a = (self.rho0 - self.rho_inf) * math.exp(-self.p * t)
         return a + self.rho_inf, -self.p * a, self.p * self.p * a
+
+
+def _times(t) -> np.ndarray:
+    """``t`` as float time(s), finite and >= 0, or :class:`FunnelError` naming it."""
+    if isinstance(t, (str, bytes, bool)) or t is None:
+        raise FunnelError(f"t must be a time in s (a number), got {t!r}")
+    try:
+        a = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise FunnelError(f"t must be times in s (numbers), got {t!r}") from None
+    if not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise FunnelError(f"t must be finite times >= 0 s (the funnel starts at t = 0), got {t!r}")
+    return a
 
 
 def _number(v, name: str) -> float:

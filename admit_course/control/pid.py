@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from admit_course.checks import integer, number, per_joint, vector
+
 __all__ = ["IndependentJointPID"]
 
 
 def _gains(x, n: int, name: str, allow_zero: bool = False) -> np.ndarray:
-    g = np.broadcast_to(np.asarray(x, float), (n,)).copy()
-    if not np.all(np.isfinite(g)) or np.any(g < 0) or (not allow_zero and np.any(g == 0)):
+    g = per_joint(x, n, name, error=ValueError)
+    if np.any(g < 0) or (not allow_zero and np.any(g == 0)):
         raise ValueError(f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {g}")
     return g
 
@@ -38,13 +40,10 @@ class IndependentJointPID:
     """
 
     def __init__(self, kp, ki, kd, dt: float = 1e-3, n: int = 2, integral_limit: float = 1.0):
-        if not (isinstance(n, (int, np.integer)) and n >= 1):
-            raise ValueError(f"n must be a positive integer, got {n}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be > 0, got {dt}")
-        if not (np.isfinite(integral_limit) and integral_limit > 0):
-            raise ValueError(f"integral_limit must be > 0, got {integral_limit}")
-        self.n, self.dt, self.integral_limit = int(n), float(dt), float(integral_limit)
+        n = integer(n, "n", minimum=1, error=ValueError)
+        dt = number(dt, "dt", minimum=0.0, exclusive=True, error=ValueError)
+        integral_limit = number(integral_limit, "integral_limit", minimum=0.0, exclusive=True, error=ValueError)
+        self.n, self.dt, self.integral_limit = n, dt, integral_limit
         self.kp = _gains(kp, n, "kp")
         self.ki = _gains(ki, n, "ki", allow_zero=True)
         self.kd = _gains(kd, n, "kd")
@@ -57,7 +56,10 @@ class IndependentJointPID:
         return {"integral": self.integral.copy()}
 
     def __call__(self, t, q, qd, q_r, qd_r, qdd_r) -> np.ndarray:
-        e = np.asarray(q, float) - q_r
-        tau = -self.kp * e - self.ki * self.integral - self.kd * (np.asarray(qd, float) - qd_r)
+        # a NaN would stay in the integral for the rest of the run: refused before it gets there
+        q, qd, q_r, qd_r = (vector(x, self.n, name, error=ValueError) for x, name in
+                            zip((q, qd, q_r, qd_r), ("q", "qd", "q_r", "qd_r")))
+        e = q - q_r
+        tau = -self.kp * e - self.ki * self.integral - self.kd * (qd - qd_r)
         self.integral = np.clip(self.integral + self.dt * e, -self.integral_limit, self.integral_limit)
         return tau

@@ -44,6 +44,11 @@ def rbf_features(z, centres, widths) -> np.ndarray:
     """
     z = np.asarray(z, float)
     c = np.asarray(centres, float)
+    b = np.asarray(widths, float)
+    if c.ndim != 2:
+        raise ValueError(f"centres must be an (l, m) array, got shape {c.shape}")
+    if not (np.all(np.isfinite(b)) and np.all(b > 0)):
+        raise ValueError(f"widths must be finite and > 0, got {b}")
     if z.shape[-1] != c.shape[1]:
         raise ValueError(f"Incompatible dimensions of z; expected (..., {c.shape[1]}) but found {z.shape}")
     d = z[..., None, :] - c
@@ -103,6 +108,10 @@ class RBFBasis:
             raise ValueError("RBFBasis centres and widths must be finite")
         if np.any(w <= 0):
             raise ValueError(f"RBFBasis widths must be > 0, got min {w.min()}")
+        with np.errstate(over="ignore"):
+            tiny = ~np.isfinite(1.0 / w**2)
+        if np.any(tiny):   # 1/b² overflows: every feature would be 0·inf = NaN
+            raise ValueError(f"RBFBasis widths must be large enough that 1/b^2 is a finite float64, got min {w.min()}")
         object.__setattr__(self, "centres", c)
         object.__setattr__(self, "widths", w)
         object.__setattr__(self, "_inv_w2", 1.0 / w**2)
