@@ -85,6 +85,19 @@ def test_a_typo_in_a_required_key_is_found_before_any_run(tmp_path, capsys, monk
     ("admittance", "t_start = 6.0 ", "t_start = 17.0 ", r"force.t_end = 16 s must be after force.t_start = 17 s"),
     ("admittance", "tare = [0.5, 5.5]", "tare = [0.5, 6.5]", r"remedies.tare \[0.5, 6.5\] must be a window .* before the push"),
     ("admittance", 'link = "right_gripper"', 'link = "left_gripper"', r"force.link = 'left_gripper' is on the left arm, but arm = 'right'"),
+    ("admittance", 'link = "right_gripper"', 'link = "head"',
+     r"force.link = 'head' is moved by no joint of the right arm \(moved only by \['head_pan'\]\): a push there changes "
+     r"nothing the simulated joints feel; use a link the active joints move, e.g. 'right_gripper'"),
+    ("admittance", 'link = "right_gripper"', 'link = "right_upper_shoulder"',
+     r"force.link = 'right_upper_shoulder' is moved by none of the active joints \['e1', 'w0'\] \(only by \['s0'\], frozen\)"),
+    ("admittance", 'payload_link = "right_gripper"', 'payload_link = "torso"',
+     r"uncertainty.payload_link = 'torso' is moved by no joint of the right arm \(fixed to the base\): a payload there"),
+    ("teleop", 'link = "left_gripper"', 'link = "right_gripper"', r"force.link = 'right_gripper' is on the right arm, but arm = 'left'"),
+    ("tracking", '\nlink = "right_gripper"', '\nlink = "left_gripper"', r"stress.link = 'left_gripper' is on the left arm, but arm = 'right'"),
+    ("tracking", '\nlink = "right_gripper"', '\nlink = "head"', r"stress.link = 'head' is moved by no joint of the right arm"),
+    ("tracking", '\nlink = "right_gripper"', '\nlink = "right_griper"', r"stress.link: no link 'right_griper' in Baxter's URDF"),
+    ("tracking", 'payload_link = "right_gripper"', 'payload_link = "right_upper_shoulder"',
+     r"uncertainty.payload_link = 'right_upper_shoulder' is moved by none of the active joints"),
     ("admittance", 'link = "right_gripper"', 'link = "right_griper"', r"no link 'right_griper' in Baxter's URDF \(did you mean 'right_gripper'\?\)"),
     ("admittance", 'model = "mdk"', 'model = "static"', r"admittance.model must be one of 'mdk'"),
     ("admittance", "omega = 150.0 ", "omega = -150.0 ", r"observer.omega must be > 0, got -150.0"),
@@ -101,6 +114,20 @@ def test_types_ranges_and_consistency(tmp_path, name, old, new, match):
     p = _write(tmp_path, name, text.replace(old, new, 1), f"{name}.toml")
     with pytest.raises(ConfigError, match=rf"^{tmp_path}/{name}.toml: .*{match}"):
         load_config(p)
+
+
+def test_the_stress_push_defaults_to_the_configured_arms_gripper():
+    """Without ``stress.link`` the push is at the gripper of the configured arm (a left-arm run is
+    not pushed on the right arm's gripper)."""
+    for arm in ("right", "left"):
+        raw = _raw("tracking")
+        raw["arm"] = arm
+        raw["uncertainty"]["payload_link"] = f"{arm}_gripper"
+        del raw["stress"]["link"]
+        assert validate(raw, "tracking")["stress"]["link"] == f"{arm}_gripper"
+    raw = _raw("tracking")
+    raw["stress"]["link"] = "right_lower_forearm"
+    assert validate(raw, "tracking")["stress"]["link"] == "right_lower_forearm"
 
 
 def test_tracking_recording_missing_or_rate_zero_is_refused_not_a_sinusoid(tmp_path):

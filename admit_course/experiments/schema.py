@@ -10,6 +10,10 @@ optional key filled with its default, so that what runs is exactly what the retu
   where an integer belongs, a list of the wrong length), a value out of range, or inconsistent
   values (a push window outside the run, ``rho_inf >= rho0``, a recording that does not exist,
   ``rate <= 0``) is an error;
+- a link that is pushed or carries the payload (``force.link``, ``stress.link``,
+  ``uncertainty.payload_link``) must be one the configured arm's active joints move: a link of
+  the other arm, of no arm (head, torso) or before the first active joint is an error, since a
+  push or a payload there would change nothing the simulated joints feel;
 - every message starts with the file name and names the key (``section.key``); all problems of a
   file are reported at once, in one line.
 
@@ -125,14 +129,14 @@ _NETWORK = {
 }
 _PAYLOAD = {
     "payload_mass": _f("kg, unknown payload", gt=0),
-    "payload_link": Key("str", doc="URDF link carrying it (on the configured arm)"),
+    "payload_link": Key("str", doc="URDF link carrying it (on the configured arm, moved by an active joint)"),
     "payload_offset": _vec("m, its centre of mass in the link frame", length=3),
 }
 _FORCE = {
     "force": _vec("N, world frame", length=3),
     "t_start": _f("s, the push starts (> 0)", gt=0),
     "t_end": _f("s, the push ends (> t_start)", gt=0),
-    "link": Key("str", doc="URDF link pushed (on the configured arm)"),
+    "link": Key("str", doc="URDF link pushed (on the configured arm, moved by an active joint)"),
     "point": _vec("m, point of application in the link frame", length=3, default=[0.0, 0.0, 0.0]),
 }
 _DISCRETIZATION = Key("str", default="foh", choices=("foh", "zoh", "euler"), doc="observer discretisation")
@@ -241,7 +245,9 @@ SCHEMAS: dict[str, dict] = {
             "force": _vec("N, world frame: the operator's push of the stress scenario", length=3),
             "t_start": _f("s, the push starts (inside the run)", gt=0),
             "t_end": _f("s, the push ends (> t_start, at most duration)", gt=0),
-            "link": Key("str", default="right_gripper", doc="URDF link pushed (on the configured arm)"),
+            "link": Key("str", default="right_gripper",
+                        doc="URDF link pushed (on the configured arm, moved by an active joint); "
+                            "absent: the configured arm's gripper (right_gripper or left_gripper)"),
             "point": _vec("m, point of application in the link frame", length=3, default=[0.0, 0.0, 0.0]),
         },
         "acceptance": {
@@ -448,6 +454,47 @@ def _urdf_links() -> frozenset | None:
         return None
 
 
+@lru_cache(maxsize=1)
+def _urdf_chains() -> dict | None:
+    """Link -> the movable joints between it and the base (``None`` without the URDF)."""
+    try:
+        from admit_course.robot.urdf import baxter_urdf_path, parse_urdf
+
+        robot = parse_urdf(baxter_urdf_path())
+        return {link: tuple(robot.chain_joints(link)) for link in robot.links}
+    except Exception:  # noqa: BLE001 - the chain check is skipped without the URDF
+        return None
+
+
+def _link_problem(key: str, link: str, arm, active, what: str) -> str | None:
+    """Why ``link`` (the value of ``key``) is no link the arm's active joints move, or ``None``.
+    A payload or a push elsewhere (the other arm, the head, the torso, a link before the first
+    active joint) would change nothing the simulated joints feel."""
+    from admit_course.robot.urdf import ARM_JOINTS
+
+    chains = _urdf_chains()
+    if chains is None or link not in chains or arm is None:   # without the URDF: the name's side only
+        side = _side(link)
+        if arm is not None and side not in (None, arm):
+            return f"{key} = {link!r} is on the {side} arm, but arm = {arm!r}"
+        return None
+    chain = chains[link]
+    sides = {j.partition("_")[0] for j in chain if j.partition("_")[2] in ARM_JOINTS}
+    other = "left" if arm == "right" else "right"
+    use = f"a {what} there changes nothing the simulated joints feel; use a link the active joints move, e.g. '{arm}_gripper'"
+    if other in sides or (not sides and _side(link) == other):
+        return f"{key} = {link!r} is on the {other} arm, but arm = {arm!r}: {use}"
+    if arm not in sides:
+        moved = f"moved only by {list(chain)}" if chain else "fixed to the base"
+        return f"{key} = {link!r} is moved by no joint of the {arm} arm ({moved}): {use}"
+    if isinstance(active, list) and all(isinstance(a, str) and a in ARM_JOINTS for a in active):
+        if not {f"{arm}_{a}" for a in active} & set(chain):
+            short = [j.partition("_")[2] for j in chain]
+            return (f"{key} = {link!r} is moved by none of the active joints {active} (only by {short}, frozen): "
+                    f"{use}")
+    return None
+
+
 def _side(link: str) -> str | None:
     for side, heads in (("right", ("right_", "r_")), ("left", ("left_", "l_"))):
         if link.startswith(heads):
@@ -480,7 +527,7 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
         if experiment in ("admittance", "teleop") and not {"e1", "w0"} <= set(active):
             problems.append(f"active must include e1 and w0 (the acceptance lines are theirs), got {active}")
     arm = g("arm")
-    for key in ("force.link", "uncertainty.payload_link"):
+    for key, what in (("force.link", "push"), ("stress.link", "push"), ("uncertainty.payload_link", "payload")):
         link = g(key)
         if link is None:
             continue
@@ -488,8 +535,10 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
         if links is not None and link not in links:
             close = difflib.get_close_matches(link, sorted(links), n=1)
             problems.append(f"{key}: no link {link!r} in Baxter's URDF" + (f" (did you mean {close[0]!r}?)" if close else ""))
-        elif arm is not None and _side(link) not in (None, arm):
-            problems.append(f"{key} = {link!r} is on the {_side(link)} arm, but arm = {arm!r}")
+            continue
+        why = _link_problem(key, link, arm, active, what)
+        if why:
+            problems.append(why)
     duration = g("duration")
     # the funnel, for each experiment's section
     for sec in ("funnel", "controller.funnel"):
@@ -611,6 +660,10 @@ def validate(raw: dict, experiment: str, source="<config>") -> dict:
     active = raw.get("active")
     n = len(active) if isinstance(active, list) and active else None
     cfg = _walk(raw, schema, "", n, problems)
+    stress = raw.get("stress")
+    if (isinstance(schema.get("stress"), dict) and "link" in schema["stress"] and isinstance(cfg.get("stress"), dict)
+            and not (isinstance(stress, dict) and "link" in stress) and cfg.get("arm") in ("right", "left")):
+        cfg["stress"]["link"] = f"{cfg['arm']}_gripper"   # the default push is at the configured arm's gripper
     if not problems:
         _cross_checks(cfg, experiment, problems)
     if problems:
