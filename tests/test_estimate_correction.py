@@ -292,10 +292,26 @@ def test_identify_friction_refuses_a_rank_deficient_regressor():
     moving = 0.3 * np.sin(np.linspace(0.0, 12.0, 100))
     with pytest.raises(ValueError, match=r"joint 1: no motion"):
         identify_friction(np.column_stack([moving, np.zeros(100)]), r)
-    with pytest.raises(ValueError, match=r"joint 1: .* motion in one direction only"):
-        identify_friction(np.column_stack([moving, 0.5 + rng.random(100)]), r)
     with pytest.raises(ValueError, match=r"joint 0: .* too few distinct velocities"):
         identify_friction(np.column_stack([np.tile([-1.0, 1.0], 50), moving]), r)
+
+
+def test_identify_friction_one_direction_fits_no_coulomb_term_and_says_so():
+    """A joint that moves one way only (faster than v_s) has tanh(qd/v_s) = 1: its Coulomb term
+    is the bias. The documented choice: F_c = 0, the constant in ``bias``, ``coulomb_fitted``
+    False and a warning naming the joint; the other joint is fitted in full."""
+    qd, _ = _friction_data((0.7, 0.3), (0.3, 0.1), (0.0, 0.0), noise=0.0)
+    qd[:, 1] = 0.2 + 0.1 * np.abs(qd[:, 1])          # joint 1: always forward
+    res = np.array([0.7, 0.3]) * qd + np.array([0.3, 0.1]) * np.tanh(qd / 0.01) + np.array([0.0, 0.5])
+    with pytest.warns(RuntimeWarning, match=r"joint 1 moved in one direction only .* F_c = 0 is fitted "
+                                            r"\(coulomb_fitted\[1\] = False\)"):
+        fit = identify_friction(qd, res)
+    assert fit.coulomb_fitted == (True, False)
+    assert fit.friction.coulomb[1] == 0.0
+    assert fit.friction.viscous[1] == pytest.approx(0.3, abs=1e-9)
+    assert fit.bias[1] == pytest.approx(0.5 + 0.1, abs=1e-9)        # the Coulomb term is in the bias
+    assert fit.friction.coulomb[0] == pytest.approx(0.3, abs=1e-6) and fit.friction.viscous[0] == pytest.approx(0.7, abs=1e-6)
+    assert identify_friction(*_friction_data((0.7, 0.3), (0.3, 0.1), (0.0, 0.0))).coulomb_fitted == (True, True)
 
 
 # ---------------------------------------------------------------------------- JointFriction
@@ -304,9 +320,12 @@ def test_identify_friction_refuses_a_rank_deficient_regressor():
     ({"viscous": (0.1, 0.1), "coulomb": (-0.3, 0.1)}, "JointFriction.coulomb must be >= 0"),
     ({"viscous": (0.1, 0.1), "coulomb": (0.1,)}, "must have the same length, got 2 and 1"),
     ({"viscous": (0.1, float("nan")), "coulomb": (0.1, 0.1)}, "list of finite numbers"),
-    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": 0.0}, "v_s must be > 0"),
-    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": -1.0}, "v_s must be > 0"),
-    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": float("nan")}, "v_s must be > 0"),
+    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": 0.0}, "JointFriction.v_s must be a finite number > 0"),
+    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": -1.0}, "JointFriction.v_s must be a finite number > 0"),
+    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": float("nan")}, "JointFriction.v_s must be a finite number > 0"),
+    ({"viscous": (0.1,), "coulomb": (0.1,), "v_s": "1"}, r"JointFriction.v_s must be a finite number > 0, got '1' \(str\)"),
+    ({"viscous": "a", "coulomb": (0.1,)}, "JointFriction.viscous must be a list of finite numbers, got 'a'"),
+    ({"viscous": (0.1,), "coulomb": [None]}, r"JointFriction.coulomb must be a list of finite numbers, got \[None\]"),
 ])
 def test_bad_joint_friction(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -24,6 +24,7 @@ the admittance and eq. (35) see; ``signals()`` logs the raw one as ``tau_ext_hat
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,13 +169,16 @@ class FrictionFit:
     """Least-squares friction model of the estimate's residual on a no-contact run.
 
     friction : JointFriction; bias : (n,) N m, a constant term fitted alongside (the payload's
-    weight, a tare); rms_residual : (n,) N m left after the fit; samples : int.
+    weight, a tare); rms_residual : (n,) N m left after the fit; samples : int;
+    coulomb_fitted : (n,) bool, ``False`` for a joint that moved in one direction only, whose
+    Coulomb term could not be told from the bias (its ``F_c`` is 0, see :func:`identify_friction`).
     """
 
     friction: JointFriction
     bias: tuple
     rms_residual: tuple
     samples: int
+    coulomb_fitted: tuple = ()
 
 
 #: a regressor whose columns (scaled to unit length) have singular values below this fraction of
@@ -182,22 +186,30 @@ class FrictionFit:
 _RANK_TOL = 1e-9
 
 
-def _check_regressor(X: np.ndarray, v: np.ndarray, v_s: float, j: int) -> None:
-    """Refuse joint ``j``'s regressor ``X = [q̇, tanh(q̇/v_s), 1]`` (``v``: its ``q̇``) when it is
-    rank-deficient, saying why."""
+def _full_rank(X: np.ndarray) -> bool:
     norms = np.linalg.norm(X, axis=0)
-    if norms[0] == 0.0:
+    if np.any(norms == 0.0):
+        return False
+    sv = np.linalg.svd(X / norms, compute_uv=False)
+    return bool(sv[-1] >= _RANK_TOL * sv[0])
+
+
+def _check_regressor(X: np.ndarray, v: np.ndarray, v_s: float, j: int) -> bool:
+    """Whether joint ``j``'s regressor ``X = [q̇, tanh(q̇/v_s), 1]`` (``v``: its ``q̇``) is full
+    rank (``True``), or rank-deficient only because the joint moved in one direction, faster than
+    ``v_s`` (``False``: the Coulomb term is then a constant, like the bias, and ``[q̇, 1]`` is fitted).
+    Any other rank deficiency (no motion, a constant velocity, too few distinct velocities) is a
+    ``ValueError`` naming the joint and why."""
+    if not np.any(v):
         raise ValueError(f"joint {j}: no motion (qd = 0 in every sample): friction cannot be identified "
                          f"from a run where the joint does not move; use a run that moves it both ways")
-    sv = np.linalg.svd(X / norms, compute_uv=False)
-    if sv[-1] >= _RANK_TOL * sv[0]:
-        return
+    if _full_rank(X):
+        return True
     if np.ptp(v) <= 1e-12 * np.max(np.abs(v)):
         why = (f"constant velocity (qd = {v[0]:g} rad/s in every sample): the viscous, Coulomb and "
                f"constant terms cannot be told apart")
-    elif np.all(v > 0) or np.all(v < 0):
-        why = (f"motion in one direction only (qd from {v.min():g} to {v.max():g} rad/s, v_s = {v_s:g}): "
-               f"the Coulomb term tanh(qd/v_s) is then a constant, like the bias")
+    elif (np.all(v > 0) or np.all(v < 0)) and _full_rank(X[:, [0, 2]]):
+        return False
     else:
         why = "too few distinct velocities to tell the viscous, Coulomb and constant terms apart"
     raise ValueError(f"joint {j}: the regressor [qd, tanh(qd/v_s), 1] is rank-deficient: {why}; "
@@ -218,15 +230,17 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
     -------
     FrictionFit
         Bounded linear least squares (:func:`scipy.optimize.lsq_linear`) on the regressor
-        ``[q̇, tanh(q̇/v_s), 1]``.
+        ``[q̇, tanh(q̇/v_s), 1]``. A joint that moved in one direction only, faster than ``v_s``,
+        has ``tanh(q̇/v_s)`` constant, so its Coulomb term cannot be told from the bias: it is
+        fitted on ``[q̇, 1]`` with ``F_c = 0`` (the constant goes to ``bias``), its
+        ``coulomb_fitted`` is ``False`` and a ``RuntimeWarning`` names it.
 
     Raises
     ------
     ValueError
-        If the regressor of a joint is rank-deficient, so that its terms cannot be told apart
-        (the message names the joint and why): no motion (``q̇ = 0``), a constant velocity, or
-        motion in one direction only, faster than ``v_s`` (the Coulomb term is then a constant,
-        like the bias).
+        If the regressor of a joint is otherwise rank-deficient, so that its terms cannot be told
+        apart (the message names the joint and why): no motion (``q̇ = 0``), a constant
+        velocity, too few distinct velocities.
     """
     v_s = number(v_s, "v_s", minimum=0.0, exclusive=True)
     min_speed = number(min_speed, "min_speed", minimum=0.0)
@@ -235,7 +249,7 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
         raise ValueError(f"qd and residual must be (N, n) of one shape, got {qd.shape} and {residual.shape}")
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(residual))):
         raise ValueError("qd and residual must be finite")
-    fv, fc, b, rms = [], [], [], []
+    fv, fc, b, rms, fitted = [], [], [], [], []
     count = None
     for j in range(qd.shape[1]):
         keep = np.abs(qd[:, j]) >= min_speed
@@ -243,11 +257,21 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
             raise ValueError(f"joint {j}: {int(keep.sum())} samples faster than min_speed = {min_speed} rad/s; need >= 3")
         v = qd[keep, j]
         X = np.column_stack([v, np.tanh(v / v_s), np.ones_like(v)])
-        _check_regressor(X, v, v_s, j)
-        fit = lsq_linear(X, residual[keep, j], bounds=([0.0, 0.0, -np.inf], [np.inf, np.inf, np.inf]))
-        fv.append(float(fit.x[0]))
-        fc.append(float(fit.x[1]))
-        b.append(float(fit.x[2]))
-        rms.append(float(np.sqrt(np.mean((X @ fit.x - residual[keep, j]) ** 2))))
+        with_coulomb = _check_regressor(X, v, v_s, j)
+        if with_coulomb:
+            fit = lsq_linear(X, residual[keep, j], bounds=([0.0, 0.0, -np.inf], [np.inf, np.inf, np.inf]))
+            x = fit.x
+        else:
+            warnings.warn(f"identify_friction: joint {j} moved in one direction only (qd from {v.min():g} to "
+                          f"{v.max():g} rad/s, v_s = {v_s:g}): its Coulomb term cannot be told from the bias, "
+                          f"so F_c = 0 is fitted (coulomb_fitted[{j}] = False); use a run that moves it both ways",
+                          RuntimeWarning, stacklevel=2)
+            fit = lsq_linear(X[:, [0, 2]], residual[keep, j], bounds=([0.0, -np.inf], [np.inf, np.inf]))
+            x = np.array([fit.x[0], 0.0, fit.x[1]])
+        fitted.append(with_coulomb)
+        fv.append(float(x[0]))
+        fc.append(float(x[1]))
+        b.append(float(x[2]))
+        rms.append(float(np.sqrt(np.mean((X @ x - residual[keep, j]) ** 2))))
         count = int(keep.sum()) if count is None else min(count, int(keep.sum()))
-    return FrictionFit(JointFriction(tuple(fv), tuple(fc), v_s), tuple(b), tuple(rms), count)
+    return FrictionFit(JointFriction(tuple(fv), tuple(fc), v_s), tuple(b), tuple(rms), count, tuple(fitted))
