@@ -111,7 +111,9 @@ def test_untracked_arm_exits_nonzero(tmp_path, capsys):
     p = tmp_path / "untracked.csv"
     p.write_text("\n".join(head + new) + "\n")
     assert main(["angles", str(p), "--out", str(tmp_path / "o.csv")]) != 0
-    assert "shoulder_yaw: no valid sample in the whole recording" in _one_line_error(capsys)
+    err = _one_line_error(capsys)
+    assert f"{p}: shoulder_yaw, shoulder_pitch" in err   # the file, then every angle without a sample
+    assert "no valid sample in the whole recording (295 frames): ElbowRight never tracked" in err
 
 
 def test_real_recording(tmp_path):
@@ -151,7 +153,9 @@ def test_gap_refused_or_held(tmp_path, capsys):
     out = tmp_path / "o.csv"
     assert main(["angles", str(src), "--out", str(out), "--arm", "left"]) == 2
     err = _one_line_error(capsys)
-    assert "frame 77 (t = 3602.567 s) comes 3600.033 s after frame 76" in err and "--gaps hold" in err
+    assert f"{src}: frame 77 (t = 3602.567 s) comes 3600.033 s after frame 76" in err   # the file, then where
+    assert err.endswith("never interpolated across; --gaps hold holds the targets across it, --max-gap S bridges "
+                        "gaps up to S seconds")
     assert not out.exists()
     src = _kinect_variant(tmp_path, "gap10.csv", _pause(10.0))
     rep = tmp_path / "r.json"
@@ -174,7 +178,8 @@ def test_wrong_time_unit(tmp_path, capsys):
     src = _kinect_variant(tmp_path, "ms.csv", to_ms)
     out = tmp_path / "o.csv"
     assert main(["angles", str(src), "--out", str(out)]) == 2
-    assert "the timestamps are not in Kinect ticks" in (err := _one_line_error(capsys)) and "--time-unit ms" in err
+    assert "the timestamps are not in Kinect ticks" in (err := _one_line_error(capsys))
+    assert err.endswith("(time unit 'ms'); pass --time-unit ms") and "time_unit=" not in err
     assert main(["angles", str(src), "--out", str(out), "--time-unit", "ms"]) == 0
 
 
@@ -226,3 +231,28 @@ def test_unwritable_out_is_found_before_the_work(tmp_path, capsys, monkeypatch):
     assert "cannot write to the folder of --report" in _one_line_error(capsys)
     assert main(["angles", str(FIG8), "--out", str(tmp_path)]) == 2
     assert "is a folder" in _one_line_error(capsys)
+
+
+def test_a_rate_below_two_rows_is_refused(tmp_path, capsys):
+    out = tmp_path / "o.csv"
+    for rate in ("1e-9", "0.19"):
+        assert main(["angles", str(SHIPPED_KINECT), "--out", str(out), "--rate", rate]) == 2
+        assert (f"{SHIPPED_KINECT}: --rate {float(rate):g} Hz gives 1 row over the recording's 5.16693 s; at least 2 "
+                f"are needed: --rate >= 0.193538 Hz") in _one_line_error(capsys)
+    assert not out.exists()
+    assert main(["angles", str(SHIPPED_KINECT), "--out", str(out), "--rate", "0.2"]) == 0
+    assert np.loadtxt(out, delimiter=",", skiprows=1).shape[0] == 2
+
+
+def test_an_explicit_time_unit_is_named_as_the_cause(tmp_path, capsys):
+    out = tmp_path / "o.csv"
+    assert main(["angles", str(SHIPPED_KINECT), "--out", str(out), "--time-unit", "s"]) == 2
+    err = _one_line_error(capsys)
+    assert f"{SHIPPED_KINECT}: --time-unit s: the timestamps are not in seconds" in err
+    assert "in that unit the recording lasts 5.17e+07 s and --rate 100 Hz would give 5.17e+09 rows; pass --time-unit tick" in err
+    assert "lower the rate" not in err
+    assert main(["angles", str(SHIPPED_KINECT), "--out", str(out), "--time-unit", "ms"]) == 2
+    err = _one_line_error(capsys)
+    assert "--time-unit ms: the timestamps are not in milliseconds" in err
+    assert "in that unit the recording has a gap longer than --max-gap 0.2 s; pass --time-unit tick" in err
+    assert not out.exists()

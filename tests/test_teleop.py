@@ -230,3 +230,85 @@ def test_shipped_recordings_have_no_gap_and_no_jump():
     for p, arm in ((SHIPPED_KINECT, "left"), (FIG9, "right")):
         rep = teleop_trajectory(p, arm=arm, rate=100.0).report
         assert rep["continuous"] and rep["n_gaps_held"] == 0 and rep["jumps"]["n_rejected"] == 0
+
+
+SHIPPED_KINECT = REPO / "data" / "kinect" / "Ges01_wavehand.csv"
+
+
+def test_a_rate_too_low_for_two_samples_names_the_file_rate_and_duration():
+    from admit_course.teleop.conditioning import ConditioningError
+
+    with pytest.raises(ConditioningError, match=rf"^{SHIPPED_KINECT}: rate = 0.1 Hz gives 1 output sample over the "
+                                                r"recording's 5.16693 s .*at least 2 are needed: rate >= 0.193538 Hz"):
+        teleop_trajectory(SHIPPED_KINECT, rate=0.1)
+    traj = teleop_trajectory(FIG9, rate=1.0)   # the grid ends at its last step before the last frame
+    t_last = traj.report["gaps"]["segments"][-1][1]
+    assert traj.t[-1] == 19.0 and t_last == pytest.approx(19.963, abs=1e-3)
+    assert traj.report["conditioning"]["tail_s"] == pytest.approx(t_last - 19.0)
+
+
+def test_errors_of_the_recording_name_the_file(tmp_path):
+    from admit_course.teleop.conditioning import ConditioningError, GapError
+    from admit_course.teleop.skeleton import Recording, load_recording
+
+    one = tmp_path / "one.csv"
+    one.write_text(SHIPPED_KINECT.read_text().splitlines()[0] + "\n")
+    with pytest.raises(ConditioningError, match=rf"^{one}: need at least 2 frames to condition, got 1"):
+        teleop_trajectory(one)
+    rec = load_recording(SHIPPED_KINECT)
+    zero = Recording(rec.t, np.zeros_like(rec.positions), rec.states, rec.meta)
+    with pytest.raises(ConditioningError, match=rf"^{SHIPPED_KINECT}: shoulder_yaw, .* no valid sample in the whole "
+                                                r"recording \(154 frames\): HipRight, ShoulderRight, .* marked tracked "
+                                                r"but at \(0, 0, 0\) in every frame"):
+        teleop_trajectory(zero)
+    st = rec.states.copy()
+    st[:, 9] = 0      # ElbowRight
+    with pytest.raises(ConditioningError, match=r"no valid sample .*: ElbowRight never tracked \(the right arm is not"):
+        teleop_trajectory(Recording(rec.t, rec.positions, st, rec.meta))
+    t = rec.t.copy()
+    t[80:] += 10.0
+    with pytest.raises(GapError, match=rf"^{SHIPPED_KINECT}: frame 80 \(t = 12.667 s\) comes 10.033 s after frame 79"):
+        teleop_trajectory(Recording(t, rec.positions, rec.states, rec.meta))
+    with pytest.raises(GapError, match=r"^frame 80 "):       # a Recording made in memory: no file to name
+        teleop_trajectory(Recording(t, rec.positions, rec.states))
+
+
+def test_arguments_are_checked_by_name():
+    from admit_course.teleop.conditioning import KalmanTuning
+
+    for kw, match in (({"rate": "100"}, r"rate \(Hz\) must be a finite number > 0, got '100' \(str\)"),
+                      ({"margin": "0.02"}, r"margin \(rad\) must be a finite number >= 0, got '0.02' \(str\)"),
+                      ({"margin": float("nan")}, r"margin \(rad\) must be a finite number >= 0, got nan"),
+                      ({"tuning": {"meas_std": 0.1}}, r"tuning must be a KalmanTuning\(meas_std=..., q_c=...\) or None "
+                                                      r".*\(KalmanTuning\(\*\*tuning\) makes one from a dict\)"),
+                      ({"max_gap": float("nan")}, r"max_gap \(s\) must be a finite number > 0, got nan"),
+                      ({"max_joint_speed": "10"}, r"max_joint_speed \(m/s\) must be a finite number > 0"),
+                      ({"arm": "middle"}, "arm must be 'right' or 'left', got 'middle'"),
+                      ({"human_arm": "middle"}, "human_arm must be 'right' or 'left', got 'middle'"),
+                      ({"gaps": "skip"}, "gaps must be one of"), ({"missing": "guess"}, "missing must be one of"),
+                      ({"smoother": "yes"}, "smoother must be True"), ({"min_sin": 1.0}, "min_sin must be below 1")):
+        with pytest.raises(ValueError, match=match):
+            teleop_trajectory("no-such-file.csv", **kw)     # checked before the file is read
+    assert teleop_trajectory(FIG9, rate=50.0, tuning=KalmanTuning(**{"meas_std": 0.05})).q.shape[1] == 7
+
+
+def test_active_joints_distinct_and_base_to_tip():
+    with pytest.raises(ValueError, match=r"repeated joint names in active: \('e1', 'e1'\)"):
+        teleop_reference(FIG9, active=("e1", "e1"))
+    with pytest.raises(ValueError, match=r"active joints must be listed base to tip \(s0, s1, e0, e1, w0, w1, w2\).*"
+                                         r"got \('w0', 'e1'\)"):
+        teleop_reference(FIG9, active=("w0", "e1"))
+    with pytest.raises(ValueError, match="active must be a sequence of Baxter joint names, got the string 'e1'"):
+        teleop_reference(FIG9, active="e1")
+
+
+def test_a_joint_at_the_sensor_origin_is_no_measurement():
+    from admit_course.teleop.geometry import arm_angles
+    from admit_course.teleop.skeleton import JOINT_INDEX, Recording, load_recording
+
+    rec = load_recording(SHIPPED_KINECT)
+    pos = rec.positions.copy()
+    pos[5, JOINT_INDEX["HandTipRight"]] = 0.0     # tracked, but at (0, 0, 0): what a Kinect writes for a lost joint
+    a = arm_angles(Recording(rec.t, pos, rec.states, rec.meta))
+    assert a.valid[5].tolist() == [True] * 5 + [False] * 2 and a.valid[[4, 6]].all()
+    assert (5, "wrist_yaw", "joint HandTipRight at (0, 0, 0) (no coordinates)") in a.issues

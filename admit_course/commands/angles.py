@@ -11,7 +11,10 @@ and one line naming the file, the line/frame and the joint.
 A gap in the recording longer than ``--max-gap`` (default 0.2 s) is refused, naming the frame
 and its time, unless ``--gaps hold`` holds the targets across it (said in the summary line and
 the report); a joint that jumps faster than a human joint moves (10 m/s) is removed, bridged and
-counted; timestamps in the wrong unit are refused (``--time-unit`` reads them in another).
+counted; timestamps in the wrong unit are refused (``--time-unit`` reads them in another; an
+explicit unit that gives an implausible number of rows is named as the cause). A ``--rate``
+that gives fewer than two rows over the recording is refused; the last row is the last step of
+the ``--rate`` grid at or before the recording's last frame.
 Both files are written atomically (a temporary file in the same folder, then renamed): an
 interrupted run leaves the previous file or none, never a truncated one; a folder that cannot be
 written is found before the recording is processed.
@@ -66,10 +69,46 @@ def _check_out(path: Path, option: str, input_path: Path) -> None:
     check_writable(path.parent, f"folder of {option}")
 
 
+def _unit_cause(rec, args, consequence: str) -> ValueError | None:
+    """With ``--time-unit`` given: the error naming it as the cause of ``consequence`` if the
+    recording read in that unit has no Kinect frame rate (``None`` otherwise)."""
+    from admit_course.teleop.skeleton import frame_rate_problem
+
+    if args.time_unit is None:
+        return None
+    found = frame_rate_problem(rec.t, args.time_unit)
+    if found is None:
+        return None
+    what, unit = found
+    fix = f"pass --time-unit {unit}" if unit is not None else "check the file's timestamps"
+    return ValueError(f"{args.input}: --time-unit {args.time_unit}: {what}; in that unit {consequence}; {fix}")
+
+
+def _check_rows(rec, args) -> None:
+    """``--rate`` must give 2 to :data:`MAX_ROWS` rows over the recording; when it does not and
+    ``--time-unit`` was given, a unit that gives no Kinect frame rate is named as the cause."""
+    duration = float(rec.t[-1] - rec.t[0])
+    if duration == 0:
+        raise ValueError(f"{args.input}: the recording has {len(rec)} frame; at least 2 are needed")
+    span = duration * args.rate
+    rows = span + 1 if span >= MAX_ROWS else int(np.floor(span + 1e-9)) + 1
+    if 2 <= rows <= MAX_ROWS:
+        return
+    cause = _unit_cause(rec, args, f"the recording lasts {duration:.3g} s and --rate {args.rate:g} Hz would give "
+                                   f"{rows:.3g} rows")
+    if cause is not None:
+        raise cause
+    if rows < 2:
+        raise ValueError(f"{args.input}: --rate {args.rate:g} Hz gives {rows} row over the recording's "
+                         f"{duration:.6g} s; at least 2 are needed: --rate >= {1.0 / duration:.6g} Hz")
+    raise ValueError(f"{args.input}: --rate {args.rate:g} Hz gives {rows:.3g} rows for {duration:.1f} s; "
+                     f"at most {MAX_ROWS:,} (lower the rate)")
+
+
 def run(args) -> int:
     from admit_course.atomic import atomic_open, write_json
-    from admit_course.teleop.conditioning import MAX_GAP
-    from admit_course.teleop.skeleton import load_recording
+    from admit_course.teleop.conditioning import MAX_GAP, GapError
+    from admit_course.teleop.skeleton import TimeUnitError, load_recording
     from admit_course.teleop.pipeline import teleop_trajectory
 
     if not (np.isfinite(args.rate) and args.rate > 0):
@@ -82,13 +121,22 @@ def run(args) -> int:
         _check_out(args.report, "--report", args.input)
         if args.report.resolve() == args.out.resolve():
             raise ValueError(f"--report {args.report} is the --out file; choose another path")
-    rec = load_recording(args.input, args.fmt, time_unit=args.time_unit)
-    rows = (rec.t[-1] - rec.t[0]) * args.rate + 1
-    if rows > MAX_ROWS:
-        raise ValueError(f"--rate {args.rate:g} Hz gives {rows:.3g} rows for {rec.t[-1] - rec.t[0]:.1f} s; "
-                         f"at most {MAX_ROWS:,} (lower the rate)")
-    traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate, missing=args.missing, smoother=not args.causal,
-                             max_gap=max_gap, gaps=args.gaps)
+    try:
+        rec = load_recording(args.input, args.fmt, time_unit=args.time_unit)
+    except TimeUnitError as exc:    # the loader names the unit; this command's way to pass it
+        if exc.unit is None:
+            raise
+        raise TimeUnitError(f"{exc}; pass --time-unit {exc.unit}", exc.unit) from None
+    _check_rows(rec, args)
+    try:
+        traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate, missing=args.missing, smoother=not args.causal,
+                                 max_gap=max_gap, gaps=args.gaps)
+    except GapError as exc:
+        cause = _unit_cause(rec, args, f"the recording has a gap longer than --max-gap {max_gap:g} s")
+        if cause is not None:
+            raise cause from None
+        raise GapError(f"{exc}; --gaps hold holds the targets across it, --max-gap S bridges gaps up to S "
+                       f"seconds") from None
     data = np.column_stack([traj.t, traj.human, traj.q, traj.human_d, traj.qd])
     with atomic_open(args.out, "w") as fh:
         np.savetxt(fh, data, delimiter=",", header=",".join(columns()), comments="", fmt="%.6f")

@@ -382,8 +382,11 @@ class ArmAngles:
 def arm_angles(rec: Recording, side: str = "right", *, min_sin: float = MIN_SIN, strict: bool = False) -> ArmAngles:
     """The seven angles of every frame of ``rec`` (vectorised).
 
-    An angle is invalid in a frame where one of its points is not tracked (state 0) or not
-    finite, or its geometry is degenerate (see :func:`arm_angles_points`). With ``strict`` the
+    An angle is invalid in a frame where one of its points is not tracked (state 0), not
+    finite, or exactly at ``(0, 0, 0)`` (the sensor's own position, where no body point can be:
+    what a Kinect writes for a joint it does not see, whatever its state), or its geometry is
+    degenerate (see :func:`arm_angles_points`). A missing point is the reason given, before any
+    degenerate geometry it causes. With ``strict`` the
     first invalid entry raises :class:`DegenerateGeometry` naming the frame, the angle and the
     joints; otherwise it is NaN in ``q``, False in ``valid`` and listed in ``issues`` (the
     documented safe behaviour: :mod:`admit_course.teleop.conditioning` bridges such gaps).
@@ -396,13 +399,18 @@ def arm_angles(rec: Recording, side: str = "right", *, min_sin: float = MIN_SIN,
     inferred = np.zeros_like(valid)
     issues = []
     for i, aname in enumerate(ANGLE_NAMES):
+        missing = np.zeros(len(rec), bool)
         for c in ANGLE_POINTS[aname]:
             j = JOINT_INDEX[names[c]]
             st = rec.states[:, j]
             untracked = (st == NOT_TRACKED) | ~np.all(np.isfinite(rec.positions[:, j]), axis=-1)
-            why[i] = np.where(untracked & (why[i] == ""), f"joint {names[c]} not tracked", why[i])
-            valid[:, i] &= ~untracked
+            at_origin = ~untracked & np.all(rec.positions[:, j] == 0.0, axis=-1)
+            why[i] = np.where(untracked & ~missing, f"joint {names[c]} not tracked", why[i])
+            missing |= untracked
+            why[i] = np.where(at_origin & ~missing, f"joint {names[c]} at (0, 0, 0) (no coordinates)", why[i])
+            missing |= at_origin
             inferred[:, i] |= st == INFERRED
+        valid[:, i] &= ~missing
     q = np.where(valid, q, np.nan)
     for k, i in np.argwhere(~valid):
         msg = why[i][k] or "undefined"

@@ -10,7 +10,9 @@ have moved faster than :data:`admit_course.teleop.skeleton.MAX_JOINT_SPEED` (10 
 and bridged (``report["jumps"]``); a gap longer than ``max_gap`` (0.2 s) is never interpolated
 across: refused (:class:`~admit_course.teleop.conditioning.GapError`, the default) or, with
 ``gaps="hold"``, the target held across it (``report["gaps"]``, ``report["continuous"]``); a
-file whose timestamps are in the wrong unit is refused by the loader.
+file whose timestamps are in the wrong unit is refused by the loader. Every error about the
+recording's content (too few frames, an angle never valid, a gap, a rate too low for the
+recording's length) starts with the file it came from (``Recording.meta["source"]``).
 
 >>> from admit_course.teleop.pipeline import teleop_reference
 >>> ref, report = teleop_reference("data/recordings/fig9_elbow.csv")   # doctest: +SKIP
@@ -18,15 +20,19 @@ file whose timestamps are in the wrong unit is refused by the loader.
 """
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from admit_course import checks
 from admit_course.teleop.arm_mapping import _default_robot, clip_to_limits, to_baxter, to_baxter_rates
-from admit_course.teleop.conditioning import MAX_GAP, KalmanTuning, condition
-from admit_course.teleop.geometry import ANGLE_NAMES, ARM_POINTS, MIN_SIN, arm_angles
+from admit_course.teleop.conditioning import (GAP_POLICIES, MAX_GAP, MISSING_POLICIES, ConditioningError,
+                                              KalmanTuning, condition)
+from admit_course.teleop.geometry import ANGLE_NAMES, ANGLE_POINTS, ARM_POINTS, MIN_SIN, arm_angles
 from admit_course.teleop.reference import SampledReference
-from admit_course.teleop.skeleton import MAX_JOINT_SPEED, Recording, load_recording, reject_jumps
+from admit_course.teleop.skeleton import (JOINT_INDEX, MAX_JOINT_SPEED, NOT_TRACKED, Recording, load_recording,
+                                         reject_jumps)
 from admit_course.robot.urdf import ARM_JOINTS, joint_limits
 
 __all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING",
@@ -91,6 +97,65 @@ def _best_turns(qb: np.ndarray, arm: str, margin: float) -> tuple[np.ndarray, li
     return out, turns
 
 
+def _check_arguments(arm, human_arm, rate, missing, inferred, tuning, smoother, margin, min_sin, max_gap, gaps,
+                     max_joint_speed):
+    """The arguments of :func:`teleop_trajectory`, checked by name (before any file is read)."""
+    for name, value in (("arm", arm), ("human_arm", human_arm)):
+        if not (value is None and name == "human_arm") and value not in ARM_POINTS:
+            raise ValueError(f"{name} must be 'right' or 'left', got {value!r}")
+    rate = checks.number(rate, "rate (Hz)", minimum=0.0, exclusive=True)
+    margin = checks.number(margin, "margin (rad)", minimum=0.0)
+    min_sin = checks.number(min_sin, "min_sin", minimum=0.0)
+    if min_sin >= 1.0:
+        raise ValueError(f"min_sin must be below 1 (the sine of the smallest angle between two vectors), got {min_sin}")
+    max_gap = checks.number(max_gap, "max_gap (s)", minimum=0.0, exclusive=True)
+    if max_joint_speed is not None:
+        checks.number(max_joint_speed, "max_joint_speed (m/s)", minimum=0.0, exclusive=True)
+    if missing not in MISSING_POLICIES:
+        raise ValueError(f"missing must be one of {MISSING_POLICIES}, got {missing!r}")
+    if inferred not in ("use", "missing"):
+        raise ValueError(f"inferred must be 'use' or 'missing', got {inferred!r}")
+    if gaps not in GAP_POLICIES:
+        raise ValueError(f"gaps must be one of {GAP_POLICIES}, got {gaps!r}")
+    if tuning is not None and not isinstance(tuning, KalmanTuning):
+        raise ValueError(f"tuning must be a KalmanTuning(meas_std=..., q_c=...) or None (DEFAULT_TUNING), got "
+                         f"{type(tuning).__name__} {tuning!r}"
+                         + (" (KalmanTuning(**tuning) makes one from a dict)" if isinstance(tuning, dict) else ""))
+    if not isinstance(smoother, (bool, np.bool_)):
+        raise ValueError(f"smoother must be True (RTS smoother) or False (causal filter), got {smoother!r}")
+    return rate, margin, min_sin, max_gap
+
+
+def _never_valid(rec: Recording, ang, valid: np.ndarray, side: str, inferred: str) -> str | None:
+    """What is wrong when an angle has no valid sample in the whole recording (``None``: each has one)."""
+    bad = [i for i in range(len(ANGLE_NAMES)) if not valid[:, i].any()]
+    if not bad:
+        return None
+    names = [ANGLE_NAMES[i] for i in bad]
+    head = f"{', '.join(names)}: no valid sample in the whole recording ({len(rec)} frames)"
+    first = names[0]
+    if inferred == "missing" and ang.valid[:, bad[0]].any():
+        return (f"{head}: every valid sample of {first} depends on an inferred joint, and inferred='missing' "
+                f"treats those as gaps (inferred='use' keeps them)")
+    joints = list(dict.fromkeys(ARM_POINTS[side][c] for i in bad for c in ANGLE_POINTS[ANGLE_NAMES[i]]))
+    idx = [JOINT_INDEX[j] for j in joints]
+    tracked = (rec.states[:, idx] != NOT_TRACKED) & np.all(np.isfinite(rec.positions[:, idx]), axis=-1)
+    origin = tracked & np.all(rec.positions[:, idx] == 0.0, axis=-1)
+    never = [j for k, j in enumerate(joints) if not tracked[:, k].any()]
+    zero = [j for k, j in enumerate(joints) if tracked[:, k].any() and np.array_equal(origin[:, k], tracked[:, k])]
+    causes = []
+    if zero:
+        causes.append(f"{', '.join(zero)} marked tracked but at (0, 0, 0) in every frame: the sensor's own "
+                      f"position, where no body point can be (a Kinect writes zeros for a joint it does not see); "
+                      f"the file holds no coordinates for them")
+    if never:
+        causes.append(f"{', '.join(never)} never tracked (the {side} arm is not in the recording?)")
+    if not causes:
+        reasons = Counter(why for _, a, why in ang.issues if a == first).most_common(2)
+        causes.append(f"{first}: " + "; ".join(f"{why} in {n} of {len(rec)} frames" for why, n in reasons))
+    return f"{head}: {'; '.join(causes)}"
+
+
 def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.0, *,
                       missing: str = "interpolate", inferred: str = "use",
                       tuning: KalmanTuning | None = None, smoother: bool = True,
@@ -103,7 +168,11 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     ----------
     arm : Baxter arm "right" | "left"; the operator's arm is the same side unless ``human_arm``
         is given (e.g. ``human_arm="left"`` drives the right arm like a mirror).
-    rate : Hz, control rate of the output
+    rate : Hz, control rate of the output. The output grid is uniform, ``t_k = k / rate``, and ends
+        at the last grid point at or before the recording's last frame (the tail after it, less
+        than one step, is not sampled: ``report["conditioning"]["tail_s"]``); a rate giving fewer
+        than two samples over the recording is refused, naming the file, the rate, the duration
+        and the lowest rate.
     missing : gap policy of :func:`admit_course.teleop.conditioning.fill_gaps`
     inferred : "use" (inferred joints count as measurements) or "missing" (treated as gaps)
     tuning, smoother : the Kalman filter (:mod:`admit_course.teleop.conditioning`); default
@@ -117,18 +186,36 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     max_joint_speed : m/s, a sample of one of the arm's Kinect joints farther from its last
         plausible one than this speed allows is removed and bridged, and counted in
         ``report["jumps"]`` (:func:`admit_course.teleop.skeleton.reject_jumps`); ``None``: kept.
+
+    Raises
+    ------
+    ValueError
+        An argument of the wrong type or value (naming it), before the recording is read; an
+        error of the recording (the loader's, or
+        :class:`~admit_course.teleop.conditioning.ConditioningError` and its ``GapError``) names
+        the file.
     """
+    rate, margin, min_sin, max_gap = _check_arguments(arm, human_arm, rate, missing, inferred, tuning, smoother,
+                                                      margin, min_sin, max_gap, gaps, max_joint_speed)
     rec = path_or_recording if isinstance(path_or_recording, Recording) else load_recording(path_or_recording)
-    if inferred not in ("use", "missing"):
-        raise ValueError(f"inferred must be 'use' or 'missing', got {inferred!r}")
     side = human_arm or arm
     jumps = {"max_speed_m_s": None, "n_rejected": 0, "rejected": {}, "samples": []}
-    if max_joint_speed is not None and side in ARM_POINTS:   # (another side: arm_angles names it)
+    if max_joint_speed is not None:
         rec, jumps = reject_jumps(rec, ARM_POINTS[side].values(), max_joint_speed, max_gap)
     ang = arm_angles(rec, side, min_sin=min_sin)
     valid = ang.valid & ~ang.inferred if inferred == "missing" else ang.valid
-    cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing, tuning=tuning or DEFAULT_TUNING,
-                     smoother=smoother, names=ANGLE_NAMES, max_gap=max_gap, gaps=gaps)
+    where = f"{rec.meta['source']}: " if "source" in rec.meta else ""
+    never = _never_valid(rec, ang, valid, side, inferred)
+    if never:
+        raise ConditioningError(where + never)
+    try:
+        cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing,
+                         tuning=tuning or DEFAULT_TUNING, smoother=smoother, names=ANGLE_NAMES, max_gap=max_gap,
+                         gaps=gaps)
+    except ConditioningError as exc:     # the recording's content: name the file
+        if not where:
+            raise
+        raise type(exc)(where + str(exc)) from None
     qb = to_baxter(cond.q, arm)
     qdb = to_baxter_rates(cond.qd, arm)
     qddb = to_baxter_rates(cond.qdd, arm)
@@ -165,12 +252,24 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
 
     The reference runs on the recording's clock (``t = 0`` at its first frame; with
     ``missing="drop"`` the first *kept* frame may come later, and the reference holds its first
-    value until then) and holds its last value after the end. ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
+    value until then) and holds its last value after the end. ``active`` names distinct Baxter
+    joints, base to tip (the order of ``Baxter.active``, which the reference's columns follow).
+    ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
     ``smoother``, ``margin``, ``human_arm``, ``max_gap``, ``gaps``, ``max_joint_speed``).
     """
+    if isinstance(active, str):
+        raise ValueError(f"active must be a sequence of Baxter joint names, got the string {active!r}")
     active = tuple(active)
     if not active:
         raise ValueError("active must name at least one Baxter joint")
+    unknown = [j for j in active if j not in ARM_JOINTS]
+    if unknown:
+        raise ValueError(f"unknown Baxter joint {unknown[0]!r} in active; expected names from {ARM_JOINTS}")
+    if len(set(active)) != len(active):
+        raise ValueError(f"repeated joint names in active: {active}")
+    if list(active) != sorted(active, key=ARM_JOINTS.index):
+        raise ValueError(f"active joints must be listed base to tip ({', '.join(ARM_JOINTS)}), as the robot's "
+                         f"active joints are: got {active}")
     traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
     q, qd, qdd = traj.columns(active)
     report = dict(traj.report)
