@@ -28,6 +28,8 @@ from admit_course.checks import number, vector
 
 __all__ = ["ReferenceGuard", "GuardedAdmittance"]
 
+_ND, _F64 = np.ndarray, np.dtype(np.float64)   # for apply's hot path
+
 
 def _numbers(x, name: str) -> np.ndarray:
     """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
@@ -78,6 +80,8 @@ class ReferenceGuard:
         # the position bounds as plain floats, for apply's hot path
         object.__setattr__(self, "_lo", [x + self.margin for x in self.lower])
         object.__setattr__(self, "_hi", [x - self.margin for x in self.upper])
+        object.__setattr__(self, "_rows", list(zip(self._lo, self._hi, self.max_speed)))
+        object.__setattr__(self, "_shape", (len(self.lower),))
 
     @property
     def n(self) -> int:
@@ -91,8 +95,26 @@ class ReferenceGuard:
         Every argument must be finite and of length ``n`` (an ``ArgumentError``, a ``ValueError``,
         names the one that is not). Where no bound acts, ``q̇_r`` and ``q̈_r`` are returned as
         given (the admittance's own values)."""
-        if self._untouched(q_r, qd_r, qdd_r, q_prev, dt):   # the hot path: no bound acts, nothing changes
-            return q_r, qd_r, qdd_r, np.zeros(len(self._lo), bool)
+        # the hot path, in plain floats: when every joint is inside [lower + margin, upper − margin]
+        # and, after the first step, within v_max dt of q_prev, no bound acts and nothing changes.
+        # Anything else (NaN, a sequence that is not an (n,) float ndarray, a dt that is not a
+        # float > 0, a bound that acts) takes the full path below, which checks every argument.
+        sh = self._shape
+        if (type(q_r) is _ND and type(qd_r) is _ND and type(qdd_r) is _ND and q_r.shape == qd_r.shape == qdd_r.shape == sh
+                and q_r.dtype == _F64 and type(dt) is float and dt > 0.0):
+            x = q_r.tolist()
+            if q_prev is None:
+                prev = x                     # no rate bound at the first step: |x − x| = 0
+            elif type(q_prev) is _ND and q_prev.shape == sh and q_prev.dtype == _F64:
+                prev = q_prev.tolist()
+            else:
+                prev = None
+            if prev is not None:
+                for xi, (l, h, v), pi in zip(x, self._rows, prev):
+                    if not (l <= xi <= h and abs(xi - pi) <= v * dt):   # position, rate
+                        break
+                else:
+                    return q_r, qd_r, qdd_r, np.zeros(sh, bool)
         n = len(self._lo)
         q_r, qd_r, qdd_r = (vector(x, n, name) for x, name in ((q_r, "q_r"), (qd_r, "qd_r"), (qdd_r, "qdd_r")))
         q_prev = None if q_prev is None else vector(q_prev, n, "q_prev")
@@ -111,30 +133,6 @@ class ReferenceGuard:
         qd = np.where(active, (q - q_prev) / dt if q_prev is not None else 0.0, qd_r)
         qdd = np.where(active, 0.0, qdd_r)
         return q, qd, qdd, active
-
-    def _untouched(self, q_r, qd_r, qdd_r, q_prev, dt: float) -> bool:
-        """Whether no bound acts on ``q_r`` (what :meth:`apply` would leave unchanged), in plain
-        floats: every joint inside ``[lower + margin, upper − margin]`` and, after the first
-        step, within ``v_max dt`` of ``q_prev``. ``False`` for NaN, a sequence that is not an
-        (n,) float ndarray (``q_r``, ``q̇_r``, ``q̈_r``, ``q_prev``), a ``dt`` that is not a float
-        > 0, or a bound that acts: :meth:`apply` then checks everything and does the full
-        computation."""
-        n = len(self._lo)
-        if type(q_r) is not np.ndarray or q_r.shape != (n,) or q_r.dtype != np.float64:
-            return False
-        if (type(qd_r) is not np.ndarray or qd_r.shape != (n,) or type(qdd_r) is not np.ndarray
-                or qdd_r.shape != (n,) or type(dt) is not float or not dt > 0.0):
-            return False
-        if q_prev is None:
-            prev = q_r.tolist()              # no rate bound at the first step: |x − x| = 0
-        elif type(q_prev) is np.ndarray and q_prev.shape == (n,) and q_prev.dtype == np.float64:
-            prev = q_prev.tolist()
-        else:
-            return False
-        for x, l, h, p, v in zip(q_r.tolist(), self._lo, self._hi, prev, self.max_speed):
-            if not (l <= x <= h and abs(x - p) <= v * dt):   # position, rate
-                return False
-        return True
 
 
 class GuardedAdmittance:
