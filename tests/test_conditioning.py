@@ -258,9 +258,7 @@ def test_bad_arguments_name_the_argument():
     for kw, match in (({"rate": "100"}, r"rate must be a finite number > 0, got '100' \(str\)"),
                       ({"max_gap": float("nan")}, "max_gap must be a finite number > 0, got nan"),
                       ({"tuning": {"meas_std": 0.1}}, r"tuning must be a KalmanTuning\(meas_std=..., q_c=...\), got dict"),
-                      ({"smoother": "no"}, "smoother must be True"),
-                      ({"tuning": KalmanTuning(meas_std=1e-300)}, r"KalmanTuning.meas_std must be finite and >= 1e-09"),
-                      ({"tuning": KalmanTuning(meas_std="0.1")}, "KalmanTuning.meas_std must be a number")):
+                      ({"smoother": "no"}, "smoother must be True")):
         with pytest.raises(ConditioningError, match=match):
             condition(t, q, **kw)
     z = np.sin(t)
@@ -291,3 +289,15 @@ def test_find_gaps_checks_its_arguments():
         find_gaps([0.0, 1.0], np.ones((2, 2), bool), names=["a"])
     with pytest.raises(ConditioningError, match="max_gap must be a finite number > 0"):
         find_gaps([0.0, 1.0], np.ones((2, 1), bool), max_gap="0.2")
+
+
+def test_kalman_tuning_is_checked_when_made():
+    for kw, match in (({"meas_std": 1e-300}, r"KalmanTuning.meas_std must be finite and >= 1e-09 rad"),
+                      ({"meas_std": -1.0}, r"KalmanTuning.meas_std must be finite and >= 1e-09 rad"),
+                      ({"q_c": 0.0}, "KalmanTuning.q_c must be finite and > 0, got 0.0"),
+                      ({"meas_std": ()}, "KalmanTuning.meas_std must be one value or one per angle, got 0"),
+                      ({"q_c": [[1.0]]}, r"KalmanTuning.q_c must be one value or a flat sequence .* got shape \(1, 1\)"),
+                      ({"meas_std": "0.03"}, "KalmanTuning.meas_std must be a number or one number per angle")):
+        with pytest.raises(ConditioningError, match=match):
+            KalmanTuning(**kw)
+    assert KalmanTuning(meas_std=(0.1, 0.2)).arrays(2)[0].tolist() == [0.1, 0.2]

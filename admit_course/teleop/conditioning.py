@@ -99,8 +99,14 @@ class KalmanTuning:
     meas_std: float | tuple = 0.03
     q_c: float | tuple = 50.0
 
+    def __post_init__(self):
+        self._values(None)   # refused when made, not first when used
+
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """``(meas_std, q_c)`` as ``(n,)`` arrays, checked."""
+        return self._values(n)
+
+    def _values(self, n: int | None) -> tuple[np.ndarray, np.ndarray]:
         r, qc = (self._per_angle(name, n) for name in ("meas_std", "q_c"))
         if np.any(~np.isfinite(r)) or np.any(r < MIN_MEAS_STD):
             raise ConditioningError(f"KalmanTuning.meas_std must be finite and >= {MIN_MEAS_STD:g} rad "
@@ -118,9 +124,13 @@ class KalmanTuning:
         except (TypeError, ValueError):
             raise ConditioningError(f"KalmanTuning.{name} must be a number or one number per angle, "
                                     f"got {raw!r}") from None
-        if v.ndim > 1 or v.size not in (1, n):
-            raise ConditioningError(f"KalmanTuning.{name} must be one value or {n} (one per angle), got {v.size}")
-        return np.broadcast_to(v.reshape(-1), (n,)).copy()
+        if v.ndim > 1:
+            raise ConditioningError(f"KalmanTuning.{name} must be one value or a flat sequence (one per angle), "
+                                    f"got shape {v.shape}")
+        if v.size == 0 or (n is not None and v.size not in (1, n)):
+            raise ConditioningError(f"KalmanTuning.{name} must be one value or {n or 'one per angle'}"
+                                    f"{' (one per angle)' if n else ''}, got {v.size}")
+        return np.broadcast_to(v.reshape(-1), (n or v.size,)).copy()
 
 
 def _check_series(t, q, valid, names):
