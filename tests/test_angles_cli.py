@@ -256,3 +256,12 @@ def test_an_explicit_time_unit_is_named_as_the_cause(tmp_path, capsys):
     assert "--time-unit ms: the timestamps are not in milliseconds" in err
     assert "in that unit the recording has a gap longer than --max-gap 0.2 s; pass --time-unit tick" in err
     assert not out.exists()
+
+
+def test_time_unit_on_an_ntu_file_names_the_flag(tmp_path, capsys):
+    p = tmp_path / "S001.skeleton"
+    p.write_text("2\n0\n0\n")       # two frames without a body: readable, no timestamps
+    assert main(["angles", str(p), "--out", str(tmp_path / "o.csv"), "--time-unit", "ms"]) == 2
+    err = _one_line_error(capsys)
+    assert err.endswith(f"{p}: an NTU .skeleton file has no timestamps (frames are 1/30 s apart): --time-unit ms does "
+                        f"not apply") and "time_unit=" not in err

@@ -108,7 +108,7 @@ def _check_rows(rec, args) -> None:
 def run(args) -> int:
     from admit_course.atomic import atomic_open, write_json
     from admit_course.teleop.conditioning import MAX_GAP, GapError
-    from admit_course.teleop.skeleton import TimeUnitError, load_recording
+    from admit_course.teleop.skeleton import TimeUnitError, detect_format, load_recording
     from admit_course.teleop.pipeline import teleop_trajectory
 
     if not (np.isfinite(args.rate) and args.rate > 0):
@@ -121,6 +121,9 @@ def run(args) -> int:
         _check_out(args.report, "--report", args.input)
         if args.report.resolve() == args.out.resolve():
             raise ValueError(f"--report {args.report} is the --out file; choose another path")
+    if args.time_unit is not None and (args.fmt or detect_format(args.input)) == "ntu":
+        raise ValueError(f"{args.input}: an NTU .skeleton file has no timestamps (frames are 1/30 s apart): "
+                         f"--time-unit {args.time_unit} does not apply")
     try:
         rec = load_recording(args.input, args.fmt, time_unit=args.time_unit)
     except TimeUnitError as exc:    # the loader names the unit; this command's way to pass it
