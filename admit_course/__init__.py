@@ -7,8 +7,3 @@ names the equations it implements.
 """
 __version__ = "0.1.0"
 
-# numba fixes where a kernel is cached when the kernel is decorated: the package's cache folder
-# ($ADMIT_COURSE_CACHE) must be numba's before any kernel module is imported
-from admit_course.cache import configure_numba_cache as _configure_numba_cache
-
-_configure_numba_cache()

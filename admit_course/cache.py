@@ -6,11 +6,11 @@ else ``~/.cache/admit_course``; where that cannot be written, in one temporary f
 process, removed at exit (:func:`writable_cache_dir`, one line on stderr says so).
 
 Numba fixes where a kernel is cached when the kernel is *decorated* (``@njit(cache=True)``, at
-import of its module), so :func:`configure_numba_cache` must run before any kernel module is
-imported: importing :mod:`admit_course` runs it (``admit_course/__init__.py``), whatever the
-package is used for (a command, a notebook, a script importing one module). It also makes the
-cache self-healing: every file numba writes there is checksummed, and a corrupt file is
-discarded with a one-line warning and compiled again.
+import of its module), so :func:`configure_numba_cache` must run before: importing this module
+runs it, and every module of the package that decorates kernels imports this module first,
+whatever the package is used for (a command, a notebook, a script importing one module). It
+also makes the cache self-healing: every file numba writes there is checksummed, and a corrupt
+file is discarded with a one-line warning and compiled again.
 """
 from __future__ import annotations
 
@@ -99,8 +99,8 @@ def configure_numba_cache() -> Path | None:
     be imported, and ``$ADMIT_COURSE_CACHE`` never reaches it. This sets ``NUMBA_CACHE_DIR`` (and
     numba's ``config.CACHE_DIR`` if numba is already imported), unless the user set
     ``NUMBA_CACHE_DIR`` themselves. It must run before numba compiles: a kernel decorated earlier
-    keeps the location it was given. Importing :mod:`admit_course` calls it, before any of the
-    package's kernels is decorated; calling it again is harmless.
+    keeps the location it was given. Importing this module calls it (the kernel modules import
+    it before they decorate anything); calling it again is harmless.
 
     Every cache file numba writes under that folder gets a SHA-256 of its content and of the
     function it belongs to (``<file>.sha256``); a file that is truncated, garbage or altered (one
@@ -247,3 +247,6 @@ def _guard_numba_cache() -> None:
 
     cls._save_index, cls._save_data, cls._load_index, cls._load_data = _save_index, _save_data, _load_index, _load_data
     cls._admit_course_guard = True
+
+
+configure_numba_cache()

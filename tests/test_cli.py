@@ -105,7 +105,7 @@ def test_sigint_exits_130_with_one_line(tmp_path, delay):
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
-    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("pybullet build time")]
+    lines = [ln for ln in err.splitlines() if ln.strip()]
     assert proc.returncode == 130, err
     assert len(lines) == 1 and "interrupted" in lines[0], err
     assert not (tmp_path / "metrics.json").exists()
@@ -176,3 +176,46 @@ def test_a_failed_rerun_leaves_no_old_summary(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(experiments.get("tracking"), "run", lambda config, folder, progress=True: {"rms": [1e-3]})
     assert main(["experiment", "tracking", "--out", str(out / "tracking"), "--quiet"]) == 0
     assert json.loads((out / "tracking" / "metrics.json").read_text()) == {"rms": [1e-3]}
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["experiment", "tracking", "--out", ""], r"^error: python -m admit_course experiment: argument --out: must name a folder, "
+                                             r"got an empty string \(see python -m admit_course experiment --help\)$"),
+    (["demo", "--out", "", "--duration", "2"], r"argument --out: must name a folder"),
+    (["reproduce", "--out", " "], r"argument --out: must name a folder"),
+    (["demo", "--out", "x", "--duration", "abc"], r"^error: python -m admit_course demo: argument --duration: invalid float "
+                                                  r"value: 'abc' \(see python -m admit_course demo --help\)$"),
+    (["nope"], r"^error: python -m admit_course: argument COMMAND: invalid choice: 'nope'"),
+])
+def test_command_line_mistakes_are_one_line(argv, match, capsys):
+    """An argument error is one line on stderr and exit 2 (an empty --out would mean the current folder)."""
+    with pytest.raises(SystemExit) as ex:
+        main(argv)
+    assert ex.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and __import__("re").search(match, err[0]), err
+
+
+def test_a_failed_demo_rerun_leaves_no_old_metrics(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--duration", "1.1", "--quiet"]) == 0
+    assert (tmp_path / "metrics.json").is_file()
+    assert main(["demo", "--out", str(tmp_path), "--duration", "1e12", "--quiet"]) == 2
+    assert "cannot be allocated" in capsys.readouterr().err
+    assert not (tmp_path / "metrics.json").exists()
+
+
+def test_interrupt_while_the_commands_are_imported_is_one_line(monkeypatch, capsys):
+    """Ctrl-C while the commands' modules load (numba, matplotlib, PyBullet: about a second)."""
+    import importlib
+
+    real = importlib.import_module
+
+    def interrupted(name, *a, **k):
+        if name.startswith("admit_course.commands."):
+            raise KeyboardInterrupt
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(importlib, "import_module", interrupted)
+    assert main(["demo", "--out", "x"]) == 130
+    err = capsys.readouterr().err.strip()
+    assert err == "interrupted (Ctrl-C)"

@@ -18,11 +18,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from admit_course.commands import folder
+
 HELP = "the course as a book (HTML): every notebook a chapter with its stored outputs, errata, equation index"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, required=True, help="output folder of the HTML book")
+    parser.add_argument("--out", type=folder, required=True, help="output folder of the HTML book")
     parser.add_argument("--root", type=Path, default=None,
                         help="the course's top folder (default: the tree this package is in)")
     parser.add_argument("--allow-unexecuted", action="store_true",

@@ -20,6 +20,7 @@ from admit_course.control.classic import ComputedTorque
 from admit_course.loop.plots import tracking_figure
 from admit_course.teleop.reference import SinusoidReference
 from admit_course.loop.simulate import simulate
+from admit_course.commands import folder
 
 __all__ = ["DEMO_REFERENCE", "run_demo", "tracking_metrics"]
 
@@ -47,9 +48,13 @@ def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> 
     if not duration > 1.0:
         raise ValueError(f"demo duration must be > 1 s (the metrics skip the first second), got {duration}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    atomic.check_writable(out, "output folder (--out)")
+    # a previous run's metrics go first and the new ones are written last: a failed or
+    # interrupted run leaves no metrics.json beside files of another run
+    atomic.remove(out / "metrics.json")
     with Baxter() as plant:
-        matplotlib.image.imsave(out / "baxter.png", plant.render(640, 480))
+        with atomic.atomic_open(out / "baxter.png", "wb") as fh:
+            matplotlib.image.imsave(fh, plant.render(640, 480), format="png")
         controller = ComputedTorque(plant.fast_model)
         t0 = time.perf_counter()
         res = simulate(plant, controller, DEMO_REFERENCE, duration, progress=progress, meta={"reference": "DEMO_REFERENCE"})
@@ -69,7 +74,7 @@ HELP = "render Baxter, run computed-torque tracking on e1 and w0, write baxter.p
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--out", type=folder, required=True, help="output directory")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -8,12 +8,14 @@ before anything runs. A previous ``DIR/metrics.json`` is removed when the run st
 import json
 from pathlib import Path
 
+from admit_course.commands import folder
+
 HELP = "run one experiment (figures + metrics.json); see `experiment --list`"
 
 
 def add_arguments(parser):
     parser.add_argument("name", nargs="?", help="experiment name")
-    parser.add_argument("--out", type=Path, help="output directory")
+    parser.add_argument("--out", type=folder, help="output directory")
     parser.add_argument("--config", type=Path, help="TOML configuration (default: data/experiments/NAME.toml)")
     parser.add_argument("--list", action="store_true", help="list the experiments and exit")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

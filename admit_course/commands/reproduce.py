@@ -8,13 +8,14 @@ interrupted or failed rerun never leaves an old summary beside new run files: a 
 its ``metrics.json`` did not finish.
 """
 import time
-from pathlib import Path
+
+from admit_course.commands import folder
 
 HELP = "run the demo and every experiment of the paper that exists, each into DIR/<name>/"
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--out", type=folder, required=True, help="output directory")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+import admit_course.cache  # noqa: F401  (numba's cache folder, set before the kernels below are decorated)
+
 from admit_course.control.rbfnn import grid_features
 
 #: rows of the controller's per-step buffer ``_out`` (n columns each); ``last`` and

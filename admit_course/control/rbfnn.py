@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+import admit_course.cache  # noqa: F401  (numba's cache folder, set before the kernels below are decorated)
+
 from admit_course.checks import array, integer, number
 
 __all__ = ["rbf_features", "grid_centres", "RBFBasis", "FusedFeatures", "grid_plan", "grid_features", "fit_weights",

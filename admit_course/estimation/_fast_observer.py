@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+import admit_course.cache  # noqa: F401  (numba's cache folder, set before the kernels below are decorated)
+
 
 def pack(step_matrix: np.ndarray, H: np.ndarray, D: np.ndarray, dt: float, euler: bool):
     """The buffers of the compiled step: ``(fw, iw, mcg, m, hat)``; ``mcg`` (where the model's

@@ -33,6 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+import admit_course.cache  # noqa: F401  (numba's cache folder, set before the kernels below are decorated)
+
 from admit_course.checks import vector
 from admit_course.robot.dynamics import RigidBodyModel
 
