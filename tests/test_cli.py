@@ -219,3 +219,22 @@ def test_interrupt_while_the_commands_are_imported_is_one_line(monkeypatch, caps
     assert main(["demo", "--out", "x"]) == 130
     err = capsys.readouterr().err.strip()
     assert err == "interrupted (Ctrl-C)"
+
+
+def test_an_error_while_an_experiment_runs_names_the_configuration(monkeypatch, tmp_path, capsys):
+    """A value that fails only once the runs start (a posture outside the limits, a diverging
+    push) is reported with the configuration file it came from, and leaves no metrics.json."""
+    from admit_course import experiments
+
+    mod = experiments.get("tracking")
+
+    def run(config, out, progress=True, **kw):
+        raise ValueError("reset: q['e1'] = 5.0 is outside the joint limits")
+
+    monkeypatch.setattr(mod, "run", run)
+    cfg = tmp_path / "mine.toml"
+    cfg.write_text(experiments.config_path("tracking").read_text())
+    assert main(["experiment", "tracking", "--config", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {cfg}: experiment 'tracking' stopped: reset: q['e1'] = 5.0 is outside the joint limits"
+    assert not (tmp_path / "o" / "metrics.json").exists()

@@ -57,11 +57,16 @@ def run(args) -> int:
     check_writable(args.out, "output folder (--out)")
     metrics_path = args.out / "metrics.json"
     remove(metrics_path)
+    source = args.config or experiments.config_path(args.name)
     try:
         metrics = mod.run(config, args.out, progress=not args.quiet, **extra)
         write_json(metrics_path, metrics, indent=2, default=str)   # complete, and the last file written
-    except BaseException:
+    except BaseException as exc:
         remove(metrics_path)   # possibly half-written by the interrupted run
+        if isinstance(exc, (ValueError, RuntimeError)) and not isinstance(exc.__cause__ or exc.__context__, KeyboardInterrupt):
+            # a value of the configuration that fails only once the experiment runs: say which file
+            kind = ValueError if isinstance(exc, ValueError) else RuntimeError
+            raise kind(f"{source}: experiment {args.name!r} stopped: {exc}") from exc
         raise
     print(json.dumps(metrics, indent=1, default=str)[:2000])
     print(f"experiment {args.name}: wrote {args.out}/metrics.json")
