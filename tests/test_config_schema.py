@@ -72,6 +72,8 @@ def test_a_typo_in_a_required_key_is_found_before_any_run(tmp_path, capsys, monk
 
 @pytest.mark.parametrize("name, old, new, match", [
     ("tracking", "rho0 = 0.2 ", 'rho0 = "0.2" ', r"funnel.rho0 must be a number, got '0.2'"),
+    ("tracking", "period = [8.0, 8.0]", "period = [1e-9, 8.0]", r"reference.period values must be > 0.002"),
+    ("admittance", "period = [10.0, 8.0]", "period = [0.001, 8.0]", r"reference.period values must be > 0.002"),
     ("tracking", "nodes_q = 5 ", "nodes_q = 5.0 ", r"network.nodes_q must be an integer, got 5.0"),
     ("tracking", "k2 = [15.0, 1.0]", "k2 = [15.0, 0.4]", r"gains.k2 values must be > 0.5"),
     ("tracking", "rho_inf = 0.03 ", "rho_inf = 0.3 ", r"funnel.rho_inf = 0.3 must be < funnel.rho0 = 0.2"),

@@ -226,7 +226,7 @@ SCHEMAS: dict[str, dict] = {
             "stop_at_end": Key("bool", default=True, doc="kind = 'teleop': the run stops at the recording's end"),
             "offset": _vec("rad, kind = 'sinusoid'"),
             "amplitude": _vec("rad"),
-            "period": _vec("s", gt=0),
+            "period": _vec("s; > 2 ms: more than two of the plant's 1 ms steps per period (Nyquist)", gt=0.002),
             "phase": _vec("rad"),
         },
         "funnel": dict(_FUNNEL),
@@ -263,7 +263,8 @@ SCHEMAS: dict[str, dict] = {
         "qd0": _vec("rad/s, initial joint velocities (default: at rest)", default=None),
         "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controller's and observer's step"),
         "reference": {
-            "offset": _vec("rad"), "amplitude": _vec("rad"), "period": _vec("s", gt=0), "phase": _vec("rad"),
+            "offset": _vec("rad"), "amplitude": _vec("rad"), "period": _vec("s; > 2 ms: more than two of the plant's 1 ms steps per period (Nyquist)", gt=0.002),
+            "phase": _vec("rad"),
         },
         **_scheme_sections(False),
     },
