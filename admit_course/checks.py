@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ArgumentError", "vector", "array", "per_joint", "finite_vectors", "number", "integer"]
+__all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer"]
 
 
 class ArgumentError(ValueError):
@@ -56,6 +56,20 @@ def array(x, shape: tuple, name: str, *, where: str = "", error: type[ValueError
 def vector(x, n: int, name: str, *, where: str = "", error: type[ValueError] = ArgumentError) -> np.ndarray:
     """``x`` as a finite float vector of shape ``(n,)`` (see :func:`array`)."""
     return array(x, (n,), name, where=where, error=error)
+
+
+def numbers(x, name: str, what: str = "a number or a list of numbers", *,
+            error: type[ValueError] = ArgumentError) -> np.ndarray:
+    """``x`` (a number or a list of them, any shape) as a float array; a string, ``None``, a bool
+    or a ragged list is ``error`` naming ``name`` ("{name} must be {what}, got ..."), never
+    converted. Finiteness and shape are the caller's to check."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.dtype.kind not in "iuf":
+        raise error(f"{name} must be {what}, got {x!r}")
+    return a.astype(float)
 
 
 def per_joint(x, n: int, name: str, *, error: type[ValueError] = ArgumentError) -> np.ndarray:

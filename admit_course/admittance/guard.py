@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from admit_course.checks import number, vector
+from admit_course.checks import number, numbers, vector
 
 __all__ = ["ReferenceGuard", "GuardedAdmittance"]
 
@@ -34,13 +34,7 @@ _ND, _F64 = np.ndarray, np.dtype(np.float64)   # for apply's hot path
 def _numbers(x, name: str) -> np.ndarray:
     """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
     refused with a ``ValueError`` naming ``name``, never converted."""
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError):
-        a = None
-    if a is None or a.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be a number or a list of numbers, got {x!r}")
-    return a.astype(float)
+    return numbers(x, name, error=ValueError)
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from admit_course.checks import finite_vectors, integer, number, vector
+from admit_course.checks import finite_vectors, integer, number, numbers, vector
 from admit_course.estimation.observer import zoh_discretize
 
 __all__ = [
@@ -55,12 +55,7 @@ def _param(name: str, X, n: int | None) -> np.ndarray:
     """Scalar -> s I, (n,) -> diag, (n, n) -> itself (symmetric). A string, ``None`` or a bool
     is refused, never converted."""
     n = _n(n)
-    try:
-        a = np.asarray(X)
-    except (TypeError, ValueError):
-        a = None
-    if a is None or a.dtype.kind not in "iuf":
-        raise AdmittanceError(f"{name} must be numbers (a scalar, (n,) or (n, n)), got {X!r}")
+    a = numbers(X, name, "numbers (a scalar, (n,) or (n, n))", error=AdmittanceError)
     if a.size == 0:
         raise AdmittanceError(f"{name} must have one value per joint at least, got an empty array of shape {a.shape}")
     X = a.astype(float)

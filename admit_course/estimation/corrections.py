@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from admit_course.checks import number
+from admit_course.checks import number, numbers
 from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "identify_friction", "FrictionFit"]
@@ -55,13 +55,7 @@ class Tare:
 def _numbers(x, name: str) -> np.ndarray:
     """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
     refused with a ``ValueError`` naming ``name``, never converted."""
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError):
-        a = None
-    if a is None or a.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be a number or a list of numbers, got {x!r}")
-    return a.astype(float)
+    return numbers(x, name, error=ValueError)
 
 
 class CorrectedObserver:

@@ -65,7 +65,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from admit_course.checks import integer, number, vector
+from admit_course.checks import integer, number, numbers, vector
 from admit_course.estimation import _fast_observer as _fast
 
 __all__ = [
@@ -95,13 +95,7 @@ class ObserverError(ValueError):
 def _floats(name: str, X, what: str = "numbers") -> np.ndarray:
     """``X`` as a float array; a string, ``None``, a bool or a ragged list is an
     :class:`ObserverError` naming ``name``, never converted."""
-    try:
-        a = np.asarray(X)
-    except (TypeError, ValueError):
-        a = None
-    if a is None or a.dtype.kind not in "iuf":
-        raise ObserverError(f"{name} must be {what}, got {X!r}")
-    return a.astype(float)
+    return numbers(X, name, what, error=ObserverError)
 
 
 def _dt(dt) -> float:
