@@ -57,7 +57,7 @@ def run(args) -> int:
     check_writable(args.out, "output folder (--out)")
     metrics_path = args.out / "metrics.json"
     remove(metrics_path)
-    source = args.config or experiments.config_path(args.name)
+    source = args.config or getattr(mod, "CONFIG", None) or f"the configuration of {args.name}"
     try:
         metrics = mod.run(config, args.out, progress=not args.quiet, **extra)
         write_json(metrics_path, metrics, indent=2, default=str)   # complete, and the last file written

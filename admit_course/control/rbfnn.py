@@ -110,7 +110,7 @@ class RBFBasis:
             raise ValueError("RBFBasis centres and widths must be finite")
         if np.any(w <= 0):
             raise ValueError(f"RBFBasis widths must be > 0, got min {w.min()}")
-        with np.errstate(over="ignore"):
+        with np.errstate(over="ignore", divide="ignore", under="ignore"):
             tiny = ~np.isfinite(1.0 / w**2)
         if np.any(tiny):   # 1/b² overflows: every feature would be 0·inf = NaN
             raise ValueError(f"RBFBasis widths must be large enough that 1/b^2 is a finite float64, got min {w.min()}")
