@@ -138,7 +138,10 @@ def test_uncertain_plant_tare(runs, short_config):
 
 
 def test_identify_plant_friction_runs(short_config):
-    res, fit = expC.identify_plant_friction(short_config)
+    # the short run moves w0 one way only: its Coulomb term cannot be identified, and is said so
+    with pytest.warns(RuntimeWarning, match=r"joint 1 moved in one direction only"):
+        res, fit = expC.identify_plant_friction(short_config)
+    assert list(fit.coulomb_fitted) == [True, False]
     assert isinstance(fit, FrictionFit) and fit.samples > 0
     assert res.meta["tau_hat_in_control"] is False and res.meta["forces"] == []
     assert "tau_friction" in res and len(fit.friction.viscous) == 2
