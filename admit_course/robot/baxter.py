@@ -51,7 +51,7 @@ import numpy as np
 
 from admit_course.checks import ArgumentError, integer, number, vector
 from admit_course.robot.dynamics import RigidBodyModel, build_model
-from admit_course.robot.urdf import ARM_JOINTS, Robot, baxter_urdf_path, parse_urdf, specialise_urdf
+from admit_course.robot.urdf import ARM_JOINTS, Robot, check_active_joints, baxter_urdf_path, parse_urdf, specialise_urdf
 
 __all__ = ["Baxter", "ExternalForce", "JointFriction", "Payload", "LIMIT_CONTACT_TOL", "SimulationDiverged", "DEFAULT_POSTURE", "OTHER_ARM_POSTURE"]
 
@@ -306,16 +306,7 @@ class Baxter:
     ):
         if arm not in ("right", "left"):
             raise ValueError(f"arm must be 'right' or 'left', got {arm!r}")
-        active = tuple(active)
-        if not active:
-            raise ValueError("active must name at least one joint")
-        bad = [a for a in active if a not in ARM_JOINTS]
-        if bad:
-            raise ValueError(f"unknown joint names in active: {bad}; expected names from {ARM_JOINTS}")
-        if len(set(active)) != len(active):
-            raise ValueError(f"repeated joint names in active: {active}")
-        if list(active) != sorted(active, key=ARM_JOINTS.index):
-            raise ValueError(f"active joints must be listed base to tip ({ARM_JOINTS}), got {active}")
+        active = check_active_joints(active)
         dt = number(dt, "Baxter dt", minimum=0.0, exclusive=True)
         max_speed = _number_or_inf(max_speed, "Baxter max_speed", minimum=0.0, exclusive=True)
         if payload is not None and not isinstance(payload, Payload):

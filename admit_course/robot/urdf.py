@@ -27,7 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 __all__ = [
-    "ARM_JOINTS", "Link", "Joint", "Robot", "baxter_description_dir", "baxter_urdf_path",
+    "ARM_JOINTS", "check_active_joints", "Link", "Joint", "Robot", "baxter_description_dir", "baxter_urdf_path",
     "parse_urdf", "specialise_urdf", "origin_matrix", "joint_limits",
 ]
 
@@ -35,6 +35,27 @@ __all__ = [
 ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 
 _ERD_REL = Path("cmeel.prefix") / "share" / "example-robot-data" / "robots" / "baxter_description"
+
+
+def check_active_joints(active) -> tuple[str, ...]:
+    """``active`` as a tuple of Baxter joint names (:data:`ARM_JOINTS`), at least one, distinct
+    and listed base to tip (the order of the robot's joints, which its vectors follow), or a
+    ``ValueError`` saying which rule is broken."""
+    if isinstance(active, str):
+        raise ValueError(f"active must be a sequence of Baxter joint names, got the string {active!r}")
+    active = tuple(active)
+    if not active:
+        raise ValueError("active must name at least one Baxter joint")
+    bad = [a for a in active if a not in ARM_JOINTS]
+    if bad:
+        raise ValueError(f"unknown Baxter joint {bad[0]!r} in active (unknown joint names: {bad}); "
+                         f"expected names from {ARM_JOINTS}")
+    if len(set(active)) != len(active):
+        raise ValueError(f"repeated joint names in active: {active}")
+    if list(active) != sorted(active, key=ARM_JOINTS.index):
+        raise ValueError(f"active joints must be listed base to tip ({', '.join(ARM_JOINTS)}), as the robot's "
+                         f"active joints are: got {active}")
+    return active
 
 
 def baxter_description_dir() -> Path:

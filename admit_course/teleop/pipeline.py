@@ -33,7 +33,7 @@ from admit_course.teleop.geometry import ANGLE_NAMES, ANGLE_POINTS, ARM_POINTS, 
 from admit_course.teleop.reference import SampledReference
 from admit_course.teleop.skeleton import (JOINT_INDEX, MAX_JOINT_SPEED, NOT_TRACKED, Recording, load_recording,
                                          reject_jumps)
-from admit_course.robot.urdf import ARM_JOINTS, joint_limits
+from admit_course.robot.urdf import ARM_JOINTS, check_active_joints, joint_limits
 
 __all__ = ["TeleopTrajectory", "teleop_trajectory", "teleop_reference", "DEFAULT_MARGIN", "DEFAULT_TUNING",
            "ANGLE_MEAS_STD", "rest_fluctuation", "oscillation"]
@@ -257,19 +257,7 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
     ``kwargs`` go to :func:`teleop_trajectory` (``missing``, ``inferred``, ``tuning``,
     ``smoother``, ``margin``, ``human_arm``, ``max_gap``, ``gaps``, ``max_joint_speed``).
     """
-    if isinstance(active, str):
-        raise ValueError(f"active must be a sequence of Baxter joint names, got the string {active!r}")
-    active = tuple(active)
-    if not active:
-        raise ValueError("active must name at least one Baxter joint")
-    unknown = [j for j in active if j not in ARM_JOINTS]
-    if unknown:
-        raise ValueError(f"unknown Baxter joint {unknown[0]!r} in active; expected names from {ARM_JOINTS}")
-    if len(set(active)) != len(active):
-        raise ValueError(f"repeated joint names in active: {active}")
-    if list(active) != sorted(active, key=ARM_JOINTS.index):
-        raise ValueError(f"active joints must be listed base to tip ({', '.join(ARM_JOINTS)}), as the robot's "
-                         f"active joints are: got {active}")
+    active = check_active_joints(active)
     traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
     q, qd, qdd = traj.columns(active)
     report = dict(traj.report)
