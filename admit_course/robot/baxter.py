@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from admit_course.checks import ArgumentError, integer, number, vector
+from admit_course.checks import ArgumentError, integer, number, numbers, vector
 from admit_course.robot.dynamics import RigidBodyModel, build_model
 from admit_course.robot.urdf import ARM_JOINTS, Robot, check_active_joints, baxter_urdf_path, parse_urdf, specialise_urdf
 
@@ -95,13 +95,10 @@ class SimulationDiverged(RuntimeError):
 def _numbers(x, shape: tuple, name: str, what: str) -> np.ndarray:
     """``x`` as a finite float array of ``shape``, or a ``ValueError`` ``"{name} must be {what},
     got ..."``; a string, ``None`` or a bool is refused, never converted."""
-    try:
-        a = np.asarray(x)
-    except (TypeError, ValueError):
-        a = None
-    if a is None or a.dtype.kind not in "iuf" or a.shape != shape or not np.all(np.isfinite(a)):
+    a = numbers(x, name, what, error=ValueError)
+    if a.shape != shape or not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be {what}, got {x!r}")
-    return a.astype(float)
+    return a
 
 
 def _number_or_inf(x, name: str, **bounds) -> float:
@@ -187,13 +184,10 @@ class JointFriction:
     def __post_init__(self):
         for name in ("viscous", "coulomb"):
             raw = getattr(self, name)
-            try:
-                v = np.atleast_1d(np.asarray(raw))
-            except (TypeError, ValueError):
-                v = np.array(["not numbers"])
-            if v.dtype.kind not in "iuf" or v.ndim != 1 or not np.all(np.isfinite(v)):
-                raise ValueError(f"JointFriction.{name} must be a list of finite numbers, got {raw!r}")
-            v = v.astype(float)
+            what = "a list of finite numbers"
+            v = np.atleast_1d(numbers(raw, f"JointFriction.{name}", what, error=ValueError))
+            if v.ndim != 1 or not np.all(np.isfinite(v)):
+                raise ValueError(f"JointFriction.{name} must be {what}, got {raw!r}")
             if np.any(v < 0):
                 raise ValueError(f"JointFriction.{name} must be >= 0 (friction dissipates), got {v.tolist()}")
             object.__setattr__(self, name, tuple(v.tolist()))
