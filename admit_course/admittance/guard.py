@@ -31,12 +31,6 @@ __all__ = ["ReferenceGuard", "GuardedAdmittance"]
 _ND, _F64 = np.ndarray, np.dtype(np.float64)   # for apply's hot path
 
 
-def _numbers(x, name: str) -> np.ndarray:
-    """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
-    refused with a ``ValueError`` naming ``name``, never converted."""
-    return numbers(x, name, error=ValueError)
-
-
 @dataclass(frozen=True)
 class ReferenceGuard:
     """Position limits with a margin and a speed bound for ``q_r``.
@@ -51,8 +45,8 @@ class ReferenceGuard:
     max_speed: object = np.inf
 
     def __post_init__(self):
-        lo = _numbers(self.lower, "ReferenceGuard.lower")
-        hi = _numbers(self.upper, "ReferenceGuard.upper")
+        lo = numbers(self.lower, "ReferenceGuard.lower", error=ValueError)
+        hi = numbers(self.upper, "ReferenceGuard.upper", error=ValueError)
         if lo.shape != hi.shape or lo.ndim != 1:
             raise ValueError(f"ReferenceGuard.lower and .upper must be (n,) of one length, got {lo.shape} and {hi.shape}")
         for name, a in (("lower", lo), ("upper", hi)):
@@ -61,7 +55,7 @@ class ReferenceGuard:
         margin = number(self.margin, "ReferenceGuard.margin", minimum=0.0)
         if np.any(hi - lo <= 2 * margin):
             raise ValueError(f"ReferenceGuard.margin {margin} leaves no room inside the limits {lo} .. {hi}")
-        v = _numbers(self.max_speed, "ReferenceGuard.max_speed")
+        v = numbers(self.max_speed, "ReferenceGuard.max_speed", error=ValueError)
         if v.shape not in ((), lo.shape):
             raise ValueError(f"ReferenceGuard.max_speed must be one number or one per joint ({lo.size}), got shape {v.shape}")
         v = np.broadcast_to(v, lo.shape)

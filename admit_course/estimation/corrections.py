@@ -52,12 +52,6 @@ class Tare:
         object.__setattr__(self, "t_end", t1)
 
 
-def _numbers(x, name: str) -> np.ndarray:
-    """``x`` (one number or a list of them) as a float array; a string, ``None`` or a bool is
-    refused with a ``ValueError`` naming ``name``, never converted."""
-    return numbers(x, name, error=ValueError)
-
-
 class CorrectedObserver:
     """An observer (``reset``, ``update``, ``tau_hat``) whose estimate is corrected.
 
@@ -94,7 +88,7 @@ class CorrectedObserver:
             raise TypeError(f"friction must be a JointFriction, got {type(friction).__name__}")
         self.observer, self.dt, self.tare, self.friction = observer, float(dt), tare, friction
         if dead_band is not None:
-            db = _numbers(dead_band, "dead_band")
+            db = numbers(dead_band, "dead_band", error=ValueError)
             if not (np.all(np.isfinite(db)) and np.all(db >= 0)):
                 raise ValueError(f"dead_band must be >= 0 (N m), got {dead_band!r}")
             if db.ndim > 1:
@@ -238,7 +232,7 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
     """
     v_s = number(v_s, "v_s", minimum=0.0, exclusive=True)
     min_speed = number(min_speed, "min_speed", minimum=0.0)
-    qd, residual = _numbers(qd, "qd"), _numbers(residual, "residual")
+    qd, residual = numbers(qd, "qd", error=ValueError), numbers(residual, "residual", error=ValueError)
     if qd.ndim != 2 or qd.shape != residual.shape:
         raise ValueError(f"qd and residual must be (N, n) of one shape, got {qd.shape} and {residual.shape}")
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(residual))):
