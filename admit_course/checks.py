@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer"]
+__all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer", "same_step"]
 
 
 class ArgumentError(ValueError):
@@ -144,3 +144,14 @@ def integer(x, name: str, *, minimum: int | None = None, error: type[ValueError]
     if minimum is not None and v < minimum:
         raise error(f"{what}, got {v}")
     return v
+
+
+def same_step(block, dt: float, role: str, stepper: str, remedy: str) -> None:
+    """Refuse ``block`` (the ``role``, e.g. "observer") if it has a ``dt`` of its own that is not
+    ``dt``, the step of ``stepper`` that runs it (e.g. "plant"): a block discretized for another
+    period integrates with the wrong step and reports wrong values. ``remedy`` ends the message.
+    A block without ``dt`` is accepted."""
+    period = getattr(block, "dt", None)
+    if period is not None and not math.isclose(float(period), dt, rel_tol=1e-9, abs_tol=0.0):
+        raise ValueError(f"the {role} ({type(block).__name__}) was built for dt = {period} s but the {stepper} "
+                         f"steps dt = {dt} s: {remedy}")

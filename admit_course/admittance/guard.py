@@ -19,12 +19,11 @@ counts the steps where a bound acted (``limited_steps``, and ``signals()["guard_
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from admit_course.checks import number, numbers, vector
+from admit_course.checks import number, numbers, same_step, vector
 
 __all__ = ["ReferenceGuard", "GuardedAdmittance"]
 
@@ -138,10 +137,7 @@ class GuardedAdmittance:
         if guard.n != n:
             raise ValueError(f"guard has {guard.n} joints, the admittance {n}")
         dt = number(dt, "GuardedAdmittance dt", minimum=0.0, exclusive=True)
-        inner = getattr(admittance, "dt", None)
-        if inner is not None and not math.isclose(float(inner), dt, rel_tol=1e-9, abs_tol=0.0):
-            raise ValueError(f"the admittance ({type(admittance).__name__}) was built for dt = {inner} s but the "
-                             f"GuardedAdmittance steps dt = {dt} s: build both with the plant's dt")
+        same_step(admittance, dt, "admittance", "GuardedAdmittance", "build both with the plant's dt")
         self.admittance, self.guard, self.dt, self.n = admittance, guard, float(dt), n
         self.reset(np.zeros(n))
 

@@ -23,14 +23,13 @@ the admittance and eq. (35) see; ``signals()`` logs the raw one as ``tau_ext_hat
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from admit_course.checks import number, numbers
+from admit_course.checks import number, numbers, same_step
 from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "identify_friction", "FrictionFit"]
@@ -78,10 +77,7 @@ class CorrectedObserver:
                 raise TypeError(f"observer must be an observer (reset, update), got {type(observer).__name__} "
                                 f"without {method}()")
         dt = number(dt, "CorrectedObserver dt", minimum=0.0, exclusive=True)
-        inner = getattr(observer, "dt", None)
-        if inner is not None and not math.isclose(float(inner), dt, rel_tol=1e-9, abs_tol=0.0):
-            raise ValueError(f"the observer ({type(observer).__name__}) was built for dt = {inner} s but the "
-                             f"CorrectedObserver steps dt = {dt} s: build both with the plant's dt")
+        same_step(observer, dt, "observer", "CorrectedObserver", "build both with the plant's dt")
         if tare is not None and not isinstance(tare, Tare):
             raise TypeError(f"tare must be a Tare, got {type(tare).__name__}")
         if friction is not None and not isinstance(friction, JointFriction):

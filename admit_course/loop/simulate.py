@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from admit_course import atomic
-from admit_course.checks import ArgumentError, array, finite_vectors, integer, number, vector
+from admit_course.checks import ArgumentError, array, finite_vectors, integer, number, same_step, vector
 
 __all__ = ["MeasurementNoise", "SimResult", "ResultFileError", "FINGERPRINT", "META_FINGERPRINT", "simulate"]
 
@@ -449,12 +449,7 @@ def _check_periods(dt: float, **blocks) -> None:
     built for another period integrates with the wrong step and reports wrong values (an
     observer built for 2 ms on a 1 ms plant reads a torque where there is none)."""
     for name, block in blocks.items():
-        period = getattr(block, "dt", None)
-        if period is None:
-            continue
-        if not math.isclose(float(period), dt, rel_tol=1e-9, abs_tol=0.0):
-            raise ValueError(f"the {name} ({type(block).__name__}) was built for dt = {period} s but the plant steps "
-                             f"dt = {dt} s: build it with the plant's dt")
+        same_step(block, dt, name, "plant", "build it with the plant's dt")
 
 
 def simulate(
