@@ -117,13 +117,7 @@ class KalmanTuning:
 
     def _per_angle(self, name: str, n: int) -> np.ndarray:
         raw = getattr(self, name)
-        try:
-            if isinstance(raw, (str, bytes)) or np.asarray(raw).dtype.kind not in "iuf":
-                raise TypeError
-            v = np.asarray(raw, float)
-        except (TypeError, ValueError):
-            raise ConditioningError(f"KalmanTuning.{name} must be a number or one number per angle, "
-                                    f"got {raw!r}") from None
+        v = checks.numbers(raw, f"KalmanTuning.{name}", "a number or one number per angle", error=ConditioningError)
         if v.ndim > 1:
             raise ConditioningError(f"KalmanTuning.{name} must be one value or a flat sequence (one per angle), "
                                     f"got shape {v.shape}")

@@ -32,10 +32,7 @@ def _time(t, owner: str) -> float:
 
 
 def _times(t, owner: str) -> np.ndarray:
-    try:
-        a = np.asarray(t, float)
-    except (TypeError, ValueError):
-        raise checks.ArgumentError(f"{owner}.sample: t must be a 1-D array of times (s), got {t!r}") from None
+    a = checks.numbers(t, f"{owner}.sample: t", "a 1-D array of times (s)")
     if a.ndim != 1:
         raise checks.ArgumentError(f"{owner}.sample: t must be a 1-D array of times (s), got shape {a.shape}")
     return checks.array(a, a.shape, f"{owner}.sample: t")
