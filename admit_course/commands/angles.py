@@ -87,11 +87,12 @@ def _unit_cause(rec, args, consequence: str) -> ValueError | None:
 def _check_rows(rec, args) -> None:
     """``--rate`` must give 2 to :data:`MAX_ROWS` rows over the recording; when it does not and
     ``--time-unit`` was given, a unit that gives no Kinect frame rate is named as the cause."""
+    from admit_course.teleop.conditioning import grid_size
+
     duration = float(rec.t[-1] - rec.t[0])
     if duration == 0:
         raise ValueError(f"{args.input}: the recording has {len(rec)} frame; at least 2 are needed")
-    span = duration * args.rate
-    rows = span + 1 if span >= MAX_ROWS else int(np.floor(span + 1e-9)) + 1
+    rows = grid_size(duration, args.rate)
     if 2 <= rows <= MAX_ROWS:
         return
     cause = _unit_cause(rec, args, f"the recording lasts {duration:.3g} s and --rate {args.rate:g} Hz would give "

@@ -65,7 +65,7 @@ from admit_course import checks
 
 __all__ = ["ConditioningError", "GapError", "KalmanTuning", "Conditioned", "fill_gaps", "kalman_ca",
            "quintic_resample", "condition", "find_gaps", "MISSING_POLICIES", "GAP_POLICIES", "MAX_GAP",
-           "MIN_MEAS_STD"]
+           "MIN_MEAS_STD", "grid_size"]
 
 MISSING_POLICIES = ("interpolate", "hold", "drop")
 GAP_POLICIES = ("refuse", "hold")
@@ -376,6 +376,12 @@ def _condition_segment(t, q, valid, missing, names, r, qc, smoother):
     return tf, knots, info
 
 
+def grid_size(duration: float, rate: float) -> int:
+    """Samples of the output grid ``t0 + k/rate`` over ``duration`` s: every step at or before
+    the last frame (within 1e-9 of a step), the first frame included."""
+    return int(np.floor(duration * rate + 1e-9)) + 1
+
+
 def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpolate",
               tuning: KalmanTuning | None = None, smoother: bool = True, names=None,
               max_gap: float = MAX_GAP, gaps: str = "refuse") -> Conditioned:
@@ -445,7 +451,7 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
             fill["filled"][nm] += inf["filled"][nm]
         fill["dropped_frames"] += inf["dropped_frames"]
     t0, t1 = parts[0][0][0], parts[-1][0][-1]
-    N = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
+    N = grid_size(t1 - t0, rate)
     if N < 2:
         raise ConditioningError(f"rate = {rate:g} Hz gives {N} output sample over the recording's {t1 - t0:.6g} s "
                                 f"(first to last frame); at least 2 are needed: rate >= {1.0 / (t1 - t0):.6g} Hz")
