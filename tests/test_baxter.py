@@ -46,20 +46,20 @@ def test_external_force_enters_the_dynamics_as_eq4(baxter):
 
 def test_external_torque_and_push_match_the_general_jacobian(baxter):
     """The push's constant terms, computed once per force, give what the general path gives:
-    ``external_torque`` = −Jᵀ F with PyBullet's Jacobian of the point, at every step and after
-    the forces change."""
+    ``external_torque`` = −Jᵀ F with PyBullet's Jacobian of the point (to rounding: the torque is
+    the plant's exact model's, compiled), at every step and after the forces change."""
     F = ExternalForce((3.0, -2.0, -10.0), t_start=0.002, link="right_gripper", point=(0.0, 0.01, 0.02))
     baxter.reset(np.array([0.6, 0.3]))
     baxter.clear_forces()
     baxter.add_force(F)
     for k in range(4):
         expected = np.zeros(2) if k < 2 else -baxter._pybullet_jacobian(F.link, F.point).T @ np.asarray(F.force)
-        assert np.array_equal(baxter.external_torque(), expected)
+        assert np.abs(baxter.external_torque() - expected).max() <= 1e-12
         baxter.step(np.zeros(2))
     G = ExternalForce((0.0, 4.0, 0.0), link="right_gripper", point=(0.03, 0.0, 0.0))
     baxter.clear_forces()
     baxter.add_force(G)
-    assert np.array_equal(baxter.external_torque(), -baxter._pybullet_jacobian(G.link, G.point).T @ np.asarray(G.force))
+    assert np.abs(baxter.external_torque() + baxter._pybullet_jacobian(G.link, G.point).T @ np.asarray(G.force)).max() <= 1e-12
     baxter.clear_forces()
     baxter.reset()
 

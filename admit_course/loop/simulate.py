@@ -323,10 +323,15 @@ class _Log:
     :meth:`signals` after it: a pre-sampled reference (``sampled``), ``q_r = q_d`` without an
     admittance, the measurement without noise."""
 
-    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources", "_owner", "_own") + _SIGNALS
+    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources", "_owner", "_own",
+                 "_true_torque") + _SIGNALS
 
     def __init__(self, N: int, n: int, plant, sources, *, noisy: bool, sampled, admittance: bool):
         self.N, self.plant, self.noisy, self.admitted = N, plant, noisy, admittance
+        # the true external torque of the plant's forces, added into a zeroed row (a plant without
+        # the compiled hot path: its external_torque(t))
+        into = getattr(plant, "_external_torque_into", None)
+        self._true_torque = into if into is not None else self._external_torque_of
         self.arrays = {name: np.empty((N, n)) for name in _SIGNALS}
         self.arrays["tau_ext"][:] = 0.0
         for name, a in zip(("q_d", "qd_d", "qdd_d"), sampled or ()):
@@ -348,8 +353,8 @@ class _Log:
             self.q_d[k], self.qd_d[k], self.qdd_d[k] = q_d, qd_d, qdd_d
         if self.admitted:
             self.q_r[k], self.qd_r[k], self.qdd_r[k] = q_r, qd_r, qdd_r
-        if self.plant.forces:
-            self.tau_ext[k] = self.plant.external_torque(t)
+        if self.plant.forces:   # the row is zero: the forces active now add their torque
+            self._true_torque(t, self.tau_ext[k])
         for source, own in zip(self.sources, self._own):
             for key, val in source.signals().items():
                 arr = own.get(key)
@@ -360,6 +365,9 @@ class _Log:
                 except (ValueError, TypeError):
                     raise ValueError(f"{type(source).__name__}.signals()[{key!r}] must keep one shape of numbers "
                                      f"{arr.shape[1:]}, got {val!r} at step {k} (t = {t:.3f} s)") from None
+
+    def _external_torque_of(self, t, row) -> None:
+        row += self.plant.external_torque(t)
 
     def _new_signal(self, source, key: str, val) -> np.ndarray:
         """The log's array for a block's new signal ``key``, shaped by its first value; a name of

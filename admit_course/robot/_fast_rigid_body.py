@@ -377,3 +377,64 @@ class FastRigidBodyModel:
 
     def jacobian(self, q, link: str, point=(0.0, 0.0, 0.0)) -> np.ndarray:
         return self.python_model.jacobian(q, link, point)
+
+
+# ----------------------------------------------------------------------------- a force at a point
+@njit(cache=True)
+def point_force_into(q, P, n, body, point, force, tau, world):  # pragma: no cover (compiled)
+    """The joint torque of a force at a point fixed on body ``body``, ``tau −= Jᵀ F`` (eq. (4)'s
+    sign: ``τ_ext = −Jᵀ F``), with ``J[:, k] = z_k × (p − o_k)`` for ``k ≤ body`` (the linear
+    Jacobian of :meth:`RigidBodyModel.jacobian`), and the point's world position ``world = p``.
+
+    ``point`` (3,): the point in the body frame; ``force`` (3,): world frame, N; ``tau`` (n,) is
+    added to, ``world`` (3,) written."""
+    R = np.empty((n, 3, 3))
+    o = np.empty((n, 3))
+    z = np.empty((n, 3))
+    c = np.empty((n, 3))
+    Iw = np.empty((n, 3, 3))
+    _kinematics(q, P, n, R, o, z, c, Iw)
+    for i in range(3):
+        world[i] = R[body, i, 0] * point[0] + R[body, i, 1] * point[1] + R[body, i, 2] * point[2] + o[body, i]
+    r = np.empty(3)
+    Jk = np.empty(3)
+    for k in range(body + 1):
+        for i in range(3):
+            r[i] = world[i] - o[k, i]
+        _cross(z[k], r, Jk)
+        tau[k] -= Jk[0] * force[0] + Jk[1] * force[1] + Jk[2] * force[2]
+
+
+class PointForce:
+    """A force applied at a point fixed on a link of ``model``, compiled: :meth:`torque_into`
+    adds its joint torque ``−J(q)ᵀ F`` (:meth:`RigidBodyModel.jacobian`'s ``J``) to ``tau`` and
+    returns the point's world position, in one forward-kinematics pass.
+
+    Parameters
+    ----------
+    model : RigidBodyModel
+        The model whose kinematics place the point (for a plant's true torque: its exact model).
+    link : str
+        A URDF link of ``model``; one on the static part (no active joint moves it) gives no torque.
+    point : (3,) m, in the link frame.   force : (3,) N, world frame.
+    """
+
+    __slots__ = ("P", "n", "body", "point", "force", "static", "_world")
+
+    def __init__(self, model: RigidBodyModel, link: str, point, force):
+        if link not in model.link_body:
+            raise ValueError(f"unknown link {link!r}")
+        b, Tl = model.link_body[link]
+        self.P, self.n, self.body = pack_model(model), int(model.n), int(b)
+        self.point = np.ascontiguousarray(Tl[:3, :3] @ np.asarray(point, float) + Tl[:3, 3])   # in the body frame
+        self.force = np.ascontiguousarray(np.asarray(force, float))
+        self.static = b < 0
+        self._world = np.empty(3)
+
+    def torque_into(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``tau −= J(q)ᵀ F`` (``q`` a float64 (n,) array, unchecked); returns the point's world position (3,)."""
+        if self.static:
+            return self.point.copy()
+        world = self._world
+        point_force_into(q, self.P, self.n, self.body, self.point, self.force, tau, world)
+        return world

@@ -208,17 +208,20 @@ LIMIT_CONTACT_TOL = 1e-4
 
 class _Push:
     """What applying an :class:`ExternalForce` needs at every step, computed once: the link's
-    index (−1: the base), the force as a list and as an array, and its point in the two frames
+    index (−1: the base), the force as a list and as an array, its point in the two frames
     PyBullet takes (both constant in the link): ``point_com``, in the link's COM (inertial)
     frame, for the world position; ``point_jacobian``, the link-frame point in the COM frame's
-    axes, for ``calculateJacobian``."""
+    axes, for ``calculateJacobian``; and ``exact``, the force on the plant's exact model
+    (:class:`~admit_course.robot._fast_rigid_body.PointForce`: its joint torque, compiled)."""
 
-    __slots__ = ("force", "link", "force_list", "force_array", "point_com", "point_jacobian")
+    __slots__ = ("force", "link", "force_list", "force_array", "point_com", "point_jacobian", "exact")
 
-    def __init__(self, force: ExternalForce, link: int, point_com: np.ndarray, point_jacobian: list):
+    def __init__(self, force: ExternalForce, link: int, point_com: np.ndarray, point_jacobian: list, exact):
         self.force, self.link, self.point_com, self.point_jacobian = force, link, point_com, point_jacobian
         self.force_list = list(map(float, force.force))
         self.force_array = np.asarray(force.force, float)
+        #: the force's joint torque from the plant's exact model, compiled (a PointForce)
+        self.exact = exact
 
 
 def _check_posture(posture: dict, defaults: dict, limits: dict[str, tuple[float, float]], what: str) -> dict[str, float]:
@@ -521,7 +524,10 @@ class Baxter:
         if push is None or push.force is not f:
             _, _, lpos, R_loc = self._com_frame(f.link)
             point = np.asarray(f.point, float)
-            push = _Push(f, self._link_index[f.link], R_loc.T @ (point - lpos), (R_loc.T @ point).tolist())
+            from admit_course.robot._fast_rigid_body import PointForce
+
+            exact = PointForce(self.true_model, f.link, point, f.force)
+            push = _Push(f, self._link_index[f.link], R_loc.T @ (point - lpos), (R_loc.T @ point).tolist(), exact)
             self._pushes[id(f)] = push
         return push
 
@@ -552,21 +558,24 @@ class Baxter:
 
     def external_torque(self, t: float | None = None) -> np.ndarray:
         """True external joint torque (n,), N m, of the forces active at ``t`` (default: now),
-        in the sign convention of eq. (4): ``τ_ext = −Σ Jᵀ F``. The Jacobian at the current
-        ``q`` needs no link frame (the point's local position is constant, see :class:`_Push`)."""
+        in the sign convention of eq. (4): ``τ_ext = −Σ Jᵀ F``, with ``J`` the linear Jacobian
+        of the force's point at the current ``q`` on the plant's exact model (:attr:`true_model`:
+        the URDF simulated, with the payload), compiled
+        (:class:`~admit_course.robot._fast_rigid_body.PointForce`; equal to PyBullet's
+        ``calculateJacobian``, :meth:`_pybullet_jacobian`, to rounding)."""
         t = self.t if t is None else number(t, "external_torque t (s)")
         tau = np.zeros(self.n)
         for f in self.forces:
             if f.active(t):
-                push = self._push(f)
-                if push.link < 0:   # the fixed base: no joint moves it
-                    J = np.zeros((3, self.n))
-                else:   # PyBullet's linear Jacobian (as _pybullet_jacobian), the point's local position precomputed
-                    zeros = [0.0] * self.n
-                    J = np.asarray(p.calculateJacobian(self.body, push.link, push.point_jacobian, self._q.tolist(),
-                                                       zeros, zeros, physicsClientId=self._client)[0])
-                tau -= J.T @ push.force_array
+                self._push(f).exact.torque_into(self._q, tau)
         return tau
+
+    def _external_torque_into(self, t: float, out: np.ndarray) -> None:
+        """The runner's hot path of :meth:`external_torque`: ``out`` (a zeroed (n,) row of the
+        log) += the torque of the forces active at ``t`` (unchecked), at the current ``q``."""
+        for f in self.forces:
+            if f.t_start <= t < f.t_end:
+                self._push(f).exact.torque_into(self._q, out)
 
     def friction_torque(self, qd=None) -> np.ndarray:
         """The plant's joint friction ``τ_f(q̇)`` (n,), N m, at ``qd`` (default: now); zeros without friction."""
