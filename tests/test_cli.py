@@ -160,14 +160,21 @@ def test_a_failed_rerun_leaves_no_old_summary(tmp_path, capsys, monkeypatch):
         (folder / "metrics.json").write_text('{"half')   # interrupted while writing
         raise RuntimeError("simulation diverged")
 
+    def ok(config, folder, progress=True):
+        (folder / "metrics.json").write_text('{"new": true}')
+        return {"new": True}
+
     _paper_experiments_only(monkeypatch)
     monkeypatch.setattr(demo, "run_demo", demo_ok)
-    first = next(iter(experiments.available()))
+    first, *others = experiments.available()
     monkeypatch.setattr(experiments.available()[first], "run", dies)
+    for name in others:   # the parts run side by side: the others end, each with its metrics.json
+        monkeypatch.setattr(experiments.available()[name], "run", ok)
     assert main(["reproduce", "--out", str(out), "--quiet"]) == 2
     assert "simulation diverged" in capsys.readouterr().err
     assert not (out / "summary.json").exists() and not (out / first / "metrics.json").exists()
-    assert json.loads((out / "demo" / "metrics.json").read_text()) == {"new": True}   # the finished run's
+    assert json.loads((out / "demo" / "metrics.json").read_text()) == {"new": True}   # the finished runs'
+    assert all(json.loads((out / name / "metrics.json").read_text()) == {"new": True} for name in others)
     # experiment: the same for its metrics.json, and a complete run writes it last, atomically
     (out / "tracking" / "metrics.json").write_text('{"old": true}')
     monkeypatch.setattr(experiments.get("tracking"), "run", dies)

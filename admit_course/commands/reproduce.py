@@ -1,50 +1,299 @@
-"""``python -m admit_course reproduce --out DIR``: the demo and every experiment.
+"""``python -m admit_course reproduce --out DIR``: the demo and every experiment, on every core.
+
+The job's parts (the demo and each experiment of :func:`admit_course.experiments.available`) are
+`dask.distributed <https://distributed.dask.org>`_ tasks on one cluster: a ``LocalCluster`` of
+``--workers`` single-threaded processes (default: one per core), or an existing cluster
+(``--scheduler ADDRESS``). A study whose ``run`` takes a ``scheduler`` (the ablation, the
+robustness study) spreads its own runs over the same cluster as tasks of their own; every other
+part is one task. ``--serial`` runs the parts one after the other in this process (a study's runs on
+a cluster of one process): the reference the parallel job equals bit for bit (every saved signal,
+every number of every ``metrics.json``), since each part computes the same thing from the same
+configuration wherever it runs. One progress bar counts the finished parts.
+
+The main job runs the paper's experiments (the demo, tracking, admittance, teleop and the whole-arm
+loop) at their configurations' size, and the studies that are not the paper's figures at the size
+of :data:`MAIN_JOB` (fewer robustness draws, shorter ablation runs), so that it takes about two
+minutes on two cores; ``--full`` runs those at their configurations' size too. Each study's
+``metrics.json`` records the size it ran at (its settings), and ``summary.json`` says which parts
+were sized (``job``).
+
+``--only NAME ...`` runs those parts alone; the other parts' folders are left as they are and
+their entries of a previous ``summary.json`` kept.
 
 Before anything runs, every experiment's configuration is validated
 (:func:`admit_course.experiments.load_config`) and every output folder is checked for writing.
-When the run starts, the previous ``DIR/summary.json`` and each ``DIR/<name>/metrics.json`` are
-removed; each is written when its run completes (``summary.json`` last, atomically), so an
+When the run starts, the previous ``DIR/summary.json`` and each part's ``DIR/<name>/metrics.json``
+are removed; each is written when its part completes (``summary.json`` last, atomically), so an
 interrupted or failed rerun never leaves an old summary beside new run files: a folder without
 its ``metrics.json`` did not finish.
 """
+from __future__ import annotations
+
+import argparse
+import copy
+import inspect
+import json
+import os
 import time
+from pathlib import Path
 
 from admit_course.commands import folder
 
-HELP = "run the demo and every experiment of the paper that exists, each into DIR/<name>/"
+HELP = "run the demo and every experiment of the paper that exists, each into DIR/<name>/, on every core"
+
+#: The main job's size of the studies that are not the paper's figures (``--full``: their
+#: configurations' own): the robustness study's number of draws, and the ablation's run length
+#: (its tracking runs end at this time instead of the recording's end: the push of the stress
+#: scenario, 6–8 s, and the steady window from ``t_steady`` = 10 s both stay inside).
+MAIN_JOB = {
+    "robustness": {"runs": 24},
+    "ablation": {"duration": 12.0},
+}
+
+#: Measured seconds of each part on one core (warm cache), to hand the longest to the cluster
+#: first; a part not listed comes after these, in name order.
+EXPECTED_S = {"admittance": 47.0, "tracking": 34.0, "teleop": 20.0, "fullarm": 20.0, "demo": 5.0}
 
 
 def add_arguments(parser):
     parser.add_argument("--out", type=folder, required=True, help="output directory")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("--only", nargs="+", metavar="NAME",
+                        help="run only these parts (demo or experiment names); the others' folders are left alone")
+    parser.add_argument("--full", action="store_true",
+                        help="run the ablation and robustness studies at their configurations' full size "
+                             "(the main job sizes them to stay within about two minutes on two cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on the dask cluster of this scheduler (e.g. tcp://127.0.0.1:8786) instead of a "
+                             "LocalCluster")
+    parser.add_argument("--workers", type=_positive_int, default=None,
+                        help="processes of the LocalCluster (default: one per core)")
+    parser.add_argument("--serial", action="store_true", help="run the parts one after the other in this process")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _positive_int(value: str) -> int:
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {value!r}")
+    return n
+
+
+def default_workers() -> int:
+    """One process per core this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # pragma: no cover (not Linux)
+        return max(1, os.cpu_count() or 1)
+
+
+# ------------------------------------------------------------------ the parts
+def _is_study(mod) -> bool:
+    """A study spreads its own runs over a dask cluster: its ``run`` takes ``scheduler``."""
+    return "scheduler" in inspect.signature(mod.run).parameters
+
+
+def study_arguments(name: str, config: dict, full: bool) -> dict:
+    """The keyword arguments that size study ``name`` for the main job (none with ``full``)."""
+    size = {} if full else MAIN_JOB.get(name, {})
+    kwargs = {}
+    if "runs" in size:
+        kwargs["runs"] = min(int(size["runs"]), int(config.get("runs", size["runs"])))
+    if "duration" in size:
+        from admit_course import experiments
+
+        base = experiments.load_config(config.get("base", "tracking"))
+        base["duration"] = min(float(size["duration"]), float(base["duration"]))
+        kwargs["base"] = base
+    return kwargs
+
+
+def _run_task(fn, args: tuple, kwargs: dict):
+    """One part as a dask task (a module-level function; ``fn`` travels with it)."""
+    return fn(*args, **kwargs)
+
+
+class _Part:
+    """One part of the job: what it calls, and whether it is a study (its runs as tasks)."""
+
+    def __init__(self, name: str, fn, args: tuple, kwargs: dict, study: bool, sized: dict):
+        self.name, self.fn, self.args, self.kwargs, self.study, self.sized = name, fn, args, kwargs, study, sized
+
+
+def parts(out: Path, configs: dict, names: list[str], full: bool, extra: dict | None = None) -> list[_Part]:
+    """The job's parts in ``names``' order (the functions looked up now: what is called is what
+    the modules hold when the job starts). ``extra``: part name -> keyword arguments added to its
+    call (a reduced job: ``{"tracking": {"duration": 1.0}}``)."""
+    extra = extra or {}
+    from admit_course import experiments
+    from admit_course.commands import demo
+
+    found = experiments.available()
+    out_parts = []
+    for name in names:
+        if name == "demo":
+            out_parts.append(_Part("demo", demo.run_demo, (out / "demo",), {"progress": False, **extra.get("demo", {})},
+                                   False, {}))
+            continue
+        mod = found[name]
+        study = _is_study(mod)
+        sized = study_arguments(name, configs[name], full) if study else {}
+        kwargs = {"progress": False, **sized, **extra.get(name, {})}
+        out_parts.append(_Part(name, mod.run, (configs[name], out / name), kwargs, study, sized))
+    return out_parts
+
+
+def _sized_text(part: _Part) -> dict | None:
+    """What the main job changed of a study's size, as data for ``summary.json``."""
+    if not part.sized:
+        return None
+    text = {}
+    if "runs" in part.sized:
+        text["runs"] = part.sized["runs"]
+    if "base" in part.sized:
+        text["duration_s"] = part.sized["base"]["duration"]
+    return text
+
+
+# ------------------------------------------------------------------ running them
+def run_serial(job: list[_Part], done) -> dict:
+    """Every part in this process, one after the other (a study's runs on a cluster of one process)."""
+    results = {}
+    for part in job:
+        kwargs = dict(part.kwargs, workers=1) if part.study else part.kwargs
+        results[part.name] = part.fn(*part.args, **kwargs)
+        done(part)
+    return results
+
+
+def run_parallel(job: list[_Part], done, scheduler: str | None, workers: int) -> dict:
+    """Every part on one dask cluster: a study in a thread of this process, its runs as tasks on
+    the cluster; every other part one task, the longest handed out first. A part that fails does
+    not stop the others (their results stay, each with its ``metrics.json``); the first failure is
+    raised once every part has ended. An interrupt (Ctrl-C) cancels everything at once."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    from admit_course.experiments.robustness import client
+
+    with client(scheduler, workers) as c:
+        address = c.scheduler.address
+        tasks = sorted((p for p in job if not p.study), key=lambda p: (-EXPECTED_S.get(p.name, 0.0), p.name))
+        futures = []
+        pool = ThreadPoolExecutor(max_workers=max(1, len(job)))
+        try:
+            waiting = {}
+            for part in tasks:   # submitted first, longest first: the studies' many short runs fill in around them
+                fut = c.submit(_run_task, part.fn, part.args, part.kwargs, pure=False)
+                futures.append(fut)
+                waiting[pool.submit(fut.result)] = part
+            for part in job:
+                if part.study:
+                    waiting[pool.submit(part.fn, *part.args, **dict(part.kwargs, scheduler=address))] = part
+            results, failed = {}, []
+            for fut in as_completed(waiting):
+                part = waiting[fut]
+                try:
+                    results[part.name] = fut.result()
+                except Exception as exc:   # noqa: BLE001 - raised below, once the other parts have ended
+                    failed.append((part, exc))
+                    continue
+                done(part)
+            if failed:
+                raise PartsFailed(failed)
+            return {p.name: results[p.name] for p in job}
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+class PartsFailed(Exception):
+    """Parts of a parallel job that raised: ``failed`` = [(part, exception)], in the order they ended."""
+
+    def __init__(self, failed):
+        self.failed = failed
+        super().__init__("; ".join(f"{p.name}: {e}" for p, e in failed))
+
+
+def _previous_summary(path: Path) -> dict:
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return old if isinstance(old, dict) else {}
 
 
 def run(args) -> int:
     from admit_course import experiments
     from admit_course.atomic import check_writable, remove, write_json
-    from admit_course.commands.demo import run_demo
 
     out = args.out
-    configs = {name: experiments.load_config(name) for name in experiments.available()}   # all checked first
+    every = ["demo", *experiments.available()]
+    names = every
+    if args.only:
+        unknown = [n for n in args.only if n not in every]
+        if unknown:
+            raise ValueError(f"--only: unknown part(s) {', '.join(map(repr, unknown))}; the parts are {', '.join(every)}")
+        names = [n for n in every if n in set(args.only)]
+    if args.serial and (args.scheduler or args.workers):
+        raise ValueError("--serial runs in this process: it takes neither --scheduler nor --workers")
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers sizes the LocalCluster: with --scheduler the cluster has its own workers")
+    configs = {name: experiments.load_config(name) for name in names if name != "demo"}   # all checked first
     check_writable(out, "output folder (--out)")
-    for name in ["demo", *configs]:
+    for name in names:
         check_writable(out / name, "output folder")
-    remove(out / "summary.json", *(out / name / "metrics.json" for name in ["demo", *configs]))
-    summary = {}
+    kept = {k: v for k, v in _previous_summary(out / "summary.json").items() if k not in names and k in every} \
+        if args.only else {}
+    remove(out / "summary.json", *(out / name / "metrics.json" for name in names))
+    job = parts(out, configs, names, args.full)
+    workers = args.workers or default_workers()
+    where = "in this process" if args.serial else (f"on the dask cluster at {args.scheduler}" if args.scheduler
+                                                   else f"on a LocalCluster of {workers} processes")
+    sized = {p.name: _sized_text(p) for p in job if p.sized}
+    print(f"reproduce: {', '.join(names)} {where}"
+          + (f"; main-job size of {', '.join(f'{k} {v}' for k, v in sized.items())} (--full: as configured)"
+             if sized else ""))
     t0 = time.perf_counter()
+    bar = None
+    if not args.quiet:
+        from tqdm.auto import tqdm
 
-    def one(name, fn):
-        try:
-            return fn()
-        except BaseException:
-            remove(out / name / "metrics.json")   # possibly half-written by the interrupted run
-            raise
+        bar = tqdm(total=len(job), unit="part", desc="reproduce")
 
-    print("reproduce: demo")
-    summary["demo"] = one("demo", lambda: run_demo(out / "demo", progress=not args.quiet))
-    for name, mod in experiments.available().items():
-        print(f"reproduce: experiment {name}")
-        summary[name] = one(name, lambda: mod.run(configs[name], out / name, progress=not args.quiet))
+    finished = set()
+
+    def done(part):
+        finished.add(part.name)
+        if bar is not None:
+            bar.set_postfix_str(part.name, refresh=False)
+            bar.update(1)
+
+    try:
+        if args.serial:
+            summary = run_serial(job, done)
+        else:
+            summary = run_parallel(job, done, args.scheduler, workers)
+    except BaseException as exc:
+        # a part that did not finish may have half-written its metrics.json: every unfinished part's goes
+        remove(*(out / name / "metrics.json" for name in names if name not in finished))
+        if isinstance(exc, PartsFailed):
+            if len(exc.failed) > 1:
+                print("reproduce: failed: " + "; ".join(f"{p.name} ({type(e).__name__}: {e})" for p, e in exc.failed))
+            raise exc.failed[0][1] from None   # the first failure, as a serial run raises it
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t0
+    summary = {**kept, **summary}
+    summary = {k: summary[k] for k in every if k in summary}
+    summary["job"] = {"parts": names, "full": bool(args.full), "sized": sized, "elapsed_s": round(elapsed, 1),
+                      "where": where}
     write_json(out / "summary.json", summary, indent=2, default=str)
-    print(f"reproduce: {len(summary)} runs in {time.perf_counter() - t0:.0f} s; summary in {out}/summary.json")
+    print(f"reproduce: {len(names)} parts in {elapsed:.0f} s; summary in {out}/summary.json")
     return 0

@@ -1,0 +1,119 @@
+"""``reproduce`` on a dask cluster computes what a serial run computes, bit for bit.
+
+A reduced job (the demo and the robustness study, short) runs once in this process one part after
+the other and once on a LocalCluster of two processes (the demo one task, the study's runs tasks of
+their own on the same cluster); every saved signal and every number of every ``metrics.json``,
+``runs.csv`` and result JSON must be equal. The only values allowed to differ are wall-clock times
+(the demo's real-time factor), the SHA-256 of each ``.npz`` file (a zip archive stamps its entries
+with the time they were written) and the study's ``workers`` (the processes it was given: one
+serially).
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from admit_course import experiments
+from admit_course.commands import reproduce as R
+from admit_course.loop.simulate import FINGERPRINT, META_FINGERPRINT
+from admit_course.notebook import override
+
+WALL_CLOCK = {"real_time_factor", FINGERPRINT, "workers"}
+
+
+def reduced_job(out: Path):
+    names = ["demo", "robustness"]
+    configs = {n: experiments.load_config(n) for n in names if n != "demo"}
+    configs["robustness"] = override(configs["robustness"], duration=0.6, t_steady=0.3)
+    extra = {"demo": {"duration": 1.5}, "robustness": {"runs": 4}}
+    return R.parts(out, configs, names, full=False, extra=extra)
+
+
+def _strip(x):
+    if isinstance(x, dict):
+        return {k: _strip(v) for k, v in x.items() if k not in WALL_CLOCK}
+    if isinstance(x, list):
+        return [_strip(v) for v in x]
+    return x
+
+
+def differences(a: Path, b: Path) -> list[str]:
+    """What differs between two job folders (files, signals, numbers), wall-clock times aside."""
+    files_a = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    files_b = sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
+    if files_a != files_b:
+        return [f"files differ: {sorted(set(map(str, files_a)) ^ set(map(str, files_b)))}"]
+    out = []
+    for rel in files_a:
+        fa, fb = a / rel, b / rel
+        if rel.suffix == ".npz":
+            with np.load(fa) as za, np.load(fb) as zb:
+                if sorted(za.files) != sorted(zb.files):
+                    out.append(f"{rel}: arrays {sorted(za.files)} != {sorted(zb.files)}")
+                    continue
+                for k in za.files:
+                    if k != META_FINGERPRINT and not np.array_equal(za[k], zb[k]):
+                        out.append(f"{rel}[{k}]")
+                if not np.array_equal(za[META_FINGERPRINT], zb[META_FINGERPRINT]):
+                    out.append(f"{rel}: metadata")
+        elif rel.suffix == ".json":
+            if _strip(json.loads(fa.read_text())) != _strip(json.loads(fb.read_text())):
+                out.append(str(rel))
+        elif rel.suffix in (".csv", ".txt"):
+            if fa.read_bytes() != fb.read_bytes():
+                out.append(str(rel))
+    return out
+
+
+@pytest.fixture(scope="module")
+def serial_and_parallel(tmp_path_factory):
+    a, b = tmp_path_factory.mktemp("serial"), tmp_path_factory.mktemp("parallel")
+    done = []
+    serial = R.run_serial(reduced_job(a), done.append)
+    parallel = R.run_parallel(reduced_job(b), done.append, scheduler=None, workers=2)
+    return a, b, serial, parallel, [p.name for p in done]
+
+
+def test_parallel_job_equals_serial_job_bit_for_bit(serial_and_parallel):
+    a, b, serial, parallel, done = serial_and_parallel
+    assert sorted(done) == sorted(["demo", "robustness"] * 2)
+    assert _strip(serial) == _strip(parallel)
+    assert any(a.rglob("*.npz")) and (a / "robustness" / "runs.csv").is_file()
+    assert differences(a, b) == []
+
+
+def test_the_comparison_sees_a_changed_signal(serial_and_parallel, tmp_path):
+    """The comparison can fail: one sample of one saved signal changed by one ulp is found."""
+    import shutil
+
+    a, _, _, _, _ = serial_and_parallel
+    c = tmp_path / "changed"
+    shutil.copytree(a, c)
+    npz = sorted(c.rglob("*.npz"))[0]
+    with np.load(npz) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["q"] = arrays["q"].copy()
+    arrays["q"][-1, 0] = np.nextafter(arrays["q"][-1, 0], np.inf)
+    np.savez_compressed(npz, **arrays)
+    assert differences(a, c) == [f"{npz.relative_to(c)}[q]"]
+
+
+def test_the_main_job_sizes_the_studies_and_full_does_not():
+    cfg = experiments.load_config("robustness")
+    assert R.study_arguments("robustness", cfg, full=False) == {"runs": R.MAIN_JOB["robustness"]["runs"]}
+    assert R.study_arguments("robustness", cfg, full=True) == {}
+    base = R.study_arguments("ablation", experiments.load_config("ablation"), full=False)["base"]
+    assert base["duration"] == R.MAIN_JOB["ablation"]["duration"]
+    assert R.study_arguments("ablation", experiments.load_config("ablation"), full=True) == {}
+    assert R.study_arguments("tracking", experiments.load_config("tracking"), full=False) == {}
+
+
+def test_only_names_unknown_parts(tmp_path, capsys):
+    from admit_course.cli import main
+
+    assert main(["reproduce", "--out", str(tmp_path), "--only", "demo", "nosuch", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--only: unknown part(s) 'nosuch'" in err and "demo" in err
+    assert main(["reproduce", "--out", str(tmp_path), "--serial", "--workers", "2", "--quiet"]) == 2
+    assert "--serial runs in this process" in capsys.readouterr().err
