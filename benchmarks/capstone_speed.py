@@ -19,16 +19,22 @@ first):
    compiled kernels' loading — numba, warmed up once before the rounds — are not timed);
 
 then the ratio ``bare time / loop time`` (the loop's speed as a fraction of bare stepping;
-target >= 0.45) as min / median / max over the rounds, each ratio taken within its round, and
+target >= 0.5) as min / median / max over the rounds, each ratio taken within its round, and
 the real-time factor of a 20 s run at 1 kHz (simulated seconds per wall second of ``loop``;
-target >= 15), each with PASS/UNMET on its median. Plain ``time.perf_counter``; nothing is
-asserted (tests never assert on wall time).
+target >= 15), each with PASS/UNMET on its median, in wall time (``time.perf_counter``) and in
+this process's CPU time (``time.process_time``: less sensitive to other processes on a shared
+machine).
 
-    python benchmarks/capstone_speed.py [--steps 20000] [--repeat 5]
+Then the seven-joint capstone loop (``experiment fullarm``'s pushed run on Baxter's whole left arm,
+:mod:`fullarm_speed` beside this file) against bare stepping of its plant, wall and CPU, with its
+real-time factor (target >= 5). Nothing is asserted (tests never assert on wall time).
+
+    python benchmarks/capstone_speed.py [--steps 20000] [--repeat 5] [--seven-seconds 20] [--seven-repeat 3]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -40,7 +46,7 @@ from admit_course.experiments import admittance as X
 from admit_course.loop.simulate import simulate
 
 CASE = X.Case(payload=True, friction=True, tare=True)
-RATIO_TARGET = 0.45   # bare time / loop time
+RATIO_TARGET = 0.5    # bare time / loop time
 RTF_TARGET = 15.0     # simulated s per wall s, 20 s run at 1 kHz
 
 
@@ -61,10 +67,10 @@ def run_loop(cfg: dict, plant, duration: float):
     """One capstone run on ``plant``; returns (wall time of the ``simulate()`` call, result)."""
     obs, adm, ctl, forces = capstone_parts(cfg, plant)
     ref = X.make_reference(cfg)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = simulate(plant, ctl, ref, duration, observer=obs, admittance=adm, forces=forces,
                    q0=cfg.get("q0"), qd0=cfg.get("qd0"))
-    return time.perf_counter() - t0, res
+    return (time.perf_counter() - t0, time.process_time() - c0), res
 
 
 def run_bare(cfg: dict, plant, steps: int) -> float:
@@ -73,10 +79,10 @@ def run_bare(cfg: dict, plant, steps: int) -> float:
     plant.clear_forces()
     zeros = np.zeros(plant.n)
     step = plant.step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         step(zeros)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def check_same_as_run_case(cfg: dict, res, duration: float) -> None:
@@ -98,7 +104,10 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds (default 5)")
     ap.add_argument("--warmup", type=float, default=7.0,
                     help="s of the warm-up run (default 7: past the tare window and into the push)")
+    ap.add_argument("--seven-seconds", type=float, default=20.0, help="simulated s of the 7-joint loop (default 20)")
+    ap.add_argument("--seven-repeat", type=int, default=3, help="rounds of the 7-joint loop (default 3; 0: skip it)")
     args = ap.parse_args(argv)
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     cfg = load_config(X.NAME)
     plant = X.make_plant(cfg, CASE.payload, CASE.friction)
     try:
@@ -122,18 +131,32 @@ def main(argv=None) -> None:
 
     print(f"capstone loop: run_case(cfg, Case(payload=True, friction=True, tare=True)), {args.steps} steps "
           f"of dt = {dt * 1e3:g} ms, {args.repeat} interleaved rounds")
-    print(f"{'round':>5s} {'bare us/step':>13s} {'loop us/step':>13s} {'bare/loop':>10s} {'RTF':>7s}")
-    ratios, rtfs = [], []
-    for r, (tb, tl) in enumerate(rows):
+    print(f"{'round':>5s} {'bare us/step':>13s} {'loop us/step':>13s} {'bare/loop':>10s} {'RTF':>7s}"
+          f" | cpu: {'bare':>6s} {'loop':>6s} {'bare/loop':>9s} {'RTF':>6s}")
+    ratios, rtfs, cratios, crtfs = [], [], [], []
+    for r, ((tb, cb), (tl, cl)) in enumerate(rows):
         ratios.append(tb / tl)
         rtfs.append(duration / tl)
-        print(f"{r:5d} {1e6 * tb / args.steps:13.1f} {1e6 * tl / args.steps:13.1f} {ratios[-1]:10.3f} {rtfs[-1]:7.1f}")
-    med_ratio, med_rtf = statistics.median(ratios), statistics.median(rtfs)
+        cratios.append(cb / cl)
+        crtfs.append(duration / cl)
+        print(f"{r:5d} {1e6 * tb / args.steps:13.1f} {1e6 * tl / args.steps:13.1f} {ratios[-1]:10.3f} {rtfs[-1]:7.1f}"
+              f" |      {1e6 * cb / args.steps:6.1f} {1e6 * cl / args.steps:6.1f} {cratios[-1]:9.3f} {crtfs[-1]:6.1f}")
+    med = statistics.median
+    med_ratio, med_rtf = med(ratios), med(rtfs)
     # the real-time factor of a 20 s run: the loop's steps/s at this dt, times dt
-    print(f"ratio bare/loop (loop speed as a fraction of bare stepping): min {min(ratios):.3f} "
-          f"median {med_ratio:.3f} max {max(ratios):.3f} (target >= {RATIO_TARGET}): {verdict(med_ratio >= RATIO_TARGET)}")
-    print(f"real-time factor of a 20 s run at 1 kHz: min {min(rtfs):.1f} median {med_rtf:.1f} max {max(rtfs):.1f} "
-          f"(target >= {RTF_TARGET:g}x): {verdict(med_rtf >= RTF_TARGET)}")
+    print(f"ratio bare/loop (loop speed as a fraction of bare stepping), wall: min {min(ratios):.3f} "
+          f"median {med_ratio:.3f} max {max(ratios):.3f} (target >= {RATIO_TARGET}): {verdict(med_ratio >= RATIO_TARGET)}; "
+          f"cpu: median {med(cratios):.3f}: {verdict(med(cratios) >= RATIO_TARGET)}")
+    print(f"real-time factor of a 20 s run at 1 kHz, wall: min {min(rtfs):.1f} median {med_rtf:.1f} max {max(rtfs):.1f} "
+          f"(target >= {RTF_TARGET:g}x): {verdict(med_rtf >= RTF_TARGET)}; cpu: median {med(crtfs):.1f}")
+    print(f"load average after the 2-joint loop: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    if args.seven_repeat > 0:
+        import fullarm_speed
+
+        print()
+        print("7-joint capstone loop:")
+        fullarm_speed.main(["--seconds", str(args.seven_seconds), "--repeat", str(args.seven_repeat)])
+        print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

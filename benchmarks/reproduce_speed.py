@@ -1,0 +1,64 @@
+"""Wall time of the main job (``python -m admit_course reproduce``) on every core against the same job serially, in one run.
+
+Runs, each in a fresh process and into its own temporary folder:
+
+1. ``parallel``: ``python -m admit_course reproduce --out DIR --quiet`` (a LocalCluster of one
+   process per core; the studies at the main job's size);
+2. ``serial``: the same job with ``--serial`` (every part one after the other in one process);
+
+and prints both wall times, the speed-up ``serial / parallel`` (target >= 1.7 on 2 cores) and the
+parallel time against the main job's target (<= 120 s on a 2-core machine with nothing beside
+it), each PASS or UNMET, with the load average before and after (the machine is shared: a load
+above the core count means other work ran beside the job and the times are longer). The compiled
+kernels must be in the cache already (a warm cache: run the job once before). ``--only NAME ...``
+and ``--full`` are passed on to both. Nothing is asserted (tests never assert on wall time).
+
+    python benchmarks/reproduce_speed.py [--only NAME ...] [--full] [--order parallel-first|serial-first]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+SPEEDUP_TARGET = 1.7
+WALL_TARGET = 120.0   # s, the main job on a 2-core machine
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def timed(args: list[str]) -> float:
+    with tempfile.TemporaryDirectory(prefix="admit_reproduce_") as tmp:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "admit_course", "reproduce", "--out", tmp, "--quiet", *args], check=True,
+                       stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", metavar="NAME", help="passed on to reproduce")
+    ap.add_argument("--full", action="store_true", help="passed on to reproduce")
+    ap.add_argument("--order", choices=("parallel-first", "serial-first"), default="parallel-first")
+    args = ap.parse_args(argv)
+    extra = (["--only", *args.only] if args.only else []) + (["--full"] if args.full else [])
+    print(f"cores: {len(os.sched_getaffinity(0))}; load average before: {load()}")
+    times = {}
+    for side in (("parallel", "serial") if args.order == "parallel-first" else ("serial", "parallel")):
+        times[side] = timed(extra + (["--serial"] if side == "serial" else []))
+        print(f"{side:8s}: {times[side]:7.1f} s   (load average after: {load()})")
+    speed = times["serial"] / times["parallel"]
+    print(f"speed-up serial/parallel: {speed:.2f}x (target >= {SPEEDUP_TARGET}): "
+          f"{'PASS' if speed >= SPEEDUP_TARGET else 'UNMET'}")
+    print(f"main job on every core: {times['parallel']:.1f} s (target <= {WALL_TARGET:g} s on 2 idle cores): "
+          f"{'PASS' if times['parallel'] <= WALL_TARGET else 'UNMET'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
