@@ -20,7 +20,10 @@ recording's length) starts with the file it came from (``Recording.meta["source"
 """
 from __future__ import annotations
 
+import copy
+import os
 from collections import Counter
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -258,11 +261,44 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
     ``smoother``, ``margin``, ``human_arm``, ``max_gap``, ``gaps``, ``max_joint_speed``).
     """
     active = check_active_joints(active)
-    traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
-    q, qd, qdd = traj.columns(active)
-    report = dict(traj.report)
-    report["active"] = list(active)
-    return SampledReference(traj.t, q, qd, qdd), report
+    key = _reference_key(path_or_recording, arm, active, rate, kwargs)
+    hit = _REFERENCES.get(key) if key is not None else None
+    if hit is None:
+        traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
+        q, qd, qdd = traj.columns(active)
+        report = dict(traj.report)
+        report["active"] = list(active)
+        hit = (traj.t, q, qd, qdd, report)
+        if key is not None:
+            if len(_REFERENCES) >= _REFERENCES_KEPT:
+                _REFERENCES.pop(next(iter(_REFERENCES)))
+            _REFERENCES[key] = hit
+    t, q, qd, qdd, report = hit
+    return SampledReference(t.copy(), q.copy(), qd.copy(), qdd.copy()), copy.deepcopy(report)
+
+
+#: the references of recording files made in this process, by :func:`_reference_key`: a run that
+#: asks again for the same file (unchanged) with the same arguments gets a copy of the same numbers
+#: instead of conditioning the recording again (a Kalman smoother per angle, about a second)
+_REFERENCES: dict = {}
+_REFERENCES_KEPT = 8
+
+
+def _reference_key(source, arm, active, rate, kwargs):
+    """The memo's key of a reference of a recording *file*: its path, size and modification time
+    and the arguments; ``None`` (made afresh) for a :class:`Recording` or an argument that is not
+    plain data."""
+    if not isinstance(source, (str, os.PathLike)):
+        return None
+    plain = (str, int, float, bool, type(None))
+    if not isinstance(rate, plain) or not all(isinstance(v, plain) for v in kwargs.values()):
+        return None
+    try:
+        path = Path(source).resolve()
+        st = path.stat()
+    except OSError:
+        return None
+    return (str(path), st.st_size, st.st_mtime_ns, arm, tuple(active), rate, tuple(sorted(kwargs.items())))
 
 
 # ----------------------------------------------------------------------------- §IV-A metrics
