@@ -12,8 +12,9 @@ configuration wherever it runs. One progress bar counts the finished parts.
 
 The main job runs the paper's experiments (the demo, tracking, admittance, teleop and the whole-arm
 loop) at their configurations' size, and the studies that are not the paper's figures at the size
-of :data:`MAIN_JOB` (fewer robustness draws, shorter ablation runs), so that it takes about two
-minutes on two cores; ``--full`` runs those at their configurations' size too. Each study's
+of :data:`MAIN_JOB` (fewer robustness draws, shorter ablation runs), sized for the main job's target
+of two minutes on two idle cores (``benchmarks/reproduce_speed.py`` measures it); ``--full`` runs
+those at their configurations' size too. Each study's
 ``metrics.json`` records the size it ran at (its settings), and ``summary.json`` says which parts
 were sized (``job``).
 
@@ -50,8 +51,8 @@ MAIN_JOB = {
     "ablation": {"duration": 12.0},
 }
 
-#: Measured seconds of each part on one core (warm cache), to hand the longest to the cluster
-#: first; a part not listed comes after these, in name order.
+#: Rough cost of each part on one core, s (an ordering, not a measurement to rely on): the longest
+#: parts go to the cluster first; a part not listed comes after these, in name order.
 EXPECTED_S = {"admittance": 47.0, "tracking": 34.0, "teleop": 20.0, "fullarm": 20.0, "demo": 5.0}
 
 
@@ -61,7 +62,7 @@ def add_arguments(parser):
                         help="run only these parts (demo or experiment names); the others' folders are left alone")
     parser.add_argument("--full", action="store_true",
                         help="run the ablation and robustness studies at their configurations' full size "
-                             "(the main job sizes them to stay within about two minutes on two cores)")
+                             "(the main job runs them smaller: fewer robustness draws, shorter ablation runs)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on the dask cluster of this scheduler (e.g. tcp://127.0.0.1:8786) instead of a "
                              "LocalCluster")
