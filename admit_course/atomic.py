@@ -11,16 +11,137 @@ removes the temporary one; a reader never sees a half-written file.
 :func:`check_writable` finds an output folder that cannot be written *before* a long computation
 (it creates and removes a temporary file there), and :func:`remove` deletes a previous run's
 summary when a new run starts, so that a failed rerun never leaves stale results beside new ones.
+
+**Only regular files are replaced.** An output path naming an existing device, FIFO, socket or a
+symlink to one (``/dev/null``, ``/dev/stdout``) is refused (:func:`check_target`): a rename onto
+it would replace the node itself. A symlink to a regular file is followed: the file it names is
+replaced, the link kept.
+
+**A run's outputs are a set.** :class:`OutputSet` writes every file of a run (a table and its
+report) to temporary names first and renames them into place only once all of them are
+complete: a failure while writing (a full disk) leaves the previous set untouched, and a rename
+that fails part-way removes every file of the set, so no old report survives beside a new table.
+
+**Leftovers are swept.** A temporary name carries the writing process's id
+(``.<name>.<pid>-<random>.tmp``); the first write into a folder (and :func:`check_writable`)
+removes the temporary files there whose process no longer runs (a run killed with SIGKILL
+mid-write), and older-style ``.<name>.<random>.tmp`` files untouched for an hour.
 """
 from __future__ import annotations
 
 import contextlib
 import json
 import os
+import re
+import stat
 import tempfile
+import time
 from pathlib import Path
 
-__all__ = ["atomic_open", "write_text", "write_bytes", "write_json", "save_figure", "check_writable", "remove"]
+__all__ = ["atomic_open", "write_text", "write_bytes", "write_json", "save_figure", "check_writable", "remove",
+           "check_target", "OutputSet", "sweep"]
+
+#: a temporary file of :func:`atomic_open` / :func:`check_writable`: ``.<name>.<pid>-<random>.tmp``
+_TEMP = re.compile(r"^\..+\.(\d+)-[A-Za-z0-9_]+\.tmp$")
+#: the older temporary name without a process id, ``.<name>.<8 random characters>.tmp``
+_OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
+#: an old-style temporary file untouched this long (s) is a leftover, not a write in progress
+_OLD_TEMP_AGE = 3600.0
+_SWEPT: set = set()
+
+_KINDS = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+          (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder"))
+
+
+def _temp_prefix(path: Path) -> str:
+    return f".{path.name}.{os.getpid()}-"
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True     # another user's process (or a pid this system cannot have): left alone
+    return True
+
+
+def sweep(directory) -> list[Path]:
+    """Remove the temporary files an interrupted write left in ``directory`` (module docstring):
+    those of a process that no longer runs, and old-style ones untouched for an hour. Returns
+    what was removed; an unreadable folder is left alone."""
+    directory = Path(directory)
+    removed = []
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return removed
+    now = time.time()
+    for e in entries:
+        name = e.name
+        if not (name.startswith(".") and name.endswith(".tmp")):
+            continue
+        m = _TEMP.match(name)
+        try:
+            if not e.is_file(follow_symlinks=False):
+                continue
+            if m is not None:
+                stale = not _alive(int(m.group(1)))
+            else:
+                stale = bool(_OLD_TEMP.match(name)) and now - e.stat(follow_symlinks=False).st_mtime > _OLD_TEMP_AGE
+            if stale:
+                os.unlink(e.path)
+                removed.append(Path(e.path))
+        except OSError:
+            continue
+    return removed
+
+
+def _sweep_once(directory: Path) -> None:
+    key = os.path.abspath(directory)
+    if key not in _SWEPT:
+        _SWEPT.add(key)
+        sweep(directory)
+
+
+def _hops(path) -> list[str]:
+    """``path`` and every name its symlinks lead through (absolute), at most 40 hops."""
+    hops = [os.path.abspath(path)]
+    for _ in range(40):
+        if not os.path.islink(hops[-1]):
+            break
+        hops.append(os.path.abspath(os.path.join(os.path.dirname(hops[-1]), os.readlink(hops[-1]))))
+    return hops
+
+
+def check_target(path, what: str = "output file") -> Path:
+    """The file to write for ``path``: ``path`` itself, or the regular file a symlink names.
+
+    Raises ``ValueError`` naming ``what`` and ``path`` if it exists and is not a regular file (a
+    device such as ``/dev/null``, a FIFO, a socket, a folder, anything under ``/dev`` or ``/proc``
+    such as ``/dev/stdout``, a symlink to one of them or to nothing): writing there atomically
+    would replace the node itself."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        if os.path.islink(path):
+            raise ValueError(f"{what} {path} is a symlink to nothing ({os.readlink(path)}); "
+                             f"remove it or choose another path") from None
+        return path
+    except OSError:
+        return path     # no such file under a folder that cannot be read or is a file: the write says why
+    real = os.path.realpath(path)
+    special = next((h for h in _hops(path) if h.startswith(("/dev/", "/proc/"))), None)
+    if not stat.S_ISREG(st.st_mode) or special is not None:
+        kind = next((k for test, k in _KINDS if test(st.st_mode)), f"a special file ({special})")
+        via = f" (a symlink to {real})" if os.path.islink(path) else ""
+        raise ValueError(f"{what} {path}{via} is {kind}, not a regular file: refusing to replace it; "
+                         f"name a file to write")
+    return Path(os.path.realpath(path)) if os.path.islink(path) else path
 
 
 def _umask_mode() -> int:
@@ -41,8 +162,9 @@ def atomic_open(path, mode: str = "w", encoding: str | None = "utf-8", newline: 
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open: mode must be 'w' or 'wb', got {mode!r}")
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    path = check_target(path)
+    _sweep_once(path.parent)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=_temp_prefix(path), suffix=".tmp")
     try:
         with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": encoding, "newline": newline})) as fh:
             yield fh
@@ -96,7 +218,7 @@ def check_writable(directory, what: str = "output folder") -> Path:
     directory = Path(directory)
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".write-test.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".write-test.{os.getpid()}-", suffix=".tmp")
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
@@ -105,6 +227,7 @@ def check_writable(directory, what: str = "output folder") -> Path:
         err = type(exc)(f"cannot write to the {what} {directory}: {reason}")
         err.errno = exc.errno
         raise err from None
+    _sweep_once(directory)
     return directory
 
 
@@ -114,3 +237,92 @@ def remove(*paths) -> None:
         p = Path(p)
         if p.is_file() or p.is_symlink():
             p.unlink(missing_ok=True)
+
+
+class OutputSet:
+    """The files one run writes, replaced together (module docstring).
+
+    >>> with OutputSet(["o.csv", "r.json"], what="output") as out:      # doctest: +SKIP
+    ...     with out.open("o.csv") as fh:
+    ...         fh.write(table)
+    ...     out.write_text("r.json", report)
+
+    Every path is checked when the set is made (:func:`check_target`). Inside the block each
+    file is written to a temporary name; on leaving the block without an exception, and only if
+    every file of the set was written, they are renamed into place one after the other. An
+    exception in the block removes the temporary files and leaves every previous file as it was;
+    a rename that fails removes every file of the set (old and new alike) before the error is
+    raised.
+    """
+
+    def __init__(self, paths, what: str = "output file"):
+        self._paths = [check_target(p, what) for p in paths]
+        if len({os.path.abspath(p) for p in self._paths}) != len(self._paths):
+            raise ValueError(f"the {what}s {[str(p) for p in paths]} name one file twice")
+        self._staged: dict = {}
+
+    def __enter__(self):
+        return self
+
+    def _key(self, path) -> Path:
+        target = check_target(path)
+        for p in self._paths:
+            if os.path.abspath(p) == os.path.abspath(target):
+                return p
+        raise ValueError(f"{path} is not one of this run's outputs {[str(p) for p in self._paths]}")
+
+    @contextlib.contextmanager
+    def open(self, path, mode: str = "w", encoding: str | None = "utf-8", newline: str | None = None):
+        """Write one file of the set (``mode`` ``"w"`` or ``"wb"``), staged until the set is complete."""
+        if mode not in ("w", "wb"):
+            raise ValueError(f"OutputSet.open: mode must be 'w' or 'wb', got {mode!r}")
+        key = self._key(path)
+        _sweep_once(key.parent)
+        if key in self._staged:    # written again: the first attempt's file goes
+            with contextlib.suppress(OSError):
+                os.unlink(self._staged.pop(key))
+        fd, tmp = tempfile.mkstemp(dir=key.parent, prefix=_temp_prefix(key), suffix=".tmp")
+        self._staged[key] = tmp
+        with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": encoding, "newline": newline})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    def write_text(self, path, text: str) -> None:
+        with self.open(path, "w") as fh:
+            fh.write(text)
+
+    def write_bytes(self, path, data: bytes) -> None:
+        with self.open(path, "wb") as fh:
+            fh.write(data)
+
+    def _discard(self) -> None:
+        for tmp in self._staged.values():
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self._staged.clear()
+
+    def __exit__(self, kind, exc, tb):
+        if kind is not None:
+            self._discard()
+            return False
+        missing = [str(p) for p in self._paths if p not in self._staged]
+        if missing:
+            self._discard()
+            raise RuntimeError(f"output set incomplete: {', '.join(missing)} not written")
+        done = []
+        try:
+            for p in self._paths:
+                tmp = self._staged[p]
+                with contextlib.suppress(OSError):
+                    os.chmod(tmp, p.stat().st_mode & 0o7777 if p.exists() else _umask_mode())
+                os.replace(tmp, p)
+                done.append(p)
+        except BaseException:
+            self._discard()
+            for p in self._paths:     # no mixed set: neither the new files written so far nor the old rest
+                with contextlib.suppress(OSError):
+                    os.unlink(p)
+            raise
+        self._staged.clear()
+        return False

@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-__all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer", "same_step"]
+__all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer", "same_step",
+           "available_memory", "run_budget", "LOG_BYTES_PER_STEP", "STEPS_PER_SECOND"]
 
 
 class ArgumentError(ValueError):
@@ -155,3 +156,69 @@ def same_step(block, dt: float, role: str, stepper: str, remedy: str) -> None:
     if period is not None and not math.isclose(float(period), dt, rel_tol=1e-9, abs_tol=0.0):
         raise ValueError(f"the {role} ({type(block).__name__}) was built for dt = {period} s but the {stepper} "
                          f"steps dt = {dt} s: {remedy}")
+
+
+# ----------------------------------------------------------------------------- a run against the machine
+#: bytes one logged step of one run holds in memory: a 7-joint arm's signals (q, q̇, q_d, q_r,
+#: τ, τ̂, weights' norms, funnel, ...: about 100 float64) with numpy's and the figures' copies
+LOG_BYTES_PER_STEP = 2048
+#: plant steps simulated per wall-clock second on one core, a conservative figure for the
+#: closed loop with PyBullet (the demo runs at about 5-10 times real time at 1 kHz)
+STEPS_PER_SECOND = 3000.0
+
+
+def available_memory() -> int:
+    """Bytes this process may still allocate: the least of the memory the system reports
+    available (``MemAvailable``), the cgroup's limit less its use, and the address-space limit
+    (``RLIMIT_AS``); the physical memory if none can be read."""
+    import os
+
+    limits = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    limits.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        with open("/sys/fs/cgroup/memory.max") as f:
+            cap = f.read().strip()
+        if cap != "max":
+            with open("/sys/fs/cgroup/memory.current") as f:
+                limits.append(max(int(cap) - int(f.read().strip()), 0))
+    except (OSError, ValueError):
+        pass
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            limits.append(soft)
+    except (ImportError, OSError, ValueError):
+        pass
+    if not limits:
+        try:
+            limits.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+        except (ValueError, OSError, AttributeError):
+            return 1 << 62
+    return int(min(limits))
+
+
+def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1,
+               bytes_per_step: float = LOG_BYTES_PER_STEP, error: type[ValueError] = ArgumentError) -> dict:
+    """Check that ``runs`` runs of ``duration`` s (the value of ``key``) at the step ``dt`` fit the
+    machine before one starts: their logs (``bytes_per_step`` each step) must fit in half of
+    :func:`available_memory`. Returns the estimate ``{"steps", "bytes", "wall_s"}`` (the wall time
+    at :data:`STEPS_PER_SECOND`); raises ``error`` naming ``key``, the estimate and the machine's
+    memory otherwise."""
+    duration = number(duration, key, minimum=0.0, exclusive=True, error=error)
+    steps = duration / dt * runs
+    need = steps * bytes_per_step
+    wall = steps / STEPS_PER_SECOND
+    avail = available_memory()
+    if not need <= avail / 2:
+        raise error(f"{key} = {duration:g} s: {runs} run(s) of {steps / runs:.3g} steps of {dt * 1e3:g} ms would log "
+                    f"about {need / 2**30:.3g} GiB and take about {wall / 3600:.3g} h, but this machine has "
+                    f"{avail / 2**30:.3g} GiB available (at most half of it is used): shorten {key}")
+    return {"steps": int(steps), "bytes": float(need), "wall_s": float(wall)}

@@ -89,7 +89,7 @@ def test_bad_files_exit_nonzero_with_one_line(tmp_path, capsys):
     assert main(["angles", str(FIG8), "--out", str(out), "--rate", "-1"]) != 0
     assert "--rate must be a positive" in _one_line_error(capsys)
     assert main(["angles", str(FIG8), "--out", str(out), "--rate", "1e7"]) != 0  # a typo, not 100 GB
-    assert "Hz gives 9.96e+07 rows for 10.0 s; at most 10,000,000" in _one_line_error(capsys)
+    assert "at most 1e+06" in _one_line_error(capsys)
     copy = tmp_path / "in.csv"
     copy.write_bytes(FIG8.read_bytes())
     assert main(["angles", str(copy), "--out", str(copy)]) != 0
@@ -265,3 +265,70 @@ def test_time_unit_on_an_ntu_file_names_the_flag(tmp_path, capsys):
     err = _one_line_error(capsys)
     assert err.endswith(f"{p}: an NTU .skeleton file has no timestamps (frames are 1/30 s apart): --time-unit ms does "
                         f"not apply") and "time_unit=" not in err
+
+
+# ----------------------------------------------------------------------------- outputs that are theirs
+def test_out_naming_a_device_or_fifo_is_refused(tmp_path, capsys):
+    """Before: --out /dev/null (as root) replaced the device by a regular file holding the CSV, and
+    --out /dev/stdout did the same while the summary said '-> /dev/stdout'."""
+    import os
+    import stat
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for target in ("/dev/null", "/dev/stdout", str(fifo)):
+        assert main(["angles", str(FIG8), "--out", target, "--rate", "50"]) == 2
+        assert "not a regular file" in _one_line_error(capsys)
+        assert main(["angles", str(FIG8), "--out", str(tmp_path / "o.csv"), "--report", target]) == 2
+        assert "--report" in _one_line_error(capsys)
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_table_and_report_are_replaced_together(tmp_path, capsys, monkeypatch):
+    """Before: on a full disk the new table was in place while the report still held the previous
+    run's: a stale pair."""
+    import os
+
+    from admit_course import atomic
+
+    out, rep = tmp_path / "o.csv", tmp_path / "r.json"
+    out.write_text("old table\n")
+    rep.write_text('{"old": true}')
+    real = atomic.OutputSet.write_text
+
+    def disk_full(self, path, text):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(atomic.OutputSet, "write_text", disk_full)
+    assert main(["angles", str(FIG8), "--out", str(out), "--report", str(rep), "--rate", "50"]) == 2
+    assert "No space left" in _one_line_error(capsys)
+    assert (out.read_text(), rep.read_text()) == ("old table\n", '{"old": true}')   # the previous pair, whole
+    assert sorted(os.listdir(tmp_path)) == ["o.csv", "r.json"]
+    monkeypatch.setattr(atomic.OutputSet, "write_text", real)
+    assert main(["angles", str(FIG8), "--out", str(out), "--report", str(rep), "--rate", "50"]) == 0
+    assert out.read_text().startswith("t,") and '"frames"' in rep.read_text()
+
+
+@pytest.mark.parametrize("rate", ["1e308", "3e6", "inf", "nan", "-5"])
+def test_a_rate_beyond_the_bound_is_refused(tmp_path, capsys, rate):
+    """Before: --rate 1e308 ended in an OverflowError traceback; --rate 3e6 wrote 68,139 of
+    102,209 rows with the previous row's time (6 decimals)."""
+    assert main(["angles", str(FIG8), "--out", str(tmp_path / "o.csv"), "--rate", rate]) == 2
+    assert "--rate must be a positive number of Hz, at most 1e+06" in _one_line_error(capsys)
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_times_have_enough_digits_for_the_rate(tmp_path):
+    """At the highest rate every row's time differs from the one before (1 MHz: 8 decimals)."""
+    from admit_course.commands.angles import time_decimals
+    from admit_course.teleop.skeleton import load_recording, save_recording, Recording
+
+    assert time_decimals(100.0) == 6 and time_decimals(1e6) == 8
+    rec = load_recording(FIG8)
+    short = Recording(rec.t[:3], rec.positions[:3], rec.states[:3], {})    # 0.067 s: 66,667 rows at 1 MHz
+    src = save_recording(short, tmp_path / "short.csv")
+    out = tmp_path / "o.csv"
+    assert main(["angles", str(src), "--out", str(out), "--rate", "1e6"]) == 0
+    t = np.loadtxt(out, delimiter=",", skiprows=1, usecols=0)
+    assert t.size > 60_000 and np.all(np.diff(t) > 0)

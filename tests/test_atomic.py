@@ -1,6 +1,7 @@
 """Tests of admit_course.atomic: complete files or none, unwritable folders found first."""
 import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -118,3 +119,113 @@ def test_the_package_writes_its_outputs_only_through_atomic():
                 if pattern.search(line) and "atomic" not in line:
                     offenders.append(f"{f.relative_to(root)}:{k}: {line.strip()}")
     assert offenders == []
+
+
+# ----------------------------------------------------------------------------- outputs that are theirs
+def test_a_device_fifo_or_socket_is_never_replaced(tmp_path):
+    """Before: an atomic write onto /dev/null (as root) replaced the device node by a regular file."""
+    import socket
+    import stat
+
+    from admit_course.atomic import OutputSet, check_target
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    sock_path = tmp_path / "s.sock"
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(sock_path))
+    link = tmp_path / "null-link"
+    link.symlink_to("/dev/null")
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nowhere")
+    try:
+        for target, kind in ((Path("/dev/null"), "character device"), (fifo, "FIFO"), (sock_path, "socket"),
+                             (link, "character device"), (dangling, "symlink to nothing")):
+            with pytest.raises(ValueError, match=kind):
+                check_target(target, "--out")
+            with pytest.raises(ValueError, match=kind):
+                write_text(target, "x")
+            with pytest.raises(ValueError, match=kind):
+                OutputSet([tmp_path / "ok.txt", target])
+        assert stat.S_ISFIFO(os.stat(fifo).st_mode) and stat.S_ISCHR(os.stat("/dev/null").st_mode)
+        assert link.is_symlink() and not (tmp_path / "ok.txt").exists()
+    finally:
+        sock.close()
+    # a symlink to a regular file is followed: the file it names is replaced, the link kept
+    real = tmp_path / "real.txt"
+    real.write_text("old")
+    alias = tmp_path / "alias.txt"
+    alias.symlink_to(real)
+    write_text(alias, "new")
+    assert alias.is_symlink() and real.read_text() == "new"
+
+
+def test_output_set_is_replaced_together(tmp_path, monkeypatch):
+    """Before: a failure while writing the second file left the new first file beside the old second."""
+    from admit_course.atomic import OutputSet
+
+    a, b = tmp_path / "o.csv", tmp_path / "r.json"
+    a.write_text("old table")
+    b.write_text("old report")
+    with pytest.raises(OSError, match="No space"):
+        with OutputSet([a, b]) as out:
+            out.write_text(a, "new table")
+            with out.open(b) as fh:
+                fh.write("new rep")
+                raise OSError(28, "No space left on device")
+    assert (a.read_text(), b.read_text()) == ("old table", "old report")
+    assert _leftovers(tmp_path) == []
+    with OutputSet([a, b]) as out:
+        out.write_text(a, "new table")
+        out.write_text(b, "new report")
+    assert (a.read_text(), b.read_text()) == ("new table", "new report")
+    # a rename that fails part-way: no file of the set survives (neither the new first nor the old second)
+    real_replace = os.replace
+    calls = []
+
+    def second_fails(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise OSError(5, "Input/output error")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", second_fails)
+    with pytest.raises(OSError):
+        with OutputSet([a, b]) as out:
+            out.write_text(a, "newer table")
+            out.write_text(b, "newer report")
+    monkeypatch.setattr(os, "replace", real_replace)
+    assert not a.exists() and not b.exists() and _leftovers(tmp_path) == []
+    with pytest.raises(RuntimeError, match="incomplete"):
+        with OutputSet([a, b]) as out:
+            out.write_text(a, "only one")
+    assert not a.exists() and _leftovers(tmp_path) == []
+
+
+def test_the_temporary_file_of_a_killed_write_is_removed_by_the_next_run(tmp_path):
+    """Before: a SIGKILL during a write left a hidden .NAME.XXXX.tmp that no later run removed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from admit_course import atomic
+
+    code = ("import sys, time\nfrom admit_course.atomic import atomic_open\n"
+            "with atomic_open(sys.argv[1]) as fh:\n    fh.write('half'); fh.flush(); print('writing', flush=True)\n"
+            "    time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "out.csv")], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    left = _leftovers(tmp_path)
+    assert len(left) == 1 and left[0].startswith(".out.csv.")
+    old_style = tmp_path / ".old.json.abcd1234.tmp"     # the name without a process id, untouched for two hours
+    old_style.write_text("x")
+    os.utime(old_style, (time.time() - 7200, time.time() - 7200))
+    mine = tmp_path / f".mine.csv.{os.getpid()}-zz.tmp"  # this process's own write in progress: kept
+    mine.write_text("x")
+    atomic._SWEPT.discard(os.path.abspath(tmp_path))
+    write_text(tmp_path / "other.txt", "a later run into the folder")
+    assert _leftovers(tmp_path) == [mine.name]
+    assert not (tmp_path / "out.csv").exists()

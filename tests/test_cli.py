@@ -238,3 +238,39 @@ def test_an_error_while_an_experiment_runs_names_the_configuration(monkeypatch, 
     err = capsys.readouterr().err.strip()
     assert err == f"error: {cfg}: experiment 'tracking' stopped: reset: q['e1'] = 5.0 is outside the joint limits"
     assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+# ----------------------------------------------------------------------------- everything checked before anything is touched
+@pytest.mark.parametrize("duration", ["inf", "nan", "1e300", "1e5", "0.5"])
+def test_a_bad_demo_duration_touches_no_file(tmp_path, capsys, duration):
+    """Before: demo --duration inf failed only after D/metrics.json was removed and D/baxter.png
+    rewritten."""
+    out = tmp_path / "D"
+    out.mkdir()
+    for name in ("metrics.json", "baxter.png"):
+        (out / name).write_text(f"previous {name}")
+    assert main(["demo", "--out", str(out), "--duration", duration, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--duration" in err[0], err
+    assert sorted(p.name for p in out.iterdir()) == ["baxter.png", "metrics.json"]
+    assert all((out / n).read_text() == f"previous {n}" for n in ("metrics.json", "baxter.png"))
+
+
+def test_demo_outputs_are_one_set(tmp_path, monkeypatch):
+    """A demo that fails after its simulation leaves the previous run's five files, not a new
+    image beside old metrics."""
+    import admit_course.commands.demo as demo
+
+    out = tmp_path / "D"
+    out.mkdir()
+    for name in demo.OUTPUTS:
+        (out / name).write_text("previous")
+
+    def broken(*a, **k):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setattr(demo, "tracking_figure", broken)
+    with pytest.raises(RuntimeError, match="figure failed"):
+        demo.run_demo(out, duration=1.2, progress=False)
+    assert sorted(p.name for p in out.iterdir()) == sorted(demo.OUTPUTS)
+    assert all((out / n).read_text() == "previous" for n in demo.OUTPUTS)

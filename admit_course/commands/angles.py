@@ -13,15 +13,20 @@ and its time, unless ``--gaps hold`` holds the targets across it (said in the su
 the report); a joint that jumps faster than a human joint moves (10 m/s) is removed, bridged and
 counted; timestamps in the wrong unit are refused (``--time-unit`` reads them in another; an
 explicit unit that gives an implausible number of rows is named as the cause). A ``--rate``
-that gives fewer than two rows over the recording is refused; the last row is the last step of
-the ``--rate`` grid at or before the recording's last frame.
-Both files are written atomically (a temporary file in the same folder, then renamed): an
-interrupted run leaves the previous file or none, never a truncated one; a folder that cannot be
-written is found before the recording is processed.
+that gives fewer than two rows over the recording, or a rate above 1 MHz, is refused; the last row is the
+last step of the ``--rate`` grid at or before the recording's last frame; ``t`` is written with enough
+decimals for the rate (at least 6) that no two rows share a time.
+``--out`` and ``--report`` must be regular files or new names: a device, FIFO or socket (``/dev/null``,
+``/dev/stdout``) is refused. Both files are one set, written atomically (temporary files in the same
+folder, renamed once both are complete): an interrupted or failed run (a full disk) leaves the
+previous pair or none, never a truncated file or a new table beside an old report; a folder that
+cannot be written is found before the recording is processed.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +34,20 @@ import numpy as np
 HELP = "Kinect skeleton recording -> human arm angles and Baxter joint targets (CSV)"
 #: largest output the command writes (rows): 10 million rows of 29 columns is about 2 GB in memory
 MAX_ROWS = 10_000_000
+#: highest --rate, Hz: a thousand times the controller's 1 kHz (the times are written with enough
+#: decimals that every row's time differs from the one before: :func:`time_decimals`)
+MAX_RATE = 1e6
+
+
+def time_decimals(rate: float) -> int:
+    """Decimals of the ``t`` column at ``rate`` Hz: 6 (a microsecond) or enough that one step
+    ``1 / rate`` shows as at least 100 units of the last digit, so consecutive times differ."""
+    return max(6, math.ceil(math.log10(rate)) + 2)
+
+
+def _write_table(fh, data: np.ndarray, rate: float) -> None:
+    fmt = [f"%.{time_decimals(rate)}f"] + ["%.6f"] * (data.shape[1] - 1)
+    np.savetxt(fh, data, delimiter=",", header=",".join(columns()), comments="", fmt=fmt)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,12 +79,13 @@ def columns() -> list[str]:
 
 
 def _check_out(path: Path, option: str, input_path: Path) -> None:
-    from admit_course.atomic import check_writable
+    from admit_course.atomic import check_target, check_writable
 
     if path.resolve() == input_path.resolve():
         raise ValueError(f"{option} {path} is the input file; choose another path")
     if path.is_dir():
         raise ValueError(f"{option} {path} is a folder; name the file to write")
+    check_target(path, option)     # a device, FIFO or socket (/dev/null, /dev/stdout) is never replaced
     check_writable(path.parent, f"folder of {option}")
 
 
@@ -107,13 +127,14 @@ def _check_rows(rec, args) -> None:
 
 
 def run(args) -> int:
-    from admit_course.atomic import atomic_open, write_json
+    from admit_course.atomic import OutputSet
     from admit_course.teleop.conditioning import MAX_GAP, GapError
     from admit_course.teleop.skeleton import TimeUnitError, detect_format, load_recording
     from admit_course.teleop.pipeline import teleop_trajectory
 
-    if not (np.isfinite(args.rate) and args.rate > 0):
-        raise ValueError(f"--rate must be a positive number of Hz, got {args.rate}")
+    if not (np.isfinite(args.rate) and 0 < args.rate <= MAX_RATE):
+        raise ValueError(f"--rate must be a positive number of Hz, at most {MAX_RATE:g} (a thousand times the "
+                         f"controller's 1 kHz), got {args.rate:g}")
     max_gap = MAX_GAP if args.max_gap is None else args.max_gap
     if not (np.isfinite(max_gap) and max_gap > 0):
         raise ValueError(f"--max-gap must be a positive number of seconds, got {max_gap}")
@@ -142,11 +163,14 @@ def run(args) -> int:
         raise GapError(f"{exc}; --gaps hold holds the targets across it, --max-gap S bridges gaps up to S "
                        f"seconds") from None
     data = np.column_stack([traj.t, traj.human, traj.q, traj.human_d, traj.qd])
-    with atomic_open(args.out, "w") as fh:
-        np.savetxt(fh, data, delimiter=",", header=",".join(columns()), comments="", fmt="%.6f")
     r = traj.report
-    if args.report is not None:
-        write_json(args.report, r, indent=1)
+    report_text = json.dumps(r, indent=1) if args.report is not None else None   # serialised before any file
+    # the table and its report are one set: both replaced, or neither (never a new table beside an old report)
+    with OutputSet([args.out] + ([args.report] if args.report is not None else []), what="output file") as atomic_set:
+        with atomic_set.open(args.out, "w") as fh:
+            _write_table(fh, data, args.rate)
+        if report_text is not None:
+            atomic_set.write_text(args.report, report_text)
     held = (f"; {r['n_gaps_held']} gap(s) longer than {max_gap:g} s: targets HELD across them (not continuous; "
             f"see the report's 'gaps')" if r["n_gaps_held"] else "")
     jumps = r["jumps"]["n_rejected"]

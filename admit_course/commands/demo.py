@@ -4,17 +4,19 @@
 renders the right arm in the paper's horizontal posture, runs computed-torque control on the
 nominal model tracking a sinusoid on e1 and w0 (a start off the reference, so the
 transient shows), and writes ``baxter.png``, ``tracking.png``, ``run.npz``/``run.json`` and
-``metrics.json``.
+``metrics.json``, as one set (all replaced when the run completes, or none).
 """
 from __future__ import annotations
 
+import io
+import json
 import time
 from pathlib import Path
 
 import matplotlib.image
 import numpy as np
 
-from admit_course import atomic
+from admit_course import atomic, checks
 from admit_course.robot.baxter import Baxter
 from admit_course.control.classic import ComputedTorque
 from admit_course.loop.plots import tracking_figure
@@ -43,29 +45,46 @@ def tracking_metrics(res, settle: float = 1.0) -> dict:
     }
 
 
+#: longest demo, s of simulated time (an hour: 3.6 million steps of 1 ms)
+MAX_DURATION = 3600.0
+#: the files the demo writes into its folder, replaced together (:class:`admit_course.atomic.OutputSet`)
+OUTPUTS = ("baxter.png", "tracking.png", "run.npz", "run.json", "metrics.json")
+
+
 def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> dict:
-    """Run the demo and write its files into ``out``; returns the metrics."""
-    if not duration > 1.0:
-        raise ValueError(f"demo duration must be > 1 s (the metrics skip the first second), got {duration}")
+    """Run the demo and write its files into ``out``; returns the metrics.
+
+    Everything is checked before any file is touched (``duration`` a number in (1, 3600] s whose
+    run fits the machine's memory, the folder writable, every output a regular file or new), and
+    the five files (:data:`OUTPUTS`) are written as one set when the run has completed: a failed
+    or interrupted run leaves the previous run's files as they were, never a mix."""
+    duration = checks.number(duration, "demo duration (--duration)", minimum=1.0, exclusive=True, error=ValueError)
+    if duration > MAX_DURATION:
+        raise ValueError(f"demo duration (--duration) must be at most {MAX_DURATION:g} s, got {duration:g}")
+    checks.run_budget(duration, "demo duration (--duration)", error=ValueError)
     out = Path(out)
     atomic.check_writable(out, "output folder (--out)")
-    # a previous run's metrics go first and the new ones are written last: a failed or
-    # interrupted run leaves no metrics.json beside files of another run
-    atomic.remove(out / "metrics.json")
-    with Baxter() as plant:
-        with atomic.atomic_open(out / "baxter.png", "wb") as fh:
-            matplotlib.image.imsave(fh, plant.render(640, 480), format="png")
-        controller = ComputedTorque(plant.fast_model)
-        t0 = time.perf_counter()
-        res = simulate(plant, controller, DEMO_REFERENCE, duration, progress=progress, meta={"reference": "DEMO_REFERENCE"})
-        wall = time.perf_counter() - t0
-    res.save(out / "run")
-    fig = tracking_figure(res, "Computed-torque control on the nominal model (demo)")
-    atomic.save_figure(fig, out / "tracking.png")
-    metrics = tracking_metrics(res)
-    metrics.update({"controller": "ComputedTorque", "duration_s": res.meta["duration"],
-                    "real_time_factor": res.meta["duration"] / wall})
-    atomic.write_json(out / "metrics.json", metrics)
+    paths = {name: out / name for name in OUTPUTS}
+    with atomic.OutputSet(paths.values(), what="demo output") as atomic_set:
+        with Baxter() as plant:
+            png = io.BytesIO()
+            matplotlib.image.imsave(png, plant.render(640, 480), format="png")
+            controller = ComputedTorque(plant.fast_model)
+            t0 = time.perf_counter()
+            res = simulate(plant, controller, DEMO_REFERENCE, duration, progress=progress,
+                           meta={"reference": "DEMO_REFERENCE"})
+            wall = time.perf_counter() - t0
+        atomic_set.write_bytes(paths["baxter.png"], png.getvalue())
+        npz, js = res.files()
+        atomic_set.write_bytes(paths["run.npz"], npz)
+        atomic_set.write_text(paths["run.json"], js)
+        fig = tracking_figure(res, "Computed-torque control on the nominal model (demo)")
+        with atomic_set.open(paths["tracking.png"], "wb") as fh:
+            fig.savefig(fh, format="png")
+        metrics = tracking_metrics(res)
+        metrics.update({"controller": "ComputedTorque", "duration_s": res.meta["duration"],
+                        "real_time_factor": res.meta["duration"] / wall})
+        atomic_set.write_text(paths["metrics.json"], json.dumps(metrics, indent=2))
     return metrics
 
 

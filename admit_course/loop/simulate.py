@@ -182,13 +182,27 @@ class SimResult:
                 raise ValueError(f"a signal may not be named {reserved!r} (save writes its own array of that name)")
         stem.parent.mkdir(parents=True, exist_ok=True)
         npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
+        data, text = self.files()
+        with atomic.OutputSet([npz, js], what="saved run") as atomic_set:   # both replaced, or neither
+            atomic_set.write_bytes(npz, data)
+            atomic_set.write_text(js, text)
+        return npz, js
+
+    def files(self) -> tuple[bytes, str]:
+        """The two files :meth:`save` writes, ``(stem.npz bytes, stem.json text)``, for a caller
+        that writes them as part of a larger set (:class:`admit_course.atomic.OutputSet`)."""
+        self.check(where="result to save")
+        if FINGERPRINT in self.meta:
+            raise ValueError(f"meta may not hold the key {FINGERPRINT!r} (save records it)")
+        _check_meta(self.meta)
+        for reserved in ("t", META_FINGERPRINT):
+            if reserved in self.signals:
+                raise ValueError(f"a signal may not be named {reserved!r} (save writes its own array of that name)")
         buf = io.BytesIO()
         np.savez_compressed(buf, t=self.t, **{META_FINGERPRINT: np.array(_meta_digest(self.meta))}, **self.signals)
         data = buf.getvalue()
         text = json.dumps({**self.meta, FINGERPRINT: hashlib.sha256(data).hexdigest()}, indent=2, default=_jsonable)
-        atomic.write_bytes(npz, data)
-        atomic.write_text(js, text)
-        return npz, js
+        return data, text
 
     @classmethod
     def load(cls, stem: str | Path) -> "SimResult":

@@ -378,8 +378,13 @@ def _condition_segment(t, q, valid, missing, names, r, qc, smoother):
 
 def grid_size(duration: float, rate: float) -> int:
     """Samples of the output grid ``t0 + k/rate`` over ``duration`` s: every step at or before
-    the last frame (within 1e-9 of a step), the first frame included."""
-    return int(np.floor(duration * rate + 1e-9)) + 1
+    the last frame (within 1e-9 of a step), the first frame included. A product too large to
+    count samples in (above 2**53) is :class:`ConditioningError` naming both."""
+    steps = float(duration) * float(rate)
+    if not (np.isfinite(steps) and steps < 2.0**53):
+        raise ConditioningError(f"rate = {rate:g} Hz over {duration:g} s gives {steps:.3g} output samples: too many "
+                                f"to count (lower the rate)")
+    return int(np.floor(steps + 1e-9)) + 1
 
 
 def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpolate",
