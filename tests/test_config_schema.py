@@ -216,3 +216,78 @@ def test_an_experiment_without_a_schema_is_loaded_unchecked_with_a_warning(capsy
     assert validate(raw, "not_yet_described", "x.toml") is raw
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "x.toml: experiment 'not_yet_described' has no configuration schema" in err
+
+
+# ----------------------------------------------------------------------------- checked before anything is touched
+@pytest.mark.parametrize("name, old, new, match", [
+    ("admittance", "duration = 20.0 ", "duration = 1e5 ", r"duration must be <= 3600, got 100000.0"),
+    ("admittance", "duration = 20.0 ", "duration = 1e300 ", r"duration must be <= 3600, got 1e\+300"),
+    ("tracking", "duration = 20.0 ", "duration = 1e5 ", r"duration must be <= 3600"),
+    ("teleop", "duration = 5.1 ", "duration = 500.0 ", r"duration = 500 s is longer than the recording "
+                                                       r"Ges01_wavehand.csv \(5.166 s at recording.rate = 1000 Hz\)"),
+    ("robustness", 'base = "tracking"', 'base = "admittance"',
+     r"base = 'admittance': a robustness configuration can be based on 'tracking'"),
+    ("ablation", 'base = "tracking"', 'base = "teleop"',
+     r"base = 'teleop': a ablation configuration can be based on 'tracking'"),
+    ("ablation", 'base = "tracking"', 'base = "data/experiments/admittance.toml"',
+     r"base = 'data/experiments/admittance.toml' is not a valid configuration of 'tracking'"),
+])
+def test_values_the_runs_would_fail_on_are_refused_first(tmp_path, name, old, new, match, monkeypatch):
+    """Before: duration = 1e5 was accepted (an 8 h ETA, a 27 GB log), 1e300 gave 'Maximum allowed
+    size exceeded' naming no key, a teleop duration longer than its recording failed after the
+    previous metrics.json was removed, base = 'admittance' / 'teleop' ended in KeyError: 'funnel' /
+    'stress'."""
+    from admit_course.experiments import REPO_ROOT
+
+    monkeypatch.chdir(REPO_ROOT)
+    text = _src(name)
+    assert old in text, old
+    p = _write(tmp_path, name, text.replace(old, new, 1), f"{name}.toml")
+    with pytest.raises(ConfigError, match=rf"^{tmp_path}/{name}.toml: .*{match}"):
+        load_config(p)
+
+
+def test_a_node_grid_beyond_the_memory_budget_is_refused(tmp_path):
+    """Before: 4 active joints with nodes_q = nodes_qd = 20 (each within the schema) ended in a
+    191 GiB allocation error."""
+    raw = _raw("tracking")
+    raw["active"] = ["e0", "e1", "w0", "w1"]
+    for k in ("q0", "qd0"):
+        raw[k] = [0.0, 0.8, 0.1, 0.0]
+    raw["reference"].update(offset=[0.0, 0.8, 0.1, 0.0], amplitude=[0.1] * 4, period=[8.0] * 4, phase=[0.0] * 4,
+                            start=[0.0, 0.8, 0.1, 0.0])
+    for k in ("k1", "k2"):
+        raw["gains"][k] = 5.0
+    for k in ("kp", "ki", "kd"):
+        raw["pid"][k] = 10.0
+    nw = raw["network"]
+    nw.update(q_low=[-1.0] * 4, q_high=[1.0] * 4, qd_max=1.0, theta_M=1.0, theta_C=1.0, theta_G=1.0,
+              nodes_q=20, nodes_qd=20)
+    with pytest.raises(ConfigError, match=r"network.nodes_q = 20, network.nodes_qd = 20 with 4 active joints give "
+                                          r"the C network 20\^4 x 20\^4 = 2.56e\+10 centres"):
+        validate(raw, "tracking", "t.toml")
+    nw.update(nodes_q=3, nodes_qd=3)   # 3^8 = 6561 centres: within the budget
+    try:
+        validate(raw, "tracking", "t.toml")
+    except ConfigError as exc:
+        assert "network.nodes_q" not in str(exc)
+
+
+def test_a_run_beyond_the_machines_memory_is_refused_naming_the_key(tmp_path, capsys, monkeypatch):
+    """The memory the runs would log is estimated against the machine before anything is touched."""
+    from admit_course import checks
+
+    mod = experiments.get("admittance")
+    monkeypatch.setattr(mod, "run", lambda *a, **k: pytest.fail("the experiment ran"))
+    monkeypatch.setattr(checks, "available_memory", lambda: 2 << 30)   # a 2 GiB machine
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "metrics.json").write_text("previous")
+    p = _write(tmp_path, "admittance", _src("admittance").replace("duration = 20.0 ", "duration = 3600.0 ", 1),
+               "admittance.toml")
+    assert main(["experiment", "admittance", "--config", str(p), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert f"{p}: duration = 3600 s" in err and "GiB" in err and "shorten" in err and "2 GiB available" in err
+    assert (out / "metrics.json").read_text() == "previous"
+    assert checks.run_budget(20.0, "duration", runs=8)["steps"] == 160_000   # the shipped run fits

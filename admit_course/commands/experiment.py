@@ -1,8 +1,9 @@
 """``python -m admit_course experiment NAME --out DIR``: one experiment of the paper's §IV.
 
 The configuration (``--config FILE.toml``, default ``data/experiments/NAME.toml``) is validated
-against NAME's schema (:mod:`admit_course.experiments.schema`) and ``--out`` checked for writing
-before anything runs. A previous ``DIR/metrics.json`` is removed when the run starts and written
+against NAME's schema (:mod:`admit_course.experiments.schema`), the memory its runs will log
+estimated against the machine (naming ``duration``; :func:`admit_course.checks.run_budget`) and
+``--out`` checked for writing before anything runs or is removed. A previous ``DIR/metrics.json`` is removed when the run starts and written
 (atomically) when it has completed: an interrupted or failed run leaves none.
 """
 import json
@@ -27,6 +28,32 @@ def add_arguments(parser):
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="robustness, ablation: a running dask scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: a LocalCluster)")
+
+
+def runs_held(mod, config: dict) -> int:
+    """How many runs of ``config["duration"]`` an experiment keeps in memory at once, from what it
+    declares: its ``RUNS_HELD``, else its controllers x scenarios (Experiment B), its cases and an
+    identification run (Experiment C), else one per worker process (``workers``), else one."""
+    held = getattr(mod, "RUNS_HELD", None)
+    if isinstance(held, int) and held >= 1:
+        return held
+    controllers, scenarios, cases = (getattr(mod, a, None) for a in ("CONTROLLERS", "SCENARIOS", "CASES"))
+    if controllers and scenarios:
+        return len(controllers) * len(scenarios)
+    if cases:
+        return len(cases) + 1
+    workers = config.get("workers")
+    return workers if isinstance(workers, int) and workers >= 1 else 1
+
+
+def _check_budget(mod, config: dict, source) -> None:
+    """The runs' memory estimate against the machine (:func:`admit_course.checks.run_budget`),
+    naming the configuration's ``duration`` key, before any output is touched."""
+    from admit_course.checks import run_budget
+
+    duration = config.get("duration")
+    if isinstance(duration, (int, float)) and not isinstance(duration, bool):
+        run_budget(duration, f"{source}: duration", runs=runs_held(mod, config), error=ValueError)
 
 
 def run(args) -> int:
@@ -54,10 +81,11 @@ def run(args) -> int:
     else:
         config = experiments.load_config(args.name)
     config["backend"] = args.backend or config.get("backend", "numba")   # --backend over the configuration's
+    source = args.config or getattr(mod, "CONFIG", None) or f"the configuration of {args.name}"
+    _check_budget(mod, config, source)
     check_writable(args.out, "output folder (--out)")
     metrics_path = args.out / "metrics.json"
     remove(metrics_path)
-    source = args.config or getattr(mod, "CONFIG", None) or f"the configuration of {args.name}"
     try:
         metrics = mod.run(config, args.out, progress=not args.quiet, **extra)
         write_json(metrics_path, metrics, indent=2, default=str)   # complete, and the last file written

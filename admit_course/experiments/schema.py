@@ -117,7 +117,8 @@ _NETWORK = {
     "q_low": _vec("rad, low corner of the RBF centres' grid"),
     "q_high": _vec("rad, high corner (> q_low)"),
     "qd_max": _vec("rad/s, q-dot range of the C network's centres", gt=0, scalar=True),
-    "nodes_q": Key("int", ge=1, le=20, doc="centres per q axis"),
+    "nodes_q": Key("int", ge=1, le=20, doc="centres per q axis (nodes_q^n x nodes_qd^n centres in all: "
+                                        "at most MAX_NETWORK_NODES)"),
     "nodes_qd": Key("int", ge=1, le=20, doc="centres per q-dot axis"),
     "width_scale": _f("width = this x the grid spacing", default=1.0, gt=0),
     "theta_M": _vec("adaptation gain of W_M (scalar or per joint)", gt=0, scalar=True),
@@ -194,7 +195,8 @@ def _scheme_sections(unused_in_teleop: bool) -> dict:
         "remedies": {
             "tare": _vec("s, [start, end) of the no-contact window (before the push)", length=2, ge=0),
             "dead_band": _vec("N m", ge=0, scalar=True, unused=un),
-            "identification_duration": _f("s, the friction-identification run", gt=0, unused=un),
+            "identification_duration": _f("s, the friction-identification run (at most an hour)", gt=0, le=3600,
+                                          unused=un),
             "min_speed": _f("rad/s, slower samples are left out of the fit", ge=0, unused=un),
         },
         "metrics": {
@@ -209,7 +211,7 @@ def _scheme_sections(unused_in_teleop: bool) -> dict:
 #: the schema of each experiment: key -> :class:`Key`, or a section (a dict of the same)
 SCHEMAS: dict[str, dict] = {
     "tracking": {
-        "duration": _f("s, simulated time", gt=0),
+        "duration": _f("s, simulated time (at most an hour)", gt=0, le=3600),
         "t_steady": _f("s, start of the steady window of the metrics (< duration)", ge=0),
         "settling_band": _f("settling to within this fraction of |e(0)|", gt=0, lt=1),
         "q0": _vec("rad, initial joint angles"),
@@ -256,7 +258,7 @@ SCHEMAS: dict[str, dict] = {
         },
     },
     "admittance": {
-        "duration": _f("s, simulated time", gt=0),
+        "duration": _f("s, simulated time (at most an hour)", gt=0, le=3600),
         "arm": Key("str", default="right", choices=("right", "left"), doc="Baxter's arm"),
         "active": _ACTIVE,
         "q0": _vec("rad, initial joint angles (default: Baxter's posture)", default=None),
@@ -271,7 +273,7 @@ SCHEMAS: dict[str, dict] = {
     "teleop": {
         "arm": _ARM,
         "active": _ACTIVE,
-        "duration": _f("s, simulated time (at most the recording's length)", gt=0),
+        "duration": _f("s, simulated time (at most the recording's length)", gt=0, le=3600),
         "qd0": _vec("rad/s, initial joint velocities (default: at rest)", default=None),
         "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controller's and observer's step"),
         "recording": {
@@ -293,7 +295,7 @@ SCHEMAS: dict[str, dict] = {
         "runs": Key("int", ge=1, doc="number of runs (--runs replaces it)"),
         "seed": Key("int", default=0, ge=0, doc="run i draws from default_rng([seed, i])"),
         "workers": Key("int", default=2, ge=1, le=256, doc="processes of the LocalCluster"),
-        "duration": _f("s, each run", gt=0),
+        "duration": _f("s, each run (at most an hour)", gt=0, le=3600),
         "t_steady": _f("s, start of the steady window (< duration)", ge=0),
         "payload_mass": _vec("kg, [low, high] of the payload's mass", length=2, ge=0),
         "e0_abs": _vec("rad, [low, high] of |e(0)| per joint", length=2),
@@ -318,6 +320,13 @@ SCHEMAS: dict[str, dict] = {
         },
     },
 }
+
+#: experiments a robustness or ablation configuration can be based on (``base``): their runs are
+#: Experiment B's tracking runs, perturbed or changed one thing at a time
+BASES = ("tracking",)
+#: most centres of one network (the C network's grid has ``nodes_q^n * nodes_qd^n``): its centres,
+#: weights and per-step features stay near 100 MB, and a step stays within milliseconds
+MAX_NETWORK_NODES = 200_000
 
 _DT_MESSAGE = ("'{path}': dt is not a configuration key: the plant steps at a fixed dt = 1 ms (Baxter's; the "
                "observer's discretisation, the controllers' gains and the metrics are tuned for it), so it would be "
@@ -550,6 +559,18 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
         lo, hi = g(f"{sec}.q_low"), g(f"{sec}.q_high")
         if isinstance(lo, list) and isinstance(hi, list) and len(lo) == len(hi) and not all(a < b for a, b in zip(lo, hi)):
             problems.append(f"{sec}.q_low {lo} must be below {sec}.q_high {hi} on every joint")
+    for sec in ("network", "controller.network"):
+        nq, nqd = g(f"{sec}.nodes_q"), g(f"{sec}.nodes_qd")
+        if isinstance(nq, int) and isinstance(nqd, int) and isinstance(active, list) and active:
+            n = len(active)
+            nodes = nq ** n * nqd ** n
+            if nodes > MAX_NETWORK_NODES:
+                gib = nodes * (2 * n + 2 * n * n) * 8 / 2**30   # centres (2n) and weights (n x n) per node
+                problems.append(f"{sec}.nodes_q = {nq}, {sec}.nodes_qd = {nqd} with {n} active joints give the C "
+                                f"network {nq}^{n} x {nqd}^{n} = {nodes:.3g} centres (about {gib:.3g} GiB), more than "
+                                f"{MAX_NETWORK_NODES:,} (MAX_NETWORK_NODES): lower them")
+    if experiment in ("robustness", "ablation"):
+        _check_base(g("base"), experiment, problems)
     if experiment == "tracking":
         ts = g("t_steady")
         if ts is not None and duration is not None and not ts < duration:
@@ -607,7 +628,8 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 problems.append(f"remedies.identification_duration = {ident:g} s must be longer than the tare "
                                 f"window's end ({tare[1]:g} s)")
         if experiment == "teleop":
-            _check_recording(g("recording.path"), "recording.path", problems)
+            if _check_recording(g("recording.path"), "recording.path", problems) and duration is not None:
+                _check_duration_in_recording(g("recording.path"), g("recording.rate"), duration, problems)
             f = g("animation.file")
             if f is not None and Path(f).suffix.lower() not in (".gif", ".mp4"):
                 problems.append(f"animation.file = {f!r} must end in .gif or .mp4")
@@ -615,16 +637,68 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 problems.append(f"animation.file = {f!r} must be a file name (it is written in the output folder)")
 
 
-def _check_recording(rel, key: str, problems: list) -> None:
+def _recording_path(rel) -> Path:
+    from admit_course.experiments import REPO_ROOT
+
+    path = Path(rel)
+    return path if path.is_absolute() else REPO_ROOT / path
+
+
+def _check_recording(rel, key: str, problems: list) -> bool:
+    """Whether the recording ``rel`` (the value of ``key``) exists; a problem appended if not."""
     from admit_course.experiments import REPO_ROOT
 
     if rel is None:
         problems.append(f"missing key {key!r} (the skeleton recording)")
-        return
-    path = Path(rel)
-    path = path if path.is_absolute() else REPO_ROOT / path
+        return False
+    path = _recording_path(rel)
     if not path.is_file():
         problems.append(f"{key}: no such recording {path} (relative paths start at the repository, {REPO_ROOT})")
+        return False
+    return True
+
+
+def _check_duration_in_recording(rel, rate, duration: float, problems: list) -> None:
+    """``duration`` at most the recording's length on its ``rate`` grid (the last grid point at or
+    before its last frame, :func:`admit_course.teleop.conditioning.grid_size`): the recording is
+    read here, so a run that would outlast it is refused before anything is written."""
+    from admit_course.teleop.conditioning import grid_size
+    from admit_course.teleop.skeleton import load_recording
+
+    path = _recording_path(rel)
+    try:
+        rec = load_recording(path)
+    except (ValueError, OSError) as exc:
+        problems.append(f"recording.path: {exc}")
+        return
+    span = float(rec.t[-1] - rec.t[0])
+    end = (grid_size(span, rate) - 1) / rate if span > 0 else 0.0
+    if duration > end:
+        problems.append(f"duration = {duration:g} s is longer than the recording {path.name} ({end:.3f} s at "
+                        f"recording.rate = {rate:g} Hz): at most {end:.3f} s")
+
+
+def _check_base(base, experiment: str, problems: list) -> None:
+    """``base`` names an experiment of :data:`BASES`, or a ``.toml`` file that is a valid
+    configuration of one."""
+    if base is None:
+        return
+    if base in BASES:
+        return
+    valid = ", ".join(repr(b) for b in BASES)
+    if not base.endswith(".toml"):
+        problems.append(f"base = {base!r}: a {experiment} configuration can be based on {valid} (or the path of a "
+                        f".toml configuration of it), not {base!r}")
+        return
+    from admit_course.experiments import load_config
+
+    path = Path(base)      # as the experiment reads it
+    try:
+        load_config(path, experiment=BASES[0] if len(BASES) == 1 else None)
+    except FileNotFoundError:
+        problems.append(f"base = {base!r}: no such configuration {path}")
+    except ValueError as exc:
+        problems.append(f"base = {base!r} is not a valid configuration of {valid}: {exc}")
 
 
 # ----------------------------------------------------------------------------- entry points
