@@ -332,3 +332,32 @@ def test_times_have_enough_digits_for_the_rate(tmp_path):
     assert main(["angles", str(src), "--out", str(out), "--rate", "1e6"]) == 0
     t = np.loadtxt(out, delimiter=",", skiprows=1, usecols=0)
     assert t.size > 60_000 and np.all(np.diff(t) > 0)
+
+
+# ----------------------------------------------------------------------------- no silent bridging at the ends
+@pytest.mark.parametrize("end", ["first", "last"])
+def test_an_untracked_end_is_refused_or_trimmed_with_its_range(tmp_path, capsys, end):
+    """Before: the arm untracked for the recording's first (or last) 3 s: exit 0, '630 invalid
+    angle samples bridged', a report saying continuous, up to 0.15 rad of invented motion."""
+    import json
+
+    n = len(SHIPPED_KINECT.read_text().splitlines())
+
+    def untracked(k, f):
+        if (k < 90) if end == "first" else (k >= n - 90):
+            for j in (4, 5, 6, 7):                          # the left shoulder, elbow, wrist and hand
+                f[1 + 4 * j: 1 + 4 * j + 4] = ["nan", "nan", "nan", "0"]
+
+    src = _kinect_variant(tmp_path, f"untracked_{end}.csv", untracked)
+    out, rep = tmp_path / "o.csv", tmp_path / "r.json"
+    assert main(["angles", str(src), "--out", str(out), "--arm", "left"]) == 2
+    err = _one_line_error(capsys)
+    assert f"{src}: " in err and f"no valid sample over the recording's {end} 3.0" in err
+    assert "--ends trim cuts the recording" in err and not out.exists()
+    assert main(["angles", str(src), "--out", str(out), "--arm", "left", "--ends", "trim", "--report", str(rep)]) == 0
+    said = capsys.readouterr().out
+    assert "untracked ends TRIMMED: kept t = " in said
+    cut = json.loads(rep.read_text())["conditioning"]["trimmed"]
+    assert (cut["cut_start_s"] if end == "first" else cut["cut_end_s"]) == pytest.approx(3.0, abs=0.15)   # 90 frames of a jittery 30 Hz
+    t = np.loadtxt(out, delimiter=",", skiprows=1, usecols=0)
+    assert t[0] == pytest.approx(cut["t_start"], abs=1e-6) and t[-1] <= cut["t_end"] + 1e-9

@@ -301,3 +301,33 @@ def test_kalman_tuning_is_checked_when_made():
         with pytest.raises(ConditioningError, match=match):
             KalmanTuning(**kw)
     assert KalmanTuning(meas_std=(0.1, 0.2)).arrays(2)[0].tolist() == [0.1, 0.2]
+
+
+def test_untracked_ends_are_refused_like_gaps_or_trimmed():
+    """Before: an angle without a valid sample over the first (or last) 3 s was held there and the
+    smoother invented motion into it, reported as continuous; the same span mid-recording was a gap."""
+    from admit_course.teleop.conditioning import GapError
+
+    t = np.arange(300) / 30.0          # 10 s at 30 Hz
+    q = np.c_[np.sin(t), np.cos(t)]
+    for span, where in ((slice(0, 90), "first"), (slice(210, 300), "last")):
+        v = np.ones_like(q, bool)
+        v[span, 1] = False              # angle 1 untracked over 3 s at one end
+        with pytest.raises(GapError, match=rf"angle 1: no valid sample over the recording's {where} 3.0\d\d s .*"
+                                           rf"untracked (start|end) longer than max_gap = 0.2 s"):
+            condition(t, q, v, rate=100.0)
+        c = condition(t, q, v, rate=100.0, ends="trim")
+        cut = c.info["trimmed"]
+        assert cut["angles"] == ["angle 1"]
+        if where == "first":
+            assert cut["frames"] == [90, 299] and cut["t_start"] == pytest.approx(3.0) and c.t[0] == pytest.approx(3.0)
+            assert cut["cut_start_s"] == pytest.approx(3.0) and cut["cut_end_s"] == 0.0
+        else:
+            assert cut["frames"] == [0, 209] and c.t[-1] <= 209 / 30 + 1e-9 and cut["cut_end_s"] == pytest.approx(3.0)
+        np.testing.assert_allclose(c.q[:, 1], np.cos(c.t), atol=0.02)     # no invented motion
+    v = np.ones_like(q, bool)
+    v[:5, 1] = False                    # 0.17 s: within max_gap, bridged as before
+    c = condition(t, q, v, rate=100.0)
+    assert c.info["trimmed"] is None and c.t[0] == 0.0
+    with pytest.raises(ValueError, match="ends must be one of"):
+        condition(t, q, v, ends="cut")

@@ -394,3 +394,21 @@ def test_frame_rate_problem():
     assert unit == "tick" and "not in seconds" in what and "(time unit 'tick')" in what
     with pytest.raises(ValueError, match="unit must be one of"):
         frame_rate_problem(t, "minutes")
+
+
+def test_ntu_frame_count_disagreeing_with_the_content_is_refused(tmp_path):
+    """Before: a header saying 2 frames over a file holding 154 read 2 frames and ignored 152."""
+    pos = np.nan_to_num(_rec(154).positions)
+    lines = _ntu_text(pos).split("\n")
+    lines[0] = "2"
+    p = tmp_path / "short_count.skeleton"
+    p.write_text("\n".join(lines))
+    with pytest.raises(SkeletonFormatError, match=rf"^{p}: line 1 says 2 frame\(s\), but the file holds 154 \(line 58 "):
+        load_recording(p)
+    lines[0] = "200"     # a count above the content: a truncated file
+    p.write_text("\n".join(lines))
+    with pytest.raises(SkeletonFormatError, match="truncated file"):
+        load_recording(p)
+    lines[0] = "154"
+    p.write_text("\n".join(lines))
+    assert len(load_recording(p)) == 154

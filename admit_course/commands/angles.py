@@ -10,7 +10,9 @@ and one line naming the file, the line/frame and the joint.
 
 A gap in the recording longer than ``--max-gap`` (default 0.2 s) is refused, naming the frame
 and its time, unless ``--gaps hold`` holds the targets across it (said in the summary line and
-the report); a joint that jumps faster than a human joint moves (10 m/s) is removed, bridged and
+the report); an arm untracked over the first or last ``--max-gap`` seconds or more is refused the
+same way, unless ``--ends trim`` cuts the recording to where it is tracked (the kept range said in
+the summary line and the report's ``conditioning.trimmed``); a joint that jumps faster than a human joint moves (10 m/s) is removed, bridged and
 counted; timestamps in the wrong unit are refused (``--time-unit`` reads them in another; an
 explicit unit that gives an implausible number of rows is named as the cause). A ``--rate``
 that gives fewer than two rows over the recording, or a rate above 1 MHz, is refused; the last row is the
@@ -63,6 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report", type=Path, default=None, help="also write the front end's report (JSON)")
     parser.add_argument("--gaps", choices=("refuse", "hold"), default="refuse",
                         help="a gap longer than --max-gap: refuse (default) or hold the targets across it")
+    parser.add_argument("--ends", choices=("refuse", "trim"), default="refuse",
+                        help="an arm untracked over the recording's first or last --max-gap seconds or more: refuse "
+                             "(default) or trim the recording to where it is tracked (the range is reported)")
     parser.add_argument("--max-gap", type=float, default=None,
                         help="longest gap in s that is bridged (default 0.2 = 6 frame periods at 30 Hz)")
     parser.add_argument("--time-unit", choices=("s", "ms", "us", "tick", "ns"), default=None,
@@ -155,11 +160,14 @@ def run(args) -> int:
     _check_rows(rec, args)
     try:
         traj = teleop_trajectory(rec, arm=args.arm, rate=args.rate, missing=args.missing, smoother=not args.causal,
-                                 max_gap=max_gap, gaps=args.gaps)
+                                 max_gap=max_gap, gaps=args.gaps, ends=args.ends)
     except GapError as exc:
         cause = _unit_cause(rec, args, f"the recording has a gap longer than --max-gap {max_gap:g} s")
         if cause is not None:
             raise cause from None
+        if "untracked start" in str(exc) or "untracked end" in str(exc):
+            raise GapError(str(exc).replace("ends='trim' cuts", "--ends trim cuts")
+                           + "; --max-gap S bridges spans up to S seconds") from None
         raise GapError(f"{exc}; --gaps hold holds the targets across it, --max-gap S bridges gaps up to S "
                        f"seconds") from None
     data = np.column_stack([traj.t, traj.human, traj.q, traj.human_d, traj.qd])
@@ -176,7 +184,11 @@ def run(args) -> int:
     jumps = r["jumps"]["n_rejected"]
     jumped = (f"; {jumps} joint sample(s) faster than {r['jumps']['max_speed_m_s']:g} m/s removed as outliers"
               if jumps else "")
+    cut = r["conditioning"].get("trimmed")
+    trimmed = (f"; untracked ends TRIMMED: kept t = {cut['t_start']:.3f} to {cut['t_end']:.3f} s (frames "
+               f"{cut['frames'][0]} to {cut['frames'][1]}; {cut['cut_start_s']:.3f} s cut at the start, "
+               f"{cut['cut_end_s']:.3f} s at the end)" if cut else "")
     print(f"{args.input}: {r['frames']} frames, {r['duration']:.2f} s -> {args.out} "
           f"({len(traj.t)} rows at {args.rate:g} Hz); {r['clip_summary']}; "
-          f"{r['n_issues']} invalid angle samples bridged{jumped}{held}")
+          f"{r['n_issues']} invalid angle samples bridged{jumped}{held}{trimmed}")
     return 0

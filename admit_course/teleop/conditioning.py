@@ -52,6 +52,19 @@ longer than that (with ``missing="drop"``: no frame with every angle valid) — 
   The target is then only piecewise C² (a velocity step where a hold starts, a position step
   where it ends); ``info["gaps"]`` lists every hold (frames, times, the resume step per angle)
   and ``info["continuous"]`` is ``False``. The gaps up to ``max_gap`` are bridged by step 1 as before.
+
+**Untracked ends are gaps too.** An angle with no valid sample over the first (or last) more than
+``max_gap`` seconds of the recording would be held at its first (last) valid value there, and the
+smoother would invent motion into it. Such an end is handled by ``ends``:
+
+- ``"refuse"`` (default): :class:`GapError` names the angles, the span (frames and times) and the
+  option;
+- ``"trim"``: the series is cut to the frames where every angle has had a valid sample
+  (from the latest first valid frame to the earliest last valid one); ``info["trimmed"]`` gives
+  the kept range (frames and times) and how many seconds were cut at each end, and the output
+  grid starts at the first kept frame. ``info["trimmed"]`` is ``None`` when nothing was cut.
+
+Untracked ends up to ``max_gap`` are bridged by step 1 (held at the nearest valid value).
 """
 from __future__ import annotations
 
@@ -65,10 +78,11 @@ from admit_course import checks
 
 __all__ = ["ConditioningError", "GapError", "KalmanTuning", "Conditioned", "fill_gaps", "kalman_ca",
            "quintic_resample", "condition", "find_gaps", "MISSING_POLICIES", "GAP_POLICIES", "MAX_GAP",
-           "MIN_MEAS_STD", "grid_size"]
+           "MIN_MEAS_STD", "grid_size", "END_POLICIES", "find_ends"]
 
 MISSING_POLICIES = ("interpolate", "hold", "drop")
 GAP_POLICIES = ("refuse", "hold")
+END_POLICIES = ("refuse", "trim")
 #: longest interval without data (s) that the conditioning bridges: six frame periods at 30 Hz
 #: (five frames lost in a row; the shipped recordings lose at most two). Longer gaps: ``gaps``.
 MAX_GAP = 0.2
@@ -357,6 +371,40 @@ def find_gaps(t, valid, max_gap: float = MAX_GAP, names=None) -> list[dict]:
             for a, b, who in merged]
 
 
+def find_ends(t, valid, max_gap: float = MAX_GAP, names=None) -> dict:
+    """The untracked ends of a series: ``{"start": ..., "end": ...}``, each ``None`` or a dict
+    ``{"angles", "frames": [first, last], "t_start", "t_end", "duration_s"}`` of the span before
+    the first (after the last) valid sample of the angles for which it exceeds ``max_gap`` s;
+    ``"keep"``: the frames ``[a, b]`` where every angle has had a valid sample."""
+    t = np.asarray(t, float)
+    valid = np.asarray(valid, bool)
+    names = list(names) if names is not None else [f"angle {i}" for i in range(valid.shape[1])]
+    any_valid = valid.any(axis=0)
+    first = np.where(any_valid, np.argmax(valid, axis=0), 0)
+    last = np.where(any_valid, t.size - 1 - np.argmax(valid[::-1], axis=0), t.size - 1)
+    out: dict = {"start": None, "end": None, "keep": [int(first.max()), int(last.min())]}
+    lead = t[first] - t[0]
+    trail = t[-1] - t[last]
+    if np.any(lead > max_gap):
+        k = int(first.max())
+        out["start"] = {"angles": [n for n, x in zip(names, lead) if x > max_gap], "frames": [0, k],
+                        "t_start": float(t[0]), "t_end": float(t[k]), "duration_s": float(t[k] - t[0])}
+    if np.any(trail > max_gap):
+        k = int(last.min())
+        out["end"] = {"angles": [n for n, x in zip(names, trail) if x > max_gap], "frames": [k, t.size - 1],
+                      "t_start": float(t[k]), "t_end": float(t[-1]), "duration_s": float(t[-1] - t[k])}
+    return out
+
+
+def _end_message(which: str, e: dict, max_gap: float, n_names: int) -> str:
+    who = "every angle" if len(e["angles"]) == n_names else ", ".join(e["angles"])
+    a, b = e["frames"]
+    where = "first" if which == "start" else "last"
+    return (f"{who}: no valid sample over the recording's {where} {e['duration_s']:.3f} s (frames {a} to {b}, "
+            f"t = {e['t_start']:.3f} to {e['t_end']:.3f} s): an untracked {which} longer than max_gap = {max_gap:g} s, "
+            f"which is never bridged; ends='trim' cuts the recording to where every angle is tracked")
+
+
 def _gap_message(g: dict, max_gap: float, n_names: int) -> str:
     limit = (f"longer than max_gap = {max_gap:g} s ({max_gap * 30:.0f} frame periods at 30 Hz), which is "
              f"never interpolated across")
@@ -389,7 +437,7 @@ def grid_size(duration: float, rate: float) -> int:
 
 def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpolate",
               tuning: KalmanTuning | None = None, smoother: bool = True, names=None,
-              max_gap: float = MAX_GAP, gaps: str = "refuse") -> Conditioned:
+              max_gap: float = MAX_GAP, gaps: str = "refuse", ends: str = "refuse") -> Conditioned:
     """Steps 1–3: gaps, Kalman filtering/differentiation, C² resampling to ``rate`` Hz.
 
     Parameters
@@ -405,6 +453,8 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
     names : angle names for messages and ``info``
     max_gap : s, the longest interval without data that is bridged (:data:`MAX_GAP`)
     gaps : "refuse" | "hold", what a longer gap does (module docstring)
+    ends : "refuse" | "trim", what an untracked start or end longer than ``max_gap`` does
+        (module docstring; ``info["trimmed"]`` reports the kept range)
 
     Raises
     ------
@@ -425,11 +475,29 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
         raise ConditioningError(f"gaps must be one of {GAP_POLICIES}, got {gaps!r}")
     if missing not in MISSING_POLICIES:
         raise ConditioningError(f"missing must be one of {MISSING_POLICIES}, got {missing!r}")
+    if ends not in END_POLICIES:
+        raise ConditioningError(f"ends must be one of {END_POLICIES}, got {ends!r}")
     tuning = tuning or KalmanTuning()
     t, q, valid, names = _check_series(t, q, valid, names)
     n = q.shape[1]
     r, qc = tuning.arrays(n)
     gap_valid = np.repeat(valid.all(axis=1)[:, None], n, axis=1) if missing == "drop" else valid
+    trimmed = None
+    if gap_valid.any(axis=0).all():
+        sides = find_ends(t, gap_valid, max_gap, names)
+        if (sides["start"] or sides["end"]) and ends == "refuse":
+            which = "start" if sides["start"] else "end"
+            raise GapError(_end_message(which, sides[which], max_gap, n))
+        if sides["start"] or sides["end"]:
+            a, b = sides["keep"]
+            if b - a < 1:
+                raise ConditioningError(f"ends='trim' leaves {max(b - a + 1, 0)} frame(s): no two frames where every "
+                                        f"angle has been tracked")
+            trimmed = {"frames": [a, b], "t_start": float(t[a]), "t_end": float(t[b]),
+                       "cut_start_s": float(t[a] - t[0]), "cut_end_s": float(t[-1] - t[b]),
+                       "angles": sorted({nm for side in ("start", "end") if sides[side]
+                                         for nm in sides[side]["angles"]}, key=names.index)}
+            t, q, valid, gap_valid = t[a:b + 1], q[a:b + 1], valid[a:b + 1], gap_valid[a:b + 1]
     found = find_gaps(t, gap_valid, max_gap, names)
     if found and gaps == "refuse":
         raise GapError(_gap_message(found[0], max_gap, n))
@@ -493,6 +561,6 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
         "max_step": dict(zip(names, (np.max(np.abs(np.diff(qo, axis=0)), axis=0) if N > 1 else np.zeros(n)).tolist())),
         "gaps": {"policy": gaps, "max_gap_s": float(max_gap), "held": held_gaps,
                  "segments": [[float(p[0][0]), float(p[0][-1])] for p in parts]},
-        "n_gaps_held": len(held_gaps), "continuous": not held_gaps,
+        "n_gaps_held": len(held_gaps), "continuous": not held_gaps, "ends": ends, "trimmed": trimmed,
     })
     return Conditioned(t_out, qo, qdo, qddo, t_frames, knots, info)

@@ -161,7 +161,7 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
                       tuning: KalmanTuning | None = None, smoother: bool = True,
                       margin: float = DEFAULT_MARGIN, min_sin: float = MIN_SIN,
                       human_arm: str | None = None, max_gap: float = MAX_GAP, gaps: str = "refuse",
-                      max_joint_speed: float | None = MAX_JOINT_SPEED) -> TeleopTrajectory:
+                      max_joint_speed: float | None = MAX_JOINT_SPEED, ends: str = "refuse") -> TeleopTrajectory:
     """Recording (path or :class:`Recording`) -> :class:`TeleopTrajectory` for Baxter's ``arm``.
 
     Parameters
@@ -183,6 +183,9 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
         and every clipping counted in the report (``clipped``, ``clip_summary``).
     max_gap, gaps : s, and "refuse" | "hold": a gap longer than ``max_gap`` is refused or the
         target held across it (:func:`admit_course.teleop.conditioning.condition`).
+    ends : "refuse" | "trim": an arm untracked over the recording's first or last ``max_gap``
+        seconds or more is refused, or the recording cut to where it is tracked (the kept range in
+        ``report["conditioning"]["trimmed"]``; :func:`admit_course.teleop.conditioning.condition`).
     max_joint_speed : m/s, a sample of one of the arm's Kinect joints farther from its last
         plausible one than this speed allows is removed and bridged, and counted in
         ``report["jumps"]`` (:func:`admit_course.teleop.skeleton.reject_jumps`); ``None``: kept.
@@ -211,7 +214,7 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     try:
         cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing,
                          tuning=tuning or DEFAULT_TUNING, smoother=smoother, names=ANGLE_NAMES, max_gap=max_gap,
-                         gaps=gaps)
+                         gaps=gaps, ends=ends)
     except ConditioningError as exc:     # the recording's content: name the file
         if not where:
             raise

@@ -16,7 +16,8 @@ takes ``fmt``):
     The NTU RGB+D ``.skeleton`` text format: frame count, then per frame a body count and per
     body one line of 10 body fields, a joint count (25) and 25 lines of 12 joint fields
     (``x y z depthX depthY colorX colorY orientW orientX orientY orientZ state``). It has no
-    timestamps: frames are taken 1/30 s apart.
+    timestamps: frames are taken 1/30 s apart. A file holding more frames than its count says is
+    refused, naming both (a count too high is a truncated file, also refused).
 ``"admit"``
     The project's own format (files in ``data/recordings/``): ``#``-comment lines first (the
     first is ``# admit-course skeleton v1``; ``# key: value`` lines are metadata), one header
@@ -460,7 +461,36 @@ def load_ntu(path: str | Path, body: int = 0) -> Recording:
         S.append(st)
     if n_frames == 0:
         raise SkeletonFormatError(f"{path}: no frames")
+    rest = next((k for k in range(pos_[0], len(lines)) if lines[k]), None)
+    if rest is not None:   # more content than the header's frame count: count the frames it holds
+        raise SkeletonFormatError(f"{path}: line 1 says {n_frames} frame(s), but the file holds "
+                                  f"{_count_ntu_frames(lines)} (line {rest + 1} starts what the count leaves out)")
     return _make(path, np.arange(n_frames) * NTU_FRAME_PERIOD, P, S, "ntu", {"body": body})
+
+
+def _count_ntu_frames(lines: list[str]) -> str:
+    """The number of frames an NTU file's lines hold (after its count line), read by structure
+    (a body count, then per body a body line, a joint count and that many joint lines); a number
+    with ``"at least"`` if the lines stop making frames part-way."""
+    n = 0
+    body = [ln for ln in lines[1:] if ln]
+    k = 0
+    while k < len(body):
+        f = body[k].split()
+        if len(f) != 1 or not f[0].isdigit():
+            return f"at least {n}"
+        k += 1
+        for _ in range(int(f[0])):
+            if k + 1 >= len(body):
+                return f"at least {n}"
+            jf = body[k + 1].split()
+            if len(jf) != 1 or not jf[0].isdigit():
+                return f"at least {n}"
+            k += 2 + int(jf[0])
+        if k > len(body):
+            return f"at least {n}"
+        n += 1
+    return str(n)
 
 
 def _admit_header() -> list[str]:
