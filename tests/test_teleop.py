@@ -163,9 +163,13 @@ def test_drop_keeps_the_recording_clock():
     pos[:15, j], st[:15, j] = np.nan, NOT_TRACKED
     rec = replace(rec, positions=pos, states=st)
     truth = np.pi - q[30:, 3]  # e1 after 1 s
-    for missing in ("interpolate", "drop"):
-        tr = teleop_trajectory(rec, missing=missing, rate=100.0)
-        assert tr.t[0] == pytest.approx(0.0 if missing == "interpolate" else t[15])
+    from admit_course.teleop.conditioning import GapError
+
+    with pytest.raises(GapError, match="no valid sample over the recording's first 0.500 s"):
+        teleop_trajectory(rec, missing="interpolate", rate=100.0)    # an untracked start is not bridged
+    for missing, ends in (("interpolate", "trim"), ("drop", "refuse")):
+        tr = teleop_trajectory(rec, missing=missing, rate=100.0, ends=ends)
+        assert tr.t[0] == pytest.approx(t[15])
         assert np.abs(np.interp(t[30:], tr.t, tr.q[:, 3]) - truth).max() < 0.01, missing
 
 

@@ -64,7 +64,9 @@ smoother would invent motion into it. Such an end is handled by ``ends``:
   the kept range (frames and times) and how many seconds were cut at each end, and the output
   grid starts at the first kept frame. ``info["trimmed"]`` is ``None`` when nothing was cut.
 
-Untracked ends up to ``max_gap`` are bridged by step 1 (held at the nearest valid value).
+Untracked ends up to ``max_gap`` are bridged by step 1 (held at the nearest valid value). With
+``missing="drop"`` the frames of an untracked end are dropped like any other (counted in
+``info["dropped_frames"]``; the output grid starts at the first kept frame), so ``ends`` has nothing to do.
 """
 from __future__ import annotations
 
@@ -483,7 +485,7 @@ def condition(t, q, valid=None, *, rate: float = 1000.0, missing: str = "interpo
     r, qc = tuning.arrays(n)
     gap_valid = np.repeat(valid.all(axis=1)[:, None], n, axis=1) if missing == "drop" else valid
     trimmed = None
-    if gap_valid.any(axis=0).all():
+    if missing != "drop" and gap_valid.any(axis=0).all():   # "drop" removes untracked ends itself (counted)
         sides = find_ends(t, gap_valid, max_gap, names)
         if (sides["start"] or sides["end"]) and ends == "refuse":
             which = "start" if sides["start"] else "end"
