@@ -293,7 +293,7 @@ def test_load_refuses_another_runs_metadata_and_names_the_file(baxter, tmp_path)
 @pytest.mark.parametrize("damage, match", [
     ("truncated", r"c\.npz: not a readable saved run \(BadZipFile"),
     ("empty", r"c\.npz: not a readable saved run \(EOFError"),
-    ("pickled", r"c\.npz: not a readable saved run \(ValueError: Object arrays cannot be loaded"),
+    ("pickled", r"c\.npz: not a readable saved run \(BadZipFile: .*not a \.npz"),
     ("json_garbage", r"c\.json: not a run's metadata \(invalid JSON"),
     ("json_list", r"c\.json: not a run's metadata \(a JSON object\), got list"),
 ])

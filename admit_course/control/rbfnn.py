@@ -89,6 +89,12 @@ def _grid_arguments(lows, highs, counts):
     return lows, highs, counts
 
 
+def _min_width(centre: np.ndarray) -> float:
+    """The smallest width whose expanded eq. (21) terms stay below 1e300 at ``centre``."""
+    scale = max(1.0, 2.0 * float(np.abs(centre).max(initial=0.0)), float(centre @ centre))
+    return float(np.sqrt(scale / 1e300)) * 10.0
+
+
 @dataclass(frozen=True)
 class RBFBasis:
     """Centres ``(l, m)`` and widths (scalar or ``(l,)``, > 0) of a Gaussian RBF layer.
@@ -119,8 +125,19 @@ class RBFBasis:
         object.__setattr__(self, "_inv_w2", 1.0 / w**2)
         # eq. (21) expanded, −‖z − u_i‖²/b_i² = (2u_i/b_i²)·z − ‖u_i‖²/b_i² − ‖z‖²/b_i²: one
         # matrix-vector product per call (the per-step fast path, :meth:`features`)
-        object.__setattr__(self, "_A", 2.0 * c * self._inv_w2[:, None])
-        object.__setattr__(self, "_c0", -np.einsum("ij,ij->i", c, c) * self._inv_w2)
+        with np.errstate(over="ignore", invalid="ignore"):
+            A = 2.0 * c * self._inv_w2[:, None]
+            c0 = -np.einsum("ij,ij->i", c, c) * self._inv_w2
+        # the expanded terms must leave room for the input's own (‖z‖²/b²): a width whose terms
+        # overflow (or come within 1e8 of doing so) would give inf − inf = NaN at the centre
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(c0))
+                and max(np.abs(A).max(initial=0.0), np.abs(c0).max(initial=0.0), self._inv_w2.max()) < 1e300):
+            k = int(np.argmax(~(np.isfinite(c0) & np.all(np.isfinite(A), axis=1)) | (self._inv_w2 >= 1e300)))
+            raise ValueError(f"RBFBasis widths too small for their centres: node {k} (centre {c[k].tolist()}, width "
+                             f"{w[k]:g}) makes 2 u/b^2 or |u|^2/b^2 of eq. (21)'s expanded form overflow float64 "
+                             f"(NaN at the centre); give widths of at least about {_min_width(c[k]):.3g}")
+        object.__setattr__(self, "_A", A)
+        object.__setattr__(self, "_c0", c0)
         if self.axes is not None:
             axes = tuple(np.atleast_1d(np.asarray(a, float)) for a in self.axes)
             full = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
@@ -286,8 +303,11 @@ def fit_weights(basis: RBFBasis, Z, Y, ridge: float = 1e-8) -> np.ndarray:
     mean diagonal of ``SᵀS``), >= 0.
     """
     ridge = number(ridge, "ridge", minimum=0.0, error=ValueError)
-    Z = np.atleast_2d(np.asarray(Z, float))
+    Z = np.asarray(Z, float)
     Y = np.asarray(Y, float)
+    if Z.size == 0 or Y.size == 0:
+        raise ValueError(f"fit_weights needs at least one sample, got Z of shape {Z.shape} and Y of shape {Y.shape}")
+    Z = np.atleast_2d(Z)
     Y2 = Y[:, None] if Y.ndim == 1 else Y
     if Y2.ndim != 2 or Y2.shape[0] != Z.shape[0]:
         raise ValueError(f"Z and Y must have the same number of samples, got Z {Z.shape} and Y {Y.shape}")

@@ -89,7 +89,7 @@ def load_config(name_or_path: str | Path, experiment: str | None = None) -> dict
     if not path.is_file():
         raise FileNotFoundError(f"experiment configuration not found: {path}")
     try:
-        raw = tomllib.loads(path.read_bytes().decode("utf-8"))
+        raw = tomllib.loads(path.read_bytes().decode("utf-8-sig"))   # a byte-order mark is dropped
     except UnicodeDecodeError as exc:
         raise ConfigError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:

@@ -217,23 +217,25 @@ class SimResult:
             the JSON is not a run's metadata, the JSON's SHA-256 is not the signals file's (the
             metadata of another run, or a file changed after saving), or the result is
             inconsistent; the message names the file.
+
+        Reads are bounded: each file's size is checked first (:data:`MAX_NPZ_BYTES`,
+        :data:`MAX_META_BYTES`), then the metadata is read and the signals file's SHA-256
+        checked against it *before* any array is parsed, then every array's declared shape and
+        type against the bytes it holds and the machine's memory; only then are the arrays read.
         """
         stem = Path(stem)
         npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
         for f in (npz, js):
             if not f.is_file():
                 raise FileNotFoundError(f"{f}: no such file (a saved run is {npz.name} + {js.name})")
-        raw = npz.read_bytes()
-        try:
-            with np.load(io.BytesIO(raw), allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (zipfile.BadZipFile, EOFError, ValueError, OSError, KeyError) as exc:
-            raise ResultFileError(f"{npz}: not a readable saved run ({type(exc).__name__}: {exc})") from None
-        if "t" not in arrays:
-            raise ResultFileError(f"{npz}: no time vector 't' (not written by SimResult.save)")
+        for f, limit in ((npz, MAX_NPZ_BYTES), (js, MAX_META_BYTES)):
+            size = f.stat().st_size
+            if size > limit:
+                raise ResultFileError(f"{f}: {size / 2**20:.1f} MiB, more than a saved run's file may be "
+                                      f"({limit / 2**20:.0f} MiB): not read")
         try:
             meta = json.loads(js.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
             raise ResultFileError(f"{js}: not a run's metadata (invalid JSON: {exc})") from None
         if not isinstance(meta, dict):
             raise ResultFileError(f"{js}: not a run's metadata (a JSON object), got {type(meta).__name__}")
@@ -241,9 +243,21 @@ class SimResult:
         if want is None:
             raise ResultFileError(f"{js}: no {FINGERPRINT!r} (not written by SimResult.save), so nothing says it "
                                   f"belongs to {npz.name}")
+        raw = npz.read_bytes()
+        if not raw:
+            raise ResultFileError(f"{npz}: not a readable saved run (EOFError: the file is empty)")
+        # the checksum before any array is read: a changed or foreign file is never parsed further
         if want != hashlib.sha256(raw).hexdigest():
+            try:
+                zipfile.ZipFile(io.BytesIO(raw)).close()
+            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+                raise ResultFileError(f"{npz}: not a readable saved run ({type(exc).__name__}: {exc}; truncated, or "
+                                      f"not a .npz)") from None
             raise ResultFileError(f"{js} does not belong to {npz.name}: the SHA-256 it records is not the signals "
                                   f"file's (the metadata of another run, or a file changed after saving)")
+        arrays = _read_arrays(npz, raw)
+        if "t" not in arrays:
+            raise ResultFileError(f"{npz}: no time vector 't' (not written by SimResult.save)")
         recorded = arrays.pop(META_FINGERPRINT, None)
         if recorded is None or str(recorded) != _meta_digest(meta):
             raise ResultFileError(f"{js} does not belong to {npz.name}: its metadata is not the one saved with "
@@ -252,6 +266,58 @@ class SimResult:
         res = cls(t=t, signals=arrays, meta=meta)
         res.check(where=str(npz))
         return res
+
+
+#: largest signals file :meth:`SimResult.load` reads (bytes): an hour at 1 kHz of a 7-joint arm's
+#: signals, compressed, is far below
+MAX_NPZ_BYTES = 4 << 30
+#: largest metadata file it reads (bytes)
+MAX_META_BYTES = 64 << 20
+
+
+def _read_arrays(npz: Path, raw: bytes) -> dict:
+    """The arrays of a saved run's ``.npz`` (``raw``, its checksum already checked), each
+    member's declared header (shape, dtype) checked against the bytes the member holds and their
+    total against the machine's memory before any array is read (an absurd header, such as 5e12
+    rows in a 1 kB file, is refused naming the file and the array)."""
+    from admit_course.checks import available_memory
+
+    def bad(msg):
+        return ResultFileError(f"{npz}: not a readable saved run ({msg})")
+
+    try:
+        zf = zipfile.ZipFile(io.BytesIO(raw))
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise bad(f"{type(exc).__name__}: {exc}") from None
+    total = 0
+    with zf:
+        for info in zf.infolist():
+            name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            try:
+                with zf.open(info) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    reader = {(1, 0): np.lib.format.read_array_header_1_0,
+                              (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+                    if reader is None:
+                        raise ValueError(f"unsupported .npy format version {version}")
+                    shape, fortran, dtype = reader(fh)
+                    offset = fh.tell()
+            except (zipfile.BadZipFile, OSError, ValueError, EOFError, SyntaxError) as exc:
+                raise bad(f"array {name!r}: {type(exc).__name__}: {exc}") from None
+            if dtype.hasobject:
+                raise bad(f"ValueError: Object arrays cannot be loaded when allow_pickle=False (array {name!r})")
+            declared = math.prod(shape) * dtype.itemsize
+            if declared != info.file_size - offset:
+                raise bad(f"array {name!r} declares shape {shape} of {dtype} ({declared:.3g} bytes) but holds "
+                          f"{info.file_size - offset} bytes")
+            total += declared
+        if total > available_memory() / 2:
+            raise bad(f"its arrays need {total / 2**30:.3g} GiB, more than half of the memory available")
+        try:
+            with np.load(io.BytesIO(raw), allow_pickle=False) as data:
+                return {k: data[k] for k in data.files}
+        except (zipfile.BadZipFile, EOFError, ValueError, OSError, KeyError) as exc:
+            raise bad(f"{type(exc).__name__}: {exc}") from None
 
 
 def _with_ext(stem: Path, ext: str) -> Path:

@@ -25,7 +25,8 @@ takes ``fmt``):
     (``t`` in seconds). Written by :func:`save_recording`.
 
 Every loader raises :class:`SkeletonFormatError` (a ``ValueError``) naming the file, the line
-and what was wrong (field count, non-numeric field, bad state, truncated file).
+and what was wrong (field count, non-numeric field, bad state, truncated file). A file larger than
+:data:`MAX_RECORDING_BYTES` is refused before it is read.
 
 **Timestamps in the wrong unit.** A file's timestamps are read in its format's unit (Kinect
 ticks of 100 ns for ``"kinect_csv"``, seconds for ``"admit"``) and the median frame interval is
@@ -56,7 +57,7 @@ __all__ = [
     "JOINTS", "JOINT_INDEX", "N_JOINTS", "NOT_TRACKED", "INFERRED", "TRACKED", "KINECT_TICK",
     "SkeletonFormatError", "TimeUnitError", "Recording", "load_recording", "load_kinect_csv", "load_ntu",
     "load_admit", "save_recording", "detect_format", "TIME_UNITS", "FRAME_RATE_RANGE", "MAX_JOINT_SPEED",
-    "reject_jumps", "frame_rate_problem", "RESERVED_META",
+    "reject_jumps", "frame_rate_problem", "RESERVED_META", "MAX_RECORDING_BYTES",
 ]
 
 #: Kinect v2 joint names, in the SDK's ``JointType`` order (index = position in this tuple).
@@ -222,11 +223,19 @@ def detect_format(path: str | Path) -> str:
     raise SkeletonFormatError(f"{path}: cannot detect the skeleton format from its first line {first[:60]!r}")
 
 
+#: largest recording read (bytes): an hour of the Kinect CSV at 30 Hz is about 90 MB
+MAX_RECORDING_BYTES = 512 << 20
+
+
 def _read_text(path: Path) -> str:
     if not path.is_file():
         raise FileNotFoundError(f"skeleton file not found: {path}")
-    if path.stat().st_size == 0:
+    size = path.stat().st_size
+    if size == 0:
         raise SkeletonFormatError(f"{path}: file is empty")
+    if size > MAX_RECORDING_BYTES:
+        raise SkeletonFormatError(f"{path}: {size / 2**20:.0f} MiB, more than a recording may be "
+                                  f"({MAX_RECORDING_BYTES / 2**20:.0f} MiB, over five hours of Kinect frames): not read")
     try:
         return path.read_text(encoding="utf-8-sig")  # a byte-order mark is dropped
     except UnicodeDecodeError as exc:
@@ -437,6 +446,9 @@ def load_ntu(path: str | Path, body: int = 0) -> Recording:
         return int(f[0])
 
     n_frames = ints("the frame count")
+    if n_frames > len(lines):   # every frame takes at least one line (its body count)
+        raise SkeletonFormatError(f"{path}: line 1 says {n_frames} frame(s), but the file has {len(lines)} lines: "
+                                  f"truncated file, or a wrong count")
     P, S = [], []
     for k in range(n_frames):
         n_bodies = ints(f"the body count of frame {k}")
