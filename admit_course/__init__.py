@@ -7,3 +7,7 @@ names the equations it implements.
 """
 __version__ = "0.1.0"
 
+
+# numba's cache folder ($ADMIT_COURSE_CACHE/numba) set before any module of the package, or numba
+# itself, is imported (this imports no numba): see admit_course.cache
+from admit_course import cache as _cache  # noqa: E402,F401

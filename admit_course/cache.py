@@ -6,11 +6,16 @@ else ``~/.cache/admit_course``; where that cannot be written, in one temporary f
 process, removed at exit (:func:`writable_cache_dir`, one line on stderr says so).
 
 Numba fixes where a kernel is cached when the kernel is *decorated* (``@njit(cache=True)``, at
-import of its module), so :func:`configure_numba_cache` must run before: importing this module
-runs it, and every module of the package that decorates kernels imports this module first,
-whatever the package is used for (a command, a notebook, a script importing one module). It
-also makes the cache self-healing: every file numba writes there is checksummed, and a corrupt
-file is discarded with a one-line warning and compiled again.
+import of its module), so :func:`configure_numba_cache` must run before: importing the package
+(``admit_course/__init__.py``) imports this module, which runs it, whichever module a library
+user imports first (a command, a notebook, a script importing one kernel module, or numba itself
+after the package). It sets ``NUMBA_CACHE_DIR`` without importing numba; when numba is imported
+(before or after), its cache files are guarded: every file numba writes there is checksummed,
+and a corrupt file is discarded with a one-line warning and compiled again.
+
+The generated modules are imported from their checksummed source alone
+(:func:`import_source`): Python's bytecode is never written beside them, so no ``.pyc`` can go
+stale, be truncated or hold garbage.
 """
 from __future__ import annotations
 
@@ -20,7 +25,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["cache_dir", "writable_cache_dir", "configure_numba_cache"]
+__all__ = ["cache_dir", "writable_cache_dir", "configure_numba_cache", "import_source"]
 
 
 def cache_dir() -> Path:
@@ -121,14 +126,85 @@ def configure_numba_cache() -> Path | None:
             d.mkdir(parents=True, exist_ok=True)
         _NUMBA_DIR = d
         os.environ["NUMBA_CACHE_DIR"] = os.environ[_OWNED_ENV] = str(d)
-    try:
-        import numba.core.config
-    except ImportError:   # without numba the plain-numpy modules still import (the kernels' own imports fail)
-        return _NUMBA_DIR
+    if "numba.core.caching" in sys.modules:
+        _numba_ready()
+    else:   # numba reads NUMBA_CACHE_DIR when it is imported; the guard goes in as soon as it is
+        _after_import("numba.core.caching", _numba_ready)
+    return _NUMBA_DIR
+
+
+def _numba_ready() -> None:
+    """Numba is imported: its cache folder set (if it was imported before this package) and its
+    cache files guarded."""
+    import numba.core.config
+
     if _NUMBA_DIR is not None:
         numba.core.config.CACHE_DIR = str(_NUMBA_DIR)
     _guard_numba_cache()
-    return _NUMBA_DIR
+
+
+class _AfterImport:
+    """A finder on ``sys.meta_path`` that runs ``hook`` once module ``name`` has been executed
+    (the first time anything imports it), so that importing this package does not import numba."""
+
+    def __init__(self, name: str, hook):
+        self.name, self.hook = name, hook
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname != self.name:
+            return None
+        import importlib.util
+
+        try:
+            sys.meta_path.remove(self)     # once: numba's own imports below go the usual way
+        except ValueError:
+            pass
+        spec = importlib.util.find_spec(fullname)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        run, hook = spec.loader.exec_module, self.hook
+
+        def exec_module(module):
+            run(module)
+            hook()
+
+        spec.loader.exec_module = exec_module
+        return spec
+
+
+def _after_import(name: str, hook) -> None:
+    if not any(isinstance(f, _AfterImport) and f.name == name for f in sys.meta_path):
+        sys.meta_path.insert(0, _AfterImport(name, hook))
+
+
+# ----------------------------------------------------------------------------- generated modules
+def import_source(name: str, path) -> "object":
+    """Import the generated module at ``path`` as ``name`` from its source alone: no bytecode is
+    read or written (``__pycache__/*.pyc`` beside a cached module could be truncated or garbage
+    with a valid header, ``EOFError: marshal data too short`` in every later run, and its checksum
+    would not cover it). The source's own checksum is its caller's to check. The module is put in
+    ``sys.modules``."""
+    import importlib.machinery
+    import importlib.util
+
+    class SourceOnly(importlib.machinery.SourceFileLoader):
+        def get_code(self, fullname):
+            return compile(self.get_data(self.path), self.path, "exec", dont_inherit=True)
+
+        def set_data(self, *args, **kwargs):   # never writes bytecode
+            return None
+
+    path = str(path)
+    loader = SourceOnly(name, path)
+    spec = importlib.util.spec_from_file_location(name, path, loader=loader)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return module
 
 
 def _owned(cache_file) -> bool:

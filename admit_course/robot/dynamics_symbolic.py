@@ -20,7 +20,6 @@ Symbolic cost grows quickly with the number of joints: meant for n ≤ 3.
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import inspect
 import os
 import sys
@@ -31,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
-from admit_course.cache import _temp_dir, _warn, cache_dir, configure_numba_cache, writable_cache_dir
+from admit_course.cache import _temp_dir, _warn, cache_dir, configure_numba_cache, import_source, writable_cache_dir
 from admit_course.checks import finite_vectors, vector
 from admit_course.robot.dynamics import RigidBodyModel
 
@@ -339,11 +338,7 @@ def generated_module(model: RigidBodyModel, directory: Path | None = None):
         except OSError:
             path = _temp_dir() / f"dyn_{key}.py"
             path.write_text(text, encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules[name] = module
-    return module
+    return import_source(name, path)   # from the checksummed source: no bytecode beside it to go stale
 
 
 def compile_dynamics(model: RigidBodyModel, directory: Path | None = None) -> CompiledDynamics:
