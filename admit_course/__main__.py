@@ -1,9 +1,10 @@
+import os
 import sys
 
 try:
-    from admit_course.cli import main
+    from admit_course.cli import exit_now, launch
 except KeyboardInterrupt:      # Ctrl-C while the package is still being imported
     print("interrupted (Ctrl-C)", file=sys.stderr, flush=True)
-    sys.exit(130)
+    os._exit(130)
 
-sys.exit(main())
+exit_now(launch())

@@ -47,7 +47,7 @@ def test_experiment_without_a_name_says_so(capsys):
 
 def test_demo_too_short_is_a_clear_error(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--duration", "0.5", "--quiet"]) == 2
-    assert "demo duration must be > 1 s" in capsys.readouterr().err
+    assert "demo duration (--duration) must be a finite number > 1" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- Ctrl-C
@@ -87,10 +87,74 @@ def test_interrupt_is_one_line_and_exit_130(monkeypatch, capsys, exc):
     assert len(err.splitlines()) == 1 and "interrupted" in err
 
 
-def test_other_system_errors_are_not_swallowed(monkeypatch):
+def test_other_system_errors_are_internal_errors_in_one_line(monkeypatch, capsys):
     _fake_command(monkeypatch, lambda: SystemError("a real bug"))
-    with pytest.raises(SystemError, match="a real bug"):
-        main(["boom"])
+    assert main(["boom"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("internal error: SystemError: a real bug at test_cli.py:")
+    assert "please report it" in err
+
+
+@pytest.mark.parametrize("exc, code, start", [
+    (lambda: KeyError("funnel"), 3, "internal error: KeyError: 'funnel' at test_cli.py:"),
+    (lambda: AttributeError("no attribute 'x'"), 3, "internal error: AttributeError: no attribute 'x'"),
+    (lambda: AssertionError(), 3, "internal error: AssertionError:  at test_cli.py:"),
+    (lambda: MemoryError("Unable to allocate 191. GiB"), 2, "error: out of memory (Unable to allocate 191. GiB)"),
+    (lambda: TypeError("forces must be a sequence"), 2, "error: forces must be a sequence"),
+    (lambda: ValueError("line one\nline two"), 2, "error: line one line two"),
+])
+def test_every_failure_is_one_line(monkeypatch, capsys, exc, code, start):
+    """Before: a KeyError, a MemoryError or any exception outside a few types ended in a traceback."""
+    _fake_command(monkeypatch, exc)
+    assert main(["boom"]) == code
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(start), err
+    assert ("please report it" in err) == (code == 3)
+
+
+_LAUNCH = """
+import sys, time, types
+from admit_course import cli
+
+mod = types.ModuleType("admit_course.commands.hold")
+mod.HELP = "holds"
+mod.add_arguments = lambda p: None
+
+class Finalized:
+    def __del__(self):
+        print("ready", flush=True)
+        time.sleep(30)          # a Ctrl-C here raises inside a finalizer: Python can only ignore it
+
+def run(args):
+    if sys.argv[1] == "c-call":
+        print("ready", flush=True)
+        sum(range(10 ** 12))    # C code holding the interpreter for minutes, never checking signals
+    else:
+        Finalized()
+        time.sleep(120)
+    return 0
+
+mod.run = run
+sys.modules["admit_course.commands.hold"] = mod
+cli.COMMANDS["hold"] = "hold"
+cli.exit_now(cli.launch(["hold"]))
+"""
+
+
+@pytest.mark.parametrize("case", ["c-call", "finalizer"])
+def test_ctrl_c_ends_a_command_the_interpreter_cannot_interrupt(tmp_path, case):
+    """Before: a Ctrl-C during a C call that holds the interpreter (PyBullet loading meshes for
+    seconds) waited for the call to return, and one raised inside a finalizer was printed as
+    'Exception ignored' and lost: the command ran on to its end with exit 0."""
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-c", _LAUNCH, case], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip() == "interrupted (Ctrl-C)", err
 
 
 @pytest.mark.parametrize("delay", [3.0, 9.0])
@@ -196,12 +260,14 @@ def test_command_line_mistakes_are_one_line(argv, match, capsys):
     assert len(err) == 1 and __import__("re").search(match, err[0]), err
 
 
-def test_a_failed_demo_rerun_leaves_no_old_metrics(tmp_path, capsys):
+def test_a_refused_demo_rerun_leaves_the_previous_run_whole(tmp_path, capsys):
+    """A rerun refused before it starts touches nothing: the previous run's five files stay, one set."""
     assert main(["demo", "--out", str(tmp_path), "--duration", "1.1", "--quiet"]) == 0
-    assert (tmp_path / "metrics.json").is_file()
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     assert main(["demo", "--out", str(tmp_path), "--duration", "1e12", "--quiet"]) == 2
-    assert "cannot be allocated" in capsys.readouterr().err
-    assert not (tmp_path / "metrics.json").exists()
+    assert "demo duration (--duration) must be at most 3600 s" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert json.loads((tmp_path / "metrics.json").read_text())["duration_s"] == pytest.approx(1.1)
 
 
 def test_interrupt_while_the_commands_are_imported_is_one_line(monkeypatch, capsys):
