@@ -127,3 +127,15 @@ def test_a_configuration_with_a_byte_order_mark_is_read(tmp_path):
     p = tmp_path / "tracking.toml"
     p.write_bytes(b"\xef\xbb\xbf" + config_path("tracking").read_bytes())
     assert load_config(p) == load_config("tracking")
+
+
+def test_a_zip_of_an_unknown_version_is_refused_in_one_line(tmp_path):
+    """Found by the property suite: a damaged 'version needed' field made zipfile raise
+    NotImplementedError, a traceback instead of the file's name."""
+    stem = _small_run(tmp_path)
+    data = bytearray((tmp_path / "r.npz").read_bytes())
+    k = data.find(b"PK\x01\x02")
+    data[k + 6:k + 8] = b"\xff\x00"          # version needed to extract: 25.5
+    (tmp_path / "r.npz").write_bytes(bytes(data))
+    with pytest.raises(ResultFileError, match=r"r\.npz: not a readable saved run \(NotImplementedError"):
+        SimResult.load(stem)

@@ -33,7 +33,9 @@ import hashlib
 import io
 import json
 import math
+import struct
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -250,7 +252,7 @@ class SimResult:
         if want != hashlib.sha256(raw).hexdigest():
             try:
                 zipfile.ZipFile(io.BytesIO(raw)).close()
-            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+            except _ZIP_ERRORS as exc:
                 raise ResultFileError(f"{npz}: not a readable saved run ({type(exc).__name__}: {exc}; truncated, or "
                                       f"not a .npz)") from None
             raise ResultFileError(f"{js} does not belong to {npz.name}: the SHA-256 it records is not the signals "
@@ -268,6 +270,10 @@ class SimResult:
         return res
 
 
+#: what reading a damaged zip archive can raise (a bad version field: NotImplementedError; a
+#: damaged stream: zlib.error; a short header: struct.error)
+_ZIP_ERRORS = (zipfile.BadZipFile, zlib.error, struct.error, OSError, ValueError, EOFError, RuntimeError, KeyError,
+               OverflowError, IndexError)
 #: largest signals file :meth:`SimResult.load` reads (bytes): an hour at 1 kHz of a 7-joint arm's
 #: signals, compressed, is far below
 MAX_NPZ_BYTES = 4 << 30
@@ -287,7 +293,7 @@ def _read_arrays(npz: Path, raw: bytes) -> dict:
 
     try:
         zf = zipfile.ZipFile(io.BytesIO(raw))
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+    except _ZIP_ERRORS as exc:
         raise bad(f"{type(exc).__name__}: {exc}") from None
     total = 0
     with zf:
@@ -302,7 +308,7 @@ def _read_arrays(npz: Path, raw: bytes) -> dict:
                         raise ValueError(f"unsupported .npy format version {version}")
                     shape, fortran, dtype = reader(fh)
                     offset = fh.tell()
-            except (zipfile.BadZipFile, OSError, ValueError, EOFError, SyntaxError) as exc:
+            except (*_ZIP_ERRORS, SyntaxError) as exc:
                 raise bad(f"array {name!r}: {type(exc).__name__}: {exc}") from None
             if dtype.hasobject:
                 raise bad(f"ValueError: Object arrays cannot be loaded when allow_pickle=False (array {name!r})")
@@ -316,7 +322,7 @@ def _read_arrays(npz: Path, raw: bytes) -> dict:
         try:
             with np.load(io.BytesIO(raw), allow_pickle=False) as data:
                 return {k: data[k] for k in data.files}
-        except (zipfile.BadZipFile, EOFError, ValueError, OSError, KeyError) as exc:
+        except _ZIP_ERRORS as exc:
             raise bad(f"{type(exc).__name__}: {exc}") from None
 
 
