@@ -139,3 +139,15 @@ def test_a_zip_of_an_unknown_version_is_refused_in_one_line(tmp_path):
     (tmp_path / "r.npz").write_bytes(bytes(data))
     with pytest.raises(ResultFileError, match=r"r\.npz: not a readable saved run \(NotImplementedError"):
         SimResult.load(stem)
+
+
+def test_load_takes_the_stem_or_either_file(tmp_path):
+    stem = _small_run(tmp_path)
+    for name in ("r", "r.npz", "r.json"):
+        assert SimResult.load(tmp_path / name).t.size == 5
+    (tmp_path / "d.npz").mkdir()
+    (tmp_path / "d.json").write_text("{}")
+    with pytest.raises(ResultFileError, match=r"d\.npz: a folder, not a saved run's file"):
+        SimResult.load(tmp_path / "d")
+    with pytest.raises(FileNotFoundError, match=r"nope\.npz: no such file"):
+        SimResult.load(tmp_path / "nope.npz")

@@ -209,6 +209,7 @@ class SimResult:
     @classmethod
     def load(cls, stem: str | Path) -> "SimResult":
         """The run saved as ``stem.npz`` + ``stem.json`` by :meth:`save`, checked (:meth:`check`).
+        ``stem`` may also name one of the two files (``run.npz`` or ``run.json``).
 
         Raises
         ------
@@ -226,8 +227,12 @@ class SimResult:
         type against the bytes it holds and the machine's memory; only then are the arrays read.
         """
         stem = Path(stem)
+        if stem.suffix in (".npz", ".json") and not _with_ext(stem, ".npz").is_file():
+            stem = stem.with_suffix("")      # one of the two files named: the run it belongs to
         npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
         for f in (npz, js):
+            if f.is_dir():
+                raise ResultFileError(f"{f}: a folder, not a saved run's file (a saved run is {npz.name} + {js.name})")
             if not f.is_file():
                 raise FileNotFoundError(f"{f}: no such file (a saved run is {npz.name} + {js.name})")
         for f, limit in ((npz, MAX_NPZ_BYTES), (js, MAX_META_BYTES)):
