@@ -8,7 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from admit_course.loop.simulate import FINGERPRINT, META_FINGERPRINT, ResultFileError, SimResult, _meta_digest
+from admit_course.loop.simulate import FINGERPRINT, META_FINGERPRINT, ResultFileError, SimResult
 
 
 def _small_run(tmp_path, name="r"):

@@ -5,7 +5,6 @@ budget (:mod:`hypothesis_profiles`)."""
 from __future__ import annotations
 
 import copy
-import json
 import math
 import tempfile
 import tomllib

@@ -4,7 +4,6 @@ never another exception, never a silent wrong result. About 1050 cases per reade
 budget (:mod:`hypothesis_profiles`)."""
 from __future__ import annotations
 
-import math
 import tempfile
 from pathlib import Path
 
