@@ -340,3 +340,25 @@ def test_demo_outputs_are_one_set(tmp_path, monkeypatch):
         demo.run_demo(out, duration=1.2, progress=False)
     assert sorted(p.name for p in out.iterdir()) == sorted(demo.OUTPUTS)
     assert all((out / n).read_text() == "previous" for n in demo.OUTPUTS)
+
+
+@pytest.mark.parametrize("jobs", ["-3", "0", "x", "1.5"])
+def test_book_jobs_are_checked_before_anything_is_staged(tmp_path, capsys, jobs):
+    """Before: a bad --jobs was found by Sphinx, after the chapters were staged."""
+    with pytest.raises(SystemExit) as exc:
+        main(["book", "--out", str(tmp_path / "b"), "--jobs", jobs])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--jobs" in err and "whole number >= 1 or 'auto'" in err
+    assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("runs", ["0", "-5", "1000000"])
+def test_experiment_runs_are_checked_before_anything_is_touched(tmp_path, capsys, monkeypatch, runs):
+    from admit_course import experiments
+
+    monkeypatch.setattr(experiments.get("robustness"), "run", lambda *a, **k: pytest.fail("the experiment ran"))
+    (tmp_path / "metrics.json").write_text("previous")
+    assert main(["experiment", "robustness", "--out", str(tmp_path), "--runs", runs]) == 2
+    assert "--runs must be a whole number from 1 to 100,000" in capsys.readouterr().err
+    assert (tmp_path / "metrics.json").read_text() == "previous"

@@ -30,7 +30,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--allow-unexecuted", action="store_true",
                         help="accept notebooks without stored outputs (the student release): "
                              "their chapters show the code only")
-    parser.add_argument("--jobs", default="1", help="Sphinx processes (a number or 'auto'; default 1)")
+    parser.add_argument("--jobs", type=_jobs, default="1", help="Sphinx processes (a number or 'auto'; default 1)")
+
+
+def _jobs(value: str) -> str:
+    """``--jobs``: ``auto`` or a whole number >= 1, checked before anything is staged."""
+    if value == "auto" or (value.isdigit() and int(value) >= 1):
+        return value
+    raise argparse.ArgumentTypeError(f"must be a whole number >= 1 or 'auto', got {value!r}")
 
 
 def run(args) -> int:

@@ -12,6 +12,8 @@ from pathlib import Path
 from admit_course.commands import folder
 
 HELP = "run one experiment (figures + metrics.json); see `experiment --list`"
+#: most runs --runs may ask for (a robustness study of 100,000 short runs is hours on a cluster)
+MAX_RUNS = 100_000
 
 
 def add_arguments(parser):
@@ -71,6 +73,10 @@ def run(args) -> int:
     from admit_course.atomic import check_writable, remove, write_json
 
     mod = experiments.get(args.name)
+    if args.runs is not None and not 1 <= args.runs <= MAX_RUNS:
+        raise ValueError(f"--runs must be a whole number from 1 to {MAX_RUNS:,}, got {args.runs}")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise ValueError("--scheduler must name a dask scheduler's address (e.g. tcp://127.0.0.1:8786), got ''")
     extra = {k: v for k, v in (("runs", args.runs), ("scheduler", args.scheduler)) if v is not None}
     import inspect
     unknown = sorted(set(extra) - set(inspect.signature(mod.run).parameters))
