@@ -276,12 +276,15 @@ def test_out_naming_a_device_or_fifo_is_refused(tmp_path, capsys):
 
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
-    for target in ("/dev/null", "/dev/stdout", str(fifo)):
+    null, stdout = tmp_path / "null", tmp_path / "stdout"
+    null.symlink_to("/dev/null")             # the devices through links in tmp_path: a regression here
+    stdout.symlink_to("/dev/stdout")         # replaces a link, never the machine's /dev/null
+    for target in (str(null), str(stdout), str(fifo)):
         assert main(["angles", str(FIG8), "--out", target, "--rate", "50"]) == 2
         assert "not a regular file" in _one_line_error(capsys)
         assert main(["angles", str(FIG8), "--out", str(tmp_path / "o.csv"), "--report", target]) == 2
         assert "--report" in _one_line_error(capsys)
-    assert stat.S_ISCHR(os.stat("/dev/null").st_mode) and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert null.is_symlink() and stdout.is_symlink() and stat.S_ISFIFO(os.stat(fifo).st_mode)
     assert not (tmp_path / "o.csv").exists()
 
 

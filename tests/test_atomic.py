@@ -138,9 +138,14 @@ def test_a_device_fifo_or_socket_is_never_replaced(tmp_path):
     link.symlink_to("/dev/null")
     dangling = tmp_path / "dangling"
     dangling.symlink_to(tmp_path / "nowhere")
+    stdout = tmp_path / "stdout-link"
+    stdout.symlink_to("/proc/self/fd/1")
     try:
-        for target, kind in ((Path("/dev/null"), "character device"), (fifo, "FIFO"), (sock_path, "socket"),
-                             (link, "character device"), (dangling, "symlink to nothing")):
+        with pytest.raises(ValueError, match="character device, not a regular file"):
+            check_target(Path("/dev/null"), "--out")     # only checked here: a failing write would replace it
+        # writes are tried only on names in tmp_path (a regression replaces a link, never a device)
+        for target, kind in ((fifo, "FIFO"), (sock_path, "socket"), (link, "character device"),
+                             (dangling, "symlink to nothing"), (stdout, "not a regular file")):
             with pytest.raises(ValueError, match=kind):
                 check_target(target, "--out")
             with pytest.raises(ValueError, match=kind):
