@@ -317,6 +317,61 @@ SCHEMAS: dict[str, dict] = {
             "p": _vec("1/s, the prescribed convergence rates of the sweep", length=None, gt=0),
         },
     },
+    "observers": {
+        "duration": _f("s, each run (the push starts at push.t_start)", gt=0),
+        "arm": _ARM,
+        "active": _ACTIVE,
+        "observers": Key("strs", doc="the observers compared (admit_course.experiments.observers.OBSERVERS)"),
+        "scenarios": Key("strs", doc="the scenarios run (admit_course.experiments.observers.SCENARIOS)"),
+        "workers": Key("int", default=2, ge=1, le=256, doc="processes of the LocalCluster"),
+        "tuning": {
+            "omega": _f("rad/s, the one bandwidth of every observer", gt=0),
+            "kalman_P0_tau": _f("(N m)^2, the Kalman filter's initial torque variance", gt=0),
+            "super_twisting_L": _f("N m/s, the torque rate the sliding terms are sized for", ge=0),
+        },
+        "push": {
+            "force": _vec("N, world frame", length=3),
+            "t_start": _f("s, the push starts (inside the run)", gt=0),
+            "link": Key("str", doc="URDF link pushed (on the configured arm, moved by an active joint)"),
+        },
+        "contact": {
+            "ramp_time": _f("s, the ramp's rise", gt=0),
+            "frequency": _f("Hz, the oscillating contact", gt=0),
+            "piece": _f("s, a varying push is held constant over pieces of this length", gt=0),
+        },
+        "controller": {
+            "kp": _vec("N m/rad, PD + gravity", gt=0, scalar=True),
+            "kd": _vec("N m s/rad", gt=0, scalar=True),
+        },
+        "motion": {
+            "amplitude": _vec("rad, of the moving scenarios' sinusoid", ge=0, scalar=True),
+            "period": _vec("s; > 2 ms", gt=0.002, scalar=True),
+        },
+        "uncertainty": dict(_PAYLOAD) | {
+            "viscous": _vec("N m s/rad, joint friction", ge=0),
+            "coulomb": _vec("N m, joint friction", ge=0),
+            "v_s": _f("rad/s, smooth sign's scale", gt=0),
+        },
+        "noise": {
+            "low_q_std": _f("rad", ge=0), "low_qd_std": _f("rad/s", ge=0),
+            "high_q_std": _f("rad", ge=0), "high_qd_std": _f("rad/s", ge=0),
+            "seed": Key("int", ge=0, doc="noise seed"),
+        },
+        "metrics": {
+            "steady_time": _f("s, the steady window is the run's last steady_time seconds", gt=0),
+            "min_torque": _f("N m, below this a joint has no % metrics", ge=0),
+            "steady_limit_pct": _f("%, the steady error every observer must meet on the step push", gt=0),
+        },
+        "detection": {
+            "noise": Key("str", choices=("low", "high"), doc="noise level of the detection runs"),
+            "false_alarm": _f("per-sample false-alarm rate of the threshold", gt=0, lt=1),
+            "settle": _f("s, samples before this are not counted", ge=0),
+            "window_delay": _f("s after the push starts, from which the alarm is counted", ge=0),
+            "required_probability": _f("detection probability that counts as detected", gt=0, le=1),
+            "magnitudes": _vec("N, the pushes of the sweep", length=None, gt=0),
+            "seeds": _vec("noise seeds: calibration, validation, first push run (integers)", length=3, ge=0),
+        },
+    },
 }
 
 _DT_MESSAGE = ("'{path}': dt is not a configuration key: the plant steps at a fixed dt = 1 ms (Baxter's; the "
@@ -540,6 +595,8 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
         why = _link_problem(key, link, arm, active, what)
         if why:
             problems.append(why)
+    if experiment == "observers":
+        _observer_names(cfg, problems)
     duration = g("duration")
     # the funnel, for each experiment's section
     for sec in ("funnel", "controller.funnel"):
@@ -613,6 +670,28 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 problems.append(f"animation.file = {f!r} must end in .gif or .mp4")
             if f is not None and Path(f).name != f:
                 problems.append(f"animation.file = {f!r} must be a file name (it is written in the output folder)")
+
+
+def _observer_names(cfg: dict, problems: list) -> None:
+    """The observer benchmark: its observers and scenarios must be ones it knows (the valid names in
+    the message), each listed once; its push inside the run."""
+    from admit_course.experiments.observers import OBSERVERS, SCENARIOS
+
+    for key, valid in (("observers", OBSERVERS), ("scenarios", SCENARIOS)):
+        names = cfg.get(key)
+        if not isinstance(names, list):
+            continue
+        bad = [x for x in names if x not in valid]
+        if bad:
+            problems.append(f"{key}: unknown {', '.join(repr(b) for b in bad)}; valid: {', '.join(valid)}")
+        elif len(set(names)) != len(names):
+            problems.append(f"{key} lists a name twice: {names}")
+    t0, T = _get(cfg, "push.t_start"), cfg.get("duration")
+    if t0 is not None and T is not None and not t0 < T:
+        problems.append(f"push.t_start = {t0:g} s must be inside the run (duration = {T:g} s)")
+    seeds = _get(cfg, "detection.seeds")
+    if isinstance(seeds, list) and not all(float(x).is_integer() for x in seeds):
+        problems.append(f"detection.seeds must be integers, got {seeds}")
 
 
 def _check_recording(rel, key: str, problems: list) -> None:
