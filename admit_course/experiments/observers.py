@@ -183,7 +183,7 @@ def detection_specs(cfg: dict) -> list[dict]:
     out = []
     for role, seed, mag in ([("calibration", d["seeds"][0], 0.0), ("validation", d["seeds"][1], 0.0)]
                             + [(f"push_{m:g}N", d["seeds"][2] + i, m) for i, m in enumerate(d["magnitudes"])]):
-        s = dict(base, scenario=f"detect_{role}", magnitude=mag,
+        s = dict(base, scenario=f"detect_{role}", magnitude=mag, duration=d["duration"],
                  noise={"q_std": n[f"{level}_q_std"], "qd_std": n[f"{level}_qd_std"], "seed": int(seed)})
         out.append(s)
     return out
@@ -339,9 +339,13 @@ def cost_per_step(name: str, model, dt: float, tuning: dict, res, backend: str, 
     q, qd, tau = res["q_meas"], res["qd_meas"], res["tau_applied"]
     rows = [(q[k].copy(), qd[k].copy(), tau[k - 1].copy()) for k in range(1, q.shape[0])]
     best = math.inf
-    for _ in range(repeats):
+    for i in range(repeats + 1):          # the first pass loads the compiled code: not timed
         obs = make_observer(name, model, dt, tuning, backend=backend)
         obs.reset(q[0], qd[0])
+        if i == 0:
+            for a, b, c in rows[:50]:
+                obs.update(a, b, c)
+            continue
         t0 = time.perf_counter()
         for a, b, c in rows:
             obs.update(a, b, c)
@@ -417,21 +421,27 @@ def acceptance_lines(rows: list[dict], joints, limit: float) -> dict:
     return out
 
 
-def simulate_all(config: dict, scheduler: str | None = None, progress: bool = True) -> dict:
-    """Every scenario and detection run of the configuration, as dask tasks: ``{name: SimResult}``."""
+def simulate_all(config: dict, scheduler: str | None = None, progress: bool = True, serial: bool = False) -> dict:
+    """Every scenario and detection run of the configuration: ``{name: SimResult}``. The runs are
+    dask tasks (:func:`admit_course.experiments.robustness.map_runs`), or, with ``serial``, run one
+    after the other in this process (the same results: each run is deterministic)."""
     from admit_course.experiments.robustness import map_runs
 
     observers = select(config["observers"], OBSERVERS, "observer")
     scenarios = select(config["scenarios"], SCENARIOS, "scenario")
     specs = [scenario_spec(s, config) for s in scenarios] + detection_specs(config)
     tasks = [{"config": config, "spec": s, "observers": observers} for s in specs]
-    results = map_runs(run_scenario, tasks, scheduler=scheduler, workers=config["workers"], progress=progress,
-                       desc="observer benchmark")
+    if serial:
+        results = [run_scenario(task) for task in tasks]
+    else:
+        results = map_runs(run_scenario, tasks, scheduler=scheduler, workers=config["workers"], progress=progress,
+                           desc="observer benchmark")
     return {s["scenario"]: r for s, r in zip(specs, results)}
 
 
-def run(config: dict, out: Path, progress: bool = True, scheduler: str | None = None) -> dict:
-    """Run the benchmark; write the runs, the leaderboard, the figures and ``metrics.json``."""
+def run(config: dict, out: Path, progress: bool = True, scheduler: str | None = None, serial: bool = False) -> dict:
+    """Run the benchmark; write the runs, the leaderboard, the figures and ``metrics.json``
+    (``scheduler``: a dask scheduler's address, else a LocalCluster; ``serial``: no cluster)."""
     from admit_course.estimation import benchmark_plots
     from admit_course.robot.baxter import Baxter
 
@@ -439,7 +449,7 @@ def run(config: dict, out: Path, progress: bool = True, scheduler: str | None = 
     select(config["observers"], OBSERVERS, "observer")       # names checked before a cluster starts
     select(config["scenarios"], SCENARIOS, "scenario")
     t0 = time.perf_counter()
-    runs = simulate_all(config, scheduler=scheduler, progress=progress)
+    runs = simulate_all(config, scheduler=scheduler, progress=progress, serial=serial)
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     for name, res in runs.items():

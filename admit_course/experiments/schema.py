@@ -364,6 +364,7 @@ SCHEMAS: dict[str, dict] = {
         },
         "detection": {
             "noise": Key("str", choices=("low", "high"), doc="noise level of the detection runs"),
+            "duration": _f("s, each detection run", gt=0),
             "false_alarm": _f("per-sample false-alarm rate of the threshold", gt=0, lt=1),
             "settle": _f("s, samples before this are not counted", ge=0),
             "window_delay": _f("s after the push starts, from which the alarm is counted", ge=0),
