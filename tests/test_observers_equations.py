@@ -256,3 +256,14 @@ def test_observer_design_input_is_checked(baxter):
         DisturbanceObserver(baxter.model, 1e-3, 0.0)
     with pytest.raises(ObserverError, match="call reset"):
         SuperTwistingObserver(baxter.model, 1e-3, OMEGA).update(np.zeros(2), np.zeros(2), np.zeros(2))
+
+
+def test_the_observers_model_is_the_urdfs_or_the_catalogues_never_the_plants(baxter, cfg):
+    assert O.observer_model(O.scenario_spec("step", cfg), baxter) is baxter.fast_model
+    spec = O.scenario_spec("mismatch", cfg)
+    cat = O.observer_model(spec, baxter)
+    q = baxter.q
+    rel = np.linalg.norm(cat.G(q) - baxter.model.G(q)) / np.linalg.norm(baxter.model.G(q))
+    assert rel > 0.01                                   # a model error the observers must read as force
+    again = O.observer_model(spec, baxter)              # seeded: the same catalogue every time
+    np.testing.assert_array_equal(cat.G(q), again.G(q))

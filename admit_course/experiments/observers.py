@@ -165,6 +165,7 @@ def scenario_spec(name: str, cfg: dict) -> dict:
         spec["friction"] = True
     if name == "mismatch":
         spec["model"] = "catalogue"
+        spec["perturbation"] = dict(cfg["mismatch"])
     if name in ("noise_low", "noise_high"):
         level = name.split("_")[1]
         n = cfg["noise"]
@@ -223,16 +224,17 @@ def forces_of(spec: dict) -> list:
 
 
 def observer_model(spec: dict, plant):
-    """The model the observers are given: the URDF's nominal one (compiled), or the catalogue
-    model of the mismatch scenario. Never the plant's own ``true_model``."""
+    """The model the observers are given: the URDF's nominal one (compiled), or, in the mismatch
+    scenario, the catalogue model (:mod:`admit_course.robot.catalogue`: the URDF's link masses,
+    centres and inertias perturbed, seeded; built from the URDF and the plant's joint names and
+    posture only). Never the plant's own ``true_model``."""
     if spec["model"] == "nominal":
         return plant.fast_model
-    try:
-        from admit_course.robot import catalogue
-    except ImportError:
-        raise RuntimeError("scenario 'mismatch' needs the catalogue model (admit_course.robot.catalogue), "
-                           "which this installation does not have; leave 'mismatch' out of scenarios") from None
-    return catalogue.catalogue_model(plant)   # pragma: no cover (interface of the catalogue module)
+    from admit_course.robot.catalogue import Perturbation, catalogue_model_for
+    from admit_course.robot.dynamics_symbolic import compile_dynamics
+
+    model = catalogue_model_for(plant, Perturbation.from_config(spec["perturbation"]))
+    return compile_dynamics(model) if model.n <= 3 else model    # as Baxter.fast_model
 
 
 def run_scenario(task: dict):
@@ -266,7 +268,12 @@ def run_scenario(task: dict):
                                                        name=name, scenario=spec["scenario"], dt=spec["dt"])
         res.meta.update({"observers": list(task["observers"]), "tuning": cfg["tuning"],
                          "observer_model": "URDF nominal (Baxter.fast_model)" if spec["model"] == "nominal"
-                         else "catalogue model"})
+                         else f"catalogue model (robot.catalogue, {spec['perturbation']})"})
+        if spec["model"] != "nominal":          # how far the observers' model lies from the plant's, over the run
+            from admit_course.robot.catalogue import Perturbation, catalogue_model_for, model_mismatch
+
+            readable = catalogue_model_for(plant, Perturbation.from_config(spec["perturbation"]))
+            res.meta["model_mismatch"] = model_mismatch(readable, plant.true_model, res["q"][:: max(1, len(res.t) // 20)])
         return res
     finally:
         plant.close()

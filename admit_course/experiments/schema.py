@@ -352,6 +352,12 @@ SCHEMAS: dict[str, dict] = {
             "coulomb": _vec("N m, joint friction", ge=0),
             "v_s": _f("rad/s, smooth sign's scale", gt=0),
         },
+        "mismatch": {
+            "mass": _f("relative bound of each link's mass error in the catalogue", ge=0, lt=1),
+            "com": _f("m, bound of each coordinate of a link's centre-of-mass shift", ge=0),
+            "inertia": _f("relative bound of each second moment's change beyond the mass scaling", ge=0, lt=1),
+            "seed": Key("int", ge=0, doc="the catalogue's seed"),
+        },
         "noise": {
             "low_q_std": _f("rad", ge=0), "low_qd_std": _f("rad/s", ge=0),
             "high_q_std": _f("rad", ge=0), "high_qd_std": _f("rad/s", ge=0),
