@@ -31,20 +31,26 @@ def fig_scenario(res, title: str = "", observers=None) -> Figure:
     return fig
 
 
-def fig_tradeoff(omegas, noise_rms, rise_ms, label: str = "") -> Figure:
-    """Bandwidth against noise: the estimate's noise (RMS, N m) and its rise time (ms) per ω."""
-    fig = Figure(figsize=(7, 3.2), dpi=DPI, layout="constrained")
-    ax = fig.subplots()
-    ax.plot(omegas, noise_rms, "o-", color="C0", label="noise in τ̂ (RMS, N m)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("bandwidth ω (rad/s)")
-    ax.set_ylabel("noise in τ̂ (N m)", color="C0")
-    ax2 = ax.twinx()
-    ax2.plot(omegas, rise_ms, "s--", color="C3", label="90 % rise time (ms)")
-    ax2.set_yscale("log")
-    ax2.set_ylabel("90 % rise time (ms)", color="C3")
-    ax.grid(alpha=0.3, which="both")
-    if label:
-        ax.set_title(label)
+def fig_tradeoff(omegas, curves: dict, title: str = "") -> Figure:
+    """Bandwidth against noise: per observer (``curves[name] = (noise_rms, rise_ms)``), the noise its
+    estimate passes (RMS, N m; left) and its 90 % rise time (ms; right) at each bandwidth ω (rad/s)."""
+    from matplotlib.ticker import NullFormatter
+
+    fig = Figure(figsize=(9, 3.4), dpi=DPI, layout="constrained")
+    ax_noise, ax_rise = fig.subplots(1, 2, sharex=True)
+    for i, (name, (noise_rms, rise_ms)) in enumerate(curves.items()):
+        ax_noise.plot(omegas, noise_rms, "o-", color=f"C{i}", label=name)
+        ax_rise.plot(omegas, rise_ms, "s--", color=f"C{i}", label=name)
+    for ax, label in ((ax_noise, "noise in τ̂, no contact (N m RMS)"), (ax_rise, "90 % rise time (ms)")):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(list(omegas))
+        ax.set_xticklabels([f"{w:g}" for w in omegas])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel("bandwidth ω (rad/s)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
     return fig
