@@ -105,6 +105,9 @@ def test_kalman_filter_equals_filterpy(baxter, moving_run):
         theirs[k] = kf.x[n:]
     np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-9)
     assert np.abs(theirs).max() > 1.0       # the push is in the data
+    library = O.estimate(MomentumKalmanFilter(baxter.fast_model, dt, OMEGA, P0_tau=100.0, backend="filterpy"),
+                         q, qd, tau, name="kalman", scenario="moving", dt=dt)
+    np.testing.assert_allclose(library, theirs, rtol=0, atol=1e-9)
 
 
 def test_kalman_covariance_converges_to_the_discrete_riccati_solution(baxter):

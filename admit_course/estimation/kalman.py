@@ -23,7 +23,8 @@ eqs. (13)–(18) with bandwidth ``ω`` (``Q_τ / R_c = ω⁴``, notebook 03). Th
 the measured momentum (``P_pp = 0``) with the torque unknown: ``P_ττ = P0_tau`` (N m)².
 
 The estimate equals filterpy's ``KalmanFilter`` run on the same data (the tests hold them equal
-to 1e-9); this module writes the equations out so that they can be read beside [1].
+to 1e-9); this module writes the equations out so that they can be read beside [1], and
+``backend="filterpy"`` runs the same filter as a ``filterpy.kalman.KalmanFilter``.
 
 References
 ----------
@@ -85,6 +86,8 @@ class MomentumKalmanFilter:
         Continuous measurement-noise density; only ``q_τ / r_c`` matters in steady state.
     P0_tau : float
         (N m)², the initial variance of the torque state.
+    backend : {"numpy", "filterpy"}
+        :func:`kalman_step` as written here, or filterpy's ``KalmanFilter`` (same estimates).
 
     Attributes
     ----------
@@ -93,7 +96,10 @@ class MomentumKalmanFilter:
     F, B, H, Q, R : the filter's matrices (:func:`kalman_matrices`)
     """
 
-    def __init__(self, model, dt: float, omega, r_c=1.0, P0_tau: float = 100.0):
+    def __init__(self, model, dt: float, omega, r_c=1.0, P0_tau: float = 100.0, backend: str = "numpy"):
+        if backend not in ("numpy", "filterpy"):
+            raise ObserverError(f"backend must be 'numpy' or 'filterpy', got {backend!r}")
+        self.backend = backend
         self.model, self.dt = model, _dt(dt)
         self.n = n = _model_size(model)
         omega = _positive_diagonal("omega", omega, n)
@@ -118,6 +124,13 @@ class MomentumKalmanFilter:
         M, _, _, qd0 = self._before
         self.x = np.r_[M @ qd0, np.zeros(n)]                # eq. (5)
         self.P = self.initial_covariance()
+        self._kf = None
+        if self.backend == "filterpy":
+            from filterpy.kalman import KalmanFilter
+
+            kf = self._kf = KalmanFilter(dim_x=2 * n, dim_z=n, dim_u=n)
+            kf.F, kf.B, kf.H, kf.Q, kf.R = self.F, self.B, self.H, self.Q, self.R
+            kf.x, kf.P = self.x.copy(), self.P.copy()
         return np.zeros(n)
 
     def update(self, q, qd, tau) -> np.ndarray:
@@ -127,7 +140,12 @@ class MomentumKalmanFilter:
         n = self.n
         now = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
         z, u_bar = momentum_balance(self._before, now, vector(tau, n, "tau", error=ObserverError), self.dt)
-        self.x, self.P = kalman_step(self.x, self.P, u_bar, z, self.F, self.B, self.H, self.Q, self.R)
+        if self._kf is None:
+            self.x, self.P = kalman_step(self.x, self.P, u_bar, z, self.F, self.B, self.H, self.Q, self.R)
+        else:
+            self._kf.predict(u=u_bar)
+            self._kf.update(z)
+            self.x, self.P = self._kf.x.copy(), self._kf.P.copy()
         self._before = now
         return self.x[n:].copy()
 
