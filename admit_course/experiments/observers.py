@@ -365,10 +365,15 @@ def _fmt(v, spec: str = ".3g") -> str:
     return "—" if v is None else format(v, spec)
 
 
-def leaderboard_markdown(rows: list[dict], per_observer: dict, joints, acceptance: dict) -> str:
+def leaderboard_markdown(rows: list[dict], per_observer: dict, joints, acceptance: dict, tuning: dict | None = None) -> str:
     """The leaderboard as Markdown: per scenario, each observer's metrics, and against Riccati."""
     out = io.StringIO()
     out.write("# Observer benchmark on Baxter\n\n")
+    if tuning is not None:
+        out.write(f"Observers (each on the URDF's nominal model; the catalogue model in 'mismatch'), one bandwidth "
+                  f"ω = {tuning['omega']:g} rad/s for all: " + "; ".join(f"{k}: {v}" for k, v in OBSERVERS.items())
+                  + f". Kalman filter's initial torque variance {tuning['kalman_P0_tau']:g} (N m)², super-twisting "
+                  f"rate bound L = {tuning['super_twisting_L']:g} N m/s.\n\n")
     out.write("Per scenario: RMS error over the run (both joints, N m), 90 % rise time (ms) and steady error (%) "
               "of each joint, and how the RMS error compares with the Riccati observer's (+ worse, − better; "
               "steady error: difference in percentage points).\n\n")
@@ -479,7 +484,7 @@ def run(config: dict, out: Path, progress: bool = True, scheduler: str | None = 
     write_csv(rows, out / "leaderboard.csv")
     write_csv([{"observer": k, **{kk: vv for kk, vv in v.items() if not isinstance(vv, list)}}
                for k, v in per_observer.items()], out / "observers.csv")
-    atomic.write_text(out / "leaderboard.md", leaderboard_markdown(rows, per_observer, joints, acceptance))
+    atomic.write_text(out / "leaderboard.md", leaderboard_markdown(rows, per_observer, joints, acceptance, config["tuning"]))
     for s in config["scenarios"]:
         atomic.save_figure(benchmark_plots.fig_scenario(runs[s], SCENARIOS[s]), out / f"fig_{s}.png")
     return {
