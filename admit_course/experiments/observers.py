@@ -67,7 +67,7 @@ COMPILED = ("riccati", "residual", "second_order")
 SCENARIOS = {
     "step": "a step push, arm held, exact model",
     "ramp": "the push ramps up, then holds",
-    "sinusoid": "a pressing contact oscillating at contact.frequency",
+    "sinusoid": "a contact pressing and releasing, F (1 - cos 2 pi f t) / 2 (f: contact.frequency)",
     "moving_1khz": "a step push while the arm moves (sinusoidal reference), 1 kHz loop",
     "moving_200hz": "the same at a 200 Hz loop",
     "payload": "an unknown payload at the gripper (plant only), step push",
