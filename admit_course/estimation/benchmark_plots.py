@@ -5,7 +5,6 @@ Every function returns a :class:`matplotlib.figure.Figure`; a run is a
 """
 from __future__ import annotations
 
-import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = ["fig_scenario", "fig_tradeoff"]
