@@ -31,7 +31,8 @@ def _csv_rows(path):
 def test_the_leaderboard_recomputes_from_the_saved_runs(bench):
     cfg, out, _ = bench
     res = SimResult.load(out / "runs" / "step")          # the saved run alone: signals + metadata
-    again = O.scenario_rows(res, cfg)
+    again = O.scenario_rows(res)                         # with the metrics' settings it was saved with
+    assert again == O.scenario_rows(res, cfg)
     saved = [r for r in _csv_rows(out / "leaderboard.csv") if r["scenario"] == "step"]
     assert [r["observer"] for r in saved] == [r["observer"] for r in again] == list(O.OBSERVERS)
     for a, s in zip(again, saved):
@@ -42,6 +43,18 @@ def test_the_leaderboard_recomputes_from_the_saved_runs(bench):
                 assert s[key] == "", (a["observer"], key)
             else:
                 assert s[key] == str(v)
+
+
+def test_detection_recomputes_from_the_saved_runs(bench):
+    _, out, _ = bench
+    runs = {p.name[:-4]: SimResult.load(p.with_suffix("")) for p in sorted((out / "runs").glob("detect_*.npz"))}
+    again = O.detection_rows(runs)
+    saved = {r["observer"]: r for r in _csv_rows(out / "observers.csv")}
+    assert set(again) == set(saved) == set(O.OBSERVERS)
+    for name, d in again.items():
+        assert float(saved[name]["threshold_nm"]) == pytest.approx(d["threshold_nm"], rel=1e-12)
+        assert float(saved[name]["false_alarm_validation"]) == pytest.approx(d["false_alarm_validation"], rel=1e-12)
+        assert saved[name]["smallest_detected_n"] == ("" if d["smallest_detected_n"] is None else str(d["smallest_detected_n"]))
 
 
 def test_every_file_is_written(bench):

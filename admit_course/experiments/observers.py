@@ -267,6 +267,7 @@ def run_scenario(task: dict):
             res.signals[f"tau_hat__{name}"] = estimate(obs, res["q_meas"], res["qd_meas"], res["tau_applied"],
                                                        name=name, scenario=spec["scenario"], dt=spec["dt"])
         res.meta.update({"observers": list(task["observers"]), "tuning": cfg["tuning"],
+                         "metrics_settings": cfg["metrics"], "detection_settings": cfg["detection"],
                          "observer_model": "URDF nominal (Baxter.fast_model)" if spec["model"] == "nominal"
                          else f"catalogue model (robot.catalogue, {spec['perturbation']})"})
         if spec["model"] != "nominal":          # how far the observers' model lies from the plant's, over the run
@@ -280,9 +281,10 @@ def run_scenario(task: dict):
 
 
 # ------------------------------------------------------------------------------ metrics
-def scenario_rows(res, cfg: dict) -> list[dict]:
-    """The leaderboard rows of one saved scenario run: one per observer (its metrics per joint)."""
-    m = cfg["metrics"]
+def scenario_rows(res, cfg: dict | None = None) -> list[dict]:
+    """The leaderboard rows of one saved scenario run: one per observer (its metrics per joint).
+    The metrics' settings are ``cfg["metrics"]``, or, without ``cfg``, the ones the run was saved with."""
+    m = cfg["metrics"] if cfg is not None else res.meta["metrics_settings"]
     spec = res.meta["spec"]
     t, tau = res.t, res["tau_ext"]
     T = spec["duration"]
@@ -317,13 +319,14 @@ def scenario_rows(res, cfg: dict) -> list[dict]:
     return rows
 
 
-def detection_rows(runs: dict, cfg: dict) -> dict:
+def detection_rows(runs: dict, cfg: dict | None = None) -> dict:
     """Per observer: the threshold (calibration run), the false-alarm rate on the validation run,
-    the detection probability of each push of the sweep and the smallest push detected."""
+    the detection probability of each push of the sweep and the smallest push detected. The
+    settings are ``cfg["detection"]``, or, without ``cfg``, the ones the runs were saved with."""
     from admit_course.estimation.scores import alarm_rate, detection_threshold, smallest_detected
 
-    d = cfg["detection"]
     cal, val = runs["detect_calibration"], runs["detect_validation"]
+    d = cfg["detection"] if cfg is not None else cal.meta["detection_settings"]
     pushes = [(s, runs[s]) for s in runs if s.startswith("detect_push_")]
     out = {}
     for name in cal.meta["observers"]:
