@@ -445,6 +445,8 @@ def simulate_all(config: dict, scheduler: str | None = None, progress: bool = Tr
     observers = select(config["observers"], OBSERVERS, "observer")
     scenarios = select(config["scenarios"], SCENARIOS, "scenario")
     specs = [scenario_spec(s, config) for s in scenarios] + detection_specs(config)
+    # the longest runs first, so that the last task to finish is a short one (the results keep their names)
+    specs.sort(key=lambda s: -s["duration"] / s["dt"])
     tasks = [{"config": config, "spec": s, "observers": observers} for s in specs]
     if serial:
         results = [run_scenario(task) for task in tasks]
