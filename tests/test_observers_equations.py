@@ -248,6 +248,9 @@ def test_unknown_observer_or_scenario_is_refused_with_the_valid_names(baxter, cf
     bad.write_text(src.replace('observers = ["riccati",', 'observers = ["kalmann", "riccati",'))
     with pytest.raises(ConfigError, match=r"observers: unknown 'kalmann'; valid: riccati, residual, second_order"):
         load_config(bad, experiment="observers")
+    bad.write_text(src.replace("force = [5.0, 5.0, -10.0]", "force = [0.0, 0.0, 0.0]"))
+    with pytest.raises(ConfigError, match=r"push.force = \[0, 0, 0\] is no push"):
+        load_config(bad, experiment="observers")
 
 
 def test_observer_design_input_is_checked(baxter):

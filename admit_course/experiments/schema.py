@@ -696,6 +696,9 @@ def _observer_names(cfg: dict, problems: list) -> None:
     t0, T = _get(cfg, "push.t_start"), cfg.get("duration")
     if t0 is not None and T is not None and not t0 < T:
         problems.append(f"push.t_start = {t0:g} s must be inside the run (duration = {T:g} s)")
+    force = _get(cfg, "push.force")
+    if isinstance(force, list) and not any(force):
+        problems.append("push.force = [0, 0, 0] is no push (the detection sweep pushes along its direction)")
     seeds = _get(cfg, "detection.seeds")
     if isinstance(seeds, list) and not all(float(x).is_integer() for x in seeds):
         problems.append(f"detection.seeds must be integers, got {seeds}")
