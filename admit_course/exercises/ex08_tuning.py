@@ -1,10 +1,12 @@
 """Exercise 08 (tune): the funnel and the gain for a 3 s specification (paper §III-A).
 
-Do not change the name or the outputs of this function: the notebook's ``check(...)`` cell and
-the instructor's grader call it and simulate the loop with your numbers.
+Do not change the name, the inputs or the outputs of this function: the notebook's
+``check(...)`` cell and the instructor's grader call it with your own joint
+(``admit_course.grading.problems.my_problem("ex08_tuning.funnel_gains")``) and simulate the
+loop with your numbers.
 
-The loop is ``admit_course.grading.plants.funnel_run``: one joint (``J q̈ = τ − b q̇ − d`` with an
-unknown load ``d``), regulated from ``e(0) = 0.2 rad`` by the course's control law — the funnel
+The loop is ``admit_course.grading.plants.funnel_run``: one joint (``J q̈ = τ − b q̇ − d``, your
+inertia ``J`` and load ``d = load``, ``b = 0.5 N m s/rad``), regulated from your ``e(0) = e0`` by the course's control law — the funnel
 ``ρ(t)`` of eq. (26) from ``ρ0 = 0.3 rad`` with σ = 5, the transformed error of eq. (28), the
 desired velocity of eq. (31) and a velocity loop ``τ = −k2 (q̇ − v^d)``. You choose ``ρ∞``, ``p``
 and ``k1``. Over the 3 s run the loop must meet ``admit_course.grading.plants.TUNING_SPEC``:
@@ -15,17 +17,28 @@ and ``k1``. Over the 3 s run the loop must meet ``admit_course.grading.plants.TU
 - ``max |e| <= 6 mrad`` from 1.5 s on, and the funnel itself guarantees ``|e| < 10 mrad`` once
   it has closed (``max(1, σ) ρ∞ <= 10 mrad``).
 
-``admit_course.grading.plants.tuning_problems((rho_inf, p, k1))`` lists what a choice fails.
-The hidden checks run the same specification on two other plants (a heavier joint with a
-heavier load, and a start on the other side): choose gains with some margin.
+``admit_course.grading.plants.tuning_problems((rho_inf, p, k1), plants.with_plant(J=J, d=load,
+e0=e0))`` lists what a choice fails on your joint. The hidden checks run the same specification
+on your joint 20 % heavier with a 20 % heavier load, and started on the other side: choose
+gains with some margin.
 """
 from __future__ import annotations
 
 __all__ = ["funnel_gains"]
 
 
-def funnel_gains():
-    """Your ``(rho_inf, p, k1)``: rad, 1/s, 1/s (module docstring)."""
+def funnel_gains(J, load, e0):
+    """Your ``(rho_inf, p, k1)`` for your joint: rad, 1/s, 1/s (module docstring).
+
+    Parameters
+    ----------
+    J : float
+        kg m².
+    load : float
+        N m.
+    e0 : float
+        rad, the initial error.
+    """
     # BEGIN SOLUTION
     # settling needs k1 (the funnel alone, at p = 1, would take ln(0.3/(0.05 * 0.2)) ≈ 3.4 s);
     # the torque at t = 0 is k2 |v^d(0)| and grows with k1 and p; the load's steady error shrinks

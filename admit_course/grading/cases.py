@@ -264,21 +264,24 @@ def call_all(fn: Callable, inputs: list[dict], driver: str | None = None) -> lis
     return outs
 
 
-_INPUTS: dict[Case, list[dict]] = {}
+_INPUTS: dict[tuple[Case, str], list[dict]] = {}
 
 
 def full_inputs(case: Case) -> list[dict]:
     """The case's inputs after the JSON round trip, including its private ``_`` keys.
 
-    Computed once per case (inputs are deterministic) and cached; callers must not mutate
-    them (calls get copies).
+    Computed once per case and student (inputs are deterministic given the student id of
+    :mod:`admit_course.grading.students`, from which a graded exercise draws its problem) and
+    cached; callers must not mutate them (calls get copies).
     """
     from .codec import decode_inputs
+    from .students import student_id
 
-    if case not in _INPUTS:
-        _INPUTS[case] = [decode_inputs({k: encode(v) for k, v in kw.items()})
-                         for kw in case.inputs()]
-    return _INPUTS[case]
+    key = (case, student_id())
+    if key not in _INPUTS:
+        _INPUTS[key] = [decode_inputs({k: encode(v) for k, v in kw.items()})
+                        for kw in case.inputs()]
+    return _INPUTS[key]
 
 
 def case_inputs(case: Case) -> list[dict]:
@@ -371,7 +374,7 @@ def _load_file(path: Path, tag: str):
 
 
 def load_cases(root: Path | str | None = None, hidden: bool = False,
-               exercise: str | None = None) -> list[Case]:
+               exercise: str | None = None, warmups: bool = False) -> list[Case]:
     """The cases (``CASES`` lists) of ``root/tests/exercises`` (and ``…_hidden`` if asked).
 
     Parameters
@@ -383,7 +386,13 @@ def load_cases(root: Path | str | None = None, hidden: bool = False,
     exercise : str, optional
         Only this exercise's cases (``"ex01_angles.vector_angle"``) or one module's
         (``"ex01_angles"``).
+    warmups : bool
+        Include the ungraded warm-ups' cases (``registry.WARMUPS``; a notebook's self-check).
+        The grader leaves them out: they earn no points. Asking for one ``exercise`` by name
+        includes it whatever its kind.
     """
+    from .registry import WARMUPS
+
     root = Path(root) if root is not None else REPO_ROOT
     dirs = [("public", root / PUBLIC_DIR)]
     if hidden:
@@ -403,4 +412,8 @@ def load_cases(root: Path | str | None = None, hidden: bool = False,
                  if c.exercise == exercise or c.exercise.split(".")[0] == exercise]
         if not cases:
             raise ValueError(f"no tests for exercise {exercise!r}")
+        if exercise not in WARMUPS and not warmups:
+            cases = [c for c in cases if c.exercise not in WARMUPS] or cases
+    elif not warmups:
+        cases = [c for c in cases if c.exercise not in WARMUPS]
     return cases

@@ -21,21 +21,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Exercise", "EXERCISES", "MODULES", "PACKAGE_REFERENCES", "RELEASE_STUBS",
+__all__ = ["Exercise", "EXERCISES", "ALL_EXERCISES", "WARMUPS", "KINDS", "THINKING_KINDS", "MODULES", "PACKAGE_REFERENCES", "RELEASE_STUBS",
            "points_table"]
+
+
+#: what a graded exercise asks a student to do beyond transcribing a formula
+THINKING_KINDS = ("tune", "diagnose", "derive", "design", "identify", "predict")
+#: every kind: a thinking kind, ``"implement"`` (a graded implementation of a formula that is
+#: not a function of the package) or ``"warm-up"`` (ungraded: a formula transcription whose
+#: notebook cell checks it against the package's own function)
+KINDS = THINKING_KINDS + ("implement", "warm-up")
 
 
 @dataclass(frozen=True)
 class Exercise:
     id: str          # "<module>.<function>"
-    notebook: str    # the notebook whose exercise cells hold it ("" while it has none yet)
+    notebook: str    # the notebook whose cells hold it
     title: str
     equations: str
+    kind: str = "warm-up"
     home: str = ""   # the notebook it belongs to (default: ``notebook``)
 
     def __post_init__(self):
         if not self.home:
             object.__setattr__(self, "home", self.notebook)
+        if self.kind not in KINDS:
+            raise ValueError(f"{self.id}: kind must be one of {KINDS}, got {self.kind!r}")
 
     @property
     def module(self) -> str:
@@ -45,46 +56,70 @@ class Exercise:
     def function(self) -> str:
         return self.id.split(".")[1]
 
+    @property
+    def graded(self) -> bool:
+        return self.kind != "warm-up"
 
-EXERCISES: dict[str, Exercise] = {
-    e.id: e
-    for e in (
-        Exercise("ex01_angles.vector_angle", "01", "Angle between two vectors", "eq. (2)"),
-        Exercise("ex01_angles.plane_angle", "01", "Signed angle between two planes",
-                 "eq. (2) on plane normals, signed"),
-        Exercise("ex01_angles.wrist_coefficients", "01", "Wrist coefficients k1, k2",
-                 "eqs. (3b)-(3d)"),
-        Exercise("ex02_momentum.momentum_input", "02", "Input of the momentum dynamics",
-                 "eq. (12)"),
-        Exercise("ex03_observer.riccati_gain", "03", "Per-joint Riccati observer gain",
-                 "eqs. (15)-(17)"),
-        Exercise("ex03_observer_fix.observer_step", "03", "Diagnose: a momentum observer that diverges",
-                 "eqs. (13)-(14), explicit Euler"),
-        Exercise("ex03_riccati_symbolic.closed_form_gain", "03", "Derive: the closed-form Riccati gain",
-                 "eqs. (15)-(17) with A_tau = a != 0, sympy"),
-        Exercise("ex04_admittance.admittance_step", "04", "One admittance step",
-                 "eq. (19), mass-damper-spring"),
-        Exercise("ex04_admittance_design.design_admittance", "04", "Design: an admittance's feel",
-                 "eq. (19), stiffness and settling time"),
-        Exercise("ex05_rbfnn.gaussian_basis", "05", "Gaussian RBF basis", "eq. (21)"),
-        Exercise("ex05_rbfnn.weight_update", "05", "One sigma-modification weight update",
-                 "eq. (40)"),
-        Exercise("ex06_performance.performance_bound", "06", "Performance function rho(t)",
-                 "eq. (26)"),
-        Exercise("ex06_performance.transformed_error", "06", "Transformed error eta = P(e/rho)",
-                 "eqs. (28), (30)"),
-        Exercise("ex07_controller.desired_velocity", "07", "Desired joint velocity v^d",
-                 "eq. (31)"),
-        Exercise("ex08_metrics.error_metrics", "08", "Overshoot and settling time",
-                 "section IV-B"),
-        Exercise("ex08_tuning.funnel_gains", "08", "Tune: rho_inf, p and k1 for a 3 s spec",
-                 "eqs. (26)-(31)"),
-        Exercise("ex09_friction.fit_friction", "09", "Identify: joint friction from the observer's residual",
-                 "eq. (18) on a no-contact run"),
-    )
-}
+    @property
+    def thinking(self) -> bool:
+        return self.kind in THINKING_KINDS
 
-#: exercise modules, in notebook order
+
+_ALL = (
+    Exercise("ex01_angles.vector_angle", "01", "Angle between two vectors", "eq. (2)"),
+    Exercise("ex01_angles.plane_angle", "01", "Signed angle between two planes",
+             "eq. (2) on plane normals, signed"),
+    Exercise("ex01_angles.wrist_coefficients", "01", "Wrist coefficients k1, k2",
+             "eqs. (3b)-(3d)"),
+    Exercise("ex01_noise.angle_jitter", "01", "Predict: how much a Kinect's jitter shakes an angle",
+             "eq. (2) under noise", "predict"),
+    Exercise("ex02_momentum.momentum_input", "02", "Input of the momentum dynamics", "eq. (12)"),
+    Exercise("ex02_payload.payload_mass", "02", "Identify: the payload from a run",
+             "eqs. (4)-(5), a pendulum's momentum", "identify"),
+    Exercise("ex03_observer.riccati_gain", "03", "Per-joint Riccati observer gain",
+             "eqs. (15)-(17)"),
+    Exercise("ex03_weights.riccati_weights", "03", "Tune: the Riccati weight for a rise time",
+             "eqs. (15)-(17), step response", "tune"),
+    Exercise("ex03_observer_fix.observer_step", "03", "Diagnose: a momentum observer that diverges",
+             "eqs. (13)-(14), explicit Euler", "diagnose"),
+    Exercise("ex03_riccati_symbolic.closed_form_gain", "03", "Derive: the closed-form Riccati gain",
+             "eqs. (15)-(17) with A_tau = a != 0, sympy", "derive"),
+    Exercise("ex04_admittance.admittance_step", "04", "One admittance step",
+             "eq. (19), mass-damper-spring"),
+    Exercise("ex04_admittance_design.design_admittance", "04", "Design: an admittance's feel",
+             "eq. (19), stiffness and settling time", "design"),
+    Exercise("ex04_push.peak_bend", "04", "Predict: the largest bend a short push causes",
+             "eq. (19), a pulse response", "predict"),
+    Exercise("ex05_rbfnn.gaussian_basis", "05", "Gaussian RBF basis", "eq. (21)"),
+    Exercise("ex05_rbfnn.weight_update", "05", "One sigma-modification weight update",
+             "eq. (40)", "implement"),
+    Exercise("ex05_centres.fewest_centres", "05", "Design: the fewest RBF centres for an accuracy",
+             "eqs. (20)-(21), least squares", "design"),
+    Exercise("ex06_performance.performance_bound", "06", "Performance function rho(t)", "eq. (26)"),
+    Exercise("ex06_performance.transformed_error", "06", "Transformed error eta = P(e/rho)",
+             "eqs. (28), (30)"),
+    Exercise("ex06_funnel.funnel_rate", "06", "Design: the funnel's decay rate for a deadline",
+             "eq. (26)", "design"),
+    Exercise("ex07_controller.desired_velocity", "07", "Desired joint velocity v^d", "eq. (31)"),
+    Exercise("ex07_diagnose.first_violation", "07", "Diagnose: where a logged run left its funnel",
+             "eqs. (26)-(29)", "diagnose"),
+    Exercise("ex08_metrics.error_metrics", "08", "Overshoot and settling time", "section IV-B"),
+    Exercise("ex08_push.steady_error", "08", "Predict: the error a steady push leaves in the funnel",
+             "eqs. (26)-(31), the funnel's inverse", "predict"),
+    Exercise("ex08_tuning.funnel_gains", "08", "Tune: rho_inf, p and k1 for a 3 s spec",
+             "eqs. (26)-(31)", "tune"),
+    Exercise("ex09_friction.fit_friction", "09", "Identify: joint friction from the observer's residual",
+             "eq. (18) on a no-contact run", "identify"),
+)
+
+#: every exercise of the course, graded or warm-up, in notebook order
+ALL_EXERCISES: dict[str, Exercise] = {e.id: e for e in _ALL}
+#: the graded exercises (the grader runs these; a warm-up is checked in its notebook only)
+EXERCISES: dict[str, Exercise] = {e.id: e for e in _ALL if e.graded}
+#: the ungraded warm-ups
+WARMUPS: dict[str, Exercise] = {e.id: e for e in _ALL if not e.graded}
+
+#: modules of the graded exercises, in notebook order (what the grader takes from a submission)
 MODULES: tuple[str, ...] = tuple(dict.fromkeys(e.module for e in EXERCISES.values()))
 
 #: the package's own implementation of each exercise ("module:qualname"); see the module docstring
@@ -112,30 +147,31 @@ PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
                                    "admit_course.loop.metrics:overshoot_pct",
                                    "admit_course.loop.metrics:settling_time"),
     "ex08_tuning.funnel_gains": (),
+    "ex01_noise.angle_jitter": (),
+    "ex02_payload.payload_mass": (),
+    "ex03_weights.riccati_weights": (),
+    "ex04_push.peak_bend": (),
+    "ex05_centres.fewest_centres": (),
+    "ex06_funnel.funnel_rate": (),
+    "ex07_diagnose.first_violation": (),
+    "ex08_push.steady_error": (),
     "ex09_friction.fit_friction": ("admit_course.estimation.corrections:identify_friction",
                                    "admit_course.experiments.admittance:identify_plant_friction"),
 }
 
-#: references stubbed in the student release's source as well: the public wrappers of the
-#: teleoperation geometry. Nothing else in the package calls them (the angle pipeline uses the
-#: private helpers, which only the grader's copy stubs); their notebook cells (demonstrations
-#: in notebook 01 that end with the call, nothing later reads what they would have defined)
-#: become expected failures. The rest are kept for the release: the observer
-#: (``observer_gain``; ``momentum_input`` in notebook 02's momentum check), the controller
-#: (``rbf_features``, ``Funnel``, and ``transform``, ``desired_velocity`` in its readable
-#: ``control.law``), the admittance, the metrics and the friction identification all run the
-#: course's experiments.
-RELEASE_STUBS: tuple[str, ...] = (
-    "admit_course.teleop.geometry:vector_angle",
-    "admit_course.teleop.geometry:plane_angle",
-    "admit_course.teleop.geometry:wrist_k",
-)
+#: references stubbed in the student release's source as well. None: no graded exercise is a
+#: function of the package (the graded ones are problems drawn per student, or an
+#: implementation the package does not ship), so the release runs every notebook whole; the
+#: warm-ups' package functions stay, their notebook cells check a student's version against them.
+RELEASE_STUBS: tuple[str, ...] = ()
 
 
 def points_table(cases) -> dict[str, dict[str, int]]:
     """``{exercise: {"public": pts, "hidden": pts}}`` for the given cases."""
     table = {eid: {"public": 0, "hidden": 0} for eid in EXERCISES}
     for c in cases:
+        if c.exercise in WARMUPS:
+            continue
         table.setdefault(c.exercise, {"public": 0, "hidden": 0})
         table[c.exercise]["hidden" if c.hidden else "public"] += c.points
     return table

@@ -4,12 +4,14 @@ Tolerances: one step within 1e-12 + 1e-12 relative of the documented explicit-Eu
 (written out per joint below); in closed loop (``admit_course.grading.drivers.observer_run``
 on ``plants.observer_data``) the whole estimate within 1e-9 relative (to its largest value) of
 the documented observer's, and within 2 % of the push (plus 1 mN m) from 0.2 s after its onset.
+The step inputs, the arm's data seed and the push are drawn from the student id.
 Points: 2 + 1 + 2.
 """
 import numpy as np
 
 from admit_course.grading import plants
 from admit_course.grading.cases import Case, assert_close, close, pytest_tests, satisfies
+from admit_course.grading.students import student_rng
 
 #: the Riccati gain for a_tau = 0, q_tau = 1e4, r = 1e-3 (omega = (1e7)^(1/4)): [sqrt(2) w, -w^2]
 W = 1e7 ** 0.25
@@ -25,15 +27,19 @@ def scheme(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
     return np.array(p_next), np.array(tau_next)
 
 
-def random_steps(seed=3031, n=2, count=8):
-    rng = np.random.default_rng(seed)
+def random_steps(seed=None, n=2, count=8):
+    rng = np.random.default_rng(seed) if seed is not None else student_rng(OS, "steps")
     return [dict(p_hat=rng.normal(size=n), tau_hat=rng.normal(size=n), p=rng.normal(size=n),
                  u=rng.normal(size=n) * 5, L1=rng.uniform(50, 150, n), L2=-rng.uniform(1e3, 1e4, n),
                  a_tau=np.where(rng.random(n) < 0.5, 0.0, -rng.uniform(0.1, 5, n)),
                  dt=float(rng.uniform(1e-4, 2e-3))) for _ in range(count)]
 
 
-def closed_loop(seed=3, push=(1.0, -0.5), drift=0.0, gain=GAIN):
+def closed_loop(seed=None, push=None, drift=0.0, gain=GAIN):
+    if seed is None:      # the student's own arm and push
+        rng = student_rng(OS, "loop")
+        seed = int(rng.integers(2**31))
+        push = tuple(float(x) for x in np.round(rng.uniform(0.4, 1.6, 2) * rng.choice([-1, 1], 2), 3))
     d = plants.observer_data(seed=seed, push=push, drift=drift)
     return [dict(p=d["p"], u=d["u"], dt=d["dt"], **gain, _t=d["t"], _tau_ext=d["tau_ext"])]
 

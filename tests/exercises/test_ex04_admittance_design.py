@@ -4,7 +4,7 @@ Tolerances: ``(M_d, D_d)`` within 2e-3 relative of the design computed here inde
 step response of ``1/(s² + 2ζs + 1)`` through its complex poles, the last exit from the 5 % band
 located on a dense grid and refined with brentq); simulated exactly (matrix exponential, 1 ms,
 ``admit_course.grading.plants.admittance_step_response``), the bend settles within 1 % (plus one
-sample) of the requested time, to ``τ/K_d`` within 0.1 %, and overshoots as ζ dictates
+sample) of the requested time (the stiffnesses, times and ζ drawn from the student id), to ``τ/K_d`` within 0.1 %, and overshoots as ζ dictates
 (``100 exp(−ζπ/√(1−ζ²))`` %, within 0.5 points). Points: 2 + 1 + 1.
 """
 import functools
@@ -15,6 +15,7 @@ from scipy.optimize import brentq
 
 from admit_course.grading import plants
 from admit_course.grading.cases import Case, close, pytest_tests, satisfies
+from admit_course.grading.students import student_rng
 
 
 def unit_step(x, zeta):
@@ -60,11 +61,18 @@ def simulated(inp, out):
 
 
 def critical():
-    return [dict(K_d=40.0, settling_time=0.5), dict(K_d=10.0, settling_time=1.2, zeta=1.0)]
+    """The student's two critically damped specifications."""
+    rng = student_rng("ex04_admittance_design.design_admittance", "critical")
+    return [dict(K_d=round(float(rng.uniform(8, 80)), 1), settling_time=round(float(rng.uniform(0.3, 1.5)), 2)),
+            dict(K_d=round(float(rng.uniform(8, 80)), 1), settling_time=round(float(rng.uniform(0.3, 1.5)), 2),
+                 zeta=1.0)]
 
 
 def underdamped():
-    return [dict(K_d=25.0, settling_time=0.8, zeta=0.8)]
+    """The student's underdamped specification (ζ in [0.65, 0.9])."""
+    rng = student_rng("ex04_admittance_design.design_admittance", "underdamped")
+    return [dict(K_d=round(float(rng.uniform(8, 80)), 1), settling_time=round(float(rng.uniform(0.3, 1.5)), 2),
+                 zeta=round(float(rng.uniform(0.65, 0.9)), 3))]
 
 
 DA = "ex04_admittance_design.design_admittance"

@@ -8,6 +8,7 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from admit_course.grading.cases import Case, close, pytest_tests
+from admit_course.grading.students import student_rng
 
 
 def basis_oracle(z, centres, widths):
@@ -31,13 +32,13 @@ def update_oracle(W, S, e_v, theta, gamma, dt):
 
 
 def zero_error():
-    rng = np.random.default_rng(506)
+    rng = student_rng(WU, "zero")
     return [dict(W=rng.normal(size=(9, 2)), S=rng.uniform(size=9), e_v=np.zeros(2),
                  theta=20.0, gamma=0.1, dt=1e-3)]
 
 
-def random_update(seed=507, count=8):
-    rng = np.random.default_rng(seed)
+def random_update(seed=None, count=8):
+    rng = np.random.default_rng(seed) if seed is not None else student_rng(WU, "random")
     return [dict(W=rng.normal(size=(16, 2)), S=rng.uniform(size=16), e_v=rng.normal(size=2),
                  theta=float(rng.uniform(1, 50)), gamma=float(rng.uniform(0.01, 1)), dt=1e-3)
             for _ in range(count)]

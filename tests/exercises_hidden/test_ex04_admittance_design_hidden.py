@@ -12,10 +12,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "exercises"))
 from test_ex04_admittance_design import oracle, simulated  # noqa: E402
 
 from admit_course.grading.cases import Case, close, pytest_tests, raises, satisfies  # noqa: E402
+from admit_course.grading.students import student_rng  # noqa: E402
 
 
 def designs():
-    rng = np.random.default_rng(1404)
+    rng = student_rng(DA, "hidden")
     return [dict(K_d=float(rng.uniform(5, 200)), settling_time=float(rng.uniform(0.2, 2.0)),
                  zeta=z) for z in (0.6, 1.0, 1.3, 2.0)]
 

@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "exercises"))
 from test_ex05_rbfnn import basis_oracle, update_oracle  # noqa: E402
 
 from admit_course.grading.cases import Case, close, pytest_tests, raises, satisfies  # noqa: E402
+from admit_course.grading.students import student_rng  # noqa: E402
 
 
 def four_d(seed=1501, count=6):
@@ -40,8 +41,8 @@ def bad_basis():
             dict(z=np.array([np.nan, 0.0]), centres=c, widths=np.ones(3))]
 
 
-def big_update(seed=1502, count=4):
-    rng = np.random.default_rng(seed)
+def big_update(seed=None, count=4):
+    rng = np.random.default_rng(seed) if seed is not None else student_rng(WU, "hidden")
     return [dict(W=rng.normal(size=(50, 7)), S=rng.uniform(size=50), e_v=rng.normal(size=7),
                  theta=float(rng.uniform(1, 100)), gamma=float(rng.uniform(1e-3, 1)),
                  dt=float(rng.uniform(1e-4, 1e-2))) for _ in range(count)]

@@ -1,0 +1,175 @@
+"""Each student's own problem in each graded exercise, drawn from the student id.
+
+``my_problem("ex04_push.peak_bend")`` returns the keyword arguments of the student's call (their
+own plant, specification or run); the public tests call the exercise with exactly these, the
+hidden tests with these and with a few more drawn from the same id (salts ``"hidden-1"``, …).
+Nothing here holds an answer: a check recomputes it from the problem (by simulation or an
+independent computation).
+
+The draws use :func:`admit_course.grading.students.student_rng`, so they depend only on the
+student id, the exercise and the salt.
+"""
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .students import student_id, student_rng
+
+__all__ = ["my_problem", "problem", "PROBLEMS", "pendulum_run", "GRAVITY"]
+
+GRAVITY = 9.81  # m/s²
+
+
+def _jitter(rng) -> dict:
+    return dict(length_a=round(float(rng.uniform(0.24, 0.34)), 3),     # m, upper arm
+                length_b=round(float(rng.uniform(0.22, 0.30)), 3),     # m, forearm
+                angle=round(float(rng.uniform(0.8, 2.3)), 3),          # rad, elbow angle
+                sigma=round(float(rng.uniform(0.002, 0.008)), 4))      # m, per-axis jitter
+
+
+@functools.lru_cache(maxsize=64)
+def pendulum_run(payload: float, link_mass: float, link_com: float, link_inertia: float,
+                 length: float, amplitude: float, period: float, damping: float,
+                 T: float = 2.0, dt: float = 1e-3):
+    """One joint swinging under gravity with a point payload at ``length`` (``q`` from hanging).
+
+    ``(I_l + m_p L²) q̈ = τ − β q̇ − g (m_l c + m_p L) sin q`` with ``τ = A sin(2π t/period)``;
+    integrated by scipy's DOP853 (tolerances 1e-10), sampled every ``dt``. Returns ``t, q, qd,
+    tau`` (shared arrays: do not modify).
+    """
+    J = link_inertia + payload * length**2
+    mgl = GRAVITY * (link_mass * link_com + payload * length)
+
+    def torque(t):
+        return amplitude * np.sin(2 * np.pi * t / period)
+
+    def f(t, x):
+        return [x[1], (torque(t) - damping * x[1] - mgl * math.sin(x[0])) / J]
+
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    sol = solve_ivp(f, (0.0, T), [0.0, 0.0], t_eval=t, method="DOP853", rtol=1e-10, atol=1e-12)
+    return t, sol.y[0], sol.y[1], torque(t)
+
+
+def _payload(rng) -> dict:
+    return dict(link_mass=round(float(rng.uniform(1.0, 2.5)), 2),       # kg
+                link_com=round(float(rng.uniform(0.12, 0.2)), 3),       # m
+                link_inertia=round(float(rng.uniform(0.04, 0.09)), 4),  # kg m², about the joint
+                length=round(float(rng.uniform(0.3, 0.45)), 3),         # m
+                damping=round(float(rng.uniform(0.05, 0.3)), 3),        # N m s/rad
+                _payload=round(float(rng.uniform(0.3, 2.0)), 3),        # kg (the plant's)
+                amplitude=round(float(rng.uniform(4.0, 9.0)), 2),       # N m
+                period=round(float(rng.uniform(0.8, 1.6)), 2))          # s
+
+
+def _weights(rng) -> dict:
+    return dict(rise_time=round(float(rng.uniform(0.01, 0.06)), 4),     # s
+                r=round(float(10 ** rng.uniform(-1, 1)), 4))            # (N m s)², R
+
+
+def _bend(rng) -> dict:
+    M = float(rng.uniform(0.2, 1.5))
+    K = float(rng.uniform(10.0, 80.0))
+    zeta = float(rng.uniform(0.3, 0.9))
+    return dict(M_d=round(M, 3), D_d=round(2 * zeta * math.sqrt(K * M), 3), K_d=round(K, 2),
+                tau=round(float(rng.uniform(2.0, 10.0)), 2),
+                duration=round(float(rng.uniform(0.05, 0.5)), 3))
+
+
+def _centres(rng) -> dict:
+    return dict(frequency=round(float(rng.uniform(2.0, 6.0)), 3),       # rad per unit of x
+                curvature=round(float(rng.uniform(-1.0, 1.0)), 3),
+                tolerance=round(float(10 ** rng.uniform(-1.9, -1.0)), 5))
+
+
+def _rate(rng) -> dict:
+    rho0 = float(rng.uniform(0.15, 0.4))
+    rho_inf = float(rng.uniform(0.002, 0.01))
+    sigma = float(rng.choice([0.5, 2.0, 5.0]))
+    far = max(1.0, sigma)
+    return dict(rho0=round(rho0, 3), rho_inf=round(rho_inf, 4), sigma=sigma,
+                e_max=round(float(far * rho_inf * rng.uniform(1.5, 6.0)), 4),
+                deadline=round(float(rng.uniform(0.3, 2.0)), 3))
+
+
+def _violation(rng) -> dict:
+    n_joints, dt, T = 3, 1e-3, 2.0
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    rho0, rho_inf, l_ = 0.2, 0.01, float(rng.uniform(2.0, 4.0))
+    rho = (rho0 - rho_inf) * np.exp(-l_ * t) + rho_inf
+    e0 = rng.uniform(-0.15, 0.15, n_joints)
+    e = e0[None, :] * np.exp(-np.outer(t, rng.uniform(3.0, 6.0, n_joints)))
+    e += 0.002 * np.sin(np.outer(t, rng.uniform(20, 40, n_joints)))
+    sgn = np.where(e0 >= 0, 1.0, -1.0)       # the near bound on the side of e(0), far = 2 rho
+    lo = np.where(sgn > 0, -2.0, -1.0)[None, :] * rho[:, None]
+    hi = np.where(sgn > 0, 1.0, 2.0)[None, :] * rho[:, None]
+    # one disturbance (a bump of the error on one joint) large enough to cross its bound
+    j, t_b, width = int(rng.integers(n_joints)), float(rng.uniform(0.6, 1.6)), float(rng.uniform(0.03, 0.08))
+    side = float(rng.choice([-1, 1]))
+    kb = int(round(t_b / dt))
+    bound = hi[kb, j] if side > 0 else -lo[kb, j]
+    e[:, j] += side * bound * float(rng.uniform(1.3, 2.5)) * np.exp(-((t - t_b) / width) ** 2)
+    return dict(t=t, e=e, lo=lo, hi=hi)
+
+
+def _steady(rng) -> dict:
+    return dict(rho_inf=round(float(rng.uniform(0.003, 0.012)), 4),     # rad
+                k1=round(float(rng.uniform(2.0, 8.0)), 2),              # 1/s
+                k2=round(float(rng.uniform(10.0, 30.0)), 2),            # N m s/rad
+                load=round(float(rng.choice([-1, 1]) * rng.uniform(0.3, 2.0)), 3),  # N m
+                sigma=5.0, e0=0.2)
+
+
+def _tuning(rng) -> dict:
+    return dict(J=round(float(rng.uniform(0.3, 0.45)), 3),              # kg m²
+                load=round(float(rng.uniform(0.4, 0.65)), 3),           # N m
+                e0=round(float(rng.choice([-1, 1]) * rng.uniform(0.15, 0.22)), 3))  # rad
+
+
+#: per graded exercise with a drawn problem: the drawing function (rng -> keyword arguments)
+PROBLEMS = {
+    "ex01_noise.angle_jitter": _jitter,
+    "ex02_payload.payload_mass": _payload,
+    "ex03_weights.riccati_weights": _weights,
+    "ex04_push.peak_bend": _bend,
+    "ex05_centres.fewest_centres": _centres,
+    "ex06_funnel.funnel_rate": _rate,
+    "ex07_diagnose.first_violation": _violation,
+    "ex08_push.steady_error": _steady,
+    "ex08_tuning.funnel_gains": _tuning,
+}
+
+
+def problem(exercise: str, salt: str = "", sid: str | None = None, private: bool = False) -> dict:
+    """The problem of student ``sid`` (default: the current one) in ``exercise``.
+
+    Keys starting with ``_`` describe the plant behind a run (the check's simulation needs
+    them); they are left out unless ``private``. A payload run's data (``t, q, qd, tau``) is
+    simulated here.
+    """
+    if exercise not in PROBLEMS:
+        raise ValueError(f"no drawn problem for exercise {exercise!r}; known: {sorted(PROBLEMS)}")
+    kw = PROBLEMS[exercise](student_rng(exercise, salt, sid))
+    if exercise == "ex02_payload.payload_mass":
+        t, q, qd, tau = pendulum_run(kw["_payload"], kw["link_mass"], kw["link_com"],
+                                     kw["link_inertia"], kw["length"], kw["amplitude"],
+                                     kw["period"], kw["damping"])
+        kw = {**{k: v for k, v in kw.items() if k not in ("amplitude", "period")},
+              "t": t, "q": q, "qd": qd, "tau": tau,
+              "_amplitude": kw["amplitude"], "_period": kw["period"]}
+    if not private:
+        kw = {k: v for k, v in kw.items() if not k.startswith("_")}
+    return kw
+
+
+def my_problem(exercise: str) -> dict:
+    """The current student's problem (:func:`problem` with the id of
+    :func:`~admit_course.grading.students.student_id`), printed briefly."""
+    kw = problem(exercise)
+    shown = {k: (f"array{np.shape(v)}" if isinstance(v, np.ndarray) else v) for k, v in kw.items()}
+    print(f"student {student_id()!r}, {exercise}: {shown}")
+    return kw
