@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Append the exercise cells to course notebooks (idempotent).
+"""Place the exercise cells in course notebooks, each after the section that teaches its idea (idempotent).
 
 Usage::
 
@@ -7,8 +7,11 @@ Usage::
     python tools/append_exercises.py --no-execute notebooks/0*.ipynb
 
 For each notebook ``NN_*.ipynb`` whose number has exercises (see
-``admit_course.grading.registry.EXERCISES``), every earlier exercise cell (any cell tagged
-``exercise`` or ``exercise-check``) is removed, then, per exercise, three cells are appended:
+``admit_course.grading.registry.ALL_EXERCISES``: graded ones and ungraded warm-ups), every
+earlier exercise cell (any cell tagged ``exercise`` or ``exercise-check``) is removed, then,
+per exercise, three cells are inserted at the end of the section named in :data:`ANCHORS` (the
+markdown heading ``## …`` that teaches the idea; the section ends before the next ``## ``
+heading), or at the end of the notebook for an exercise without an anchor:
 
 1. a markdown cell (tag ``exercise``): the task, the frozen signature, how it is graded
    (:data:`CONTENT`; :data:`OVERRIDES` where the default wording of the last two does not fit);
@@ -37,7 +40,7 @@ import nbformat
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from admit_course.grading.registry import EXERCISES  # noqa: E402
+from admit_course.grading.registry import ALL_EXERCISES  # noqa: E402
 
 TAGS = ("exercise", "exercise-check")
 
@@ -143,7 +146,7 @@ from admit_course.exercises.ex03_observer_fix import _observer_step_as_given, ob
 from admit_course.grading import plants
 from admit_course.grading.drivers import observer_run
 
-# the Riccati gain of exercise 03.1 (a_tau = 0, q_tau = 1e4, r = 1e-3) on both joints
+# the Riccati gain of warm-up 03.a (a_tau = 0, q_tau = 1e4, r = 1e-3) on both joints
 A, B, C = momentum_state_space(1)
 L, _ = observer_gain(A, C, process_noise(1e4, 1), np.array([[1e-3]]))
 gain = dict(L1=np.full(2, L[0, 0]), L2=np.full(2, L[1, 0]), a_tau=np.zeros(2))
@@ -174,7 +177,7 @@ print(f"your step:  spectral radius {spectral_radius(observer_step):.4f} "
       f"0.5 s on within {np.abs(mine[late] - truth[late]).max() * 1e3:.2f} mN m of the push "
       f"({truth[-1, 0]:g}, {truth[-1, 1]:g}) N m")'''),
     "ex03_riccati_symbolic.closed_form_gain": (
-        "Exercise 03.1 solves the filter ARE (eq. 16) numerically, section 2 by hand for "
+        "Warm-up 03.a solves the filter ARE (eq. 16) numerically, section 2 by hand for "
         "`A_τ = 0`. Derive it for a stable torque model `A_τ = a < 0`: one joint, "
         "`A = [[0, −1], [0, a]]`, `C = [1, 0]`, `Q = diag(0, q)`, `R = r`. Write "
         "`P = [[p1, p2], [p2, p3]]`, take the three scalar equations of "
@@ -347,24 +350,26 @@ print(f"overshoot {overshoot:.2f} % (theory {100 * np.exp(-zeta * np.pi / np.sqr
     "ex08_tuning.funnel_gains": (
         "Choose the funnel and the gain for a specification. The loop "
         "(`admit_course.grading.plants.funnel_run`) is one joint `J q̈ = τ − b q̇ − d` with a load "
-        "`d` the controller does not know, regulated from `e(0) = 0.2` rad by the course's law: "
+        "`d` the controller does not know (your `J` and `d = load`), regulated from your `e(0) = e0` by the course's law: "
         "`ρ(t)` of eq. (26) from `ρ0 = 0.3` rad with σ = 5 (the near bound on the overshoot side, "
         "as in this notebook), `η` of eq. (28), `v^d` of eq. (31) and a velocity loop "
-        "`τ = −k2 (q̇ − v^d)`. `funnel_gains() -> (rho_inf, p, k1)` (rad, 1/s, 1/s) returns your "
+        "`τ = −k2 (q̇ − v^d)`. `funnel_gains(J, load, e0) -> (rho_inf, p, k1)` (rad, 1/s, 1/s) returns your "
         "choice. Over the 3 s run it must meet `plants.TUNING_SPEC`: the error never leaves the "
         "funnel, it settles to 5 % of `|e(0)|` within 0.8 s and overshoots by at most 5 %, "
         "`max |τ| ≤ 30` N m, `max |e| ≤ 6` mrad from 1.5 s on, and the funnel guarantees "
-        "`max(1, σ) ρ∞ ≤ 10` mrad. `plants.tuning_problems((rho_inf, p, k1))` lists what a choice "
+        "`max(1, σ) ρ∞ ≤ 10` mrad. `plants.tuning_problems((rho_inf, p, k1), plants.with_plant(J=J, d=load, e0=e0))` lists what a choice "
         "fails: explore with it (what does `k1` do to the settling and to the torque? `p`?).",
         '''import numpy as np
 from admit_course.control.performance import Funnel, FunnelError, desired_velocity, transform
 from admit_course.grading import plants
 from admit_course.loop import metrics
+from admit_course.grading.problems import my_problem
 from admit_course.exercises.ex08_tuning import funnel_gains
 
-rho_inf, p, k1 = (float(v) for v in funnel_gains())
-plant, spec = plants.TUNING_PLANT, plants.TUNING_SPEC
-run = plants.funnel_run(rho_inf, p, k1)
+mine = my_problem("ex08_tuning.funnel_gains")
+rho_inf, p, k1 = (float(v) for v in funnel_gains(**mine))
+plant, spec = plants.with_plant(J=mine["J"], d=mine["load"], e0=mine["e0"]), plants.TUNING_SPEC
+run = plants.funnel_run(rho_inf, p, k1, plant)
 t, e = run["t"], run["e"]
 
 # the same loop from the package's blocks: Funnel (eq. 26), transform (eq. 28), desired_velocity (eq. 31)
@@ -393,6 +398,262 @@ for key, limit in spec.items():
 }
 
 
+CONTENT.update({
+    "ex01_noise.angle_jitter": (
+        "Section 6 measured how the angles fluctuate under jitter; now predict it. The elbow angle "
+        "is eq. (2) between `B − A` (elbow to shoulder, length `length_a`) and `C − A` (elbow to "
+        "wrist, `length_b`) at the true angle `angle`; each coordinate of each of the three points "
+        "gets independent Gaussian noise of standard deviation `sigma`. "
+        "`angle_jitter(length_a, length_b, angle, sigma)` returns the standard deviation of the "
+        "measured angle, from a first-order expansion of eq. (2) — no simulation. Think about how "
+        "far the angle turns when one end of a segment moves sideways, and about the shared point A.",
+        """import numpy as np
+from admit_course.grading.problems import my_problem
+from admit_course.teleop.geometry import vector_angle
+from admit_course.exercises.ex01_noise import angle_jitter
+
+mine = my_problem("ex01_noise.angle_jitter")
+predicted = angle_jitter(**mine)
+# a small look at the truth: 400 noisy skeletons through the package's eq. (2)
+rng = np.random.default_rng(0)
+A, B = np.zeros(3), np.array([mine["length_a"], 0.0, 0.0])
+C = mine["length_b"] * np.array([np.cos(mine["angle"]), np.sin(mine["angle"]), 0.0])
+noisy = [vector_angle(B + rng.normal(0, mine["sigma"], 3) - (a := A + rng.normal(0, mine["sigma"], 3)),
+                      C + rng.normal(0, mine["sigma"], 3) - a) for _ in range(400)]
+print(f"predicted std {np.degrees(predicted):.3f} deg; 400 noisy skeletons: {np.degrees(np.std(noisy)):.3f} deg "
+      f"(this small sample is itself uncertain by about 4 %)")"""),
+    "ex02_payload.payload_mass": (
+        "Section 4 predicted the momentum from the torque alone. Turn it around: a one-joint "
+        "pendulum (link mass, centre of mass, inertia about the axis, length and friction given; "
+        "`q` from hanging) carries an unknown point payload at its tip, "
+        "`(I_l + m_p L²) q̈ = τ − β q̇ − g (m_l c + m_p L) sin q`. From one run — `t`, `q`, `qd`, "
+        "`tau`, no accelerations — find `m_p`: "
+        "`payload_mass(t, q, qd, tau, link_mass, link_com, link_inertia, length, damping)`. "
+        "Differentiating a measured velocity amplifies its noise; the momentum does not need it.",
+        """import numpy as np
+from admit_course.grading.problems import my_problem, pendulum_run
+from admit_course.exercises.ex02_payload import payload_mass
+
+mine = my_problem("ex02_payload.payload_mass")
+m_p = payload_mass(**mine)
+plant = {k: mine[k] for k in ("link_mass", "link_com", "link_inertia", "length")}
+print(f"identified payload: {m_p:.3f} kg; the run swings q between {np.degrees(mine['q'].min()):.1f} and "
+      f"{np.degrees(mine['q'].max()):.1f} deg under |tau| <= {np.abs(mine['tau']).max():.2f} N m")"""),
+    "ex03_weights.riccati_weights": (
+        "Section 3 showed that the Riccati observer's estimate of a torque step is a second-order "
+        "response, faster the larger `Q_τ/R`, and noisier. A designer asks for the slowest observer "
+        "that still reaches 90 % of a step at a given time: `riccati_weights(rise_time, r)` returns "
+        "the `Q_τ` (with `Q = diag(0, Q_τ)`, `R = r`, one joint, `A_τ = 0`) whose estimate first "
+        "reaches 90 % of a torque step exactly at `rise_time`. Section 2's closed form tells you how "
+        "`ω` depends on the weights; what is the 90 % time of that response in units of `1/ω`?",
+        """import numpy as np
+from admit_course.estimation.observer import momentum_state_space, observer_gain, process_noise
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex03_weights import riccati_weights
+
+mine = my_problem("ex03_weights.riccati_weights")
+Q_tau = riccati_weights(**mine)
+A, B, C = momentum_state_space(1)
+L, _ = observer_gain(A, C, process_noise(Q_tau, 1), np.array([[mine["r"]]]))
+print(f"Q_tau = {Q_tau:.4g}: observer gain L = {np.round(np.ravel(L), 2)}, "
+      f"poles {np.round(np.linalg.eigvals(A - L @ C), 1)} 1/s")"""),
+    "ex04_push.peak_bend": (
+        "Section 4 pushed the admittances for a long time. An operator's push is often short: "
+        "`τ_h = tau` for `duration` seconds, then nothing. `peak_bend(M_d, D_d, K_d, tau, duration)` "
+        "predicts the largest `|e(t)|` of eq. (19) from rest over all `t ≥ 0`: how far the arm "
+        "gives way. It need not be `tau/K_d`, nor be reached while the push lasts.",
+        """import numpy as np
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex04_push import peak_bend
+
+mine = my_problem("ex04_push.peak_bend")
+peak = peak_bend(**mine)
+zeta = mine["D_d"] / (2 * np.sqrt(mine["K_d"] * mine["M_d"]))
+print(f"predicted peak bend {peak * 1e3:.2f} mrad; the lasting bend would be tau/K_d = "
+      f"{mine['tau'] / mine['K_d'] * 1e3:.2f} mrad (zeta = {zeta:.2f}, push {mine['duration'] * 1e3:.0f} ms)")"""),
+    "ex05_centres.fewest_centres": (
+        "Section 3 fitted Baxter's `G` offline; section 4 shows what every extra node costs in a "
+        "control step. Design the smallest network for an accuracy: the function "
+        "`f(x) = sin(frequency·x) + curvature·x²` on `[−1, 1]`, `N` centres spaced evenly on "
+        "`[−1, 1]` (both ends included), every width twice the spacing, the weights the least-squares "
+        "fit on `numpy.linspace(−1, 1, 401)`. `fewest_centres(frequency, curvature, tolerance)` "
+        "returns the smallest `N ≥ 2` whose largest error on those points is at most `tolerance`. "
+        "Look at where the error of a fit is largest before you add nodes.",
+        """import numpy as np
+from admit_course.control.rbfnn import rbf_features
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex05_centres import fewest_centres
+
+mine = my_problem("ex05_centres.fewest_centres")
+n = fewest_centres(**mine)
+x = np.linspace(-1, 1, 401)
+f = np.sin(mine["frequency"] * x) + mine["curvature"] * x**2
+S = rbf_features(x[:, None], np.linspace(-1, 1, n)[:, None], 4.0 / (n - 1))
+err = np.abs(S @ np.linalg.lstsq(S, f, rcond=None)[0] - f)
+print(f"{n} centres: largest error {err.max():.4f} (tolerance {mine['tolerance']}) at x = {x[err.argmax()]:+.2f}")"""),
+    "ex06_funnel.funnel_rate": (
+        "Section 4 bounded the settling time by the funnel. Turn it into a design: whatever the sign "
+        "of `e(0)`, what the funnel guarantees about `|e|` at time `t` is the wider side, "
+        "`max(1, σ) ρ(t)`. A requirement says that from `deadline` on this guarantee is at most "
+        "`e_max`. `funnel_rate(rho0, rho_inf, sigma, e_max, deadline)` returns the slowest decay rate "
+        "`l` (1/s) that meets it (`0.0` if no decay is needed), and raises `ValueError` when no "
+        "funnel can — a faster funnel than needed asks for larger torques at the start.",
+        """import numpy as np
+from admit_course.control.performance import Funnel
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex06_funnel import funnel_rate
+
+mine = my_problem("ex06_funnel.funnel_rate")
+l = funnel_rate(**mine)
+f = Funnel(rho0=mine["rho0"], rho_inf=mine["rho_inf"], p=max(l, 1e-9), sigma=mine["sigma"])
+print(f"l = {l:.4f} 1/s: guaranteed |e| at the deadline {max(1, mine['sigma']) * f.rho(mine['deadline']) * 1e3:.3f} mrad "
+      f"(required <= {mine['e_max'] * 1e3:.3f} mrad)")"""),
+    "ex07_diagnose.first_violation": (
+        "The proof holds only while every error stays strictly inside its funnel. A colleague's "
+        "three-joint run was disturbed once; its log holds the times `t`, the errors `e` and the "
+        "funnel's bounds `lo`, `hi` (`(N, 3)` each). `first_violation(t, e, lo, hi)` returns the time "
+        "and the joint of the first sample on or outside a bound (`(nan, -1)` if there is none): "
+        "from that sample on, eq. (28) is undefined and the guarantees of this chapter are void. "
+        "Plot the log first, then find the sample.",
+        """import numpy as np
+import matplotlib.pyplot as plt
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex07_diagnose import first_violation
+
+log = my_problem("ex07_diagnose.first_violation")
+t_v, j_v = first_violation(**log)
+fig, axes = plt.subplots(1, 3, figsize=(12, 2.8), sharex=True)
+for j, ax in enumerate(axes):
+    ax.fill_between(log["t"], log["lo"][:, j], log["hi"][:, j], color="0.85")
+    ax.plot(log["t"], log["e"][:, j], lw=1)
+    ax.set_title(f"joint {j}"); ax.set_xlabel("t (s)")
+axes[0].set_ylabel("e (rad)")
+plt.show()
+print(f"first sample outside the funnel: t = {t_v:.3f} s on joint {j_v}")"""),
+    "ex08_push.steady_error": (
+        "Section 7 put an unknown payload on the arm: a load the controller must hold for good. Take "
+        "the one-joint loop of exercise 08.2 below (`plants.funnel_run`: `J q̈ = τ − b q̇ − d`, the funnel of "
+        "eq. (26) with σ and the near bound on the overshoot side, `η` of eq. (28), `v^d` of "
+        "eq. (31), `τ = −k2 (q̇ − v^d)`) and a constant push `d = load`. "
+        "`steady_error(rho_inf, k1, k2, load, sigma, e0)` predicts the error the loop settles at once "
+        "`ρ` has reached `ρ∞`. Derive it: at rest, which torque must the loop produce, which `η` "
+        "gives it, which `e` gives that `η`? Your formula also shows why no push, however hard, "
+        "takes the error out of the funnel.",
+        """import numpy as np
+from admit_course.grading import plants
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex08_push import steady_error
+
+mine = my_problem("ex08_push.steady_error")
+e_ss = steady_error(**mine)
+band = sorted([-mine["rho_inf"], mine["sigma"] * mine["rho_inf"]] if mine["e0"] > 0 else
+              [-mine["sigma"] * mine["rho_inf"], mine["rho_inf"]])
+print(f"predicted steady error {e_ss * 1e3:+.3f} mrad; the closed funnel is ({band[0] * 1e3:+.1f}, {band[1] * 1e3:+.1f}) mrad")"""),
+})
+
+#: names an exercise cell would otherwise share with its chapter (see :func:`clobbered`):
+#: renamed in the cell's code (word-wise; an import gets an ``as``)
+RENAMES: dict[str, dict[str, str]] = {
+    "ex01_angles.vector_angle": {"rng": "rng_ex", "vector_angle": "my_vector_angle"},
+    "ex01_angles.plane_angle": {"rng": "rng_ex"},
+    "ex01_angles.wrist_coefficients": {"rng": "rng_ex", "k": "k_ex"},
+    "ex01_noise.angle_jitter": {"rng": "rng_ex", "k": "k_ex"},
+    "ex02_momentum.momentum_input": {"model": "model_ex", "plant": "plant_ex"},
+    "ex03_riccati_symbolic.closed_form_gain": {"omega": "omega_ex"},
+    "ex03_observer_fix.observer_step": {"dt": "dt_ex"},
+    "ex04_admittance.admittance_step": {"adm": "adm_ex", "dt": "dt_ex"},
+    "ex04_admittance_design.design_admittance": {"adm": "adm_ex", "dt": "dt_ex", "t": "t_ex"},
+    "ex05_rbfnn.gaussian_basis": {"rng": "rng_ex"},
+    "ex06_performance.performance_bound": {"funnel": "funnel_ex", "t": "t_ex"},
+    "ex06_performance.transformed_error": {"funnel": "funnel_ex", "rho": "rho_ex", "x": "x_ex"},
+    "ex08_metrics.error_metrics": {"metrics": "loop_metrics"},
+    "ex08_tuning.funnel_gains": {"k": "k_ex", "v": "v_ex", "metrics": "loop_metrics"},
+}
+
+
+def _renamed(code: str, renames: dict[str, str]) -> str:
+    """``code`` with the names of ``renames`` replaced as Python names only (not in strings, not
+    an attribute ``x.old``, not a keyword argument ``f(old=…)``); an imported one gets an ``as``."""
+    import io
+    import tokenize
+
+    toks = list(tokenize.generate_tokens(io.StringIO(code).readline))
+    lines = code.splitlines(keepends=True)
+    edits = []                                  # (row, col, old, new), applied right to left
+    depth, in_import = 0, False
+    for k, tok in enumerate(toks):
+        if tok.type == tokenize.OP and tok.string in "([{":
+            depth += 1
+        elif tok.type == tokenize.OP and tok.string in ")]}":
+            depth -= 1
+        if tok.type == tokenize.NEWLINE:
+            in_import = False
+        if tok.type == tokenize.NAME and tok.string in ("import",):
+            in_import = True
+        if renames and tok.type == tokenize.STRING and re.match(r"^[rRbB]?[fF]", tok.string):
+            # an f-string (one token before Python 3.12): rename inside its {fields}
+            def field(m):
+                return re.sub(r"(?<![\w.])(" + "|".join(map(re.escape, renames)) + r")\b(?!=[^=])",
+                              lambda n: renames[n.group(1)], m.group(0))
+            text = re.sub(r"\{[^{}]*\}", field, tok.string)
+            if text != tok.string and tok.start[0] == tok.end[0]:
+                edits.append((tok.start[0] - 1, tok.start[1], tok.string, text))
+            continue
+        if tok.type != tokenize.NAME or tok.string not in renames:
+            continue
+        prev = toks[k - 1].string if k else ""
+        nxt = toks[k + 1].string if k + 1 < len(toks) else ""
+        if prev == "." or (nxt == "=" and depth > 0):
+            continue
+        new = renames[tok.string]
+        if in_import:
+            if nxt == "as":
+                continue
+            new = f"{tok.string} as {new}"
+        edits.append((tok.start[0] - 1, tok.start[1], tok.string, new))
+    for row, col, old, new in sorted(edits, reverse=True):
+        line = lines[row]
+        lines[row] = line[:col] + new + line[col + len(old):]
+    return "".join(lines)
+
+
+#: the graded exercises whose numbers are drawn per student (their markdown says so)
+DRAWN = ("ex01_noise.angle_jitter", "ex02_payload.payload_mass", "ex03_weights.riccati_weights",
+         "ex03_observer_fix.observer_step", "ex04_admittance_design.design_admittance",
+         "ex04_push.peak_bend", "ex05_rbfnn.weight_update", "ex05_centres.fewest_centres",
+         "ex06_funnel.funnel_rate", "ex07_diagnose.first_violation", "ex08_push.steady_error",
+         "ex08_tuning.funnel_gains")
+
+#: where each exercise goes: the heading of the section that teaches its idea (the cells go at
+#: the end of that section)
+ANCHORS: dict[str, str] = {
+    "ex01_angles.vector_angle": "## 2. Eq. (1) and the vector angle",
+    "ex01_angles.plane_angle": "## 3. The angle between two planes",
+    "ex01_angles.wrist_coefficients": "## 4. The wrist",
+    "ex01_noise.angle_jitter": "## 6. Kinect-like noise",
+    "ex02_momentum.momentum_input": "## 3. Eq. (8)",
+    "ex02_payload.payload_mass": "## 4. Eq. (9) on the simulated Baxter",
+    "ex03_observer.riccati_gain": "## 2. The Riccati equation in closed form",
+    "ex03_riccati_symbolic.closed_form_gain": "## 2. The Riccati equation in closed form",
+    "ex03_weights.riccati_weights": "## 3. What the estimate does",
+    "ex03_observer_fix.observer_step": "## 4. Discrete time at the control rate",
+    "ex04_admittance.admittance_step": "## 3. The mass–damper–spring model",
+    "ex04_admittance_design.design_admittance": "## 3. The mass–damper–spring model",
+    "ex04_push.peak_bend": "## 4. What each feels like",
+    "ex05_rbfnn.gaussian_basis": "## 1. The Gaussian node",
+    "ex05_centres.fewest_centres": "## 4. Why C(q, q̇) needs a 4-D input",
+    "ex05_rbfnn.weight_update": "## 6. The online laws",
+    "ex06_performance.performance_bound": "## 1. The performance function",
+    "ex06_performance.transformed_error": "## 3. η (eq. 30)",
+    "ex06_funnel.funnel_rate": "## 4. The settling-time bound",
+    "ex07_controller.desired_velocity": "## 1. v^d and V1",
+    "ex07_diagnose.first_violation": "## 7. What the ultimate bound guarantees",
+    "ex08_push.steady_error": "## 7. The unknown payload",
+    "ex08_metrics.error_metrics": "## 9. Our numbers against the paper's",
+    "ex08_tuning.funnel_gains": "## 13. Prescribed against achieved",
+}
+
+
 #: the default wording of what is frozen and of how the exercise is graded (markdown cell)
 FROZEN = ("**Do not change the function's name, inputs or output**: the checks call it by "
           "keyword. Its docstring gives the units, shapes and the errors to raise.")
@@ -409,7 +670,7 @@ OVERRIDES: dict[str, dict[str, str]] = {
         "graded": (
             "The next cell runs the colleague's step and yours through "
             "`admit_course.grading.drivers.observer_run` on `admit_course.grading.plants.observer_data()` "
-            "(a two-joint arm pushed with (1, −0.5) N m from 0.3 s), with exercise 03.1's gain from "
+            "(a two-joint arm pushed with (1, −0.5) N m from 0.3 s), with warm-up 03.a's gain from "
             "the package's `observer_gain`; it prints the spectral radius of each step and compares "
             "your estimate with the documented explicit-Euler observer "
             "(`plants.observer_reference_run`) and with the push. The cell after it runs the public "
@@ -438,38 +699,50 @@ OVERRIDES: dict[str, dict[str, str]] = {
             "steps the package's `MassDamperSpringAdmittance` (exact zero-order hold at 1 kHz) "
             "under a constant 2 N m push, and measures the settling time and the overshoot with "
             "`admit_course.loop.metrics`. The cell after it runs the public tests, "
-            f"{_RESTART}: two critically damped designs and one with ζ = 0.8 against an "
-            "independent computation (2e-3 relative), and the ζ = 0.8 design simulated (settling "
+            f"{_RESTART}: your two critically damped designs and one underdamped one against an "
+            "independent computation (2e-3 relative), and the underdamped design simulated (settling "
             "within 1 % of `t_s`, the overshoot within 0.5 points of `100 exp(−ζπ/√(1−ζ²))` %). "
             "The instructor grades with further hidden tests: other stiffnesses, settling times "
             "and damping ratios, and bad inputs."),
     },
     "ex08_tuning.funnel_gains": {
-        "frozen": ("**Do not change the function's name or output** (three numbers): the checks "
-                   "simulate the loop with them. The module docstring gives the loop and the "
+        "frozen": ("**Do not change the function's name, inputs or output** (three numbers): the "
+                   "checks simulate the loop with them. The module docstring gives the loop and the "
                    "specification."),
         "graded": (
             "The next cell simulates your gains with `plants.funnel_run`, rebuilds the same loop "
             "from the package's `Funnel`, `transform` and `desired_velocity` (notebooks 06 and 07) "
             "to show that it is the course's control law, and prints each line of the "
             "specification, measured with `admit_course.loop.metrics`. The cell after it runs the "
-            f"public test, {_RESTART}: the specification on this plant. The instructor grades with "
-            "the same specification on two other plants, a heavier joint with a heavier load and "
-            "a start on the other side: leave some margin."),
+            f"public test, {_RESTART}: the specification on your joint. The instructor grades with "
+            "the specification on your joint 20 % heavier with a 20 % heavier load, and on your joint "
+            "with a second settling window: find a rule, not one lucky triple."),
     },
 }
 
 
-def _markdown(ex, number: int) -> str:
+WARMUP = ("**Ungraded warm-up.** The next cell compares your function with the course's own "
+          "implementation; the cell after it runs the self-check tests, one line per test "
+          "(restart the kernel after editing the file). It earns no points: the graded "
+          "exercises of this chapter ask for more than a formula.")
+OWN = ("Your numbers are drawn from your student id (chapter 00: `student_id.txt` in the course "
+       "folder, or the variable `ADMIT_STUDENT_ID`); `my_problem(...)` prints them. A classmate's "
+       "answer is wrong for your numbers.")
+
+
+def _markdown(ex, label: str) -> str:
     what, _ = CONTENT[ex.id]
     extra = OVERRIDES.get(ex.id, {})
     path = f"admit_course/exercises/{ex.module}.py"
+    kind = "Warm-up" if not ex.graded else "Exercise"
+    graded = WARMUP if not ex.graded else extra.get("graded", GRADED)
+    own = f" {OWN}" if ex.graded and ex.id in DRAWN else ""
     return (
-        f"## Exercise {ex.notebook}.{number}: {ex.title} ({ex.equations})\n\n"
-        f"{what}\n\n"
+        f"### {kind} {ex.notebook}.{label}: {ex.title} ({ex.equations})\n\n"
+        f"{what}{own}\n\n"
         f"Write your solution in `{path}`, function `{ex.function}`: replace the "
         f"`raise NotImplementedError(...)` by your code. {extra.get('frozen', FROZEN)}\n\n"
-        f"{extra.get('graded', GRADED)}"
+        f"{graded}"
     )
 
 
@@ -481,7 +754,110 @@ def exercises_for(nb_path: Path) -> list:
     m = re.match(r"^(\d\d)_", nb_path.name)
     if not m:
         return []
-    return [e for e in EXERCISES.values() if e.notebook == m.group(1)]
+    return [e for e in ALL_EXERCISES.values() if e.notebook == m.group(1)]
+
+
+def _heading_line(cell, pattern: str) -> int | None:
+    """Index of the first line of a markdown cell matching ``pattern`` (a regex), or None."""
+    if cell.cell_type != "markdown":
+        return None
+    for k, line in enumerate(cell.source.splitlines()):
+        if re.match(pattern, line):
+            return k
+    return None
+
+
+def _section_end(nb, anchor: str | None) -> int:
+    """Index after the last cell of the section whose heading starts with ``anchor``.
+
+    A section ends before the next ``#``/``##`` heading. A heading in the middle of a markdown
+    cell is split off into its own cell first, so the exercise lands right after the section's
+    last paragraph.
+    """
+    if anchor is None:
+        return len(nb.cells)
+    start = next((i for i, c in enumerate(nb.cells)
+                  if _heading_line(c, re.escape(anchor)) is not None), None)
+    if start is None:
+        raise ValueError(f"no markdown cell has a line starting with {anchor!r}")
+    first = _heading_line(nb.cells[start], re.escape(anchor))
+    for j in range(start, len(nb.cells)):
+        c = nb.cells[j]
+        k = _heading_line(c, r"^#{1,2} ")
+        if j == start:       # a later heading in the anchor's own cell
+            lines = c.source.splitlines()
+            k = next((m for m in range(first + 1, len(lines)) if re.match(r"^#{1,2} ", lines[m])), None)
+        if k is None:
+            continue
+        if k == 0:
+            return j
+        lines = c.source.splitlines()
+        head, tail = "\n".join(lines[:k]).rstrip() + "\n", "\n".join(lines[k:])
+        c.source = head
+        rest = nbformat.v4.new_markdown_cell(tail)
+        if "id" in c:
+            rest["id"] = (str(c["id"]) + "-b")[:64]
+        else:
+            rest.pop("id", None)
+        nb.cells.insert(j + 1, rest)
+        return j + 1
+    return len(nb.cells)
+
+
+def _names(source: str) -> tuple[dict, set]:
+    """(names a code cell binds -> what to, names it reads), IPython magics left out.
+
+    An imported name maps to ``"import module.name"`` (the same import twice binds the same
+    object); any other binding to ``None``.
+    """
+    import ast
+
+    code = "\n".join(l for l in source.splitlines() if not l.lstrip().startswith(("%", "!")))
+    tree = ast.parse(code)
+    bound: dict = {}
+    read = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name):
+            if isinstance(node.ctx, ast.Store):
+                bound[node.id] = None
+            else:
+                read.add(node.id)
+        elif isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            bound[node.name] = None
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                bound[(a.asname or a.name).split(".")[0]] = f"import {a.name if a.asname else a.name.split('.')[0]}"
+        elif isinstance(node, ast.ImportFrom):
+            for a in node.names:
+                bound[a.asname or a.name] = f"import {node.module}.{a.name}"
+    return bound, read
+
+
+def clobbered(nb) -> list[str]:
+    """Names an exercise cell rebinds that a later chapter cell reads after an earlier one set
+    them (to something else): in the student release the exercise cell stops at its stub, so
+    the chapter would see another value than in the course's run. Each is a defect of the
+    exercise's cell text (:data:`CONTENT`)."""
+    problems, defined = [], {}
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type != "code":
+            continue
+        bound, _ = _names(cell.source)
+        tags = set(cell.get("metadata", {}).get("tags", []))
+        if tags & set(TAGS):
+            risky = {n for n, what in bound.items()
+                     if n in defined and not (what is not None and defined[n] == what)}
+            for later in nb.cells[i + 1:]:
+                if later.cell_type != "code" or set(later.get("metadata", {}).get("tags", [])) & set(TAGS):
+                    continue
+                lb, lr = _names(later.source)
+                hit = risky & lr
+                if hit:
+                    problems.append(f"cell {i} rebinds {sorted(hit)}, read by a later cell")
+                risky -= set(lb)
+        else:
+            defined.update(bound)
+    return problems
 
 
 def strip_exercise_cells(nb) -> int:
@@ -492,7 +868,7 @@ def strip_exercise_cells(nb) -> int:
 
 
 def append(nb_path: Path, execute: bool = True, timeout: int = 120) -> int:
-    """Append (replacing earlier ones) the exercise cells of ``nb_path``; number of exercises."""
+    """Place (replacing earlier ones) the exercise cells of ``nb_path``; number of exercises."""
     exs = exercises_for(nb_path)
     nb = nbformat.read(nb_path, as_version=4)
     strip_exercise_cells(nb)
@@ -500,9 +876,19 @@ def append(nb_path: Path, execute: bool = True, timeout: int = 120) -> int:
         return 0
     new_code = []
     with_ids = (nb.nbformat, nb.nbformat_minor) >= (4, 5)
-    for i, ex in enumerate(exs, 1):
-        md = nbformat.v4.new_markdown_cell(_markdown(ex, i))
-        code = nbformat.v4.new_code_cell(CONTENT[ex.id][1])
+    # numbering in reading order: sections first, then the order of the registry within one
+    order = sorted(exs, key=lambda e: (_section_end(nb, ANCHORS.get(e.id)), list(ALL_EXERCISES).index(e.id)))
+    placed: list[tuple[int, list]] = []
+    n_graded = n_warm = 0
+    for ex in order:
+        if ex.graded:
+            n_graded += 1
+            label = str(n_graded)
+        else:
+            label = "abcdefghij"[n_warm]
+            n_warm += 1
+        md = nbformat.v4.new_markdown_cell(_markdown(ex, label))
+        code = nbformat.v4.new_code_cell(_renamed(CONTENT[ex.id][1], RENAMES.get(ex.id, {})))
         chk = nbformat.v4.new_code_cell(_check_code(ex))
         for cell, tag, suffix in ((md, "exercise", "task"), (code, "exercise", "compare"),
                                   (chk, "exercise-check", "check")):
@@ -511,8 +897,16 @@ def append(nb_path: Path, execute: bool = True, timeout: int = 120) -> int:
                 cell["id"] = f"{ex.id.replace('.', '-').replace('_', '-')}-{suffix}"[:64]
             else:
                 cell.pop("id", None)
-        nb.cells += [md, code, chk]
+        placed.append((_section_end(nb, ANCHORS.get(ex.id)), [md, code, chk]))
         new_code += [code, chk]
+    groups: dict[int, list] = {}
+    for at, cells in placed:                       # reading order within one section
+        groups.setdefault(at, []).extend(cells)
+    for at in sorted(groups, reverse=True):        # later sections first: indices stay valid
+        nb.cells[at:at] = groups[at]
+    bad = clobbered(nb)
+    if bad:
+        raise ValueError(f"{nb_path.name}: " + "; ".join(bad))
     if execute:
         _execute_cells(nb, new_code, nb_path.parent, timeout)
     else:
@@ -557,7 +951,7 @@ def main(argv=None) -> int:
             print(f"FAILED {path}: {type(exc).__name__}: {exc}", file=sys.stderr)
             status = 1
             continue
-        print(f"{path}: {n} exercise(s) appended" if n else f"{path}: no exercises for this notebook")
+        print(f"{path}: {n} exercise(s) placed" if n else f"{path}: no exercises for this notebook")
     return status
 
 

@@ -8,6 +8,9 @@
   Exit 0 if every submission was graded cleanly, 1 if some had errors (each printed as one
   line; their rows are in the CSV all the same), 2 if the run could not start.
 - ``points``: the point table (public and hidden points per exercise).
+- ``list`` (or ``--list``): the exercise table: each exercise's notebook and cell, kind and
+  points, the warm-ups, and the totals (graded, thinking, the thinking exercises' share of the
+  points).
 """
 from __future__ import annotations
 
@@ -35,7 +38,67 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the submissions without bubblewrap (unsafe; a warning is printed)")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("points", help="print the point table")
+    sub.add_parser("list", help="print the exercise table (notebook, cell, kind, points, totals)")
     return p
+
+
+def exercise_cells(notebooks: Path) -> dict[str, tuple[str, int]]:
+    """``{exercise: (notebook file, index of its check cell)}`` for the cells calling ``check``."""
+    import json
+    import re
+
+    found: dict[str, tuple[str, int]] = {}
+    for nb in sorted(notebooks.glob("[0-9][0-9]_*.ipynb")):
+        cells = json.loads(nb.read_text())["cells"]
+        for i, cell in enumerate(cells):
+            src = "".join(cell.get("source", ""))
+            for m in re.finditer(r"""check\(["']([\w.]+)["']\)""", src):
+                found.setdefault(m.group(1), (nb.name, i))
+    return found
+
+
+def exercise_table(root: Path | None = None) -> tuple[list[dict], dict]:
+    """The rows of ``list`` and its totals (graded and warm-up exercises, points, kinds)."""
+    from .cases import REPO_ROOT, load_cases
+    from .registry import ALL_EXERCISES
+
+    root = Path(root) if root is not None else REPO_ROOT
+    try:
+        cases = load_cases(root, hidden=True, warmups=True)
+    except FileNotFoundError:
+        cases = load_cases(root, hidden=False, warmups=True)
+    cells = exercise_cells(root / "notebooks")
+    rows = []
+    for eid, ex in ALL_EXERCISES.items():
+        pub = sum(c.points for c in cases if c.exercise == eid and not c.hidden)
+        hid = sum(c.points for c in cases if c.exercise == eid and c.hidden)
+        nb, cell = cells.get(eid, ("", -1))
+        rows.append({"exercise": eid, "notebook": ex.home, "file": nb, "cell": cell, "kind": ex.kind,
+                     "graded": ex.graded, "thinking": ex.thinking,
+                     "public": pub if ex.graded else 0, "hidden": hid if ex.graded else 0})
+    graded = [r for r in rows if r["graded"]]
+    points = sum(r["public"] + r["hidden"] for r in graded)
+    thinking_pts = sum(r["public"] + r["hidden"] for r in graded if r["thinking"])
+    totals = {"graded": len(graded), "thinking": sum(r["thinking"] for r in graded),
+              "warm_ups": len(rows) - len(graded), "points": points,
+              "thinking_points": thinking_pts,
+              "thinking_share_pct": 100.0 * thinking_pts / points if points else 0.0}
+    return rows, totals
+
+
+def _list() -> int:
+    rows, tot = exercise_table()
+    print(f"{'exercise':42s} {'notebook':>8s} {'cell':>5s} {'kind':>10s} {'public':>7s} {'hidden':>7s} {'points':>7s}")
+    for r in rows:
+        cell = str(r["cell"]) if r["cell"] >= 0 else "-"
+        pts = r["public"] + r["hidden"]
+        print(f"{r['exercise']:42s} {r['notebook']:>8s} {cell:>5s} {r['kind']:>10s} "
+              f"{r['public'] if r['graded'] else '-':>7} {r['hidden'] if r['graded'] else '-':>7} "
+              f"{pts if r['graded'] else '-':>7}")
+    print(f"graded: {tot['graded']} (thinking: {tot['thinking']}), warm-ups (ungraded): {tot['warm_ups']}; "
+          f"points: {tot['points']}, of which thinking {tot['thinking_points']} "
+          f"({tot['thinking_share_pct']:.1f} %)")
+    return 0
 
 
 def _grade(args) -> int:
@@ -70,7 +133,12 @@ def _grade(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv == ["--list"]:
+        argv = ["list"]
     args = build_parser().parse_args(argv)
+    if args.cmd == "list":
+        return _list()
     if args.cmd == "release":
         from .release import ReleaseError, build_release
 

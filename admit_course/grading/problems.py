@@ -127,7 +127,8 @@ def _steady(rng) -> dict:
 def _tuning(rng) -> dict:
     return dict(J=round(float(rng.uniform(0.3, 0.45)), 3),              # kg m²
                 load=round(float(rng.uniform(0.4, 0.65)), 3),           # N m
-                e0=round(float(rng.choice([-1, 1]) * rng.uniform(0.15, 0.22)), 3))  # rad
+                e0=round(float(rng.choice([-1, 1]) * rng.uniform(0.15, 0.22)), 3),  # rad
+                settling_time=round(float(rng.uniform(0.38, 0.55)), 3))  # s, the window's end
 
 
 #: per graded exercise with a drawn problem: the drawing function (rng -> keyword arguments)

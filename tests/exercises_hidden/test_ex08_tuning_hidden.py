@@ -1,7 +1,8 @@
 """INSTRUCTOR-ONLY-HIDDEN-TESTS for exercise 08 (tune).
 
-The same specification (``plants.TUNING_SPEC``) on the student's joint 20 % heavier with a 20 %
-heavier load, and on the student's joint started from the other side. Points: 2 + 2.
+The specification (``plants.TUNING_SPEC``) on the student's joint 20 % heavier with a 20 %
+heavier load (settling within its 0.8 s), and the student's joint with a second settling window
+drawn from the same id (salt ``hidden-1``). Points: 2 + 2.
 """
 import sys
 from pathlib import Path
@@ -14,9 +15,9 @@ from admit_course.grading.problems import problem  # noqa: E402
 
 CASES = [
     Case(FG, "your joint 20 % heavier, with a 20 % heavier load", 2, lambda: [problem(FG)],
-         meets_spec(1.2, 1.2)),
-    Case(FG, "your joint started on the other side", 2, lambda: [problem(FG)],
-         meets_spec(side=-1.0)),
+         meets_spec(1.2, 1.2, window=False)),
+    Case(FG, "your joint with another settling window", 2, lambda: [problem(FG, salt="hidden-1")],
+         meets_spec()),
 ]
 
 test_hidden = pytest_tests(CASES)
