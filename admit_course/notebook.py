@@ -12,6 +12,10 @@ A notebook stays about its equations and results; the chores it needs live here:
 * :func:`override` returns a copy of an experiment's configuration with some values changed,
   and refuses a key the configuration does not have (a misspelt key would otherwise change nothing).
 * :func:`time_per_call_us` times a call, for the cost figures the notebooks print (never assert).
+* :func:`pybullet_dynamics` asks the simulator itself for ``M(q)`` and ``C(q, q̇) q̇ + G(q)``, for
+  the chapter that compares the nominal model with it.
+* :func:`tracking_requirements` names the requirements experiment B checks on every run and
+  whether each run meets them.
 
 >>> from admit_course.notebook import animation_path, data_path, format_table, override
 >>> animation_path("teleop.gif").name
@@ -35,7 +39,8 @@ import statistics
 import time
 from pathlib import Path
 
-__all__ = ["ANIMATIONS", "DATA", "animation_path", "data_path", "format_table", "override", "time_per_call_us"]
+__all__ = ["ANIMATIONS", "DATA", "animation_path", "data_path", "format_table", "override",
+           "time_per_call_us", "pybullet_dynamics", "tracking_requirements"]
 
 #: sub-folder of the cache folder that holds the animations
 ANIMATIONS = "animations"
@@ -244,3 +249,69 @@ def time_per_call_us(fn, *args, reps: int = 2000, rounds: int = 5) -> float:
             fn(*args)
         times.append((time.perf_counter() - t0) / reps * 1e6)
     return float(statistics.median(times))
+
+
+def pybullet_dynamics(plant, q, qd):
+    """PyBullet's own ``(M, C q̇ + G)`` of ``plant`` (a :class:`~admit_course.robot.baxter.Baxter`)
+    at ``q, q̇`` of its active joints: the mass matrix and the inverse dynamics at zero
+    acceleration, in the simulator's client."""
+    import numpy as np
+    import pybullet as p
+
+    cid = plant._client
+    M = np.array(p.calculateMassMatrix(plant.body, list(q), physicsClientId=cid))
+    h = np.array(p.calculateInverseDynamics(plant.body, list(q), list(qd), [0.0] * len(q),
+                                            physicsClientId=cid))
+    return M, h
+
+
+def tracking_requirements(metrics: dict) -> tuple[list[str], dict]:
+    """``(names, met)``: the requirements experiment B checks (in order) and, per run, whether it
+    meets each (``True``, ``False`` or ``None`` where a requirement does not apply), from the
+    metrics of :func:`admit_course.experiments.tracking.all_metrics`."""
+    from admit_course.experiments import tracking
+
+    return list(tracking.ACCEPTANCE_LINES), metrics["acceptance"]
+
+
+def block_diagram():
+    """The paper's scheme as a drawn block diagram (a matplotlib figure): operator and Kinect,
+    geometry-vector angles, admittance, controller with the funnel, Baxter, momentum observer."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
+
+    fig, ax = plt.subplots(figsize=(11, 4.2))
+    ax.set_xlim(0, 11)
+    ax.set_ylim(0, 4.2)
+    ax.axis("off")
+    boxes = {
+        "kinect": (0.1, 2.6, "operator +\nKinect v2", "#dddddd"),
+        "angles": (2.0, 2.6, "geometry-vector\nangles, eqs. (1)–(3)", "#cfe2f3"),
+        "adm": (4.2, 2.6, "admittance\neq. (19)", "#d9ead3"),
+        "ctrl": (6.4, 2.6, "RBF-NN controller +\nfunnel, eqs. (20)–(40)", "#fce5cd"),
+        "robot": (8.9, 2.6, "Baxter\neq. (4)", "#eeeeee"),
+        "obs": (6.4, 0.4, "momentum observer,\nRiccati gain, eqs. (4)–(18)", "#ead1dc"),
+    }
+    w, h = 1.8, 1.0
+    for key, (x, y, text, colour) in boxes.items():
+        width = 2.1 if key in ("ctrl", "obs") else w
+        ax.add_patch(FancyBboxPatch((x, y), width, h, boxstyle="round,pad=0.05", fc=colour, ec="0.3"))
+        ax.text(x + width / 2, y + h / 2, text, ha="center", va="center", fontsize=9)
+
+    def arrow(p0, p1, label="", where=(0, 0.12)):
+        ax.add_patch(FancyArrowPatch(p0, p1, arrowstyle="-|>", mutation_scale=12, lw=1.2, color="0.2"))
+        if label:
+            ax.text((p0[0] + p1[0]) / 2 + where[0], (p0[1] + p1[1]) / 2 + where[1], label,
+                    ha="center", fontsize=10)
+
+    arrow((1.9, 3.1), (2.0, 3.1), "")
+    arrow((3.8, 3.1), (4.2, 3.1), r"$q_d$")
+    arrow((6.0, 3.1), (6.4, 3.1), r"$q_r$")
+    arrow((8.5, 3.1), (8.9, 3.1), r"$\tau$")
+    arrow((10.7, 3.1), (10.85, 3.1))
+    ax.text(10.6, 2.35, r"$q,\ \dot q$", fontsize=10)
+    arrow((9.8, 2.6), (8.5, 0.9), r"$q,\dot q,\tau$", where=(0.45, 0.0))
+    arrow((6.4, 0.9), (5.1, 2.6), r"$\hat\tau_{ext}$", where=(-0.45, 0.0))
+    arrow((9.9, 3.9), (9.9, 3.6), r"$\tau_{ext}$ (a push)", where=(0.0, 0.15))
+    ax.set_title("The paper's scheme: every block runs in one loop at 1 kHz", fontsize=11)
+    return fig

@@ -11,7 +11,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from admit_course.grading.registry import EXERCISES, PACKAGE_REFERENCES, RELEASE_STUBS
+from admit_course.grading.registry import (ALL_EXERCISES, EXERCISES, PACKAGE_REFERENCES,
+                                           RELEASE_STUBS)
 from admit_course.grading.release import (EXCLUDED, HIDDEN_SENTINEL, STUB_TAG, ReleaseError,
                                           build_grading_package, build_release, solution_blocks,
                                           stub_calls, stub_function, stub_source, verify_release)
@@ -32,7 +33,7 @@ def test_release_has_no_solution_no_hidden_test_no_output(release):
     assert not list(release.rglob("*hidden*"))
     blocks = [b for p in (ROOT / "admit_course" / "exercises").glob("ex*.py")
               for b in solution_blocks(p.read_text())]
-    assert len(blocks) == len(EXERCISES)
+    assert len(blocks) == len(ALL_EXERCISES)
     for p in release.rglob("*"):
         if p.is_file() and p.suffix in (".py", ".md", ".ipynb", ".toml", ".txt"):
             text = p.read_text()
@@ -166,12 +167,14 @@ def test_nbval_plugin_counts_exactly_the_exercise_cells(tmp_path):
     """Release notebooks: exercise cells (and cells calling a stubbed package function) must raise
     NotImplementedError; a typo elsewhere fails."""
     ex = ["exercise", "raises-exception"]
-    nbformat.write(_nb([("x = 1", None), ("raise NotImplementedError('stub')", ex),
-                        ("raise NotImplementedError('stub')", ["exercise-check", "raises-exception"]),
-                        ("raise NotImplementedError('stubbed package function')",
+    nbformat.write(_nb([("x = 1", None), ("raise NotImplementedError('f: your solution goes here')", ex),
+                        ("raise NotImplementedError('ex: 2 test(s) call an unimplemented stub')",
+                         ["exercise-check", "raises-exception"]),
+                        ("raise NotImplementedError('m.f is the course\\'s own implementation of exercise e')",
                          ["calls-stub", "raises-exception"])]),
                    tmp_path / "good.ipynb")
     nbformat.write(_nb([("x = 1", None), ("y = 2  # no error", ex),
+                        ("raise NotImplementedError('some other reason')", ex),
                         ("pritn(x)", None)]), tmp_path / "bad.ipynb")
     (tmp_path / "pytest.ini").write_text("[pytest]\n")
     r = subprocess.run([sys.executable, "-m", "pytest", "--nbval-lax", "-p", "no:cacheprovider",
@@ -185,8 +188,8 @@ def test_nbval_plugin_counts_exactly_the_exercise_cells(tmp_path):
             "xfailed" if tc.find("skipped") is not None else "passed"
         outcome[(tc.get("classname"), tc.get("name"))] = kind
     kinds = sorted(outcome.values())
-    assert kinds == ["failed", "failed", "passed", "passed", "xfailed", "xfailed", "xfailed"], outcome
-    assert "3 of 4 exercise cells failed with NotImplementedError" in r.stdout
+    assert kinds == ["failed", "failed", "failed", "passed", "passed", "xfailed", "xfailed", "xfailed"], outcome
+    assert "3 of 5 exercise cells failed with NotImplementedError" in r.stdout
 
 
 # ----------------------------------------------------------------------------- package references
@@ -197,26 +200,56 @@ def _load(path, name):
     return mod
 
 
-def test_release_stubs_the_package_references_it_can(release):
+#: graded exercises the package implements too, because the course itself runs on it: the
+#: diagnosis's corrected step is the course's observer step, the friction fit is what notebook 09
+#: identifies the friction plant with. The grader's copy stubs them (delegating earns nothing);
+#: the student release ships them, readable.
+SHIPPED_EQUIVALENTS = {
+    "ex03_observer_fix.observer_step": "admit_course.estimation.observer:observer_step",
+    "ex09_friction.fit_friction": "admit_course.estimation.corrections:identify_friction",
+}
+
+
+def test_release_runs_the_package_whole(release):
+    """No graded exercise is a package function the release must stub: the geometry works."""
+    assert RELEASE_STUBS == ()
     env = {"PYTHONPATH": str(release), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"}
     code = ("import numpy as np\n"
             "from admit_course.teleop import geometry\n"
-            "for f in (geometry.vector_angle, lambda: geometry.plane_angle(*np.eye(3)), lambda: geometry.wrist_k(*np.eye(3))):\n"
-            "    try:\n"
-            "        f(np.eye(3)[0], np.eye(3)[1]) if f is geometry.vector_angle else f()\n"
-            "    except NotImplementedError as exc:\n"
-            "        assert 'exercise ex01_angles.' in str(exc), exc\n"
-            "    else:\n"
-            "        raise SystemExit('not a stub')\n"
-            "# the machinery keeps working: the angle pipeline uses the private helpers\n"
-            "q = geometry._plane_angle(np.eye(3)[2], np.eye(3)[0], np.eye(3)[1], 0.0)[0]\n"
-            "assert abs(q - np.pi / 2) < 1e-12\n"
-            "from admit_course.control import performance\n"
-            "assert abs(performance.transform(0.0, 5.0) - 0.0) < 1e-15\n"
+            "assert abs(geometry.vector_angle(np.eye(3)[0], np.eye(3)[1]) - np.pi / 2) < 1e-12\n"
             "print('ok')\n")
     r = subprocess.run([sys.executable, "-c", code], cwd=release, env=env, capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0 and "ok" in r.stdout, r.stderr[-2000:]
+
+
+def _normalised(text: str) -> str:
+    return " ".join(text.split())
+
+
+def test_release_holds_no_graded_reference_implementation(release):
+    """A grep of the release for each graded exercise's reference implementation (its solution
+    block, whitespace-normalised; for a block of a few lines, each of its lines longer than 40
+    characters) finds nothing; and a graded exercise has no package equivalent beyond
+    :data:`SHIPPED_EQUIVALENTS`."""
+    texts = {p: _normalised(p.read_text(errors="replace")) for p in release.rglob("*")
+             if p.is_file() and p.suffix in (".py", ".md", ".ipynb", ".txt", ".toml", ".json")}
+    found = []
+    for eid, ex in EXERCISES.items():
+        src = (ROOT / "admit_course" / "exercises" / f"{ex.module}.py").read_text()
+        tree = __import__("ast").parse(src)
+        fn = next(n for n in tree.body if getattr(n, "name", None) == ex.function)
+        body = "".join(src.splitlines(keepends=True)[fn.lineno - 1:fn.end_lineno])
+        block = solution_blocks(body)[0]
+        needles = [_normalised(block)] + [_normalised(l) for l in block.splitlines()
+                                          if len(l.strip()) > 40 and not l.strip().startswith("#")]
+        for path, text in texts.items():
+            for n in needles:
+                if n and n in text:
+                    found.append(f"{eid}: {path.relative_to(release)} holds {n[:60]!r}")
+        refs = PACKAGE_REFERENCES.get(eid, ())
+        assert not refs or refs[0] == SHIPPED_EQUIVALENTS.get(eid), (eid, refs)
+    assert found == []
 
 
 def test_release_stubs_are_called_by_nothing_else_in_the_package():
@@ -250,12 +283,14 @@ def test_release_tags_the_cells_that_call_a_stub(release):
             if STUB_TAG in tags:
                 assert "raises-exception" in tags and "exercise" not in tags
                 tagged.setdefault(nb.name, []).append(i)
-    assert set(tagged) == {"01_geometry_vector.ipynb"}, tagged
+    assert tagged == {}, tagged        # nothing is stubbed in the release (RELEASE_STUBS is empty)
+    stubs = ("admit_course.teleop.geometry:vector_angle", "admit_course.teleop.geometry:plane_angle",
+             "admit_course.teleop.geometry:wrist_k")
     srcs = ["from admit_course.teleop.geometry import vector_angle as va\nx = 1",
             "y = va([1, 0, 0], [0, 1, 0])", "import admit_course.teleop.geometry as g\ng.plane_angle(a, b, c)",
             "from admit_course.teleop import geometry\ngeometry.wrist_k(a, b, c)", "geometry._plane_angle(a, b, c, 0)",
             "vector_angle = 3\nprint(vector_angle)"]
-    assert stub_calls(srcs, RELEASE_STUBS) == [False, True, True, True, False, False]
+    assert stub_calls(srcs, stubs) == [False, True, True, True, False, False]
 
 
 def test_stub_function_keeps_signature_and_docstring():

@@ -19,6 +19,11 @@ import pytest
 
 EXERCISE_TAGS = ("exercise", "exercise-check", "calls-stub")
 
+#: what a stub's NotImplementedError says (the solution block's stub, ``check``'s summary of it,
+#: a stubbed package reference): an exercise cell failing with another message fails the run
+STUB_MESSAGES = ("your solution goes here", "unimplemented stub", "is not implemented yet",
+                 "is the course's own implementation of exercise")
+
 _state = {"exercise_cells": 0, "xfailed": 0, "wrong": []}
 
 
@@ -42,16 +47,18 @@ def pytest_runtest_makereport(item, call):
         return
     errors = [o for o in (getattr(item, "test_outputs", None) or [])
               if o.get("output_type") == "error"]
-    names = [str(o.get("ename")) for o in errors]
-    if rep.passed and "NotImplementedError" in names:
+    stub = any(str(o.get("ename")) == "NotImplementedError"
+               and any(m in str(o.get("evalue", "")) for m in STUB_MESSAGES) for o in errors)
+    if rep.passed and stub:
         rep.outcome = "skipped"
         rep.wasxfail = "exercise cell: NotImplementedError (a stub, expected in the release)"
         _state["xfailed"] += 1
     elif rep.passed:
+        raised = [f"{o.get('ename')}: {str(o.get('evalue', ''))[:80]}" for o in errors]
         rep.outcome = "failed"
-        rep.longrepr = (f"{item.nodeid}: this cell should raise NotImplementedError in the "
-                        f"student release (an exercise, or a call of a stubbed package function), "
-                        f"but raised {names or 'nothing'}")
+        rep.longrepr = (f"{item.nodeid}: this cell should raise NotImplementedError with a stub's "
+                        f"message in the student release (an exercise, or a call of a stubbed "
+                        f"package function), but raised {raised or 'nothing'}")
         _state["wrong"].append(item.nodeid)
 
 
