@@ -1,0 +1,54 @@
+"""The notebooks speak the field's language, not a validation suite's.
+
+A notebook (its markdown and its code) holds none of: ``tests/``, ``benchmarks/``,
+``matplotlib.use``, ``_client``, ``_pybullet``, "acceptance" (any case), ``noqa``. The chapter's
+plumbing lives in ``admit_course.notebook``; what a chapter checks is called a requirement, a
+tolerance, "what we check".
+
+:data:`NOT_YET` lists the notebooks another author is rewriting, with what they still hold; the
+test checks the list is exact (a notebook cleaned, or a new word in it, fails until the list is
+updated), so it cannot hide a regression.
+"""
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+WORDS = ("tests/", "benchmarks/", "matplotlib.use", "_client", "_pybullet", "acceptance", "noqa")
+
+#: notebooks being rewritten by their own author (the capstone, the full arm): the words they hold
+NOT_YET = {
+    "09_admittance_experiment.ipynb": {"matplotlib.use", "acceptance"},
+    "10_full_arm.ipynb": {"tests/", "benchmarks/", "_pybullet", "acceptance", "noqa"},
+}
+
+
+def words_in(path: Path) -> dict[str, list[int]]:
+    """``{word: [cell indices]}`` of the words of :data:`WORDS` in a notebook."""
+    cells = json.loads(path.read_text())["cells"]
+    found: dict[str, list[int]] = {}
+    for i, cell in enumerate(cells):
+        src = "".join(cell.get("source", ""))
+        for w in WORDS:
+            if re.search(re.escape(w), src, flags=re.IGNORECASE):
+                found.setdefault(w, []).append(i)
+    return found
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_no_plumbing_or_validation_vocabulary(path):
+    found = words_in(path)
+    assert set(found) == NOT_YET.get(path.name, set()), found
+
+
+def test_the_check_finds_a_planted_word(tmp_path):
+    nb = {"cells": [{"cell_type": "markdown", "source": ["See `tests/test_x.py`; the Acceptance line."],
+                     "metadata": {}},
+                    {"cell_type": "code", "source": ["import x  # noqa: F401"], "metadata": {},
+                     "outputs": [], "execution_count": None}],
+          "metadata": {}, "nbformat": 4, "nbformat_minor": 5}
+    p = tmp_path / "00_planted.ipynb"
+    p.write_text(json.dumps(nb))
+    assert set(words_in(p)) == {"tests/", "acceptance", "noqa"}
