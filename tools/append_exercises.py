@@ -686,7 +686,7 @@ OVERRIDES: dict[str, dict[str, str]] = {
                    "assumptions, `a` negative, `q` and `r` positive, decide how sympy simplifies). "
                    "The module docstring gives the equations; the function's docstring, what to return."),
         "graded": (
-            "The next cell evaluates your expressions (30 digits) at three points and compares "
+            "The next cell evaluates your expressions in high precision at three points and compares "
             "them with the package's `observer_gain` and with scipy's ARE solution, then lets "
             "sympy take the limit `a → 0`. The cell after it runs the public tests, "
             f"{_RESTART}: six points against scipy (1e-8 relative) and the limit `a → 0`. The "
