@@ -174,14 +174,13 @@ _MATHJAX_PARTS = ("tex-chtml.js", "input/tex", "output/chtml", "a11y", "ui", "ad
 
 
 def mathjax_source() -> Path:
-    """The folder of a local MathJax 3 (``es5/``, with ``tex-chtml.js``).
+    """The folder of a local MathJax 3 (with ``tex-chtml.js``).
 
-    ``$ADMIT_COURSE_MATHJAX`` if set; else the copy that ``jrl-cmakemodules`` (a dependency of
-    ``example-robot-data``, pinned in environment.txt) ships for Doxygen, MathJax 3.2.2
-    (Apache-2.0).
+    ``$ADMIT_COURSE_MATHJAX`` if set; else the copy the package ``sphinx-mathjax-offline`` (made
+    for serving MathJax 3 with a Sphinx build, pinned in environment.txt) ships under
+    ``sphinx-mathjax-offline/static/mathjax``.
     """
-    import site
-    import sysconfig
+    from importlib import metadata
 
     env = os.environ.get("ADMIT_COURSE_MATHJAX")
     if env:
@@ -189,13 +188,17 @@ def mathjax_source() -> Path:
         if not (p / "tex-chtml.js").is_file():
             raise BookError(f"$ADMIT_COURSE_MATHJAX={env} has no tex-chtml.js")
         return p
-    roots = [Path(sysconfig.get_paths()["purelib"]), *map(Path, site.getsitepackages())]
-    for r in dict.fromkeys(roots):
-        cand = r / "cmeel.prefix" / "share" / "cmake" / "jrl-cmakemodules" / "doxygen" / "MathJax" / "es5"
+    try:
+        dist = metadata.distribution("sphinx-mathjax-offline")
+    except metadata.PackageNotFoundError:
+        dist = None
+    if dist is not None:
+        cand = Path(dist.locate_file("sphinx-mathjax-offline")) / "static" / "mathjax"
         if (cand / "tex-chtml.js").is_file():
             return cand
-    raise BookError("no local MathJax 3 found (the book renders math offline): install jrl-cmakemodules "
-                    "(pip install -r environment.txt) or set ADMIT_COURSE_MATHJAX to a MathJax 3 es5/ folder")
+    raise BookError("no local MathJax 3 found (the book renders math offline): install "
+                    "sphinx-mathjax-offline (pip install -r environment.txt) or set "
+                    "ADMIT_COURSE_MATHJAX to a MathJax 3 folder holding tex-chtml.js")
 
 
 def _copy_mathjax(dest: Path) -> None:
