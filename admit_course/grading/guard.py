@@ -16,7 +16,7 @@ import contextlib
 import importlib
 import types
 
-from .registry import PACKAGE_REFERENCES
+from .registry import PACKAGE_REFERENCES, WARMUP_REFERENCES
 
 __all__ = ["delegation_guard", "resolve", "stub_message"]
 
@@ -48,7 +48,7 @@ def _stub_code(message: str) -> types.CodeType:
 def delegation_guard(exercise: str):
     swapped = []
     try:
-        for ref in PACKAGE_REFERENCES.get(exercise, ()):
+        for ref in PACKAGE_REFERENCES.get(exercise, WARMUP_REFERENCES.get(exercise, ())):
             try:
                 fn = resolve(ref)
             except Exception:  # a module that cannot load here cannot be delegated to either

@@ -13,15 +13,18 @@ exercise asks (``"module:qualname"``). Calling it from an exercise earns nothing
 - :func:`admit_course.grading.check` and the public tests run the exercise with them stubbed
   for the duration of each call (:mod:`admit_course.grading.guard`), so a notebook says what the
   grader will say;
-- the student release stubs those in :data:`RELEASE_STUBS` in its source too: functions nothing
-  else in the package calls, whose notebook cells can fail on their own (the release tags them
-  as expected failures). The others stay: the course's simulations run on them.
+- the student release stubs those in :data:`RELEASE_STUBS` in its source too (none: no graded
+  exercise is a package function nothing else calls).
+
+:data:`WARMUP_REFERENCES` does the same for the ungraded warm-ups, during their notebook
+self-check only.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Exercise", "EXERCISES", "ALL_EXERCISES", "WARMUPS", "KINDS", "THINKING_KINDS", "MODULES", "PACKAGE_REFERENCES", "RELEASE_STUBS",
+__all__ = ["Exercise", "EXERCISES", "ALL_EXERCISES", "WARMUPS", "KINDS", "THINKING_KINDS", "MODULES", "PACKAGE_REFERENCES", "WARMUP_REFERENCES",
+           "RELEASE_STUBS",
            "points_table"]
 
 
@@ -124,28 +127,10 @@ MODULES: tuple[str, ...] = tuple(dict.fromkeys(e.module for e in EXERCISES.value
 
 #: the package's own implementation of each exercise ("module:qualname"); see the module docstring
 PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
-    "ex01_angles.vector_angle": ("admit_course.teleop.geometry:vector_angle",
-                                 "admit_course.teleop.geometry:_angle"),
-    "ex01_angles.plane_angle": ("admit_course.teleop.geometry:plane_angle",
-                                "admit_course.teleop.geometry:_plane_angle"),
-    "ex01_angles.wrist_coefficients": ("admit_course.teleop.geometry:wrist_k",
-                                       "admit_course.teleop.geometry:_wrist_k"),
-    "ex02_momentum.momentum_input": ("admit_course.estimation.observer:momentum_input",),
-    "ex03_observer.riccati_gain": ("admit_course.estimation.observer:observer_gain",),
     "ex03_observer_fix.observer_step": ("admit_course.estimation.observer:observer_step",),
     "ex03_riccati_symbolic.closed_form_gain": (),
-    "ex04_admittance.admittance_step": ("admit_course.admittance.models:MassDamperSpringAdmittance.step",),
     "ex04_admittance_design.design_admittance": (),
-    "ex05_rbfnn.gaussian_basis": ("admit_course.control.rbfnn:rbf_features",
-                                  "admit_course.control.rbfnn:RBFBasis.features"),
     "ex05_rbfnn.weight_update": (),
-    "ex06_performance.performance_bound": ("admit_course.control.performance:Funnel.rho",
-                                           "admit_course.control.performance:Funnel.derivatives"),
-    "ex06_performance.transformed_error": ("admit_course.control.performance:transform",),
-    "ex07_controller.desired_velocity": ("admit_course.control.performance:desired_velocity",),
-    "ex08_metrics.error_metrics": ("admit_course.loop.metrics:overshoot_strict_pct",
-                                   "admit_course.loop.metrics:overshoot_pct",
-                                   "admit_course.loop.metrics:settling_time"),
     "ex08_tuning.funnel_gains": (),
     "ex01_noise.angle_jitter": (),
     "ex02_payload.payload_mass": (),
@@ -157,6 +142,29 @@ PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
     "ex08_push.steady_error": (),
     "ex09_friction.fit_friction": ("admit_course.estimation.corrections:identify_friction",
                                    "admit_course.experiments.admittance:identify_plant_friction"),
+}
+
+#: the same for the warm-ups: stubbed while their notebook self-check runs (so it says whether
+#: the student's own version is right), not in the grader's copy (they earn nothing)
+WARMUP_REFERENCES: dict[str, tuple[str, ...]] = {
+    "ex01_angles.vector_angle": ("admit_course.teleop.geometry:vector_angle",
+                                 "admit_course.teleop.geometry:_angle"),
+    "ex01_angles.plane_angle": ("admit_course.teleop.geometry:plane_angle",
+                                "admit_course.teleop.geometry:_plane_angle"),
+    "ex01_angles.wrist_coefficients": ("admit_course.teleop.geometry:wrist_k",
+                                       "admit_course.teleop.geometry:_wrist_k"),
+    "ex02_momentum.momentum_input": ("admit_course.estimation.observer:momentum_input",),
+    "ex03_observer.riccati_gain": ("admit_course.estimation.observer:observer_gain",),
+    "ex04_admittance.admittance_step": ("admit_course.admittance.models:MassDamperSpringAdmittance.step",),
+    "ex05_rbfnn.gaussian_basis": ("admit_course.control.rbfnn:rbf_features",
+                                  "admit_course.control.rbfnn:RBFBasis.features"),
+    "ex06_performance.performance_bound": ("admit_course.control.performance:Funnel.rho",
+                                           "admit_course.control.performance:Funnel.derivatives"),
+    "ex06_performance.transformed_error": ("admit_course.control.performance:transform",),
+    "ex07_controller.desired_velocity": ("admit_course.control.performance:desired_velocity",),
+    "ex08_metrics.error_metrics": ("admit_course.loop.metrics:overshoot_strict_pct",
+                                   "admit_course.loop.metrics:overshoot_pct",
+                                   "admit_course.loop.metrics:settling_time"),
 }
 
 #: references stubbed in the student release's source as well. None: no graded exercise is a
