@@ -315,3 +315,32 @@ def block_diagram():
     arrow((9.9, 3.9), (9.9, 3.6), r"$\tau_{ext}$ (a push)", where=(0.0, 0.15))
     ax.set_title("The paper's scheme: every block runs in one loop at 1 kHz", fontsize=11)
     return fig
+
+
+def sliders(draw, **ranges):
+    """Draw ``draw(**defaults)`` once as a plain figure (what the book shows), then the same
+    figure under ipywidgets sliders (what a reader moves in Jupyter).
+
+    ``ranges``: per keyword argument of ``draw``, ``(low, high)`` or ``(low, high, step)``; the
+    slider starts at ``draw``'s default value. Headless (nbval, nbconvert) the sliders are built
+    and drawn once; nothing waits for input.
+    """
+    import inspect
+
+    import ipywidgets as widgets
+    from IPython.display import display
+
+    defaults = {k: v.default for k, v in inspect.signature(draw).parameters.items()
+                if v.default is not inspect.Parameter.empty}
+    for name in ranges:
+        if name not in defaults:
+            raise ValueError(f"sliders: {name!r} is not a keyword argument of {draw.__name__} with a default")
+    draw(**defaults)
+    controls = {}
+    for name, r in ranges.items():
+        lo, hi = float(r[0]), float(r[1])
+        step = float(r[2]) if len(r) > 2 else (hi - lo) / 100.0
+        controls[name] = widgets.FloatSlider(value=float(defaults[name]), min=lo, max=hi, step=step,
+                                             description=name, continuous_update=False,
+                                             readout_format=".3g")
+    display(widgets.interactive(draw, **controls))
