@@ -135,3 +135,12 @@ def test_set_student_and_seed_checks():
         set_student(None)
     with pytest.raises(ValueError, match="no drawn problem"):
         problem("ex01_angles.vector_angle")
+
+
+def test_instructors_guide_table_is_the_commands():
+    """docs/instructors.md's table lists every exercise with the notebook, cell and kind of --list."""
+    text = (ROOT / "docs" / "instructors.md").read_text()
+    rows, tot = exercise_table()
+    for r in rows:
+        assert f"| `{r['exercise']}` | {r['notebook']}, {r['cell']} | {r['kind']} |" in text, r["exercise"]
+    assert f"{tot['graded']} graded, {tot['thinking']} thinking" in text
