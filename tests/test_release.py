@@ -229,9 +229,10 @@ def _normalised(text: str) -> str:
 
 def test_release_holds_no_graded_reference_implementation(release):
     """A grep of the release for each graded exercise's reference implementation (its solution
-    block, whitespace-normalised; for a block of a few lines, each of its lines longer than 40
-    characters) finds nothing; and a graded exercise has no package equivalent beyond
-    :data:`SHIPPED_EQUIVALENTS`."""
+    block, whitespace-normalised, and each of its lines longer than 40 characters that is not an
+    import) finds nothing; and a graded exercise has no package equivalent beyond
+    :data:`SHIPPED_EQUIVALENTS` (whose package code, and for the friction fit the public test's
+    bounded least-squares oracle, a student can read: left out of the grep)."""
     texts = {p: _normalised(p.read_text(errors="replace")) for p in release.rglob("*")
              if p.is_file() and p.suffix in (".py", ".md", ".ipynb", ".txt", ".toml", ".json")}
     found = []
@@ -239,10 +240,13 @@ def test_release_holds_no_graded_reference_implementation(release):
         src = (ROOT / "admit_course" / "exercises" / f"{ex.module}.py").read_text()
         tree = __import__("ast").parse(src)
         fn = next(n for n in tree.body if getattr(n, "name", None) == ex.function)
-        body = "".join(src.splitlines(keepends=True)[fn.lineno - 1:fn.end_lineno])
-        block = solution_blocks(body)[0]
+        body = "".join(src.splitlines(keepends=True)[fn.lineno - 1:])     # its block is the next one
+        block = solution_blocks(body[:body.index(MARKERS[1]) + len(MARKERS[1])] + "\n")[0]
         needles = [_normalised(block)] + [_normalised(l) for l in block.splitlines()
-                                          if len(l.strip()) > 40 and not l.strip().startswith("#")]
+                                          if len(l.strip()) > 40
+                                          and not l.strip().startswith(("#", "import ", "from "))]
+        if eid in SHIPPED_EQUIVALENTS:      # its equivalent ships by design (and its public oracle)
+            continue
         for path, text in texts.items():
             for n in needles:
                 if n and n in text:
