@@ -10,7 +10,7 @@ For one joint, the observer of eq. (14) with ``x̂ = [p̂, τ̂]``, ``A = [[0, �
     dτ̂/dt = a_τ τ̂ + L2 (p − p̂)
 
 with ``p = M q̇`` the measured momentum (eq. 5) and ``u`` the input of eq. (12). With the
-Riccati gain ``L2 < 0`` (exercise 03.1: for ``a_τ = 0``, ``L = [√2 ω, −ω²]``).
+Riccati gain ``L2 < 0`` (warm-up 03.a: for ``a_τ = 0``, ``L = [√2 ω, −ω²]``).
 
 :func:`_observer_step_as_given` is a colleague's explicit-Euler step of it. Run it on
 ``admit_course.grading.plants.observer_data()`` with ``admit_course.grading.drivers.observer_run``

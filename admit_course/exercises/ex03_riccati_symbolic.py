@@ -5,7 +5,7 @@ Do not change the name or the output of this function, nor the symbols below: th
 symbols, with sympy.
 
 For one joint, ``A = [[0, −1], [0, a]]``, ``C = [1, 0]``, ``Q = diag(0, q)``, ``R = r``
-(eqs. 13, 17). Exercise 03.1 solves the filter ARE (eq. 16) numerically; here you solve it by
+(eqs. 13, 17). Warm-up 03.a solves the filter ARE (eq. 16) numerically; here you solve it by
 hand (or with sympy): write ``P = [[p1, p2], [p2, p3]]``, take the three scalar equations of
 ``A P + P Aᵀ − P Cᵀ R⁻¹ C P + Q = 0``, eliminate ``p2, p3``, and pick the root for which ``P`` is
 positive definite. For ``a = 0`` the answer is the familiar ``L = [√2 ω, −ω²]``, ``ω = (q/r)^(1/4)``.
