@@ -313,7 +313,7 @@ def block_diagram():
     arrow((9.8, 2.6), (8.5, 0.9), r"$q,\dot q,\tau$", where=(0.45, 0.0))
     arrow((6.4, 0.9), (5.1, 2.6), r"$\hat\tau_{ext}$", where=(-0.45, 0.0))
     arrow((9.9, 3.9), (9.9, 3.6), r"$\tau_{ext}$ (a push)", where=(0.0, 0.15))
-    ax.set_title("The paper's scheme: every block runs in one loop at 1 kHz", fontsize=11)
+    ax.set_title("The paper's scheme: the loop closes on the robot at 1 kHz; the Kinect's skeletons arrive at 30 Hz", fontsize=11)
     return fig
 
 
