@@ -52,3 +52,15 @@ def test_the_check_finds_a_planted_word(tmp_path):
     p = tmp_path / "00_planted.ipynb"
     p.write_text(json.dumps(nb))
     assert set(words_in(p)) == {"tests/", "acceptance", "noqa"}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_no_stored_widget_state(path):
+    """A slider cell stores its static figure and a line of text, not the widget (whose view the
+    book could only render with scripts from the network): re-executing a notebook with nbconvert
+    stores the widget; replace it as the slider cells of 03, 04 and 06 are stored."""
+    nb = json.loads(path.read_text())
+    assert "widgets" not in nb.get("metadata", {})
+    for i, cell in enumerate(nb["cells"]):
+        for o in cell.get("outputs", []):
+            assert "application/vnd.jupyter.widget-view+json" not in o.get("data", {}), f"cell {i}"
