@@ -48,7 +48,7 @@ needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="no chromium instal
 
 
 def _chapters() -> list[Path]:
-    return sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+    return sorted((ROOT / "notebooks").glob("[0-9][0-9]*_*.ipynb"))
 
 
 def _executed() -> bool:

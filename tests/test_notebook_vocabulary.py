@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-9][0-9]*_*.ipynb"))
 WORDS = ("tests/", "benchmarks/", "matplotlib.use", "_client", "_pybullet", "acceptance", "noqa")
 
 #: notebooks being rewritten by their own author (the capstone, the full arm): the words they hold

@@ -36,7 +36,7 @@ __all__ = ["BookError", "BookResult", "build_book", "check_notebook", "check_sit
            "course_root", "mathjax_source", "stage", "MARKER", "CHAPTER_GLOB"]
 
 #: the chapters: notebooks/NN_*.ipynb, in the order of their number
-CHAPTER_GLOB = "[0-9][0-9]_*.ipynb"
+CHAPTER_GLOB = "[0-9][0-9]*_*.ipynb"
 #: file written into every built book (so that only a book is ever replaced by a new one)
 MARKER = ".admit-course-book.json"
 _HERE = Path(__file__).resolve().parent
