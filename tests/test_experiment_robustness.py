@@ -121,7 +121,7 @@ def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
     from admit_course.cli import main
 
     assert main(["experiment", "robustness", "--runs", "0", "--out", str(tmp_path), "--quiet"]) == 2
-    assert "runs must be an integer >= 1" in capsys.readouterr().err
+    assert "--runs must be a whole number from 1 to 100,000, got 0" in capsys.readouterr().err
     assert main(["experiment", "tracking", "--runs", "3", "--out", str(tmp_path), "--quiet"]) == 2
     assert "--runs does not apply to experiment 'tracking'" in capsys.readouterr().err
     t0 = time.perf_counter()
