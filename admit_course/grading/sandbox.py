@@ -41,6 +41,22 @@ from pathlib import Path
 __all__ = ["SandboxError", "Limits", "Bwrap", "Unsandboxed", "bwrap_path", "preflight"]
 
 NOBODY = 65534
+#: where a virtual environment is bound inside the sandbox: never at its own path, which may
+#: lie inside the instructor's tree (a ``.venv`` in the clone) and would show that tree's path
+VENV = "/venv"
+
+
+def _system_site_packages(prefix: Path) -> bool:
+    """Whether the venv at ``prefix`` reads its base's site-packages (``pyvenv.cfg``)."""
+    try:
+        text = (prefix / "pyvenv.cfg").read_text()
+    except OSError:
+        return False
+    for line in text.splitlines():
+        key, _, value = line.partition("=")
+        if key.strip() == "include-system-site-packages":
+            return value.strip().lower() == "true"
+    return False
 
 
 class SandboxError(RuntimeError):
@@ -157,38 +173,52 @@ class Bwrap:
         for sysdir in ("/usr", "/bin", "/lib", "/lib64", "/lib32", "/libx32", "/sbin"):
             if os.path.exists(sysdir):
                 self.binds.append((os.path.realpath(sysdir), sysdir))
+        venv = prefix != base
+        self.prefix = VENV if venv else str(base)
+        system_site = venv and _system_site_packages(prefix)
         runtime = self.work / "runtime"
-        roots = [base] if prefix == base else [base, prefix]
-        for src in roots:
+        for src, dst in ([(base, str(base)), (prefix, VENV)] if venv else [(base, str(base))]):
             if str(src) == "/usr" or str(src).startswith("/usr/"):
                 continue   # already visible
             if self.user is not None and not _readable_by_others(src):
-                # a venv does not read its base's site-packages; the test suite is not needed
-                skip = ("site-packages", "test") if (src == base and prefix != base) else ("test",)
-                dst = runtime / str(src).strip("/").replace("/", "_")
-                if not dst.exists():
+                # a venv reads its base's site-packages only if made with --system-site-packages
+                skip = ("site-packages", "test") if (src == base and venv and not system_site) \
+                    else ("test",)
+                copy = runtime / str(src).strip("/").replace("/", "_")
+                if not copy.exists():
                     runtime.mkdir(parents=True, exist_ok=True)
                     os.chmod(self.work, 0o711)
                     os.chmod(runtime, 0o755)
-                    _link_tree(src, dst, skip=skip)
-                self.binds.append((str(dst), str(src)))
+                    _link_tree(src, copy, skip=skip)
+                self.binds.append((str(copy), dst))
             else:
-                self.binds.append((str(src), str(src)))
+                self.binds.append((str(src), dst))
         # .pth files that reach into the instructor's tree (an editable install) are masked
         roots = {str(Path(__file__).resolve().parents[2])}
         for site in {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}:
-            sp = Path(site)
+            sp = Path(site).resolve()
             if not sp.is_dir():
                 continue
+            inside = lambda f: (VENV + str(f)[len(str(prefix)):]) if venv and \
+                str(f).startswith(str(prefix) + os.sep) else str(f)
             for pth in sp.glob("*.pth"):
                 try:
                     text = pth.read_text(errors="replace")
                 except OSError:
                     continue
                 if "__editable__" in pth.name or "__editable__" in text or any(r in text for r in roots):
-                    self.masks.append(str(pth))
+                    self.masks.append(inside(pth))
             for finder in sp.glob("__editable__*finder*.py"):
-                self.masks.append(str(finder))
+                self.masks.append(inside(finder))
+
+    def python(self) -> str:
+        """The interpreter's path inside the sandbox (a venv's under :data:`VENV`)."""
+        exe = Path(sys.executable)
+        prefix = Path(sys.prefix)
+        try:
+            return str(Path(self.prefix) / exe.relative_to(prefix))
+        except ValueError:
+            return sys.executable
 
     def _mounts(self) -> list[str]:
         """bwrap's namespaces, the private /tmp, then the read-only system and Python mounts. The
@@ -210,7 +240,7 @@ class Bwrap:
                 "--proc", "/proc", "--dev", "/dev",
                 "--remount-ro", "/", "--chdir", "/tmp"]
         worker = "/course/admit_course/grading/_worker.py"
-        cmd += ["--", sys.executable, "-I", "-B", worker, "/course", "/submission",
+        cmd += ["--", self.python(), "-I", "-B", worker, "/course", "/submission",
                 f"/task/{tasks.name}", _json(self.limits)]
         return cmd
 
@@ -227,7 +257,7 @@ class Bwrap:
         """Start one sandbox that only imports numpy; SandboxError (one line) if it cannot."""
         cmd = self._mounts()
         cmd += ["--proc", "/proc", "--dev", "/dev", "--remount-ro", "/",
-                "--chdir", "/tmp", "--", sys.executable, "-I", "-c", "import numpy; print('sandbox ok')"]
+                "--chdir", "/tmp", "--", self.python(), "-I", "-c", "import numpy; print('sandbox ok')"]
         kw = dict(user=self.user, group=self.user, extra_groups=[]) if self.user is not None else {}
         try:
             r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=_env("/tmp"),
