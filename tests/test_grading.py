@@ -52,8 +52,9 @@ import pytest
 
 from admit_course.grading.cases import Case, close, judge, load_cases, raises, run_inprocess, score
 from admit_course.grading.codec import Opaque, Raised, SympyTree, decode, encode, roundtrip
-from admit_course.grading.grader import GradingRun, grade_all
-from admit_course.grading.intake import IntakeError, read_submission
+from admit_course.grading.grader import Grade, GradingRun, grade_all, identities, write_csv
+from admit_course.grading.intake import (IntakeError, RosterError, csv_cell, read_roster,
+                                         read_submission, safe_text)
 from admit_course.grading.registry import (EXERCISES, MODULES, PACKAGE_REFERENCES, RELEASE_STUBS,
                                            points_table)
 from admit_course.grading.release import stub_source
@@ -720,7 +721,8 @@ def momentum_input(tau, C, qd, G):
     assert ns["_NS"] is not None            # without a sandbox bob copies alice
     mine = [c for c in cases if c.exercise == "ex02_momentum.momentum_input"]
     out = tmp_path / "g.csv"
-    grades = grade_all([alice, bob, alice], out, cases=mine, jobs=2, progress=False)
+    alice2 = write(tmp_path / "carol", sol)
+    grades = grade_all([alice, bob, alice2], out, cases=mine, jobs=2, progress=False)
     assert [g.score for g in grades] == [10, 0, 10], [failing(g) for g in grades]
 
 
@@ -997,6 +999,79 @@ def test_zip_submission(run, tmp_path):
         zf.writestr("ex02_momentum.py", "#" * 5_000_000)
     intake = read_submission(bomb)
     assert intake.files == {} and "more than" in intake.problems[0]
+
+
+def test_a_submission_that_is_a_link_is_refused(tmp_path):
+    """The submission itself a link to the reference solutions, or to a classmate's zip."""
+    coll = tmp_path / "collection"
+    coll.mkdir()
+    (coll / "mallory").symlink_to(EXDIR)
+    with pytest.raises(IntakeError, match="symbolic link"):
+        read_submission(coll / "mallory")
+    alice = coll / "alice.zip"
+    with zipfile.ZipFile(alice, "w") as zf:
+        zf.writestr("ex02_momentum.py", "x = 1\n")
+    (coll / "mallory.zip").symlink_to(alice)
+    with pytest.raises(IntakeError, match="symbolic link"):
+        read_submission(coll / "mallory.zip")
+    os.link(alice, coll / "eve.zip")
+    with pytest.raises(IntakeError, match="hard link"):
+        read_submission(coll / "eve.zip")
+    os.unlink(coll / "eve.zip")
+    assert read_submission(alice).files == {"ex02_momentum.py": b"x = 1\n"}   # read from its fd
+
+
+def test_a_zip_of_many_entries_is_refused_from_its_end_record(tmp_path, monkeypatch):
+    archive = tmp_path / "many.zip"
+    with zipfile.ZipFile(archive, "w") as zf:
+        for k in range(10_001):
+            zf.writestr(f"f{k}", b"")
+    parsed = []
+    monkeypatch.setattr(zipfile.ZipFile, "_RealGetContents",
+                        lambda self: parsed.append(1) or (_ for _ in ()).throw(AssertionError))
+    with pytest.raises(IntakeError, match="10001 entries"):
+        read_submission(archive)
+    assert not parsed        # the central directory was never parsed
+
+
+def test_roster_names_who_is_graded(tmp_path):
+    roster = tmp_path / "roster.csv"
+    roster.write_text("student\nalice\nbob\n")
+    assert read_roster(roster) == ["alice", "bob"]
+    roster.write_text("alice\nbob\nalice\n")
+    with pytest.raises(RosterError, match="listed twice"):
+        read_roster(roster)
+    roster.write_text("alice\n=cmd|' /C calc'!A0\n")
+    with pytest.raises(RosterError, match="not a student id"):
+        read_roster(roster)
+    # two submissions named alike: neither is graded (which one is the victim's cannot be told)
+    a, b = tmp_path / "a" / "victim", tmp_path / "b" / "victim.zip"
+    assert identities([a, b, tmp_path / "bob"], ["victim", "bob"]) == [
+        ("victim", "2 submissions name victim: none of them is graded"),
+        ("victim", "2 submissions name victim: none of them is graded"), ("bob", None)]
+    assert identities([tmp_path / "mallory"], ["victim"])[0][1] == "mallory is not on the roster"
+    assert identities([tmp_path / "x\n[99] y: 153"])[0][1].startswith("the name is not")
+
+
+def test_names_and_messages_are_sanitised(tmp_path, capsys):
+    forged = "x\n[99\u221599] mallory: 153\u2215153"     # a file name holds no '/'; '∕' looks alike
+    (tmp_path / forged).mkdir()
+    (tmp_path / "victim").mkdir()
+    (tmp_path / "=HYPERLINK(1)").mkdir()
+    out = tmp_path / "g.csv"
+    grades = grade_all([tmp_path / forged, tmp_path / "victim", tmp_path / "=HYPERLINK(1)"], out,
+                       cases=[], sandbox=False, progress=True, roster=["victim", "bob"])
+    err = capsys.readouterr().err
+    assert not any(line.startswith("[99") for line in err.splitlines()), err
+    assert "\n" not in grades[0].student and all("\n" not in n for g in grades for n in g.notes)
+    rows = list(csv.DictReader(out.open()))
+    assert [r["student"] for r in rows][-1] == "bob" and rows[-1]["notes"] == "no submission"
+    assert safe_text("a\u202eb\x1b[2Jc\r\n") == "a?b?[2Jc??"
+    assert [csv_cell(v) for v in ("=1+1", "+1", "-1", "@A", "\tx", "ok", 3)] == \
+        ["'=1+1", "'+1", "'-1", "'@A", "'\tx", "ok", 3]
+    write_csv([Grade(student="=1+1", notes=["=HYPERLINK(0)"])], out)
+    row = next(csv.DictReader(out.open()))
+    assert row["student"] == "'=1+1" and row["notes"] == "'=HYPERLINK(0)"
 
 
 # ----------------------------------------------------------------------------- a class at once

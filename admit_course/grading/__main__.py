@@ -2,9 +2,10 @@
 
 - ``release DEST``: build the student release in ``DEST`` (fails, exit 1, if anything of the
   instructor's survives: solution text, hidden tests, stored outputs).
-- ``grade SUBMISSION... --out grades.csv [--timeout S] [--submission-timeout S] [--jobs N]
-  [--public-only] [--no-sandbox]``: grade submission folders (or ``.zip`` files), each in its
-  own bubblewrap sandbox; one CSV row each (``student, score, max, per_exercise, notes``).
+- ``grade SUBMISSION... --out grades.csv [--roster R] [--timeout S] [--submission-timeout S]
+  [--jobs N] [--public-only] [--no-sandbox]``: grade submission folders (or ``.zip`` files)
+  named by student id, each in its own bubblewrap sandbox; one CSV row each (``student, score,
+  max, per_exercise, notes``), one per roster student with ``--roster``.
   Exit 0 if every submission was graded cleanly, 1 if some had errors (each printed as one
   line; their rows are in the CSV all the same), 2 if the run could not start.
 - ``points``: the point table (public and hidden points per exercise).
@@ -29,6 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds per exercise before the sandbox is killed (default 10)")
     g.add_argument("--submission-timeout", type=float, default=None,
                    help="seconds per submission, everything included (default max(120, 3 x timeout))")
+    g.add_argument("--roster", type=Path, default=None,
+                   help="CSV of the student ids graded (first column); a submission is named "
+                        "ID or ID.zip; one not on the roster, or two of one id, is not graded")
     g.add_argument("--jobs", type=int, default=1, help="submissions graded in parallel")
     g.add_argument("--public-only", action="store_true", help="grade the public tests only")
     g.add_argument("--no-sandbox", action="store_true",
@@ -59,7 +63,8 @@ def _grade(args) -> int:
     try:
         grades = grade_all(args.submissions, args.out, hidden=not args.public_only,
                            timeout=args.timeout, submission_timeout=args.submission_timeout,
-                           jobs=args.jobs, progress=not args.quiet, sandbox=not args.no_sandbox)
+                           jobs=args.jobs, progress=not args.quiet, sandbox=not args.no_sandbox,
+                           roster=args.roster)
     except (GradingError, SandboxError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

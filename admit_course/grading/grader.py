@@ -50,7 +50,7 @@ from typing import Sequence
 
 from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases, score
 from .codec import decode, encode
-from .intake import IntakeError, read_submission
+from .intake import IntakeError, csv_cell, read_roster, read_submission, safe_text, student_id
 from .registry import EXERCISES, MODULES
 from .release import build_grading_package
 from .sandbox import Bwrap, Limits, SandboxError, Unsandboxed, preflight
@@ -98,9 +98,8 @@ class Grade:
 
 
 def _clean(text: str, cap: int = NOTE_CAP) -> str:
-    """A student-controlled string made safe for a note: one line, printable, cut."""
-    text = "".join(ch if ch.isprintable() else " " for ch in str(text))
-    return text[:cap] + ("…" if len(text) > cap else "")
+    """A string made safe for a note, a log line or a feedback file (:func:`.intake.safe_text`)."""
+    return safe_text(text, cap)
 
 
 # ----------------------------------------------------------------------------- worker I/O
@@ -312,7 +311,7 @@ class GradingRun:
             if not timeout > 0:
                 raise ValueError(f"timeout must be > 0, got {timeout}")
             self_timeout = float(timeout)
-        g = Grade(student=name or (submission.stem if submission.suffix == ".zip" else submission.name))
+        g = Grade(student=_clean(name or student_id(submission.name) or submission.name, 100))
         for ex, cs in self.by_ex.items():
             g.per_exercise[ex] = [0, sum(c.points for c in cs)]
         g.max = sum(v[1] for v in g.per_exercise.values())
@@ -514,7 +513,7 @@ def write_csv(grades: Sequence[Grade], out: Path) -> None:
                        lineterminator="\n")
     w.writeheader()
     for g in grades:
-        w.writerow(g.row())
+        w.writerow({k: csv_cell(v) for k, v in g.row().items()})
     _atomic_write(out, buf.getvalue())
     _atomic_write(out.with_suffix(".json"), json.dumps([g.feedback() for g in grades], indent=1))
 
@@ -538,23 +537,42 @@ def check_writable(out: Path) -> None:
             raise GradingError(f"--out {out}: {p} is not writable")
 
 
-def _unique_names(paths: Sequence[Path]) -> list[str]:
-    seen: dict[str, int] = {}
-    names = []
-    for p in paths:
-        p = Path(p)
-        base = p.stem if p.suffix == ".zip" else (p.name or str(p))
-        base = _clean(base, 100)
-        seen[base] = seen.get(base, 0) + 1
-        names.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
-    return names
+def identities(submissions: Sequence[Path], roster: Sequence[str] | None = None
+               ) -> list[tuple[str, str | None]]:
+    """``(student, refusal)`` per submission: the student id its name stands for
+    (:func:`.intake.student_id`) and ``None``, or a shown name and why it is not graded: a name
+    that is not a student id, an id not on the ``roster``, an id two submissions share (neither
+    is graded: which one is the student's cannot be told)."""
+    ids = [student_id(Path(p).name) for p in submissions]
+    count: dict[str, int] = {}
+    for sid in ids:
+        if sid is not None:
+            count[sid] = count.get(sid, 0) + 1
+    known = set(roster) if roster is not None else None
+    out = []
+    for p, sid in zip(submissions, ids):
+        if sid is None:
+            out.append((f"(refused) {_clean(Path(p).name, 60)}",
+                        "the name is not a student id (letters, digits, '.', '_', '-')"))
+        elif known is not None and sid not in known:
+            out.append((f"(refused) {sid}", f"{sid} is not on the roster"))
+        elif count[sid] > 1:
+            out.append((sid, f"{count[sid]} submissions name {sid}: none of them is graded"))
+        else:
+            out.append((sid, None))
+    return out
 
 
 def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path = REPO_ROOT,
               hidden: bool = True, timeout: float = 10.0, submission_timeout: float | None = None,
               jobs: int = 1, progress: bool = True, sandbox: bool = True,
-              cases: Sequence[Case] | None = None) -> list[Grade]:
+              cases: Sequence[Case] | None = None, roster: Path | Sequence[str] | None = None
+              ) -> list[Grade]:
     """Grade every submission; the CSV is rewritten after each one (so it survives a stop).
+
+    Each submission is graded as the student id its name stands for (:func:`identities`);
+    with a ``roster`` (a CSV file, :func:`.intake.read_roster`, or the ids) only its students
+    are, and every student of the roster has a row (``no submission`` where none was given).
 
     Raises
     ------
@@ -571,9 +589,15 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     check_writable(out)
     if sandbox:
         preflight()          # before the (slow) loading of the tests: a broken sandbox fails fast
+    if roster is not None and not isinstance(roster, (list, tuple)):
+        try:
+            roster = read_roster(roster)
+        except ValueError as exc:
+            raise GradingError(str(exc)) from None
     if cases is None:
         cases = load_cases(instructor_root, hidden=hidden)
-    names = _unique_names(submissions)
+    who = identities(submissions, roster)
+    names = [n for n, _ in who]
     grades: list[Grade | None] = [None] * len(submissions)
     lock = threading.Lock()
     done = [0]
@@ -585,7 +609,12 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
 
         def one(i: int) -> None:
             try:
-                g = run.grade(Path(submissions[i]), names[i])
+                if who[i][1] is not None:
+                    g = Grade(student=names[i], max=sum(c.points for c in cases))
+                    g.errors.append(f"not graded: {who[i][1]}")
+                    g.notes.append(f"not graded: {who[i][1]}")
+                else:
+                    g = run.grade(Path(submissions[i]), names[i])
             except Exception as exc:  # never stop the batch: this submission gets a row
                 g = Grade(student=names[i], max=sum(c.points for c in cases))
                 msg = f"grading error: {type(exc).__name__}: {_clean(exc)}"
@@ -610,6 +639,12 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
         with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
             list(pool.map(one, range(len(submissions))))
     final = [g for g in grades if g is not None]
+    if roster is not None:
+        handed = {n for n, why in who if why is None}
+        for sid in roster:
+            if sid not in handed and not any(g.student == sid for g in final):
+                final.append(Grade(student=sid, max=sum(c.points for c in cases),
+                                   notes=["no submission"]))
     try:
         write_csv(final, out)
     except OSError as exc:
