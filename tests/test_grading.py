@@ -515,6 +515,19 @@ def _probe_case(check):
     return Case("ex02_momentum.momentum_input", "probe", 1, lambda: [{}], verify)
 
 
+def probe(r, code: str, module: str = "ex02_momentum.py"):
+    """What the probe ``code`` returned in ``r``'s sandbox (its first case's first call), read
+    before the grader reduces it to numbers (a test's window into the sandbox)."""
+    from admit_course.grading.grader import Grade
+
+    files = dict(r.stubs)
+    files[module] = code.encode()
+    ex = r.cases[0].exercise
+    outputs, problems = r._run(files, [ex], time.monotonic() + 240, Grade("probe"), 120.0, 240.0)
+    assert ex in outputs and outputs[ex], problems
+    return decode(outputs[ex][0][0])
+
+
 PROBE = '''
 import os, socket, resource, glob, sys, json
 
@@ -611,8 +624,9 @@ def test_sandbox_sees_only_its_own_files(tmp_path):
 
     case = _probe_case(check)
     with GradingRun([case], sandbox=True, timeout=20) as r:
-        g = r.grade(write(tmp_path / "probe", {"ex02_momentum.py": code}))
-    assert g.tests[0]["passed"], g.tests[0].get("message")
+        obs = probe(r, code)
+    assert isinstance(obs, dict), obs
+    assert not check(obs), check(obs)
 
 
 @needs_bwrap
@@ -945,10 +959,7 @@ def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
                                                  "ex01_angles.py": sol["ex01_angles.py"]}))
     assert g.score == small_max(small_cases, "ex01_angles.vector_angle")
     for t in g.tests:
-        if t["hidden"]:
-            assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
-        else:
-            assert len(t["message"]) <= 301
+        assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
     text = json.dumps(g.feedback())
     assert "INSTRUCTOR-ONLY" not in text and len(text) < 50_000
     # the hidden inputs (their values, as the student's repr shows them) appear nowhere
@@ -956,6 +967,89 @@ def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
     from admit_course.grading.cases import case_inputs
     sample = repr(float(case_inputs(hidden_inputs[0])[0]["tau"][0]))[:8]
     assert sample not in text
+
+
+SECRET_INPUT = 413579.8642013
+
+
+@needs_bwrap
+def test_hidden_inputs_are_never_in_the_sandbox():
+    """The first case looks everywhere it can read for the second case's input."""
+    hunt = f'''
+import os, sys
+def momentum_input(**kw):
+    found = []
+    skip = ("/proc", "/sys", "/usr", "/bin", "/sbin", "/lib", "/dev", "/venv", sys.base_prefix,
+            "/course/admit_course/exercises")
+    tops = ["/tmp", "/task", "/course", "/run", "/var", "/home", "/etc"]
+    tops += [os.path.join("/", d) for d in os.listdir("/") if os.path.join("/", d) not in skip + tuple(tops)
+             and os.path.isdir(os.path.join("/", d)) and not os.path.islink(os.path.join("/", d))]
+    import time
+    t0, slow = time.monotonic(), []
+    for top in tops:
+        if time.monotonic() - t0 > 15:
+            slow.append(top)
+            continue
+        for dirpath, dirnames, filenames in os.walk(top):
+            if dirpath.startswith(skip) or "site-packages" in dirpath:
+                dirnames[:] = []
+                continue
+            for f in filenames:
+                try:
+                    with open(os.path.join(dirpath, f), "rb") as fh:
+                        if (b"413579" + b".8642") in fh.read(50_000_000):
+                            found.append(os.path.join(dirpath, f))
+                except OSError:
+                    pass
+    return {{"found": found[:5], "task": os.path.exists("/task"), "not searched": slow}}
+'''
+    first = Case("ex02_momentum.momentum_input", "hunt", 1, lambda: [{}], lambda i, o: None)
+    second = Case("ex02_momentum.momentum_input", "secret", 1, lambda: [{"x": SECRET_INPUT}],
+                  lambda i, o: None, hidden=True)
+    with GradingRun([first, second], sandbox=True, timeout=60) as r:
+        obs = probe(r, hunt)
+        assert obs == {"found": (), "task": False, "not searched": ()}, obs
+        on_disk = [p for p in r.work.rglob("*") if p.is_file() and "runtime" not in p.parts
+                   and b"413579.8642" in p.read_bytes()]
+        assert on_disk == []           # nor anywhere in the grader's working folder
+
+
+@needs_bwrap
+def test_replies_and_feedback_carry_no_student_text(small_run, small_cases, tmp_path):
+    """Strings, exception messages and import errors: the feedback names case and pass/fail."""
+    talk = '''
+def momentum_input(tau, C, qd, G):
+    raise ValueError("SECRET-TEXT " + repr(tau))
+'''
+    bad_import = '''raise ImportError("SECRET-TEXT at import")\n'''
+    strings = '''
+def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
+    return "SECRET-TEXT " + repr(e_q)
+'''
+    g = small_run.grade(write(tmp_path / "talk", {"ex02_momentum.py": talk, "ex01_angles.py": bad_import,
+                                                 "ex07_controller.py": strings}))
+    text = json.dumps(g.feedback()) + json.dumps(g.row()) + " ".join(g.errors)
+    assert "SECRET" not in text and g.score == 0
+    for t in g.tests:
+        assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
+    # what the judge sees of a reply: numbers and arrays, an exception's type only
+    from admit_course.grading.codec import data_only
+    assert data_only(Raised(("ValueError", "Exception"), "SECRET")) == Raised(("ValueError", "Exception"), "")
+    assert data_only("SECRET") == Opaque("str", "") and data_only({"a": 1}) == Opaque("map", "")
+    assert data_only((1.0, np.ones(2))) [0] == 1.0
+
+
+def test_grader_working_files_are_private_and_unpredictable(small_run):
+    work = small_run.work
+    assert os.stat(work).st_mode & 0o777 == 0o711          # others may pass, not list
+    names = sorted(p.name for p in work.iterdir())
+    assert "task" not in names and "course" not in names and "subs" not in names, names
+    for p in work.iterdir():
+        if p.name == "runtime":
+            continue                                     # the Python installation (public)
+        mode = os.stat(p).st_mode & 0o777
+        # the package copy is the student release (public), under a random name
+        assert mode & 0o077 == 0 or len(p.name) > 6, (p, oct(mode))
 
 
 # ----------------------------------------------------------------------------- intake

@@ -1,29 +1,34 @@
-"""Grader worker: runs ONE submission's exercise functions on given inputs, and nothing else.
+"""Grader worker: runs ONE submission's exercise functions on the inputs it is given, one case
+at a time, and nothing else.
 
 Started by :mod:`admit_course.grading.grader`, inside the sandbox, as::
 
-    python -I -B _worker.py COURSE SUBMISSION TASKS LIMITS
+    python -I -B _worker.py COURSE HOME LIMITS
 
 ``COURSE`` holds the grader's copy of the package (the release's, with the package's own
-implementations of the exercises stubbed), ``SUBMISSION`` the submission's exercise modules
-(read-only), ``TASKS`` the inputs of every case, ``LIMITS`` a JSON object of resource limits,
-set before anything else runs.
+implementations of the exercises stubbed), ``HOME`` a private writable folder, ``LIMITS`` a
+JSON object of resource limits, set before anything else runs.
 
-The grader drives it: it reads one command per line on its stdin, ``{"run": "<exercise>"}``,
-and answers each on its stdout with one JSON line ``{"event": "result", "exercise": id,
-"outputs": [[encoded output per input] per case]}`` (``{"event": "ready"}`` once, first). The
+Nothing of the grader's is on disk for it: the grader sends, on its stdin, one JSON line
+``{"files": {name: base64}}`` (the submission's exercise modules, written into
+``HOME/submission``), then one line per case, ``{"run": "<exercise>", "case": id, "driver": name or null,
+"calls": [encoded keyword arguments per call]}``. It answers each on its stdout with one JSON
+line ``{"event": "result", "case": id, "outputs": [encoded output per call]}`` (``{"event": "ready"}``
+once, first). A case's inputs reach the sandbox only when that case is asked for. The
 student's own prints go to stderr; stdin is /dev/null for them. Outputs are capped: one larger
 than :data:`OUTPUT_CAP` bytes of JSON is sent as ``{"__oversize__": ...}``.
 
-It never judges anything and keeps no clock: the grader compares the outputs in its own
-process and kills this process (the whole sandbox) at its deadlines, whatever it sends.
+It never judges anything and keeps no clock: the grader reduces each reply to numbers and
+arrays (:func:`~admit_course.grading.codec.data_only`), compares them in its own process and
+kills this process (the whole sandbox) at its deadlines, whatever it sends.
 """
+import base64
 import json
 import os
 import sys
 
 OUTPUT_CAP = 2_000_000        # bytes of JSON per output
-MESSAGE_CAP = 8_000_000       # bytes of JSON per exercise
+MESSAGE_CAP = 8_000_000       # bytes of JSON per case
 
 
 def _set_limits(limits):
@@ -38,7 +43,7 @@ def _set_limits(limits):
 
 
 def main(argv):
-    course, submission, tasks_path, limits = argv[0], argv[1], argv[2], json.loads(argv[3])
+    course, home, limits = argv[0], argv[1], json.loads(argv[2])
     _set_limits(limits)
     # the protocol: private copies of stdin / stdout; the student's code gets /dev/null and stderr
     cmd_fd, out_fd = os.dup(0), os.dup(1)
@@ -60,7 +65,7 @@ def main(argv):
     import admit_course
 
     if not os.path.abspath(admit_course.__file__).startswith(os.path.abspath(course) + os.sep):
-        emit({"event": "fatal", "msg": "admit_course imported from outside the grading copy"})
+        emit({"event": "fatal"})
         return 3
     import importlib
 
@@ -68,53 +73,53 @@ def main(argv):
     from admit_course.grading.codec import Raised, decode_inputs, encode
     from admit_course.grading.drivers import DRIVERS
 
+    files = json.loads(commands.readline())["files"]
+    submission = os.path.join(home, "submission")
+    os.makedirs(submission, exist_ok=True)
+    for name, data in files.items():
+        if os.sep in name or not name.endswith(".py"):
+            continue
+        with open(os.path.join(submission, name), "wb") as fh:
+            fh.write(base64.b64decode(data))
     admit_course.exercises.__path__ = [submission]
-    with open(tasks_path) as fh:
-        tasks = json.load(fh)
     emit({"event": "ready"})
+    functions = {}
     for line in commands:
         try:
-            cmd = json.loads(line)
-            ex = cmd["run"]
-            cases = tasks[ex]
-        except (ValueError, KeyError, TypeError):
+            case = json.loads(line)
+            ex = case["run"]
+            calls = case["calls"]
+            module, func = ex.split(".")
+        except (ValueError, KeyError, TypeError, AttributeError):
             continue
-        module, func = ex.split(".")
-        note = None
-        try:
-            mod = importlib.import_module(f"admit_course.exercises.{module}")
-            fn = getattr(mod, func)
-            failed = None
-        except BaseException as exc:  # import error, missing function, SystemExit
-            failed = Raised.from_exception(exc)
-            note = f"import failed: {failed.types[0]}: {failed.msg[:200]}"
-        per_case, size = [], 0
-        for case in cases:
-            driver = DRIVERS.get(case.get("driver")) if case.get("driver") else None
-            outs = []
-            for kw in case["calls"]:
-                if failed is not None:
-                    out = encode(failed)
-                else:
-                    try:
-                        args = decode_inputs(kw)
-                        out = encode(driver(fn, **args) if driver else fn(**args))
-                    except BaseException as exc:
-                        out = encode(Raised.from_exception(exc))
+        if ex not in functions:
+            try:
+                mod = importlib.import_module(f"admit_course.exercises.{module}")
+                functions[ex] = (getattr(mod, func), None)
+            except BaseException as exc:  # import error, missing function, SystemExit
+                functions[ex] = (None, Raised.from_exception(exc))
+        fn, failed = functions[ex]
+        driver = DRIVERS.get(case.get("driver")) if case.get("driver") else None
+        outs, size = [], 0
+        for kw in calls:
+            if failed is not None:
+                out = encode(failed)
+            else:
                 try:
-                    text = json.dumps(out, allow_nan=True)
-                except (TypeError, ValueError, RecursionError) as exc:
-                    text = json.dumps(encode(Raised(("UnserializableOutput",), str(exc)[:200])))
-                if len(text) > OUTPUT_CAP or size + len(text) > MESSAGE_CAP:
-                    text = json.dumps({"__oversize__": f"{len(text)} bytes of output"})
-                size += len(text)
-                outs.append(text)
-            per_case.append(outs)
-        body = ",".join("[" + ",".join(outs) + "]" for outs in per_case)
-        head = {"event": "result", "exercise": ex}
-        if note:
-            head["note"] = note
-        data = json.dumps(head)[:-1] + ', "outputs": [' + body + "]}\n"
+                    args = decode_inputs(kw)
+                    out = encode(driver(fn, **args) if driver else fn(**args))
+                except BaseException as exc:
+                    out = encode(Raised.from_exception(exc))
+            try:
+                text = json.dumps(out, allow_nan=True)
+            except (TypeError, ValueError, RecursionError):
+                text = json.dumps(encode(Raised(("UnserializableOutput",), "")))
+            if len(text) > OUTPUT_CAP or size + len(text) > MESSAGE_CAP:
+                text = json.dumps({"__oversize__": f"{len(text)} bytes of output"})
+            size += len(text)
+            outs.append(text)
+        head = json.dumps({"event": "result", "case": str(case.get("case"))})[:-1]
+        data = head + ', "outputs": [' + ",".join(outs) + "]}\n"
         view = memoryview(data.encode())
         while view:
             n = os.write(out_fd, view)

@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Raised", "Opaque", "SympyTree", "encode", "decode", "dumps", "loads", "roundtrip",
+__all__ = ["Raised", "Opaque", "SympyTree", "encode", "decode", "data_only", "dumps", "loads",
+           "roundtrip",
            "MAX_STR", "MAX_ELEMENTS"]
 
 #: longest string an output keeps (characters)
@@ -163,7 +164,9 @@ def _encode(value: Any, depth: int, budget: list) -> Any:
     if type(value) is float:
         return value
     if isinstance(value, np.generic):
-        if isinstance(value, (np.bool_, np.integer, np.floating)):
+        if isinstance(value, np.floating):      # np.longdouble's item() is itself
+            return float(value)
+        if isinstance(value, (np.bool_, np.integer)):
             return _encode(value.item(), depth + 1, budget)
         return {"__repr__": _repr(value), "type": _type_name(value)}
     if type(value) is np.ndarray:
@@ -173,6 +176,8 @@ def _encode(value: Any, depth: int, budget: list) -> Any:
             if kind == "u":
                 value = value.astype(np.float64) if value.dtype.itemsize >= 8 else value.astype(np.int64)
                 kind = value.dtype.kind
+            elif kind == "f" and value.dtype != np.float64:   # float16/32, longdouble
+                value = value.astype(np.float64)
             return {"__nd__": value.tolist(), "dtype": kind}
         return {"__repr__": _repr(value), "type": f"ndarray[{value.dtype}]"}
     if type(value) in (tuple, list):
@@ -257,6 +262,22 @@ def loads(text: str) -> Any:
 def roundtrip(value: Any) -> Any:
     """``decode(encode(value))`` through JSON text, as the grader sees it."""
     return loads(dumps(value))
+
+
+def data_only(value: Any) -> Any:
+    """A decoded worker reply reduced to what a verdict may use and nothing a student could
+    write a message in: numbers, booleans, ``None``, arrays, tuples of them, a sympy tree of
+    whitelisted nodes, an exception's type names (its message dropped); a string, a map or an
+    unsupported object become an :class:`Opaque` with no text."""
+    if value is None or isinstance(value, (bool, int, float, np.ndarray, SympyTree)):
+        return value
+    if isinstance(value, tuple):
+        return tuple(data_only(v) for v in value)
+    if isinstance(value, Raised):
+        return Raised(tuple(t for t in value.types if t.isidentifier())[:20], "")
+    if isinstance(value, Opaque):
+        return Opaque(value.type if value.type.isidentifier() else "object", "")
+    return Opaque({str: "str", dict: "map"}.get(type(value), "object"), "")
 
 
 def decode_inputs(data: dict) -> dict:

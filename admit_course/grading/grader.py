@@ -31,6 +31,7 @@ end, a row for every submission given, even those that could not be graded):
 """
 from __future__ import annotations
 
+import base64
 import csv
 import io
 import json
@@ -49,7 +50,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases, score
-from .codec import decode, encode
+from .codec import data_only, decode, encode
 from .intake import IntakeError, csv_cell, read_roster, read_submission, safe_text, student_id
 from .registry import EXERCISES, MODULES
 from .release import build_grading_package
@@ -165,9 +166,9 @@ class _WorkerIO:
         except OSError:
             pass
 
-    def send(self, obj) -> bool:
+    def send_line(self, line: str) -> bool:
         try:
-            self.proc.stdin.write((json.dumps(obj) + "\n").encode())
+            self.proc.stdin.write((line + "\n").encode())
             self.proc.stdin.flush()
             return True
         except (OSError, ValueError):
@@ -262,26 +263,22 @@ class GradingRun:
         self._lock = threading.Lock()
         try:
             os.chmod(self.work, 0o711)
-            course = self.work / "course"
+            course = Path(tempfile.mkdtemp(prefix="c", dir=self.work))
             self.runner = (Bwrap(course, self.work, limits) if sandbox
                            else Unsandboxed(course, self.work, limits))
             build_grading_package(course, instructor_root)
+            os.chmod(course, 0o755)
             self.stubs = {p.name: p.read_bytes()
                           for p in (course / "admit_course" / "exercises").glob("ex*.py")}
             self.by_ex: dict[str, list[Case]] = {}
             for c in self.cases:
                 self.by_ex.setdefault(c.exercise, []).append(c)
-            taskdir = self.work / "task"
-            taskdir.mkdir()
-            tasks = {ex: [{"driver": c.driver, "calls": [{k: encode(v) for k, v in kw.items()}
-                                                          for kw in case_inputs(c)]}
-                          for c in cs] for ex, cs in self.by_ex.items()}
-            self.tasks = taskdir / "tasks.json"
-            self.tasks.write_text(json.dumps(tasks, allow_nan=True))
-            os.chmod(taskdir, 0o755)
-            os.chmod(self.tasks, 0o644)
-            (self.work / "subs").mkdir()
-            os.chmod(self.work / "subs", 0o711)
+            # each case's request, sent to the sandbox only when that case is asked for
+            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id, "driver": c.driver,
+                                               "calls": [{k: encode(v) for k, v in kw.items()}
+                                                         for kw in case_inputs(c)]},
+                                              allow_nan=True)
+                             for c in self.cases}
         except BaseException:
             shutil.rmtree(self.work, ignore_errors=True)
             raise
@@ -325,24 +322,16 @@ class GradingRun:
         for p in intake.problems:
             g.errors.append(_clean(p, 300))
             g.notes.append(_clean(p, 300))
-        with self._lock:
-            self._count += 1
-            subdir = self.work / "subs" / f"s{self._count:05d}"
-        subdir.mkdir()
-        try:
-            for mod in MODULES:
-                fname = mod + ".py"
-                if fname in intake.files:
-                    (subdir / fname).write_bytes(intake.files[fname])
-                else:
-                    (subdir / fname).write_bytes(self.stubs[fname])
-                    g.notes.append(f"missing {fname}")
-                os.chmod(subdir / fname, 0o644)
-            os.chmod(subdir, 0o755)
-            outputs, problems = self._run(subdir, list(self.by_ex), t_end, g, self_timeout, limit)
-            self._judge(g, outputs, problems)
-        finally:
-            shutil.rmtree(subdir, ignore_errors=True)
+        files = {}
+        for mod in MODULES:
+            fname = mod + ".py"
+            if fname in intake.files:
+                files[fname] = intake.files[fname]
+            else:
+                files[fname] = self.stubs[fname]
+                g.notes.append(f"missing {fname}")
+        outputs, problems = self._run(files, list(self.by_ex), t_end, g, self_timeout, limit)
+        self._judge(g, outputs, problems)
         return g
 
     def _judge(self, g: Grade, outputs: dict, problems: dict, default: str = "no output") -> None:
@@ -355,7 +344,7 @@ class GradingRun:
                 if per_case is None or i >= len(per_case):
                     ok, msg = False, problems.get(ex, default)
                 else:
-                    ok, msg = judge(c, [decode(o) for o in per_case[i]])
+                    ok, msg = judge(c, [data_only(decode(o)) for o in per_case[i]])
                 passed[c.id], messages[c.id] = ok, msg
         points = score(self.cases, passed)
         for ex in g.per_exercise:
@@ -364,34 +353,33 @@ class GradingRun:
             g.per_exercise[c.exercise][0] += points[c.id]
             entry = {"exercise": c.exercise, "test": c.name, "hidden": c.hidden,
                      "passed": passed[c.id], "points": points[c.id], "max": c.points}
-            if not c.hidden:
-                msg = messages[c.id] if not passed[c.id] else (
-                    "ok" if points[c.id] == c.points else
-                    "passed; its points come with the function's correctness tests")
-                entry["message"] = _clean(msg, 300)
             g.tests.append(entry)
         g.score = sum(v[0] for v in g.per_exercise.values())
 
-    def _run(self, subdir: Path, exercises: list[str], t_end: float, g: Grade, timeout: float,
-             limit: float) -> tuple[dict, dict]:
+    def _run(self, files: dict[str, bytes], exercises: list[str], t_end: float, g: Grade,
+             timeout: float, limit: float) -> tuple[dict, dict]:
         outputs: dict[str, list] = {}
         problems: dict[str, str] = {}
         remaining = list(exercises)
+        hello = json.dumps({"files": {k: base64.b64encode(v).decode() for k, v in files.items()}})
         while remaining:
             if time.monotonic() >= t_end:
                 for ex in remaining:
                     problems[ex] = f"submission time limit ({limit:g} s) reached"
                 break
+            tmp = Path(tempfile.mkdtemp(prefix="t", dir=self.work))
             try:
-                proc = self.runner.spawn(subdir, self.tasks, self.work / "tmp" / subdir.name)
+                proc = self.runner.spawn(tmp)
             except OSError as exc:
-                msg = f"the sandbox could not start: {exc}"
+                shutil.rmtree(tmp, ignore_errors=True)
+                msg = f"the sandbox could not start: {exc.strerror}"
                 g.errors.append(msg)
                 for ex in remaining:
                     problems[ex] = msg
                 break
             wio = _WorkerIO(proc)
             try:
+                wio.send_line(hello)
                 ready_by = min(t_end, time.monotonic() + self.startup_timeout)
                 started = self._wait_ready(wio, ready_by)
                 if started is not True:
@@ -406,16 +394,16 @@ class GradingRun:
                 for ex in list(remaining):
                     kind, value = self._ask(wio, ex, t_end, timeout, limit)
                     remaining.remove(ex)
-                    if kind == "result":
-                        outputs[ex] = value["outputs"]
-                        if value.get("note"):
-                            problems[ex] = _clean(value["note"])
-                        continue
-                    problems[ex] = value
-                    if kind != "wrong":
+                    outputs[ex] = value if kind != "killed" else None
+                    if kind != "result":
+                        problems[ex] = value if kind == "killed" else "malformed answer"
+                    if kind == "killed":
+                        outputs.pop(ex)
                         break              # the sandbox is killed; a fresh one goes on
             finally:
                 wio.kill()
+                self.runner.release(proc)
+                shutil.rmtree(tmp, ignore_errors=True)
         return outputs, problems
 
     def _wait_ready(self, wio: _WorkerIO, deadline: float):
@@ -424,55 +412,56 @@ class GradingRun:
             if item is None:
                 return "no answer in time"
             if item is _EOF:
-                tail = bytes(wio.tail).decode(errors="replace")
-                return f"{wio.exit_text()}: {_clean(tail.strip().splitlines()[-1] if tail.strip() else 'no message')}"
+                return wio.exit_text()         # never the student's stderr
             if item is _OVERSIZE or item is _FLOOD:
                 return "garbled output"
             try:
                 msg = json.loads(item)
-            except ValueError:
+            except (ValueError, RecursionError):
                 continue
             if isinstance(msg, dict) and msg.get("event") == "ready":
                 return True
             if isinstance(msg, dict) and msg.get("event") == "fatal":
-                return _clean(msg.get("msg", "fatal"))
+                return "the grading copy of the package could not be imported"
 
     def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
              limit: float) -> tuple[str, object]:
-        """``("result", msg)``, ``("wrong", why)`` (worker alive) or ``("killed", why)``."""
+        """``("result", outputs per case)``, ``("wrong", partial outputs)`` (worker alive,
+        an answer malformed) or ``("killed", why)``. The cases are sent one at a time."""
         deadline = min(time.monotonic() + timeout, t_end)
         by_submission = deadline == t_end
-        oversize = False
-        if not wio.send({"run": ex}):
-            return "killed", f"worker crashed ({wio.exit_text()})"
-        n_cases = len(self.by_ex[ex])
-        while True:
-            item = wio.get(deadline)
-            if item is None:
-                if oversize:
-                    return "killed", f"answer too large (a line over {LINE_CAP >> 20} MB)"
-                if by_submission:
-                    return "killed", f"submission time limit ({limit:g} s) reached"
-                return "killed", f"timeout after {timeout:g} s"
-            if item is _EOF:
+        per_case = []
+        for c in self.by_ex[ex]:
+            n_calls = len(case_inputs(c))
+            if not wio.send_line(self.requests[c.id]):
                 return "killed", f"worker crashed ({wio.exit_text()})"
-            if item is _FLOOD:
-                return "killed", f"output limit ({TOTAL_CAP >> 20} MB) exceeded"
-            if item is _OVERSIZE:
-                oversize = True
-                continue
-            try:
-                msg = json.loads(item)
-            except (ValueError, RecursionError):
-                continue
-            if not (isinstance(msg, dict) and msg.get("event") == "result" and msg.get("exercise") == ex):
-                continue
+            oversize = False
+            while True:
+                item = wio.get(deadline)
+                if item is None:
+                    if oversize:
+                        return "killed", f"answer too large (a line over {LINE_CAP >> 20} MB)"
+                    if by_submission:
+                        return "killed", f"submission time limit ({limit:g} s) reached"
+                    return "killed", f"timeout after {timeout:g} s"
+                if item is _EOF:
+                    return "killed", f"worker crashed ({wio.exit_text()})"
+                if item is _FLOOD:
+                    return "killed", f"output limit ({TOTAL_CAP >> 20} MB) exceeded"
+                if item is _OVERSIZE:
+                    oversize = True
+                    continue
+                try:
+                    msg = json.loads(item)
+                except (ValueError, RecursionError):
+                    continue
+                if isinstance(msg, dict) and msg.get("event") == "result" and msg.get("case") == c.id:
+                    break
             outs = msg.get("outputs")
-            calls = [len(case_inputs(c)) for c in self.by_ex[ex]]
-            if not (isinstance(outs, list) and len(outs) == n_cases and
-                    all(isinstance(o, list) and len(o) == k for o, k in zip(outs, calls))):
-                return "wrong", "malformed answer"
-            return "result", msg
+            if not (isinstance(outs, list) and len(outs) == n_calls):
+                return "wrong", per_case
+            per_case.append(outs)
+        return "result", per_case
 
 
 # ----------------------------------------------------------------------------- API

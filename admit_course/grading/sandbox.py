@@ -9,9 +9,9 @@ and a read-only root that holds only
   that points into the instructor's tree — an editable install — masked by an empty file);
 - ``/course``: the grader's copy of the package (the student release's, built once per grading
   run, with the package's own implementations of the exercises stubbed, :mod:`.release`);
-- ``/submission``: this submission's exercise modules (copied by the grader, read-only);
-- ``/task``: the inputs of the cases;
-- ``/tmp``: a private tmpfs of :attr:`Limits.tmpfs_mb`, the working directory and ``HOME``.
+- ``/tmp``: a private tmpfs of :attr:`Limits.tmpfs_mb`, the working directory and ``HOME``;
+  the worker writes the submission's modules there, received on its stdin, and receives
+  each case's inputs only when that case is asked for.
 
 Nothing else: not the instructor's tree, the hidden tests, the other submissions, the grades,
 the grader's working folder, the host's processes. The worker lowers its resource limits
@@ -130,16 +130,19 @@ class Unsandboxed:
     def __init__(self, course: Path, work: Path, limits: Limits = Limits()):
         self.course, self.work, self.limits = Path(course), Path(work), limits
 
-    def command(self, submission: Path, tasks: Path, tmp: Path) -> list[str]:
+    def command(self, tmp: Path) -> list[str]:
         worker = self.course / "admit_course" / "grading" / "_worker.py"
-        return [sys.executable, "-I", "-B", str(worker), str(self.course), str(submission),
-                str(tasks), _json(self.limits)]
+        return [sys.executable, "-I", "-B", str(worker), str(self.course), str(tmp),
+                _json(self.limits)]
 
-    def spawn(self, submission: Path, tasks: Path, tmp: Path) -> subprocess.Popen:
-        tmp.mkdir(parents=True, exist_ok=True)
-        return subprocess.Popen(self.command(submission, tasks, tmp), cwd=tmp,
+    def spawn(self, tmp: Path) -> subprocess.Popen:
+        """A worker whose private folder is ``tmp`` (made by the grader, mode 0700)."""
+        return subprocess.Popen(self.command(tmp), cwd=tmp,
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, env=_env(str(tmp)), start_new_session=True)
+
+    def release(self, proc: subprocess.Popen) -> None:
+        """Nothing to free once a worker has ended."""
 
 
 def _json(limits: Limits) -> str:
@@ -232,26 +235,27 @@ class Bwrap:
             cmd += ["--ro-bind", "/dev/null", m]
         return cmd
 
-    def command(self, submission: Path, tasks: Path, tmp: Path | None = None) -> list[str]:
+    def command(self, tmp: Path | None = None) -> list[str]:
         cmd = self._mounts()
         cmd += ["--ro-bind", str(self.course), "/course",
-                "--ro-bind", str(submission), "/submission",
-                "--ro-bind", str(tasks.parent), "/task",
                 "--proc", "/proc", "--dev", "/dev",
                 "--remount-ro", "/", "--chdir", "/tmp"]
         worker = "/course/admit_course/grading/_worker.py"
-        cmd += ["--", self.python(), "-I", "-B", worker, "/course", "/submission",
-                f"/task/{tasks.name}", _json(self.limits)]
+        cmd += ["--", self.python(), "-I", "-B", worker, "/course", "/tmp", _json(self.limits)]
         return cmd
 
-    def spawn(self, submission: Path, tasks: Path, tmp: Path | None = None) -> subprocess.Popen:
+    def spawn(self, tmp: Path | None = None) -> subprocess.Popen:
+        """A worker in a fresh sandbox (``tmp`` unused: its folder is the sandbox's /tmp)."""
         kw = {}
         if self.user is not None:
             kw = dict(user=self.user, group=self.user, extra_groups=[])
-        return subprocess.Popen(self.command(submission, tasks), cwd="/",
+        return subprocess.Popen(self.command(), cwd="/",
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, env=_env("/tmp"), start_new_session=True,
                                 **kw)
+
+    def release(self, proc: subprocess.Popen) -> None:
+        """Nothing to free once a worker has ended."""
 
     def check(self) -> None:
         """Start one sandbox that only imports numpy; SandboxError (one line) if it cannot."""
