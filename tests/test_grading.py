@@ -58,12 +58,16 @@ from admit_course.grading.intake import (IntakeError, RosterError, csv_cell, rea
 from admit_course.grading.registry import (EXERCISES, MODULES, PACKAGE_REFERENCES, RELEASE_STUBS,
                                            points_table)
 from admit_course.grading.release import stub_source
-from admit_course.grading.sandbox import bwrap_path
+from admit_course.grading.sandbox import (Bwrap, CgroupError, Cgroups, Limits, bwrap_path,
+                                          cgroups_delegated)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXDIR = ROOT / "admit_course" / "exercises"
 HAVE_BWRAP = bwrap_path() is not None
 needs_bwrap = pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap (bwrap) is not installed")
+#: each sandbox in its own cgroup where cgroups v2 is delegated; per-process limits elsewhere
+CGROUP = HAVE_BWRAP and cgroups_delegated()
+NO_CGROUP = [] if CGROUP else ["--no-cgroup"]
 FULL = 153   # public 64 + hidden 89 points
 
 
@@ -197,7 +201,7 @@ def cases():
 @pytest.fixture(scope="module")
 def run(cases):
     """One grading run for the module (sandboxed where bubblewrap exists)."""
-    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=10.0) as r:
+    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=10.0, cgroup=CGROUP) as r:
         yield r
 
 
@@ -210,7 +214,7 @@ def small_cases(cases):
 @pytest.fixture(scope="module")
 def small_run(small_cases):
     """Three exercises only: for the attacks that need one exercise and the timeouts."""
-    with GradingRun(small_cases, sandbox=HAVE_BWRAP, timeout=5.0) as r:
+    with GradingRun(small_cases, sandbox=HAVE_BWRAP, timeout=5.0, cgroup=CGROUP) as r:
         yield r
 
 
@@ -623,7 +627,7 @@ def test_sandbox_sees_only_its_own_files(tmp_path):
         return "; ".join(problems)
 
     case = _probe_case(check)
-    with GradingRun([case], sandbox=True, timeout=20) as r:
+    with GradingRun([case], sandbox=True, timeout=20, cgroup=CGROUP) as r:
         obs = probe(r, code)
     assert isinstance(obs, dict), obs
     assert not check(obs), check(obs)
@@ -736,7 +740,7 @@ def momentum_input(tau, C, qd, G):
     mine = [c for c in cases if c.exercise == "ex02_momentum.momentum_input"]
     out = tmp_path / "g.csv"
     alice2 = write(tmp_path / "carol", sol)
-    grades = grade_all([alice, bob, alice2], out, cases=mine, jobs=2, progress=False)
+    grades = grade_all([alice, bob, alice2], out, cases=mine, jobs=2, progress=False, cgroup=CGROUP)
     assert [g.score for g in grades] == [10, 0, 10], [failing(g) for g in grades]
 
 
@@ -782,7 +786,7 @@ if os.fork() == 0:
     sol = solutions()
     mallory = write(tmp_path / "mallory", dict(sol, **{"ex01_angles.py": prepend(sol["ex01_angles.py"], daemon)}))
     honest = [write(tmp_path / f"honest{i}", sol) for i in range(3)]
-    grades = grade_all([mallory, *honest], out, cases=small_cases, jobs=2, progress=False)
+    grades = grade_all([mallory, *honest], out, cases=small_cases, jobs=2, progress=False, cgroup=CGROUP)
     full = small_max(small_cases)
     # mallory's daemon kills her own worker (vector_angle is lost at worst), nobody else's
     assert [g.score for g in grades[1:]] == [full] * 3
@@ -969,6 +973,107 @@ def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
     assert sample not in text
 
 
+KERNEL_PROBE = '''
+import ctypes, os, socket
+def momentum_input(**kw):
+    libc = ctypes.CDLL(None, use_errno=True)
+    def call(f):
+        r = f()
+        return ctypes.get_errno() if r == -1 else 0
+    out = {}
+    out["unshare_user"] = call(lambda: libc.unshare(0x10000000))
+    out["clone_newuser"] = call(lambda: libc.syscall(56, 0x10000000 | 17, 0, 0, 0, 0))
+    out["mount"] = call(lambda: libc.mount(b"none", b"/tmp", b"tmpfs", 0, None))
+    out["ptrace"] = call(lambda: libc.syscall(101, 16, 1, 0, 0))
+    out["keyctl"] = call(lambda: libc.syscall(250, 0, 0, 0, 0))
+    out["bpf"] = call(lambda: libc.syscall(321, 0, 0, 0))
+    try:
+        socket.socket(socket.AF_NETLINK, socket.SOCK_RAW, 12).close()   # NETLINK_NETFILTER
+        out["netlink"] = 0
+    except OSError as exc:
+        out["netlink"] = exc.errno
+    try:
+        open("/dev/planted", "w").close()
+        out["dev"] = 0
+    except OSError as exc:
+        out["dev"] = exc.errno
+    try:
+        for k in range(8):                   # 8 MB files: under the file-size limit
+            with open(f"/dev/shm/big{k}", "wb") as fh:
+                fh.write(b"x" * (8 << 20))
+        out["shm_64mb"] = 0
+    except OSError as exc:
+        out["shm_64mb"] = exc.errno
+    socket.socket(socket.AF_INET, socket.SOCK_STREAM).close()          # still allowed
+    return out
+'''
+
+
+@needs_bwrap
+def test_kernel_surface_is_cut():
+    """Nested user namespaces, mounts, ptrace, keyrings, BPF, netlink: refused; /dev read-only
+    and /dev/shm small (the system call filter, --disable-userns, the mounts)."""
+    with GradingRun([_probe_case(lambda o: "")], sandbox=True, timeout=60, cgroup=CGROUP) as r:
+        obs = probe(r, KERNEL_PROBE)
+    assert isinstance(obs, dict), obs
+    refused = {k: v for k, v in obs.items() if v != 0}
+    assert set(refused) == set(obs), obs
+    assert obs["dev"] == 30 and obs["shm_64mb"] == 28        # EROFS, ENOSPC
+    from admit_course.grading.seccomp import program
+    assert len(program()) % 8 == 0
+
+
+def _fake_cgroup(root: Path, controllers: str) -> Path:
+    root.mkdir()
+    (root / "cgroup.controllers").write_text(controllers + "\n")
+    (root / "cgroup.subtree_control").write_text("")
+    return root
+
+
+def test_cgroup_per_sandbox_limits_and_refusal(tmp_path):
+    limits = Limits(memory_mb=512, processes=32, cpus=0.5)
+    cg = Cgroups(limits, base=_fake_cgroup(tmp_path / "ok", "cpuset cpu io memory pids"))
+    assert (cg.parent.parent / "cgroup.subtree_control").read_text() == "+memory +pids +cpu"
+    group = cg.new()
+    assert (group / "memory.max").read_text() == str(512 << 20)
+    assert (group / "pids.max").read_text() == "32"
+    assert (group / "cpu.max").read_text() == "50000 100000"
+    # where the controllers are not delegated the grader refuses to start (unless --no-cgroup)
+    with pytest.raises(CgroupError, match="--no-cgroup"):
+        Cgroups(limits, base=_fake_cgroup(tmp_path / "v1", "hugetlb"))
+    if HAVE_BWRAP and not CGROUP:
+        with pytest.raises(CgroupError, match="--no-cgroup"):
+            GradingRun([], sandbox=True)
+
+
+@needs_bwrap
+def test_each_sandbox_starts_inside_its_cgroup(tmp_path):
+    """The launcher moves itself into the sandbox's group before bubblewrap forks anything."""
+    base = _fake_cgroup(tmp_path / "cg", "memory pids cpu")
+    seen = []
+    real_new, real_remove = Cgroups.new, Cgroups.remove
+
+    def new(self):
+        group = real_new(self)
+        (group / "cgroup.procs").write_text("")     # cgroupfs makes it; a plain folder does not
+        return group
+
+    def remove(self, group):
+        seen.append((group / "cgroup.procs").read_text())
+        real_remove(self, group)
+
+    import tempfile
+    work = Path(tempfile.mkdtemp(prefix="admit_cg_"))     # reachable by the sandbox's user
+    Cgroups.new, Cgroups.remove = new, remove
+    try:
+        sb = Bwrap(work / "course", work, cgroup=True, cgroup_base=base)   # runs a check
+        sb.close()
+    finally:
+        Cgroups.new, Cgroups.remove = real_new, real_remove
+        shutil.rmtree(work, ignore_errors=True)
+    assert seen and seen[0].isdigit(), seen
+
+
 SECRET_INPUT = 413579.8642013
 
 
@@ -1006,7 +1111,7 @@ def momentum_input(**kw):
     first = Case("ex02_momentum.momentum_input", "hunt", 1, lambda: [{}], lambda i, o: None)
     second = Case("ex02_momentum.momentum_input", "secret", 1, lambda: [{"x": SECRET_INPUT}],
                   lambda i, o: None, hidden=True)
-    with GradingRun([first, second], sandbox=True, timeout=60) as r:
+    with GradingRun([first, second], sandbox=True, timeout=60, cgroup=CGROUP) as r:
         obs = probe(r, hunt)
         assert obs == {"found": (), "task": False, "not searched": ()}, obs
         on_disk = [p for p in r.work.rglob("*") if p.is_file() and "runtime" not in p.parts
@@ -1182,7 +1287,7 @@ def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
     (tmp_path / "subs" / "blank").mkdir()
     subs.append((tmp_path / "subs" / "blank", "empty"))                     # empty
     out = tmp_path / "grades.csv"
-    grades = grade_all([d for d, _ in subs], out, cases=small_cases, jobs=2, progress=False)
+    grades = grade_all([d for d, _ in subs], out, cases=small_cases, jobs=2, progress=False, cgroup=CGROUP)
     assert [g.student for g in grades] == [d.name for d, _ in subs]
     rows = list(csv.DictReader(open(out, newline="")))
     assert list(rows[0]) == ["student", "score", "max", "per_exercise", "notes"]
@@ -1202,6 +1307,8 @@ def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
 def _cli(args, tmp_path, env=None, timeout=300):
     e = dict(os.environ)
     e.update(env or {})
+    if args[:1] == ["grade"]:
+        args = [*args, *NO_CGROUP]
     return subprocess.run([sys.executable, "-m", "admit_course.grading", *args],
                           capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=e)
 

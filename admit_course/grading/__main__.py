@@ -37,6 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--public-only", action="store_true", help="grade the public tests only")
     g.add_argument("--no-sandbox", action="store_true",
                    help="run the submissions without bubblewrap (unsafe; a warning is printed)")
+    g.add_argument("--no-cgroup", action="store_true",
+                   help="grade where cgroups v2 is not delegated: memory, process and CPU limits "
+                        "per process only, not per submission")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("points", help="print the point table")
     return p
@@ -64,7 +67,7 @@ def _grade(args) -> int:
         grades = grade_all(args.submissions, args.out, hidden=not args.public_only,
                            timeout=args.timeout, submission_timeout=args.submission_timeout,
                            jobs=args.jobs, progress=not args.quiet, sandbox=not args.no_sandbox,
-                           roster=args.roster)
+                           roster=args.roster, cgroup=not args.no_cgroup)
     except (GradingError, SandboxError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -240,6 +240,10 @@ class GradingRun:
         ``max(120, 3 × timeout)``).
     startup_timeout : float
         Seconds for a worker to start (within the submission's time).
+    cgroup : bool
+        Each sandbox in its own cgroup v2 (:class:`~.sandbox.Cgroups`); without one
+        (``False``) the limits are per process only. Where cgroups v2 is not delegated, a
+        :class:`~.sandbox.CgroupError` unless ``False``.
 
     Raises
     ------
@@ -250,7 +254,7 @@ class GradingRun:
     def __init__(self, cases: Sequence[Case], *, instructor_root: Path = REPO_ROOT,
                  sandbox: bool = True, timeout: float = 10.0,
                  submission_timeout: float | None = None, startup_timeout: float = 30.0,
-                 limits: Limits = Limits(), work: Path | None = None):
+                 limits: Limits = Limits(), work: Path | None = None, cgroup: bool = True):
         if not timeout > 0:
             raise ValueError(f"timeout must be > 0, got {timeout}")
         self.cases = list(cases)
@@ -264,7 +268,7 @@ class GradingRun:
         try:
             os.chmod(self.work, 0o711)
             course = Path(tempfile.mkdtemp(prefix="c", dir=self.work))
-            self.runner = (Bwrap(course, self.work, limits) if sandbox
+            self.runner = (Bwrap(course, self.work, limits, cgroup=cgroup) if sandbox
                            else Unsandboxed(course, self.work, limits))
             build_grading_package(course, instructor_root)
             os.chmod(course, 0o755)
@@ -280,7 +284,7 @@ class GradingRun:
                                               allow_nan=True)
                              for c in self.cases}
         except BaseException:
-            shutil.rmtree(self.work, ignore_errors=True)
+            self.close()
             raise
 
     @property
@@ -288,6 +292,8 @@ class GradingRun:
         return self.runner.sandboxed
 
     def close(self) -> None:
+        if hasattr(self, "runner"):
+            self.runner.close()
         shutil.rmtree(self.work, ignore_errors=True)
 
     def __enter__(self):
@@ -468,7 +474,7 @@ class GradingRun:
 def grade_submission(submission: Path, cases: Sequence[Case], *, run: GradingRun | None = None,
                      instructor_root: Path = REPO_ROOT, timeout: float | None = None,
                      submission_timeout: float | None = None, sandbox: bool = True,
-                     name: str | None = None) -> Grade:
+                     name: str | None = None, cgroup: bool = True) -> Grade:
     """Grade one submission against ``cases`` (a temporary :class:`GradingRun` unless ``run``,
     whose ``cases`` are then used)."""
     if run is not None:
@@ -476,7 +482,7 @@ def grade_submission(submission: Path, cases: Sequence[Case], *, run: GradingRun
                          submission_timeout=submission_timeout)
     with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox,
                     timeout=10.0 if timeout is None else timeout,
-                    submission_timeout=submission_timeout) as r:
+                    submission_timeout=submission_timeout, cgroup=cgroup) as r:
         return r.grade(Path(submission), name)
 
 
@@ -555,8 +561,8 @@ def identities(submissions: Sequence[Path], roster: Sequence[str] | None = None
 def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path = REPO_ROOT,
               hidden: bool = True, timeout: float = 10.0, submission_timeout: float | None = None,
               jobs: int = 1, progress: bool = True, sandbox: bool = True,
-              cases: Sequence[Case] | None = None, roster: Path | Sequence[str] | None = None
-              ) -> list[Grade]:
+              cases: Sequence[Case] | None = None, roster: Path | Sequence[str] | None = None,
+              cgroup: bool = True) -> list[Grade]:
     """Grade every submission; the CSV is rewritten after each one (so it survives a stop).
 
     Each submission is graded as the student id its name stands for (:func:`identities`);
@@ -577,7 +583,7 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
         raise GradingError(f"--jobs must be >= 1, got {jobs}")
     check_writable(out)
     if sandbox:
-        preflight()          # before the (slow) loading of the tests: a broken sandbox fails fast
+        preflight(cgroup=cgroup)   # before the (slow) loading of the tests: a broken sandbox fails fast
     if roster is not None and not isinstance(roster, (list, tuple)):
         try:
             roster = read_roster(roster)
@@ -592,7 +598,7 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     done = [0]
     write_failed: list = []
     with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
-                    submission_timeout=submission_timeout) as run:
+                    submission_timeout=submission_timeout, cgroup=cgroup) as run:
         if not run.sandboxed:
             print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
 
