@@ -1445,6 +1445,30 @@ def test_sympy_answers_travel_as_whitelisted_trees():
     assert isinstance(roundtrip(sp.sin(a)), Opaque)
 
 
+def test_symbolic_checks_are_bounded_and_charged_to_the_submission():
+    """Nested ^16 powers are refused by their degree; a check past the submission's clock fails
+    that submission only and is not cached for the next one."""
+    import sympy as sp
+
+    from admit_course.grading import symbolic
+    from admit_course.grading.symbolic import clock, degree_bound, equal, to_tree
+
+    x = sp.Symbol("x", positive=True)
+    nested = to_tree(sp.Pow(sp.Pow(sp.Pow(x + 1, 16, evaluate=False), 16, evaluate=False), 16,
+                            evaluate=False))
+    assert degree_bound(nested) == 4096
+    syms, pts = {"x": {"positive": True}}, [dict(x=0.5)]
+    t0 = time.monotonic()
+    ok, msg = equal(nested, (x + 1) ** 4096, syms, pts)
+    assert not ok and "degree 4096" in msg and time.monotonic() - t0 < 15
+    honest = to_tree(x ** 2 + 2 * x + 1)
+    with clock(time.monotonic() - 1):          # the submission's time is used up
+        ok, msg = equal(honest, (x + 1) ** 2, syms, pts)
+    assert not ok and "time" in msg
+    assert equal(honest, (x + 1) ** 2, syms, pts) == (True, "ok")   # the next student: checked
+    assert not any("time" in str(v) for v in symbolic._Service.CACHE.values())
+
+
 def test_judge_never_crashes_on_odd_outputs():
     c = Case("ex02_momentum.momentum_input", "t", 1,
              lambda: [dict(tau=np.ones(2), C=np.eye(2), qd=np.ones(2), G=np.zeros(2))],

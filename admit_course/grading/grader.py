@@ -19,11 +19,14 @@ directly or under ``admit_course/exercises/``, or a ``.zip`` of them):
    answer is a wrong one), at most :data:`TOTAL_CAP` bytes per worker, the last
    :data:`STDERR_TAIL` bytes of stderr are kept (never shown to a student);
 4. the outputs are **judged in the grader's process** (:func:`~admit_course.grading.cases.judge`,
-   :func:`~admit_course.grading.cases.score`): whatever the student's code patches in its own
-   process changes no verdict.
+   :func:`~admit_course.grading.cases.score`), reduced first to numbers and arrays
+   (:func:`~admit_course.grading.codec.data_only`): whatever the student's code patches in its
+   own process changes no verdict. Symbolic checks run in a limited process within the
+   submission's own time (:class:`~admit_course.grading.symbolic.clock`).
 
-Feedback (``grades.json``): a public test's message (cut to 300 characters); a hidden test
-only its name, pass/fail and points, never its inputs, expected values or messages.
+Feedback (``grades.json``): each test's name, pass/fail and points; never its inputs, expected
+values, messages or anything the student's code wrote (``check`` in a notebook gives the
+public tests' messages).
 
 One CSV row per submission, rewritten atomically after each one (and a complete file at the
 end, a row for every submission given, even those that could not be graded):
@@ -54,6 +57,7 @@ from .codec import data_only, decode, encode
 from .intake import IntakeError, csv_cell, read_roster, read_submission, safe_text, student_id
 from .registry import EXERCISES, MODULES
 from .release import build_grading_package
+from .symbolic import clock as symbolic_clock
 from .sandbox import Bwrap, Limits, SandboxError, Unsandboxed, preflight
 
 __all__ = ["Grade", "GradingRun", "GradingError", "grade_submission", "grade_all", "write_csv",
@@ -337,7 +341,8 @@ class GradingRun:
                 files[fname] = self.stubs[fname]
                 g.notes.append(f"missing {fname}")
         outputs, problems = self._run(files, list(self.by_ex), t_end, g, self_timeout, limit)
-        self._judge(g, outputs, problems)
+        with symbolic_clock(t_end):      # judging is charged to the submission's own time
+            self._judge(g, outputs, problems)
         return g
 
     def _judge(self, g: Grade, outputs: dict, problems: dict, default: str = "no output") -> None:

@@ -25,10 +25,16 @@ import sys
 import threading
 from pathlib import Path
 
-__all__ = ["to_tree", "check_tree", "to_sympy", "equal", "evaluate"]
+__all__ = ["to_tree", "check_tree", "to_sympy", "degree_bound", "equal", "evaluate", "clock"]
 
 MAX_DIGITS = 30
 MAX_EXP = 16
+#: largest polynomial degree an expression may reach once its powers are multiplied out
+#: (``((x^16)^16)^16`` is 4096: expanding it is what a crafted answer would make sympy do)
+MAX_DEGREE = 256
+#: memory (bytes) and CPU seconds of the process that checks expressions
+SERVICE_MEMORY = 2 << 30
+SERVICE_CPU = 600
 FUNCTIONS = ("exp", "log", "Abs")
 CONSTANTS = ("pi", "E", "I")
 
@@ -149,6 +155,10 @@ def to_sympy(tree, symbols: dict):
     problem = check_tree(tree)
     if problem:
         raise ValueError(problem)
+    deg = degree_bound(tree)
+    if deg > MAX_DEGREE:
+        raise ValueError(f"the expression reaches degree {deg:g} once multiplied out, more than "
+                         f"{MAX_DEGREE}")
 
     def build(t):
         k = t[0]
@@ -178,6 +188,44 @@ def to_sympy(tree, symbols: dict):
         raise ValueError(f"unknown node {k!r}")
 
     return build(tree)
+
+
+def degree_bound(tree) -> float:
+    """An upper bound of the degree a checked tree reaches once multiplied out: a power
+    multiplies its base's degree by ``|p/q|`` (rounded up), a product adds its factors', a sum
+    takes the largest; a function's argument counts as it is (``exp(x^200)`` is 200)."""
+    memo: dict[int, float] = {}
+
+    def d(t) -> float:
+        key = id(t)
+        if key in memo:
+            return memo[key]
+        k = t[0]
+        if k in ("S",):
+            v = 1.0
+        elif k in ("I", "Q", "F", "C"):
+            v = 0.0
+        elif k == "+":
+            v = max((d(a) for a in t[1]), default=0.0)
+        elif k == "*":
+            v = sum(d(a) for a in t[1])
+        elif k == "^":
+            e = t[2]
+            if e[0] == "I":
+                m = abs(int(e[1]))
+            elif e[0] == "Q":
+                m = -(-abs(int(e[1])) // max(1, abs(int(e[2]))))
+            else:
+                m = MAX_EXP
+            v = d(t[1]) * max(1, m)
+        elif k == "f":
+            v = d(t[2])
+        else:
+            v = 0.0
+        memo[key] = v
+        return v
+
+    return d(tree)
 
 
 # ----------------------------------------------------------------------------- the service
@@ -260,16 +308,26 @@ def _serve() -> None:  # pragma: no cover - runs in the service process
 
 
 class _Service:
-    """One child process answering equality questions, restarted after a timeout."""
+    """One child process answering equality questions, restarted after a timeout.
+
+    The child lowers its own memory and CPU limits (:data:`SERVICE_MEMORY`,
+    :data:`SERVICE_CPU`) before it reads a request. Each grading thread has its own
+    (:func:`_service`): one submission's slow check never waits for another's. Answers are
+    cached by request, timeouts never (a timeout is the submission's, not the expression's).
+    """
+
+    CACHE: dict[str, tuple] = {}
+    CACHE_LOCK = threading.Lock()
 
     def __init__(self):
-        self.lock = threading.Lock()
         self.proc: subprocess.Popen | None = None
-        self.cache: dict[str, tuple[bool, str]] = {}
 
     def _start(self) -> subprocess.Popen:
         root = str(Path(__file__).resolve().parents[2])
-        code = (f"import sys; sys.path.insert(0, {root!r}); "
+        code = ("import resource, sys; "
+                f"resource.setrlimit(resource.RLIMIT_AS, ({SERVICE_MEMORY}, {SERVICE_MEMORY})); "
+                f"resource.setrlimit(resource.RLIMIT_CPU, ({SERVICE_CPU}, {SERVICE_CPU})); "
+                f"sys.path.insert(0, {root!r}); "
                 "from admit_course.grading.symbolic import _serve; _serve()")
         env = {k: v for k, v in os.environ.items() if k in ("PATH", "LANG", "LC_ALL", "HOME")}
         return subprocess.Popen([sys.executable, "-I", "-c", code], stdin=subprocess.PIPE,
@@ -287,32 +345,67 @@ class _Service:
 
     def ask(self, request: dict, timeout: float) -> tuple:
         key = json.dumps(request, sort_keys=True)
-        with self.lock:
-            if key in self.cache:
-                return self.cache[key]
-            if self.proc is None or self.proc.poll() is not None:
-                self.proc = self._start()
-            result: list = []
+        with self.CACHE_LOCK:
+            if key in self.CACHE:
+                return self.CACHE[key]
+        deadline = getattr(_CLOCK, "deadline", None)
+        if deadline is not None:
+            import time
 
-            def read():
-                result.append(self.proc.stdout.readline())
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return (False, "not checked: the submission's time was used up", [])
+            timeout = min(timeout, left)
+        if self.proc is None or self.proc.poll() is not None:
+            self.proc = self._start()
+        result: list = []
 
+        def read():
+            result.append(self.proc.stdout.readline())
+
+        try:
             self.proc.stdin.write(key + "\n")
             self.proc.stdin.flush()
-            th = threading.Thread(target=read, daemon=True)
-            th.start()
-            th.join(timeout)
-            if th.is_alive() or not result or not result[0]:
-                self._stop()
-                answer = (False, f"could not be checked within {timeout:g} s", [])
-            else:
-                msg = json.loads(result[0])
-                answer = (bool(msg["ok"]), str(msg["msg"]), msg.get("values", []))
-            self.cache[key] = answer
-            return answer
+        except OSError:
+            self._stop()
+            return (False, "could not be checked (the checking process ended)", [])
+        th = threading.Thread(target=read, daemon=True)
+        th.start()
+        th.join(timeout)
+        if th.is_alive() or not result or not result[0]:
+            self._stop()
+            return (False, f"could not be checked within {timeout:.3g} s", [])   # not cached
+        msg = json.loads(result[0])
+        answer = (bool(msg["ok"]), str(msg["msg"]), msg.get("values", []))
+        with self.CACHE_LOCK:
+            self.CACHE[key] = answer
+        return answer
 
 
-_SERVICE = _Service()
+_LOCAL = threading.local()
+_CLOCK = threading.local()
+
+
+def _service() -> _Service:
+    if getattr(_LOCAL, "service", None) is None:
+        _LOCAL.service = _Service()
+    return _LOCAL.service
+
+
+class clock:
+    """``with clock(deadline): ...``: the symbolic checks of this thread end by ``deadline``
+    (a ``time.monotonic()`` value), the submission's own; past it a check fails, uncached."""
+
+    def __init__(self, deadline: float | None):
+        self.deadline = deadline
+
+    def __enter__(self):
+        self.saved = getattr(_CLOCK, "deadline", None)
+        _CLOCK.deadline = self.deadline
+        return self
+
+    def __exit__(self, *exc):
+        _CLOCK.deadline = self.saved
 
 
 def equal(student_tree, reference, symbols: dict, points: list[dict],
@@ -323,12 +416,13 @@ def equal(student_tree, reference, symbols: dict, points: list[dict],
     symbols of ``substitutions`` included; ``points``: values of the symbols for the numeric test
     (which must pass first); ``substitutions``: ``{name: sympy expression}``, a change of
     variables that may help sympy show the difference is 0 (``q = r w**4`` clears a nested root).
-    Runs in a separate process, stopped after ``timeout`` seconds (then: "not equal").
+    Runs in a separate, limited process, stopped after ``timeout`` seconds or at this thread's
+    :class:`clock` (then: "not equal", never cached).
     """
     req = {"op": "equal", "a": student_tree, "b": to_tree(reference), "symbols": symbols,
            "points": points,
            "substitutions": {k: to_tree(v) for k, v in (substitutions or {}).items()}}
-    ok, msg, _ = _SERVICE.ask(req, timeout)
+    ok, msg, _ = _service().ask(req, timeout)
     return ok, msg
 
 
@@ -339,5 +433,5 @@ def evaluate(student_tree, symbols: dict, points: list[dict],
     Same process and limits as :func:`equal`.
     """
     req = {"op": "evaluate", "a": student_tree, "symbols": symbols, "points": points}
-    ok, msg, values = _SERVICE.ask(req, timeout)
+    ok, msg, values = _service().ask(req, timeout)
     return ok, msg, [complex(re, im) for re, im in values]
