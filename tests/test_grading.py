@@ -1233,6 +1233,21 @@ def test_a_zip_of_many_entries_is_refused_from_its_end_record(tmp_path, monkeypa
     assert not parsed        # the central directory was never parsed
 
 
+def test_archives_are_opened_in_a_limited_process(tmp_path, monkeypatch):
+    from admit_course.grading import intake
+
+    archive = tmp_path / "bob.zip"
+    with zipfile.ZipFile(archive, "w") as zf:
+        zf.writestr("ex02_momentum.py", "x = 1\n")
+    parsed = []
+    monkeypatch.setattr(intake, "read_zip_bytes", lambda data: parsed.append(1))
+    assert read_submission(archive).files == {"ex02_momentum.py": b"x = 1\n"}
+    assert not parsed                          # not parsed in the grader's process
+    monkeypatch.setattr(intake, "ZIP_MEMORY", 8 << 20)    # too little for anything
+    with pytest.raises(IntakeError, match="within the intake's limits"):
+        read_submission(archive)
+
+
 def test_roster_names_who_is_graded(tmp_path):
     roster = tmp_path / "roster.csv"
     roster.write_text("student\nalice\nbob\n")

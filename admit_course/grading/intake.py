@@ -9,7 +9,9 @@ followed or trusted:
   regular ``.zip`` file with one name; what is read is the descriptor that was checked
   (a symbolic link, or a file swapped between the check and the opening, is refused);
 - a zip's end record is read first: more than :data:`MAX_ENTRIES` entries, or a central
-  directory larger than :data:`MAX_CENTRAL`, is refused before the archive is parsed;
+  directory larger than :data:`MAX_CENTRAL`, is refused before the archive is parsed; the
+  archive is then opened in a child process with its own memory and CPU limits
+  (:func:`read_zip_limited`);
 
 - folders are opened with ``O_NOFOLLOW`` component by component, files with ``O_NOFOLLOW`` and
   ``O_NONBLOCK`` and checked to be regular files after opening (a symbolic link, a FIFO, a
@@ -27,12 +29,16 @@ that is not a ``.zip``, an empty folder, an unreadable archive.
 """
 from __future__ import annotations
 
+import base64
 import csv
 import io
+import json
 import os
 import re
 import stat
 import struct
+import subprocess
+import sys
 import unicodedata
 import zipfile
 from dataclasses import dataclass, field
@@ -49,6 +55,10 @@ MAX_ENTRIES = 10_000
 MAX_ZIP = 32 << 20
 #: largest central directory of a zip (bytes): MAX_ENTRIES entries with names of ~100 bytes
 MAX_CENTRAL = 2 << 20
+#: memory (bytes), CPU and wall seconds of the process that opens an archive
+ZIP_MEMORY = 768 << 20
+ZIP_CPU = 20
+ZIP_WALL = 60
 #: a student id: letters, digits, ``.``, ``_``, ``-``; starts with a letter or a digit
 STUDENT_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 MODULE_FILES = frozenset(e.module + ".py" for e in EXERCISES.values())
@@ -355,6 +365,42 @@ def read_zip_bytes(data: bytes) -> Intake:
     return out
 
 
+def _zip_child() -> None:  # pragma: no cover - runs in the intake's child process
+    data = sys.stdin.buffer.read(MAX_ZIP + 1)
+    try:
+        got = read_zip_bytes(data)
+        reply = {"files": {k: base64.b64encode(v).decode() for k, v in got.files.items()},
+                 "problems": got.problems}
+    except IntakeError as exc:
+        reply = {"error": str(exc)}
+    sys.stdout.write(json.dumps(reply))
+
+
+def read_zip_limited(data: bytes) -> Intake:
+    """:func:`read_zip_bytes` in a child process with :data:`ZIP_MEMORY` bytes of memory and
+    :data:`ZIP_CPU` CPU seconds (:data:`ZIP_WALL` of wall time): a crafted archive can cost
+    the grader neither (IntakeError, one line, if the child does not finish)."""
+    root = str(Path(__file__).resolve().parents[2])
+    code = ("import resource, sys; "
+            f"resource.setrlimit(resource.RLIMIT_AS, ({ZIP_MEMORY}, {ZIP_MEMORY})); "
+            f"resource.setrlimit(resource.RLIMIT_CPU, ({ZIP_CPU}, {ZIP_CPU})); "
+            f"sys.path.insert(0, {root!r}); "
+            "from admit_course.grading.intake import _zip_child; _zip_child()")
+    try:
+        r = subprocess.run([sys.executable, "-I", "-c", code], input=data, capture_output=True,
+                           timeout=ZIP_WALL, env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"})
+        reply = json.loads(r.stdout) if r.returncode == 0 else None
+    except (subprocess.TimeoutExpired, ValueError, OSError):
+        reply = None
+    if not isinstance(reply, dict):
+        raise IntakeError("the archive could not be read within the intake's limits "
+                          f"({ZIP_MEMORY >> 20} MB, {ZIP_CPU} s): refused")
+    if "error" in reply:
+        raise IntakeError(str(reply["error"]))
+    return Intake(files={k: base64.b64decode(v) for k, v in reply["files"].items()},
+                  problems=[str(x) for x in reply["problems"]])
+
+
 def _read_all(fd: int, cap: int) -> bytes:
     chunks, size = [], 0
     while size <= cap:
@@ -379,4 +425,7 @@ def read_submission(path: Path | str) -> Intake:
             raise IntakeError(f"the archive is more than {MAX_ZIP} bytes")
     finally:
         os.close(fd)
-    return read_zip_bytes(data)
+    entries, _ = zip_end_record(data)       # refused here, before any child is started
+    if entries > MAX_ENTRIES:
+        raise IntakeError(f"the archive has {entries} entries, more than {MAX_ENTRIES}: refused")
+    return read_zip_limited(data)
