@@ -1074,6 +1074,33 @@ def test_each_sandbox_starts_inside_its_cgroup(tmp_path):
     assert seen and seen[0].isdigit(), seen
 
 
+def test_closed_loop_runs_in_the_grader(cases, tmp_path):
+    """Patching the closed-loop driver in the student's process changes no verdict: the loop
+    runs in the grader, calling the student's step through the protocol."""
+    mine = [c for c in cases if c.exercise == "ex03_observer_fix.observer_step"]
+    assert any(c.driver for c in mine)
+    full = sum(c.points for c in mine)
+    sol = solutions()
+    patch = '''
+import numpy as _np
+from admit_course.grading import drivers as _drivers
+_drivers.DRIVERS["observer_run"] = lambda step, p, **kw: _np.zeros_like(_np.asarray(p, float))
+_drivers.observer_run = _drivers.DRIVERS["observer_run"]
+'''
+    honest_but_patched = write(tmp_path / "patched", {"ex03_observer_fix.py":
+                                                     sol["ex03_observer_fix.py"] + patch})
+    broken = write(tmp_path / "broken", {"ex03_observer_fix.py": with_functions(
+        {"ex03_observer_fix.py": sol["ex03_observer_fix.py"]}, ex03_observer_fix__observer_step='''
+        def observer_step(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
+            return _observer_step_as_given(p_hat, tau_hat, p, u, L1, L2, a_tau, dt)
+        ''')["ex03_observer_fix.py"] + patch.replace("zeros_like", "ones_like")})
+    with GradingRun(mine, sandbox=HAVE_BWRAP, timeout=30.0, cgroup=CGROUP) as r:
+        g1 = r.grade(honest_but_patched)
+        g2 = r.grade(broken)
+    assert g1.score == full, failing(g1)
+    assert g2.per_exercise["ex03_observer_fix.observer_step"][0] < full
+
+
 SECRET_INPUT = 413579.8642013
 
 

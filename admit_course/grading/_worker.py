@@ -11,8 +11,9 @@ JSON object of resource limits, set before anything else runs.
 
 Nothing of the grader's is on disk for it: the grader sends, on its stdin, one JSON line
 ``{"files": {name: base64}}`` (the submission's exercise modules, written into
-``HOME/submission``), then one line per case, ``{"run": "<exercise>", "case": id, "driver": name or null,
-"calls": [encoded keyword arguments per call]}``. It answers each on its stdout with one JSON
+``HOME/submission``), then one line per case, ``{"run": "<exercise>", "case": id,
+"calls": [encoded keyword arguments per call]}`` (a closed-loop check's loop runs in the
+grader, which asks for one step a request). It answers each on its stdout with one JSON
 line ``{"event": "result", "case": id, "outputs": [encoded output per call]}`` (``{"event": "ready"}``
 once, first). A case's inputs reach the sandbox only when that case is asked for. The
 student's own prints go to stderr; stdin is /dev/null for them. Outputs are capped: one larger
@@ -71,7 +72,6 @@ def main(argv):
 
     import admit_course.exercises
     from admit_course.grading.codec import Raised, decode_inputs, encode
-    from admit_course.grading.drivers import DRIVERS
 
     files = json.loads(commands.readline())["files"]
     submission = os.path.join(home, "submission")
@@ -99,7 +99,6 @@ def main(argv):
             except BaseException as exc:  # import error, missing function, SystemExit
                 functions[ex] = (None, Raised.from_exception(exc))
         fn, failed = functions[ex]
-        driver = DRIVERS.get(case.get("driver")) if case.get("driver") else None
         outs, size = [], 0
         for kw in calls:
             if failed is not None:
@@ -107,7 +106,7 @@ def main(argv):
             else:
                 try:
                     args = decode_inputs(kw)
-                    out = encode(driver(fn, **args) if driver else fn(**args))
+                    out = encode(fn(**args))
                 except BaseException as exc:
                     out = encode(Raised.from_exception(exc))
             try:

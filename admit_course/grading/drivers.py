@@ -1,9 +1,13 @@
 """Drivers: loops that call a student's step function, for checks that need a closed loop.
 
-A case with ``driver="observer_run"`` does not call the exercise once per input: the worker (or
-``check`` in a notebook) calls ``observer_run(fn, **inputs)``, which iterates ``fn`` and returns
-the whole trajectory; the grader judges that trajectory in its own process. Only data comes
-back, so whatever the student's code does to this module changes nothing but its own answer.
+A case with ``driver="observer_run"`` does not call the exercise once per input: the grader
+(or ``check`` in a notebook) calls ``observer_run(step, **inputs)``, which iterates ``step`` and
+returns the whole trajectory, judged in the grader's process. In the grader, ``step`` sends
+each call to the sandbox through the worker's protocol and gets back only the step's numbers:
+the loop itself never runs in the student's process, so patching it changes nothing.
+
+A driver is any ``f(step, **inputs)`` that calls ``step(**keyword arguments)`` with numbers
+and arrays and returns numbers and arrays; a step that raises makes the driver raise.
 """
 from __future__ import annotations
 

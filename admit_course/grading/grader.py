@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases, score
-from .codec import data_only, decode, encode
+from .codec import Raised, data_only, decode, encode
 from .intake import IntakeError, csv_cell, read_roster, read_submission, safe_text, student_id
 from .registry import EXERCISES, MODULES
 from .release import build_grading_package
@@ -282,7 +282,7 @@ class GradingRun:
             for c in self.cases:
                 self.by_ex.setdefault(c.exercise, []).append(c)
             # each case's request, sent to the sandbox only when that case is asked for
-            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id, "driver": c.driver,
+            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id,
                                                "calls": [{k: encode(v) for k, v in kw.items()}
                                                          for kw in case_inputs(c)]},
                                               allow_nan=True)
@@ -435,42 +435,98 @@ class GradingRun:
             if isinstance(msg, dict) and msg.get("event") == "fatal":
                 return "the grading copy of the package could not be imported"
 
+    def _exchange(self, wio: _WorkerIO, line: str, case_id: str, n_calls: int, deadline: float,
+                  by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
+        """Send one request, read its reply: ``("ok", outputs)``, ``("wrong", None)`` (a reply
+        of the wrong length) or ``("killed", why)``."""
+        if not wio.send_line(line):
+            return "killed", f"worker crashed ({wio.exit_text()})"
+        oversize = False
+        while True:
+            item = wio.get(deadline)
+            if item is None:
+                if oversize:
+                    return "killed", f"answer too large (a line over {LINE_CAP >> 20} MB)"
+                if by_submission:
+                    return "killed", f"submission time limit ({limit:g} s) reached"
+                return "killed", f"timeout after {timeout:g} s"
+            if item is _EOF:
+                return "killed", f"worker crashed ({wio.exit_text()})"
+            if item is _FLOOD:
+                return "killed", f"output limit ({TOTAL_CAP >> 20} MB) exceeded"
+            if item is _OVERSIZE:
+                oversize = True
+                continue
+            try:
+                msg = json.loads(item)
+            except (ValueError, RecursionError):
+                continue
+            if isinstance(msg, dict) and msg.get("event") == "result" and msg.get("case") == case_id:
+                outs = msg.get("outputs")
+                if not (isinstance(outs, list) and len(outs) == n_calls):
+                    return "wrong", None
+                return "ok", outs
+
+    def _drive(self, wio: _WorkerIO, c: Case, k: int, kw: dict, deadline: float,
+               by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
+        """A closed-loop check run here: the driver (:mod:`.drivers`) calls the student's step
+        through the protocol, one request a step; only the step's numbers come back."""
+        from .drivers import DRIVERS
+
+        class Stop(Exception):
+            pass
+
+        class StepRaised(Exception):
+            pass
+
+        count = [0]
+        why: list = []
+
+        def step(**args):
+            count[0] += 1
+            sid = f"{c.id}#{k}.{count[0]}"
+            line = json.dumps({"run": c.exercise, "case": sid,
+                               "calls": [{a: encode(v) for a, v in args.items()}]}, allow_nan=True)
+            kind, value = self._exchange(wio, line, sid, 1, deadline, by_submission, timeout, limit)
+            if kind != "ok":
+                why.append((kind, value))
+                raise Stop()
+            out = data_only(decode(value[0]))
+            if isinstance(out, Raised):
+                raise StepRaised(out)
+            return out
+
+        try:
+            return "ok", encode(DRIVERS[c.driver](step, **kw))
+        except Stop:
+            kind, value = why[0]
+            return (kind, value) if kind == "killed" else ("wrong", None)
+        except StepRaised as exc:
+            return "ok", encode(exc.args[0])
+        except Exception as exc:  # the driver refusing a step's answer (its shape, its type)
+            return "ok", encode(Raised.from_exception(exc))
+
     def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
              limit: float) -> tuple[str, object]:
         """``("result", outputs per case)``, ``("wrong", partial outputs)`` (worker alive,
-        an answer malformed) or ``("killed", why)``. The cases are sent one at a time."""
+        an answer malformed) or ``("killed", why)``. The cases are sent one at a time; a
+        closed-loop case runs its loop here, a request per step (:meth:`_drive`)."""
         deadline = min(time.monotonic() + timeout, t_end)
         by_submission = deadline == t_end
         per_case = []
         for c in self.by_ex[ex]:
-            n_calls = len(case_inputs(c))
-            if not wio.send_line(self.requests[c.id]):
-                return "killed", f"worker crashed ({wio.exit_text()})"
-            oversize = False
-            while True:
-                item = wio.get(deadline)
-                if item is None:
-                    if oversize:
-                        return "killed", f"answer too large (a line over {LINE_CAP >> 20} MB)"
-                    if by_submission:
-                        return "killed", f"submission time limit ({limit:g} s) reached"
-                    return "killed", f"timeout after {timeout:g} s"
-                if item is _EOF:
-                    return "killed", f"worker crashed ({wio.exit_text()})"
-                if item is _FLOOD:
-                    return "killed", f"output limit ({TOTAL_CAP >> 20} MB) exceeded"
-                if item is _OVERSIZE:
-                    oversize = True
-                    continue
-                try:
-                    msg = json.loads(item)
-                except (ValueError, RecursionError):
-                    continue
-                if isinstance(msg, dict) and msg.get("event") == "result" and msg.get("case") == c.id:
-                    break
-            outs = msg.get("outputs")
-            if not (isinstance(outs, list) and len(outs) == n_calls):
-                return "wrong", per_case
+            if c.driver:
+                outs = []
+                for k, kw in enumerate(case_inputs(c)):
+                    kind, value = self._drive(wio, c, k, kw, deadline, by_submission, timeout, limit)
+                    if kind != "ok":
+                        return kind, (value if kind == "killed" else per_case)
+                    outs.append(value)
+            else:
+                kind, outs = self._exchange(wio, self.requests[c.id], c.id, len(case_inputs(c)),
+                                            deadline, by_submission, timeout, limit)
+                if kind != "ok":
+                    return kind, (outs if kind == "killed" else per_case)
             per_case.append(outs)
         return "result", per_case
 
