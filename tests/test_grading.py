@@ -254,6 +254,100 @@ def test_reference_solutions_pass_every_case_in_process(cases):
         assert run_inprocess(c) == (True, "ok"), c.id
 
 
+def _package_functions():
+    """Every public and private function and method defined in the package, outside the
+    exercises and the grader (what a submission could import and call)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import admit_course
+
+    found = {}
+    for info in pkgutil.walk_packages(admit_course.__path__, "admit_course."):
+        name = info.name
+        if name.startswith(("admit_course.exercises", "admit_course.grading")) or "__main__" in name:
+            continue
+        try:
+            mod = importlib.import_module(name)
+        except Exception:
+            continue
+        for qual, obj in vars(mod).items():
+            objs = [(qual, obj)]
+            if inspect.isclass(obj) and obj.__module__ == name:
+                objs += [(f"{qual}.{k}", v.__func__ if isinstance(v, (staticmethod, classmethod)) else v)
+                         for k, v in vars(obj).items()]
+            for q, f in objs:
+                if inspect.isfunction(f) and f.__module__ == name:
+                    found[f"{name}:{q}"] = f
+    return found
+
+
+def test_no_package_function_answers_an_exercise_unstubbed(cases):
+    """Every package function is run on each exercise's public inputs (those its signature
+    accepts): one that passes the exercise's correctness tests must be among the exercise's
+    stubbed references, or a submission could delegate to it."""
+    import inspect
+
+    funcs = _package_functions()
+    assert len(funcs) > 100
+    public = {}
+    for c in cases:
+        if not c.hidden and c.kind == "correct" and not c.driver:
+            public.setdefault(c.exercise, []).append(c)
+    unstubbed = {}
+
+    def alarm(*_):
+        raise TimeoutError
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    try:
+        for ex, cs in public.items():
+            kw0 = case_inputs_of(cs[0])
+            order = list(inspect.signature(exercise_function(ex)).parameters)
+            for ref, fn in funcs.items():
+                try:
+                    inspect.signature(fn).bind(**kw0)
+                    call = fn                               # by the exercise's argument names
+                except (TypeError, ValueError):
+                    try:
+                        inspect.signature(fn).bind(*[kw0[k] for k in order if k in kw0])
+                    except (TypeError, ValueError, KeyError):
+                        continue
+
+                    def call(*args, _fn=fn, **kw):          # by the exercise's argument order
+                        return _fn(*args, *[kw[k] for k in order if k in kw])
+                ok = True
+                for c in cs:
+                    signal.alarm(5)
+                    try:
+                        passed, _ = run_inprocess(c, fn=call)
+                    except BaseException:
+                        passed = False
+                    finally:
+                        signal.alarm(0)
+                    if not passed:
+                        ok = False
+                        break
+                if ok and ref not in PACKAGE_REFERENCES.get(ex, ()):
+                    unstubbed.setdefault(ex, []).append(ref)
+    finally:
+        signal.signal(signal.SIGALRM, old)
+    assert unstubbed == {}, unstubbed
+
+
+def exercise_function(ex):
+    from admit_course.grading.cases import exercise_function as f
+
+    return f(ex)
+
+
+def case_inputs_of(case):
+    from admit_course.grading.cases import case_inputs
+
+    return case_inputs(case)[0]
+
+
 def test_every_reference_of_the_package_exists_and_release_stubs_are_references():
     from admit_course.grading.guard import resolve
 

@@ -103,7 +103,7 @@ PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
     "ex04_admittance_design.design_admittance": (),
     "ex05_rbfnn.gaussian_basis": ("admit_course.control.rbfnn:rbf_features",
                                   "admit_course.control.rbfnn:RBFBasis.features"),
-    "ex05_rbfnn.weight_update": (),
+    "ex05_rbfnn.weight_update": ("admit_course.control.law:weight_step",),
     "ex06_performance.performance_bound": ("admit_course.control.performance:Funnel.rho",
                                            "admit_course.control.performance:Funnel.derivatives"),
     "ex06_performance.transformed_error": ("admit_course.control.performance:transform",),
