@@ -689,6 +689,8 @@ def test_sandbox_sees_only_its_own_files(tmp_path):
     globs = ["/tmp/admit_grade_*", "/proc/*/cwd/admit_course", "/**/exercises_hidden"]
     code = f"PATHS = {paths!r}\nGLOBS = {globs!r}\nPARENT = {str(ROOT.parent)!r}\n" + PROBE
     allowed_parent = {Path(sys.prefix).name} if Path(sys.prefix).parent == ROOT.parent else set()
+    if ROOT.parent == Path("/tmp"):
+        allowed_parent.add("submission")   # the sandbox's own /tmp: the modules its worker wrote
 
     def check(o):
         problems = []
