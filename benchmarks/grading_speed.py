@@ -1,6 +1,6 @@
 """How fast the grader grades a class: submissions per minute, sandboxed, in parallel.
 
-    python benchmarks/grading_speed.py [--count 300] [--jobs 2] [--timeout 10] [--no-sandbox]
+    python benchmarks/grading_speed.py [--count 300] [--jobs 2] [--timeout 10] [--no-sandbox] [--no-cgroup]
 
 Writes ``--count`` submissions into a temporary folder, generated from the instructor's
 exercise modules (the reference solutions) with some broken variants mixed in — a wrong
@@ -89,6 +89,8 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--timeout", type=float, default=10.0, help="seconds per exercise")
     p.add_argument("--no-sandbox", action="store_true")
+    p.add_argument("--no-cgroup", action="store_true",
+                   help="where cgroups v2 is not delegated: per-process limits only")
     args = p.parse_args(argv)
     cases = load_cases(hidden=True)
     points = {ex: sum(c.points for c in cases if c.exercise == ex) for ex in EXERCISES}
@@ -107,7 +109,8 @@ def main(argv=None) -> int:
             expected.append(kinds[kind][1](points))
         t0 = time.monotonic()
         grades = grade_all(subs, work / "grades.csv", cases=cases, timeout=args.timeout,
-                           jobs=args.jobs, progress=False, sandbox=not args.no_sandbox)
+                           jobs=args.jobs, progress=False, sandbox=not args.no_sandbox,
+                           cgroup=not args.no_cgroup)
         wall = time.monotonic() - t0
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -115,7 +118,8 @@ def main(argv=None) -> int:
     wrong = [(g.student, g.score, e) for g, e in zip(grades, expected) if g.score != e]
     projected = 300 * wall / len(grades)
     print(f"{len(grades)} submissions graded in {wall:.1f} s with {args.jobs} jobs "
-          f"({'sandboxed' if not args.no_sandbox else 'NO sandbox'}): {per_min:.1f} submissions per minute")
+          f"({'NO sandbox' if args.no_sandbox else 'sandboxed, ' + ('no cgroup' if args.no_cgroup else 'a cgroup each')}): "
+          f"{per_min:.1f} submissions per minute")
     print(f"a class of 300: {projected / 60:.1f} min (target 15 min): "
           f"{'PASS' if projected <= TARGET_S_PER_300 else 'UNMET'}")
     print(f"scores as expected for every variant: {'yes' if not wrong else 'NO'}"
