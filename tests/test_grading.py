@@ -1559,6 +1559,24 @@ def _nested(depth):
     return x
 
 
+def test_longdouble_and_float32_answers_are_numbers():
+    assert roundtrip(np.longdouble(1.5)) == 1.5
+    out = roundtrip(np.array([1.25, 2.5], dtype=np.longdouble))
+    assert out.dtype == np.float64 and out.tolist() == [1.25, 2.5]
+    assert roundtrip(np.float32(0.5)) == 0.5
+
+
+def test_unwritable_tmpdir_is_named_as_such(monkeypatch, tmp_path):
+    import tempfile
+
+    from admit_course.grading.sandbox import SandboxError, preflight
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "missing"))
+    with pytest.raises(SandboxError, match="TMPDIR") as info:
+        preflight(cgroup=False)
+    assert "namespaces" not in str(info.value)
+
+
 def test_decode_never_raises_on_hostile_data():
     for data in ({"__nd__": [[1, 2], [3]]}, {"__nd__": "x"}, {"__raised__": 5},
                  {"__map__": [1]}, {"__sympy__": ["exec", "os.system('x')"]}, {"__sympy__": ["S"]},
