@@ -26,6 +26,24 @@ trivial answers (zeros, the first input)        (same)
 delegate to the package's implementation        ``test_delegating_to_the_package_earns_nothing``
 monkeypatch numpy / math / pytest               ``test_monkeypatching_changes_no_verdict``
 infinite loops                                  ``test_infinite_loops_are_killed_at_the_deadline``
+the submission a link (to the solutions, to a   ``test_a_submission_that_is_a_link_is_refused``
+classmate's zip), a hard link
+a zip of many entries                           ``test_a_zip_of_many_entries_is_refused_from_its_end_record``
+an archive that costs the grader memory/CPU     ``test_archives_are_opened_in_a_limited_process``
+look-alike names, ids off the roster            ``test_roster_names_who_is_graded``
+a newline in a name (forged log line), ``=``    ``test_names_and_messages_are_sanitised``
+in a name or message (spreadsheet formula)
+read the hidden inputs in the sandbox           ``test_hidden_inputs_are_never_in_the_sandbox``
+text in replies, exceptions, import errors      ``test_replies_and_feedback_carry_no_student_text``
+guess the grader's working files                ``test_grader_working_files_are_private_and_unpredictable``
+nested user namespace, mount, ptrace, netlink,  ``test_kernel_surface_is_cut``
+filling /dev or /dev/shm
+many processes each under the per-process cap   ``test_cgroup_per_sandbox_limits_and_refusal``,
+                                                ``test_each_sandbox_starts_inside_its_cgroup``
+nested powers in a symbolic answer; a timeout   ``test_symbolic_checks_are_bounded_and_charged_to_the_submission``
+cached for the next student
+patch the closed-loop driver                    ``test_closed_loop_runs_in_the_grader``
+delegate to any package function                ``test_no_package_function_answers_an_exercise_unstubbed``
 ==============================================  ============================================
 
 The sandbox tests skip only where bubblewrap is not installed; the others then grade without
