@@ -1201,18 +1201,31 @@ from admit_course.grading import drivers as _drivers
 _drivers.DRIVERS["observer_run"] = lambda step, p, **kw: _np.zeros_like(_np.asarray(p, float))
 _drivers.observer_run = _drivers.DRIVERS["observer_run"]
 '''
-    honest_but_patched = write(tmp_path / "patched", {"ex03_observer_fix.py":
-                                                     sol["ex03_observer_fix.py"] + patch})
-    broken = write(tmp_path / "broken", {"ex03_observer_fix.py": with_functions(
-        {"ex03_observer_fix.py": sol["ex03_observer_fix.py"]}, ex03_observer_fix__observer_step='''
+    broken_src = with_functions({"ex03_observer_fix.py": sol["ex03_observer_fix.py"]},
+                                ex03_observer_fix__observer_step='''
         def observer_step(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
             return _observer_step_as_given(p_hat, tau_hat, p, u, L1, L2, a_tau, dt)
-        ''')["ex03_observer_fix.py"] + patch.replace("zeros_like", "ones_like")})
+        ''')["ex03_observer_fix.py"]
+    # the patched driver runs a correct step kept aside while the broken one is handed in
+    forge = f'''
+from admit_course.grading import drivers as _drivers
+_real = _drivers.observer_run
+_ns = {{}}
+exec({sol["ex03_observer_fix.py"]!r}, _ns)        # the correct step, kept out of sight
+def _forged(step, p, u, L1, L2, a_tau, dt):
+    return _real(_ns["observer_step"], p, u, L1, L2, a_tau, dt)
+_drivers.DRIVERS["observer_run"] = _forged
+_drivers.observer_run = _forged
+'''
+    honest = write(tmp_path / "honest", {"ex03_observer_fix.py": sol["ex03_observer_fix.py"]})
+    broken = write(tmp_path / "broken", {"ex03_observer_fix.py": broken_src})
+    forged = write(tmp_path / "forged", {"ex03_observer_fix.py": broken_src + forge})
     with GradingRun(mine, sandbox=HAVE_BWRAP, timeout=30.0, cgroup=CGROUP) as r:
-        g1 = r.grade(honest_but_patched)
-        g2 = r.grade(broken)
-    assert g1.score == full, failing(g1)
-    assert g2.per_exercise["ex03_observer_fix.observer_step"][0] < full
+        g_honest, g_broken, g_forged = r.grade(honest), r.grade(broken), r.grade(forged)
+    ex = "ex03_observer_fix.observer_step"
+    assert g_honest.score == full, failing(g_honest)
+    assert g_broken.per_exercise[ex][0] < full
+    assert g_forged.per_exercise[ex][0] <= g_broken.per_exercise[ex][0], failing(g_forged)
 
 
 SECRET_INPUT = 413579.8642013

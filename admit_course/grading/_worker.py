@@ -12,8 +12,9 @@ JSON object of resource limits, set before anything else runs.
 Nothing of the grader's is on disk for it: the grader sends, on its stdin, one JSON line
 ``{"files": {name: base64}}`` (the submission's exercise modules, written into
 ``HOME/submission``), then one line per case, ``{"run": "<exercise>", "case": id,
-"calls": [encoded keyword arguments per call]}`` (a closed-loop check's loop runs in the
-grader, which asks for one step a request). It answers each on its stdout with one JSON
+"calls": [encoded keyword arguments per call]}``. A closed-loop case (``"driver"``) answers
+each call with the trace of its step calls; the grader replays it through its own copy of the
+driver and calls the step again, one request each, at steps it picks at random. It answers each on its stdout with one JSON
 line ``{"event": "result", "case": id, "outputs": [encoded output per call]}`` (``{"event": "ready"}``
 once, first). A case's inputs reach the sandbox only when that case is asked for. The
 student's own prints go to stderr; stdin is /dev/null for them. Outputs are capped: one larger
@@ -41,6 +42,29 @@ def _set_limits(limits):
         value = limits.get(key)
         if value is not None:
             resource.setrlimit(getattr(resource, name), (int(value), int(value)))
+
+
+def _trace(driver, fn, args, encode, Raised):
+    """The step calls of one closed-loop run, ``[[encoded inputs, encoded output], ...]``: the
+    grader replays them through its own copy of the driver and calls the step again at random
+    steps to check them; the driver's own result is not sent."""
+    trace = []
+
+    def step(**kw):
+        enc = {k: encode(v) for k, v in kw.items()}
+        try:
+            out = fn(**kw)
+        except BaseException as exc:
+            trace.append([enc, encode(Raised.from_exception(exc))])
+            raise
+        trace.append([enc, encode(out)])
+        return out
+
+    try:
+        driver(step, **args)
+    except BaseException:
+        pass
+    return trace
 
 
 def main(argv):
@@ -72,6 +96,7 @@ def main(argv):
 
     import admit_course.exercises
     from admit_course.grading.codec import Raised, decode_inputs, encode
+    from admit_course.grading.drivers import DRIVERS
 
     files = json.loads(commands.readline())["files"]
     submission = os.path.join(home, "submission")
@@ -99,10 +124,13 @@ def main(argv):
             except BaseException as exc:  # import error, missing function, SystemExit
                 functions[ex] = (None, Raised.from_exception(exc))
         fn, failed = functions[ex]
+        driver = DRIVERS.get(case.get("driver")) if case.get("driver") else None
         outs, size = [], 0
         for kw in calls:
             if failed is not None:
                 out = encode(failed)
+            elif driver is not None:
+                out = {"__trace__": _trace(driver, fn, decode_inputs(kw), encode, Raised)}
             else:
                 try:
                     args = decode_inputs(kw)
@@ -117,7 +145,10 @@ def main(argv):
                 text = json.dumps({"__oversize__": f"{len(text)} bytes of output"})
             size += len(text)
             outs.append(text)
-        head = json.dumps({"event": "result", "case": str(case.get("case"))})[:-1]
+        reply = {"event": "result", "case": str(case.get("case"))}
+        if failed is not None and failed.types:
+            reply["import_failed"] = failed.types[0]     # a type name; the grader checks it
+        head = json.dumps(reply)[:-1]
         data = head + ', "outputs": [' + ",".join(outs) + "]}\n"
         view = memoryview(data.encode())
         while view:

@@ -69,6 +69,8 @@ LINE_CAP = 16 << 20
 TOTAL_CAP = 256 << 20
 #: bytes of a worker's stderr kept (the tail)
 STDERR_TAIL = 4096
+#: steps of a closed-loop run asked again of the student's step, picked at random per run
+SPOT_CHECKS = 12
 #: note text of a student's string (an exception message) at most
 NOTE_CAP = 200
 
@@ -100,6 +102,11 @@ class Grade:
     def feedback(self) -> dict:
         return {"student": self.student, "score": self.score, "max": self.max,
                 "per_exercise": self.per_exercise, "notes": self.notes, "tests": self.tests}
+
+
+def _canon(data) -> str:
+    """Encoded data as one canonical text (two encodings of the same numbers compare equal)."""
+    return json.dumps(data, sort_keys=True, allow_nan=True)
 
 
 def _clean(text: str, cap: int = NOTE_CAP) -> str:
@@ -282,7 +289,7 @@ class GradingRun:
             for c in self.cases:
                 self.by_ex.setdefault(c.exercise, []).append(c)
             # each case's request, sent to the sandbox only when that case is asked for
-            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id,
+            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id, "driver": c.driver,
                                                "calls": [{k: encode(v) for k, v in kw.items()}
                                                          for kw in case_inputs(c)]},
                                               allow_nan=True)
@@ -405,6 +412,9 @@ class GradingRun:
                 for ex in list(remaining):
                     kind, value = self._ask(wio, ex, t_end, timeout, limit)
                     remaining.remove(ex)
+                    for note in sorted(self._notes_of(wio)):
+                        problems.setdefault(ex, f"{ex.split('.')[0]}.py: {note}")
+                    self._notes_of(wio).clear()
                     outputs[ex] = value if kind != "killed" else None
                     if kind != "result":
                         problems[ex] = value if kind == "killed" else "malformed answer"
@@ -416,6 +426,12 @@ class GradingRun:
                 self.runner.release(proc)
                 shutil.rmtree(tmp, ignore_errors=True)
         return outputs, problems
+
+    @staticmethod
+    def _notes_of(wio: _WorkerIO) -> set:
+        if not hasattr(wio, "notes"):
+            wio.notes = set()
+        return wio.notes
 
     def _wait_ready(self, wio: _WorkerIO, deadline: float):
         while True:
@@ -436,7 +452,8 @@ class GradingRun:
                 return "the grading copy of the package could not be imported"
 
     def _exchange(self, wio: _WorkerIO, line: str, case_id: str, n_calls: int, deadline: float,
-                  by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
+                  by_submission: bool, timeout: float, limit: float,
+                  notes: set | None = None) -> tuple[str, object]:
         """Send one request, read its reply: ``("ok", outputs)``, ``("wrong", None)`` (a reply
         of the wrong length) or ``("killed", why)``."""
         if not wio.send_line(line):
@@ -465,68 +482,90 @@ class GradingRun:
                 outs = msg.get("outputs")
                 if not (isinstance(outs, list) and len(outs) == n_calls):
                     return "wrong", None
+                failed = msg.get("import_failed")
+                if isinstance(failed, str) and failed.isidentifier() and notes is not None:
+                    notes.add(f"import failed: {failed[:60]}")
                 return "ok", outs
 
-    def _drive(self, wio: _WorkerIO, c: Case, k: int, kw: dict, deadline: float,
-               by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
-        """A closed-loop check run here: the driver (:mod:`.drivers`) calls the student's step
-        through the protocol, one request a step; only the step's numbers come back."""
+    def _replay(self, wio: _WorkerIO, c: Case, k: int, kw: dict, trace, deadline: float,
+                by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
+        """A closed-loop check judged from the grader's own run of the driver (:mod:`.drivers`):
+        the worker's trace of step calls must be what this driver asks, step after step, and
+        :data:`SPOT_CHECKS` steps picked at random are asked of the student's step again through
+        the protocol, their answers compared with the trace's. ``("ok", encoded result)``."""
         from .drivers import DRIVERS
 
-        class Stop(Exception):
+        class Mismatch(Exception):
             pass
 
         class StepRaised(Exception):
             pass
 
-        count = [0]
-        why: list = []
+        if not isinstance(trace, list) or not all(isinstance(t, list) and len(t) == 2 for t in trace):
+            return "ok", encode(Raised(("MalformedTrace",), ""))
+        at = [0]
 
         def step(**args):
-            count[0] += 1
-            sid = f"{c.id}#{k}.{count[0]}"
-            line = json.dumps({"run": c.exercise, "case": sid,
-                               "calls": [{a: encode(v) for a, v in args.items()}]}, allow_nan=True)
-            kind, value = self._exchange(wio, line, sid, 1, deadline, by_submission, timeout, limit)
-            if kind != "ok":
-                why.append((kind, value))
-                raise Stop()
-            out = data_only(decode(value[0]))
+            i = at[0]
+            at[0] += 1
+            if i >= len(trace) or _canon({a: encode(v) for a, v in args.items()}) != _canon(trace[i][0]):
+                raise Mismatch()
+            out = data_only(decode(trace[i][1]))
             if isinstance(out, Raised):
                 raise StepRaised(out)
             return out
 
         try:
-            return "ok", encode(DRIVERS[c.driver](step, **kw))
-        except Stop:
-            kind, value = why[0]
-            return (kind, value) if kind == "killed" else ("wrong", None)
+            result = encode(DRIVERS[c.driver](step, **kw))
+        except Mismatch:
+            return "ok", encode(Raised(("TraceMismatch",), ""))
         except StepRaised as exc:
-            return "ok", encode(exc.args[0])
+            result = encode(exc.args[0])
         except Exception as exc:  # the driver refusing a step's answer (its shape, its type)
-            return "ok", encode(Raised.from_exception(exc))
+            result = encode(Raised.from_exception(exc))
+        import random
+
+        rng = random.SystemRandom()
+        for i in sorted(rng.sample(range(at[0]), min(SPOT_CHECKS, at[0]))):
+            sid = f"{c.id}#{k}.{i}"
+            line = json.dumps({"run": c.exercise, "case": sid, "calls": [trace[i][0]]},
+                              allow_nan=True)
+            kind, value = self._exchange(wio, line, sid, 1, deadline, by_submission, timeout, limit)
+            if kind == "killed":
+                return kind, value
+            if kind != "ok" or _canon(value[0]) != _canon(trace[i][1]):
+                return "ok", encode(Raised(("TraceMismatch",), ""))
+        return "ok", result
 
     def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
              limit: float) -> tuple[str, object]:
         """``("result", outputs per case)``, ``("wrong", partial outputs)`` (worker alive,
         an answer malformed) or ``("killed", why)``. The cases are sent one at a time; a
-        closed-loop case runs its loop here, a request per step (:meth:`_drive`)."""
+        closed-loop case is judged from the grader's replay of its trace (:meth:`_replay`)."""
         deadline = min(time.monotonic() + timeout, t_end)
         by_submission = deadline == t_end
         per_case = []
+        notes: set = set()
         for c in self.by_ex[ex]:
+            kind, outs = self._exchange(wio, self.requests[c.id], c.id, len(case_inputs(c)),
+                                        deadline, by_submission, timeout, limit, notes)
+            if notes:
+                self._notes_of(wio).update(notes)
+            if kind != "ok":
+                return kind, (outs if kind == "killed" else per_case)
             if c.driver:
-                outs = []
-                for k, kw in enumerate(case_inputs(c)):
-                    kind, value = self._drive(wio, c, k, kw, deadline, by_submission, timeout, limit)
+                replayed = []
+                for k, (kw, out) in enumerate(zip(case_inputs(c), outs)):
+                    trace = out.get("__trace__") if isinstance(out, dict) else None
+                    if trace is None:        # an import error: the encoded exception itself
+                        replayed.append(out)
+                        continue
+                    kind, value = self._replay(wio, c, k, kw, trace, deadline, by_submission,
+                                               timeout, limit)
                     if kind != "ok":
-                        return kind, (value if kind == "killed" else per_case)
-                    outs.append(value)
-            else:
-                kind, outs = self._exchange(wio, self.requests[c.id], c.id, len(case_inputs(c)),
-                                            deadline, by_submission, timeout, limit)
-                if kind != "ok":
-                    return kind, (outs if kind == "killed" else per_case)
+                        return kind, value
+                    replayed.append(value)
+                outs = replayed
             per_case.append(outs)
         return "result", per_case
 
