@@ -87,6 +87,8 @@ needs_bwrap = pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap (bwrap) is n
 CGROUP = HAVE_BWRAP and cgroups_delegated()
 NO_CGROUP = [] if CGROUP else ["--no-cgroup"]
 FULL = 153   # public 64 + hidden 89 points
+#: a graded exercise module's file name (intake takes only those)
+GRADED = MODULES[0] + ".py"
 
 
 # ----------------------------------------------------------------------------- submissions
@@ -1321,14 +1323,14 @@ def test_intake_rules(tmp_path):
     (tmp_path / "file.txt").write_text("x")
     with pytest.raises(IntakeError, match="not a submission folder or .zip"):
         read_submission(tmp_path / "file.txt")
-    big = write(tmp_path / "big", {"ex02_momentum.py": "#" * 300_000, "ex99_other.py": "x = 1\n"})
+    big = write(tmp_path / "big", {GRADED: "#" * 300_000, "ex99_other.py": "x = 1\n"})
     intake = read_submission(big)
     assert intake.files == {} and any("more than" in p for p in intake.problems)
     assert any("ex99_other.py: not an exercise module" in p for p in intake.problems)
-    nested = write(tmp_path / "nested" / "admit_course" / "exercises", {"ex02_momentum.py": "x = 1\n"})
-    assert read_submission(nested.parents[1]).files == {"ex02_momentum.py": b"x = 1\n"}
+    nested = write(tmp_path / "nested" / "admit_course" / "exercises", {GRADED: "x = 1\n"})
+    assert read_submission(nested.parents[1]).files == {GRADED: b"x = 1\n"}
     hard = write(tmp_path / "hard", {"a.txt": "x"})
-    os.link(hard / "a.txt", hard / "ex02_momentum.py")
+    os.link(hard / "a.txt", hard / GRADED)
     assert any("hard link" in p for p in read_submission(hard).problems)
 
 
@@ -1363,7 +1365,7 @@ def test_a_submission_that_is_a_link_is_refused(tmp_path):
         read_submission(coll / "mallory")
     alice = coll / "alice.zip"
     with zipfile.ZipFile(alice, "w") as zf:
-        zf.writestr("ex02_momentum.py", "x = 1\n")
+        zf.writestr(GRADED, "x = 1\n")
     (coll / "mallory.zip").symlink_to(alice)
     with pytest.raises(IntakeError, match="symbolic link"):
         read_submission(coll / "mallory.zip")
@@ -1371,7 +1373,7 @@ def test_a_submission_that_is_a_link_is_refused(tmp_path):
     with pytest.raises(IntakeError, match="hard link"):
         read_submission(coll / "eve.zip")
     os.unlink(coll / "eve.zip")
-    assert read_submission(alice).files == {"ex02_momentum.py": b"x = 1\n"}   # read from its fd
+    assert read_submission(alice).files == {GRADED: b"x = 1\n"}   # read from its fd
 
 
 def test_a_zip_of_many_entries_is_refused_from_its_end_record(tmp_path, monkeypatch):
@@ -1392,10 +1394,10 @@ def test_archives_are_opened_in_a_limited_process(tmp_path, monkeypatch):
 
     archive = tmp_path / "bob.zip"
     with zipfile.ZipFile(archive, "w") as zf:
-        zf.writestr("ex02_momentum.py", "x = 1\n")
+        zf.writestr(GRADED, "x = 1\n")
     parsed = []
     monkeypatch.setattr(intake, "read_zip_bytes", lambda data: parsed.append(1))
-    assert read_submission(archive).files == {"ex02_momentum.py": b"x = 1\n"}
+    assert read_submission(archive).files == {GRADED: b"x = 1\n"}
     assert not parsed                          # not parsed in the grader's process
     monkeypatch.setattr(intake, "ZIP_MEMORY", 8 << 20)    # too little for anything
     with pytest.raises(IntakeError, match="within the intake's limits"):
