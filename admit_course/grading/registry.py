@@ -130,7 +130,7 @@ PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
     "ex03_observer_fix.observer_step": ("admit_course.estimation.observer:observer_step",),
     "ex03_riccati_symbolic.closed_form_gain": (),
     "ex04_admittance_design.design_admittance": (),
-    "ex05_rbfnn.weight_update": (),
+    "ex05_rbfnn.weight_update": ("admit_course.control.law:weight_step",),
     "ex08_tuning.funnel_gains": (),
     "ex01_noise.angle_jitter": (),
     "ex02_payload.payload_mass": (),
