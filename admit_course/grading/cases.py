@@ -284,6 +284,13 @@ def full_inputs(case: Case) -> list[dict]:
     return _INPUTS[key]
 
 
+def forget_inputs(sid: str) -> None:
+    """Drop the inputs :func:`full_inputs` keeps for student ``sid`` (a grader is done with
+    that student; about 2 MB each)."""
+    for key in [k for k in list(_INPUTS) if k[1] == sid]:
+        _INPUTS.pop(key, None)
+
+
 def case_inputs(case: Case) -> list[dict]:
     """The keyword arguments of each call, as the worker receives them.
 

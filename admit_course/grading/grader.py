@@ -2,9 +2,13 @@
 
 One :class:`GradingRun` per grading run builds, once, the grader's copy of the package (the
 student release's, with the package's own implementation of every exercise stubbed,
-:func:`~admit_course.grading.release.build_grading_package`) and the inputs of every case, and
-holds the sandbox (:mod:`.sandbox`). For each submission (a folder holding ``exNN_*.py`` files,
-directly or under ``admit_course/exercises/``, or a ``.zip`` of them):
+:func:`~admit_course.grading.release.build_grading_package`) and holds the sandbox
+(:mod:`.sandbox`). Each submission is graded as the student its name stands for
+(:func:`.intake.student_id`: ``alice`` or ``alice.zip``): its cases' inputs are that student's
+problems, drawn from the id (:func:`.students.as_student`), and judged under it, so an answer
+right for a classmate's problems is wrong for this student's. For each submission (a folder
+holding ``exNN_*.py`` files, directly or under ``admit_course/exercises/``, or a ``.zip`` of
+them):
 
 1. **intake** (:mod:`.intake`): only regular files with exercise names, size-capped; links,
    devices and FIFOs are refused (one line each, in the notes and on stderr). A module the
@@ -30,7 +34,7 @@ public tests' messages).
 
 One CSV row per submission, rewritten atomically after each one (and a complete file at the
 end, a row for every submission given, even those that could not be graded):
-``student, score, max, per_exercise, notes``, ``per_exercise`` reading ``ex01_angles.vector_angle=6/8; …``.
+``student, score, max, per_exercise, notes``, ``per_exercise`` reading ``ex04_push.peak_bend=4/8; …``.
 """
 from __future__ import annotations
 
@@ -52,13 +56,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases, score
+from .cases import REPO_ROOT, Case, case_inputs, forget_inputs, judge, load_cases, score
 from .codec import Raised, data_only, decode, encode
 from .intake import IntakeError, csv_cell, read_roster, read_submission, safe_text, student_id
 from .registry import EXERCISES, MODULES
 from .release import build_grading_package
 from .symbolic import clock as symbolic_clock
 from .sandbox import Bwrap, Limits, SandboxError, Unsandboxed, preflight
+from .students import as_student, student_id as current_student
 
 __all__ = ["Grade", "GradingRun", "GradingError", "grade_submission", "grade_all", "write_csv",
            "LINE_CAP", "TOTAL_CAP", "STDERR_TAIL"]
@@ -288,15 +293,32 @@ class GradingRun:
             self.by_ex: dict[str, list[Case]] = {}
             for c in self.cases:
                 self.by_ex.setdefault(c.exercise, []).append(c)
-            # each case's request, sent to the sandbox only when that case is asked for
-            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id, "driver": c.driver,
-                                               "calls": [{k: encode(v) for k, v in kw.items()}
-                                                         for kw in case_inputs(c)]},
-                                              allow_nan=True)
-                             for c in self.cases}
+            # each case's request per student id, sent to the sandbox only when that case is
+            # asked for (built under the submission's id: its problems are drawn from it)
+            self._requests: dict[tuple[str, str], str] = {}
         except BaseException:
             self.close()
             raise
+
+    def request(self, c: Case) -> str:
+        """Case ``c``'s request for the current student id (:func:`.students.as_student`)."""
+        key = (c.id, current_student())
+        line = self._requests.get(key)
+        if line is None:
+            line = json.dumps({"run": c.exercise, "case": c.id, "driver": c.driver,
+                               "calls": [{k: encode(v) for k, v in kw.items()}
+                                         for kw in case_inputs(c)]},
+                              allow_nan=True)
+            with self._lock:
+                self._requests[key] = line
+        return line
+
+    def forget(self, sid: str) -> None:
+        """Drop the requests and inputs built for student ``sid`` (graded)."""
+        with self._lock:
+            for key in [k for k in self._requests if k[1] == sid]:
+                del self._requests[key]
+        forget_inputs(sid)
 
     @property
     def sandboxed(self) -> bool:
@@ -316,7 +338,15 @@ class GradingRun:
     # -------------------------------------------------------------- one submission
     def grade(self, submission: Path, name: str | None = None, *, timeout: float | None = None,
               submission_timeout: float | None = None) -> Grade:
-        """Grade one submission (``timeout``, ``submission_timeout``: this one's, if given)."""
+        """Grade one submission (``timeout``, ``submission_timeout``: this one's, if given) as
+        the student ``name`` stands for (default: the submission's file name).
+
+        Raises
+        ------
+        GradingError
+            If that name is not a student id (:data:`.intake.STUDENT_ID`): its problems cannot
+            be drawn.
+        """
         submission = Path(submission)
         self_timeout = self.timeout
         limit = float(submission_timeout) if submission_timeout else self.submission_timeout
@@ -326,6 +356,19 @@ class GradingRun:
                 raise ValueError(f"timeout must be > 0, got {timeout}")
             self_timeout = float(timeout)
         g = Grade(student=_clean(name or student_id(submission.name) or submission.name, 100))
+        sid = student_id(name) if name else student_id(submission.name)
+        if sid is None:
+            raise GradingError(f"not a student id, so its problems cannot be drawn: {g.student!r}")
+        with as_student(sid):
+            try:
+                return self._grade(submission, g, t_end, self_timeout, limit)
+            finally:
+                self.forget(sid)
+
+    def _grade(self, submission: Path, g: Grade, t_end: float, self_timeout: float,
+               limit: float) -> Grade:
+        """Grade ``submission`` under the current student id (its cases' inputs are that
+        student's problems, built and judged under it)."""
         for ex, cs in self.by_ex.items():
             g.per_exercise[ex] = [0, sum(c.points for c in cs)]
         g.max = sum(v[1] for v in g.per_exercise.values())
@@ -547,7 +590,7 @@ class GradingRun:
         per_case = []
         notes: set = set()
         for c in self.by_ex[ex]:
-            kind, outs = self._exchange(wio, self.requests[c.id], c.id, len(case_inputs(c)),
+            kind, outs = self._exchange(wio, self.request(c), c.id, len(case_inputs(c)),
                                         deadline, by_submission, timeout, limit, notes)
             if notes:
                 self._notes_of(wio).update(notes)

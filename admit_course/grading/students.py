@@ -16,20 +16,25 @@ and another id or another exercise gives unrelated ones.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
+import threading
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DEFAULT_ID", "ENV_VAR", "student_id", "set_student", "student_seed", "student_rng"]
+__all__ = ["DEFAULT_ID", "ENV_VAR", "student_id", "set_student", "as_student", "student_seed",
+           "student_rng"]
 
 DEFAULT_ID = "demo"
 ENV_VAR = "ADMIT_STUDENT_ID"
 ID_FILE = "student_id.txt"
 _ID_RE = re.compile(r"^[A-Za-z0-9._-]{1,64}$")
 _state: dict[str, str | None] = {"id": None}
+#: the id of :func:`as_student`, per thread (the grader grades several students at once)
+_local = threading.local()
 
 
 def _valid(sid: str, source: str) -> str:
@@ -46,8 +51,25 @@ def set_student(sid: str | None) -> str:
     return student_id()
 
 
+@contextlib.contextmanager
+def as_student(sid: str):
+    """``sid`` as the student id of this thread while the block runs, before any other source
+    (the grader builds and judges each submission's problems under its student's id)."""
+    sid = _valid(sid, "as_student")
+    before = getattr(_local, "id", None)
+    _local.id = sid
+    try:
+        yield sid
+    finally:
+        _local.id = before
+
+
 def student_id() -> str:
-    """The current student id (module docstring for where it comes from)."""
+    """The current student id (module docstring for where it comes from; :func:`as_student`
+    first)."""
+    local = getattr(_local, "id", None)
+    if local is not None:
+        return local
     if _state["id"] is not None:
         return _state["id"]
     env = os.environ.get(ENV_VAR, "").strip()
