@@ -44,7 +44,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .registry import EXERCISES
+from .registry import ALL_EXERCISES
 
 __all__ = ["IntakeError", "RosterError", "Intake", "read_submission", "read_roster", "safe_text",
            "csv_cell", "student_id", "STUDENT_ID", "MAX_FILE", "EX_FILE"]
@@ -61,7 +61,9 @@ ZIP_CPU = 20
 ZIP_WALL = 60
 #: a student id: letters, digits, ``.``, ``_``, ``-``; starts with a letter or a digit
 STUDENT_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
-MODULE_FILES = frozenset(e.module + ".py" for e in EXERCISES.values())
+#: the exercise modules a submission may hold: graded and warm-up (a warm-up earns nothing, but
+#: a handed-in notebook folder has it)
+MODULE_FILES = frozenset(e.module + ".py" for e in ALL_EXERCISES.values())
 
 
 class IntakeError(ValueError):
