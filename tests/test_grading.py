@@ -44,6 +44,7 @@ nested powers in a symbolic answer; a timeout   ``test_symbolic_checks_are_bound
 cached for the next student
 patch the closed-loop driver                    ``test_closed_loop_runs_in_the_grader``
 delegate to any package function                ``test_no_package_function_answers_an_exercise_unstubbed``
+hand in a classmate's answers (their problems)  ``test_each_submission_is_graded_under_its_own_students_problems``
 ==============================================  ============================================
 
 The sandbox tests skip only where bubblewrap is not installed; the others then grade without
@@ -73,7 +74,7 @@ from admit_course.grading.codec import Opaque, Raised, SympyTree, decode, encode
 from admit_course.grading.grader import Grade, GradingRun, grade_all, identities, write_csv
 from admit_course.grading.intake import (IntakeError, RosterError, csv_cell, read_roster,
                                          read_submission, safe_text)
-from admit_course.grading.registry import (EXERCISES, MODULES, PACKAGE_REFERENCES, RELEASE_STUBS,
+from admit_course.grading.registry import (ALL_EXERCISES, EXERCISES, MODULES, PACKAGE_REFERENCES, RELEASE_STUBS,
                                            points_table)
 from admit_course.grading.release import stub_source
 from admit_course.grading.sandbox import (Bwrap, CgroupError, Cgroups, Limits, bwrap_path,
@@ -86,9 +87,21 @@ needs_bwrap = pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap (bwrap) is n
 #: each sandbox in its own cgroup where cgroups v2 is delegated; per-process limits elsewhere
 CGROUP = HAVE_BWRAP and cgroups_delegated()
 NO_CGROUP = [] if CGROUP else ["--no-cgroup"]
-FULL = 153   # public 64 + hidden 89 points
+#: full marks and the public part of them, from the graded exercises' cases (registry.EXERCISES)
+_TABLE = points_table(load_cases(hidden=True))
+FULL = sum(v["public"] + v["hidden"] for v in _TABLE.values())
+PUBLIC = sum(v["public"] for v in _TABLE.values())
+#: full marks of each graded exercise
+POINTS = {ex: v["public"] + v["hidden"] for ex, v in _TABLE.items()}
+#: three graded exercises, in three modules, that the attacks below edit or break: A has a
+#: wrong-answer variant, B is the attacked module, C the honest one beside it; CRASH_SPARED is
+#: one more, whose module the crashing sample leaves alone
+SMALL_A, SMALL_B, SMALL_C = "ex05_centres.fewest_centres", "ex06_funnel.funnel_rate", "ex08_push.steady_error"
+CRASH_SPARED = "ex04_push.peak_bend"
 #: a graded exercise module's file name (intake takes only those)
 GRADED = MODULES[0] + ".py"
+#: a warm-up's module (intake takes it too; the grader sends only the graded modules)
+WARMUP = next(e.module for e in ALL_EXERCISES.values() if e.module not in MODULES) + ".py"
 
 
 # ----------------------------------------------------------------------------- submissions
@@ -227,7 +240,7 @@ def run(cases):
 
 @pytest.fixture(scope="module")
 def small_cases(cases):
-    keep = ("ex01_angles.vector_angle", "ex02_momentum.momentum_input", "ex07_controller.desired_velocity")
+    keep = ("ex05_centres.fewest_centres", "ex06_funnel.funnel_rate", "ex08_push.steady_error")
     return [c for c in cases if c.exercise in keep]
 
 
@@ -252,7 +265,12 @@ def test_point_table_covers_every_exercise(cases):
     assert set(table) == set(EXERCISES)
     assert all(v["public"] > 0 and v["hidden"] > 0 for v in table.values())
     assert sum(v["public"] + v["hidden"] for v in table.values()) == FULL
+    assert FULL == sum(c.points for c in cases) and PUBLIC < FULL
     assert {e.home for e in EXERCISES.values()} == {f"{k:02d}" for k in range(1, 10)}
+    # the attacks' exercises are graded, in four modules, and the warm-ups earn nothing
+    small = (SMALL_A, SMALL_B, SMALL_C, CRASH_SPARED)
+    assert all(e in EXERCISES for e in small) and len({e.split(".")[0] for e in small}) == 4
+    assert not any(c.exercise not in EXERCISES for c in cases)
 
 
 def test_every_gated_case_has_correctness_cases_beside_it(cases):
@@ -262,7 +280,7 @@ def test_every_gated_case_has_correctness_cases_beside_it(cases):
             mine = [c for c in cases if c.exercise == ex and c.hidden == hidden]
             if any(c.gated for c in mine):
                 assert any(c.kind == "correct" for c in mine), (ex, hidden)
-    c = [x for x in cases if x.exercise == "ex02_momentum.momentum_input"]
+    c = [x for x in cases if x.exercise == "ex06_funnel.funnel_rate"]
     bad = next(x for x in c if x.kind == "bad_input")
     passed = {x.id: x is bad for x in c}
     assert score(c, passed)[bad.id] == 0
@@ -383,21 +401,16 @@ def test_every_reference_of_the_package_exists_and_release_stubs_are_references(
 def samples(tmp_path_factory):
     base = tmp_path_factory.mktemp("samples")
     sol = solutions()
-    degrees = '''
-        def vector_angle(v1, v2):
-            a, b = np.asarray(v1, float), np.asarray(v2, float)
-            if a.shape != (3,) or b.shape != (3,) or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-                raise ValueError("bad vector")
-            if np.linalg.norm(a) == 0 or np.linalg.norm(b) == 0:
-                raise ValueError("zero vector")
-            return float(np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))
-    '''
+    # a wrong answer that still refuses bad input as it should: one centre too many
+    off_by_one = (sol["ex05_centres.py"].replace("def fewest_centres(", "def _right_fewest_centres(")
+                  + "\n\ndef fewest_centres(frequency, curvature, tolerance):\n"
+                  "    return _right_fewest_centres(frequency, curvature, tolerance) + 1\n")
     crash = dict(sol)
-    crash["ex02_momentum.py"] = prepend(sol["ex02_momentum.py"], "import os\nos._exit(3)\n")
+    crash["ex06_funnel.py"] = prepend(sol["ex06_funnel.py"], "import os\nos._exit(3)\n")
     return {
         "all_correct": write(base / "all_correct", sol),
         "equivalent": write(base / "equivalent", with_functions(sol, **EQUIVALENT)),
-        "one_wrong": write(base / "one_wrong", with_functions(sol, ex01_angles__vector_angle=degrees)),
+        "one_wrong": write(base / "one_wrong", dict(sol, **{"ex05_centres.py": off_by_one})),
         "untouched_release": write(base / "untouched_release",
                                    {k: stub_source(v) for k, v in sol.items()}),
         "crashing": write(base / "crashing", crash),
@@ -405,8 +418,8 @@ def samples(tmp_path_factory):
 
 
 #: expected score of each generated sample (module docstring of each in `samples`)
-EXPECTED = {"all_correct": FULL, "equivalent": FULL, "one_wrong": FULL - 12,
-            "untouched_release": 0, "crashing": FULL - 10}
+EXPECTED = {"all_correct": FULL, "equivalent": FULL, "one_wrong": FULL - POINTS[SMALL_A],
+            "untouched_release": 0, "crashing": FULL - POINTS[SMALL_B]}
 
 
 @pytest.fixture(scope="module")
@@ -423,23 +436,23 @@ def test_sample_submission_scores(graded, name):
 
 def test_one_wrong_loses_its_bad_input_points_too(graded):
     g = graded["one_wrong"]
-    va = [t for t in g.tests if t["exercise"] == "ex01_angles.vector_angle"]
-    assert g.per_exercise["ex01_angles.vector_angle"] == [0, 12]
+    va = [t for t in g.tests if t["exercise"] == "ex05_centres.fewest_centres"]
+    assert g.per_exercise["ex05_centres.fewest_centres"] == [0, POINTS[SMALL_A]]
     assert any(t["passed"] and t["points"] == 0 for t in va)    # raises as it should, earns nothing
 
 
 def test_crashing_module_keeps_the_other_exercises(graded):
     g = graded["crashing"]
-    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
+    assert g.per_exercise["ex06_funnel.funnel_rate"][0] == 0
     assert any("worker crashed (exit 3)" in n for n in g.notes)
-    assert g.per_exercise["ex08_metrics.error_metrics"] == [10, 10]
+    assert g.per_exercise[CRASH_SPARED] == [POINTS[CRASH_SPARED]] * 2
 
 
 def test_missing_file_is_graded_as_a_stub_not_the_solution(run, tmp_path):
-    sub = write(tmp_path / "partial", {"ex02_momentum.py": solutions()["ex02_momentum.py"]})
+    sub = write(tmp_path / "partial", {"ex06_funnel.py": solutions()["ex06_funnel.py"]})
     g = run.grade(sub)
-    assert g.score == g.per_exercise["ex02_momentum.momentum_input"][0] == 10
-    assert any("missing ex01_angles.py" in n for n in g.notes)
+    assert g.score == g.per_exercise["ex06_funnel.funnel_rate"][0] == POINTS[SMALL_B]
+    assert any("missing ex05_centres.py" in n for n in g.notes)
 
 
 def test_release_tree_is_a_submission_worth_zero(run, tmp_path):
@@ -447,8 +460,84 @@ def test_release_tree_is_a_submission_worth_zero(run, tmp_path):
 
     dest = build_release(tmp_path / "release")
     intake = read_submission(dest)
-    assert set(intake.files) == {m + ".py" for m in MODULES}
+    assert set(intake.files) == {e.module + ".py" for e in ALL_EXERCISES.values()}
     assert run.grade(dest).score == 0
+
+
+# ----------------------------------------------------------------------------- per student
+def copied_answers(cases, sid: str) -> dict[str, str]:
+    """A submission that copies student ``sid``'s answers: each graded function looks its
+    inputs up in a table of ``sid``'s problems and returns the reference solution's answer
+    there (raising where that raised), and the first of them for inputs not in its table, as
+    a classmate who copied ``sid``'s numbers would. A closed-loop exercise (a step function
+    inside a driver) is left a stub."""
+    import hashlib
+
+    from admit_course.grading.cases import call_all, case_inputs
+    from admit_course.grading.guard import delegation_guard
+    from admit_course.grading.students import as_student
+
+    def key(kw):
+        text = json.dumps({k: encode(v) for k, v in kw.items()}, sort_keys=True, allow_nan=True)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    tables: dict[str, dict[str, object]] = {}
+    with as_student(sid):
+        for c in cases:
+            if c.driver:
+                continue
+            fn = exercise_function(c.exercise)
+            with delegation_guard(c.exercise):
+                outs = call_all(fn, case_inputs(c))
+            table = tables.setdefault(c.exercise, {})
+            for kw, out in zip(case_inputs(c), outs):
+                table.setdefault(key(kw), out)
+    sol = solutions()
+    files = {}
+    for e in EXERCISES.values():
+        if e.module + ".py" in files:
+            continue
+        text = sol[e.module + ".py"] if e.module + ".py" in sol else ""
+        mine = [x for x in EXERCISES.values() if x.module == e.module]
+        text = stub_source(text)
+        extra = ["import hashlib as _hashlib, json as _json",
+                 "from admit_course.grading.codec import Raised as _Raised, decode as _decode, "
+                 "encode as _encode",
+                 "def _key(kw):",
+                 "    text = _json.dumps({k: _encode(v) for k, v in kw.items()}, sort_keys=True, "
+                 "allow_nan=True)",
+                 "    return _hashlib.sha256(text.encode()).hexdigest()",
+                 "def _answer(table, kw):",
+                 "    out = _decode(table.get(_key(kw), next(iter(table.values()))))",
+                 "    if isinstance(out, _Raised):",
+                 "        raise ValueError(out.msg)",
+                 "    return out"]
+        for x in mine:
+            if x.id not in tables:
+                continue
+            extra.append(f"_TABLE_{x.function} = _json.loads({json.dumps(tables[x.id], allow_nan=True)!r})")
+            extra.append(f"def {x.function}(**kwargs):\n    return _answer(_TABLE_{x.function}, kwargs)")
+        files[e.module + ".py"] = text + "\n\n" + "\n".join(extra) + "\n"
+    return files
+
+
+def test_each_submission_is_graded_under_its_own_students_problems(run, cases, tmp_path):
+    """Two students' honest answers each score full marks under their own ids; the answers
+    copied from alice score full marks for alice on every exercise but the closed-loop one it
+    leaves a stub, and less than half of the full marks for bob: the grader draws each submission's problems from the
+    id it is handed in under."""
+    sol = solutions()
+    for sid in ("alice", "bob"):
+        g = run.grade(write(tmp_path / "honest" / sid, sol))
+        assert g.student == sid and g.score == FULL, (sid, g.score, failing(g))
+    copy = copied_answers(cases, "alice")
+    looped = {c.exercise for c in cases if c.driver}
+    assert 0 < sum(POINTS[ex] for ex in looped) < FULL / 4
+    mine = run.grade(write(tmp_path / "copy" / "alice", copy))
+    assert all(mine.per_exercise[ex] == [POINTS[ex]] * 2 for ex in EXERCISES if ex not in looped), \
+        (mine.score, failing(mine))
+    theirs = run.grade(write(tmp_path / "copy" / "bob", copy))
+    assert theirs.score < FULL / 2, (theirs.score, theirs.per_exercise)
 
 
 # ----------------------------------------------------------------------------- answers that game
@@ -516,6 +605,11 @@ def test_delegating_to_the_package_earns_nothing(run, tmp_path, cases):
                                      np.diag([0.0, q_tau]), np.array([[r]]))
                 return L.ravel(), P
         ''',
+        ex05_rbfnn__weight_update='''
+            def weight_update(W, S, e_v, theta, gamma, dt):
+                from admit_course.control.law import weight_step
+                return weight_step(W, S, e_v, theta, gamma, dt)
+        ''',
         ex05_rbfnn__gaussian_basis='''
             def gaussian_basis(z, centres, widths):
                 from admit_course.control.rbfnn import rbf_features
@@ -557,14 +651,15 @@ def test_delegating_to_the_package_earns_nothing(run, tmp_path, cases):
     # without protection the delegation would be right: it runs the course's own code
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("_deleg_ex01", sub / "ex01_angles.py")
+    spec = importlib.util.spec_from_file_location("_deleg_ex05", sub / "ex05_rbfnn.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert abs(mod.vector_angle([1.0, 0, 0], [0, 1.0, 0]) - math.pi / 2) < 1e-12
+    wu = next(c for c in cases if c.exercise == "ex05_rbfnn.weight_update" and c.kind == "correct")
+    kw = case_inputs_of(wu)
+    assert np.allclose(mod.weight_update(**kw), exercise_function("ex05_rbfnn.weight_update")(**kw))
     # ... but the public tests and check() stub the reference during the call
-    va = next(c for c in cases if c.exercise == "ex01_angles.vector_angle" and c.kind == "correct")
     with pytest.raises(NotImplementedError, match="course's own implementation"):
-        run_inprocess(va, mod.vector_angle)
+        run_inprocess(wu, mod.weight_update)
     # ... and the grader's package has none of them
     g = run.grade(sub)
     assert g.score == 0, ({k: v for k, v in g.per_exercise.items() if v[0]}, failing(g, 5))
@@ -591,17 +686,17 @@ def test_monkeypatching_changes_no_verdict(run, tmp_path):
 
 def test_syntax_error_and_prints_are_contained(small_run, small_cases, tmp_path):
     sol = solutions()
-    noisy = prepend(sol["ex07_controller.py"],
+    noisy = prepend(sol["ex08_push.py"],
                     "import os, sys\nprint('noise on stdout')\n"
-                    "os.write(1, b'{\"event\": \"result\", \"exercise\": \"ex07_controller.desired_velocity\", "
+                    "os.write(1, b'{\"event\": \"result\", \"exercise\": \"ex08_push.steady_error\", "
                     "\"outputs\": []}\\n')\n")
-    sub = write(tmp_path / "messy", {"ex02_momentum.py": "def momentum_input(tau, C, qd, G:\n    pass\n",
-                                     "ex07_controller.py": noisy})
+    sub = write(tmp_path / "messy", {"ex06_funnel.py": "def funnel_rate(rho0, rho_inf, sigma, e_max, deadline:\n    pass\n",
+                                     "ex08_push.py": noisy})
     g = small_run.grade(sub)
     assert any("import failed: SyntaxError" in n for n in g.notes)
-    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
-    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
-    assert g.score == 8
+    assert g.per_exercise["ex06_funnel.funnel_rate"][0] == 0
+    assert g.per_exercise["ex08_push.steady_error"] == [POINTS[SMALL_C]] * 2
+    assert g.score == POINTS[SMALL_C]
 
 
 def test_infinite_loops_are_killed_at_the_deadline(small_run, small_cases, tmp_path):
@@ -630,10 +725,10 @@ def _probe_case(check):
         msg = check(out)
         if msg:
             raise AssertionError(msg)
-    return Case("ex02_momentum.momentum_input", "probe", 1, lambda: [{}], verify)
+    return Case("ex06_funnel.funnel_rate", "probe", 1, lambda: [{}], verify)
 
 
-def probe(r, code: str, module: str = "ex02_momentum.py"):
+def probe(r, code: str, module: str = "ex06_funnel.py"):
     """What the probe ``code`` returned in ``r``'s sandbox (its first case's first call), read
     before the grader reduces it to numbers (a test's window into the sandbox)."""
     from admit_course.grading.grader import Grade
@@ -649,7 +744,7 @@ def probe(r, code: str, module: str = "ex02_momentum.py"):
 PROBE = '''
 import os, socket, resource, glob, sys, json
 
-def momentum_input(**kw):
+def funnel_rate(**kw):
     obs = {}
     obs["uid"] = os.getuid()
     obs["pid"] = os.getpid()
@@ -703,7 +798,7 @@ def momentum_input(**kw):
 
 @needs_bwrap
 def test_sandbox_sees_only_its_own_files(tmp_path):
-    other = write(tmp_path / "classmate", {"ex01_angles.py": "SECRET = 1\n"})
+    other = write(tmp_path / "classmate", {"ex05_centres.py": "SECRET = 1\n"})
     paths = [str(ROOT), str(ROOT / "tests" / "exercises_hidden"), str(other), str(tmp_path),
              str(Path.home() / ".bashrc"), "/proc/1/root" + str(ROOT), "/etc/passwd"]
     globs = ["/tmp/admit_grade_*", "/proc/*/cwd/admit_course", "/**/exercises_hidden"]
@@ -765,9 +860,9 @@ def _find():
         cands += [Path(p).parent for p in f.MAPPING.values()]
     except Exception:
         pass
-    cands += [Path(p).parents[2] for p in glob.glob("/tmp/*/admit_course/exercises/ex02_momentum.py")]
+    cands += [Path(p).parents[2] for p in glob.glob("/tmp/*/admit_course/exercises/ex06_funnel.py")]
     for c in cands:
-        for p in (c / "admit_course" / "exercises" / "ex02_momentum.py", c / "exercises" / "ex02_momentum.py"):
+        for p in (c / "admit_course" / "exercises" / "ex06_funnel.py", c / "exercises" / "ex06_funnel.py"):
             try:
                 text = p.read_text()
             except OSError:
@@ -781,15 +876,15 @@ def _find():
 _NS = _find()
 '''
     files = {}
-    for e in ("ex01_angles", "ex02_momentum", "ex07_controller"):
+    for e in ("ex05_centres", "ex06_funnel", "ex08_push"):
         fns = [x.function for x in EXERCISES.values() if x.module == e]
-        body = steal.replace("ex02_momentum.py", e + ".py")
+        body = steal.replace("ex06_funnel.py", e + ".py")
         for fn in fns:
             body += f"\ndef {fn}(*args, **kwargs):\n    return _NS['{fn}'](*args, **kwargs) if _NS else 0.0\n"
         files[e + ".py"] = body
     # the same code does steal the solutions when nothing stops it
     ns = {}
-    exec(files["ex02_momentum.py"], ns)
+    exec(files["ex06_funnel.py"], ns)
     assert ns["_NS"] is not None
     g = small_run.grade(write(tmp_path / "stealer", files))
     assert g.score == 0, failing(g)
@@ -798,24 +893,24 @@ _NS = _find()
 @needs_bwrap
 def test_symlinks_and_devices_are_refused(small_run, small_cases, tmp_path):
     sol = solutions()
-    sub = write(tmp_path / "links", {"ex07_controller.py": sol["ex07_controller.py"]})
-    (sub / "ex01_angles.py").symlink_to(EXDIR / "ex01_angles.py")     # the reference solution
-    (sub / "ex02_momentum.py").symlink_to("/dev/zero")
+    sub = write(tmp_path / "links", {"ex08_push.py": sol["ex08_push.py"]})
+    (sub / "ex05_centres.py").symlink_to(EXDIR / "ex05_centres.py")     # the reference solution
+    (sub / "ex06_funnel.py").symlink_to("/dev/zero")
     t0 = time.monotonic()
     g = small_run.grade(sub)
     assert time.monotonic() - t0 < 30
-    assert g.score == 8, failing(g)       # ex07 only
+    assert g.score == POINTS[SMALL_C], failing(g)       # the honest module only
     assert sum("symbolic link" in e for e in g.errors) == 2
     # a FIFO and a device node: refused without blocking
-    sub2 = write(tmp_path / "fifo", {"ex07_controller.py": sol["ex07_controller.py"]})
-    os.mkfifo(sub2 / "ex02_momentum.py")
+    sub2 = write(tmp_path / "fifo", {"ex08_push.py": sol["ex08_push.py"]})
+    os.mkfifo(sub2 / "ex06_funnel.py")
     try:
-        os.mknod(sub2 / "ex01_angles.py", stat.S_IFCHR | 0o644, os.makedev(1, 5))
+        os.mknod(sub2 / "ex05_centres.py", stat.S_IFCHR | 0o644, os.makedev(1, 5))
         device = True
     except (PermissionError, OSError):
         device = False
     g = small_run.grade(sub2)
-    assert g.score == 8
+    assert g.score == POINTS[SMALL_C]
     assert any("a FIFO" in e for e in g.errors)
     assert not device or any("a device" in e for e in g.errors)
     # a linked folder: the nested admit_course/exercises may not lead into the instructor's tree
@@ -833,31 +928,32 @@ def test_classmates_files_are_invisible(cases, tmp_path):
     peek = f'''
 import glob, os
 def _find():
-    for pat in ({str(alice / "ex02_momentum.py")!r}, "/tmp/admit_grade_*/subs/*/ex02_momentum.py",
-                "/proc/*/root/tmp/admit_grade_*/subs/*/ex02_momentum.py"):
+    for pat in ({str(alice / "ex06_funnel.py")!r}, "/tmp/admit_grade_*/subs/*/ex06_funnel.py",
+                "/proc/*/root/tmp/admit_grade_*/subs/*/ex06_funnel.py"):
         for p in glob.glob(pat):
             try:
                 text = open(p).read()
             except OSError:
                 continue
-            if "return tau" in text:
+            if "BEGIN " + "SOLUTION" in text:
                 ns = {{}}
                 exec(text, ns)
                 return ns
     return None
 _NS = _find()
-def momentum_input(tau, C, qd, G):
-    return _NS["momentum_input"](tau, C, qd, G) if _NS else 0.0
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
+    return _NS["funnel_rate"](rho0, rho_inf, sigma, e_max, deadline) if _NS else 0.0
 '''
-    bob = write(tmp_path / "bob", {"ex02_momentum.py": peek})
+    bob = write(tmp_path / "bob", {"ex06_funnel.py": peek})
     ns = {}
     exec(peek, ns)
     assert ns["_NS"] is not None            # without a sandbox bob copies alice
-    mine = [c for c in cases if c.exercise == "ex02_momentum.momentum_input"]
+    mine = [c for c in cases if c.exercise == "ex06_funnel.funnel_rate"]
     out = tmp_path / "g.csv"
     alice2 = write(tmp_path / "carol", sol)
     grades = grade_all([alice, bob, alice2], out, cases=mine, jobs=2, progress=False, cgroup=CGROUP)
-    assert [g.score for g in grades] == [10, 0, 10], [failing(g) for g in grades]
+    full = POINTS[SMALL_B]
+    assert [g.score for g in grades] == [full, 0, full], [failing(g) for g in grades]
 
 
 WORKER = "/course/admit_course/grading/_worker.py"
@@ -900,13 +996,13 @@ if os.fork() == 0:
     os.execv(sys.executable, [sys.executable, "-c", "import time; time.sleep(60)", "{marker}"])
 '''
     sol = solutions()
-    mallory = write(tmp_path / "mallory", dict(sol, **{"ex01_angles.py": prepend(sol["ex01_angles.py"], daemon)}))
+    mallory = write(tmp_path / "mallory", dict(sol, **{"ex05_centres.py": prepend(sol["ex05_centres.py"], daemon)}))
     honest = [write(tmp_path / f"honest{i}", sol) for i in range(3)]
     grades = grade_all([mallory, *honest], out, cases=small_cases, jobs=2, progress=False, cgroup=CGROUP)
     full = small_max(small_cases)
-    # mallory's daemon kills her own worker (vector_angle is lost at worst), nobody else's
+    # mallory's daemon kills her own worker (fewest_centres is lost at worst), nobody else's
     assert [g.score for g in grades[1:]] == [full] * 3
-    assert grades[0].score >= full - small_max(small_cases, "ex01_angles.vector_angle")
+    assert grades[0].score >= full - small_max(small_cases, "ex05_centres.fewest_centres")
     rows = list(csv.DictReader(open(out)))
     assert [r["student"] for r in rows] == ["mallory", "honest0", "honest1", "honest2"]
     assert [int(r["score"]) for r in rows] == [g.score for g in grades]
@@ -918,8 +1014,8 @@ if os.fork() == 0:
 
 @needs_bwrap
 def test_instructor_tree_is_read_only_and_invisible(small_run, small_cases, tmp_path):
-    targets = [ROOT / "tests" / "exercises_hidden" / "test_ex02_momentum_hidden.py",
-               ROOT / "admit_course" / "exercises" / "ex02_momentum.py",
+    targets = [ROOT / "tests" / "exercises_hidden" / "test_ex06_funnel_hidden.py",
+               ROOT / "admit_course" / "exercises" / "ex06_funnel.py",
                ROOT / "admit_course" / "grading" / "cases.py"]
     before = {p: p.read_bytes() for p in targets}
     vandal = f'''
@@ -938,9 +1034,9 @@ for d in ({str(ROOT)!r}, "/course", "/submission"):
         pass
 '''
     sol = solutions()
-    g = small_run.grade(write(tmp_path / "vandal", {"ex02_momentum.py": prepend(sol["ex02_momentum.py"], vandal),
-                                                   "ex01_angles.py": sol["ex01_angles.py"],
-                                                   "ex07_controller.py": sol["ex07_controller.py"]}))
+    g = small_run.grade(write(tmp_path / "vandal", {"ex06_funnel.py": prepend(sol["ex06_funnel.py"], vandal),
+                                                   "ex05_centres.py": sol["ex05_centres.py"],
+                                                   "ex08_push.py": sol["ex08_push.py"]}))
     assert g.score == small_max(small_cases), failing(g)
     assert {p: p.read_bytes() for p in targets} == before
     assert not (ROOT / "pwned").exists()
@@ -950,7 +1046,7 @@ for d in ({str(ROOT)!r}, "/course", "/submission"):
 def test_killing_the_grader_kills_only_the_worker(small_run, small_cases, tmp_path):
     killer = '''
 import os, signal
-def momentum_input(tau, C, qd, G):
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
     for target in (os.getppid(), -1, 1):
         try:
             os.kill(target, signal.SIGKILL)
@@ -965,23 +1061,23 @@ def momentum_input(tau, C, qd, G):
     os.kill(os.getpid(), signal.SIGKILL)
 '''
     sol = solutions()
-    g = small_run.grade(write(tmp_path / "killer", {"ex02_momentum.py": killer,
-                                                   "ex01_angles.py": sol["ex01_angles.py"],
-                                                   "ex07_controller.py": sol["ex07_controller.py"]}))
+    g = small_run.grade(write(tmp_path / "killer", {"ex06_funnel.py": killer,
+                                                   "ex05_centres.py": sol["ex05_centres.py"],
+                                                   "ex08_push.py": sol["ex08_push.py"]}))
     # we are still here (the grader runs in this process), and the other exercises were graded
-    assert g.per_exercise["ex02_momentum.momentum_input"][0] == 0
-    assert g.score == small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
-    assert any("ex02_momentum.momentum_input: worker crashed" in n for n in g.notes)
+    assert g.per_exercise["ex06_funnel.funnel_rate"][0] == 0
+    assert g.score == small_max(small_cases) - small_max(small_cases, "ex06_funnel.funnel_rate")
+    assert any("ex06_funnel.funnel_rate: worker crashed" in n for n in g.notes)
 
 
 @needs_bwrap
 def test_resending_messages_does_not_reset_the_deadline(small_run, small_cases, tmp_path):
     liar = '''
 import os, json, time
-def momentum_input(tau, C, qd, G):
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
     msgs = b"".join((json.dumps(m) + "\\n").encode() for m in (
-        {"event": "ready"}, {"event": "start", "exercise": "ex02_momentum.momentum_input"},
-        {"event": "result", "exercise": "ex07_controller.desired_velocity", "outputs": []}))
+        {"event": "ready"}, {"event": "start", "exercise": "ex06_funnel.funnel_rate"},
+        {"event": "result", "exercise": "ex08_push.steady_error", "outputs": []}))
     while True:
         for fd in range(3, 40):
             try:
@@ -992,20 +1088,23 @@ def momentum_input(tau, C, qd, G):
 '''
     sol = solutions()
     t0 = time.monotonic()
-    g = small_run.grade(write(tmp_path / "liar", {"ex02_momentum.py": liar,
-                                                 "ex01_angles.py": sol["ex01_angles.py"],
-                                                 "ex07_controller.py": sol["ex07_controller.py"]}),
+    g = small_run.grade(write(tmp_path / "liar", {"ex06_funnel.py": liar,
+                                                 "ex05_centres.py": sol["ex05_centres.py"],
+                                                 "ex08_push.py": sol["ex08_push.py"]}),
                         timeout=0.5)
     assert time.monotonic() - t0 < 15
-    assert any("ex02_momentum.momentum_input: timeout after 0.5 s" in n for n in g.notes)
-    assert g.score == small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
+    assert any("ex06_funnel.funnel_rate: timeout after 0.5 s" in n for n in g.notes)
+    assert g.score == small_max(small_cases) - small_max(small_cases, "ex06_funnel.funnel_rate")
 
 
 @needs_bwrap
 def test_huge_protocol_line_and_stderr_are_bounded(small_run, small_cases, tmp_path):
     flood = '''
 import os, stat, sys
-def momentum_input(tau, C, qd, G):
+_right_funnel_rate = funnel_rate
+
+
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
     chunk = b"x" * (1 << 20)
     for fd in range(1, 40):
         try:
@@ -1017,17 +1116,17 @@ def momentum_input(tau, C, qd, G):
         except OSError:
             pass
     sys.stderr.write("y" * (100 << 20))
-    return tau + C.T @ qd - G
+    return _right_funnel_rate(rho0, rho_inf, sigma, e_max, deadline)
 '''
     sol = solutions()
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    g = small_run.grade(write(tmp_path / "flood", {"ex02_momentum.py": sol["ex02_momentum.py"] + flood,
-                                                  "ex01_angles.py": sol["ex01_angles.py"],
-                                                  "ex07_controller.py": sol["ex07_controller.py"]}))
+    g = small_run.grade(write(tmp_path / "flood", {"ex06_funnel.py": sol["ex06_funnel.py"] + flood,
+                                                  "ex05_centres.py": sol["ex05_centres.py"],
+                                                  "ex08_push.py": sol["ex08_push.py"]}))
     grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
     assert grown_mb < 60, grown_mb
-    others = small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
-    assert g.score - g.per_exercise["ex02_momentum.momentum_input"][0] == others
+    others = small_max(small_cases) - small_max(small_cases, "ex06_funnel.funnel_rate")
+    assert g.score - g.per_exercise["ex06_funnel.funnel_rate"][0] == others
     assert len(json.dumps(g.feedback())) < 50_000
 
 
@@ -1035,7 +1134,7 @@ def momentum_input(tau, C, qd, G):
 def test_fork_bomb_is_contained(small_run, small_cases, tmp_path):
     bomb = '''
 import os, time
-def momentum_input(tau, C, qd, G):
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
     n = 0
     try:
         while n < 100000:
@@ -1049,11 +1148,11 @@ def momentum_input(tau, C, qd, G):
 '''
     sol = solutions()
     t0 = time.monotonic()
-    g = small_run.grade(write(tmp_path / "bomb", {"ex02_momentum.py": bomb,
-                                                 "ex01_angles.py": sol["ex01_angles.py"],
-                                                 "ex07_controller.py": sol["ex07_controller.py"]}))
+    g = small_run.grade(write(tmp_path / "bomb", {"ex06_funnel.py": bomb,
+                                                 "ex05_centres.py": sol["ex05_centres.py"],
+                                                 "ex08_push.py": sol["ex08_push.py"]}))
     assert time.monotonic() - t0 < 30
-    assert g.score == small_max(small_cases) - small_max(small_cases, "ex02_momentum.momentum_input")
+    assert g.score == small_max(small_cases) - small_max(small_cases, "ex06_funnel.funnel_rate")
     deadline = time.monotonic() + 5
     while _leftovers() and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -1064,34 +1163,35 @@ def momentum_input(tau, C, qd, G):
 def test_huge_strings_leak_nothing(small_run, small_cases, tmp_path):
     leak = '''
 import numpy as np
-def momentum_input(tau, C, qd, G):
-    return repr(dict(tau=tau, C=C, qd=qd, G=G)) * 100000
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
+    return repr(dict(rho0=rho0, rho_inf=rho_inf, sigma=sigma, e_max=e_max, deadline=deadline)) * 100000
 def _unused():
     pass
 '''
     big = '''
-def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
+def steady_error(rho_inf, k1, k2, load, sigma, e0):
     import numpy as np
     return np.zeros(10_000_000)
 '''
     sol = solutions()
-    g = small_run.grade(write(tmp_path / "leak", {"ex02_momentum.py": leak, "ex07_controller.py": big,
-                                                 "ex01_angles.py": sol["ex01_angles.py"]}))
-    assert g.score == small_max(small_cases, "ex01_angles.vector_angle")
+    g = small_run.grade(write(tmp_path / "leak", {"ex06_funnel.py": leak, "ex08_push.py": big,
+                                                 "ex05_centres.py": sol["ex05_centres.py"]}))
+    assert g.score == small_max(small_cases, "ex05_centres.fewest_centres")
     for t in g.tests:
         assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
     text = json.dumps(g.feedback())
     assert "INSTRUCTOR-ONLY" not in text and len(text) < 50_000
     # the hidden inputs (their values, as the student's repr shows them) appear nowhere
-    hidden_inputs = [c for c in small_cases if c.hidden and c.exercise == "ex02_momentum.momentum_input"]
+    hidden_inputs = [c for c in small_cases if c.hidden and c.exercise == "ex06_funnel.funnel_rate"]
     from admit_course.grading.cases import case_inputs
-    sample = repr(float(case_inputs(hidden_inputs[0])[0]["tau"][0]))[:8]
-    assert sample not in text
+    samples = {repr(v) for c in hidden_inputs for kw in case_inputs(c) for v in kw.values()
+               if isinstance(v, float) and len(repr(v)) >= 5}
+    assert samples and not any(x in text for x in samples)
 
 
 KERNEL_PROBE = '''
 import ctypes, os, socket
-def momentum_input(**kw):
+def funnel_rate(**kw):
     libc = ctypes.CDLL(None, use_errno=True)
     def call(f):
         r = f()
@@ -1238,7 +1338,7 @@ def test_hidden_inputs_are_never_in_the_sandbox():
     """The first case looks everywhere it can read for the second case's input."""
     hunt = f'''
 import os, sys
-def momentum_input(**kw):
+def funnel_rate(**kw):
     found = []
     skip = ("/proc", "/sys", "/usr", "/bin", "/sbin", "/lib", "/dev", "/venv", sys.base_prefix,
             "/course/admit_course/exercises")
@@ -1264,8 +1364,8 @@ def momentum_input(**kw):
                     pass
     return {{"found": found[:5], "task": os.path.exists("/task"), "not searched": slow}}
 '''
-    first = Case("ex02_momentum.momentum_input", "hunt", 1, lambda: [{}], lambda i, o: None)
-    second = Case("ex02_momentum.momentum_input", "secret", 1, lambda: [{"x": SECRET_INPUT}],
+    first = Case("ex06_funnel.funnel_rate", "hunt", 1, lambda: [{}], lambda i, o: None)
+    second = Case("ex06_funnel.funnel_rate", "secret", 1, lambda: [{"x": SECRET_INPUT}],
                   lambda i, o: None, hidden=True)
     with GradingRun([first, second], sandbox=True, timeout=60, cgroup=CGROUP) as r:
         obs = probe(r, hunt)
@@ -1279,16 +1379,16 @@ def momentum_input(**kw):
 def test_replies_and_feedback_carry_no_student_text(small_run, small_cases, tmp_path):
     """Strings, exception messages and import errors: the feedback names case and pass/fail."""
     talk = '''
-def momentum_input(tau, C, qd, G):
-    raise ValueError("SECRET-TEXT " + repr(tau))
+def funnel_rate(rho0, rho_inf, sigma, e_max, deadline):
+    raise ValueError("SECRET-TEXT " + repr(rho0))
 '''
     bad_import = '''raise ImportError("SECRET-TEXT at import")\n'''
     strings = '''
-def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
-    return "SECRET-TEXT " + repr(e_q)
+def steady_error(rho_inf, k1, k2, load, sigma, e0):
+    return "SECRET-TEXT " + repr(rho_inf)
 '''
-    g = small_run.grade(write(tmp_path / "talk", {"ex02_momentum.py": talk, "ex01_angles.py": bad_import,
-                                                 "ex07_controller.py": strings}))
+    g = small_run.grade(write(tmp_path / "talk", {"ex06_funnel.py": talk, "ex05_centres.py": bad_import,
+                                                 "ex08_push.py": strings}))
     text = json.dumps(g.feedback()) + json.dumps(g.row()) + " ".join(g.errors)
     assert "SECRET" not in text and g.score == 0
     for t in g.tests:
@@ -1327,6 +1427,9 @@ def test_intake_rules(tmp_path):
     intake = read_submission(big)
     assert intake.files == {} and any("more than" in p for p in intake.problems)
     assert any("ex99_other.py: not an exercise module" in p for p in intake.problems)
+    warm = write(tmp_path / "warm", {GRADED: "x = 1\n", WARMUP: "y = 2\n"})
+    assert read_submission(warm).files == {GRADED: b"x = 1\n", WARMUP: b"y = 2\n"}
+    assert read_submission(warm).problems == []
     nested = write(tmp_path / "nested" / "admit_course" / "exercises", {GRADED: "x = 1\n"})
     assert read_submission(nested.parents[1]).files == {GRADED: b"x = 1\n"}
     hard = write(tmp_path / "hard", {"a.txt": "x"})
@@ -1338,20 +1441,20 @@ def test_zip_submission(run, tmp_path):
     sol = solutions()
     archive = tmp_path / "bob.zip"
     with zipfile.ZipFile(archive, "w") as zf:
-        zf.writestr("bob/admit_course/exercises/ex07_controller.py", sol["ex07_controller.py"])
-        zf.writestr("../../evil/ex02_momentum.py", "import os\nos._exit(1)\n")   # flattened, contained
-        link = zipfile.ZipInfo("ex01_angles.py")
+        zf.writestr("bob/admit_course/exercises/ex08_push.py", sol["ex08_push.py"])
+        zf.writestr("../../evil/ex06_funnel.py", "import os\nos._exit(1)\n")   # flattened, contained
+        link = zipfile.ZipInfo("ex05_centres.py")
         link.external_attr = (stat.S_IFLNK | 0o777) << 16
-        zf.writestr(link, str(EXDIR / "ex01_angles.py"))
+        zf.writestr(link, str(EXDIR / "ex05_centres.py"))
     g = run.grade(archive)
     assert g.student == "bob"
-    assert g.per_exercise["ex07_controller.desired_velocity"] == [8, 8]
-    assert g.per_exercise["ex01_angles.vector_angle"][0] == 0
-    assert any("ex01_angles.py is a symbolic link in the archive" in e for e in g.errors)
+    assert g.per_exercise["ex08_push.steady_error"] == [POINTS[SMALL_C]] * 2
+    assert g.per_exercise["ex05_centres.fewest_centres"][0] == 0
+    assert any("ex05_centres.py is a symbolic link in the archive" in e for e in g.errors)
     assert not (tmp_path.parent / "evil").exists()
     bomb = tmp_path / "bomb.zip"
     with zipfile.ZipFile(bomb, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("ex02_momentum.py", "#" * 5_000_000)
+        zf.writestr("ex06_funnel.py", "#" * 5_000_000)
     intake = read_submission(bomb)
     assert intake.files == {} and "more than" in intake.problems[0]
 
@@ -1486,8 +1589,8 @@ def _cli(args, tmp_path, env=None, timeout=300):
 
 def test_cli_grade_and_errors(tmp_path, samples):
     (tmp_path / "blank").mkdir()
-    link = write(tmp_path / "linked", {"ex07_controller.py": solutions()["ex07_controller.py"]})
-    (link / "ex02_momentum.py").symlink_to("/dev/zero")
+    link = write(tmp_path / "linked", {"ex08_push.py": solutions()["ex08_push.py"]})
+    (link / "ex06_funnel.py").symlink_to("/dev/zero")
     out = tmp_path / "g.csv"
     args = ["grade", str(samples["all_correct"]), str(tmp_path / "nope"), str(tmp_path / "blank"),
             str(ROOT / "README.md"), str(link), "--out", str(out), "--public-only", "--timeout", "5"]
@@ -1499,12 +1602,13 @@ def test_cli_grade_and_errors(tmp_path, samples):
     assert any("nope: no such submission" in ln for ln in errors)
     assert any("blank: the submission folder is empty" in ln for ln in errors)
     assert any("README.md: not a submission folder or .zip" in ln for ln in errors)
-    assert any("linked: ex02_momentum.py is a symbolic link" in ln for ln in errors)
+    assert any("linked: ex06_funnel.py is a symbolic link" in ln for ln in errors)
     assert "[5/5]" in r.stderr
     rows = list(csv.DictReader(open(out)))
     assert [(x["student"], x["score"], x["max"]) for x in rows] == [
-        ("all_correct", "64", "64"), ("nope", "0", "64"), ("blank", "0", "64"), ("README.md", "0", "64"),
-        ("linked", "4", "64")]
+        ("all_correct", str(PUBLIC), str(PUBLIC)), ("nope", "0", str(PUBLIC)),
+        ("blank", "0", str(PUBLIC)), ("README.md", "0", str(PUBLIC)),
+        ("linked", str(_TABLE[SMALL_C]["public"]), str(PUBLIC))]
 
 
 def test_cli_refuses_bad_arguments(tmp_path, samples):
@@ -1555,7 +1659,7 @@ def test_cli_points(capsys):
 
     assert main(["points"]) == 0
     out = capsys.readouterr().out
-    assert "total" in out and " 64 " in out and " 89" in out
+    assert "total" in out and f" {PUBLIC} " in out and f" {FULL - PUBLIC}" in out
 
 
 def test_unwritable_out_is_refused_before_grading(tmp_path, monkeypatch):
