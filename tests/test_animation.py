@@ -150,3 +150,12 @@ def test_too_large_file_is_removed(baxter, tmp_path):
     assert path.read_bytes() == b"previous" and _leftovers(tmp_path) == []
     info = write_teleop_animation(path, baxter, t, q, fps=5, size=SIZE, max_bytes=None)
     assert info["bytes"] > 1000 and iio.imread(path, index=None).shape[0] == 3
+
+
+def test_the_capstone_camera_projects_its_target_to_the_image_centre():
+    from admit_course.teleop.animation import camera_matrices, project
+
+    view, proj = camera_matrices(960, 540)
+    np.testing.assert_allclose(project([(0.4, -0.3, 0.3)], view, proj, 960, 540)[0], [480.0, 270.0], atol=1e-6)
+    left, right = project([(0.4, -0.3, 0.3), (0.4, -0.2, 0.3)], view, proj, 960, 540)
+    assert not np.allclose(left, right)

@@ -94,7 +94,8 @@ def test_a_typo_in_a_required_key_is_found_before_any_run(tmp_path, capsys, monk
      r"force.link = 'right_upper_shoulder' is moved by none of the active joints \['e1', 'w0'\] \(only by \['s0'\], frozen\)"),
     ("admittance", 'payload_link = "right_gripper"', 'payload_link = "torso"',
      r"uncertainty.payload_link = 'torso' is moved by no joint of the right arm \(fixed to the base\): a payload there"),
-    ("teleop", 'link = "left_gripper"', 'link = "right_gripper"', r"force.link = 'right_gripper' is on the right arm, but arm = 'left'"),
+    ("teleop", 'link = "right_upper_forearm"', 'link = "left_upper_forearm"',
+     r"force.link = 'left_upper_forearm' is on the left arm, but arm = 'right'"),
     ("tracking", '\nlink = "right_gripper"', '\nlink = "left_gripper"', r"stress.link = 'left_gripper' is on the left arm, but arm = 'right'"),
     ("tracking", '\nlink = "right_gripper"', '\nlink = "head"', r"stress.link = 'head' is moved by no joint of the right arm"),
     ("tracking", '\nlink = "right_gripper"', '\nlink = "right_griper"', r"stress.link: no link 'right_griper' in Baxter's URDF"),
@@ -104,11 +105,12 @@ def test_a_typo_in_a_required_key_is_found_before_any_run(tmp_path, capsys, monk
     ("admittance", 'model = "mdk"', 'model = "static"', r"admittance.model must be one of 'mdk'"),
     ("admittance", "omega = 150.0 ", "omega = -150.0 ", r"observer.omega must be > 0, got -150.0"),
     ("admittance", 'cutoff = 2.0 ', 'cutoff = "two" ', r"control_estimate.cutoff must be a number \(or 'inf'\)"),
-    ("teleop", 'path = "data/kinect/Ges01_wavehand.csv"', 'path = "data/kinect/nope.csv"',
-     r"recording.path: no such recording .*data/kinect/nope.csv"),
+    ("teleop", 'name = "Ges01_wavehand"', 'name = "nope"',
+     r"recording.name = 'nope' has no \[mapping.nope\] section; recordings with a mapping: Ges01_wavehand, Ges06_chickenwing"),
     ("teleop", "rate = 1000.0 ", "rate = 0.0 ", r"recording.rate must be > 0, got 0.0"),
-    ("teleop", 'file = "teleop.gif"', 'file = "teleop.png"', r"animation.file = 'teleop.png' must end in .gif or .mp4"),
-    ("teleop", "K_d = [10.0, 10.0]", "K_d = [10.0]", r"admittance.K_d must have 2 values \(one per active joint\), not 1"),
+    ("teleop", "fps = 15.0", "fps = 0.0", r"animation.fps must be > 0"),
+    ("teleop", "K_d = [50.0, 50.0, 50.0, 50.0, 5.0, 5.0, 5.0]", "K_d = [50.0]",
+     r"admittance.K_d must have 7 values \(one per active joint\), not 1"),
 ])
 def test_types_ranges_and_consistency(tmp_path, name, old, new, match):
     text = _src(name)
@@ -177,7 +179,7 @@ def test_not_a_toml_file_is_said_so(tmp_path, capsys):
 
 
 def test_all_problems_in_one_line(tmp_path):
-    text = _src("teleop").replace("fps = 10.0", "fps = 0.0").replace("seed = 1", "seed = -1").replace("[noise]", "[noize]")
+    text = _src("teleop").replace("fps = 15.0", "fps = 0.0").replace("seed = 1", "seed = -1").replace("[noise]", "[noize]")
     p = _write(tmp_path, "teleop", text, "teleop.toml")
     with pytest.raises(ConfigError) as info:
         load_config(p)

@@ -447,7 +447,7 @@ def test_low_pass_step_response(cutoff):
 
 @pytest.mark.parametrize("cutoff", [0.0, -1.0, float("nan"), -math.inf])
 def test_low_pass_bad_cutoff(cutoff):
-    with pytest.raises(ValueError, match="control_estimate.cutoff must be > 0"):
+    with pytest.raises(ValueError, match="LowPassEstimate cutoff must be > 0"):
         expC.LowPassEstimate(lambda: np.zeros(2), cutoff, 1e-3, 2)
 
 

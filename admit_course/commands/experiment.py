@@ -24,6 +24,11 @@ def add_arguments(parser):
                              "admit_course.control.law (numpy); overrides the configuration's backend")
     parser.add_argument("--runs", type=int, default=None, metavar="N",
                         help="robustness: number of runs (replaces the configuration's)")
+    parser.add_argument("--recording", default=None, metavar="NAME",
+                        help="teleop: the recording to run (one with a [mapping.NAME] section; default the "
+                             "configuration's)")
+    parser.add_argument("--check", action="store_true",
+                        help="exit with status 1 when a line of metrics.json's acceptance is false")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="robustness, ablation: a running dask scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: a LocalCluster)")
@@ -44,7 +49,8 @@ def run(args) -> int:
     from admit_course.atomic import check_writable, remove, write_json
 
     mod = experiments.get(args.name)
-    extra = {k: v for k, v in (("runs", args.runs), ("scheduler", args.scheduler)) if v is not None}
+    extra = {k: v for k, v in (("runs", args.runs), ("scheduler", args.scheduler),
+                               ("recording", getattr(args, "recording", None))) if v is not None}
     import inspect
     unknown = sorted(set(extra) - set(inspect.signature(mod.run).parameters))
     if unknown:
@@ -70,4 +76,10 @@ def run(args) -> int:
         raise
     print(json.dumps(metrics, indent=1, default=str)[:2000])
     print(f"experiment {args.name}: wrote {args.out}/metrics.json")
+    if getattr(args, "check", False):
+        failed = [k for k, v in (metrics.get("acceptance") or {}).items() if isinstance(v, dict) and not v.get("ok")]
+        if failed:
+            print(f"experiment {args.name}: {len(failed)} acceptance line(s) false: {', '.join(failed)}")
+            return 1
+        print(f"experiment {args.name}: every acceptance line holds")
     return 0

@@ -23,6 +23,7 @@ the admittance and eq. (35) see; ``signals()`` logs the raw one as ``tau_ext_hat
 """
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -32,7 +33,7 @@ from scipy.optimize import lsq_linear
 from admit_course.checks import number, numbers, same_step
 from admit_course.robot.baxter import JointFriction
 
-__all__ = ["Tare", "CorrectedObserver", "identify_friction", "FrictionFit"]
+__all__ = ["Tare", "CorrectedObserver", "LowPassEstimate", "identify_friction", "FrictionFit"]
 
 
 @dataclass(frozen=True)
@@ -259,3 +260,18 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
         rms.append(float(np.sqrt(np.mean((X @ x - residual[keep, j]) ** 2))))
         count = int(keep.sum()) if count is None else min(count, int(keep.sum()))
     return FrictionFit(JointFriction(tuple(fv), tuple(fc), v_s), tuple(b), tuple(rms), count, tuple(fitted))
+
+
+class LowPassEstimate:
+    """``τ̂`` for eq. (35) through a first-order low-pass of cut-off ``ω_c`` (rad/s):
+    ``y ← y + (1 − e^{−ω_c dt}) (τ̂ − y)`` once per controller call; ``ω_c = inf`` passes it."""
+
+    def __init__(self, source, cutoff: float, dt: float, n: int):
+        if not (cutoff > 0) or math.isnan(cutoff):
+            raise ValueError(f"LowPassEstimate cutoff must be > 0 (inf: unfiltered), got {cutoff}")
+        self.source, self.alpha = source, 1.0 - math.exp(-cutoff * dt) if math.isfinite(cutoff) else 1.0
+        self.y = np.zeros(n)
+
+    def __call__(self) -> np.ndarray:
+        self.y = self.y + self.alpha * (self.source() - self.y)
+        return self.y

@@ -40,7 +40,7 @@ import numpy as np
 from admit_course import atomic
 from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
 from admit_course.robot.baxter import Baxter, ExternalForce, JointFriction, Payload
-from admit_course.estimation.corrections import CorrectedObserver, Tare, identify_friction
+from admit_course.estimation.corrections import CorrectedObserver, LowPassEstimate, Tare, identify_friction
 from admit_course.loop.metrics import funnel_violations
 from admit_course.estimation.observer import MomentumObserver, MomentumResidualObserver
 from admit_course.teleop.reference import SinusoidReference
@@ -144,21 +144,6 @@ def make_admittance(kind: str, cfg: dict, plant: Baxter, guard: str | None):
     g = cfg["guard"]
     speed = g["max_speed"] if guard == "default" else g["static_max_speed"]
     return GuardedAdmittance(adm, ReferenceGuard(tuple(plant.lower), tuple(plant.upper), g["margin"], speed), dt)
-
-
-class LowPassEstimate:
-    """``τ̂`` for eq. (35) through a first-order low-pass of cut-off ``ω_c`` (rad/s):
-    ``y ← y + (1 − e^{−ω_c dt}) (τ̂ − y)`` once per controller call; ``ω_c = inf`` passes it."""
-
-    def __init__(self, source, cutoff: float, dt: float, n: int):
-        if not (cutoff > 0) or math.isnan(cutoff):
-            raise ValueError(f"control_estimate.cutoff must be > 0 (inf: unfiltered), got {cutoff}")
-        self.source, self.alpha = source, 1.0 - math.exp(-cutoff * dt) if math.isfinite(cutoff) else 1.0
-        self.y = np.zeros(n)
-
-    def __call__(self) -> np.ndarray:
-        self.y = self.y + self.alpha * (self.source() - self.y)
-        return self.y
 
 
 def make_controller(case: Case, cfg: dict, plant: Baxter, observer):

@@ -206,6 +206,94 @@ def _scheme_sections(unused_in_teleop: bool) -> dict:
     }
 
 
+def _teleop_schema() -> dict:
+    """The capstone's (:mod:`admit_course.experiments.teleop`): seven joints, a recording with its
+    mapping, the catalogue model, the uncertain plant, the remedy, the ablation and the animation."""
+    def f(doc="", **kw):
+        return Key("float", doc=doc, **kw)
+
+    def vec(doc="", length="joints", **kw):
+        return Key("floats", doc=doc, length=length, **kw)
+
+    mapping = {"scale": vec("q_d = scale * mapped angle + offset, per joint", length=7, gt=0),
+               "offset": vec("rad, per joint", length=7)}
+    network = {
+        "nodes_q": Key("int", ge=1, le=500, doc="centres of s_M = s_G (k-means of q_d)"),
+        "nodes_C": Key("int", ge=1, le=500, doc="centres of s_C (k-means of (q_d, q-dot_d))"),
+        "width_q": f("rad", gt=0), "width_C": f("rad and rad/s", gt=0),
+        "seed": Key("int", default=0, ge=0, doc="k-means seed"),
+        "theta_M": vec("adaptation gain of W_M", gt=0, scalar=True),
+        "theta_C": vec("adaptation gain of W_C", gt=0, scalar=True),
+        "theta_G": vec("adaptation gain of W_G", gt=0, scalar=True),
+        "gamma_M": f("", gt=0), "gamma_C": f("", gt=0), "gamma_G": f("", gt=0),
+    }
+    return {
+        "arm": Key("str", choices=("right", "left"), doc="Baxter's arm"),
+        "operator_arm": Key("str", choices=("right", "left"), doc="the operator's arm mapped onto it"),
+        "active": Key("strs", doc="all seven joints, base to tip"),
+        "duration": f("s, simulated time (at most the recording's length)", gt=0),
+        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controller's and observer's step"),
+        "recording": {"name": Key("str", doc="a recording with a [mapping.NAME] section (data/kinect/NAME.csv)"),
+                      "rate": f("Hz", default=1000.0, gt=0, le=100_000),
+                      "min_hand_travel": f("m: a hand moving less is warned about", default=0.1, ge=0)},
+        "mapping": {"Ges01_wavehand": dict(mapping), "Ges06_chickenwing": dict(mapping)},
+        "force": {"force": vec("N, world frame", length=3), "t_start": f("s", gt=0), "t_end": f("s", gt=0),
+                  "link": Key("str", doc="URDF link pushed"),
+                  "point": vec("m, in the link frame", length=3, default=[0.0, 0.0, 0.0])},
+        "observer": {"omega": f("rad/s", gt=0), "R": f("", default=1.0, gt=0), "A_tau": f("", default=0.0),
+                     "discretization": Key("str", default="foh", choices=("foh", "zoh", "euler"))},
+        "admittance": {"K_d": vec("N m/rad", gt=0), "M_d": vec("kg m^2", gt=0), "D_d": vec("N m s/rad", ge=0)},
+        "guard": {"margin": f("rad inside the URDF limits", ge=0, lt=0.5),
+                  "max_speed": vec("rad/s", gt=0, scalar=True, inf=True)},
+        "control_estimate": {"cutoff": f("rad/s, low-pass of tau_hat into eq. (35)", gt=0, inf=True, text=("inf",))},
+        "controller": {
+            "gains": {"k1": vec("1/s", gt=0, scalar=True), "k2": vec("N m s/rad, > 1/2", gt=0.5, scalar=True)},
+            "funnel": {"rho0": f("rad", gt=0), "rho_inf": f("rad", gt=0), "sigma": f("", gt=0), "p": f("1/s", gt=0),
+                       "near": Key("str", default="initial", choices=("initial", "opposite"))},
+            "network": network,
+        },
+        "noise": {"q_std": f("rad", ge=0), "qd_std": f("rad/s", ge=0), "seed": Key("int", ge=0)},
+        "catalogue": {"mass": f("relative bound of each link's mass error", ge=0, lt=1),
+                      "com": f("m, bound of each coordinate of the COM shift", ge=0),
+                      "inertia": f("relative bound of each principal second moment", ge=0, lt=1),
+                      "seed": Key("int", ge=0)},
+        "uncertainty": {"payload_mass": f("kg", gt=0), "payload_link": Key("str"),
+                        "payload_offset": vec("m", length=3), "payload_inertia": f("kg m^2", gt=0),
+                        "viscous": vec("N m s/rad", ge=0), "coulomb": vec("N m", ge=0),
+                        "v_s": f("rad/s, the plant's smooth-sign scale", gt=0)},
+        "remedies": {
+            "tare": vec("s, [start, end) of the no-contact window", length=2, ge=0),
+            "v_s": f("rad/s, the identification's smooth-sign scale (its own choice)", gt=0),
+            "cutoff_hz": f("Hz, the identification's zero-phase low-pass", gt=0),
+            "stride": Key("int", ge=1, doc="every stride-th sample is fitted"),
+            "regularization": f("weight of the pull towards the catalogue", gt=0),
+            "excitation": {
+                "kind": Key("str", choices=("sinusoid", "recording"), doc="a designed excitation or a recording"),
+                "recording": Key("str", default="Ges06_chickenwing", doc="kind = 'recording': its name"),
+                "duration": f("s", gt=0),
+                "offset": vec("rad", length=7), "amplitude": vec("rad", length=7), "period": vec("s", length=7, gt=0),
+            },
+        },
+        "sensitivity": {"mismatch": Key("floats", doc="catalogue mass bounds (com: 0.1 m per unit)", ge=0, lt=1),
+                        "duration": f("s", gt=0)},
+        "ablation": {"duration": f("s", gt=0), "rho_inf": Key("floats", doc="rad, the sweep", gt=0),
+                     "theta_off": f("adaptation gain of the row without learning", gt=0),
+                     "contact_force": vec("N, the sustained push", length=3),
+                     "contact_cutoff": f("rad/s, its tau_hat low-pass", gt=0)},
+        "animation": {"fps": f("", default=15.0, gt=0, le=60), "width": Key("int", default=960, ge=16, le=4096),
+                      "height": Key("int", default=540, ge=16, le=4096), "gif_fps": f("", default=8.0, gt=0, le=50),
+                      "gif_width": Key("int", default=480, ge=16, le=4096)},
+        "metrics": {
+            "steady_window": vec("s", length=2, ge=0), "rise_window": f("s", gt=0), "min_torque": f("N m", ge=0),
+            "return_delay": f("s", ge=0), "bend_min": f("rad", gt=0),
+            "unpushed_bend_max": f("rad", gt=0), "unpushed_bend_max_noisy": f("rad", gt=0),
+            "return_max": f("rad", gt=0), "return_max_noisy": f("rad", gt=0),
+            "steady_error_max_pct": f("%", gt=0), "gripper_travel_min": f("m", gt=0),
+            "joint_travel_min": f("rad", gt=0), "joints_moving_min": Key("int", ge=1),
+        },
+    }
+
+
 #: the schema of each experiment: key -> :class:`Key`, or a section (a dict of the same)
 SCHEMAS: dict[str, dict] = {
     "tracking": {
@@ -268,24 +356,7 @@ SCHEMAS: dict[str, dict] = {
         },
         **_scheme_sections(False),
     },
-    "teleop": {
-        "arm": _ARM,
-        "active": _ACTIVE,
-        "duration": _f("s, simulated time (at most the recording's length)", gt=0),
-        "qd0": _vec("rad/s, initial joint velocities (default: at rest)", default=None),
-        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controller's and observer's step"),
-        "recording": {
-            "path": Key("str", doc="skeleton recording (absolute, or relative to the repository)"),
-            "rate": _f("Hz, resampled to this rate", default=1000.0, gt=0, le=100_000),
-        },
-        "animation": {
-            "file": Key("str", default="teleop.gif", doc="file name in the output folder (.gif, or .mp4 with imageio-ffmpeg)"),
-            "fps": _f("frames per second (<= 50 for a GIF)", default=10.0, gt=0, le=50),
-            "width": Key("int", default=320, ge=16, le=4096, doc="px"),
-            "height": Key("int", default=240, ge=16, le=4096, doc="px"),
-        },
-        **_scheme_sections(True),
-    },
+    "teleop": _teleop_schema(),
     "robustness": {
         "base": Key("str", default="tracking", doc="the experiment configuration each run perturbs (a name or a .toml path)"),
         "controller": Key("str", default="proposed", choices=("proposed", "no_transformation", "pid"),
@@ -607,12 +678,10 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 problems.append(f"remedies.identification_duration = {ident:g} s must be longer than the tare "
                                 f"window's end ({tare[1]:g} s)")
         if experiment == "teleop":
-            _check_recording(g("recording.path"), "recording.path", problems)
-            f = g("animation.file")
-            if f is not None and Path(f).suffix.lower() not in (".gif", ".mp4"):
-                problems.append(f"animation.file = {f!r} must end in .gif or .mp4")
-            if f is not None and Path(f).name != f:
-                problems.append(f"animation.file = {f!r} must be a file name (it is written in the output folder)")
+            name, mapping = g("recording.name"), g("mapping") or {}
+            if name is not None and name not in mapping:
+                problems.append(f"recording.name = {name!r} has no [mapping.{name}] section; recordings with a "
+                                f"mapping: {', '.join(sorted(mapping))}")
 
 
 def _check_recording(rel, key: str, problems: list) -> None:

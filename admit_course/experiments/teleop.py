@@ -1,99 +1,661 @@
-"""The capstone: teleoperation from a real Kinect v2 recording, end to end, on an uncertain Baxter.
+"""The capstone: Baxter's whole arm follows the operator's waving arm, yields to a push it cannot
+sense, on a robot whose model is not the simulator's.
 
-A real recording (``data/kinect/``) → the geometry-vector angles of the operator's arm (eqs. 1–3)
-→ Baxter targets ``q_d`` for ``e1`` and ``w0`` (the paper's two joints; the others held at the
-paper's posture) → a push on the gripper during the recording → the Riccati momentum observer on
-the URDF's nominal model (eqs. 13–18) → the admittance (eq. 19) → the proposed controller
-(:class:`~admit_course.control.adaptive.PrescribedPerformanceNN`, no model) with the
-estimate in eq. (35) → a Baxter carrying an unknown payload. The pieces and their settings are
-Experiment C's (:mod:`admit_course.experiments.admittance`); the robot starts on the operator's
-first pose (``e(0) = 0``).
+``python -m admit_course experiment teleop --out DIR [--recording NAME] [--check]``
 
-Runs (``<name>.npz`` + ``.json``): ``payload`` and ``payload_noisy`` (the capstone: the unknown
-payload, its weight tared over a no-contact window before the push; without and with seeded
-measurement noise), and ``nominal`` / ``nominal_noisy`` (the same loop on the plant the model
-describes). Writes ``teleop.png`` (the operator's angles, ``q_d``, ``q_r``, ``q`` with the funnel,
-``τ̂`` against the truth), the animation ``teleop.gif`` (Baxter beside the operator's skeleton)
-and ``metrics.json`` with Experiment C's acceptance lines of the proposed scheme for each run.
+A real Kinect v2 recording (``data/kinect/``) → the seven geometry-vector angles of the operator's
+arm (eqs. 1–3) → Baxter targets ``q_d`` for all seven joints ``s0 … w2`` → a push on the forearm →
+the Riccati momentum observer (eqs. 13–18) on the **catalogue model** → the mass–damper–spring
+admittance (eq. 19) with the guard → the proposed controller
+(:class:`~admit_course.control.adaptive.PrescribedPerformanceNN`, no model, ``τ̂`` low-passed in
+eq. 35) → Baxter carrying an unknown payload, with joint friction.
+
+**The mapping.** The operator's *right* arm (the one that waves in ``Ges01_wavehand``) drives
+Baxter's *right* arm, not mirrored: the operator is the robot's avatar, the same side moves
+(:mod:`admit_course.teleop.arm_mapping` maps anatomical angles, which are the same for either
+side). A person's arm moves faster and farther than Baxter's joints may (its shoulder and elbow
+joints are limited to 1.5 rad/s, the raised and waving arm turns the shoulder at 5 rad/s), so
+each recording has a stated per-joint scale and offset in ``[mapping.<recording>]``:
+``q_d = scale · q_mapped + offset`` (the mapped angle, its rate and acceleration scaled alike). A
+target that still leaves the joint limits (less the guard's margin) is an error naming the
+joint and the time, never a clip. A recording whose operator's hand moves less than
+``recording.min_hand_travel`` is run, with a warning giving its travel.
+
+**The robot the model does not know.** The plant is the URDF plus a payload at the gripper and
+viscous + Coulomb joint friction (``[uncertainty]``, read by the plant only). The observer's
+nominal model is the catalogue model (:mod:`admit_course.robot.catalogue`, ``[catalogue]``):
+every link's mass, centre and inertia perturbed, seeded.
+
+**The remedy, out of sample.** An *excitation* run (``[remedies.excitation]``: a designed
+sum of sinusoids, or another recording; the evaluated run is refused) on the same plant, without
+contact, gives the measured ``q, q̇`` and the applied torque; the least-squares regressor of the
+dynamics (:func:`admit_course.estimation.identification.identify_dynamics`) fits every body's
+inertial parameters (which absorbs the payload and the catalogue's error) and the friction,
+with its own smooth-sign scale ``remedies.v_s``. The observer of the evaluated run uses the
+identified model, subtracts the identified friction and tares what is left.
+
+Runs (each ``<name>.npz`` + ``.json``): ``excitation``; ``nominal`` / ``nominal_noisy`` (the plant
+is the URDF the model is built from: no payload, no friction, no mismatch); ``no_remedy`` (the
+uncertain plant, the catalogue model and a tare); ``payload`` / ``payload_noisy`` (the uncertain
+plant with the remedy); the ablation rows ``ablation_<row>``; the ρ∞ sweep ``sweep_<ctl>_<rho>``;
+the sustained contact ``contact_<with|without>``; the sensitivity table ``sensitivity_<pct>_<with|without>``.
+Writes ``teleop.png``, the animation (MP4 and GIF) and ``metrics.json`` with ``acceptance``:
+each line a boolean with its value; ``--check`` makes the command exit 1 when one is false.
 """
 from __future__ import annotations
 
-from dataclasses import replace
+import copy
+import math
+import warnings
+from dataclasses import dataclass, replace
 from pathlib import Path
+
+import numpy as np
 
 from admit_course import atomic
 from admit_course.experiments import REPO_ROOT
-from admit_course.experiments import admittance as expC
+from admit_course.robot.urdf import ARM_JOINTS
 
 NAME = "teleop"
 CONFIG = "data/experiments/teleop.toml"
-
-#: the runs, by name: (case of Experiment C, the acceptance lines' noise tolerances)
-RUNS = {
-    "payload": replace(expC.CASES["payload_tare"]),
-    "payload_noisy": replace(expC.CASES["payload_tare"], noise=True),
-    "nominal": replace(expC.CASES["clean_riccati"]),
-    "nominal_noisy": replace(expC.CASES["noisy_riccati"]),
-}
+#: the recordings of the course (``--recording NAME``: ``data/kinect/NAME.csv``)
+RECORDINGS = "data/kinect"
 
 
-def load_operator(cfg: dict):
-    """The recording, the front end's trajectory and the reference of the active joints.
+def recording_names(cfg: dict) -> list[str]:
+    """The recordings this configuration has a mapping for."""
+    return sorted(cfg["mapping"])
 
-    Raises ``ValueError`` if the recording ends before ``duration`` or the push lies outside it."""
-    from admit_course.teleop.reference import SampledReference
-    from admit_course.teleop.skeleton import load_recording
+
+def with_recording(cfg: dict, name: str | None) -> dict:
+    """``cfg`` running recording ``name`` (``None``: its own), or a ``ValueError`` listing the valid names."""
+    if name is None:
+        name = cfg["recording"]["name"]
+    if name not in cfg["mapping"]:
+        raise ValueError(f"unknown recording {name!r}; valid recordings: {', '.join(recording_names(cfg))} "
+                         f"(each needs a [mapping.NAME] section: its per-joint scale and offset)")
+    out = copy.deepcopy(cfg)
+    out["recording"]["name"] = name
+    return out
+
+
+# ----------------------------------------------------------------------------- the operator
+@dataclass(frozen=True)
+class Operator:
+    """The recording and what the loop follows: ``ref`` (a SampledReference of the seven
+    targets), ``traj`` (the front end's TeleopTrajectory) and ``info`` (JSON-serialisable)."""
+
+    recording: object
+    traj: object
+    ref: object
+    info: dict
+
+
+def scaled_targets(traj, arm: str, scale, offset):
+    """``q_d = scale · q_mapped + offset`` (and its rates scaled alike) from the front end's
+    trajectory, before any clipping: the front end's whole turns kept, a clipped joint's
+    acceleration the derivative of its velocity (the front end zeroes a clipped joint's)."""
+    from admit_course.teleop.arm_mapping import to_baxter, to_baxter_rates
+
+    scale, offset = np.asarray(scale, float), np.asarray(offset, float)
+    turns = np.array([traj.report["turns"][j] for j in ARM_JOINTS], float)
+    q = to_baxter(traj.human, arm) + 2 * np.pi * turns
+    qd = to_baxter_rates(traj.human_d, arm)
+    clipped = traj.clipped.any(axis=0)
+    qdd = traj.qdd.copy()
+    qdd[:, clipped] = np.gradient(qd, traj.t, axis=0)[:, clipped]
+    return scale * q + offset, scale * qd, scale * qdd
+
+
+def check_targets(t, q, lo, hi, where: str) -> None:
+    """A ``ValueError`` naming the first joint and time at which ``q`` (N, 7) leaves ``[lo, hi]``."""
+    out = (q < lo) | (q > hi)
+    if not out.any():
+        return
+    k = int(np.argmax(out.any(axis=1)))
+    bad = [ARM_JOINTS[i] for i in np.flatnonzero(out[k])]
+    i = ARM_JOINTS.index(bad[0])
+    raise ValueError(f"{where}: target {bad[0]} = {q[k, i]:.3f} rad at t = {t[k]:.3f} s lies outside its limits less "
+                     f"the guard's margin [{lo[i]:.3f}, {hi[i]:.3f}] rad (joints out at that time: {', '.join(bad)}; "
+                     f"over the recording {bad[0]} spans [{q[:, i].min():.3f}, {q[:, i].max():.3f}] rad); "
+                     f"change mapping.<recording>.scale or offset")
+
+
+def path_travel(points) -> float:
+    """Peak-to-peak travel of a path: the largest distance between two of its points (m)."""
+    from scipy.spatial.distance import pdist
+
+    points = np.asarray(points, float)
+    return float(pdist(points).max()) if len(points) > 1 else 0.0
+
+
+def gripper_path(model, q, link: str, every: int = 10) -> np.ndarray:
+    """World positions (k, 3) of ``link``'s origin along ``q`` (every ``every``-th sample)."""
+    return np.array([model.link_pose(x, link)[:3, 3] for x in q[::every]])
+
+
+def load_operator(cfg: dict) -> Operator:
+    """The recording → seven targets inside the joint limits (module docstring)."""
+    from admit_course.robot.urdf import joint_limits, parse_urdf
     from admit_course.teleop.pipeline import teleop_trajectory
+    from admit_course.teleop.reference import SampledReference
+    from admit_course.teleop.skeleton import JOINT_INDEX, load_recording
+    from admit_course.teleop.geometry import ARM_POINTS
 
-    r = cfg["recording"]
-    path = Path(r["path"])
-    path = path if path.is_absolute() else REPO_ROOT / path
+    if list(cfg["active"]) != list(ARM_JOINTS):
+        raise ValueError(f"active must be all seven joints {list(ARM_JOINTS)}, got {cfg['active']}")
+    name = cfg["recording"]["name"]
+    if name not in cfg["mapping"]:
+        raise ValueError(f"unknown recording {name!r}; valid recordings: {', '.join(recording_names(cfg))}")
+    path = REPO_ROOT / RECORDINGS / f"{name}.csv"
     if not path.is_file():
-        raise FileNotFoundError(f"recording.path: no such file {path}")
+        raise FileNotFoundError(f"recording {name!r}: no such file {path}")
     rec = load_recording(path)
-    traj = teleop_trajectory(rec, cfg["arm"], r["rate"])
+    arm, side = cfg["arm"], cfg["operator_arm"]
+    traj = teleop_trajectory(rec, arm, cfg["recording"]["rate"], human_arm=side)
     end = float(traj.t[-1])
     if cfg["duration"] > end:
         raise ValueError(f"duration = {cfg['duration']} s is longer than the recording {path.name} ({end:.3f} s)")
     f = cfg["force"]
     if not (0.0 < f["t_start"] < f["t_end"] <= cfg["duration"]):
         raise ValueError(f"force window [{f['t_start']}, {f['t_end']}) s must lie inside the run (0, {cfg['duration']}] s")
-    q, qd, qdd = traj.columns(cfg["active"])
-    return rec, traj, SampledReference(traj.t, q, qd, qdd)
+    mp = cfg["mapping"][name]
+    q, qd, qdd = scaled_targets(traj, arm, mp["scale"], mp["offset"])
+    lim = joint_limits(arm, parse_urdf())
+    margin = cfg["guard"]["margin"]
+    lo = np.array([lim[j][0] for j in ARM_JOINTS]) + margin
+    hi = np.array([lim[j][1] for j in ARM_JOINTS]) - margin
+    hand = rec.positions[:, JOINT_INDEX[ARM_POINTS[side]["B"]]]
+    hand = hand[np.all(np.isfinite(hand), axis=1)]
+    hand_travel = path_travel(hand[:: max(1, len(hand) // 400)])
+    warned = None
+    if hand_travel < cfg["recording"]["min_hand_travel"]:
+        warned = (f"recording {name}: the operator's {side} wrist travels {hand_travel:.3f} m peak to peak, less than "
+                  f"recording.min_hand_travel = {cfg['recording']['min_hand_travel']:g} m: the mapped arm barely moves "
+                  f"(is operator_arm the arm that moves?)")
+        warnings.warn(warned, UserWarning, stacklevel=2)
+    check_targets(traj.t, q, lo, hi, f"recording {name}")
+    ptp = np.ptp(q, axis=0)
+    info = {
+        "name": name, "path": str(path.relative_to(REPO_ROOT)), "frames": len(rec), "duration_s": end,
+        "arm": arm, "operator_arm": side, "mirrored": arm != side,
+        "operator_wrist_travel_m": hand_travel, "warning": warned,
+        "scale": dict(zip(ARM_JOINTS, map(float, mp["scale"]))), "offset_rad": dict(zip(ARM_JOINTS, map(float, mp["offset"]))),
+        "front_end_clipped_samples": {j: int(traj.clipped[:, i].sum()) for i, j in enumerate(ARM_JOINTS)},
+        "q_d_range_rad": {"min": q.min(axis=0).tolist(), "max": q.max(axis=0).tolist()},
+        "q_d_peak_to_peak_rad": dict(zip(ARM_JOINTS, ptp.tolist())),
+        "q_d_max_abs_speed_rad_s": dict(zip(ARM_JOINTS, np.abs(qd).max(axis=0).tolist())),
+        "clearance_to_limits_rad": dict(zip(ARM_JOINTS, np.minimum(q.min(0) - lo + margin, hi + margin - q.max(0)).tolist())),
+    }
+    return Operator(rec, traj, SampledReference(traj.t, q, qd, qdd), info)
 
 
-def run(config: dict, out: Path, progress: bool = True, duration: float | None = None) -> dict:
+# ----------------------------------------------------------------------------- the runs
+@dataclass(frozen=True)
+class Run:
+    """One run of the capstone: which plant, which observer model, which pieces of the scheme."""
+
+    plant: str = "uncertain"           # "nominal": the URDF itself; "uncertain": + payload + friction
+    model: str = "identified"          # the observer's: "urdf" | "catalogue" | "identified"
+    noise: bool = False
+    push: bool = True
+    controller: str = "proposed"       # "proposed" | "no_transformation"
+    tau_hat_in_control: bool = True
+    learning: bool = True
+    admittance: str = "mdk"            # "mdk" | "static" (the printed eq. (19), no guard)
+
+
+#: the runs the acceptance lines are read on
+RUNS = {
+    "nominal": Run(plant="nominal", model="urdf"),
+    "nominal_noisy": Run(plant="nominal", model="urdf", noise=True),
+    "no_remedy": Run(model="catalogue"),
+    "payload": Run(),
+    "payload_noisy": Run(noise=True),
+}
+#: what each piece adds, on the capstone's scenario (the uncertain plant, the remedy, clean)
+ABLATION = {
+    "proposed": Run(),
+    "no_transformation": Run(controller="no_transformation"),
+    "no_tau_hat_in_eq35": Run(tau_hat_in_control=False),
+    "no_learning": Run(learning=False),
+    "printed_static_eq19": Run(admittance="static"),
+}
+
+
+def make_bases(cfg: dict, ref):
+    """``(s_M, s_C, s_G)`` along the targets (:func:`~admit_course.control.scattered_rbf.trajectory_bases`)."""
+    from admit_course.control.scattered_rbf import trajectory_bases
+
+    nw = cfg["controller"]["network"]
+    return trajectory_bases(ref.q, ref.qd, nw["nodes_q"], nw["nodes_C"], nw["width_q"], nw["width_C"], nw.get("seed", 0))
+
+
+def funnel(cfg: dict):
+    from admit_course.control.performance import Funnel
+
+    f = cfg["controller"]["funnel"]
+    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"], f.get("near", "initial"))
+
+
+def make_controller(cfg: dict, run: Run, plant, observer, bases, cutoff=None):
+    """The tracking controller of ``q_r`` on the seven joints (``run`` picks the variant)."""
+    from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerformanceNN
+    from admit_course.estimation.corrections import LowPassEstimate
+
+    c = cfg["controller"]
+    nw, g = c["network"], c["gains"]
+    hat = None
+    if run.tau_hat_in_control and observer is not None:
+        hat = LowPassEstimate(observer.tau_hat, float(cfg["control_estimate"]["cutoff"] if cutoff is None else cutoff),
+                              plant.dt, plant.n)
+    th = (nw["theta_M"], nw["theta_C"], nw["theta_G"]) if run.learning else (cfg["ablation"]["theta_off"],) * 3
+    gains = NNGains(*th, nw["gamma_M"], nw["gamma_C"], nw["gamma_G"])
+    bM, bC, bG = bases
+    backend = cfg.get("backend", "numba")
+    if run.controller == "no_transformation":
+        return AdaptiveNN(g["k1"], g["k2"], bM, bC, bG, gains, dt=plant.dt, n=plant.n, tau_ext_hat=hat, backend=backend)
+    return PrescribedPerformanceNN(g["k1"], g["k2"], bM, bC, bG, funnel(cfg), gains, dt=plant.dt, n=plant.n,
+                                   tau_ext_hat=hat, backend=backend)
+
+
+def make_plant(cfg: dict, kind: str):
+    from admit_course.robot.baxter import Baxter, JointFriction, Payload
+
+    if kind not in ("nominal", "uncertain"):
+        raise ValueError(f"plant must be 'nominal' or 'uncertain', got {kind!r}")
+    u = cfg["uncertainty"]
+    payload = friction = None
+    if kind == "uncertain":
+        payload = Payload(u["payload_mass"], u["payload_link"], tuple(u["payload_offset"]), u["payload_inertia"])
+        friction = JointFriction(tuple(u["viscous"]), tuple(u["coulomb"]), u["v_s"])
+    return Baxter(arm=cfg["arm"], active=tuple(cfg["active"]), payload=payload, friction=friction)
+
+
+def catalogue(cfg: dict, plant, mismatch: float | None = None):
+    """The catalogue model of ``plant``'s joints (``[catalogue]``; ``mismatch`` replaces the mass and
+    inertia bounds, and the centre's by ``0.1 m × mismatch``: 10 % ↔ 1 cm)."""
+    from admit_course.robot.catalogue import Perturbation, catalogue_model_for
+
+    c = cfg["catalogue"]
+    p = Perturbation(c["mass"], c["com"], c["inertia"], c["seed"]) if mismatch is None else \
+        Perturbation(mismatch, 0.1 * mismatch, mismatch, c["seed"])
+    return catalogue_model_for(plant, p)
+
+
+def make_force(cfg: dict, force=None, window=None):
+    from admit_course.robot.baxter import ExternalForce
+
+    f = cfg["force"]
+    t0, t1 = window or (f["t_start"], f["t_end"])
+    return ExternalForce(force=tuple(f["force"] if force is None else force), t_start=t0, t_end=t1, link=f["link"],
+                         point=tuple(f["point"]))
+
+
+def run_case(cfg: dict, run: Run, ref, bases, duration: float, model=None, friction=None,
+             force=None, cutoff=None, progress: bool = False):
+    """One closed-loop run; ``model`` is the observer's rigid-body model (``None``: no observer, the
+    admittance passes ``q_d``), ``friction`` a friction model the observer subtracts."""
+    from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
+    from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
+    from admit_course.estimation.corrections import CorrectedObserver, Tare
+    from admit_course.estimation.observer import MomentumObserver
+    from admit_course.loop.simulate import MeasurementNoise, simulate
+    from admit_course.robot._fast_rigid_body import FastRigidBodyModel
+
+    plant = make_plant(cfg, run.plant)
+    try:
+        obs = adm = None
+        if model is not None:
+            o = cfg["observer"]
+            raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(model), plant.dt, o["omega"], R=o["R"],
+                                                  A_tau=o["A_tau"], discretization=o["discretization"],
+                                                  backend=cfg.get("backend", "numba"))
+            obs = CorrectedObserver(raw, plant.dt, tare=Tare(*cfg["remedies"]["tare"]), friction=friction)
+            a = cfg["admittance"]
+            if run.admittance == "static":
+                adm = StaticAdmittance(a["K_d"], plant.dt, n=plant.n, differentiate=False)
+            else:
+                g = cfg["guard"]
+                adm = GuardedAdmittance(MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], plant.dt, n=plant.n),
+                                        ReferenceGuard(tuple(plant.lower), tuple(plant.upper), g["margin"],
+                                                       g["max_speed"]), plant.dt)
+        ctl = make_controller(cfg, run, plant, obs, bases, cutoff)
+        nz = None
+        if run.noise:
+            c = cfg["noise"]
+            nz = MeasurementNoise(c["q_std"], c["qd_std"], c["seed"])
+        forces = [force if force is not None else make_force(cfg)] if run.push else []
+        meta = {"run": dict(run.__dict__), "controller_kind": "proposed" if run.controller == "proposed" else run.controller,
+                "tau_hat_in_control": run.tau_hat_in_control and obs is not None,
+                "tau_hat_control_cutoff": cfg["control_estimate"]["cutoff"] if cutoff is None else cutoff}
+        res = simulate(plant, ctl, ref, duration, observer=obs, admittance=adm, forces=forces, noise=nz,
+                       q0=ref(0.0)[0], qd0=np.zeros(plant.n), progress=progress, meta=meta)
+        res.meta["funnel_sign"] = np.asarray(ctl.sign).tolist() if getattr(ctl, "sign", None) is not None else None
+        return res
+    finally:
+        plant.close()
+
+
+# ----------------------------------------------------------------------------- the remedy
+def excitation_reference(cfg: dict, op: Operator):
+    """The excitation run's reference: the designed sinusoids, or another recording's targets
+    (refused when it is the evaluated recording: the fit would not be out of sample)."""
+    from admit_course.teleop.reference import SinusoidReference
+
+    ex = cfg["remedies"]["excitation"]
+    if ex["kind"] == "sinusoid":
+        ref = SinusoidReference(ex["offset"], ex["amplitude"], ex["period"], np.zeros(7))
+        t = np.arange(0.0, ex["duration"], 0.01)
+        q = np.array([ref(x)[0] for x in t])
+        if q.shape == op.ref.q[::10][: len(q)].shape and np.allclose(q, op.ref.q[::10][: len(q)], atol=1e-9):
+            raise ValueError("remedies.excitation: the designed excitation is the evaluated run's reference: "
+                             "not out of sample")
+        return ref, "sinusoid"
+    name = ex["recording"]
+    if name == op.info["name"]:
+        raise ValueError(f"remedies.excitation.recording = {name!r} is the evaluated recording: an identification "
+                         f"on it is not out of sample; name another recording or kind = 'sinusoid'")
+    other = load_operator(with_recording(dict(cfg, duration=min(cfg["duration"], ex["duration"])), name))
+    return other.ref, name
+
+
+def identify(cfg: dict, res, prior):
+    """The remedy's fit on the excitation run ``res`` (measured ``q, q̇``, applied ``τ``), from ``prior``."""
+    from admit_course.estimation.identification import identify_dynamics
+
+    r = cfg["remedies"]
+    return identify_dynamics(prior, res.t, res["q_meas"], res["qd_meas"], res["tau_applied"], v_s=r["v_s"],
+                             cutoff_hz=r["cutoff_hz"], stride=r["stride"], regularization=r["regularization"])
+
+
+def torque_error(model, friction, res, every: int = 10) -> dict:
+    """How well ``model`` (+ ``friction``) explains a no-contact run's applied torque: RMS per joint
+    of ``τ_applied − (M q̈ + C q̇ + G + friction)``, on the plant's true ``q, q̇`` and ``q̈`` by differences."""
+    from admit_course.robot._fast_rigid_body import FastRigidBodyModel
+
+    m = FastRigidBodyModel(model)
+    k = slice(1, len(res.t) - 1, every)
+    qdd = np.gradient(res["qd"], res.t, axis=0)[k]
+    q, qd, tau = res["q"][k], res["qd"][k], res["tau_applied"][k]
+    pred = np.array([m.inverse_dynamics(a, b, c) for a, b, c in zip(q, qd, qdd)])
+    if friction is not None:
+        pred = pred + friction.torque(qd)
+    err = np.sqrt(np.mean((tau - pred) ** 2, axis=0))
+    return {"rms_nm": err.tolist(), "rms_total_nm": float(np.sqrt(np.mean(err**2))),
+            "rms_applied_nm": np.sqrt(np.mean(tau**2, axis=0)).tolist()}
+
+
+# ----------------------------------------------------------------------------- metrics
+def push_torques(model, res, cfg: dict, every: int = 10) -> dict:
+    """``Jᵀ F`` of the push over its window (a model's Jacobian at the logged ``q``: kinematics only),
+    which joints it loads, and the agreement with the logged ``τ_ext`` (PyBullet's Jacobian)."""
+    f = cfg["force"]
+    w = np.flatnonzero(res.window(f["t_start"], f["t_end"]))[::every]
+    F = np.asarray(res.meta["forces"][0]["force"], float) if res.meta.get("forces") else np.asarray(f["force"], float)
+    JtF = np.array([model.jacobian(res["q"][k], f["link"], f["point"]).T @ F for k in w])
+    names = list(ARM_JOINTS)
+    peak = np.abs(JtF).max(axis=0)
+    pushed = peak >= cfg["metrics"]["min_torque"]
+    return {"link": f["link"], "JtF_max_abs_nm": dict(zip(names, peak.tolist())),
+            "pushed": [j for j, p in zip(names, pushed) if p], "not_pushed": [j for j, p in zip(names, pushed) if not p],
+            "pybullet_jacobian_agreement_max_abs_nm": float(np.abs(-JtF - res["tau_ext"][w]).max())}
+
+
+def run_metrics(res, cfg: dict) -> dict:
+    """Tracking, modification, safety and estimate metrics of one run (per-joint lists)."""
+    from admit_course.experiments.admittance import estimate_metrics
+    from admit_course.loop.metrics import funnel_violations
+
+    t = res.t
+    mod = np.abs(res["q_r"] - res["q_d"])
+    e = res["q"] - res["q_r"]
+    fn = funnel(cfg)
+    sign = res.meta.get("funnel_sign")
+    fv = funnel_violations(t, e, fn, sign)       # the prescribed funnel, for every controller
+    out = {"modification_max_rad": mod.max(axis=0).tolist(), "tracking_rms_rad": np.sqrt(np.mean(e**2, axis=0)).tolist(),
+           "tracking_max_abs_rad": np.abs(e).max(axis=0).tolist(),
+           "funnel_use_max": float(np.max(np.abs(e) / fn.rho(t)[:, None])),
+           "clip_steps": int(res.meta["clip_steps"]), "joint_stop_contacts": res.meta["joint_stop_contacts"],
+           "funnel_violations": fv.tolist()}
+    if res.meta["forces"]:
+        f = res.meta["forces"][0]
+        t_on, t_off = f["t_start"], f["t_end"]
+        push, back = res.window(t_on, t_off), t >= t_off + cfg["metrics"]["return_delay"]
+        out["modification_push_max_rad"] = mod[push].max(axis=0).tolist()
+        out["return_max_rad"] = mod[back].max(axis=0).tolist() if back.any() else None
+        out["push_tracking_max_abs_rad"] = np.abs(e[push]).max(axis=0).tolist()
+        ecfg = dict(cfg, force=dict(cfg["force"], t_start=t_on, t_end=t_off))
+        out.update(estimate_metrics(res, ecfg))
+    return out
+
+
+def _line(value, ok: bool) -> dict:
+    return {"value": value, "ok": bool(ok)}
+
+
+def acceptance(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
+    """The issue's lines on one pushed run (each a boolean with its value)."""
+    M = cfg["metrics"]
+    ix = {j: i for i, j in enumerate(ARM_JOINTS)}
+    pushed, rest = push["pushed"], push["not_pushed"]
+    steady = {j: m["steady_error_pct"][ix[j]] for j in pushed}
+    bend = {j: m["modification_push_max_rad"][ix[j]] for j in pushed}
+    still = {j: m["modification_max_rad"][ix[j]] for j in rest}
+    back = dict(zip(ARM_JOINTS, m["return_max_rad"] or [math.inf] * 7))
+    ub = M["unpushed_bend_max_noisy"] if noisy else M["unpushed_bend_max"]
+    rb = M["return_max_noisy"] if noisy else M["return_max"]
+    fv, stops, lim = m["funnel_violations"], m["joint_stop_contacts"]["steps"], M["steady_error_max_pct"]
+    return {
+        "joint_stop_contacts_0": _line(stops, stops == 0),
+        "clip_steps_0": _line(m["clip_steps"], m["clip_steps"] == 0),
+        "funnel_violations_0": _line(dict(zip(ARM_JOINTS, fv)), sum(fv) == 0),
+        f"pushed_joints_bent_ge_{M['bend_min']:g}rad": _line(bend, bool(bend) and all(v >= M["bend_min"] for v in bend.values())),
+        f"pushed_joints_estimate_steady_le_{lim:g}pct": _line(steady, bool(steady) and all(
+            v is not None and v <= lim for v in steady.values())),
+        f"unpushed_joints_bent_le_{ub:g}rad": _line(still, all(v <= ub for v in still.values())),
+        f"every_joint_back_within_{rb:g}rad": _line(back, all(v <= rb for v in back.values())),
+    }
+
+
+def travel(op: Operator, model, cfg: dict) -> dict:
+    """The mapping's lines: the gripper's peak-to-peak travel along ``q_d`` and the joints moving far."""
+    M = cfg["metrics"]
+    g = path_travel(gripper_path(model, op.ref.q, f"{cfg['arm']}_gripper"))
+    ptp = np.ptp(op.ref.q, axis=0)
+    moving = [j for j, p in zip(ARM_JOINTS, ptp) if p >= M["joint_travel_min"]]
+    return {f"gripper_travel_ge_{M['gripper_travel_min']:g}m": _line(g, g >= M["gripper_travel_min"]),
+            f"joints_moving_ge_{M['joint_travel_min']:g}rad_at_least_{M['joints_moving_min']}":
+                _line({"count": len(moving), "joints": moving, "peak_to_peak_rad": dict(zip(ARM_JOINTS, ptp.tolist()))},
+                      len(moving) >= M["joints_moving_min"])}
+
+
+# ----------------------------------------------------------------------------- the experiment
+def _short(cfg: dict, duration: float) -> dict:
+    """``cfg`` for a run of ``duration`` s (the push and windows kept; the run must contain them)."""
+    return dict(cfg, duration=duration)
+
+
+def run(config: dict, out: Path, progress: bool = True, duration: float | None = None,
+        recording: str | None = None, check: bool = False) -> dict:
     """Run the capstone; write the runs, ``teleop.png``, the animation and ``out/metrics.json``."""
-    from admit_course.teleop.animation import write_teleop_animation
     from admit_course.robot.baxter import Baxter
-    from admit_course.teleop.plots import plot_capstone
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = dict(config)
+    cfg = with_recording(dict(config), recording)
     if duration is not None:
         cfg["duration"] = duration
-    rec, traj, ref = load_operator(cfg)
-    q0 = ref(0.0)[0]
-    results = {name: expC.run_case(cfg, case, reference=ref, q0=q0, progress=progress) for name, case in RUNS.items()}
-    metrics = {}
-    for name, res in results.items():
-        res.meta["recording"] = str(cfg["recording"]["path"])
+    op = load_operator(cfg)
+    bases = make_bases(cfg, op.ref)
+    T = cfg["duration"]
+    metrics: dict = {"recording": op.info, "joints": list(ARM_JOINTS), "funnel": dict(cfg["controller"]["funnel"])}
+    saved = {}
+
+    def save(name, res, m=None):
+        res.meta["recording"] = op.info["name"]
         res.save(out / name)
-        m = expC.labelled_metrics(res, cfg)
-        m["acceptance"] = expC.scheme_acceptance(m, cfg["active"], noisy=RUNS[name].noise)
-        m["acceptance_all_ok"] = all(line["ok"] for line in m["acceptance"].values())
-        metrics[name] = m
-    metrics["recording"] = {"path": str(cfg["recording"]["path"]), "frames": len(rec), "duration_s": float(traj.t[-1]),
-                            "arm": cfg["arm"], "q_d_range_rad": {"min": ref.q.min(axis=0).tolist(), "max": ref.q.max(axis=0).tolist()}}
-    metrics["joints"] = list(cfg["active"])
-    fig = plot_capstone(results["payload"], traj, cfg["active"], expC.controller_funnel(cfg))
-    atomic.save_figure(fig, out / "teleop.png")
-    a = cfg["animation"]
+        saved[name] = res
+        if m is not None:
+            metrics.setdefault("runs", {})[name] = m
+        return res
+
     with Baxter(arm=cfg["arm"], active=tuple(cfg["active"])) as viewer:
-        res = results["payload"]
-        metrics["animation"] = write_teleop_animation(out / a["file"], viewer, res.t, res["q"], skeleton=rec,
-                                                      fps=a["fps"], size=(a["width"], a["height"]), arm=cfg["arm"])
-    metrics["animation"]["path"] = str(metrics["animation"]["path"])
+        urdf_model = viewer.model
+        prior = catalogue(cfg, viewer)
+        from admit_course.robot.catalogue import model_mismatch
+        metrics["catalogue"] = {"perturbation": dict(cfg["catalogue"]),
+                                "mismatch_vs_urdf": model_mismatch(prior, urdf_model, op.ref.q[:: max(1, len(op.ref.q) // 8)])}
+        # 1. the excitation run, the fit (out of sample: another trajectory)
+        ex_ref, ex_name = excitation_reference(cfg, op)
+        ex_T = cfg["remedies"]["excitation"]["duration"]
+        ex_bases = make_bases(cfg, _sampled(ex_ref, ex_T))
+        ex = save("excitation", run_case(cfg, Run(push=False, noise=True), ex_ref, ex_bases, ex_T, model=None,
+                                         progress=progress))
+        fit = identify(cfg, ex, prior)
+        metrics["identification"] = {"excitation": ex_name, **fit.summary(),
+                                     "true_payload_kg": cfg["uncertainty"]["payload_mass"]}
+        models = {"urdf": urdf_model, "catalogue": prior, "identified": fit.model}
+        frictions = {"urdf": None, "catalogue": None, "identified": fit.friction}
+        # 2. the acceptance runs
+        for name, r in RUNS.items():
+            res = run_case(cfg, r, op.ref, bases, T, model=models[r.model], friction=frictions[r.model], progress=progress)
+            save(name, res, run_metrics(res, cfg))
+        push = push_torques(urdf_model, saved["payload"], cfg)
+        metrics["push"] = push
+        # in- and out-of-sample: how well each model explains the torque of the excitation run and of
+        # a no-contact copy of the evaluated run
+        free = run_case(cfg, Run(push=False), op.ref, bases, T, model=None)
+        save("evaluation_no_contact", free)
+        metrics["identification"]["torque_error"] = {
+            kind: {"in_sample_excitation": torque_error(models[kind], frictions[kind], ex),
+                   "out_of_sample_evaluated": torque_error(models[kind], frictions[kind], free)}
+            for kind in ("catalogue", "identified")}
+        # 3. what each piece adds, the rho_inf sweep, the sustained contact, the sensitivity table
+        metrics["ablation"] = ablation(cfg, op, bases, models["identified"], fit.friction, metrics, save, progress)
+        metrics["sensitivity"] = sensitivity(cfg, op, bases, viewer, ex, push, save, progress)
+    metrics["acceptance"] = acceptance_lines(metrics, cfg, op, urdf_model, push)
+    metrics["acceptance_all_ok"] = all(v["ok"] for v in metrics["acceptance"].values())
+    metrics["acceptance_failed"] = [k for k, v in metrics["acceptance"].items() if not v["ok"]]
+    _write_outputs(cfg, op, saved, metrics, out, urdf_model)
     atomic.write_json(out / "metrics.json", metrics, default=str)
     return metrics
+
+
+def acceptance_lines(metrics: dict, cfg: dict, op: Operator, model, push: dict) -> dict:
+    """Every line: per acceptance run (``nominal``, ``nominal_noisy``, ``payload``, ``payload_noisy``)
+    the issue's seven, the no-remedy run's estimate line reported false, and the mapping's two."""
+    acc = {}
+    for name, r in RUNS.items():
+        lines = acceptance(metrics["runs"][name], cfg, push, r.noise)
+        if name == "no_remedy":
+            est = next(k for k in lines if "estimate" in k)
+            acc[f"no_remedy.{est}_reported_false"] = _line(lines[est]["value"], not lines[est]["ok"])
+            continue
+        acc.update({f"{name}.{k}": v for k, v in lines.items()})
+    acc.update(travel(op, model, cfg))
+    return acc
+
+
+def _row(m: dict, push: dict) -> dict:
+    ix = {j: i for i, j in enumerate(ARM_JOINTS)}
+    steady = [m["steady_error_pct"][ix[j]] for j in push["pushed"]]
+    return {"funnel_violations": int(sum(m["funnel_violations"])), "funnel_use_max": m["funnel_use_max"],
+            "tracking_max_abs_rad": max(m["tracking_max_abs_rad"]),
+            "push_tracking_max_abs_rad": max(m.get("push_tracking_max_abs_rad") or [math.nan]),
+            "steady_error_max_pct": max((v for v in steady if v is not None), default=None),
+            "bend_max_rad": max(m["modification_push_max_rad"]) if "modification_push_max_rad" in m else None,
+            "clip_steps": m["clip_steps"], "joint_stop_contacts": m["joint_stop_contacts"]["steps"]}
+
+
+def ablation(cfg, op, bases, model, friction, metrics, save, progress) -> dict:
+    """The rows (each piece removed in turn), the smallest ρ∞ each controller holds with 0
+    violations, and a sustained contact with and without ``τ̂`` in eq. (35)."""
+    A = cfg["ablation"]
+    T = A["duration"]
+    push = metrics["push"]
+    rows = {}
+    for name, r in ABLATION.items():
+        if name == "proposed" and T == cfg["duration"]:
+            m = metrics["runs"]["payload"]
+        else:
+            res = run_case(cfg, r, op.ref, bases, T, model=model, friction=friction, progress=progress)
+            m = run_metrics(res, cfg)
+            save(f"ablation_{name}", res)
+        rows[name] = _row(m, push)
+    sweep = {}
+    for ctl in ("proposed", "no_transformation"):
+        held = []
+        for rho in A["rho_inf"]:
+            c = copy.deepcopy(cfg)
+            c["controller"]["funnel"]["rho_inf"] = float(rho)
+            res = run_case(c, Run(controller=ctl), op.ref, bases, T, model=model, friction=friction, progress=progress)
+            save(f"sweep_{ctl}_{rho:g}", res)
+            v = int(sum(run_metrics(res, c)["funnel_violations"]))
+            sweep.setdefault(ctl, {})[f"{rho:g}"] = v
+            if v == 0:
+                held.append(float(rho))
+        sweep[f"{ctl}_smallest_rho_inf_held"] = min(held) if held else None
+    contact = {}
+    F = A["contact_force"]
+    window = (cfg["force"]["t_start"], T - cfg["metrics"]["return_delay"] - 0.1)
+    for label, r in (("with", Run()), ("without", Run(tau_hat_in_control=False))):
+        res = run_case(cfg, r, op.ref, bases, T, model=model, friction=friction, force=make_force(cfg, F, window),
+                       cutoff=A["contact_cutoff"], progress=progress)
+        save(f"contact_{label}_tau_hat", res)
+        e = np.abs(res["q"] - res["q_r"])[res.window(*window)]
+        contact[f"{label}_tau_hat_push_tracking_max_abs_rad"] = e.max(axis=0).tolist()
+    w, wo = (np.asarray(contact[f"{k}_tau_hat_push_tracking_max_abs_rad"]) for k in ("with", "without"))
+    contact.update({"force_n": list(F), "window_s": list(window), "cutoff_rad_s": A["contact_cutoff"],
+                    "ratio_without_over_with": (wo / np.maximum(w, 1e-12)).tolist()})
+    return {"rows": rows, "rho_inf_sweep": sweep, "sustained_contact": contact}
+
+
+def sensitivity(cfg, op, bases, plant, ex, push, save, progress) -> dict:
+    """Steady push-estimate error on the pushed joints against the catalogue mismatch, with and
+    without the identification (the same excitation run; each prior is the catalogue at that mismatch)."""
+    S = cfg["sensitivity"]
+    ix = [ARM_JOINTS.index(j) for j in push["pushed"]]
+    table = []
+    for mis in S["mismatch"]:
+        prior = catalogue(cfg, plant, mismatch=float(mis))
+        fit = identify(cfg, ex, prior)
+        row = {"mismatch": float(mis)}
+        for label, model, fr in (("without", prior, None), ("with", fit.model, fit.friction)):
+            res = run_case(cfg, Run(), op.ref, bases, S["duration"], model=model, friction=fr, progress=progress)
+            save(f"sensitivity_{round(100 * mis)}pct_{label}", res)
+            m = run_metrics(res, _short(cfg, S["duration"]))
+            st = [m["steady_error_pct"][i] for i in ix]
+            row[f"{label}_identification_steady_error_pct"] = dict(zip(push["pushed"], st))
+            row[f"{label}_identification_max_pct"] = max((v for v in st if v is not None), default=None)
+        table.append(row)
+    return {"duration_s": S["duration"], "pushed": push["pushed"], "table": table}
+
+
+def _sampled(ref, duration: float, dt: float = 0.01):
+    """``ref`` sampled on ``[0, duration]`` (for the excitation's network centres)."""
+    from admit_course.teleop.reference import SampledReference
+
+    t = np.arange(0.0, duration + 1e-9, dt)
+    q, qd, qdd = (np.array(x) for x in zip(*(ref(s) for s in t)))
+    return SampledReference(t, q, qd, qdd)
+
+
+def _write_outputs(cfg, op, saved, metrics, out: Path, model) -> None:
+    """``teleop.png`` and the animation (MP4 and GIF) of the ``payload`` run."""
+    from admit_course.robot.baxter import Baxter
+    from admit_course.teleop.animation import write_capstone_animation
+    from admit_course.teleop.plots import plot_capstone
+
+    res = saved["payload"]
+    fig = plot_capstone(res, op.traj, cfg["active"], funnel(cfg), dpi=60)
+    atomic.save_figure(fig, out / "teleop.png")
+    a = cfg["animation"]
+    joint = int(np.argmax(np.abs(res["tau_ext"]).max(axis=0)))
+    with Baxter(arm=cfg["arm"], active=tuple(cfg["active"])) as viewer:
+        info = write_capstone_animation(out / "teleop.mp4", viewer, res, model, op.recording,
+                                        gripper=f"{cfg['arm']}_gripper", push_link=cfg["force"]["link"],
+                                        push_point=cfg["force"]["point"], joint=joint, operator_arm=cfg["operator_arm"],
+                                        fps=a["fps"], size=(a["width"], a["height"]),
+                                        gif=(out / "teleop.gif", a["gif_width"], a["gif_fps"], 5_000_000))
+    metrics["animation"] = info

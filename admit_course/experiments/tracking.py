@@ -198,7 +198,7 @@ def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None 
     ``payload_mass`` (kg) replaces the configured payload's mass; ``observer``: a dict
     ``{"omega": rad/s, "discretization": ..., "cutoff": rad/s}`` to feed eq. (35)'s τ̂_ext from the
     Riccati momentum observer (on the nominal model) instead of 0, through a first-order low-pass of
-    that cut-off (Experiment C's ``LowPassEstimate``; none without ``cutoff``); ``noise`` on the measurement; ``q0`` replaces
+    that cut-off (:class:`~admit_course.estimation.corrections.LowPassEstimate`; none without ``cutoff``); ``noise`` on the measurement; ``q0`` replaces
     the configuration's start. The result's ``meta["config"]`` is the configuration it ran with
     and ``meta["scenario"]`` the scenario, so that :func:`metrics_of` needs nothing else.
     """
@@ -218,7 +218,7 @@ def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None 
                                                   backend=cfg.get("backend", "numba"))
             hat = obs.tau_hat
             if np.isfinite(observer.get("cutoff", np.inf)):
-                from admit_course.experiments.admittance import LowPassEstimate
+                from admit_course.estimation.corrections import LowPassEstimate
 
                 hat = LowPassEstimate(obs.tau_hat, observer["cutoff"], plant.dt, plant.n)
         ctrl = make_controller(kind, cfg, plant.dt, tau_ext_hat=hat)

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_teleop_animation", "animation_writers", "GIF_MAX_FPS"]
+__all__ = ["write_teleop_animation", "write_capstone_animation", "camera_matrices", "project",
+           "animation_writers", "GIF_MAX_FPS"]
 
 #: Highest frame rate written to a GIF, Hz. GIF delays are whole centiseconds, and browsers
 #: replace delays under 2 cs by 10 cs: above 50 fps a GIF would play slowly.
@@ -343,3 +344,146 @@ def write_teleop_animation(path, plant, t, q, skeleton=None, fps: float = 10.0, 
             os.remove(tmp)
         raise
     return {"path": str(path), "frames": n_frames, "fps": fps, "bytes": int(n_bytes), "size": written}
+
+
+# ----------------------------------------------------------------------------- the capstone's animation
+def camera_matrices(width: int, height: int, distance: float = 2.2, yaw: float = 60.0, pitch: float = -20.0,
+                    target=(0.4, -0.3, 0.3)) -> tuple[np.ndarray, np.ndarray]:
+    """The view and projection matrices (4, 4) of :meth:`admit_course.robot.baxter.Baxter.render`'s
+    camera (PyBullet's, column-major there, row-major here), so points can be drawn on its image."""
+    import pybullet as p
+
+    view = np.asarray(p.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw, pitch, 0.0, 2), float)
+    proj = np.asarray(p.computeProjectionMatrixFOV(50.0, width / height, 0.05, 10.0), float)
+    return view.reshape(4, 4).T, proj.reshape(4, 4).T
+
+
+def project(points, view: np.ndarray, proj: np.ndarray, width: int, height: int) -> np.ndarray:
+    """World points (k, 3), m → image pixels (k, 2) (``x`` right, ``y`` down) of that camera:
+    ``clip = P V [X, 1]``, normalised device coordinates ``clip[:3] / clip[3]``."""
+    X = np.c_[np.asarray(points, float).reshape(-1, 3), np.ones(len(np.asarray(points).reshape(-1, 3)))]
+    clip = X @ (proj @ view).T
+    ndc = clip[:, :3] / clip[:, 3:4]
+    return np.c_[(ndc[:, 0] + 1) * 0.5 * width, (1 - ndc[:, 1]) * 0.5 * height]
+
+
+def write_capstone_animation(path, plant, res, model, skeleton, *, gripper: str, push_link: str, push_point,
+                             joint: int, operator_arm: str, fps: float = 15.0, size=(960, 540),
+                             max_bytes: int | None = None, t_end: float | None = None, gif=None) -> dict:
+    """The capstone run as a film: Baxter (PyBullet's TinyRenderer) with the gripper's desired and
+    actual paths traced up to the frame's time and the push drawn as an arrow at its point while
+    it acts; the operator's skeleton with the mapped arm highlighted; a strip of one joint's ``τ̂``
+    against the true external torque with a moving time cursor.
+
+    Parameters
+    ----------
+    path : ``.mp4`` or ``.gif`` (:func:`animation_writers`); res : the run's SimResult;
+    model : a rigid-body model of the plant's joints (kinematics only: the paths and the push point);
+    skeleton : the recording; gripper, push_link : URDF links; push_point : (3,) m in the push link's frame;
+    joint : index of the joint whose torque the strip shows; fps, size : frames per second and (width, height) px;
+    t_end : the last time shown (default the run's end);
+    gif : optional ``(path, width, fps, max_bytes)``: the same frames, every ``round(fps_film / fps)``-th,
+    scaled to ``width`` px (Pillow's Lanczos), as a GIF for the book.
+
+    Returns ``path``, ``frames``, ``fps``, ``bytes``, ``size``, ``robot_box`` (the robot panel's
+    pixel box ``(x0, y0, x1, y1)`` in a frame) and, with ``gif``, ``gif`` (the same for it).
+    """
+    path = _check_path(path)
+    width, height = (int(v) for v in size)
+    if width < 160 or height < 90:
+        raise ValueError(f"size must be at least (160, 90) px, got {size!r}")
+    t = np.asarray(res.t, float)
+    t_end = float(t[-1]) if t_end is None else min(float(t_end), float(t[-1]))
+    n_frames = int(math.floor((t_end - t[0]) * fps + 1e-9)) + 1
+    t_frames = t[0] + np.arange(n_frames) / fps
+    idx = _nearest(t, t_frames)
+    q, q_d = res["q"], res["q_d"]
+    rw, rh = int(round(0.62 * width)), int(round(0.78 * height))        # the robot panel
+    view, proj = camera_matrices(rw, rh)
+    every = max(1, len(t) // 600)
+    ks = np.arange(0, len(t), every)
+    actual = project([model.link_pose(q[k], gripper)[:3, 3] for k in ks], view, proj, rw, rh)
+    desired = project([model.link_pose(q_d[k], gripper)[:3, 3] for k in ks], view, proj, rw, rh)
+    forces = res.meta.get("forces") or []
+    F = np.asarray(forces[0]["force"], float) if forces else np.zeros(3)
+    t_on, t_off = (forces[0]["t_start"], forces[0]["t_end"] or math.inf) if forces else (math.inf, math.inf)
+    rec_idx = _nearest(np.asarray(skeleton.t, float), t_frames)
+    panel_w = width - rw
+    stick = _stick_panel(skeleton, operator_arm, rec_idx, panel_w, rh)
+
+    fig, canvas = _agg_figure(width, height)
+    ax_r = fig.add_axes((0, 1 - rh / height, rw / width, rh / height))
+    ax_r.set_axis_off()
+    image = ax_r.imshow(np.zeros((rh, rw, 3), np.uint8), extent=(0, rw, rh, 0))
+    ax_r.set_xlim(0, rw)
+    ax_r.set_ylim(rh, 0)
+    line_d, = ax_r.plot([], [], "--", color="C0", lw=2, label="desired gripper path (q_d)")
+    line_a, = ax_r.plot([], [], "-", color="C3", lw=2, label="actual gripper path (q)")
+    ax_r.legend(loc="lower left", fontsize=9, framealpha=0.8)
+    arrow = [None]
+    ax_s = fig.add_axes((rw / width, 1 - rh / height, panel_w / width, rh / height))
+    ax_s.set_axis_off()
+    skel = ax_s.imshow(np.zeros((rh, panel_w, 3), np.uint8), extent=(0, panel_w, rh, 0))
+    ax_t = fig.add_axes((0.07, 0.06, 0.9, 1 - rh / height - 0.11))
+    ax_t.plot(t, res["tau_ext"][:, joint], color="k", lw=1.5, label="true external torque")
+    ax_t.plot(t, res["tau_ext_hat"][:, joint], color="C1", lw=1.2, label="estimate τ̂ (no force sensor)")
+    ax_t.set_xlim(t[0], t_end)
+    name = res.meta.get("active", [f"joint {joint}"] * (joint + 1))[joint]
+    ax_t.set_ylabel(f"{name}, N m", fontsize=9)
+    ax_t.tick_params(labelsize=8)
+    ax_t.legend(loc="upper right", fontsize=8, ncol=2)
+    cursor = ax_t.axvline(t[0], color="C2", lw=1.5)
+    caption = fig.text(0.01, 0.99, "", ha="left", va="top", fontsize=12)
+
+    frames = []
+    for k, tk in enumerate(t_frames):
+        i = int(idx[k])
+        image.set_data(plant.render(rw, rh, q=q[i]))
+        upto = ks <= i
+        line_d.set_data(desired[upto, 0], desired[upto, 1])
+        line_a.set_data(actual[upto, 0], actual[upto, 1])
+        if arrow[0] is not None:
+            arrow[0].remove()
+            arrow[0] = None
+        pushing = t_on <= tk < t_off
+        if pushing:
+            T = model.link_pose(q[i], push_link)
+            at = T[:3, :3] @ np.asarray(push_point, float) + T[:3, 3]
+            tail, head = project([at - 0.03 * F, at], view, proj, rw, rh)       # 3 cm per newton
+            arrow[0] = ax_r.annotate("", xy=head, xytext=tail,
+                                     arrowprops=dict(arrowstyle="-|>", color="C2", lw=3, mutation_scale=25))
+        skel.set_data(stick(int(rec_idx[k]), ""))
+        cursor.set_xdata([tk, tk])
+        caption.set_text(f"t = {tk:.2f} s" + (f"   push {np.linalg.norm(F):.0f} N" if pushing else ""))
+        frames.append(_canvas_rgb(canvas, width, height))
+    out = _save(path, frames, fps, max_bytes)
+    out["robot_box"] = (0, 0, rw, rh)
+    if gif is not None:
+        from PIL import Image
+
+        gpath, gwidth, gfps, gmax = gif
+        gpath = _check_path(gpath)
+        step = max(1, int(round(fps / gfps)))
+        small = []
+        for fr in frames[::step]:
+            h = int(round(fr.shape[0] * gwidth / fr.shape[1]))
+            small.append(np.asarray(Image.fromarray(fr).resize((int(gwidth), h), Image.LANCZOS)))
+        out["gif"] = _save(gpath, small, fps / step, gmax)
+    return out
+
+
+def _save(path: Path, frames: list, fps: float, max_bytes: int | None) -> dict:
+    """Write ``frames`` to ``path`` through a temporary file beside it (no half-written file left)."""
+    tmp = _temp_beside(path)
+    try:
+        written = _write(tmp, path.suffix.lower(), frames, fps)
+        n_bytes = os.path.getsize(tmp)
+        if max_bytes is not None and n_bytes > max_bytes:
+            raise ValueError(f"animation {str(path)!r} would be {n_bytes} bytes, more than max_bytes = {max_bytes} "
+                             f"(lower fps or size); nothing written")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return {"path": str(path), "frames": len(frames), "fps": float(fps), "bytes": int(n_bytes), "size": written}
