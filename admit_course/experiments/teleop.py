@@ -345,7 +345,8 @@ def excitation_reference(cfg: dict, op: Operator):
 
     ex = cfg["remedies"]["excitation"]
     if ex["kind"] == "sinusoid":
-        ref = SinusoidReference(ex["offset"], ex["amplitude"], ex["period"], np.zeros(7))
+        # q_d = offset − amplitude cos(2π t / period): it starts at rest, where the arm starts
+        ref = SinusoidReference(ex["offset"], ex["amplitude"], ex["period"], np.full(7, -np.pi / 2))
         t = np.arange(0.0, ex["duration"], 0.01)
         q = np.array([ref(x)[0] for x in t])
         if q.shape == op.ref.q[::10][: len(q)].shape and np.allclose(q, op.ref.q[::10][: len(q)], atol=1e-9):
@@ -371,12 +372,13 @@ def identify(cfg: dict, res, prior):
 
 def torque_error(model, friction, res, every: int = 10) -> dict:
     """How well ``model`` (+ ``friction``) explains a no-contact run's applied torque: RMS per joint
-    of ``τ_applied − (M q̈ + C q̇ + G + friction)``, on the plant's true ``q, q̇`` and ``q̈`` by differences."""
+    of ``τ_applied − (M q̈ + C q̇ + G + friction)`` on the plant's ``q, q̇`` with ``q̈_k = (q̇_{k+1} − q̇_k) / dt``,
+    the acceleration the torque of step ``k`` gave (the plant's semi-implicit Euler step)."""
     from admit_course.robot._fast_rigid_body import FastRigidBodyModel
 
     m = FastRigidBodyModel(model)
-    k = slice(1, len(res.t) - 1, every)
-    qdd = np.gradient(res["qd"], res.t, axis=0)[k]
+    k = slice(0, len(res.t) - 1, every)
+    qdd = (np.diff(res["qd"], axis=0) / np.diff(res.t)[:, None])[k]
     q, qd, tau = res["q"][k], res["qd"][k], res["tau_applied"][k]
     pred = np.array([m.inverse_dynamics(a, b, c) for a, b, c in zip(q, qd, qdd)])
     if friction is not None:
