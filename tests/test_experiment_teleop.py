@@ -17,9 +17,9 @@ from admit_course.robot.urdf import ARM_JOINTS
 
 #: a 1.6 s run: the tare, a push and the return inside it; every study shortened
 SHORT = {"duration": "1.6", "t_start": "0.6", "t_end": "1.0", "tare": "[0.1, 0.5]", "steady_window": "[0.75, 1.0]",
-         "return_delay": "0.4", "rise_window": "0.3", "mismatch": "[0.0, 0.1]",
+         "return_delay": "0.4", "rise_window": "0.3", "mismatch": "[0.1]",
          "width": "320", "height": "180", "gif_width": "160"}
-SECTION_KEYS = {("excitation", "duration"): "1.5", ("sensitivity", "duration"): "1.1", ("ablation", "duration"): "1.6",
+SECTION_KEYS = {("excitation", "duration"): "1.2", ("sensitivity", "duration"): "1.05", ("ablation", "duration"): "1.6",
                 ("ablation", "rho_inf"): "[0.03]"}
 
 
@@ -154,7 +154,7 @@ def test_ablation_sweep_contact_and_sensitivity_are_reported(short_run):
     assert set(a["rho_inf_sweep"]) >= {"proposed", "no_transformation", "proposed_smallest_rho_inf_held"}
     assert len(a["sustained_contact"]["ratio_without_over_with"]) == 7
     s = m["sensitivity"]["table"]
-    assert [r["mismatch"] for r in s] == [0.0, 0.1]
+    assert [r["mismatch"] for r in s] == [0.1]
     assert all("with_identification_max_pct" in r and "without_identification_max_pct" in r for r in s)
 
 

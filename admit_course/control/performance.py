@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "funnel_from",
     "FunnelError", "FunnelExit", "Funnel", "transform", "inverse_transform", "transform_derivative",
     "paper_transform", "paper_inverse", "error_signs", "funnel_bounds", "desired_velocity",
     "settling_time_bound", "paper_settling_time_bound",
@@ -253,6 +254,13 @@ def paper_inverse(eta, sigma: float, sign=1.0) -> np.ndarray:
     # eq. (27b) as printed, (e^η − σ)/(1 + e^η) = 1 − (1+σ)/(1+e^η), (σe^η − 1)/(1 + e^η) = σ − (1+σ)/(1+e^η)
     tail = (1.0 + sigma) / (1.0 + E)
     return np.where(s > 0, 1.0 - tail, sigma - tail)
+
+
+def funnel_from(cfg: dict) -> Funnel:
+    """The :class:`Funnel` of a configuration's ``funnel`` section (``rho0``, ``rho_inf``, ``p``,
+    ``sigma`` and optionally ``near``, default ``"initial"``), e.g. ``funnel_from(cfg["controller"])``."""
+    f = cfg["funnel"]
+    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"], f.get("near", "initial"))
 
 
 def funnel_bounds(funnel: Funnel, t, sign) -> tuple[np.ndarray, np.ndarray]:

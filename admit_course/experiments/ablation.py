@@ -106,7 +106,7 @@ def achieved(res, cfg: dict) -> dict:
     ``t >= max(t_steady, T_s)`` (the funnel has settled; at most the last 2 s of the run) and the
     settling time to ``1.05 ρ∞`` (``|e| <= 1.05 ρ∞`` from then on; ``None`` if never)."""
     from admit_course.control.performance import settling_time_bound
-    from admit_course.experiments.tracking import funnel_from
+    from admit_course.control.performance import funnel_from
     from admit_course.loop.metrics import settling_time
 
     f = funnel_from(cfg)
@@ -187,7 +187,7 @@ def _write_csv(path: Path, header, rows) -> None:
 def simulate_all(settings: dict, base: dict, out: Path | None = None, scheduler: str | None = None,
                  workers: int | None = None, progress: bool = True) -> list[dict]:
     """Every ablation and sweep run (as dask tasks, :func:`~admit_course.experiments.robustness.map_runs`)."""
-    from admit_course.experiments.robustness import map_runs
+    from admit_course.loop.studies import map_runs
 
     return map_runs(one_run, tasks(settings, base, out), scheduler=scheduler,
                     workers=settings.get("workers", 2) if workers is None else workers, progress=progress,

@@ -168,7 +168,7 @@ def make_controller(case: Case, cfg: dict, plant: Baxter, observer):
 
 
 def controller_funnel(cfg: dict):
-    from admit_course.experiments.tracking import funnel_from
+    from admit_course.control.performance import funnel_from
 
     return funnel_from(cfg["controller"])
 

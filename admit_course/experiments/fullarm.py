@@ -340,11 +340,12 @@ def make_bases(cfg: dict, ref):
 def make_controller(cfg: dict, plant, observer, bases):
     """The proposed controller on the seven joints, ``τ̂`` through the capstone's low-pass in eq. (35)."""
     from admit_course.control.adaptive import NNGains, PrescribedPerformanceNN
-    from admit_course.experiments.tracking import funnel_from
+    from admit_course.estimation.corrections import LowPassEstimate
+    from admit_course.control.performance import funnel_from
 
     c = cfg["controller"]
     nw, g = c["network"], c["gains"]
-    hat = expC.LowPassEstimate(observer.tau_hat, float(cfg["control_estimate"]["cutoff"]), plant.dt, plant.n)
+    hat = LowPassEstimate(observer.tau_hat, float(cfg["control_estimate"]["cutoff"]), plant.dt, plant.n)
     gains = NNGains(nw["theta_M"], nw["theta_C"], nw["theta_G"], nw["gamma_M"], nw["gamma_C"], nw["gamma_G"])
     bM, bC, bG = bases
     return PrescribedPerformanceNN(g["k1"], g["k2"], bM, bC, bG, funnel_from(c), gains, dt=plant.dt, n=plant.n,
@@ -519,7 +520,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     """Run the experiment; write the runs, ``fullarm.png`` and ``out/metrics.json``; return the metrics."""
     from admit_course.robot.baxter import Baxter
     from admit_course.teleop.plots import plot_capstone
-    from admit_course.experiments.tracking import funnel_from
+    from admit_course.control.performance import funnel_from
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

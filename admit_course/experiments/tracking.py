@@ -36,7 +36,7 @@ from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerform
 from admit_course.control.pid import IndependentJointPID
 from admit_course.experiments import REPO_ROOT
 from admit_course.loop.metrics import overshoot_pct, tracking_metrics
-from admit_course.control.performance import Funnel
+from admit_course.control.performance import Funnel, funnel_from
 from admit_course.teleop.reference import SinusoidReference
 from admit_course.loop.simulate import MeasurementNoise, SimResult, simulate
 
@@ -67,11 +67,6 @@ def run_name(kind: str, scenario: str = "nominal") -> str:
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; expected one of {SCENARIOS}")
     return kind if scenario == "nominal" else f"{kind}_{scenario}"
-
-
-def funnel_from(cfg: dict) -> Funnel:
-    f = cfg["funnel"]
-    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"], f.get("near", "initial"))
 
 
 class ShiftedReference:
@@ -320,7 +315,7 @@ def simulate_all(config: dict, progress: bool = False, duration: float | None = 
     if workers is None:
         return {run_name(k, s): run_one(k, config, scenario=s, duration=duration, progress=progress)[0]
                 for k, s in pairs}
-    from admit_course.experiments.robustness import map_runs
+    from admit_course.loop.studies import map_runs
 
     res = map_runs(_simulate_task, [{"kind": k, "config": config, "scenario": s, "duration": duration}
                                     for k, s in pairs], workers=workers, progress=progress, desc="experiment B")

@@ -1,0 +1,73 @@
+"""Many closed-loop runs at once: a parallel map of the runner over a study's tasks, on dask.distributed.
+
+:func:`map_runs` computes ``[fn(task) for task in tasks]`` as `dask.distributed <https://distributed.dask.org>`_
+tasks, on a ``LocalCluster`` of single-threaded processes or an existing scheduler (:func:`client`); the
+robustness, ablation and tracking studies map :func:`admit_course.loop.simulate.simulate`-based runs with it.
+"""
+from __future__ import annotations
+
+import logging
+from contextlib import contextmanager
+
+__all__ = ["client", "map_runs"]
+
+
+@contextmanager
+def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0):
+    """A ``distributed.Client``: of a new ``LocalCluster`` of ``workers`` single-threaded processes
+    (``scheduler=None``), or connected to the scheduler at ``scheduler``.
+
+    An unreachable scheduler is a :class:`RuntimeError` naming the address after ``timeout``
+    seconds (never a hang).
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        if not (isinstance(workers, int) and workers >= 1):
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+            yield c
+        return
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise ValueError(f"--scheduler must be an address such as tcp://127.0.0.1:8786, got {scheduler!r}")
+    try:
+        c = Client(scheduler, timeout=f"{timeout}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise RuntimeError(f"cannot reach the dask scheduler at {scheduler!r} within {timeout:g} s "
+                           f"({type(exc).__name__}: {exc}); start one (`dask scheduler`) or leave out --scheduler "
+                           f"to run on a LocalCluster") from None
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+def map_runs(fn, tasks: list, scheduler: str | None = None, workers: int = 2, progress: bool = True,
+             desc: str = "runs") -> list:
+    """``[fn(task) for task in tasks]``, computed as dask.distributed tasks (:func:`client`), in
+    the order of ``tasks``, with a progress bar over the completed runs. ``fn`` must be importable
+    (a module-level function) and ``tasks`` picklable. A task's exception is raised here."""
+    from distributed import as_completed
+
+    tasks = list(tasks)
+    if not tasks:
+        return []
+    with client(scheduler, workers) as c:
+        futures = c.map(fn, tasks, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        out = [None] * len(tasks)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(tasks), unit="run", desc=desc)
+        try:
+            for fut in as_completed(futures):
+                out[index[fut.key]] = fut.result()
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+    return out
