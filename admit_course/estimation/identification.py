@@ -184,7 +184,8 @@ def identify_dynamics(prior: RigidBodyModel, t, q, qd, tau, *, v_s: float, cutof
     ----------
     prior : the model to start from (the catalogue); its parameters are the regularisation's target.
     t, q, qd, tau : (N,), (N, n) the run's time, measured angles and velocities and the torque the
-        joints received (``tau_applied``), with no contact.
+        joints received (``tau_applied``), with no contact; or lists of these, one per run (each
+        filtered on its own, the samples stacked).
     v_s : rad/s, the smooth sign's scale of the friction model (the identification's own setting).
     cutoff_hz : the low-pass of :func:`smooth_signals`; stride : keep every ``stride``-th sample.
     regularization : weight of ``‖D (π − π_prior)‖²`` against the torque residual, with ``D``
@@ -197,14 +198,19 @@ def identify_dynamics(prior: RigidBodyModel, t, q, qd, tau, *, v_s: float, cutof
         Bounded linear least squares (:func:`scipy.optimize.lsq_linear`) on
         ``τ − Y π_prior = Y Δπ + friction`` stacked with the regularisation; ``F_v, F_c ≥ 0``.
     """
-    t = np.asarray(t, float)
-    q, qd, tau = (np.asarray(a, float) for a in (q, qd, tau))
-    if not (q.shape == qd.shape == tau.shape and q.ndim == 2 and q.shape[1] == prior.n and len(t) == len(q)):
-        raise ValueError(f"t (N,), q, qd, tau (N, {prior.n}) expected, got {t.shape}, {q.shape}, {qd.shape}, {tau.shape}")
-    qf, qdf, qddf, tf = smooth_signals(t, q, qd, tau, cutoff_hz)
-    edge = max(1, int(round(0.1 / float(np.median(np.diff(t))))))     # 0.1 s at each end: the filter's edges
-    keep = slice(edge, len(t) - edge, int(stride))
-    qf, qdf, qddf, tf = qf[keep], qdf[keep], qddf[keep], tf[keep]
+    runs = list(zip(t, q, qd, tau)) if isinstance(t, (list, tuple)) else [(t, q, qd, tau)]
+    parts = []
+    for t_, q_, qd_, tau_ in runs:
+        t_ = np.asarray(t_, float)
+        q_, qd_, tau_ = (np.asarray(a, float) for a in (q_, qd_, tau_))
+        if not (q_.shape == qd_.shape == tau_.shape and q_.ndim == 2 and q_.shape[1] == prior.n and len(t_) == len(q_)):
+            raise ValueError(f"t (N,), q, qd, tau (N, {prior.n}) expected, got {t_.shape}, {q_.shape}, {qd_.shape}, "
+                             f"{tau_.shape}")
+        sm = smooth_signals(t_, q_, qd_, tau_, cutoff_hz)
+        edge = max(1, int(round(0.1 / float(np.median(np.diff(t_))))))     # 0.1 s at each end: the filter's edges
+        keep = slice(edge, len(t_) - edge, int(stride))
+        parts.append([x[keep] for x in sm])
+    qf, qdf, qddf, tf = (np.concatenate([p[i] for p in parts]) for i in range(4))
     if len(qf) < 10:
         raise ValueError(f"identify_dynamics: {len(qf)} samples after the stride and edges; need >= 10 (a longer run)")
     n = prior.n
