@@ -107,17 +107,24 @@ def test_the_other_recording_maps_inside_the_limits(cfg):
 
 
 def test_an_excitation_on_the_evaluated_recording_is_refused(cfg):
+    op = TP.load_operator(cfg)
+    assert TP.excitation_names(cfg, op) == ["sinusoid", "Ges06_chickenwing"]     # "others": never the evaluated one
     c = copy.deepcopy(cfg)
-    c["remedies"]["excitation"]["kind"] = "recording"
-    c["remedies"]["excitation"]["recording"] = "Ges01_wavehand"
-    with pytest.raises(ValueError, match=r"is the evaluated recording: an identification on it is not out of sample"):
-        TP.excitation_reference(c, TP.load_operator(c))
+    c["remedies"]["excitation"]["recordings"] = ["Ges01_wavehand"]
+    with pytest.raises(ValueError, match=r"names 'Ges01_wavehand', the evaluated recording: an identification on it is "
+                                         r"not out of sample"):
+        TP.excitation_names(c, op)
+    with pytest.raises(ValueError, match=r"is the evaluated recording"):
+        TP.excitation_reference(c, op, "Ges01_wavehand")
+    c["remedies"]["excitation"].update(sinusoid=False, recordings=[])
+    with pytest.raises(ValueError, match=r"no excitation run"):
+        TP.excitation_names(c, op)
 
 
 # ----------------------------------------------------------------------------- the command
 def test_the_command_writes_every_run_and_its_lines(short_run):
     rc, m, out = short_run
-    for name in ("excitation", *TP.RUNS, "evaluation_no_contact"):
+    for name in ("excitation_sinusoid", "excitation_Ges06_chickenwing", *TP.RUNS, "evaluation_no_contact"):
         assert (out / f"{name}.npz").is_file() and (out / f"{name}.json").is_file(), name
     acc = m["acceptance"]
     for run in ("nominal", "nominal_noisy", "payload", "payload_noisy"):
@@ -135,7 +142,7 @@ def test_no_inverse_crime_the_observer_and_the_fit_never_read_the_plant(short_ru
     assert meta["observer"] == "CorrectedObserver"
     ident = m["identification"]
     assert ident["v_s"] == load_config("teleop")["remedies"]["v_s"] != load_config("teleop")["uncertainty"]["v_s"]
-    assert ident["excitation"] == "sinusoid"
+    assert ident["excitation"] == ["sinusoid", "Ges06_chickenwing"]
     te = ident["torque_error"]
     # out of sample (the evaluated trajectory), the identified model explains the torque better than the catalogue
     assert te["identified"]["out_of_sample_evaluated"]["rms_total_nm"] < te["catalogue"]["out_of_sample_evaluated"]["rms_total_nm"]

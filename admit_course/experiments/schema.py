@@ -268,9 +268,10 @@ def _teleop_schema() -> dict:
             "stride": Key("int", ge=1, doc="every stride-th sample is fitted"),
             "regularization": f("weight of the pull towards the catalogue", gt=0),
             "excitation": {
-                "kind": Key("str", choices=("sinusoid", "recording"), doc="a designed excitation or a recording"),
-                "recording": Key("str", default="Ges06_chickenwing", doc="kind = 'recording': its name"),
-                "duration": f("s", gt=0),
+                "sinusoid": Key("bool", default=True, doc="run the designed excitation below"),
+                "recordings": Key("strs", default=["others"],
+                                  doc="other recordings run without contact; 'others': all but the evaluated one"),
+                "duration": f("s, of the designed excitation", gt=0),
                 "offset": vec("rad", length=7), "amplitude": vec("rad", length=7), "period": vec("s", length=7, gt=0),
             },
         },

@@ -26,15 +26,15 @@ viscous + Coulomb joint friction (``[uncertainty]``, read by the plant only). Th
 nominal model is the catalogue model (:mod:`admit_course.robot.catalogue`, ``[catalogue]``):
 every link's mass, centre and inertia perturbed, seeded.
 
-**The remedy, out of sample.** An *excitation* run (``[remedies.excitation]``: a designed
-sum of sinusoids, or another recording; the evaluated run is refused) on the same plant, without
-contact, gives the measured ``q, q̇`` and the applied torque; the least-squares regressor of the
+**The remedy, out of sample.** The *excitation* runs (``[remedies.excitation]``: a designed
+sum of sinusoids and the other recordings; the evaluated recording is refused) on the same plant, without
+contact, give the measured ``q, q̇`` and the applied torque; the least-squares regressor of the
 dynamics (:func:`admit_course.estimation.identification.identify_dynamics`) fits every body's
 inertial parameters (which absorbs the payload and the catalogue's error) and the friction,
 with its own smooth-sign scale ``remedies.v_s``. The observer of the evaluated run uses the
 identified model, subtracts the identified friction and tares what is left.
 
-Runs (each ``<name>.npz`` + ``.json``): ``excitation``; ``nominal`` / ``nominal_noisy`` (the plant
+Runs (each ``<name>.npz`` + ``.json``): ``excitation_<name>``; ``nominal`` / ``nominal_noisy`` (the plant
 is the URDF the model is built from: no payload, no friction, no mismatch); ``no_remedy`` (the
 uncertain plant, the catalogue model and a tare); ``payload`` / ``payload_noisy`` (the uncertain
 plant with the remedy); the ablation rows ``ablation_<row>``; the ρ∞ sweep ``sweep_<ctl>_<rho>``;
@@ -338,36 +338,63 @@ def run_case(cfg: dict, run: Run, ref, bases, duration: float, model=None, frict
 
 
 # ----------------------------------------------------------------------------- the remedy
-def excitation_reference(cfg: dict, op: Operator):
-    """The excitation run's reference: the designed sinusoids, or another recording's targets
-    (refused when it is the evaluated recording: the fit would not be out of sample)."""
+def excitation_names(cfg: dict, op: Operator) -> list[str]:
+    """The excitation runs of the remedy: ``"sinusoid"`` (the designed one, if ``sinusoid = true``) and
+    the recordings of ``recordings`` (``"others"``: every recording with a mapping but the evaluated one).
+    A recording named explicitly that is the evaluated one is refused: the fit would not be out of sample."""
+    ex = cfg["remedies"]["excitation"]
+    names = ["sinusoid"] if ex["sinusoid"] else []
+    for name in ex["recordings"]:
+        if name == "others":
+            names += [r for r in recording_names(cfg) if r != op.info["name"] and r not in names]
+            continue
+        if name == op.info["name"]:
+            raise ValueError(f"remedies.excitation.recordings names {name!r}, the evaluated recording: an "
+                             f"identification on it is not out of sample; name another recording, or 'others'")
+        if name not in cfg["mapping"]:
+            raise ValueError(f"remedies.excitation.recordings: unknown recording {name!r}; valid recordings: "
+                             f"{', '.join(recording_names(cfg))}")
+        if name not in names:
+            names.append(name)
+    if not names:
+        raise ValueError("remedies.excitation: no excitation run (sinusoid = false and no other recording)")
+    return names
+
+
+def excitation_reference(cfg: dict, op: Operator, name: str):
+    """The reference and duration of excitation ``name``: the designed sinusoids
+    ``q_d = offset − amplitude cos(2π t / period)`` (at rest at ``t = 0``), or another recording's targets."""
     from admit_course.teleop.reference import SinusoidReference
 
     ex = cfg["remedies"]["excitation"]
-    if ex["kind"] == "sinusoid":
-        # q_d = offset − amplitude cos(2π t / period): it starts at rest, where the arm starts
+    if name == "sinusoid":
         ref = SinusoidReference(ex["offset"], ex["amplitude"], ex["period"], np.full(7, -np.pi / 2))
-        t = np.arange(0.0, ex["duration"], 0.01)
-        q = np.array([ref(x)[0] for x in t])
-        if q.shape == op.ref.q[::10][: len(q)].shape and np.allclose(q, op.ref.q[::10][: len(q)], atol=1e-9):
-            raise ValueError("remedies.excitation: the designed excitation is the evaluated run's reference: "
-                             "not out of sample")
-        return ref, "sinusoid"
-    name = ex["recording"]
+        return ref, ex["duration"]
     if name == op.info["name"]:
-        raise ValueError(f"remedies.excitation.recording = {name!r} is the evaluated recording: an identification "
-                         f"on it is not out of sample; name another recording or kind = 'sinusoid'")
-    other = load_operator(with_recording(dict(cfg, duration=min(cfg["duration"], ex["duration"])), name))
-    return other.ref, name
+        raise ValueError(f"excitation {name!r} is the evaluated recording: an identification on it is not out of sample")
+    other = load_operator(with_recording(cfg, name))
+    return other.ref, cfg["duration"]
 
 
-def identify(cfg: dict, res, prior):
-    """The remedy's fit on the excitation run ``res`` (measured ``q, q̇``, applied ``τ``), from ``prior``."""
+def excitation_runs(cfg: dict, op: Operator, progress: bool = False) -> dict:
+    """The no-contact excitation runs on the uncertain plant, with the seeded measurement noise, by name."""
+    out = {}
+    for name in excitation_names(cfg, op):
+        ref, T = excitation_reference(cfg, op, name)
+        out[name] = run_case(cfg, Run(push=False, noise=True), ref, make_bases(cfg, _sampled(ref, T)), T, model=None,
+                             progress=progress)
+    return out
+
+
+def identify(cfg: dict, runs, prior):
+    """The remedy's fit on the excitation runs (measured ``q, q̇``, applied ``τ``; a SimResult or a list), from ``prior``."""
     from admit_course.estimation.identification import identify_dynamics
 
+    runs = list(runs) if isinstance(runs, (list, tuple)) else [runs]
     r = cfg["remedies"]
-    return identify_dynamics(prior, res.t, res["q_meas"], res["qd_meas"], res["tau_applied"], v_s=r["v_s"],
-                             cutoff_hz=r["cutoff_hz"], stride=r["stride"], regularization=r["regularization"])
+    return identify_dynamics(prior, [x.t for x in runs], [x["q_meas"] for x in runs], [x["qd_meas"] for x in runs],
+                             [x["tau_applied"] for x in runs], v_s=r["v_s"], cutoff_hz=r["cutoff_hz"], stride=r["stride"],
+                             regularization=r["regularization"])
 
 
 def torque_error(model, friction, res, every: int = 10) -> dict:
@@ -509,13 +536,12 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
         metrics["catalogue"] = {"perturbation": dict(cfg["catalogue"]),
                                 "mismatch_vs_urdf": model_mismatch(prior, urdf_model, op.ref.q[:: max(1, len(op.ref.q) // 8)])}
         # 1. the excitation run, the fit (out of sample: another trajectory)
-        ex_ref, ex_name = excitation_reference(cfg, op)
-        ex_T = cfg["remedies"]["excitation"]["duration"]
-        ex_bases = make_bases(cfg, _sampled(ex_ref, ex_T))
-        ex = save("excitation", run_case(cfg, Run(push=False, noise=True), ex_ref, ex_bases, ex_T, model=None,
-                                         progress=progress))
+        exc = excitation_runs(cfg, op, progress)
+        for name, res in exc.items():
+            save(f"excitation_{name}", res)
+        ex = list(exc.values())
         fit = identify(cfg, ex, prior)
-        metrics["identification"] = {"excitation": ex_name, **fit.summary(),
+        metrics["identification"] = {"excitation": list(exc), **fit.summary(),
                                      "true_payload_kg": cfg["uncertainty"]["payload_mass"]}
         models = {"urdf": urdf_model, "catalogue": prior, "identified": fit.model}
         frictions = {"urdf": None, "catalogue": None, "identified": fit.friction}
@@ -530,7 +556,8 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
         free = run_case(cfg, Run(push=False), op.ref, bases, T, model=None)
         save("evaluation_no_contact", free)
         metrics["identification"]["torque_error"] = {
-            kind: {"in_sample_excitation": torque_error(models[kind], frictions[kind], ex),
+            kind: {"in_sample_excitation": {name: torque_error(models[kind], frictions[kind], res)
+                                            for name, res in exc.items()},
                    "out_of_sample_evaluated": torque_error(models[kind], frictions[kind], free)}
             for kind in ("catalogue", "identified")}
         # 3. what each piece adds, the rho_inf sweep, the sustained contact, the sensitivity table
