@@ -181,3 +181,11 @@ def test_the_animation_moves(short_run):
     assert max(changed) >= 0.01, max(changed)
     gif = out / "teleop.gif"
     assert gif.stat().st_size <= 5_000_000 and info["gif"]["frames"] >= 8
+
+
+def test_the_replay_is_one_self_contained_page(short_run):
+    rc, m, out = short_run
+    html = (out / "teleop_replay.html").read_text()
+    assert m["replay"]["bytes"] == len(html.encode()) and m["replay"]["frames"] == m["animation"]["frames"]
+    assert "new MeshCat.Viewer(" in html and html.count("handle_command_bytearray") == m["replay"]["commands"]
+    assert "<script src" not in html and "<link" not in html        # nothing fetched from elsewhere

@@ -39,7 +39,8 @@ is the URDF the model is built from: no payload, no friction, no mismatch); ``no
 uncertain plant, the catalogue model and a tare); ``payload`` / ``payload_noisy`` (the uncertain
 plant with the remedy); the ablation rows ``ablation_<row>``; the ρ∞ sweep ``sweep_<ctl>_<rho>``;
 the sustained contact ``contact_<with|without>``; the sensitivity table ``sensitivity_<pct>_<with|without>``.
-Writes ``teleop.png``, the animation (MP4 and GIF) and ``metrics.json`` with ``acceptance``:
+Writes ``teleop.png``, the animation (MP4 and GIF), an interactive 3-D replay (``teleop_replay.html``,
+meshcat, offline) and ``metrics.json`` with ``acceptance``:
 each line a boolean with its value; ``--check`` makes the command exit 1 when one is false.
 """
 from __future__ import annotations
@@ -671,7 +672,8 @@ def _sampled(ref, duration: float, dt: float = 0.01):
 
 
 def _write_outputs(cfg, op, saved, metrics, out: Path, model) -> None:
-    """``teleop.png`` and the animation (MP4 and GIF) of the ``payload`` run."""
+    """``teleop.png``, the animation (MP4 and GIF) and the interactive 3-D replay (``teleop_replay.html``,
+    self-contained, offline) of the ``payload`` run."""
     from admit_course.robot.baxter import Baxter
     from admit_course.teleop.animation import write_capstone_animation
     from admit_course.teleop.plots import plot_capstone
@@ -688,3 +690,6 @@ def _write_outputs(cfg, op, saved, metrics, out: Path, model) -> None:
                                         fps=a["fps"], size=(a["width"], a["height"]),
                                         gif=(out / "teleop.gif", a["gif_width"], a["gif_fps"], 5_000_000))
     metrics["animation"] = info
+    from admit_course.teleop.replay import write_replay_html
+
+    metrics["replay"] = write_replay_html(out / "teleop_replay.html", model, res, f"{cfg['arm']}_gripper", fps=a["fps"])
