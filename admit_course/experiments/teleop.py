@@ -48,7 +48,7 @@ from __future__ import annotations
 import copy
 import math
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -465,7 +465,8 @@ def _line(value, ok: bool) -> dict:
 
 
 def acceptance(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
-    """The issue's lines on one pushed run (each a boolean with its value)."""
+    """The acceptance lines of one pushed run (each a boolean with its value): no stop, no clip, no funnel
+    violation, the pushed joints bent, their steady estimate error, the unpushed joints still, all back after the push."""
     M = cfg["metrics"]
     ix = {j: i for i, j in enumerate(ARM_JOINTS)}
     pushed, rest = push["pushed"], push["not_pushed"]
@@ -574,7 +575,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
 
 def acceptance_lines(metrics: dict, cfg: dict, op: Operator, model, push: dict) -> dict:
     """Every line: per acceptance run (``nominal``, ``nominal_noisy``, ``payload``, ``payload_noisy``)
-    the issue's seven, the no-remedy run's estimate line reported false, and the mapping's two."""
+    the seven of :func:`acceptance`, the no-remedy run's estimate line reported false, and the mapping's two."""
     acc = {}
     for name, r in RUNS.items():
         lines = acceptance(metrics["runs"][name], cfg, push, r.noise)
