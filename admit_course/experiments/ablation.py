@@ -26,7 +26,7 @@ max |e| (after the funnel has settled) against the prescribed ρ∞, and the ach
 (the funnel within 5 % of ρ∞; :func:`~admit_course.control.performance.settling_time_bound`), with
 the diagonal (``sweep.csv``, ``fig_prescribed_vs_achieved.png``).
 
-The runs are spread over a dask.distributed ``LocalCluster`` (:func:`admit_course.experiments.robustness.map_runs`)
+The runs are spread over a dask.distributed ``LocalCluster`` (:func:`admit_course.loop.studies.map_runs`)
 and saved, each as ``runs/<variant>_<scenario>.npz`` + ``.json`` (sweep: ``runs/sweep_<i>``).
 """
 from __future__ import annotations
@@ -186,7 +186,7 @@ def _write_csv(path: Path, header, rows) -> None:
 
 def simulate_all(settings: dict, base: dict, out: Path | None = None, scheduler: str | None = None,
                  workers: int | None = None, progress: bool = True) -> list[dict]:
-    """Every ablation and sweep run (as dask tasks, :func:`~admit_course.experiments.robustness.map_runs`)."""
+    """Every ablation and sweep run (as dask tasks, :func:`~admit_course.loop.studies.map_runs`)."""
     from admit_course.loop.studies import map_runs
 
     return map_runs(one_run, tasks(settings, base, out), scheduler=scheduler,

@@ -310,7 +310,7 @@ def simulate_all(config: dict, progress: bool = False, duration: float | None = 
                  scenarios=SCENARIOS, workers: int | None = None) -> dict:
     """All runs of Experiment B: run name (:func:`run_name`) → SimResult, for every controller in
     every scenario of ``scenarios``; one after the other, or spread over a dask ``LocalCluster``
-    of ``workers`` processes (:func:`admit_course.experiments.robustness.map_runs`)."""
+    of ``workers`` processes (:func:`admit_course.loop.studies.map_runs`)."""
     pairs = [(kind, s) for s in scenarios for kind in CONTROLLERS]
     if workers is None:
         return {run_name(k, s): run_one(k, config, scenario=s, duration=duration, progress=progress)[0]
