@@ -117,7 +117,7 @@ def test_clean_run_metrics(runs, short_config):
     assert max(m["no_force_max_abs_nm"]) < 1e-6
     assert m["funnel_violations"] == [0, 0] and m["clip_steps"] == 0
     assert m["joint_stop_contacts"]["steps"] == 0
-    acc = expC.scheme_acceptance(m, short_config["active"], noisy=False)
+    acc = expC.scheme_lines(m, short_config["active"], noisy=False)
     # q_r settles in ~2 s after the push: a 1.5 s run is too short for the return line only
     assert {k for k, v in acc.items() if not v["ok"]} <= {"w0_back_within_0.001"}
     assert expC.run_metrics(runs[0]["computed_torque"], short_config)["funnel_violations"] is None
@@ -162,7 +162,7 @@ def test_joint_stop_contacts_counted(runs, short_config):
     assert rep["steps"] == int(at.any(axis=1).sum())
     m = expC.run_metrics(r, short_config)
     assert m["joint_stop_contacts"] == rep
-    acc = expC.scheme_acceptance(m, short_config["active"], noisy=False)
+    acc = expC.scheme_lines(m, short_config["active"], noisy=False)
     assert acc["joint_stop_contacts_0"] == {"value": rep["steps"], "ok": False}
 
 
@@ -229,34 +229,34 @@ def _bad(value, noisy):
 
 @pytest.mark.parametrize("joints", [["e1", "w0"], ["w0", "e1"]])
 @pytest.mark.parametrize("noisy", [False, True])
-def test_scheme_acceptance_each_line_can_fail(joints, noisy):
+def test_scheme_lines_each_line_can_fail(joints, noisy):
     tol = "0.005" if noisy else "0.001"
     good = _good_scheme(joints)
-    base = expC.scheme_acceptance(good, joints, noisy=noisy)
+    base = expC.scheme_lines(good, joints, noisy=noisy)
     assert all(v["ok"] for v in base.values()), base
     assert {ln.format(tol=tol) for ln, *_ in SCHEME_FAILS} == set(base)      # every line is tested below
     for line, key, joint, value in SCHEME_FAILS:
         line = line.format(tol=tol)
-        acc = expC.scheme_acceptance(_set(good, key, joints, joint, _bad(value, noisy)), joints, noisy=noisy)
+        acc = expC.scheme_lines(_set(good, key, joints, joint, _bad(value, noisy)), joints, noisy=noisy)
         failed = {k for k, v in acc.items() if not v["ok"]}
         assert failed == {line}, (line, key, value, failed)
 
 
-def test_scheme_acceptance_thresholds_inclusive_and_values():
+def test_scheme_lines_thresholds_inclusive_and_values():
     joints = ["e1", "w0"]
     m = _good_scheme(joints)
     m["rise_time_90_s"][1], m["steady_error_pct"][1] = 0.05, 2.0
     m["modification_push_max_rad"][1], m["modification_max_rad"][0], m["return_max_rad"][1] = 0.01, 1e-3, 1e-3
-    acc = expC.scheme_acceptance(m, joints, noisy=False)
+    acc = expC.scheme_lines(m, joints, noisy=False)
     assert all(v["ok"] for v in acc.values()), acc
     assert acc["rise_time_90_le_50ms"]["value"] == 0.05 and acc["funnel_violations_0"]["value"] == [0, 0]
     # 2e-3 on e1: too much noise-free, within the noisy tolerance
     m["modification_max_rad"][0] = m["return_max_rad"][1] = 2e-3
-    assert not expC.scheme_acceptance(m, joints, noisy=False)["e1_modification_le_0.001"]["ok"]
-    assert expC.scheme_acceptance(m, joints, noisy=True)["e1_modification_le_0.005"]["ok"]
-    assert expC.scheme_acceptance(m, joints, noisy=True)["w0_back_within_0.005"]["ok"]
+    assert not expC.scheme_lines(m, joints, noisy=False)["e1_modification_le_0.001"]["ok"]
+    assert expC.scheme_lines(m, joints, noisy=True)["e1_modification_le_0.005"]["ok"]
+    assert expC.scheme_lines(m, joints, noisy=True)["w0_back_within_0.005"]["ok"]
     with pytest.raises(ValueError, match="need joints e1 and w0"):
-        expC.scheme_acceptance(m, ["s0", "s1"], noisy=False)
+        expC.scheme_lines(m, ["s0", "s1"], noisy=False)
 
 
 def _good_all(joints):
@@ -272,7 +272,7 @@ def _good_all(joints):
 
 
 def _acceptance_fails():
-    """(block, line, mutate(metrics, joints)) for every line of acceptance()."""
+    """(block, line, mutate(metrics, joints)) for every line of experiment_lines()."""
     out = []
     for block, run, noisy in (("proposed_clean", "clean_riccati", False), ("proposed_noisy", "noisy_riccati", True)):
         tol = "0.005" if noisy else "0.001"
@@ -307,7 +307,7 @@ def _acceptance_fails():
 @pytest.mark.parametrize("joints", [["e1", "w0"], ["w0", "e1"]])
 def test_acceptance_each_line_can_fail(joints):
     good = _good_all(joints)
-    base = expC.acceptance(good, joints)
+    base = expC.experiment_lines(good, joints)
     assert base["all_ok"] is True
     lines = {(b, ln) for b, block in base.items() if b != "all_ok" for ln in block}
     fails = _acceptance_fails()
@@ -315,7 +315,7 @@ def test_acceptance_each_line_can_fail(joints):
     for block, line, mutate in fails:
         m = copy.deepcopy(good)
         mutate(m, joints)
-        acc = expC.acceptance(m, joints)
+        acc = expC.experiment_lines(m, joints)
         failed = {(b, ln) for b, blk in acc.items() if b != "all_ok" for ln, v in blk.items() if not v["ok"]}
         assert failed == {(block, line)}, (block, line, failed)
         assert acc["all_ok"] is False
@@ -324,18 +324,18 @@ def test_acceptance_each_line_can_fail(joints):
 def test_acceptance_friction_ratio_value():
     joints = ["e1", "w0"]
     m = _good_all(joints)
-    line = expC.acceptance(m, joints)["friction"]["e1_modification_ratio_ge_5"]
+    line = expC.experiment_lines(m, joints)["friction"]["e1_modification_ratio_ge_5"]
     assert line["value"] == {"without_model": 1e-2, "with_model": 1e-3, "ratio": pytest.approx(10.0)}
     m["friction_model"]["modification_max_rad"][0] = 0.0          # the model removes it all
-    line = expC.acceptance(m, joints)["friction"]["e1_modification_ratio_ge_5"]
+    line = expC.experiment_lines(m, joints)["friction"]["e1_modification_ratio_ge_5"]
     assert line["ok"] and math.isinf(line["value"]["ratio"])
     m["friction_model"]["modification_max_rad"][0] = 2e-3        # exactly 5: passes
-    assert expC.acceptance(m, joints)["friction"]["e1_modification_ratio_ge_5"]["ok"]
+    assert expC.experiment_lines(m, joints)["friction"]["e1_modification_ratio_ge_5"]["ok"]
 
 
 def test_acceptance_by_joint_name():
-    a = expC.acceptance(_good_all(["e1", "w0"]), ["e1", "w0"])
-    b = expC.acceptance(_good_all(["w0", "e1"]), ["w0", "e1"])
+    a = expC.experiment_lines(_good_all(["e1", "w0"]), ["e1", "w0"])
+    b = expC.experiment_lines(_good_all(["w0", "e1"]), ["w0", "e1"])
     assert a == b
 
 

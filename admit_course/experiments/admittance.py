@@ -22,7 +22,7 @@ whose metadata say ``controller``, ``admittance`` and ``tau_hat_in_control``):
   ``friction_tare`` and ``friction_model`` (joint friction; tared, tared + identified model).
 
 ``metrics.json`` holds per run the estimate and tracking metrics of :func:`run_metrics` and an
-``acceptance`` block (:func:`acceptance`), each line a boolean with the value it tests.
+``acceptance`` block (:func:`experiment_lines`), each line a boolean with the value it tests.
 
 References
 ----------
@@ -308,7 +308,7 @@ def _line(value, ok: bool) -> dict:
     return {"value": value, "ok": bool(ok)}
 
 
-def scheme_acceptance(m: dict, joints, noisy: bool) -> dict:
+def scheme_lines(m: dict, joints, noisy: bool) -> dict:
     """The acceptance lines of the proposed scheme on one run's metrics ``m``."""
     joints = list(joints)
     if not {"e1", "w0"} <= set(joints):
@@ -329,12 +329,12 @@ def scheme_acceptance(m: dict, joints, noisy: bool) -> dict:
     }
 
 
-def acceptance(metrics: dict, joints) -> dict:
+def experiment_lines(metrics: dict, joints) -> dict:
     """Every acceptance line of the experiment, from the runs' metrics (see the module docstring)."""
     joints = list(joints)
     e1, w0 = joints.index("e1"), joints.index("w0")
-    out = {"proposed_clean": scheme_acceptance(metrics["clean_riccati"], joints, noisy=False),
-           "proposed_noisy": scheme_acceptance(metrics["noisy_riccati"], joints, noisy=True)}
+    out = {"proposed_clean": scheme_lines(metrics["clean_riccati"], joints, noisy=False),
+           "proposed_noisy": scheme_lines(metrics["noisy_riccati"], joints, noisy=True)}
     st = metrics["static_guarded"]["joint_stop_contacts"]["steps"]
     out["static_guarded"] = {"joint_stop_contacts_0": _line(st, st == 0)}
     p = metrics["payload_tare"]
@@ -389,7 +389,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
                                               "samples": fit.samples}}
     metrics["noise"] = dict(cfg["noise"])
     metrics["joints"] = list(cfg["active"])
-    metrics["acceptance"] = acceptance(metrics, cfg["active"])
+    metrics["acceptance"] = experiment_lines(metrics, cfg["active"])
     clean = {"riccati": results["clean_riccati"], "baseline": results["clean_baseline"]}
     figs = {
         "fig14_modified.png": op.fig_modified_trajectory(clean),

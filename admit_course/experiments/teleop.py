@@ -464,7 +464,7 @@ def _line(value, ok: bool) -> dict:
     return {"value": value, "ok": bool(ok)}
 
 
-def acceptance(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
+def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
     """The acceptance lines of one pushed run (each a boolean with its value): no stop, no clip, no funnel
     violation, the pushed joints bent, their steady estimate error, the unpushed joints still, all back after the push."""
     M = cfg["metrics"]
@@ -565,7 +565,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
         # 3. what each piece adds, the rho_inf sweep, the sustained contact, the sensitivity table
         metrics["ablation"] = ablation(cfg, op, bases, models["identified"], fit.friction, metrics, save, progress)
         metrics["sensitivity"] = sensitivity(cfg, op, bases, viewer, ex, push, save, progress)
-    metrics["acceptance"] = acceptance_lines(metrics, cfg, op, urdf_model, push)
+    metrics["acceptance"] = all_lines(metrics, cfg, op, urdf_model, push)
     metrics["acceptance_all_ok"] = all(v["ok"] for v in metrics["acceptance"].values())
     metrics["acceptance_failed"] = [k for k, v in metrics["acceptance"].items() if not v["ok"]]
     _write_outputs(cfg, op, saved, metrics, out, urdf_model)
@@ -573,12 +573,12 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     return metrics
 
 
-def acceptance_lines(metrics: dict, cfg: dict, op: Operator, model, push: dict) -> dict:
+def all_lines(metrics: dict, cfg: dict, op: Operator, model, push: dict) -> dict:
     """Every line: per acceptance run (``nominal``, ``nominal_noisy``, ``payload``, ``payload_noisy``)
-    the seven of :func:`acceptance`, the no-remedy run's estimate line reported false, and the mapping's two."""
+    the seven of :func:`run_lines`, the no-remedy run's estimate line reported false, and the mapping's two."""
     acc = {}
     for name, r in RUNS.items():
-        lines = acceptance(metrics["runs"][name], cfg, push, r.noise)
+        lines = run_lines(metrics["runs"][name], cfg, push, r.noise)
         if name == "no_remedy":
             est = next(k for k in lines if "estimate" in k)
             acc[f"no_remedy.{est}_reported_false"] = _line(lines[est]["value"], not lines[est]["ok"])
