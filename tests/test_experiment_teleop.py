@@ -187,5 +187,6 @@ def test_the_replay_is_one_self_contained_page(short_run):
     rc, m, out = short_run
     html = (out / "teleop_replay.html").read_text()
     assert m["replay"]["bytes"] == len(html.encode()) and m["replay"]["frames"] == m["animation"]["frames"]
-    assert "new MeshCat.Viewer(" in html and html.count("handle_command_bytearray") == m["replay"]["commands"]
+    assert "new MeshCat.Viewer(" in html
+    assert html.count("viewer.handle_command_bytearray(new Uint8Array(b))") == m["replay"]["commands"]
     assert "<script src" not in html and "<link" not in html        # nothing fetched from elsewhere
