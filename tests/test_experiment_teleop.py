@@ -92,6 +92,10 @@ def test_the_idle_arm_is_run_with_a_warning_giving_its_travel(cfg):
     with pytest.warns(UserWarning, match=r"the operator's left wrist travels 0\.0\d\d m peak to peak"):
         op = TP.load_operator(c)
     assert op.info["mirrored"] is True and op.info["warning"]
+    with Baxter(arm="right", active=ARM_JOINTS) as b:
+        lines = TP.travel(op, b.model, c)                     # the mapping's two lines fail on the idle arm
+    assert not lines["gripper_travel_ge_0.3m"]["ok"] and lines["gripper_travel_ge_0.3m"]["value"] < 0.3
+    assert not lines["joints_moving_ge_0.3rad_at_least_3"]["ok"]
 
 
 def test_an_unknown_recording_is_refused_with_the_valid_ones(cfg, tmp_path, capsys):
