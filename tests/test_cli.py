@@ -47,7 +47,7 @@ def test_experiment_without_a_name_says_so(capsys):
 
 def test_demo_too_short_is_a_clear_error(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--duration", "0.5", "--quiet"]) == 2
-    assert "demo duration must be > 1 s" in capsys.readouterr().err
+    assert "demo duration (--duration) must be a finite number > 1" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- Ctrl-C
@@ -87,10 +87,74 @@ def test_interrupt_is_one_line_and_exit_130(monkeypatch, capsys, exc):
     assert len(err.splitlines()) == 1 and "interrupted" in err
 
 
-def test_other_system_errors_are_not_swallowed(monkeypatch):
+def test_other_system_errors_are_internal_errors_in_one_line(monkeypatch, capsys):
     _fake_command(monkeypatch, lambda: SystemError("a real bug"))
-    with pytest.raises(SystemError, match="a real bug"):
-        main(["boom"])
+    assert main(["boom"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("internal error: SystemError: a real bug at test_cli.py:")
+    assert "please report it" in err
+
+
+@pytest.mark.parametrize("exc, code, start", [
+    (lambda: KeyError("funnel"), 3, "internal error: KeyError: 'funnel' at test_cli.py:"),
+    (lambda: AttributeError("no attribute 'x'"), 3, "internal error: AttributeError: no attribute 'x'"),
+    (lambda: AssertionError(), 3, "internal error: AssertionError:  at test_cli.py:"),
+    (lambda: MemoryError("Unable to allocate 191. GiB"), 2, "error: out of memory (Unable to allocate 191. GiB)"),
+    (lambda: TypeError("forces must be a sequence"), 2, "error: forces must be a sequence"),
+    (lambda: ValueError("line one\nline two"), 2, "error: line one line two"),
+])
+def test_every_failure_is_one_line(monkeypatch, capsys, exc, code, start):
+    """Before: a KeyError, a MemoryError or any exception outside a few types ended in a traceback."""
+    _fake_command(monkeypatch, exc)
+    assert main(["boom"]) == code
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(start), err
+    assert ("please report it" in err) == (code == 3)
+
+
+_LAUNCH = """
+import sys, time, types
+from admit_course import cli
+
+mod = types.ModuleType("admit_course.commands.hold")
+mod.HELP = "holds"
+mod.add_arguments = lambda p: None
+
+class Finalized:
+    def __del__(self):
+        print("ready", flush=True)
+        time.sleep(30)          # a Ctrl-C here raises inside a finalizer: Python can only ignore it
+
+def run(args):
+    if sys.argv[1] == "c-call":
+        print("ready", flush=True)
+        sum(range(10 ** 12))    # C code holding the interpreter for minutes, never checking signals
+    else:
+        Finalized()
+        time.sleep(120)
+    return 0
+
+mod.run = run
+sys.modules["admit_course.commands.hold"] = mod
+cli.COMMANDS["hold"] = "hold"
+cli.exit_now(cli.launch(["hold"]))
+"""
+
+
+@pytest.mark.parametrize("case", ["c-call", "finalizer"])
+def test_ctrl_c_ends_a_command_the_interpreter_cannot_interrupt(tmp_path, case):
+    """Before: a Ctrl-C during a C call that holds the interpreter (PyBullet loading meshes for
+    seconds) waited for the call to return, and one raised inside a finalizer was printed as
+    'Exception ignored' and lost: the command ran on to its end with exit 0."""
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-c", _LAUNCH, case], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip() == "interrupted (Ctrl-C)", err
 
 
 @pytest.mark.parametrize("delay", [3.0, 9.0])
@@ -160,14 +224,21 @@ def test_a_failed_rerun_leaves_no_old_summary(tmp_path, capsys, monkeypatch):
         (folder / "metrics.json").write_text('{"half')   # interrupted while writing
         raise RuntimeError("simulation diverged")
 
+    def ok(config, folder, progress=True):
+        (folder / "metrics.json").write_text('{"new": true}')
+        return {"new": True}
+
     _paper_experiments_only(monkeypatch)
     monkeypatch.setattr(demo, "run_demo", demo_ok)
-    first = next(iter(experiments.available()))
+    first, *others = experiments.available()
     monkeypatch.setattr(experiments.available()[first], "run", dies)
+    for name in others:   # the parts run side by side: the others end, each with its metrics.json
+        monkeypatch.setattr(experiments.available()[name], "run", ok)
     assert main(["reproduce", "--out", str(out), "--quiet"]) == 2
     assert "simulation diverged" in capsys.readouterr().err
     assert not (out / "summary.json").exists() and not (out / first / "metrics.json").exists()
-    assert json.loads((out / "demo" / "metrics.json").read_text()) == {"new": True}   # the finished run's
+    assert json.loads((out / "demo" / "metrics.json").read_text()) == {"new": True}   # the finished runs'
+    assert all(json.loads((out / name / "metrics.json").read_text()) == {"new": True} for name in others)
     # experiment: the same for its metrics.json, and a complete run writes it last, atomically
     (out / "tracking" / "metrics.json").write_text('{"old": true}')
     monkeypatch.setattr(experiments.get("tracking"), "run", dies)
@@ -196,12 +267,14 @@ def test_command_line_mistakes_are_one_line(argv, match, capsys):
     assert len(err) == 1 and __import__("re").search(match, err[0]), err
 
 
-def test_a_failed_demo_rerun_leaves_no_old_metrics(tmp_path, capsys):
+def test_a_refused_demo_rerun_leaves_the_previous_run_whole(tmp_path, capsys):
+    """A rerun refused before it starts touches nothing: the previous run's five files stay, one set."""
     assert main(["demo", "--out", str(tmp_path), "--duration", "1.1", "--quiet"]) == 0
-    assert (tmp_path / "metrics.json").is_file()
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
     assert main(["demo", "--out", str(tmp_path), "--duration", "1e12", "--quiet"]) == 2
-    assert "cannot be allocated" in capsys.readouterr().err
-    assert not (tmp_path / "metrics.json").exists()
+    assert "demo duration (--duration) must be at most 3600 s" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert json.loads((tmp_path / "metrics.json").read_text())["duration_s"] == pytest.approx(1.1)
 
 
 def test_interrupt_while_the_commands_are_imported_is_one_line(monkeypatch, capsys):
@@ -238,3 +311,61 @@ def test_an_error_while_an_experiment_runs_names_the_configuration(monkeypatch, 
     err = capsys.readouterr().err.strip()
     assert err == f"error: {cfg}: experiment 'tracking' stopped: reset: q['e1'] = 5.0 is outside the joint limits"
     assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+# ----------------------------------------------------------------------------- everything checked before anything is touched
+@pytest.mark.parametrize("duration", ["inf", "nan", "1e300", "1e5", "0.5"])
+def test_a_bad_demo_duration_touches_no_file(tmp_path, capsys, duration):
+    """Before: demo --duration inf failed only after D/metrics.json was removed and D/baxter.png
+    rewritten."""
+    out = tmp_path / "D"
+    out.mkdir()
+    for name in ("metrics.json", "baxter.png"):
+        (out / name).write_text(f"previous {name}")
+    assert main(["demo", "--out", str(out), "--duration", duration, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--duration" in err[0], err
+    assert sorted(p.name for p in out.iterdir()) == ["baxter.png", "metrics.json"]
+    assert all((out / n).read_text() == f"previous {n}" for n in ("metrics.json", "baxter.png"))
+
+
+def test_demo_outputs_are_one_set(tmp_path, monkeypatch):
+    """A demo that fails after its simulation leaves the previous run's five files, not a new
+    image beside old metrics."""
+    import admit_course.commands.demo as demo
+
+    out = tmp_path / "D"
+    out.mkdir()
+    for name in demo.OUTPUTS:
+        (out / name).write_text("previous")
+
+    def broken(*a, **k):
+        raise RuntimeError("figure failed")
+
+    monkeypatch.setattr(demo, "tracking_figure", broken)
+    with pytest.raises(RuntimeError, match="figure failed"):
+        demo.run_demo(out, duration=1.2, progress=False)
+    assert sorted(p.name for p in out.iterdir()) == sorted(demo.OUTPUTS)
+    assert all((out / n).read_text() == "previous" for n in demo.OUTPUTS)
+
+
+@pytest.mark.parametrize("jobs", ["-3", "0", "x", "1.5"])
+def test_book_jobs_are_checked_before_anything_is_staged(tmp_path, capsys, jobs):
+    """Before: a bad --jobs was found by Sphinx, after the chapters were staged."""
+    with pytest.raises(SystemExit) as exc:
+        main(["book", "--out", str(tmp_path / "b"), "--jobs", jobs])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--jobs" in err and "whole number >= 1 or 'auto'" in err
+    assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("runs", ["0", "-5", "1000000"])
+def test_experiment_runs_are_checked_before_anything_is_touched(tmp_path, capsys, monkeypatch, runs):
+    from admit_course import experiments
+
+    monkeypatch.setattr(experiments.get("robustness"), "run", lambda *a, **k: pytest.fail("the experiment ran"))
+    (tmp_path / "metrics.json").write_text("previous")
+    assert main(["experiment", "robustness", "--out", str(tmp_path), "--runs", runs]) == 2
+    assert "--runs must be a whole number from 1 to 100,000" in capsys.readouterr().err
+    assert (tmp_path / "metrics.json").read_text() == "previous"

@@ -61,6 +61,10 @@ NAME = "teleop"
 CONFIG = "data/experiments/teleop.toml"
 #: the recordings of the course (``--recording NAME``: ``data/kinect/NAME.csv``)
 RECORDINGS = "data/kinect"
+#: runs kept in memory at once by :func:`run` (every run is kept until the outputs are written): two
+#: excitations, five acceptance runs, one without contact, four ablation rows, eight of the ρ∞ sweep,
+#: two of the sustained contact, eight of the sensitivity table
+RUNS_HELD = 30
 
 
 def recording_names(cfg: dict) -> list[str]:

@@ -20,7 +20,10 @@ recording's length) starts with the file it came from (``Recording.meta["source"
 """
 from __future__ import annotations
 
+import copy
+import os
 from collections import Counter
+from pathlib import Path
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -161,7 +164,7 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
                       tuning: KalmanTuning | None = None, smoother: bool = True,
                       margin: float = DEFAULT_MARGIN, min_sin: float = MIN_SIN,
                       human_arm: str | None = None, max_gap: float = MAX_GAP, gaps: str = "refuse",
-                      max_joint_speed: float | None = MAX_JOINT_SPEED) -> TeleopTrajectory:
+                      max_joint_speed: float | None = MAX_JOINT_SPEED, ends: str = "refuse") -> TeleopTrajectory:
     """Recording (path or :class:`Recording`) -> :class:`TeleopTrajectory` for Baxter's ``arm``.
 
     Parameters
@@ -183,6 +186,9 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
         and every clipping counted in the report (``clipped``, ``clip_summary``).
     max_gap, gaps : s, and "refuse" | "hold": a gap longer than ``max_gap`` is refused or the
         target held across it (:func:`admit_course.teleop.conditioning.condition`).
+    ends : "refuse" | "trim": an arm untracked over the recording's first or last ``max_gap``
+        seconds or more is refused, or the recording cut to where it is tracked (the kept range in
+        ``report["conditioning"]["trimmed"]``; :func:`admit_course.teleop.conditioning.condition`).
     max_joint_speed : m/s, a sample of one of the arm's Kinect joints farther from its last
         plausible one than this speed allows is removed and bridged, and counted in
         ``report["jumps"]`` (:func:`admit_course.teleop.skeleton.reject_jumps`); ``None``: kept.
@@ -211,7 +217,7 @@ def teleop_trajectory(path_or_recording, arm: str = "right", rate: float = 1000.
     try:
         cond = condition(rec.t - rec.t[0], ang.q, valid, rate=rate, missing=missing,
                          tuning=tuning or DEFAULT_TUNING, smoother=smoother, names=ANGLE_NAMES, max_gap=max_gap,
-                         gaps=gaps)
+                         gaps=gaps, ends=ends)
     except ConditioningError as exc:     # the recording's content: name the file
         if not where:
             raise
@@ -258,11 +264,44 @@ def teleop_reference(path_or_recording, arm: str = "right", active=("e1", "w0"),
     ``smoother``, ``margin``, ``human_arm``, ``max_gap``, ``gaps``, ``max_joint_speed``).
     """
     active = check_active_joints(active)
-    traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
-    q, qd, qdd = traj.columns(active)
-    report = dict(traj.report)
-    report["active"] = list(active)
-    return SampledReference(traj.t, q, qd, qdd), report
+    key = _reference_key(path_or_recording, arm, active, rate, kwargs)
+    hit = _REFERENCES.get(key) if key is not None else None
+    if hit is None:
+        traj = teleop_trajectory(path_or_recording, arm, rate, **kwargs)
+        q, qd, qdd = traj.columns(active)
+        report = dict(traj.report)
+        report["active"] = list(active)
+        hit = (traj.t, q, qd, qdd, report)
+        if key is not None:
+            if len(_REFERENCES) >= _REFERENCES_KEPT:
+                _REFERENCES.pop(next(iter(_REFERENCES)))
+            _REFERENCES[key] = hit
+    t, q, qd, qdd, report = hit
+    return SampledReference(t.copy(), q.copy(), qd.copy(), qdd.copy()), copy.deepcopy(report)
+
+
+#: the references of recording files made in this process, by :func:`_reference_key`: a run that
+#: asks again for the same file (unchanged) with the same arguments gets a copy of the same numbers
+#: instead of conditioning the recording again (a Kalman smoother per angle, about a second)
+_REFERENCES: dict = {}
+_REFERENCES_KEPT = 8
+
+
+def _reference_key(source, arm, active, rate, kwargs):
+    """The memo's key of a reference of a recording *file*: its path, size and modification time
+    and the arguments; ``None`` (made afresh) for a :class:`Recording` or an argument that is not
+    plain data."""
+    if not isinstance(source, (str, os.PathLike)):
+        return None
+    plain = (str, int, float, bool, type(None))
+    if not isinstance(rate, plain) or not all(isinstance(v, plain) for v in kwargs.values()):
+        return None
+    try:
+        path = Path(source).resolve()
+        st = path.stat()
+    except OSError:
+        return None
+    return (str(path), st.st_size, st.st_mtime_ns, arm, tuple(active), rate, tuple(sorted(kwargs.items())))
 
 
 # ----------------------------------------------------------------------------- §IV-A metrics

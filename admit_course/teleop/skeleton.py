@@ -16,7 +16,8 @@ takes ``fmt``):
     The NTU RGB+D ``.skeleton`` text format: frame count, then per frame a body count and per
     body one line of 10 body fields, a joint count (25) and 25 lines of 12 joint fields
     (``x y z depthX depthY colorX colorY orientW orientX orientY orientZ state``). It has no
-    timestamps: frames are taken 1/30 s apart.
+    timestamps: frames are taken 1/30 s apart. A file holding more frames than its count says is
+    refused, naming both (a count too high is a truncated file, also refused).
 ``"admit"``
     The project's own format (files in ``data/recordings/``): ``#``-comment lines first (the
     first is ``# admit-course skeleton v1``; ``# key: value`` lines are metadata), one header
@@ -24,7 +25,8 @@ takes ``fmt``):
     (``t`` in seconds). Written by :func:`save_recording`.
 
 Every loader raises :class:`SkeletonFormatError` (a ``ValueError``) naming the file, the line
-and what was wrong (field count, non-numeric field, bad state, truncated file).
+and what was wrong (field count, non-numeric field, bad state, truncated file). A file larger than
+:data:`MAX_RECORDING_BYTES` is refused before it is read.
 
 **Timestamps in the wrong unit.** A file's timestamps are read in its format's unit (Kinect
 ticks of 100 ns for ``"kinect_csv"``, seconds for ``"admit"``) and the median frame interval is
@@ -55,7 +57,7 @@ __all__ = [
     "JOINTS", "JOINT_INDEX", "N_JOINTS", "NOT_TRACKED", "INFERRED", "TRACKED", "KINECT_TICK",
     "SkeletonFormatError", "TimeUnitError", "Recording", "load_recording", "load_kinect_csv", "load_ntu",
     "load_admit", "save_recording", "detect_format", "TIME_UNITS", "FRAME_RATE_RANGE", "MAX_JOINT_SPEED",
-    "reject_jumps", "frame_rate_problem", "RESERVED_META",
+    "reject_jumps", "frame_rate_problem", "RESERVED_META", "MAX_RECORDING_BYTES",
 ]
 
 #: Kinect v2 joint names, in the SDK's ``JointType`` order (index = position in this tuple).
@@ -221,11 +223,19 @@ def detect_format(path: str | Path) -> str:
     raise SkeletonFormatError(f"{path}: cannot detect the skeleton format from its first line {first[:60]!r}")
 
 
+#: largest recording read (bytes): an hour of the Kinect CSV at 30 Hz is about 90 MB
+MAX_RECORDING_BYTES = 512 << 20
+
+
 def _read_text(path: Path) -> str:
     if not path.is_file():
         raise FileNotFoundError(f"skeleton file not found: {path}")
-    if path.stat().st_size == 0:
+    size = path.stat().st_size
+    if size == 0:
         raise SkeletonFormatError(f"{path}: file is empty")
+    if size > MAX_RECORDING_BYTES:
+        raise SkeletonFormatError(f"{path}: {size / 2**20:.0f} MiB, more than a recording may be "
+                                  f"({MAX_RECORDING_BYTES / 2**20:.0f} MiB, over five hours of Kinect frames): not read")
     try:
         return path.read_text(encoding="utf-8-sig")  # a byte-order mark is dropped
     except UnicodeDecodeError as exc:
@@ -436,6 +446,9 @@ def load_ntu(path: str | Path, body: int = 0) -> Recording:
         return int(f[0])
 
     n_frames = ints("the frame count")
+    if n_frames > len(lines):   # every frame takes at least one line (its body count)
+        raise SkeletonFormatError(f"{path}: line 1 says {n_frames} frame(s), but the file has {len(lines)} lines: "
+                                  f"truncated file, or a wrong count")
     P, S = [], []
     for k in range(n_frames):
         n_bodies = ints(f"the body count of frame {k}")
@@ -460,7 +473,36 @@ def load_ntu(path: str | Path, body: int = 0) -> Recording:
         S.append(st)
     if n_frames == 0:
         raise SkeletonFormatError(f"{path}: no frames")
+    rest = next((k for k in range(pos_[0], len(lines)) if lines[k]), None)
+    if rest is not None:   # more content than the header's frame count: count the frames it holds
+        raise SkeletonFormatError(f"{path}: line 1 says {n_frames} frame(s), but the file holds "
+                                  f"{_count_ntu_frames(lines)} (line {rest + 1} starts what the count leaves out)")
     return _make(path, np.arange(n_frames) * NTU_FRAME_PERIOD, P, S, "ntu", {"body": body})
+
+
+def _count_ntu_frames(lines: list[str]) -> str:
+    """The number of frames an NTU file's lines hold (after its count line), read by structure
+    (a body count, then per body a body line, a joint count and that many joint lines); a number
+    with ``"at least"`` if the lines stop making frames part-way."""
+    n = 0
+    body = [ln for ln in lines[1:] if ln]
+    k = 0
+    while k < len(body):
+        f = body[k].split()
+        if len(f) != 1 or not f[0].isdigit():
+            return f"at least {n}"
+        k += 1
+        for _ in range(int(f[0])):
+            if k + 1 >= len(body):
+                return f"at least {n}"
+            jf = body[k + 1].split()
+            if len(jf) != 1 or not jf[0].isdigit():
+                return f"at least {n}"
+            k += 2 + int(jf[0])
+        if k > len(body):
+            return f"at least {n}"
+        n += 1
+    return str(n)
 
 
 def _admit_header() -> list[str]:
