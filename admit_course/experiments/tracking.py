@@ -36,7 +36,7 @@ from admit_course.control.adaptive import AdaptiveNN, NNGains, PrescribedPerform
 from admit_course.control.pid import IndependentJointPID
 from admit_course.experiments import REPO_ROOT
 from admit_course.loop.metrics import overshoot_pct, tracking_metrics
-from admit_course.control.performance import Funnel
+from admit_course.control.performance import Funnel, funnel_from
 from admit_course.teleop.reference import SinusoidReference
 from admit_course.loop.simulate import MeasurementNoise, SimResult, simulate
 
@@ -67,11 +67,6 @@ def run_name(kind: str, scenario: str = "nominal") -> str:
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; expected one of {SCENARIOS}")
     return kind if scenario == "nominal" else f"{kind}_{scenario}"
-
-
-def funnel_from(cfg: dict) -> Funnel:
-    f = cfg["funnel"]
-    return Funnel(f["rho0"], f["rho_inf"], f["p"], f["sigma"], f.get("near", "initial"))
 
 
 class ShiftedReference:
@@ -198,7 +193,7 @@ def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None 
     ``payload_mass`` (kg) replaces the configured payload's mass; ``observer``: a dict
     ``{"omega": rad/s, "discretization": ..., "cutoff": rad/s}`` to feed eq. (35)'s τ̂_ext from the
     Riccati momentum observer (on the nominal model) instead of 0, through a first-order low-pass of
-    that cut-off (Experiment C's ``LowPassEstimate``; none without ``cutoff``); ``noise`` on the measurement; ``q0`` replaces
+    that cut-off (:class:`~admit_course.estimation.corrections.LowPassEstimate`; none without ``cutoff``); ``noise`` on the measurement; ``q0`` replaces
     the configuration's start. The result's ``meta["config"]`` is the configuration it ran with
     and ``meta["scenario"]`` the scenario, so that :func:`metrics_of` needs nothing else.
     """
@@ -218,7 +213,7 @@ def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None 
                                                   backend=cfg.get("backend", "numba"))
             hat = obs.tau_hat
             if np.isfinite(observer.get("cutoff", np.inf)):
-                from admit_course.experiments.admittance import LowPassEstimate
+                from admit_course.estimation.corrections import LowPassEstimate
 
                 hat = LowPassEstimate(obs.tau_hat, observer["cutoff"], plant.dt, plant.n)
         ctrl = make_controller(kind, cfg, plant.dt, tau_ext_hat=hat)
@@ -315,12 +310,12 @@ def simulate_all(config: dict, progress: bool = False, duration: float | None = 
                  scenarios=SCENARIOS, workers: int | None = None) -> dict:
     """All runs of Experiment B: run name (:func:`run_name`) → SimResult, for every controller in
     every scenario of ``scenarios``; one after the other, or spread over a dask ``LocalCluster``
-    of ``workers`` processes (:func:`admit_course.experiments.robustness.map_runs`)."""
+    of ``workers`` processes (:func:`admit_course.loop.studies.map_runs`)."""
     pairs = [(kind, s) for s in scenarios for kind in CONTROLLERS]
     if workers is None:
         return {run_name(k, s): run_one(k, config, scenario=s, duration=duration, progress=progress)[0]
                 for k, s in pairs}
-    from admit_course.experiments.robustness import map_runs
+    from admit_course.loop.studies import map_runs
 
     res = map_runs(_simulate_task, [{"kind": k, "config": config, "scenario": s, "duration": duration}
                                     for k, s in pairs], workers=workers, progress=progress, desc="experiment B")
