@@ -5,7 +5,7 @@ A notebook (its markdown and its code) holds none of: ``tests/``, ``benchmarks/`
 plumbing lives in ``admit_course.notebook``; what a chapter checks is called a requirement, a
 tolerance, "what we check".
 
-:data:`NOT_YET` lists the notebooks another author is rewriting, with what they still hold; the
+:data:`NOT_YET` lists notebooks that still hold such a word, with the words (none does); the
 test checks the list is exact (a notebook cleaned, or a new word in it, fails until the list is
 updated), so it cannot hide a regression.
 """
@@ -19,10 +19,7 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-
 WORDS = ("tests/", "benchmarks/", "matplotlib.use", "_client", "_pybullet", "acceptance", "noqa")
 
 #: notebooks being rewritten by their own author (the capstone, the full arm): the words they hold
-NOT_YET = {
-    "09_admittance_experiment.ipynb": {"matplotlib.use", "acceptance"},
-    "10_full_arm.ipynb": {"tests/", "benchmarks/", "_pybullet", "acceptance", "noqa"},
-}
+NOT_YET: dict[str, set[str]] = {}
 
 
 def words_in(path: Path) -> dict[str, list[int]]:

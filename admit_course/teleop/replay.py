@@ -13,10 +13,11 @@ process is started.
 from __future__ import annotations
 
 import base64
-import os
 from pathlib import Path
 
 import numpy as np
+
+from admit_course import atomic
 
 __all__ = ["replay_commands", "write_replay_html"]
 
@@ -102,9 +103,7 @@ def write_replay_html(path, model, res, gripper: str, fps: float = 15.0) -> dict
             "</head><body><div id=\"meshcat-pane\"></div>\n<script>\n" + js + "\n</script>\n<script>\n"
             "var viewer = new MeshCat.Viewer(document.getElementById(\"meshcat-pane\"));\n" + calls +
             "</script></body></html>\n")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(html)
-    os.replace(tmp, path)
+    atomic.write_text(path, html)
     frames = sum(1 for c in cmds if type(c).__name__ == "SetAnimation")
     return {"path": str(path), "bytes": path.stat().st_size, "commands": len(cmds),
             "frames": int(np.floor((res.t[-1] - res.t[0]) * fps + 1e-9)) + 1 if frames else 0}
