@@ -74,9 +74,10 @@ def chapters(root: Path) -> list[Path]:
         raise BookError(f"no chapter notebooks ({CHAPTER_GLOB}) in {root / 'notebooks'}")
     seen: dict[str, Path] = {}
     for nb in nbs:
-        if nb.name[:2] in seen:
-            raise BookError(f"two chapters numbered {nb.name[:2]}: {seen[nb.name[:2]].name}, {nb.name}")
-        seen[nb.name[:2]] = nb
+        number = nb.name.split("_", 1)[0]          # "03", or "03b" for a chapter beside 03
+        if number in seen:
+            raise BookError(f"two chapters numbered {number}: {seen[number].name}, {nb.name}")
+        seen[number] = nb
     return nbs
 
 

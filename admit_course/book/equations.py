@@ -229,7 +229,8 @@ def _headings(md, text: str, slugs: dict) -> list[tuple[int, str, str, int]]:
 
 
 def _chapter_no(path: Path) -> str:
-    return path.name[:2]
+    """The chapter's number: the file name before its first ``_`` ("03", "03b")."""
+    return path.name.split("_", 1)[0]
 
 
 def _label(chapter: str, title: str, level: int) -> str:
