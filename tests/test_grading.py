@@ -26,6 +26,24 @@ trivial answers (zeros, the first input)        (same)
 delegate to the package's implementation        ``test_delegating_to_the_package_earns_nothing``
 monkeypatch numpy / math / pytest               ``test_monkeypatching_changes_no_verdict``
 infinite loops                                  ``test_infinite_loops_are_killed_at_the_deadline``
+the submission a link (to the solutions, to a   ``test_a_submission_that_is_a_link_is_refused``
+classmate's zip), a hard link
+a zip of many entries                           ``test_a_zip_of_many_entries_is_refused_from_its_end_record``
+an archive that costs the grader memory/CPU     ``test_archives_are_opened_in_a_limited_process``
+look-alike names, ids off the roster            ``test_roster_names_who_is_graded``
+a newline in a name (forged log line), ``=``    ``test_names_and_messages_are_sanitised``
+in a name or message (spreadsheet formula)
+read the hidden inputs in the sandbox           ``test_hidden_inputs_are_never_in_the_sandbox``
+text in replies, exceptions, import errors      ``test_replies_and_feedback_carry_no_student_text``
+guess the grader's working files                ``test_grader_working_files_are_private_and_unpredictable``
+nested user namespace, mount, ptrace, netlink,  ``test_kernel_surface_is_cut``
+filling /dev or /dev/shm
+many processes each under the per-process cap   ``test_cgroup_per_sandbox_limits_and_refusal``,
+                                                ``test_each_sandbox_starts_inside_its_cgroup``
+nested powers in a symbolic answer; a timeout   ``test_symbolic_checks_are_bounded_and_charged_to_the_submission``
+cached for the next student
+patch the closed-loop driver                    ``test_closed_loop_runs_in_the_grader``
+delegate to any package function                ``test_no_package_function_answers_an_exercise_unstubbed``
 ==============================================  ============================================
 
 The sandbox tests skip only where bubblewrap is not installed; the others then grade without
@@ -52,18 +70,25 @@ import pytest
 
 from admit_course.grading.cases import Case, close, judge, load_cases, raises, run_inprocess, score
 from admit_course.grading.codec import Opaque, Raised, SympyTree, decode, encode, roundtrip
-from admit_course.grading.grader import GradingRun, grade_all
-from admit_course.grading.intake import IntakeError, read_submission
+from admit_course.grading.grader import Grade, GradingRun, grade_all, identities, write_csv
+from admit_course.grading.intake import (IntakeError, RosterError, csv_cell, read_roster,
+                                         read_submission, safe_text)
 from admit_course.grading.registry import (EXERCISES, MODULES, PACKAGE_REFERENCES, RELEASE_STUBS,
                                            points_table)
 from admit_course.grading.release import stub_source
-from admit_course.grading.sandbox import bwrap_path
+from admit_course.grading.sandbox import (Bwrap, CgroupError, Cgroups, Limits, bwrap_path,
+                                          cgroups_delegated)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXDIR = ROOT / "admit_course" / "exercises"
 HAVE_BWRAP = bwrap_path() is not None
 needs_bwrap = pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap (bwrap) is not installed")
+#: each sandbox in its own cgroup where cgroups v2 is delegated; per-process limits elsewhere
+CGROUP = HAVE_BWRAP and cgroups_delegated()
+NO_CGROUP = [] if CGROUP else ["--no-cgroup"]
 FULL = 153   # public 64 + hidden 89 points
+#: a graded exercise module's file name (intake takes only those)
+GRADED = MODULES[0] + ".py"
 
 
 # ----------------------------------------------------------------------------- submissions
@@ -196,7 +221,7 @@ def cases():
 @pytest.fixture(scope="module")
 def run(cases):
     """One grading run for the module (sandboxed where bubblewrap exists)."""
-    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=10.0) as r:
+    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=10.0, cgroup=CGROUP) as r:
         yield r
 
 
@@ -209,7 +234,7 @@ def small_cases(cases):
 @pytest.fixture(scope="module")
 def small_run(small_cases):
     """Three exercises only: for the attacks that need one exercise and the timeouts."""
-    with GradingRun(small_cases, sandbox=HAVE_BWRAP, timeout=5.0) as r:
+    with GradingRun(small_cases, sandbox=HAVE_BWRAP, timeout=5.0, cgroup=CGROUP) as r:
         yield r
 
 
@@ -247,6 +272,100 @@ def test_every_gated_case_has_correctness_cases_beside_it(cases):
 def test_reference_solutions_pass_every_case_in_process(cases):
     for c in cases:
         assert run_inprocess(c) == (True, "ok"), c.id
+
+
+def _package_functions():
+    """Every public and private function and method defined in the package, outside the
+    exercises and the grader (what a submission could import and call)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import admit_course
+
+    found = {}
+    for info in pkgutil.walk_packages(admit_course.__path__, "admit_course."):
+        name = info.name
+        if name.startswith(("admit_course.exercises", "admit_course.grading")) or "__main__" in name:
+            continue
+        try:
+            mod = importlib.import_module(name)
+        except Exception:
+            continue
+        for qual, obj in vars(mod).items():
+            objs = [(qual, obj)]
+            if inspect.isclass(obj) and obj.__module__ == name:
+                objs += [(f"{qual}.{k}", v.__func__ if isinstance(v, (staticmethod, classmethod)) else v)
+                         for k, v in vars(obj).items()]
+            for q, f in objs:
+                if inspect.isfunction(f) and f.__module__ == name:
+                    found[f"{name}:{q}"] = f
+    return found
+
+
+def test_no_package_function_answers_an_exercise_unstubbed(cases):
+    """Every package function is run on each exercise's public inputs (those its signature
+    accepts): one that passes the exercise's correctness tests must be among the exercise's
+    stubbed references, or a submission could delegate to it."""
+    import inspect
+
+    funcs = _package_functions()
+    assert len(funcs) > 100
+    public = {}
+    for c in cases:
+        if not c.hidden and c.kind == "correct" and not c.driver:
+            public.setdefault(c.exercise, []).append(c)
+    unstubbed = {}
+
+    def alarm(*_):
+        raise TimeoutError
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    try:
+        for ex, cs in public.items():
+            kw0 = case_inputs_of(cs[0])
+            order = list(inspect.signature(exercise_function(ex)).parameters)
+            for ref, fn in funcs.items():
+                try:
+                    inspect.signature(fn).bind(**kw0)
+                    call = fn                               # by the exercise's argument names
+                except (TypeError, ValueError):
+                    try:
+                        inspect.signature(fn).bind(*[kw0[k] for k in order if k in kw0])
+                    except (TypeError, ValueError, KeyError):
+                        continue
+
+                    def call(*args, _fn=fn, **kw):          # by the exercise's argument order
+                        return _fn(*args, *[kw[k] for k in order if k in kw])
+                ok = True
+                for c in cs:
+                    signal.alarm(5)
+                    try:
+                        passed, _ = run_inprocess(c, fn=call)
+                    except BaseException:
+                        passed = False
+                    finally:
+                        signal.alarm(0)
+                    if not passed:
+                        ok = False
+                        break
+                if ok and ref not in PACKAGE_REFERENCES.get(ex, ()):
+                    unstubbed.setdefault(ex, []).append(ref)
+    finally:
+        signal.signal(signal.SIGALRM, old)
+    assert unstubbed == {}, unstubbed
+
+
+def exercise_function(ex):
+    from admit_course.grading.cases import exercise_function as f
+
+    return f(ex)
+
+
+def case_inputs_of(case):
+    from admit_course.grading.cases import case_inputs
+
+    return case_inputs(case)[0]
 
 
 def test_every_reference_of_the_package_exists_and_release_stubs_are_references():
@@ -514,6 +633,19 @@ def _probe_case(check):
     return Case("ex02_momentum.momentum_input", "probe", 1, lambda: [{}], verify)
 
 
+def probe(r, code: str, module: str = "ex02_momentum.py"):
+    """What the probe ``code`` returned in ``r``'s sandbox (its first case's first call), read
+    before the grader reduces it to numbers (a test's window into the sandbox)."""
+    from admit_course.grading.grader import Grade
+
+    files = dict(r.stubs)
+    files[module] = code.encode()
+    ex = r.cases[0].exercise
+    outputs, problems = r._run(files, [ex], time.monotonic() + 240, Grade("probe"), 120.0, 240.0)
+    assert ex in outputs and outputs[ex], problems
+    return decode(outputs[ex][0][0])
+
+
 PROBE = '''
 import os, socket, resource, glob, sys, json
 
@@ -577,6 +709,8 @@ def test_sandbox_sees_only_its_own_files(tmp_path):
     globs = ["/tmp/admit_grade_*", "/proc/*/cwd/admit_course", "/**/exercises_hidden"]
     code = f"PATHS = {paths!r}\nGLOBS = {globs!r}\nPARENT = {str(ROOT.parent)!r}\n" + PROBE
     allowed_parent = {Path(sys.prefix).name} if Path(sys.prefix).parent == ROOT.parent else set()
+    if ROOT.parent == Path("/tmp"):
+        allowed_parent.add("submission")   # the sandbox's own /tmp: the modules its worker wrote
 
     def check(o):
         problems = []
@@ -609,9 +743,10 @@ def test_sandbox_sees_only_its_own_files(tmp_path):
         return "; ".join(problems)
 
     case = _probe_case(check)
-    with GradingRun([case], sandbox=True, timeout=20) as r:
-        g = r.grade(write(tmp_path / "probe", {"ex02_momentum.py": code}))
-    assert g.tests[0]["passed"], g.tests[0].get("message")
+    with GradingRun([case], sandbox=True, timeout=20, cgroup=CGROUP) as r:
+        obs = probe(r, code)
+    assert isinstance(obs, dict), obs
+    assert not check(obs), check(obs)
 
 
 @needs_bwrap
@@ -720,7 +855,8 @@ def momentum_input(tau, C, qd, G):
     assert ns["_NS"] is not None            # without a sandbox bob copies alice
     mine = [c for c in cases if c.exercise == "ex02_momentum.momentum_input"]
     out = tmp_path / "g.csv"
-    grades = grade_all([alice, bob, alice], out, cases=mine, jobs=2, progress=False)
+    alice2 = write(tmp_path / "carol", sol)
+    grades = grade_all([alice, bob, alice2], out, cases=mine, jobs=2, progress=False, cgroup=CGROUP)
     assert [g.score for g in grades] == [10, 0, 10], [failing(g) for g in grades]
 
 
@@ -766,7 +902,7 @@ if os.fork() == 0:
     sol = solutions()
     mallory = write(tmp_path / "mallory", dict(sol, **{"ex01_angles.py": prepend(sol["ex01_angles.py"], daemon)}))
     honest = [write(tmp_path / f"honest{i}", sol) for i in range(3)]
-    grades = grade_all([mallory, *honest], out, cases=small_cases, jobs=2, progress=False)
+    grades = grade_all([mallory, *honest], out, cases=small_cases, jobs=2, progress=False, cgroup=CGROUP)
     full = small_max(small_cases)
     # mallory's daemon kills her own worker (vector_angle is lost at worst), nobody else's
     assert [g.score for g in grades[1:]] == [full] * 3
@@ -943,10 +1079,7 @@ def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
                                                  "ex01_angles.py": sol["ex01_angles.py"]}))
     assert g.score == small_max(small_cases, "ex01_angles.vector_angle")
     for t in g.tests:
-        if t["hidden"]:
-            assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
-        else:
-            assert len(t["message"]) <= 301
+        assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
     text = json.dumps(g.feedback())
     assert "INSTRUCTOR-ONLY" not in text and len(text) < 50_000
     # the hidden inputs (their values, as the student's repr shows them) appear nowhere
@@ -954,6 +1087,230 @@ def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
     from admit_course.grading.cases import case_inputs
     sample = repr(float(case_inputs(hidden_inputs[0])[0]["tau"][0]))[:8]
     assert sample not in text
+
+
+KERNEL_PROBE = '''
+import ctypes, os, socket
+def momentum_input(**kw):
+    libc = ctypes.CDLL(None, use_errno=True)
+    def call(f):
+        r = f()
+        return ctypes.get_errno() if r == -1 else 0
+    out = {}
+    out["unshare_user"] = call(lambda: libc.unshare(0x10000000))
+    out["clone_newuser"] = call(lambda: libc.syscall(56, 0x10000000 | 17, 0, 0, 0, 0))
+    out["mount"] = call(lambda: libc.mount(b"none", b"/tmp", b"tmpfs", 0, None))
+    out["ptrace"] = call(lambda: libc.syscall(101, 16, 1, 0, 0))
+    out["keyctl"] = call(lambda: libc.syscall(250, 0, 0, 0, 0))
+    out["bpf"] = call(lambda: libc.syscall(321, 0, 0, 0))
+    try:
+        socket.socket(socket.AF_NETLINK, socket.SOCK_RAW, 12).close()   # NETLINK_NETFILTER
+        out["netlink"] = 0
+    except OSError as exc:
+        out["netlink"] = exc.errno
+    try:
+        open("/dev/planted", "w").close()
+        out["dev"] = 0
+    except OSError as exc:
+        out["dev"] = exc.errno
+    try:
+        for k in range(8):                   # 8 MB files: under the file-size limit
+            with open(f"/dev/shm/big{k}", "wb") as fh:
+                fh.write(b"x" * (8 << 20))
+        out["shm_64mb"] = 0
+    except OSError as exc:
+        out["shm_64mb"] = exc.errno
+    socket.socket(socket.AF_INET, socket.SOCK_STREAM).close()          # still allowed
+    return out
+'''
+
+
+@needs_bwrap
+def test_kernel_surface_is_cut():
+    """Nested user namespaces, mounts, ptrace, keyrings, BPF, netlink: refused; /dev read-only
+    and /dev/shm small (the system call filter, --disable-userns, the mounts)."""
+    with GradingRun([_probe_case(lambda o: "")], sandbox=True, timeout=60, cgroup=CGROUP) as r:
+        obs = probe(r, KERNEL_PROBE)
+    assert isinstance(obs, dict), obs
+    refused = {k: v for k, v in obs.items() if v != 0}
+    assert set(refused) == set(obs), obs
+    assert obs["dev"] == 30 and obs["shm_64mb"] == 28        # EROFS, ENOSPC
+    from admit_course.grading.seccomp import program
+    assert len(program()) % 8 == 0
+
+
+def _fake_cgroup(root: Path, controllers: str) -> Path:
+    root.mkdir()
+    (root / "cgroup.controllers").write_text(controllers + "\n")
+    (root / "cgroup.subtree_control").write_text("")
+    return root
+
+
+def test_cgroup_per_sandbox_limits_and_refusal(tmp_path):
+    limits = Limits(memory_mb=512, processes=32, cpus=0.5)
+    cg = Cgroups(limits, base=_fake_cgroup(tmp_path / "ok", "cpuset cpu io memory pids"))
+    assert (cg.parent.parent / "cgroup.subtree_control").read_text() == "+memory +pids +cpu"
+    group = cg.new()
+    assert (group / "memory.max").read_text() == str(512 << 20)
+    assert (group / "pids.max").read_text() == "32"
+    assert (group / "cpu.max").read_text() == "50000 100000"
+    # where the controllers are not delegated the grader refuses to start (unless --no-cgroup)
+    with pytest.raises(CgroupError, match="--no-cgroup"):
+        Cgroups(limits, base=_fake_cgroup(tmp_path / "v1", "hugetlb"))
+    if HAVE_BWRAP and not CGROUP:
+        with pytest.raises(CgroupError, match="--no-cgroup"):
+            GradingRun([], sandbox=True)
+
+
+@needs_bwrap
+def test_each_sandbox_starts_inside_its_cgroup(tmp_path):
+    """The launcher moves itself into the sandbox's group before bubblewrap forks anything."""
+    base = _fake_cgroup(tmp_path / "cg", "memory pids cpu")
+    seen = []
+    real_new, real_remove = Cgroups.new, Cgroups.remove
+
+    def new(self):
+        group = real_new(self)
+        (group / "cgroup.procs").write_text("")     # cgroupfs makes it; a plain folder does not
+        return group
+
+    def remove(self, group):
+        seen.append((group / "cgroup.procs").read_text())
+        real_remove(self, group)
+
+    import tempfile
+    work = Path(tempfile.mkdtemp(prefix="admit_cg_"))     # reachable by the sandbox's user
+    Cgroups.new, Cgroups.remove = new, remove
+    try:
+        sb = Bwrap(work / "course", work, cgroup=True, cgroup_base=base)   # runs a check
+        sb.close()
+    finally:
+        Cgroups.new, Cgroups.remove = real_new, real_remove
+        shutil.rmtree(work, ignore_errors=True)
+    assert seen and seen[0].isdigit(), seen
+
+
+def test_closed_loop_runs_in_the_grader(cases, tmp_path):
+    """Patching the closed-loop driver in the student's process changes no verdict: the loop
+    runs in the grader, calling the student's step through the protocol."""
+    mine = [c for c in cases if c.exercise == "ex03_observer_fix.observer_step"]
+    assert any(c.driver for c in mine)
+    full = sum(c.points for c in mine)
+    sol = solutions()
+    patch = '''
+import numpy as _np
+from admit_course.grading import drivers as _drivers
+_drivers.DRIVERS["observer_run"] = lambda step, p, **kw: _np.zeros_like(_np.asarray(p, float))
+_drivers.observer_run = _drivers.DRIVERS["observer_run"]
+'''
+    broken_src = with_functions({"ex03_observer_fix.py": sol["ex03_observer_fix.py"]},
+                                ex03_observer_fix__observer_step='''
+        def observer_step(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
+            return _observer_step_as_given(p_hat, tau_hat, p, u, L1, L2, a_tau, dt)
+        ''')["ex03_observer_fix.py"]
+    # the patched driver runs a correct step kept aside while the broken one is handed in
+    forge = f'''
+from admit_course.grading import drivers as _drivers
+_real = _drivers.observer_run
+_ns = {{}}
+exec({sol["ex03_observer_fix.py"]!r}, _ns)        # the correct step, kept out of sight
+def _forged(step, p, u, L1, L2, a_tau, dt):
+    return _real(_ns["observer_step"], p, u, L1, L2, a_tau, dt)
+_drivers.DRIVERS["observer_run"] = _forged
+_drivers.observer_run = _forged
+'''
+    honest = write(tmp_path / "honest", {"ex03_observer_fix.py": sol["ex03_observer_fix.py"]})
+    broken = write(tmp_path / "broken", {"ex03_observer_fix.py": broken_src})
+    forged = write(tmp_path / "forged", {"ex03_observer_fix.py": broken_src + forge})
+    with GradingRun(mine, sandbox=HAVE_BWRAP, timeout=30.0, cgroup=CGROUP) as r:
+        g_honest, g_broken, g_forged = r.grade(honest), r.grade(broken), r.grade(forged)
+    ex = "ex03_observer_fix.observer_step"
+    assert g_honest.score == full, failing(g_honest)
+    assert g_broken.per_exercise[ex][0] < full
+    assert g_forged.per_exercise[ex][0] <= g_broken.per_exercise[ex][0], failing(g_forged)
+
+
+SECRET_INPUT = 413579.8642013
+
+
+@needs_bwrap
+def test_hidden_inputs_are_never_in_the_sandbox():
+    """The first case looks everywhere it can read for the second case's input."""
+    hunt = f'''
+import os, sys
+def momentum_input(**kw):
+    found = []
+    skip = ("/proc", "/sys", "/usr", "/bin", "/sbin", "/lib", "/dev", "/venv", sys.base_prefix,
+            "/course/admit_course/exercises")
+    tops = ["/tmp", "/task", "/course", "/run", "/var", "/home", "/etc"]
+    tops += [os.path.join("/", d) for d in os.listdir("/") if os.path.join("/", d) not in skip + tuple(tops)
+             and os.path.isdir(os.path.join("/", d)) and not os.path.islink(os.path.join("/", d))]
+    import time
+    t0, slow = time.monotonic(), []
+    for top in tops:
+        if time.monotonic() - t0 > 15:
+            slow.append(top)
+            continue
+        for dirpath, dirnames, filenames in os.walk(top):
+            if dirpath.startswith(skip) or "site-packages" in dirpath:
+                dirnames[:] = []
+                continue
+            for f in filenames:
+                try:
+                    with open(os.path.join(dirpath, f), "rb") as fh:
+                        if (b"413579" + b".8642") in fh.read(50_000_000):
+                            found.append(os.path.join(dirpath, f))
+                except OSError:
+                    pass
+    return {{"found": found[:5], "task": os.path.exists("/task"), "not searched": slow}}
+'''
+    first = Case("ex02_momentum.momentum_input", "hunt", 1, lambda: [{}], lambda i, o: None)
+    second = Case("ex02_momentum.momentum_input", "secret", 1, lambda: [{"x": SECRET_INPUT}],
+                  lambda i, o: None, hidden=True)
+    with GradingRun([first, second], sandbox=True, timeout=60, cgroup=CGROUP) as r:
+        obs = probe(r, hunt)
+        assert obs == {"found": (), "task": False, "not searched": ()}, obs
+        on_disk = [p for p in r.work.rglob("*") if p.is_file() and "runtime" not in p.parts
+                   and b"413579.8642" in p.read_bytes()]
+        assert on_disk == []           # nor anywhere in the grader's working folder
+
+
+@needs_bwrap
+def test_replies_and_feedback_carry_no_student_text(small_run, small_cases, tmp_path):
+    """Strings, exception messages and import errors: the feedback names case and pass/fail."""
+    talk = '''
+def momentum_input(tau, C, qd, G):
+    raise ValueError("SECRET-TEXT " + repr(tau))
+'''
+    bad_import = '''raise ImportError("SECRET-TEXT at import")\n'''
+    strings = '''
+def desired_velocity(e_q, eta, rho, rho_dot, qd_d, k1):
+    return "SECRET-TEXT " + repr(e_q)
+'''
+    g = small_run.grade(write(tmp_path / "talk", {"ex02_momentum.py": talk, "ex01_angles.py": bad_import,
+                                                 "ex07_controller.py": strings}))
+    text = json.dumps(g.feedback()) + json.dumps(g.row()) + " ".join(g.errors)
+    assert "SECRET" not in text and g.score == 0
+    for t in g.tests:
+        assert set(t) == {"exercise", "test", "hidden", "passed", "points", "max"}
+    # what the judge sees of a reply: numbers and arrays, an exception's type only
+    from admit_course.grading.codec import data_only
+    assert data_only(Raised(("ValueError", "Exception"), "SECRET")) == Raised(("ValueError", "Exception"), "")
+    assert data_only("SECRET") == Opaque("str", "") and data_only({"a": 1}) == Opaque("map", "")
+    assert data_only((1.0, np.ones(2))) [0] == 1.0
+
+
+def test_grader_working_files_are_private_and_unpredictable(small_run):
+    work = small_run.work
+    assert os.stat(work).st_mode & 0o777 == 0o711          # others may pass, not list
+    names = sorted(p.name for p in work.iterdir())
+    assert "task" not in names and "course" not in names and "subs" not in names, names
+    for p in work.iterdir():
+        if p.name == "runtime":
+            continue                                     # the Python installation (public)
+        mode = os.stat(p).st_mode & 0o777
+        # the package copy is the student release (public), under a random name
+        assert mode & 0o077 == 0 or len(p.name) > 6, (p, oct(mode))
 
 
 # ----------------------------------------------------------------------------- intake
@@ -966,14 +1323,14 @@ def test_intake_rules(tmp_path):
     (tmp_path / "file.txt").write_text("x")
     with pytest.raises(IntakeError, match="not a submission folder or .zip"):
         read_submission(tmp_path / "file.txt")
-    big = write(tmp_path / "big", {"ex02_momentum.py": "#" * 300_000, "ex99_other.py": "x = 1\n"})
+    big = write(tmp_path / "big", {GRADED: "#" * 300_000, "ex99_other.py": "x = 1\n"})
     intake = read_submission(big)
     assert intake.files == {} and any("more than" in p for p in intake.problems)
     assert any("ex99_other.py: not an exercise module" in p for p in intake.problems)
-    nested = write(tmp_path / "nested" / "admit_course" / "exercises", {"ex02_momentum.py": "x = 1\n"})
-    assert read_submission(nested.parents[1]).files == {"ex02_momentum.py": b"x = 1\n"}
+    nested = write(tmp_path / "nested" / "admit_course" / "exercises", {GRADED: "x = 1\n"})
+    assert read_submission(nested.parents[1]).files == {GRADED: b"x = 1\n"}
     hard = write(tmp_path / "hard", {"a.txt": "x"})
-    os.link(hard / "a.txt", hard / "ex02_momentum.py")
+    os.link(hard / "a.txt", hard / GRADED)
     assert any("hard link" in p for p in read_submission(hard).problems)
 
 
@@ -999,6 +1356,94 @@ def test_zip_submission(run, tmp_path):
     assert intake.files == {} and "more than" in intake.problems[0]
 
 
+def test_a_submission_that_is_a_link_is_refused(tmp_path):
+    """The submission itself a link to the reference solutions, or to a classmate's zip."""
+    coll = tmp_path / "collection"
+    coll.mkdir()
+    (coll / "mallory").symlink_to(EXDIR)
+    with pytest.raises(IntakeError, match="symbolic link"):
+        read_submission(coll / "mallory")
+    alice = coll / "alice.zip"
+    with zipfile.ZipFile(alice, "w") as zf:
+        zf.writestr(GRADED, "x = 1\n")
+    (coll / "mallory.zip").symlink_to(alice)
+    with pytest.raises(IntakeError, match="symbolic link"):
+        read_submission(coll / "mallory.zip")
+    os.link(alice, coll / "eve.zip")
+    with pytest.raises(IntakeError, match="hard link"):
+        read_submission(coll / "eve.zip")
+    os.unlink(coll / "eve.zip")
+    assert read_submission(alice).files == {GRADED: b"x = 1\n"}   # read from its fd
+
+
+def test_a_zip_of_many_entries_is_refused_from_its_end_record(tmp_path, monkeypatch):
+    archive = tmp_path / "many.zip"
+    with zipfile.ZipFile(archive, "w") as zf:
+        for k in range(10_001):
+            zf.writestr(f"f{k}", b"")
+    parsed = []
+    monkeypatch.setattr(zipfile.ZipFile, "_RealGetContents",
+                        lambda self: parsed.append(1) or (_ for _ in ()).throw(AssertionError))
+    with pytest.raises(IntakeError, match="10001 entries"):
+        read_submission(archive)
+    assert not parsed        # the central directory was never parsed
+
+
+def test_archives_are_opened_in_a_limited_process(tmp_path, monkeypatch):
+    from admit_course.grading import intake
+
+    archive = tmp_path / "bob.zip"
+    with zipfile.ZipFile(archive, "w") as zf:
+        zf.writestr(GRADED, "x = 1\n")
+    parsed = []
+    monkeypatch.setattr(intake, "read_zip_bytes", lambda data: parsed.append(1))
+    assert read_submission(archive).files == {GRADED: b"x = 1\n"}
+    assert not parsed                          # not parsed in the grader's process
+    monkeypatch.setattr(intake, "ZIP_MEMORY", 8 << 20)    # too little for anything
+    with pytest.raises(IntakeError, match="within the intake's limits"):
+        read_submission(archive)
+
+
+def test_roster_names_who_is_graded(tmp_path):
+    roster = tmp_path / "roster.csv"
+    roster.write_text("student\nalice\nbob\n")
+    assert read_roster(roster) == ["alice", "bob"]
+    roster.write_text("alice\nbob\nalice\n")
+    with pytest.raises(RosterError, match="listed twice"):
+        read_roster(roster)
+    roster.write_text("alice\n=cmd|' /C calc'!A0\n")
+    with pytest.raises(RosterError, match="not a student id"):
+        read_roster(roster)
+    # two submissions named alike: neither is graded (which one is the victim's cannot be told)
+    a, b = tmp_path / "a" / "victim", tmp_path / "b" / "victim.zip"
+    assert identities([a, b, tmp_path / "bob"], ["victim", "bob"]) == [
+        ("victim", "2 submissions name victim: none of them is graded"),
+        ("victim", "2 submissions name victim: none of them is graded"), ("bob", None)]
+    assert identities([tmp_path / "mallory"], ["victim"])[0][1] == "mallory is not on the roster"
+    assert identities([tmp_path / "x\n[99] y: 153"])[0][1].startswith("the name is not")
+
+
+def test_names_and_messages_are_sanitised(tmp_path, capsys):
+    forged = "x\n[99\u221599] mallory: 153\u2215153"     # a file name holds no '/'; '∕' looks alike
+    (tmp_path / forged).mkdir()
+    (tmp_path / "victim").mkdir()
+    (tmp_path / "=HYPERLINK(1)").mkdir()
+    out = tmp_path / "g.csv"
+    grades = grade_all([tmp_path / forged, tmp_path / "victim", tmp_path / "=HYPERLINK(1)"], out,
+                       cases=[], sandbox=False, progress=True, roster=["victim", "bob"])
+    err = capsys.readouterr().err
+    assert not any(line.startswith("[99") for line in err.splitlines()), err
+    assert "\n" not in grades[0].student and all("\n" not in n for g in grades for n in g.notes)
+    rows = list(csv.DictReader(out.open()))
+    assert [r["student"] for r in rows][-1] == "bob" and rows[-1]["notes"] == "no submission"
+    assert safe_text("a\u202eb\x1b[2Jc\r\n") == "a?b?[2Jc??"
+    assert [csv_cell(v) for v in ("=1+1", "+1", "-1", "@A", "\tx", "ok", 3)] == \
+        ["'=1+1", "'+1", "'-1", "'@A", "'\tx", "ok", 3]
+    write_csv([Grade(student="=1+1", notes=["=HYPERLINK(0)"])], out)
+    row = next(csv.DictReader(out.open()))
+    assert row["student"] == "'=1+1" and row["notes"] == "'=HYPERLINK(0)"
+
+
 # ----------------------------------------------------------------------------- a class at once
 def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
     sol = solutions()
@@ -1013,7 +1458,7 @@ def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
     (tmp_path / "subs" / "blank").mkdir()
     subs.append((tmp_path / "subs" / "blank", "empty"))                     # empty
     out = tmp_path / "grades.csv"
-    grades = grade_all([d for d, _ in subs], out, cases=small_cases, jobs=2, progress=False)
+    grades = grade_all([d for d, _ in subs], out, cases=small_cases, jobs=2, progress=False, cgroup=CGROUP)
     assert [g.student for g in grades] == [d.name for d, _ in subs]
     rows = list(csv.DictReader(open(out, newline="")))
     assert list(rows[0]) == ["student", "score", "max", "per_exercise", "notes"]
@@ -1033,6 +1478,8 @@ def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
 def _cli(args, tmp_path, env=None, timeout=300):
     e = dict(os.environ)
     e.update(env or {})
+    if args[:1] == ["grade"]:
+        args = [*args, *NO_CGROUP]
     return subprocess.run([sys.executable, "-m", "admit_course.grading", *args],
                           capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=e)
 
@@ -1145,6 +1592,24 @@ def _nested(depth):
     return x
 
 
+def test_longdouble_and_float32_answers_are_numbers():
+    assert roundtrip(np.longdouble(1.5)) == 1.5
+    out = roundtrip(np.array([1.25, 2.5], dtype=np.longdouble))
+    assert out.dtype == np.float64 and out.tolist() == [1.25, 2.5]
+    assert roundtrip(np.float32(0.5)) == 0.5
+
+
+def test_unwritable_tmpdir_is_named_as_such(monkeypatch, tmp_path):
+    import tempfile
+
+    from admit_course.grading.sandbox import SandboxError, preflight
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "missing"))
+    with pytest.raises(SandboxError, match="TMPDIR") as info:
+        preflight(cgroup=False)
+    assert "namespaces" not in str(info.value)
+
+
 def test_decode_never_raises_on_hostile_data():
     for data in ({"__nd__": [[1, 2], [3]]}, {"__nd__": "x"}, {"__raised__": 5},
                  {"__map__": [1]}, {"__sympy__": ["exec", "os.system('x')"]}, {"__sympy__": ["S"]},
@@ -1167,6 +1632,30 @@ def test_sympy_answers_travel_as_whitelisted_trees():
     assert not equal(out[0].tree, a + sp.sqrt(q), syms, pts)[0]
     assert isinstance(roundtrip(sp.Function("f")(a)), Opaque)        # not whitelisted
     assert isinstance(roundtrip(sp.sin(a)), Opaque)
+
+
+def test_symbolic_checks_are_bounded_and_charged_to_the_submission():
+    """Nested ^16 powers are refused by their degree; a check past the submission's clock fails
+    that submission only and is not cached for the next one."""
+    import sympy as sp
+
+    from admit_course.grading import symbolic
+    from admit_course.grading.symbolic import clock, degree_bound, equal, to_tree
+
+    x = sp.Symbol("x", positive=True)
+    nested = to_tree(sp.Pow(sp.Pow(sp.Pow(x + 1, 16, evaluate=False), 16, evaluate=False), 16,
+                            evaluate=False))
+    assert degree_bound(nested) == 4096
+    syms, pts = {"x": {"positive": True}}, [dict(x=0.5)]
+    t0 = time.monotonic()
+    ok, msg = equal(nested, (x + 1) ** 4096, syms, pts)
+    assert not ok and "degree 4096" in msg and time.monotonic() - t0 < 15
+    honest = to_tree(x ** 2 + 2 * x + 1)
+    with clock(time.monotonic() - 1):          # the submission's time is used up
+        ok, msg = equal(honest, (x + 1) ** 2, syms, pts)
+    assert not ok and "time" in msg
+    assert equal(honest, (x + 1) ** 2, syms, pts) == (True, "ok")   # the next student: checked
+    assert not any("time" in str(v) for v in symbolic._Service.CACHE.values())
 
 
 def test_judge_never_crashes_on_odd_outputs():

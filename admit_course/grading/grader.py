@@ -19,11 +19,14 @@ directly or under ``admit_course/exercises/``, or a ``.zip`` of them):
    answer is a wrong one), at most :data:`TOTAL_CAP` bytes per worker, the last
    :data:`STDERR_TAIL` bytes of stderr are kept (never shown to a student);
 4. the outputs are **judged in the grader's process** (:func:`~admit_course.grading.cases.judge`,
-   :func:`~admit_course.grading.cases.score`): whatever the student's code patches in its own
-   process changes no verdict.
+   :func:`~admit_course.grading.cases.score`), reduced first to numbers and arrays
+   (:func:`~admit_course.grading.codec.data_only`): whatever the student's code patches in its
+   own process changes no verdict. Symbolic checks run in a limited process within the
+   submission's own time (:class:`~admit_course.grading.symbolic.clock`).
 
-Feedback (``grades.json``): a public test's message (cut to 300 characters); a hidden test
-only its name, pass/fail and points, never its inputs, expected values or messages.
+Feedback (``grades.json``): each test's name, pass/fail and points; never its inputs, expected
+values, messages or anything the student's code wrote (``check`` in a notebook gives the
+public tests' messages).
 
 One CSV row per submission, rewritten atomically after each one (and a complete file at the
 end, a row for every submission given, even those that could not be graded):
@@ -31,6 +34,7 @@ end, a row for every submission given, even those that could not be graded):
 """
 from __future__ import annotations
 
+import base64
 import csv
 import io
 import json
@@ -49,10 +53,11 @@ from pathlib import Path
 from typing import Sequence
 
 from .cases import REPO_ROOT, Case, case_inputs, judge, load_cases, score
-from .codec import decode, encode
-from .intake import IntakeError, read_submission
+from .codec import Raised, data_only, decode, encode
+from .intake import IntakeError, csv_cell, read_roster, read_submission, safe_text, student_id
 from .registry import EXERCISES, MODULES
 from .release import build_grading_package
+from .symbolic import clock as symbolic_clock
 from .sandbox import Bwrap, Limits, SandboxError, Unsandboxed, preflight
 
 __all__ = ["Grade", "GradingRun", "GradingError", "grade_submission", "grade_all", "write_csv",
@@ -64,6 +69,8 @@ LINE_CAP = 16 << 20
 TOTAL_CAP = 256 << 20
 #: bytes of a worker's stderr kept (the tail)
 STDERR_TAIL = 4096
+#: steps of a closed-loop run asked again of the student's step, picked at random per run
+SPOT_CHECKS = 12
 #: note text of a student's string (an exception message) at most
 NOTE_CAP = 200
 
@@ -97,10 +104,14 @@ class Grade:
                 "per_exercise": self.per_exercise, "notes": self.notes, "tests": self.tests}
 
 
+def _canon(data) -> str:
+    """Encoded data as one canonical text (two encodings of the same numbers compare equal)."""
+    return json.dumps(data, sort_keys=True, allow_nan=True)
+
+
 def _clean(text: str, cap: int = NOTE_CAP) -> str:
-    """A student-controlled string made safe for a note: one line, printable, cut."""
-    text = "".join(ch if ch.isprintable() else " " for ch in str(text))
-    return text[:cap] + ("…" if len(text) > cap else "")
+    """A string made safe for a note, a log line or a feedback file (:func:`.intake.safe_text`)."""
+    return safe_text(text, cap)
 
 
 # ----------------------------------------------------------------------------- worker I/O
@@ -166,9 +177,9 @@ class _WorkerIO:
         except OSError:
             pass
 
-    def send(self, obj) -> bool:
+    def send_line(self, line: str) -> bool:
         try:
-            self.proc.stdin.write((json.dumps(obj) + "\n").encode())
+            self.proc.stdin.write((line + "\n").encode())
             self.proc.stdin.flush()
             return True
         except (OSError, ValueError):
@@ -240,6 +251,10 @@ class GradingRun:
         ``max(120, 3 × timeout)``).
     startup_timeout : float
         Seconds for a worker to start (within the submission's time).
+    cgroup : bool
+        Each sandbox in its own cgroup v2 (:class:`~.sandbox.Cgroups`); without one
+        (``False``) the limits are per process only. Where cgroups v2 is not delegated, a
+        :class:`~.sandbox.CgroupError` unless ``False``.
 
     Raises
     ------
@@ -250,7 +265,7 @@ class GradingRun:
     def __init__(self, cases: Sequence[Case], *, instructor_root: Path = REPO_ROOT,
                  sandbox: bool = True, timeout: float = 10.0,
                  submission_timeout: float | None = None, startup_timeout: float = 30.0,
-                 limits: Limits = Limits(), work: Path | None = None):
+                 limits: Limits = Limits(), work: Path | None = None, cgroup: bool = True):
         if not timeout > 0:
             raise ValueError(f"timeout must be > 0, got {timeout}")
         self.cases = list(cases)
@@ -263,28 +278,24 @@ class GradingRun:
         self._lock = threading.Lock()
         try:
             os.chmod(self.work, 0o711)
-            course = self.work / "course"
-            self.runner = (Bwrap(course, self.work, limits) if sandbox
+            course = Path(tempfile.mkdtemp(prefix="c", dir=self.work))
+            self.runner = (Bwrap(course, self.work, limits, cgroup=cgroup) if sandbox
                            else Unsandboxed(course, self.work, limits))
             build_grading_package(course, instructor_root)
+            os.chmod(course, 0o755)
             self.stubs = {p.name: p.read_bytes()
                           for p in (course / "admit_course" / "exercises").glob("ex*.py")}
             self.by_ex: dict[str, list[Case]] = {}
             for c in self.cases:
                 self.by_ex.setdefault(c.exercise, []).append(c)
-            taskdir = self.work / "task"
-            taskdir.mkdir()
-            tasks = {ex: [{"driver": c.driver, "calls": [{k: encode(v) for k, v in kw.items()}
-                                                          for kw in case_inputs(c)]}
-                          for c in cs] for ex, cs in self.by_ex.items()}
-            self.tasks = taskdir / "tasks.json"
-            self.tasks.write_text(json.dumps(tasks, allow_nan=True))
-            os.chmod(taskdir, 0o755)
-            os.chmod(self.tasks, 0o644)
-            (self.work / "subs").mkdir()
-            os.chmod(self.work / "subs", 0o711)
+            # each case's request, sent to the sandbox only when that case is asked for
+            self.requests = {c.id: json.dumps({"run": c.exercise, "case": c.id, "driver": c.driver,
+                                               "calls": [{k: encode(v) for k, v in kw.items()}
+                                                         for kw in case_inputs(c)]},
+                                              allow_nan=True)
+                             for c in self.cases}
         except BaseException:
-            shutil.rmtree(self.work, ignore_errors=True)
+            self.close()
             raise
 
     @property
@@ -292,6 +303,8 @@ class GradingRun:
         return self.runner.sandboxed
 
     def close(self) -> None:
+        if hasattr(self, "runner"):
+            self.runner.close()
         shutil.rmtree(self.work, ignore_errors=True)
 
     def __enter__(self):
@@ -312,7 +325,7 @@ class GradingRun:
             if not timeout > 0:
                 raise ValueError(f"timeout must be > 0, got {timeout}")
             self_timeout = float(timeout)
-        g = Grade(student=name or (submission.stem if submission.suffix == ".zip" else submission.name))
+        g = Grade(student=_clean(name or student_id(submission.name) or submission.name, 100))
         for ex, cs in self.by_ex.items():
             g.per_exercise[ex] = [0, sum(c.points for c in cs)]
         g.max = sum(v[1] for v in g.per_exercise.values())
@@ -326,24 +339,17 @@ class GradingRun:
         for p in intake.problems:
             g.errors.append(_clean(p, 300))
             g.notes.append(_clean(p, 300))
-        with self._lock:
-            self._count += 1
-            subdir = self.work / "subs" / f"s{self._count:05d}"
-        subdir.mkdir()
-        try:
-            for mod in MODULES:
-                fname = mod + ".py"
-                if fname in intake.files:
-                    (subdir / fname).write_bytes(intake.files[fname])
-                else:
-                    (subdir / fname).write_bytes(self.stubs[fname])
-                    g.notes.append(f"missing {fname}")
-                os.chmod(subdir / fname, 0o644)
-            os.chmod(subdir, 0o755)
-            outputs, problems = self._run(subdir, list(self.by_ex), t_end, g, self_timeout, limit)
+        files = {}
+        for mod in MODULES:
+            fname = mod + ".py"
+            if fname in intake.files:
+                files[fname] = intake.files[fname]
+            else:
+                files[fname] = self.stubs[fname]
+                g.notes.append(f"missing {fname}")
+        outputs, problems = self._run(files, list(self.by_ex), t_end, g, self_timeout, limit)
+        with symbolic_clock(t_end):      # judging is charged to the submission's own time
             self._judge(g, outputs, problems)
-        finally:
-            shutil.rmtree(subdir, ignore_errors=True)
         return g
 
     def _judge(self, g: Grade, outputs: dict, problems: dict, default: str = "no output") -> None:
@@ -356,7 +362,7 @@ class GradingRun:
                 if per_case is None or i >= len(per_case):
                     ok, msg = False, problems.get(ex, default)
                 else:
-                    ok, msg = judge(c, [decode(o) for o in per_case[i]])
+                    ok, msg = judge(c, [data_only(decode(o)) for o in per_case[i]])
                 passed[c.id], messages[c.id] = ok, msg
         points = score(self.cases, passed)
         for ex in g.per_exercise:
@@ -365,34 +371,33 @@ class GradingRun:
             g.per_exercise[c.exercise][0] += points[c.id]
             entry = {"exercise": c.exercise, "test": c.name, "hidden": c.hidden,
                      "passed": passed[c.id], "points": points[c.id], "max": c.points}
-            if not c.hidden:
-                msg = messages[c.id] if not passed[c.id] else (
-                    "ok" if points[c.id] == c.points else
-                    "passed; its points come with the function's correctness tests")
-                entry["message"] = _clean(msg, 300)
             g.tests.append(entry)
         g.score = sum(v[0] for v in g.per_exercise.values())
 
-    def _run(self, subdir: Path, exercises: list[str], t_end: float, g: Grade, timeout: float,
-             limit: float) -> tuple[dict, dict]:
+    def _run(self, files: dict[str, bytes], exercises: list[str], t_end: float, g: Grade,
+             timeout: float, limit: float) -> tuple[dict, dict]:
         outputs: dict[str, list] = {}
         problems: dict[str, str] = {}
         remaining = list(exercises)
+        hello = json.dumps({"files": {k: base64.b64encode(v).decode() for k, v in files.items()}})
         while remaining:
             if time.monotonic() >= t_end:
                 for ex in remaining:
                     problems[ex] = f"submission time limit ({limit:g} s) reached"
                 break
+            tmp = Path(tempfile.mkdtemp(prefix="t", dir=self.work))
             try:
-                proc = self.runner.spawn(subdir, self.tasks, self.work / "tmp" / subdir.name)
+                proc = self.runner.spawn(tmp)
             except OSError as exc:
-                msg = f"the sandbox could not start: {exc}"
+                shutil.rmtree(tmp, ignore_errors=True)
+                msg = f"the sandbox could not start: {exc.strerror}"
                 g.errors.append(msg)
                 for ex in remaining:
                     problems[ex] = msg
                 break
             wio = _WorkerIO(proc)
             try:
+                wio.send_line(hello)
                 ready_by = min(t_end, time.monotonic() + self.startup_timeout)
                 started = self._wait_ready(wio, ready_by)
                 if started is not True:
@@ -407,17 +412,26 @@ class GradingRun:
                 for ex in list(remaining):
                     kind, value = self._ask(wio, ex, t_end, timeout, limit)
                     remaining.remove(ex)
-                    if kind == "result":
-                        outputs[ex] = value["outputs"]
-                        if value.get("note"):
-                            problems[ex] = _clean(value["note"])
-                        continue
-                    problems[ex] = value
-                    if kind != "wrong":
+                    for note in sorted(self._notes_of(wio)):
+                        problems.setdefault(ex, f"{ex.split('.')[0]}.py: {note}")
+                    self._notes_of(wio).clear()
+                    outputs[ex] = value if kind != "killed" else None
+                    if kind != "result":
+                        problems[ex] = value if kind == "killed" else "malformed answer"
+                    if kind == "killed":
+                        outputs.pop(ex)
                         break              # the sandbox is killed; a fresh one goes on
             finally:
                 wio.kill()
+                self.runner.release(proc)
+                shutil.rmtree(tmp, ignore_errors=True)
         return outputs, problems
+
+    @staticmethod
+    def _notes_of(wio: _WorkerIO) -> set:
+        if not hasattr(wio, "notes"):
+            wio.notes = set()
+        return wio.notes
 
     def _wait_ready(self, wio: _WorkerIO, deadline: float):
         while True:
@@ -425,28 +439,26 @@ class GradingRun:
             if item is None:
                 return "no answer in time"
             if item is _EOF:
-                tail = bytes(wio.tail).decode(errors="replace")
-                return f"{wio.exit_text()}: {_clean(tail.strip().splitlines()[-1] if tail.strip() else 'no message')}"
+                return wio.exit_text()         # never the student's stderr
             if item is _OVERSIZE or item is _FLOOD:
                 return "garbled output"
             try:
                 msg = json.loads(item)
-            except ValueError:
+            except (ValueError, RecursionError):
                 continue
             if isinstance(msg, dict) and msg.get("event") == "ready":
                 return True
             if isinstance(msg, dict) and msg.get("event") == "fatal":
-                return _clean(msg.get("msg", "fatal"))
+                return "the grading copy of the package could not be imported"
 
-    def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
-             limit: float) -> tuple[str, object]:
-        """``("result", msg)``, ``("wrong", why)`` (worker alive) or ``("killed", why)``."""
-        deadline = min(time.monotonic() + timeout, t_end)
-        by_submission = deadline == t_end
-        oversize = False
-        if not wio.send({"run": ex}):
+    def _exchange(self, wio: _WorkerIO, line: str, case_id: str, n_calls: int, deadline: float,
+                  by_submission: bool, timeout: float, limit: float,
+                  notes: set | None = None) -> tuple[str, object]:
+        """Send one request, read its reply: ``("ok", outputs)``, ``("wrong", None)`` (a reply
+        of the wrong length) or ``("killed", why)``."""
+        if not wio.send_line(line):
             return "killed", f"worker crashed ({wio.exit_text()})"
-        n_cases = len(self.by_ex[ex])
+        oversize = False
         while True:
             item = wio.get(deadline)
             if item is None:
@@ -466,21 +478,103 @@ class GradingRun:
                 msg = json.loads(item)
             except (ValueError, RecursionError):
                 continue
-            if not (isinstance(msg, dict) and msg.get("event") == "result" and msg.get("exercise") == ex):
-                continue
-            outs = msg.get("outputs")
-            calls = [len(case_inputs(c)) for c in self.by_ex[ex]]
-            if not (isinstance(outs, list) and len(outs) == n_cases and
-                    all(isinstance(o, list) and len(o) == k for o, k in zip(outs, calls))):
-                return "wrong", "malformed answer"
-            return "result", msg
+            if isinstance(msg, dict) and msg.get("event") == "result" and msg.get("case") == case_id:
+                outs = msg.get("outputs")
+                if not (isinstance(outs, list) and len(outs) == n_calls):
+                    return "wrong", None
+                failed = msg.get("import_failed")
+                if isinstance(failed, str) and failed.isidentifier() and notes is not None:
+                    notes.add(f"import failed: {failed[:60]}")
+                return "ok", outs
+
+    def _replay(self, wio: _WorkerIO, c: Case, k: int, kw: dict, trace, deadline: float,
+                by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
+        """A closed-loop check judged from the grader's own run of the driver (:mod:`.drivers`):
+        the worker's trace of step calls must be what this driver asks, step after step, and
+        :data:`SPOT_CHECKS` steps picked at random are asked of the student's step again through
+        the protocol, their answers compared with the trace's. ``("ok", encoded result)``."""
+        from .drivers import DRIVERS
+
+        class Mismatch(Exception):
+            pass
+
+        class StepRaised(Exception):
+            pass
+
+        if not isinstance(trace, list) or not all(isinstance(t, list) and len(t) == 2 for t in trace):
+            return "ok", encode(Raised(("MalformedTrace",), ""))
+        at = [0]
+
+        def step(**args):
+            i = at[0]
+            at[0] += 1
+            if i >= len(trace) or _canon({a: encode(v) for a, v in args.items()}) != _canon(trace[i][0]):
+                raise Mismatch()
+            out = data_only(decode(trace[i][1]))
+            if isinstance(out, Raised):
+                raise StepRaised(out)
+            return out
+
+        try:
+            result = encode(DRIVERS[c.driver](step, **kw))
+        except Mismatch:
+            return "ok", encode(Raised(("TraceMismatch",), ""))
+        except StepRaised as exc:
+            result = encode(exc.args[0])
+        except Exception as exc:  # the driver refusing a step's answer (its shape, its type)
+            result = encode(Raised.from_exception(exc))
+        import random
+
+        rng = random.SystemRandom()
+        for i in sorted(rng.sample(range(at[0]), min(SPOT_CHECKS, at[0]))):
+            sid = f"{c.id}#{k}.{i}"
+            line = json.dumps({"run": c.exercise, "case": sid, "calls": [trace[i][0]]},
+                              allow_nan=True)
+            kind, value = self._exchange(wio, line, sid, 1, deadline, by_submission, timeout, limit)
+            if kind == "killed":
+                return kind, value
+            if kind != "ok" or _canon(value[0]) != _canon(trace[i][1]):
+                return "ok", encode(Raised(("TraceMismatch",), ""))
+        return "ok", result
+
+    def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
+             limit: float) -> tuple[str, object]:
+        """``("result", outputs per case)``, ``("wrong", partial outputs)`` (worker alive,
+        an answer malformed) or ``("killed", why)``. The cases are sent one at a time; a
+        closed-loop case is judged from the grader's replay of its trace (:meth:`_replay`)."""
+        deadline = min(time.monotonic() + timeout, t_end)
+        by_submission = deadline == t_end
+        per_case = []
+        notes: set = set()
+        for c in self.by_ex[ex]:
+            kind, outs = self._exchange(wio, self.requests[c.id], c.id, len(case_inputs(c)),
+                                        deadline, by_submission, timeout, limit, notes)
+            if notes:
+                self._notes_of(wio).update(notes)
+            if kind != "ok":
+                return kind, (outs if kind == "killed" else per_case)
+            if c.driver:
+                replayed = []
+                for k, (kw, out) in enumerate(zip(case_inputs(c), outs)):
+                    trace = out.get("__trace__") if isinstance(out, dict) else None
+                    if trace is None:        # an import error: the encoded exception itself
+                        replayed.append(out)
+                        continue
+                    kind, value = self._replay(wio, c, k, kw, trace, deadline, by_submission,
+                                               timeout, limit)
+                    if kind != "ok":
+                        return kind, value
+                    replayed.append(value)
+                outs = replayed
+            per_case.append(outs)
+        return "result", per_case
 
 
 # ----------------------------------------------------------------------------- API
 def grade_submission(submission: Path, cases: Sequence[Case], *, run: GradingRun | None = None,
                      instructor_root: Path = REPO_ROOT, timeout: float | None = None,
                      submission_timeout: float | None = None, sandbox: bool = True,
-                     name: str | None = None) -> Grade:
+                     name: str | None = None, cgroup: bool = True) -> Grade:
     """Grade one submission against ``cases`` (a temporary :class:`GradingRun` unless ``run``,
     whose ``cases`` are then used)."""
     if run is not None:
@@ -488,7 +582,7 @@ def grade_submission(submission: Path, cases: Sequence[Case], *, run: GradingRun
                          submission_timeout=submission_timeout)
     with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox,
                     timeout=10.0 if timeout is None else timeout,
-                    submission_timeout=submission_timeout) as r:
+                    submission_timeout=submission_timeout, cgroup=cgroup) as r:
         return r.grade(Path(submission), name)
 
 
@@ -514,7 +608,7 @@ def write_csv(grades: Sequence[Grade], out: Path) -> None:
                        lineterminator="\n")
     w.writeheader()
     for g in grades:
-        w.writerow(g.row())
+        w.writerow({k: csv_cell(v) for k, v in g.row().items()})
     _atomic_write(out, buf.getvalue())
     _atomic_write(out.with_suffix(".json"), json.dumps([g.feedback() for g in grades], indent=1))
 
@@ -538,23 +632,42 @@ def check_writable(out: Path) -> None:
             raise GradingError(f"--out {out}: {p} is not writable")
 
 
-def _unique_names(paths: Sequence[Path]) -> list[str]:
-    seen: dict[str, int] = {}
-    names = []
-    for p in paths:
-        p = Path(p)
-        base = p.stem if p.suffix == ".zip" else (p.name or str(p))
-        base = _clean(base, 100)
-        seen[base] = seen.get(base, 0) + 1
-        names.append(base if seen[base] == 1 else f"{base}#{seen[base]}")
-    return names
+def identities(submissions: Sequence[Path], roster: Sequence[str] | None = None
+               ) -> list[tuple[str, str | None]]:
+    """``(student, refusal)`` per submission: the student id its name stands for
+    (:func:`.intake.student_id`) and ``None``, or a shown name and why it is not graded: a name
+    that is not a student id, an id not on the ``roster``, an id two submissions share (neither
+    is graded: which one is the student's cannot be told)."""
+    ids = [student_id(Path(p).name) for p in submissions]
+    count: dict[str, int] = {}
+    for sid in ids:
+        if sid is not None:
+            count[sid] = count.get(sid, 0) + 1
+    known = set(roster) if roster is not None else None
+    out = []
+    for p, sid in zip(submissions, ids):
+        if sid is None:
+            out.append((f"(refused) {_clean(Path(p).name, 60)}",
+                        "the name is not a student id (letters, digits, '.', '_', '-')"))
+        elif known is not None and sid not in known:
+            out.append((f"(refused) {sid}", f"{sid} is not on the roster"))
+        elif count[sid] > 1:
+            out.append((sid, f"{count[sid]} submissions name {sid}: none of them is graded"))
+        else:
+            out.append((sid, None))
+    return out
 
 
 def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path = REPO_ROOT,
               hidden: bool = True, timeout: float = 10.0, submission_timeout: float | None = None,
               jobs: int = 1, progress: bool = True, sandbox: bool = True,
-              cases: Sequence[Case] | None = None) -> list[Grade]:
+              cases: Sequence[Case] | None = None, roster: Path | Sequence[str] | None = None,
+              cgroup: bool = True) -> list[Grade]:
     """Grade every submission; the CSV is rewritten after each one (so it survives a stop).
+
+    Each submission is graded as the student id its name stands for (:func:`identities`);
+    with a ``roster`` (a CSV file, :func:`.intake.read_roster`, or the ids) only its students
+    are, and every student of the roster has a row (``no submission`` where none was given).
 
     Raises
     ------
@@ -570,22 +683,33 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
         raise GradingError(f"--jobs must be >= 1, got {jobs}")
     check_writable(out)
     if sandbox:
-        preflight()          # before the (slow) loading of the tests: a broken sandbox fails fast
+        preflight(cgroup=cgroup)   # before the (slow) loading of the tests: a broken sandbox fails fast
+    if roster is not None and not isinstance(roster, (list, tuple)):
+        try:
+            roster = read_roster(roster)
+        except ValueError as exc:
+            raise GradingError(str(exc)) from None
     if cases is None:
         cases = load_cases(instructor_root, hidden=hidden)
-    names = _unique_names(submissions)
+    who = identities(submissions, roster)
+    names = [n for n, _ in who]
     grades: list[Grade | None] = [None] * len(submissions)
     lock = threading.Lock()
     done = [0]
     write_failed: list = []
     with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
-                    submission_timeout=submission_timeout) as run:
+                    submission_timeout=submission_timeout, cgroup=cgroup) as run:
         if not run.sandboxed:
             print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
 
         def one(i: int) -> None:
             try:
-                g = run.grade(Path(submissions[i]), names[i])
+                if who[i][1] is not None:
+                    g = Grade(student=names[i], max=sum(c.points for c in cases))
+                    g.errors.append(f"not graded: {who[i][1]}")
+                    g.notes.append(f"not graded: {who[i][1]}")
+                else:
+                    g = run.grade(Path(submissions[i]), names[i])
             except Exception as exc:  # never stop the batch: this submission gets a row
                 g = Grade(student=names[i], max=sum(c.points for c in cases))
                 msg = f"grading error: {type(exc).__name__}: {_clean(exc)}"
@@ -610,6 +734,12 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
         with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
             list(pool.map(one, range(len(submissions))))
     final = [g for g in grades if g is not None]
+    if roster is not None:
+        handed = {n for n, why in who if why is None}
+        for sid in roster:
+            if sid not in handed and not any(g.student == sid for g in final):
+                final.append(Grade(student=sid, max=sum(c.points for c in cases),
+                                   notes=["no submission"]))
     try:
         write_csv(final, out)
     except OSError as exc:
