@@ -22,7 +22,7 @@ whose metadata say ``controller``, ``admittance`` and ``tau_hat_in_control``):
   ``friction_tare`` and ``friction_model`` (joint friction; tared, tared + identified model).
 
 ``metrics.json`` holds per run the estimate and tracking metrics of :func:`run_metrics` and an
-``acceptance`` block (:func:`acceptance`), each line a boolean with the value it tests.
+``acceptance`` block (:func:`experiment_lines`), each line a boolean with the value it tests.
 
 References
 ----------
@@ -40,7 +40,7 @@ import numpy as np
 from admit_course import atomic
 from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
 from admit_course.robot.baxter import Baxter, ExternalForce, JointFriction, Payload
-from admit_course.estimation.corrections import CorrectedObserver, Tare, identify_friction
+from admit_course.estimation.corrections import CorrectedObserver, LowPassEstimate, Tare, identify_friction
 from admit_course.loop.metrics import funnel_violations
 from admit_course.estimation.observer import MomentumObserver, MomentumResidualObserver
 from admit_course.teleop.reference import SinusoidReference
@@ -146,21 +146,6 @@ def make_admittance(kind: str, cfg: dict, plant: Baxter, guard: str | None):
     return GuardedAdmittance(adm, ReferenceGuard(tuple(plant.lower), tuple(plant.upper), g["margin"], speed), dt)
 
 
-class LowPassEstimate:
-    """``τ̂`` for eq. (35) through a first-order low-pass of cut-off ``ω_c`` (rad/s):
-    ``y ← y + (1 − e^{−ω_c dt}) (τ̂ − y)`` once per controller call; ``ω_c = inf`` passes it."""
-
-    def __init__(self, source, cutoff: float, dt: float, n: int):
-        if not (cutoff > 0) or math.isnan(cutoff):
-            raise ValueError(f"control_estimate.cutoff must be > 0 (inf: unfiltered), got {cutoff}")
-        self.source, self.alpha = source, 1.0 - math.exp(-cutoff * dt) if math.isfinite(cutoff) else 1.0
-        self.y = np.zeros(n)
-
-    def __call__(self) -> np.ndarray:
-        self.y = self.y + self.alpha * (self.source() - self.y)
-        return self.y
-
-
 def make_controller(case: Case, cfg: dict, plant: Baxter, observer):
     """The tracking controller of ``q_r``; the proposed one reads ``τ̂`` through :class:`LowPassEstimate`."""
     if case.controller == "computed_torque":
@@ -183,7 +168,7 @@ def make_controller(case: Case, cfg: dict, plant: Baxter, observer):
 
 
 def controller_funnel(cfg: dict):
-    from admit_course.experiments.tracking import funnel_from
+    from admit_course.control.performance import funnel_from
 
     return funnel_from(cfg["controller"])
 
@@ -323,7 +308,7 @@ def _line(value, ok: bool) -> dict:
     return {"value": value, "ok": bool(ok)}
 
 
-def scheme_acceptance(m: dict, joints, noisy: bool) -> dict:
+def scheme_lines(m: dict, joints, noisy: bool) -> dict:
     """The acceptance lines of the proposed scheme on one run's metrics ``m``."""
     joints = list(joints)
     if not {"e1", "w0"} <= set(joints):
@@ -344,12 +329,12 @@ def scheme_acceptance(m: dict, joints, noisy: bool) -> dict:
     }
 
 
-def acceptance(metrics: dict, joints) -> dict:
+def experiment_lines(metrics: dict, joints) -> dict:
     """Every acceptance line of the experiment, from the runs' metrics (see the module docstring)."""
     joints = list(joints)
     e1, w0 = joints.index("e1"), joints.index("w0")
-    out = {"proposed_clean": scheme_acceptance(metrics["clean_riccati"], joints, noisy=False),
-           "proposed_noisy": scheme_acceptance(metrics["noisy_riccati"], joints, noisy=True)}
+    out = {"proposed_clean": scheme_lines(metrics["clean_riccati"], joints, noisy=False),
+           "proposed_noisy": scheme_lines(metrics["noisy_riccati"], joints, noisy=True)}
     st = metrics["static_guarded"]["joint_stop_contacts"]["steps"]
     out["static_guarded"] = {"joint_stop_contacts_0": _line(st, st == 0)}
     p = metrics["payload_tare"]
@@ -404,7 +389,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
                                               "samples": fit.samples}}
     metrics["noise"] = dict(cfg["noise"])
     metrics["joints"] = list(cfg["active"])
-    metrics["acceptance"] = acceptance(metrics, cfg["active"])
+    metrics["acceptance"] = experiment_lines(metrics, cfg["active"])
     clean = {"riccati": results["clean_riccati"], "baseline": results["clean_baseline"]}
     figs = {
         "fig14_modified.png": op.fig_modified_trajectory(clean),
