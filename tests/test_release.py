@@ -207,8 +207,6 @@ def _load(path, name):
 #: the student release ships them, readable.
 SHIPPED_EQUIVALENTS = {
     "ex03_observer_fix.observer_step": "admit_course.estimation.observer:observer_step",
-    # eq. (40) in the control law's readable step (law_step), which the adaptive controller runs
-    "ex05_rbfnn.weight_update": "admit_course.control.law:weight_step",
     "ex09_friction.fit_friction": "admit_course.estimation.corrections:identify_friction",
     "ex05_rbfnn.weight_update": "admit_course.control.law:weight_step",
 }
