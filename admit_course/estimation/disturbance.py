@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from admit_course.checks import vector
-from admit_course.estimation.momentum_balance import sample
+from admit_course.estimation.momentum_balance import measured_sample
 from admit_course.estimation.observer import ObserverError, _dt, _model_size, _positive_diagonal
 
 __all__ = ["dob_step", "DisturbanceObserver"]
@@ -80,7 +80,7 @@ class DisturbanceObserver:
     def reset(self, q, qd) -> np.ndarray:
         """Start with ``τ̂ = 0``: ``z = g M q̇`` at the first measurement."""
         n = self.n
-        self._before = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
+        self._before = measured_sample(self.model, q, qd, n)
         M, _, _, qd0 = self._before
         self.z = self.g * (M @ qd0)
         self._hat = np.zeros(n)
@@ -91,7 +91,7 @@ class DisturbanceObserver:
         if self._before is None:
             raise ObserverError("call reset(q, qd) before update()")
         n = self.n
-        now = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
+        now = measured_sample(self.model, q, qd, n)
         self.z, self._hat = dob_step(self.z, self.g, self.dt, vector(tau, n, "tau", error=ObserverError),
                                      self._before, now)
         self._before = now

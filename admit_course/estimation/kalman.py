@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from admit_course.checks import number, vector
-from admit_course.estimation.momentum_balance import momentum_balance, sample
+from admit_course.estimation.momentum_balance import measured_sample, momentum_balance
 from admit_course.estimation.observer import ObserverError, _dt, _model_size, _positive_diagonal
 
 __all__ = ["kalman_matrices", "kalman_step", "MomentumKalmanFilter"]
@@ -120,7 +120,7 @@ class MomentumKalmanFilter:
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum, ``τ̂ = 0``, covariance :meth:`initial_covariance`."""
         n = self.n
-        self._before = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
+        self._before = measured_sample(self.model, q, qd, n)
         M, _, _, qd0 = self._before
         self.x = np.r_[M @ qd0, np.zeros(n)]                # eq. (5)
         self.P = self.initial_covariance()
@@ -138,7 +138,7 @@ class MomentumKalmanFilter:
         if self._before is None:
             raise ObserverError("call reset(q, qd) before update()")
         n = self.n
-        now = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
+        now = measured_sample(self.model, q, qd, n)
         z, u_bar = momentum_balance(self._before, now, vector(tau, n, "tau", error=ObserverError), self.dt)
         if self._kf is None:
             self.x, self.P = kalman_step(self.x, self.P, u_bar, z, self.F, self.B, self.H, self.Q, self.R)

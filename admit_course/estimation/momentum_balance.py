@@ -18,8 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from admit_course.checks import vector
+from admit_course.estimation.observer import ObserverError
 
-__all__ = ["Sample", "sample", "momentum_balance"]
+__all__ = ["Sample", "sample", "measured_sample", "momentum_balance"]
 
 #: the model's terms at one measurement: ``(M (n, n), C (n, n), G (n,), q̇ (n,))``
 Sample = tuple
@@ -33,6 +34,12 @@ def sample(model, q, qd) -> Sample:
     else:
         M, C, G = model.terms(q, qd)
     return np.array(M, float), np.array(C, float), np.array(G, float), np.array(qd, float)
+
+
+def measured_sample(model, q, qd, n: int) -> Sample:
+    """:func:`sample` at a measurement ``(q, q̇)``, each checked to be ``n`` finite numbers
+    (:class:`~admit_course.estimation.observer.ObserverError` naming the argument otherwise)."""
+    return sample(model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
 
 
 def momentum_balance(before: Sample, now: Sample, tau, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from admit_course.checks import number, vector
-from admit_course.estimation.momentum_balance import momentum_balance, sample
+from admit_course.estimation.momentum_balance import measured_sample, momentum_balance
 from admit_course.estimation.observer import ObserverError, _dt, _model_size, _positive_diagonal
 
 __all__ = ["super_twisting_gains", "super_twisting_step", "SuperTwistingObserver"]
@@ -88,7 +88,7 @@ class SuperTwistingObserver:
     def reset(self, q, qd) -> np.ndarray:
         """Start at the measured momentum with ``τ̂ = 0``."""
         n = self.n
-        self._before = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
+        self._before = measured_sample(self.model, q, qd, n)
         M, _, _, qd0 = self._before
         self.p_hat, self._hat = M @ qd0, np.zeros(n)
         return np.zeros(n)
@@ -98,7 +98,7 @@ class SuperTwistingObserver:
         if self._before is None:
             raise ObserverError("call reset(q, qd) before update()")
         n = self.n
-        now = sample(self.model, vector(q, n, "q", error=ObserverError), vector(qd, n, "qd", error=ObserverError))
+        now = measured_sample(self.model, q, qd, n)
         p, u_bar = momentum_balance(self._before, now, vector(tau, n, "tau", error=ObserverError), self.dt)
         self.p_hat, self._hat = super_twisting_step(self.p_hat, self._hat, p, u_bar, self.dt,
                                                     self.k1, self.k2, self.k3, self.k4)
