@@ -175,25 +175,19 @@ class SimResult:
         SHA-256), each atomically; returns both paths. An inconsistent result is refused before
         anything is written."""
         stem = Path(stem)
-        self.check(where=f"result to save as {stem}")
-        if FINGERPRINT in self.meta:
-            raise ValueError(f"meta may not hold the key {FINGERPRINT!r} (save records it)")
-        _check_meta(self.meta)
-        for reserved in ("t", META_FINGERPRINT):
-            if reserved in self.signals:
-                raise ValueError(f"a signal may not be named {reserved!r} (save writes its own array of that name)")
+        data, text = self.files(where=f"result to save as {stem}")
         stem.parent.mkdir(parents=True, exist_ok=True)
         npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
-        data, text = self.files()
         with atomic.OutputSet([npz, js], what="saved run") as atomic_set:   # both replaced, or neither
             atomic_set.write_bytes(npz, data)
             atomic_set.write_text(js, text)
         return npz, js
 
-    def files(self) -> tuple[bytes, str]:
+    def files(self, where: str = "result to save") -> tuple[bytes, str]:
         """The two files :meth:`save` writes, ``(stem.npz bytes, stem.json text)``, for a caller
-        that writes them as part of a larger set (:class:`admit_course.atomic.OutputSet`)."""
-        self.check(where="result to save")
+        that writes them as part of a larger set (:class:`admit_course.atomic.OutputSet`); an
+        inconsistent result is refused first, ``where`` naming it in the message."""
+        self.check(where=where)
         if FINGERPRINT in self.meta:
             raise ValueError(f"meta may not hold the key {FINGERPRINT!r} (save records it)")
         _check_meta(self.meta)
