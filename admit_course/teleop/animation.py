@@ -330,20 +330,7 @@ def write_teleop_animation(path, plant, t, q, skeleton=None, fps: float = 10.0, 
         else:
             robot[:strip_h] = np.minimum(robot[:strip_h], strip(captions[k]))  # dark text over the image
             frames.append(robot)
-
-    tmp = _temp_beside(path)
-    try:
-        written = _write(tmp, path.suffix.lower(), frames, fps)
-        n_bytes = os.path.getsize(tmp)
-        if max_bytes is not None and n_bytes > max_bytes:
-            raise ValueError(f"animation {str(path)!r} would be {n_bytes} bytes, more than max_bytes = {max_bytes} "
-                             f"(lower fps or size); nothing written")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return {"path": str(path), "frames": n_frames, "fps": fps, "bytes": int(n_bytes), "size": written}
+    return _save(path, frames, fps, max_bytes)
 
 
 # ----------------------------------------------------------------------------- the capstone's animation
