@@ -53,28 +53,36 @@ def _wrap(text: str, module: str, body: str, only: str | None = None) -> str:
 
 
 def variants() -> dict[str, tuple[dict[str, str], callable]]:
-    """``{name: (files, expected score as a function of the points per exercise)}``."""
+    """``{name: (files, expected score as a function of the points per exercise)}``, drawn from
+    the registry: the broken variants break the first graded exercises, whatever they are."""
     sol = {p.name: p.read_text() for p in sorted((ROOT / "admit_course" / "exercises").glob("ex*.py"))}
     stub = {k: stub_source(v) for k, v in sol.items()}
     total = lambda pts: sum(pts.values())  # noqa: E731
-    crash = dict(sol, **{"ex02_momentum.py": _prepend(sol["ex02_momentum.py"], "import os\nos._exit(3)\n")})
-    wrong = dict(sol, **{"ex01_angles.py": _wrap(sol["ex01_angles.py"], "ex01_angles",
-                                                 "return 180.0 / 3.141592653589793 * _orig(*args, **kwargs)",
-                                                 only="vector_angle")})
-    loop = dict(sol, **{"ex07_controller.py": _wrap(sol["ex07_controller.py"], "ex07_controller",
-                                                    "while True:\n    pass")})
-    raising = {k: _wrap(v, k[:-3], 'raise ValueError("no")') for k, v in sol.items()}
-    nan = {k: _wrap(v, k[:-3], "import numpy as np\nout = _orig(*args, **kwargs)\n"
-                    "return np.full(np.shape(out), np.nan) if not isinstance(out, tuple) else "
-                    "tuple(np.full(np.shape(o), np.nan) for o in out)") for k, v in sol.items()}
+    graded = list(EXERCISES.values())
+    first, second = graded[0], graded[1]
+    crashed = next(e for e in graded if e.module not in (first.module, second.module))
+    lost = [e.id for e in graded if e.module == crashed.module]
+    crash = dict(sol, **{crashed.module + ".py": _prepend(sol[crashed.module + ".py"],
+                                                        "import os\nos._exit(3)\n")})
+    wrong = dict(sol, **{first.module + ".py": _wrap(sol[first.module + ".py"], first.module,
+                                                     'raise ValueError("wrong")', only=first.function)})
+    loop = dict(sol, **{second.module + ".py": _wrap(sol[second.module + ".py"], second.module,
+                                                     "while True:\n    pass", only=second.function)})
+    modules = {e.module for e in graded}
+    raising = {k: (_wrap(v, k[:-3], 'raise ValueError("no")') if k[:-3] in modules else v)
+               for k, v in sol.items()}
+    nan = {k: (_wrap(v, k[:-3], "import numpy as np\nout = _orig(*args, **kwargs)\n"
+                     "return np.full(np.shape(out), np.nan) if not isinstance(out, tuple) else "
+                     "tuple(np.full(np.shape(o), np.nan) for o in out)") if k[:-3] in modules else v)
+           for k, v in sol.items()}
     return {
         "correct": (sol, total),
-        "one_wrong": (wrong, lambda p: total(p) - p["ex01_angles.vector_angle"]),
+        "one_wrong": (wrong, lambda p: total(p) - p[first.id]),
         "untouched_release": (stub, lambda p: 0),
-        "crash_on_import": (crash, lambda p: total(p) - p["ex02_momentum.momentum_input"]),
+        "crash_on_import": (crash, lambda p: total(p) - sum(p[e] for e in lost)),
         "raises_everywhere": (raising, lambda p: 0),
         "nan_answers": (nan, lambda p: 0),
-        "infinite_loop": (loop, lambda p: total(p) - p["ex07_controller.desired_velocity"]),
+        "infinite_loop": (loop, lambda p: total(p) - p[second.id]),
     }
 
 

@@ -84,7 +84,8 @@ ROOT = Path(__file__).resolve().parents[1]
 EXDIR = ROOT / "admit_course" / "exercises"
 HAVE_BWRAP = bwrap_path() is not None
 needs_bwrap = pytest.mark.skipif(not HAVE_BWRAP, reason="bubblewrap (bwrap) is not installed")
-#: each sandbox in its own cgroup where cgroups v2 is delegated; per-process limits elsewhere
+#: each sandbox in its own cgroup where cgroups (v2 delegated, or the v1 hierarchies) can be
+#: made; per-process limits elsewhere
 CGROUP = HAVE_BWRAP and cgroups_delegated()
 NO_CGROUP = [] if CGROUP else ["--no-cgroup"]
 #: full marks and the public part of them, from the graded exercises' cases (registry.EXERCISES)
@@ -831,7 +832,7 @@ def test_sandbox_sees_only_its_own_files(tmp_path):
             problems.append("cannot write its /tmp")
         if o["big_alloc"] or o["big_file"]:
             problems.append("no memory or file-size limit")
-        if not (0 < o["limits"]["RLIMIT_NPROC"] <= 1024):
+        if not CGROUP and not (0 < o["limits"]["RLIMIT_NPROC"] <= 1024):   # else pids.max
             problems.append(f"process limit {o['limits']['RLIMIT_NPROC']}")
         if o["limits"]["RLIMIT_CORE"] != 0:
             problems.append("core dumps allowed")
@@ -1250,7 +1251,7 @@ def test_cgroup_per_sandbox_limits_and_refusal(tmp_path):
     limits = Limits(memory_mb=512, processes=32, cpus=0.5)
     cg = Cgroups(limits, base=_fake_cgroup(tmp_path / "ok", "cpuset cpu io memory pids"))
     assert (cg.parent.parent / "cgroup.subtree_control").read_text() == "+memory +pids +cpu"
-    group = cg.new()
+    group = cg.new().dirs[0]
     assert (group / "memory.max").read_text() == str(512 << 20)
     assert (group / "pids.max").read_text() == "32"
     assert (group / "cpu.max").read_text() == "50000 100000"
@@ -1271,11 +1272,11 @@ def test_each_sandbox_starts_inside_its_cgroup(tmp_path):
 
     def new(self):
         group = real_new(self)
-        (group / "cgroup.procs").write_text("")     # cgroupfs makes it; a plain folder does not
+        (group.dirs[0] / "cgroup.procs").write_text("")   # cgroupfs makes it; a folder does not
         return group
 
     def remove(self, group):
-        seen.append((group / "cgroup.procs").read_text())
+        seen.append((group.dirs[0] / "cgroup.procs").read_text())
         real_remove(self, group)
 
     import tempfile
@@ -1288,6 +1289,129 @@ def test_each_sandbox_starts_inside_its_cgroup(tmp_path):
         Cgroups.new, Cgroups.remove = real_new, real_remove
         shutil.rmtree(work, ignore_errors=True)
     assert seen and seen[0].isdigit(), seen
+
+
+needs_cgroup = pytest.mark.skipif(not CGROUP, reason="no usable cgroups here (neither cgroup v2 "
+                                  "with memory, pids and cpu nor their v1 hierarchies)")
+
+
+def _probe_grade(limits: Limits, code: str, timeout: float = 60.0):
+    """``(what the probe returned, its Grade)`` in a sandbox with ``limits``; the run's cgroup
+    parents are checked gone once it is closed."""
+    with GradingRun([_probe_case(lambda o: "")], sandbox=True, timeout=timeout, limits=limits,
+                    cgroup=CGROUP) as r:
+        parents = r.runner.cgroups.parents if r.runner.cgroups is not None else ()
+        g = Grade("probe")
+        files = dict(r.stubs)
+        files["ex06_funnel.py"] = code.encode()
+        ex = r.cases[0].exercise
+        outputs, problems = r._run(files, [ex], time.monotonic() + 2 * timeout, g, timeout,
+                                   2 * timeout)
+        out = decode(outputs[ex][0][0]) if outputs.get(ex) else problems
+    assert parents and not any(p.exists() for p in parents), parents   # removed afterwards
+    return out, g
+
+
+MEMORY_HOG = '''
+import os, time
+_held = []
+def _hold(children=3, mb=600):
+    """Three processes each holding ``mb`` MB at once: each under the per-process limit,
+    together beyond the sandbox's memory."""
+    if not _held:
+        r, w = os.pipe()
+        pids = []
+        for _ in range(children):
+            pid = os.fork()
+            if pid == 0:
+                try:
+                    block = b"x" * (mb << 20)       # written: resident, charged to the group
+                    os.write(w, b"1")
+                    time.sleep(1.5)
+                    os._exit(0 if block else 1)
+                except BaseException:
+                    os._exit(1)
+            pids.append(pid)
+        ok = all(os.waitstatus_to_exitcode(os.waitpid(p, 0)[1]) == 0 for p in pids)
+        _held.append(ok)
+    return _held[0]
+'''
+
+
+@needs_bwrap
+@needs_cgroup
+def test_memory_beyond_the_sandbox_limit_fails_that_submission_only(small_cases, tmp_path):
+    """Processes each under the per-process cap but together beyond the sandbox's memory: the
+    cgroup's limit kills one of them, that exercise fails, the rest of the submission and the
+    next student are graded as usual, and the notes say the memory limit was reached."""
+    sol = solutions()
+    mine = {k: sol[k] for k in ("ex05_centres.py", "ex06_funnel.py", "ex08_push.py")}
+    hog = dict(mine)
+    hog["ex06_funnel.py"] = wrapped({"ex06_funnel.py": sol["ex06_funnel.py"]},
+                                    "return _orig(*args, **kwargs) if _hold() else float('nan')",
+                                    prelude=MEMORY_HOG)["ex06_funnel.py"]
+    with GradingRun(small_cases, sandbox=True, timeout=30.0, limits=Limits(memory_mb=1024),
+                    cgroup=CGROUP) as r:
+        g_hog = r.grade(write(tmp_path / "mallory", hog))
+        g_next = r.grade(write(tmp_path / "alice", mine))
+    lost = small_max(small_cases, "ex06_funnel.funnel_rate")
+    assert g_hog.per_exercise["ex06_funnel.funnel_rate"][0] == 0, failing(g_hog)
+    assert g_hog.score == small_max(small_cases) - lost, failing(g_hog)
+    assert g_hog.usage.get("oom_kills", 0) >= 1, g_hog.usage
+    assert any("memory limit of the sandbox reached" in n for n in g_hog.notes), g_hog.notes
+    assert g_next.score == small_max(small_cases), failing(g_next)
+    assert not g_next.usage.get("oom_kills"), g_next.usage
+
+
+FORK_PROBE = '''
+import os, time
+def funnel_rate(**kw):
+    n, err = 0, 0
+    try:
+        while n < 1000:
+            if os.fork() == 0:
+                time.sleep(30)
+                os._exit(0)
+            n += 1
+    except OSError as exc:
+        err = exc.errno
+    return {"forked": n, "errno": err}
+'''
+
+
+@needs_bwrap
+@needs_cgroup
+def test_fork_bomb_stops_at_the_sandbox_pids_max():
+    """A fork bomb stops at the sandbox's pids.max (the cgroup counts the refusals), with no
+    per-user process limit that a classmate's sandbox would share."""
+    out, g = _probe_grade(Limits(processes=16), FORK_PROBE)
+    assert isinstance(out, dict), out
+    assert out["errno"] == 11 and 0 < out["forked"] < 16, out     # EAGAIN within the 16
+    assert g.usage.get("forks_refused", 0) >= 1, g.usage
+    assert any("process limit of the sandbox reached" in n for n in g.notes), g.notes
+
+
+CPU_PROBE = '''
+import time
+def funnel_rate(**kw):
+    t0, c0 = time.monotonic(), time.process_time()
+    while time.monotonic() - t0 < 2.0:
+        pass
+    return {"wall": time.monotonic() - t0, "cpu": time.process_time() - c0}
+'''
+
+
+@needs_bwrap
+@needs_cgroup
+def test_cpu_burner_gets_at_most_its_cpu_share():
+    """A loop burning CPU for 2 s of wall time gets at most the sandbox's CPU share (a quarter
+    of a core here): its own CPU time, and the cgroup throttled it."""
+    share = 0.25
+    out, g = _probe_grade(Limits(cpus=share), CPU_PROBE)
+    assert isinstance(out, dict), out
+    assert out["cpu"] <= share * out["wall"] * 1.2 + 0.05, out
+    assert g.usage.get("throttled", 0) >= 1, g.usage
+    assert g.usage.get("cpu_s") is not None and g.usage["cpu_s"] >= out["cpu"] * 0.9, g.usage
 
 
 def test_closed_loop_runs_in_the_grader(cases, tmp_path):
@@ -1370,8 +1494,7 @@ def funnel_rate(**kw):
     with GradingRun([first, second], sandbox=True, timeout=60, cgroup=CGROUP) as r:
         obs = probe(r, hunt)
         assert obs == {"found": (), "task": False, "not searched": ()}, obs
-        on_disk = [p for p in r.work.rglob("*") if p.is_file() and "runtime" not in p.parts
-                   and b"413579.8642" in p.read_bytes()]
+        on_disk = [p for p in r.work.rglob("*") if p.is_file() and b"413579.8642" in p.read_bytes()]
         assert on_disk == []           # nor anywhere in the grader's working folder
 
 
@@ -1406,8 +1529,6 @@ def test_grader_working_files_are_private_and_unpredictable(small_run):
     names = sorted(p.name for p in work.iterdir())
     assert "task" not in names and "course" not in names and "subs" not in names, names
     for p in work.iterdir():
-        if p.name == "runtime":
-            continue                                     # the Python installation (public)
         mode = os.stat(p).st_mode & 0o777
         # the package copy is the student release (public), under a random name
         assert mode & 0o077 == 0 or len(p.name) > 6, (p, oct(mode))

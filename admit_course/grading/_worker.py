@@ -13,8 +13,8 @@ Nothing of the grader's is on disk for it: the grader sends, on its stdin, one J
 ``{"files": {name: base64}}`` (the submission's exercise modules, written into
 ``HOME/submission``), then one line per case, ``{"run": "<exercise>", "case": id,
 "calls": [encoded keyword arguments per call]}``. A closed-loop case (``"driver"``) answers
-each call with the trace of its step calls; the grader replays it through its own copy of the
-driver and calls the step again, one request each, at steps it picks at random. It answers each on its stdout with one JSON
+each call with the trace of its step calls' outputs; the grader replays it through its own copy
+of the driver and calls the step again, one request each, at steps it picks at random. It answers each on its stdout with one JSON
 line ``{"event": "result", "case": id, "outputs": [encoded output per call]}`` (``{"event": "ready"}``
 once, first). A case's inputs reach the sandbox only when that case is asked for. The
 student's own prints go to stderr; stdin is /dev/null for them. Outputs are capped: one larger
@@ -45,19 +45,19 @@ def _set_limits(limits):
 
 
 def _trace(driver, fn, args, encode, Raised):
-    """The step calls of one closed-loop run, ``[[encoded inputs, encoded output], ...]``: the
-    grader replays them through its own copy of the driver and calls the step again at random
-    steps to check them; the driver's own result is not sent."""
+    """The outputs of the step calls of one closed-loop run, ``[encoded output, ...]`` (an
+    encoded exception last where the step raised): the grader replays them through its own
+    copy of the driver, which makes the inputs, and calls the step again at random steps
+    with its own inputs to check them; neither the inputs nor the driver's result are sent."""
     trace = []
 
     def step(**kw):
-        enc = {k: encode(v) for k, v in kw.items()}
         try:
             out = fn(**kw)
         except BaseException as exc:
-            trace.append([enc, encode(Raised.from_exception(exc))])
+            trace.append(encode(Raised.from_exception(exc)))
             raise
-        trace.append([enc, encode(out)])
+        trace.append(encode(out))
         return out
 
     try:

@@ -188,6 +188,8 @@ def close(oracle: Callable[..., Any] | str, rtol: float = 1e-9, atol: float = 1e
         key = json.dumps({k: encode(v) for k, v in public.items()}, sort_keys=True,
                          allow_nan=True)
         if key not in cache:
+            if len(cache) >= ORACLE_CACHE:     # each student's problems are their own: bounded
+                cache.clear()
             cache[key] = oracle(**public)
         return cache[key]
 
@@ -265,6 +267,8 @@ def call_all(fn: Callable, inputs: list[dict], driver: str | None = None) -> lis
 
 
 _INPUTS: dict[tuple[Case, str], list[dict]] = {}
+#: most answers one ``close`` oracle keeps (inputs differ per student: a class's would pile up)
+ORACLE_CACHE = 256
 
 
 def full_inputs(case: Case) -> list[dict]:

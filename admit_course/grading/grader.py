@@ -98,6 +98,22 @@ class Grade:
     tests: list[dict] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)   # one line each, printed by grade_all
+    #: what its sandboxes used, summed over them (their cgroups' counts; empty without
+    #: cgroups): ``cpu_s``, ``throttled``, ``oom_kills``, ``forks_refused``, ``sandboxes``,
+    #: and ``memory_peak_mb`` (the largest); kept out of the CSV and the feedback
+    usage: dict = field(default_factory=dict)
+
+    def add_usage(self, used: dict | None) -> None:
+        if not used:
+            return
+        self.usage["sandboxes"] = self.usage.get("sandboxes", 0) + 1
+        for key, value in used.items():
+            if value is None:
+                continue
+            if key == "memory_peak_mb":
+                self.usage[key] = max(self.usage.get(key, 0.0), value)
+            else:
+                self.usage[key] = self.usage.get(key, 0) + value
 
     def row(self) -> dict:
         per = "; ".join(f"{k}={v[0]}/{v[1]}" for k, v in self.per_exercise.items())
@@ -422,6 +438,7 @@ class GradingRun:
         outputs: dict[str, list] = {}
         problems: dict[str, str] = {}
         remaining = list(exercises)
+        ran = remaining[0] if remaining else ""
         hello = json.dumps({"files": {k: base64.b64encode(v).decode() for k, v in files.items()}})
         while remaining:
             if time.monotonic() >= t_end:
@@ -453,6 +470,7 @@ class GradingRun:
                         problems[ex] = msg
                     break
                 for ex in list(remaining):
+                    ran = ex
                     kind, value = self._ask(wio, ex, t_end, timeout, limit)
                     remaining.remove(ex)
                     for note in sorted(self._notes_of(wio)):
@@ -466,8 +484,13 @@ class GradingRun:
                         break              # the sandbox is killed; a fresh one goes on
             finally:
                 wio.kill()
-                self.runner.release(proc)
+                used = self.runner.release(proc)
                 shutil.rmtree(tmp, ignore_errors=True)
+            g.add_usage(used)
+            for key, what in (("oom_kills", "memory"), ("forks_refused", "process")):
+                if used and used.get(key):      # the sandbox's limit, named in its notes
+                    g.notes.append(f"{what} limit of the sandbox reached "
+                                   f"({used[key]} time(s), while {ran} ran)")
         return outputs, problems
 
     @staticmethod
@@ -533,9 +556,11 @@ class GradingRun:
     def _replay(self, wio: _WorkerIO, c: Case, k: int, kw: dict, trace, deadline: float,
                 by_submission: bool, timeout: float, limit: float) -> tuple[str, object]:
         """A closed-loop check judged from the grader's own run of the driver (:mod:`.drivers`):
-        the worker's trace of step calls must be what this driver asks, step after step, and
-        :data:`SPOT_CHECKS` steps picked at random are asked of the student's step again through
-        the protocol, their answers compared with the trace's. ``("ok", encoded result)``."""
+        the worker's trace holds the outputs of its step calls, fed to this driver step after
+        step (its inputs are this driver's own, whatever the worker's loop did); the run must
+        ask exactly as many steps, and :data:`SPOT_CHECKS` steps picked at random are asked of
+        the student's step again through the protocol, with this driver's inputs, their answers
+        compared with the trace's. ``("ok", encoded result)``."""
         from .drivers import DRIVERS
 
         class Mismatch(Exception):
@@ -544,16 +569,23 @@ class GradingRun:
         class StepRaised(Exception):
             pass
 
-        if not isinstance(trace, list) or not all(isinstance(t, list) and len(t) == 2 for t in trace):
+        if not isinstance(trace, list) or not trace:
             return "ok", encode(Raised(("MalformedTrace",), ""))
+        import random
+
+        picked = sorted(random.SystemRandom().sample(range(len(trace)),
+                                                     min(SPOT_CHECKS, len(trace))))
+        wanted, asked = set(picked), {}
         at = [0]
 
         def step(**args):
             i = at[0]
             at[0] += 1
-            if i >= len(trace) or _canon({a: encode(v) for a, v in args.items()}) != _canon(trace[i][0]):
+            if i >= len(trace):
                 raise Mismatch()
-            out = data_only(decode(trace[i][1]))
+            if i in wanted:
+                asked[i] = {a: encode(v) for a, v in args.items()}
+            out = data_only(decode(trace[i]))
             if isinstance(out, Raised):
                 raise StepRaised(out)
             return out
@@ -566,17 +598,16 @@ class GradingRun:
             result = encode(exc.args[0])
         except Exception as exc:  # the driver refusing a step's answer (its shape, its type)
             result = encode(Raised.from_exception(exc))
-        import random
-
-        rng = random.SystemRandom()
-        for i in sorted(rng.sample(range(at[0]), min(SPOT_CHECKS, at[0]))):
+        if at[0] != len(trace):          # a trace of more steps than this driver asks
+            return "ok", encode(Raised(("TraceMismatch",), ""))
+        for i in picked:
             sid = f"{c.id}#{k}.{i}"
-            line = json.dumps({"run": c.exercise, "case": sid, "calls": [trace[i][0]]},
+            line = json.dumps({"run": c.exercise, "case": sid, "calls": [asked[i]]},
                               allow_nan=True)
             kind, value = self._exchange(wio, line, sid, 1, deadline, by_submission, timeout, limit)
             if kind == "killed":
                 return kind, value
-            if kind != "ok" or _canon(value[0]) != _canon(trace[i][1]):
+            if kind != "ok" or _canon(value[0]) != _canon(trace[i]):
                 return "ok", encode(Raised(("TraceMismatch",), ""))
         return "ok", result
 
@@ -725,15 +756,20 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     if int(jobs) < 1:
         raise GradingError(f"--jobs must be >= 1, got {jobs}")
     check_writable(out)
-    if sandbox:
-        preflight(cgroup=cgroup)   # before the (slow) loading of the tests: a broken sandbox fails fast
     if roster is not None and not isinstance(roster, (list, tuple)):
         try:
             roster = read_roster(roster)
         except ValueError as exc:
             raise GradingError(str(exc)) from None
-    if cases is None:
-        cases = load_cases(instructor_root, hidden=hidden)
+    work = Path(tempfile.mkdtemp(prefix="admit_grade_"))
+    try:
+        if sandbox:    # before the (slow) loading of the tests: a broken sandbox fails fast;
+            preflight(cgroup=cgroup, work=work)     # its copy of Python kept for the run
+        if cases is None:
+            cases = load_cases(instructor_root, hidden=hidden)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
     who = identities(submissions, roster)
     names = [n for n, _ in who]
     grades: list[Grade | None] = [None] * len(submissions)
@@ -741,7 +777,7 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     done = [0]
     write_failed: list = []
     with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
-                    submission_timeout=submission_timeout, cgroup=cgroup) as run:
+                    submission_timeout=submission_timeout, cgroup=cgroup, work=work) as run:
         if not run.sandboxed:
             print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
 

@@ -382,14 +382,11 @@ def read_zip_limited(data: bytes) -> Intake:
     """:func:`read_zip_bytes` in a child process with :data:`ZIP_MEMORY` bytes of memory and
     :data:`ZIP_CPU` CPU seconds (:data:`ZIP_WALL` of wall time): a crafted archive can cost
     the grader neither (IntakeError, one line, if the child does not finish)."""
-    root = str(Path(__file__).resolve().parents[2])
-    code = ("import resource, sys; "
-            f"resource.setrlimit(resource.RLIMIT_AS, ({ZIP_MEMORY}, {ZIP_MEMORY})); "
-            f"resource.setrlimit(resource.RLIMIT_CPU, ({ZIP_CPU}, {ZIP_CPU})); "
-            f"sys.path.insert(0, {root!r}); "
-            "from admit_course.grading.intake import _zip_child; _zip_child()")
+    from .sandbox import limited_python
+
+    cmd = limited_python(ZIP_MEMORY, ZIP_CPU, "admit_course.grading.intake", "_zip_child")
     try:
-        r = subprocess.run([sys.executable, "-I", "-c", code], input=data, capture_output=True,
+        r = subprocess.run(cmd, input=data, capture_output=True,
                            timeout=ZIP_WALL, env={"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"})
         reply = json.loads(r.stdout) if r.returncode == 0 else None
     except (subprocess.TimeoutExpired, ValueError, OSError):

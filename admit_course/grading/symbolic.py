@@ -23,7 +23,6 @@ import os
 import subprocess
 import sys
 import threading
-from pathlib import Path
 
 __all__ = ["to_tree", "check_tree", "to_sympy", "degree_bound", "equal", "evaluate", "clock"]
 
@@ -323,14 +322,11 @@ class _Service:
         self.proc: subprocess.Popen | None = None
 
     def _start(self) -> subprocess.Popen:
-        root = str(Path(__file__).resolve().parents[2])
-        code = ("import resource, sys; "
-                f"resource.setrlimit(resource.RLIMIT_AS, ({SERVICE_MEMORY}, {SERVICE_MEMORY})); "
-                f"resource.setrlimit(resource.RLIMIT_CPU, ({SERVICE_CPU}, {SERVICE_CPU})); "
-                f"sys.path.insert(0, {root!r}); "
-                "from admit_course.grading.symbolic import _serve; _serve()")
+        from .sandbox import limited_python
+
+        cmd = limited_python(SERVICE_MEMORY, SERVICE_CPU, "admit_course.grading.symbolic", "_serve")
         env = {k: v for k, v in os.environ.items() if k in ("PATH", "LANG", "LC_ALL", "HOME")}
-        return subprocess.Popen([sys.executable, "-I", "-c", code], stdin=subprocess.PIPE,
+        return subprocess.Popen(cmd, stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                                 env=env, start_new_session=True)
 
