@@ -7,13 +7,17 @@ exercise modules (the reference solutions) with some broken variants mixed in â€
 function, the untouched release, a module that crashes on import, a function that raises
 everywhere, NaN answers, an infinite loop in one function â€” then grades them all with the
 hidden tests (``grade_all``, each submission in its own bubblewrap sandbox) and prints the
-submissions per minute, the wall time against the target (a class of 300 in 15 minutes), and
-whether every submission got the score its variant should.
+submissions per minute, the wall time against the target (a class of 300 in 15 minutes), the
+CPU time per submission (the grader's process; its sandboxes', from their cgroups), the load
+average (the machine may be shared), and whether every submission got the score its variant
+should.
 """
 from __future__ import annotations
 
 import argparse
 import ast
+import os
+import resource
 import shutil
 import sys
 import tempfile
@@ -98,7 +102,7 @@ def main(argv=None) -> int:
     p.add_argument("--timeout", type=float, default=10.0, help="seconds per exercise")
     p.add_argument("--no-sandbox", action="store_true")
     p.add_argument("--no-cgroup", action="store_true",
-                   help="where cgroups v2 is not delegated: per-process limits only")
+                   help="where no cgroup can be made (v2 or v1): per-process limits only")
     args = p.parse_args(argv)
     cases = load_cases(hidden=True)
     points = {ex: sum(c.points for c in cases if c.exercise == ex) for ex in EXERCISES}
@@ -115,11 +119,15 @@ def main(argv=None) -> int:
                 (d / name).write_text(text)
             subs.append(d)
             expected.append(kinds[kind][1](points))
+        load0 = os.getloadavg()
+        cpu0 = resource.getrusage(resource.RUSAGE_SELF)
         t0 = time.monotonic()
         grades = grade_all(subs, work / "grades.csv", cases=cases, timeout=args.timeout,
                            jobs=args.jobs, progress=False, sandbox=not args.no_sandbox,
                            cgroup=not args.no_cgroup)
         wall = time.monotonic() - t0
+        cpu1 = resource.getrusage(resource.RUSAGE_SELF)
+        load1 = os.getloadavg()
     finally:
         shutil.rmtree(work, ignore_errors=True)
     per_min = 60.0 * len(grades) / wall
@@ -130,6 +138,13 @@ def main(argv=None) -> int:
           f"{per_min:.1f} submissions per minute")
     print(f"a class of 300: {projected / 60:.1f} min (target 15 min): "
           f"{'PASS' if projected <= TARGET_S_PER_300 else 'UNMET'}")
+    grader_cpu = (cpu1.ru_utime + cpu1.ru_stime - cpu0.ru_utime - cpu0.ru_stime) / len(grades)
+    sandbox = [g.usage["cpu_s"] for g in grades if "cpu_s" in g.usage]
+    print(f"CPU per submission: grader {grader_cpu:.2f} s"
+          + (f", its sandboxes {sum(sandbox) / len(sandbox):.2f} s (their cgroups)" if sandbox
+             else ", its sandboxes not counted (no cgroup)"))
+    print(f"load average (1, 5, 15 min) at the start {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f}, "
+          f"at the end {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f} on {os.cpu_count()} cores")
     print(f"scores as expected for every variant: {'yes' if not wrong else 'NO'}"
           + ("" if not wrong else f" ({len(wrong)} differ, e.g. {wrong[:3]})"))
     return 0 if not wrong and projected <= TARGET_S_PER_300 else 1

@@ -14,7 +14,7 @@ Nothing of the grader's is on disk for it: the grader sends, on its stdin, one J
 ``HOME/submission``), then one line per case, ``{"run": "<exercise>", "case": id,
 "calls": [encoded keyword arguments per call]}``. A closed-loop case (``"driver"``) answers
 each call with the trace of its step calls' outputs; the grader replays it through its own copy
-of the driver and calls the step again, one request each, at steps it picks at random. It answers each on its stdout with one JSON
+of the driver and calls the step again, in one request, at steps it picks at random. It answers each on its stdout with one JSON
 line ``{"event": "result", "case": id, "outputs": [encoded output per call]}`` (``{"event": "ready"}``
 once, first). A case's inputs reach the sandbox only when that case is asked for. The
 student's own prints go to stderr; stdin is /dev/null for them. Outputs are capped: one larger

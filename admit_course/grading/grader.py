@@ -600,15 +600,15 @@ class GradingRun:
             result = encode(Raised.from_exception(exc))
         if at[0] != len(trace):          # a trace of more steps than this driver asks
             return "ok", encode(Raised(("TraceMismatch",), ""))
-        for i in picked:
-            sid = f"{c.id}#{k}.{i}"
-            line = json.dumps({"run": c.exercise, "case": sid, "calls": [asked[i]]},
-                              allow_nan=True)
-            kind, value = self._exchange(wio, line, sid, 1, deadline, by_submission, timeout, limit)
-            if kind == "killed":
-                return kind, value
-            if kind != "ok" or _canon(value[0]) != _canon(trace[i]):
-                return "ok", encode(Raised(("TraceMismatch",), ""))
+        sid = f"{c.id}#{k}.spot"           # the picked steps, asked in one request
+        line = json.dumps({"run": c.exercise, "case": sid, "calls": [asked[i] for i in picked]},
+                          allow_nan=True)
+        kind, value = self._exchange(wio, line, sid, len(picked), deadline, by_submission,
+                                     timeout, limit)
+        if kind == "killed":
+            return kind, value
+        if kind != "ok" or any(_canon(v) != _canon(trace[i]) for v, i in zip(value, picked)):
+            return "ok", encode(Raised(("TraceMismatch",), ""))
         return "ok", result
 
     def _ask(self, wio: _WorkerIO, ex: str, t_end: float, timeout: float,
