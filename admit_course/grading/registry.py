@@ -68,52 +68,51 @@ class Exercise:
         return self.kind in THINKING_KINDS
 
 
-_ALL = (
-    Exercise("ex01_angles.vector_angle", "01", "Angle between two vectors", "eq. (2)"),
-    Exercise("ex01_angles.plane_angle", "01", "Signed angle between two planes",
-             "eq. (2) on plane normals, signed"),
-    Exercise("ex01_angles.wrist_coefficients", "01", "Wrist coefficients k1, k2",
-             "eqs. (3b)-(3d)"),
-    Exercise("ex01_noise.angle_jitter", "01", "Predict: how much a Kinect's jitter shakes an angle",
-             "eq. (2) under noise", "predict"),
-    Exercise("ex02_momentum.momentum_input", "02", "Input of the momentum dynamics", "eq. (12)"),
-    Exercise("ex02_payload.payload_mass", "02", "Identify: the payload from a run",
-             "eqs. (4)-(5), a pendulum's momentum", "identify"),
-    Exercise("ex03_observer.riccati_gain", "03", "Per-joint Riccati observer gain",
-             "eqs. (15)-(17)"),
-    Exercise("ex03_weights.riccati_weights", "03", "Tune: the Riccati weight for a rise time",
-             "eqs. (15)-(17), step response", "tune"),
-    Exercise("ex03_observer_fix.observer_step", "03", "Diagnose: a momentum observer that diverges",
-             "eqs. (13)-(14), explicit Euler", "diagnose"),
-    Exercise("ex03_riccati_symbolic.closed_form_gain", "03", "Derive: the closed-form Riccati gain",
-             "eqs. (15)-(17) with A_tau = a != 0, sympy", "derive"),
-    Exercise("ex04_admittance.admittance_step", "04", "One admittance step",
-             "eq. (19), mass-damper-spring"),
-    Exercise("ex04_admittance_design.design_admittance", "04", "Design: an admittance's feel",
-             "eq. (19), stiffness and settling time", "design"),
-    Exercise("ex04_push.peak_bend", "04", "Predict: the largest bend a short push causes",
-             "eq. (19), a pulse response", "predict"),
-    Exercise("ex05_rbfnn.gaussian_basis", "05", "Gaussian RBF basis", "eq. (21)"),
-    Exercise("ex05_rbfnn.weight_update", "05", "One sigma-modification weight update",
-             "eq. (40)", "implement"),
-    Exercise("ex05_centres.fewest_centres", "05", "Design: the fewest RBF centres for an accuracy",
-             "eqs. (20)-(21), least squares", "design"),
-    Exercise("ex06_performance.performance_bound", "06", "Performance function rho(t)", "eq. (26)"),
-    Exercise("ex06_performance.transformed_error", "06", "Transformed error eta = P(e/rho)",
-             "eqs. (28), (30)"),
-    Exercise("ex06_funnel.funnel_rate", "06", "Design: the funnel's decay rate for a deadline",
-             "eq. (26)", "design"),
-    Exercise("ex07_controller.desired_velocity", "07", "Desired joint velocity v^d", "eq. (31)"),
-    Exercise("ex07_diagnose.first_violation", "07", "Diagnose: where a logged run left its funnel",
-             "eqs. (26)-(29)", "diagnose"),
-    Exercise("ex08_metrics.error_metrics", "08", "Overshoot and settling time", "section IV-B"),
-    Exercise("ex08_push.steady_error", "08", "Predict: the error a steady push leaves in the funnel",
-             "eqs. (26)-(31), the funnel's inverse", "predict"),
-    Exercise("ex08_tuning.funnel_gains", "08", "Tune: rho_inf, p and k1 for a 3 s spec",
-             "eqs. (26)-(31)", "tune"),
-    Exercise("ex09_friction.fit_friction", "09", "Identify: joint friction from the observer's residual",
-             "eq. (18) on a no-contact run", "identify"),
-)
+#: the exercises, one a row: ``id | notebook | kind | title | equations`` (read by :func:`_table`)
+_TABLE = """
+ex01_angles.vector_angle                 | 01 | warm-up   | Angle between two vectors | eq. (2)
+ex01_angles.plane_angle                  | 01 | warm-up   | Signed angle between two planes | eq. (2) on plane normals, signed
+ex01_angles.wrist_coefficients           | 01 | warm-up   | Wrist coefficients k1, k2 | eqs. (3b)-(3d)
+ex01_noise.angle_jitter                  | 01 | predict   | Predict: how much a Kinect's jitter shakes an angle | eq. (2) under noise
+ex02_momentum.momentum_input             | 02 | warm-up   | Input of the momentum dynamics | eq. (12)
+ex02_payload.payload_mass                | 02 | identify  | Identify: the payload from a run | eqs. (4)-(5), a pendulum's momentum
+ex03_observer.riccati_gain               | 03 | warm-up   | Per-joint Riccati observer gain | eqs. (15)-(17)
+ex03_weights.riccati_weights             | 03 | tune      | Tune: the Riccati weight for a rise time | eqs. (15)-(17), step response
+ex03_observer_fix.observer_step          | 03 | diagnose  | Diagnose: a momentum observer that diverges | eqs. (13)-(14), explicit Euler
+ex03_riccati_symbolic.closed_form_gain   | 03 | derive    | Derive: the closed-form Riccati gain | eqs. (15)-(17) with A_tau = a != 0, sympy
+ex04_admittance.admittance_step          | 04 | warm-up   | One admittance step | eq. (19), mass-damper-spring
+ex04_admittance_design.design_admittance | 04 | design    | Design: an admittance's feel | eq. (19), stiffness and settling time
+ex04_push.peak_bend                      | 04 | predict   | Predict: the largest bend a short push causes | eq. (19), a pulse response
+ex05_rbfnn.gaussian_basis                | 05 | warm-up   | Gaussian RBF basis | eq. (21)
+ex05_rbfnn.weight_update                 | 05 | implement | One sigma-modification weight update | eq. (40)
+ex05_centres.fewest_centres              | 05 | design    | Design: the fewest RBF centres for an accuracy | eqs. (20)-(21), least squares
+ex06_performance.performance_bound       | 06 | warm-up   | Performance function rho(t) | eq. (26)
+ex06_performance.transformed_error       | 06 | warm-up   | Transformed error eta = P(e/rho) | eqs. (28), (30)
+ex06_funnel.funnel_rate                  | 06 | design    | Design: the funnel's decay rate for a deadline | eq. (26)
+ex07_controller.desired_velocity         | 07 | warm-up   | Desired joint velocity v^d | eq. (31)
+ex07_diagnose.first_violation            | 07 | diagnose  | Diagnose: where a logged run left its funnel | eqs. (26)-(29)
+ex08_metrics.error_metrics               | 08 | warm-up   | Overshoot and settling time | section IV-B
+ex08_push.steady_error                   | 08 | predict   | Predict: the error a steady push leaves in the funnel | eqs. (26)-(31), the funnel's inverse
+ex08_tuning.funnel_gains                 | 08 | tune      | Tune: rho_inf, p and k1 for a 3 s spec | eqs. (26)-(31)
+ex09_friction.fit_friction               | 09 | identify  | Identify: joint friction from the observer's residual | eq. (18) on a no-contact run
+"""
+
+
+def _table(text: str) -> tuple[Exercise, ...]:
+    """The rows of a ``|``-separated table of exercises (:data:`_TABLE`), in order; a row
+    without its five fields is a ValueError naming it."""
+    rows = []
+    for k, line in enumerate(text.strip().splitlines(), 1):
+        cells = [c.strip() for c in line.split("|")]
+        if len(cells) != 5 or not all(cells):
+            raise ValueError(f"exercise table, row {k}: expected id | notebook | kind | title | "
+                             f"equations, got {line!r}")
+        eid, notebook, kind, title, equations = cells
+        rows.append(Exercise(eid, notebook, title, equations, kind))
+    return tuple(rows)
+
+
+_ALL = _table(_TABLE)
 
 #: every exercise of the course, graded or warm-up, in notebook order
 ALL_EXERCISES: dict[str, Exercise] = {e.id: e for e in _ALL}
