@@ -39,7 +39,11 @@ guess the grader's working files                ``test_grader_working_files_are_
 nested user namespace, mount, ptrace, netlink,  ``test_kernel_surface_is_cut``
 filling /dev or /dev/shm
 many processes each under the per-process cap   ``test_cgroup_per_sandbox_limits_and_refusal``,
-                                                ``test_each_sandbox_starts_inside_its_cgroup``
+                                                ``test_cgroup_v1_groups_per_hierarchy_limits_and_refusal``,
+                                                ``test_each_sandbox_starts_inside_its_cgroup``,
+                                                ``test_memory_beyond_the_sandbox_limit_fails_that_submission_only``
+a fork bomb against the sandbox's pids.max      ``test_fork_bomb_stops_at_the_sandbox_pids_max``
+a busy loop beyond the sandbox's CPU share      ``test_cpu_burner_gets_at_most_its_cpu_share``
 nested powers in a symbolic answer; a timeout   ``test_symbolic_checks_are_bounded_and_charged_to_the_submission``
 cached for the next student
 patch the closed-loop driver                    ``test_closed_loop_runs_in_the_grader``
@@ -1261,6 +1265,45 @@ def test_cgroup_per_sandbox_limits_and_refusal(tmp_path):
     if HAVE_BWRAP and not CGROUP:
         with pytest.raises(CgroupError, match="--no-cgroup"):
             GradingRun([], sandbox=True)
+
+
+def test_cgroup_v1_groups_per_hierarchy_limits_and_refusal(tmp_path, monkeypatch):
+    """The cgroup v1 backend against a fake hierarchy per controller: each sandbox gets a group
+    in each, with memory (swap the same where accounted, swappiness 0), pids and CFS quota; the
+    groups and the run's parents are removed; where neither v2 nor v1 can be used the refusal
+    gives both reasons."""
+    from admit_course.grading import sandbox as sb
+
+    bases = {}
+    for name in ("memory", "pids", "cpu", "cpuacct"):
+        bases[name] = tmp_path / name
+        bases[name].mkdir()
+    limits = Limits(memory_mb=512, processes=32, cpus=0.5)
+    cg = sb.CgroupsV1(limits, bases=bases, probe=False)
+    assert len(cg.parents) == 4 and all(p.is_dir() for p in cg.parents)
+    group = cg.new()
+    by = {d.parent.parent.name: d for d in group.dirs}
+    assert (by["memory"] / "memory.limit_in_bytes").read_text() == str(512 << 20)
+    assert (by["pids"] / "pids.max").read_text() == "32"
+    assert (by["cpu"] / "cpu.cfs_quota_us").read_text() == "50000"
+    assert (by["cpu"] / "cpu.cfs_period_us").read_text() == "100000"
+    assert [p.name for p in group.procs()] == ["cgroup.procs"] * 4
+    for d in group.dirs:             # a plain folder keeps the files cgroupfs would not
+        for f in d.iterdir():
+            f.unlink()
+    cg.remove(group)
+    assert not any(d.exists() for d in group.dirs)
+    cg.close()
+    assert not any(p.exists() for p in cg.parents)
+    with pytest.raises(CgroupError, match="pids"):
+        sb.CgroupsV1(limits, bases={"memory": bases["memory"], "cpu": bases["cpu"]}, probe=False)
+    # a container sees its hierarchy from its own group down
+    assert sb._inside("/a/b", "/sys/fs/cgroup/memory", "/a/b/c") == Path("/sys/fs/cgroup/memory/c")
+    assert sb._inside("/a/b", "/sys/fs/cgroup/memory", "/elsewhere") is None
+    monkeypatch.setattr(sb, "cgroup_base", lambda: None)
+    monkeypatch.setattr(sb, "cgroup_v1_bases", lambda: {})
+    with pytest.raises(CgroupError, match="no cgroup v2 hierarchy.*; no cgroup v1 hierarchy.*--no-cgroup"):
+        sb.open_cgroups(limits)
 
 
 @needs_bwrap

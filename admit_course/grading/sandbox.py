@@ -292,12 +292,15 @@ class CgroupsV1:
     nothing, where swap is accounted; ``memory.swappiness`` 0), ``pids.max`` and
     ``cpu.cfs_quota_us`` / ``cpu.cfs_period_us`` from :class:`Limits`. v1 has no
     ``cgroup.kill``: what is left is killed process by process before a group is removed.
-    ``bases`` (default :func:`cgroup_v1_bases`) maps controller to folder.
+    ``bases`` (default :func:`cgroup_v1_bases`) maps controller to folder; ``probe`` makes
+    and removes one group first, so that a hierarchy that refuses the limits is a
+    :class:`CgroupError` before any sandbox starts.
     """
 
     version = 1
 
-    def __init__(self, limits: "Limits", bases: dict[str, Path] | None = None):
+    def __init__(self, limits: "Limits", bases: dict[str, Path] | None = None,
+                 probe: bool = True):
         self.limits = limits
         bases = cgroup_v1_bases() if bases is None else {k: Path(v) for k, v in bases.items()}
         missing = [c for c in CONTROLLERS if c not in bases]
@@ -315,8 +318,8 @@ class CgroupsV1:
                 parent = folder / name
                 os.mkdir(parent, 0o700)
                 self.parent_of[folder] = parent
-            probe = self.new()          # the limit files exist and take values
-            self.remove(probe)
+            if probe:                   # the limit files exist and take values
+                self.remove(self.new())
         except OSError as exc:
             self.close()
             raise CgroupError(f"cannot make cgroup v1 groups with {', '.join(CONTROLLERS)} "
