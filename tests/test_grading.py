@@ -1388,17 +1388,18 @@ def test_memory_beyond_the_sandbox_limit_fails_that_submission_only(small_cases,
     cgroup's limit kills one of them, that exercise fails, the rest of the submission and the
     next student are graded as usual, and the notes say the memory limit was reached."""
     sol = solutions()
-    mine = {k: sol[k] for k in ("ex05_centres.py", "ex06_funnel.py", "ex08_push.py")}
+    mine = {m: sol[m] for m in (e.split(".")[0] + ".py" for e in (SMALL_A, SMALL_B, SMALL_C))}
+    attacked = SMALL_B.split(".")[0] + ".py"
     hog = dict(mine)
-    hog["ex06_funnel.py"] = wrapped({"ex06_funnel.py": sol["ex06_funnel.py"]},
-                                    "return _orig(*args, **kwargs) if _hold() else float('nan')",
-                                    prelude=MEMORY_HOG)["ex06_funnel.py"]
+    hog[attacked] = wrapped({attacked: sol[attacked]},
+                            "return _orig(*args, **kwargs) if _hold() else float('nan')",
+                            prelude=MEMORY_HOG)[attacked]
     with GradingRun(small_cases, sandbox=True, timeout=30.0, limits=Limits(memory_mb=1024),
                     cgroup=CGROUP) as r:
         g_hog = r.grade(write(tmp_path / "mallory", hog))
         g_next = r.grade(write(tmp_path / "alice", mine))
-    lost = small_max(small_cases, "ex06_funnel.funnel_rate")
-    assert g_hog.per_exercise["ex06_funnel.funnel_rate"][0] == 0, failing(g_hog)
+    lost = small_max(small_cases, SMALL_B)
+    assert g_hog.per_exercise[SMALL_B][0] == 0, failing(g_hog)
     assert g_hog.score == small_max(small_cases) - lost, failing(g_hog)
     assert g_hog.usage.get("oom_kills", 0) >= 1, g_hog.usage
     assert any("memory limit of the sandbox reached" in n for n in g_hog.notes), g_hog.notes

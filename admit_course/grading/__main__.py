@@ -41,7 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-sandbox", action="store_true",
                    help="run the submissions without bubblewrap (unsafe; a warning is printed)")
     g.add_argument("--no-cgroup", action="store_true",
-                   help="grade where cgroups v2 is not delegated: memory, process and CPU limits "
+                   help="grade where no cgroup can be made (neither cgroup v2 with the memory, pids "
+                        "and cpu controllers nor their v1 hierarchies): memory, process and CPU limits "
                         "per process only, not per submission")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     sub.add_parser("points", help="print the point table")

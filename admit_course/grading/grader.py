@@ -273,9 +273,9 @@ class GradingRun:
     startup_timeout : float
         Seconds for a worker to start (within the submission's time).
     cgroup : bool
-        Each sandbox in its own cgroup v2 (:class:`~.sandbox.Cgroups`); without one
-        (``False``) the limits are per process only. Where cgroups v2 is not delegated, a
-        :class:`~.sandbox.CgroupError` unless ``False``.
+        Each sandbox in its own cgroup (:func:`~.sandbox.open_cgroups`: cgroup v2, or the v1
+        hierarchies); without one (``False``) the limits are per process only. Where neither
+        can be used, a :class:`~.sandbox.CgroupError` unless ``False``.
 
     Raises
     ------
@@ -756,20 +756,15 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     if int(jobs) < 1:
         raise GradingError(f"--jobs must be >= 1, got {jobs}")
     check_writable(out)
+    if sandbox:
+        preflight(cgroup=cgroup)   # before the (slow) loading of the tests: a broken sandbox fails fast
     if roster is not None and not isinstance(roster, (list, tuple)):
         try:
             roster = read_roster(roster)
         except ValueError as exc:
             raise GradingError(str(exc)) from None
-    work = Path(tempfile.mkdtemp(prefix="admit_grade_"))
-    try:
-        if sandbox:    # before the (slow) loading of the tests: a broken sandbox fails fast;
-            preflight(cgroup=cgroup, work=work)     # its copy of Python kept for the run
-        if cases is None:
-            cases = load_cases(instructor_root, hidden=hidden)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
+    if cases is None:
+        cases = load_cases(instructor_root, hidden=hidden)
     who = identities(submissions, roster)
     names = [n for n, _ in who]
     grades: list[Grade | None] = [None] * len(submissions)
@@ -777,7 +772,7 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     done = [0]
     write_failed: list = []
     with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
-                    submission_timeout=submission_timeout, cgroup=cgroup, work=work) as run:
+                    submission_timeout=submission_timeout, cgroup=cgroup) as run:
         if not run.sandboxed:
             print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
 

@@ -739,21 +739,17 @@ class Bwrap:
             raise SandboxError(f"bubblewrap is installed but cannot create the sandbox ({why}); {hint}")
 
 
-def preflight(limits: Limits = Limits(), cgroup: bool = True, work: Path | None = None) -> None:
+def preflight(limits: Limits = Limits(), cgroup: bool = True) -> None:
     """SandboxError (one line) unless bubblewrap is installed and can create a sandbox (in its
-    own cgroup, unless ``cgroup`` is false). With ``work`` (a grading run's folder, kept) the
-    copy of a Python installation the sandbox's user cannot read is made there once, for the
-    run to reuse; otherwise in a temporary folder, removed."""
+    own cgroup, unless ``cgroup`` is false)."""
     import tempfile
 
-    own = work is None
     try:
-        work = Path(tempfile.mkdtemp(prefix="admit_sandbox_check_")) if own else Path(work)
+        work = Path(tempfile.mkdtemp(prefix="admit_sandbox_check_"))
     except OSError as exc:
         raise SandboxError(f"cannot make a temporary folder in {tempfile.gettempdir()} "
                            f"({exc.strerror}): set TMPDIR to a writable folder") from None
     try:
         Bwrap(work / "course", work, limits, cgroup=cgroup).close()
     finally:
-        if own:
-            shutil.rmtree(work, ignore_errors=True)
+        shutil.rmtree(work, ignore_errors=True)
