@@ -26,6 +26,7 @@ function passes: a function that raises everywhere, or returns zeros, earns noth
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import importlib
 import importlib.util
 import json
@@ -185,8 +186,7 @@ def close(oracle: Callable[..., Any] | str, rtol: float = 1e-9, atol: float = 1e
         if isinstance(oracle, str):
             return inp[oracle]
         public = {k: v for k, v in inp.items() if not k.startswith("_")}
-        key = json.dumps({k: encode(v) for k, v in public.items()}, sort_keys=True,
-                         allow_nan=True)
+        key = _input_key(public)
         if key not in cache:
             if len(cache) >= ORACLE_CACHE:     # each student's problems are their own: bounded
                 cache.clear()
@@ -203,6 +203,22 @@ def close(oracle: Callable[..., Any] | str, rtol: float = 1e-9, atol: float = 1e
             _allclose(actual, expected, rtol, atol, what, rel_to_max)
 
     return verify
+
+
+def _input_key(inputs: dict) -> bytes:
+    """A digest of a call's inputs (the grader's own data): equal inputs, equal keys. Arrays by
+    dtype, shape and bytes, without the text of every number."""
+    h = hashlib.sha256()
+    for name in sorted(inputs):
+        value = inputs[name]
+        h.update(name.encode() + b"\0")
+        if isinstance(value, np.ndarray):
+            arr = np.ascontiguousarray(value)
+            h.update(f"nd {arr.dtype.str} {arr.shape}".encode() + b"\0" + arr.tobytes())
+        else:
+            h.update(json.dumps(encode(value), sort_keys=True, allow_nan=True).encode())
+        h.update(b"\1")
+    return h.digest()
 
 
 def raises(type_name: str = "ValueError", match: str | None = None):
