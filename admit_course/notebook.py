@@ -14,6 +14,8 @@ A notebook stays about its equations and results; the chores it needs live here:
 * :func:`time_per_call_us` times a call, for the cost figures the notebooks print (never assert).
 * :func:`pybullet_dynamics` asks the simulator itself for ``M(q)`` and ``C(q, q̇) q̇ + G(q)``, for
   the chapter that compares the nominal model with it.
+* :func:`show_replay` writes a run's interactive 3-D replay (one offline page) to the animation
+  folder and displays the link the book follows (:mod:`admit_course.book.replays`).
 * :func:`tracking_requirements` names the requirements experiment B checks on every run and
   whether each run meets them.
 
@@ -40,7 +42,7 @@ import time
 from pathlib import Path
 
 __all__ = ["ANIMATIONS", "DATA", "animation_path", "data_path", "format_table", "override",
-           "time_per_call_us", "pybullet_dynamics", "tracking_requirements"]
+           "time_per_call_us", "pybullet_dynamics", "tracking_requirements", "show_replay"]
 
 #: sub-folder of the cache folder that holds the animations
 ANIMATIONS = "animations"
@@ -344,3 +346,12 @@ def sliders(draw, **ranges):
                                              description=name, continuous_update=False,
                                              readout_format=".3g")
     display(widgets.interactive(draw, **controls))
+
+
+def show_replay(name: str, res, arm: str, active, gripper: str, fps: float = 15.0, rate: float = 100.0, model=None):
+    """Write the interactive 3-D replay of the run ``res`` to the animation folder as ``name`` (one
+    self-contained page) and return its link for ``display``; see
+    :func:`admit_course.book.replays.show_replay`."""
+    from admit_course.book.replays import show_replay as _show
+
+    return _show(name, res, arm, active, gripper, fps=fps, rate=rate, model=model)

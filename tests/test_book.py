@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
+import numpy as np
 import pytest
 
 pytest.importorskip("sphinx")
@@ -39,6 +40,7 @@ pytest.importorskip("myst_nb")
 pytest.importorskip("sphinx_book_theme")
 
 from admit_course.book.build import MARKER, BookError, build_book  # noqa: E402
+from admit_course.book.replays import REPLAY_FOLDER, REPLAY_KEY  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SCREENS = Path("/tmp/book_screens")
@@ -501,7 +503,7 @@ def test_every_page_in_chromium(book, tmp_path_factory):
     pytest.importorskip("websocket")
     shots = tmp_path_factory.mktemp("book_screens")
     pages = sorted(p for p in book.rglob("*.html") if "_static" not in p.relative_to(book).parts
-                   and "_sources" not in p.relative_to(book).parts)
+                   and "_sources" not in p.relative_to(book).parts and REPLAY_FOLDER not in p.relative_to(book).parts)
     assert len(pages) >= len(_chapters()) + 6
     browser = _Chromium(tmp_path_factory.mktemp("chromium-profile"))
     with_math = {f"notebooks/{nb.stem}.html" for nb in _chapters()
@@ -576,3 +578,131 @@ def test_every_page_in_chromium(book, tmp_path_factory):
         assert f.stat().st_size > 10_000, f
         shutil.copy2(f, SCREENS / f.name)
     print(f"\nscreenshots: {shots} (copies in {SCREENS})")
+
+
+# --- the capstone's interactive 3-D replay ----------------------------------------------------------
+
+CAPSTONE = "09_admittance_experiment"
+
+
+def _stored_replays(nb_path: Path) -> list[dict]:
+    return [o["metadata"][REPLAY_KEY] for c in json.loads(nb_path.read_text())["cells"] if c["cell_type"] == "code"
+            for o in c.get("outputs", []) if REPLAY_KEY in o.get("metadata", {})]
+
+
+def test_capstone_chapter_links_its_replay_drawn_from_its_run(book):
+    """The capstone chapter stores the run it shows (sampled ``q``, ``q_d``); the book draws the
+    replay from it and the chapter's page links to it; the page loads nothing from anywhere."""
+    from admit_course.experiments import load_config
+
+    nb = ROOT / "notebooks" / f"{CAPSTONE}.ipynb"
+    stored = _stored_replays(nb)
+    assert len(stored) == 1, f"{nb.name}: {len(stored)} stored replays"
+    data = stored[0]
+    # a real capstone run: the configured arm and duration, the operator's wave moving the joints
+    cfg = load_config("teleop")
+    assert data["arm"] == cfg["arm"] and data["active"] == list(cfg["active"])
+    assert abs(data["t"][-1] - data["t"][0] - cfg["duration"]) < 0.05
+    q = np.asarray(data["q"])
+    assert q.shape == (len(data["t"]), 7) and (np.ptp(q, axis=0) >= 0.3).sum() >= 3
+    page = (book / "notebooks" / f"{CAPSTONE}.html").read_text()
+    href = f"{REPLAY_FOLDER}/{data['name']}"
+    assert re.search(rf'<a class="admit-course-replay" href="{re.escape(href)}"', page), href
+    replay = book / "notebooks" / href
+    text = replay.read_text()
+    assert replay.stat().st_size > 100_000 and "new MeshCat.Viewer" in text
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", text)    # self-contained
+    # the scene's commands: each body's link, its placement and its joint, two paths, the animation
+    assert text.count("handle_command_bytearray(new Uint8Array(b))") >= 3 * len(data["active"]) + 2 + 1
+
+
+def test_a_stored_replay_becomes_a_page_and_a_broken_one_fails_naming_its_cell(tmp_path):
+    """A tiny chapter whose output carries a replay's samples gets the page beside it, linked; samples
+    that are not a replay's fail the build naming the notebook and the cell."""
+    import nbformat as nbf
+
+    from admit_course.book.replays import ReplayLink, replay_samples
+    from admit_course.loop.simulate import SimResult
+
+    t = np.arange(0.0, 1.0, 1e-3)
+    q = 0.3 * np.sin(2 * np.pi * t)[:, None] * np.ones(7)
+    joints = ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
+    data = replay_samples(SimResult(t, {"q": q, "q_d": q}), "tiny_replay.html", "right", joints, "right_gripper")
+    bundle, meta = ReplayLink(data, {"frames": 15, "bytes": 1e6})._repr_mimebundle_()
+    out = nbf.v4.new_output("display_data", data=bundle, metadata=meta)
+    root = _tiny_course(tmp_path, [_md("# 00 Tiny"), _code("show_replay(...)", [out])])
+    res = build_book(tmp_path / "out", root=root, log=lambda *a: None)
+    assert res.replays == [f"notebooks/{REPLAY_FOLDER}/tiny_replay.html"]
+    page = (res.out / "notebooks" / "00_tiny.html").read_text()
+    assert f'href="{REPLAY_FOLDER}/tiny_replay.html"' in page
+    assert "new MeshCat.Viewer" in (res.out / res.replays[0]).read_text()
+    shutil.rmtree(root)
+    del meta[REPLAY_KEY]["q_d"]
+    root = _tiny_course(tmp_path, [_md("# 00 Tiny"), _code("print(1)", [_stdout("1\n")]),
+                                   _code("show_replay(...)", [nbf.v4.new_output("display_data", data=bundle,
+                                                                                metadata=meta)])])
+    with pytest.raises(BookError, match=r"notebooks/00_tiny\.ipynb, cell 3: not a replay's samples \(missing q_d\)"):
+        build_book(tmp_path / "out2", root=root, log=lambda *a: None)
+
+
+_SCENE = r"""
+(() => {
+  const gl = viewer.renderer.getContext();
+  let meshes = 0, lines = 0;
+  const run = viewer.scene.getObjectByName('run');
+  if (run) run.traverse(o => { if (o.isMesh) meshes++; if (o.isLine) lines++; });
+  return {webgl: gl ? gl.constructor.name : null, lost: gl ? gl.isContextLost() : true,
+          width: viewer.renderer.domElement.width, meshes: meshes, lines: lines};
+})()
+"""
+
+
+def _arm_pixels(png: Path) -> np.ndarray:
+    """Where the screenshot shows the replay's arm: its red links (the sky, the grid and the paths
+    are blue, grey or thin)."""
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return (r > g + 60) & (r > b + 60)
+
+
+@needs_chromium
+def test_capstone_replay_draws_in_chromium(book, tmp_path):
+    """Headless chromium, offline: the replay page builds its WebGL scene (the arm's bodies and the
+    gripper's two paths), draws the arm (red pixels on the screenshot) and plays the run (the arm's
+    pixels move between two screenshots 1 s apart); the same page without its scene draws no arm,
+    so the pixel check can fail."""
+    pytest.importorskip("websocket")
+    data = _stored_replays(ROOT / "notebooks" / f"{CAPSTONE}.ipynb")[0]
+    replay = book / "notebooks" / REPLAY_FOLDER / data["name"]
+    empty = tmp_path / "empty_replay.html"
+    text = replay.read_text()
+    empty.write_text(re.sub(r'fetch\("data:application/octet-binary;base64,[^"]*"\)[^\n]*\n', "", text))
+    assert empty.stat().st_size < replay.stat().st_size
+    browser = _Chromium(tmp_path / "profile")
+    try:
+        events = browser.load(replay.as_uri())
+        browser.evaluate("new Promise(r => setTimeout(r, 1500))")
+        problems = _problems(browser.events)
+        scene = browser.evaluate(_SCENE)
+        browser.screenshot(tmp_path / "replay_a.png")
+        browser.evaluate("new Promise(r => setTimeout(r, 1000))")
+        browser.screenshot(tmp_path / "replay_b.png")
+        browser.load(empty.as_uri())
+        browser.evaluate("new Promise(r => setTimeout(r, 1000))")
+        browser.screenshot(tmp_path / "replay_empty.png")
+    finally:
+        browser.close()
+    assert events and not problems, problems
+    assert scene["webgl"] in ("WebGL2RenderingContext", "WebGLRenderingContext") and not scene["lost"], scene
+    assert scene["meshes"] >= 2 * len(data["active"]) and scene["lines"] >= 2, scene
+    a, b = _arm_pixels(tmp_path / "replay_a.png"), _arm_pixels(tmp_path / "replay_b.png")
+    moved = int((a ^ b).sum())
+    print(f"\nreplay: {scene}; arm pixels {int(a.sum())} and {int(b.sum())} of {a.size}, {moved} changed in 1 s; "
+          f"without the scene: {int(_arm_pixels(tmp_path / 'replay_empty.png').sum())}")
+    assert a.sum() >= 1e-3 * a.size and b.sum() >= 1e-3 * b.size          # the arm is drawn
+    assert moved >= 0.1 * a.sum()                                       # and it moves: the run plays
+    assert _arm_pixels(tmp_path / "replay_empty.png").sum() < 1e-4 * a.size
+    SCREENS.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(tmp_path / "replay_a.png", SCREENS / "capstone_replay.png")

@@ -39,6 +39,8 @@ __all__ = ["BookError", "BookResult", "build_book", "check_notebook", "check_sit
 CHAPTER_GLOB = "[0-9][0-9]*_*.ipynb"
 #: file written into every built book (so that only a book is ever replaced by a new one)
 MARKER = ".admit-course-book.json"
+#: folder of the staged sources copied as they are into the site (``html_extra_path``): the replays
+EXTRA = "_extra"
 _HERE = Path(__file__).resolve().parent
 _IMAGE_MIMES = ("image/png", "image/gif", "image/jpeg", "image/svg+xml")
 _MAGIC = {"image/png": b"\x89PNG", "image/gif": b"GIF8", "image/jpeg": b"\xff\xd8"}
@@ -55,6 +57,7 @@ class BookResult:
     seconds: float
     chapters: list[str] = field(default_factory=list)
     unexecuted: list[str] = field(default_factory=list)
+    replays: list[str] = field(default_factory=list)
 
 
 def course_root(root: Path | str | None = None) -> Path:
@@ -363,6 +366,7 @@ def stage(root: Path, src: Path, allow_unexecuted: bool = False) -> dict:
     are generated; ``conf.py`` and the local MathJax go beside them.
     """
     from .equations import index_markdown
+    from .replays import REPLAY_FOLDER, write_replays
 
     nbs = chapters(root)
     problems = []
@@ -392,6 +396,17 @@ def stage(root: Path, src: Path, allow_unexecuted: bool = False) -> dict:
                 shutil.copy2(p, dest)
     static = src / "_static"
     _copy_mathjax(static / "mathjax")
+    # the chapters' 3-D replays, drawn from the runs their stored outputs carry (copied as they are
+    # into the site by html_extra_path, beside the chapters)
+    extra = src / EXTRA
+    extra.mkdir(parents=True, exist_ok=True)
+    replays = []
+    for nb in nbs:
+        rel = nb.relative_to(root).as_posix()
+        try:
+            replays += write_replays(nb, extra / "notebooks" / REPLAY_FOLDER, rel)
+        except ValueError as exc:
+            raise BookError(f"the notebooks cannot make a book:\n  {exc}") from None
     landing = _landing_page(root, nbs, errata, unexecuted, static)
     if "docs/instructors" in landing and not (root / "docs" / "instructors.md").is_file():
         landing = landing.replace("docs/instructors\n", "")
@@ -400,7 +415,8 @@ def stage(root: Path, src: Path, allow_unexecuted: bool = False) -> dict:
                                       encoding="utf-8")
     shutil.copy2(_HERE / "conf.py", src / "conf.py")
     return {"chapters": [nb.name for nb in nbs], "unexecuted": unexecuted,
-            "docs": [p.relative_to(root).as_posix() for p in docs]}
+            "docs": [p.relative_to(root).as_posix() for p in docs],
+            "replays": [Path(r["path"]).relative_to(extra).as_posix() for r in replays]}
 
 
 def _unexecuted(nb: Path) -> bool:
@@ -605,8 +621,9 @@ def build_book(out: Path | str, root: Path | str | None = None, allow_unexecuted
         (html / MARKER).write_text(json.dumps({
             "built_from": str(root), "allow_unexecuted": allow_unexecuted,
             "unexecuted": info["unexecuted"], "sources": _fingerprint(root, files)}, indent=1) + "\n")
-        pages = sum(1 for p in html.rglob("*.html") if "_static" not in p.relative_to(html).parts)
+        pages = sum(1 for p in html.rglob("*.html") if "_static" not in p.relative_to(html).parts
+                    and p.relative_to(html).as_posix() not in info["replays"])
         _swap_in(html, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return BookResult(out, pages, time.perf_counter() - t0, info["chapters"], info["unexecuted"])
+    return BookResult(out, pages, time.perf_counter() - t0, info["chapters"], info["unexecuted"], info["replays"])

@@ -13,7 +13,7 @@ language = "en"
 
 extensions = ["myst_nb"]
 root_doc = "index"
-exclude_patterns = ["_build", "**/.ipynb_checkpoints", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "_extra", "**/.ipynb_checkpoints", "Thumbs.db", ".DS_Store"]
 
 # --- notebooks: the stored outputs, never a new execution ------------------------------------
 nb_execution_mode = "off"
@@ -35,6 +35,8 @@ mathjax_path = "mathjax/tex-chtml.js"      # relative: inside _static/
 html_theme = "sphinx_book_theme"
 html_title = "admit-course: force-sensorless admittance control with RBF networks"
 html_static_path = ["_static"]
+# copied as they are, beside the chapters: the 3-D replays drawn from the runs the chapters store
+html_extra_path = ["_extra"]
 html_copy_source = True           # the download button offers the chapter's notebook
 html_show_sourcelink = False
 html_last_updated_fmt = None
