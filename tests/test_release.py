@@ -201,13 +201,11 @@ def _load(path, name):
 
 
 #: graded exercises the package implements too, because the course itself runs on it: the
-#: diagnosis's corrected step is the course's observer step, the friction fit is what notebook 09
-#: identifies the friction plant with, the corrected eq. (40) is the proposed controller's weight
-#: step. The grader's copy stubs them (delegating earns nothing);
+#: diagnosis's corrected step is the course's observer step, the corrected eq. (40) is the
+#: proposed controller's weight step. The grader's copy stubs them (delegating earns nothing);
 #: the student release ships them, readable.
 SHIPPED_EQUIVALENTS = {
     "ex03_observer_fix.observer_step": "admit_course.estimation.observer:observer_step",
-    "ex09_friction.fit_friction": "admit_course.estimation.corrections:identify_friction",
     "ex05_rbfnn.weight_update": "admit_course.control.law:weight_step",
 }
 
@@ -233,8 +231,7 @@ def test_release_holds_no_graded_reference_implementation(release):
     """A grep of the release for each graded exercise's reference implementation (its solution
     block, whitespace-normalised, and each of its lines longer than 40 characters that is not an
     import) finds nothing; and a graded exercise has no package equivalent beyond
-    :data:`SHIPPED_EQUIVALENTS` (whose package code, and for the friction fit the public test's
-    bounded least-squares oracle, a student can read: left out of the grep)."""
+    :data:`SHIPPED_EQUIVALENTS` (whose package code a student can read: left out of the grep)."""
     texts = {p: _normalised(p.read_text(errors="replace")) for p in release.rglob("*")
              if p.is_file() and p.suffix in (".py", ".md", ".ipynb", ".txt", ".toml", ".json")}
     found = []
@@ -247,7 +244,7 @@ def test_release_holds_no_graded_reference_implementation(release):
         needles = [_normalised(block)] + [_normalised(l) for l in block.splitlines()
                                           if len(l.strip()) > 40
                                           and not l.strip().startswith(("#", "import ", "from "))]
-        if eid in SHIPPED_EQUIVALENTS:      # its equivalent ships by design (and its public oracle)
+        if eid in SHIPPED_EQUIVALENTS:      # its equivalent ships by design
             continue
         for path, text in texts.items():
             for n in needles:

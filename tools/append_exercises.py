@@ -549,6 +549,66 @@ e_ss = steady_error(**mine)
 band = sorted([-mine["rho_inf"], mine["sigma"] * mine["rho_inf"]] if mine["e0"] > 0 else
               [-mine["sigma"] * mine["rho_inf"], mine["rho_inf"]])
 print(f"predicted steady error {e_ss * 1e3:+.3f} mrad; the closed funnel is ({band[0] * 1e3:+.1f}, {band[1] * 1e3:+.1f}) mrad")"""),
+    "ex09_friction.fit_friction": (
+        "Section 3 fitted the friction plant's friction to the observer's estimate on a run without "
+        "contact, and the fit came out close. But the estimate is not the torque: a momentum observer "
+        "follows the torque it cannot explain through a first-order lag, `ṙ = K (F_v q̇ + F_c tanh(q̇/v_s) "
+        "+ b − r)`, so a fit of `r` itself returns the friction of a lagging copy of the joint. Your arm "
+        "has a slow observer (its rate `K` is given) and accelerates hard. From one no-contact run — the "
+        "velocities `qd` and the observer's estimate `residual`, every `dt` seconds — find the arm's own "
+        "friction and load per joint: `fit_friction(qd, residual, v_s, dt, observer_rate)` returns "
+        "`(F_v, F_c, b)`, with `F_v, F_c >= 0` (friction dissipates). How do you get from what the "
+        "observer reports back to the torque it lags behind, and what does that do to the noise?",
+        """import numpy as np
+from admit_course.estimation.corrections import identify_friction
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex09_friction import fit_friction
+
+mine = my_problem("ex09_friction.fit_friction")
+Fv_mine, Fc_mine, b_mine = fit_friction(**mine)
+lagging = identify_friction(mine["qd"], mine["residual"], mine["v_s"])      # the residual itself, lag and all
+print(f"your observer's rate: K = {mine['observer_rate']:g} 1/s")
+for jnt in range(2):
+    print(f"joint {jnt}: yours F_v = {Fv_mine[jnt]:.3f} N m s/rad, F_c = {Fc_mine[jnt]:.3f} N m, b = {b_mine[jnt]:+.3f} N m; "
+          f"the residual itself: F_v = {lagging.friction.viscous[jnt]:.3f}, F_c = {lagging.friction.coulomb[jnt]:.3f}, "
+          f"b = {lagging.bias[jnt]:+.3f}")"""),
+    "ex10_armature.predict_torque": (
+        "Section 6 ended on what a regressor cannot do: fit a term it has no column for. A real arm "
+        "has one: each motor drives its joint through a gearbox, and its rotor, spinning that many "
+        "times faster, adds its reflected inertia `I_a,k q̈_k` to joint `k`'s torque. Your arm is the "
+        "two-link arm of section 6 (its link lengths, masses, centres and inertias unknown to you, "
+        "`length` of link 1 given) with viscous and Coulomb friction and a rotor on each joint. From "
+        "one excitation run without contact — `q`, `qd`, `qdd` and the measured, noisy `tau` — "
+        "predict the torque the arm needs along another motion: "
+        "`predict_torque(q, qd, qdd, tau, q_new, qd_new, qdd_new, length, v_s)`. Which columns does a "
+        "rotor add, which of them does the regressor already have, and why does a least-squares fit "
+        "whose parameters are not all identifiable still predict the torque?",
+        """import numpy as np
+from admit_course.estimation.identification import friction_regressor, inertial_regressor
+from admit_course.grading.problems import my_problem
+from admit_course.robot.dynamics import RigidBodyModel
+from admit_course.exercises.ex10_armature import predict_torque
+
+mine = my_problem("ex10_armature.predict_torque")
+tau_new = predict_torque(**mine)
+# section 6's regressor alone (the bodies and the friction, no rotor), fitted on the same run
+frames = np.stack([np.eye(4), np.eye(4)])
+frames[1][0, 3] = mine["length"]
+guess = RigidBodyModel(("j1", "j2"), frames, np.array([[0.0, 0.0, 1.0]] * 2), np.ones(2), np.full((2, 3), 0.1),
+                       np.array([0.01 * np.eye(3)] * 2), {}, np.array([0.0, -9.81, 0.0]))
+
+
+def without_rotors(q, qd, qdd):
+    return np.concatenate([inertial_regressor(guess, q, qd, qdd), friction_regressor(qd, mine["v_s"])], axis=2)
+
+
+Y_run = without_rotors(mine["q"], mine["qd"], mine["qdd"])
+fit, *_ = np.linalg.lstsq(Y_run.reshape(-1, Y_run.shape[2]), mine["tau"].reshape(-1), rcond=None)
+tau_bodies = without_rotors(mine["q_new"], mine["qd_new"], mine["qdd_new"]) @ fit
+rms = np.sqrt(np.mean(tau_new**2, axis=0))
+gap = np.sqrt(np.mean((tau_new - tau_bodies) ** 2, axis=0)) / rms
+print(f"your prediction along the new motion: RMS {np.round(rms, 2).tolist()} N m (joints 1, 2); section 6's "
+      f"regressor alone, fitted on the same run, differs from it by {np.round(100 * gap, 1).tolist()} % RMS")"""),
 })
 
 #: names an exercise cell would otherwise share with its chapter (see :func:`clobbered`):
@@ -622,7 +682,7 @@ DRAWN = ("ex01_noise.angle_jitter", "ex02_payload.payload_mass", "ex03_weights.r
          "ex03_observer_fix.observer_step", "ex04_admittance_design.design_admittance",
          "ex04_push.peak_bend", "ex05_rbfnn.weight_update", "ex05_centres.fewest_centres",
          "ex06_funnel.funnel_rate", "ex07_diagnose.first_violation", "ex08_push.steady_error",
-         "ex08_tuning.funnel_gains")
+         "ex08_tuning.funnel_gains", "ex09_friction.fit_friction", "ex10_armature.predict_torque")
 
 #: where each exercise goes: the heading of the section that teaches its idea (the cells go at
 #: the end of that section)
@@ -651,6 +711,8 @@ ANCHORS: dict[str, str] = {
     "ex08_push.steady_error": "## 7. The unknown payload",
     "ex08_metrics.error_metrics": "## 9. Our numbers against the paper's",
     "ex08_tuning.funnel_gains": "## 13. Prescribed against achieved",
+    "ex09_friction.fit_friction": "## 3. An uncertain manipulator",
+    "ex10_armature.predict_torque": "## 6. The regressor of the identification",
 }
 
 
@@ -666,6 +728,27 @@ _RESTART = "one line per test with its points (restart the kernel after editing 
 #: per exercise, where the defaults do not fit: ``"frozen"`` (a function without inputs, symbols
 #: the checks rely on) and ``"graded"`` (what the next two cells do, what the hidden tests vary)
 OVERRIDES: dict[str, dict[str, str]] = {
+    "ex09_friction.fit_friction": {
+        "graded": (
+            "The next cell runs your fit on your arm's run and prints beside it section 3's fit of the "
+            "residual itself (the package's `identify_friction`, which does not model the lag). The cell "
+            f"after it runs the public tests, {_RESTART}: each coefficient within 3 % (+ 0.01) of your "
+            "plant's own — the fit of the residual itself misses that on every drawn arm — and, on another "
+            "run of your arm, the friction your model predicts within 5 % RMS of the plant's. The "
+            "instructor grades with further hidden tests: two more arms of your id, a joint without "
+            "Coulomb friction (the bound is active), and bad inputs."),
+    },
+    "ex10_armature.predict_torque": {
+        "graded": (
+            "The next cell runs your prediction on your arm and sets beside it a fit of section 6's "
+            "regressor alone (the package's `inertial_regressor` and `friction_regressor`, no rotor) on "
+            "the same run: the gap is what the rotors weigh on your arm. The cell after it runs the "
+            f"public test, {_RESTART}: the torque along your new motion, computed from your plant's own "
+            "parameters in the textbook form `M(q) q̈ + C q̇ + G + I_a q̈ + friction` (not a "
+            "regressor), within 1 % RMS per joint — the regressor alone misses by 4 % or more on every "
+            "drawn arm. The instructor grades with further hidden tests: two more arms of your id, the "
+            "excitation's own motion against its noise-free torque, and bad inputs."),
+    },
     "ex03_observer_fix.observer_step": {
         "graded": (
             "The next cell runs the colleague's step and yours through "

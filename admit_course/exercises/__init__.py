@@ -1,4 +1,4 @@
-"""Student exercises, one or more modules per notebook 01–09.
+"""Student exercises, one or more modules per notebook 01–10.
 
 Each module holds functions with a **frozen signature** (do not change the name, the inputs or
 the shape of the output: the checks and the grader call them by keyword) whose reference
@@ -41,5 +41,6 @@ module                          exercises (kind)                             not
 ``ex08_push``                   ``steady_error`` (predict)                   08 (eqs. 26–31)
 ``ex08_tuning``                 ``funnel_gains`` (tune)                      08 (eqs. 26–31)
 ``ex09_friction``               ``fit_friction`` (identify)                  09 (section 3)
+``ex10_armature``               ``predict_torque`` (identify)                10 (section 6)
 ==============================  ===========================================  ==================
 """

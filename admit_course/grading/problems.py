@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 
 from .students import student_id, student_rng
 
-__all__ = ["my_problem", "problem", "PROBLEMS", "pendulum_run", "GRAVITY"]
+__all__ = ["my_problem", "problem", "PROBLEMS", "pendulum_run", "GRAVITY", "sines", "two_link_torque", "TWO_LINK"]
 
 GRAVITY = 9.81  # m/s²
 
@@ -131,6 +131,81 @@ def _tuning(rng) -> dict:
                 settling_time=round(float(rng.uniform(0.38, 0.55)), 3))  # s, the window's end
 
 
+def _lagged_friction(rng) -> dict:
+    from .plants import friction_run
+
+    r3 = lambda lo, hi: tuple(round(float(x), 3) for x in rng.uniform(lo, hi, 2))  # noqa: E731
+    seed, viscous, coulomb = int(rng.integers(2**31)), r3(0.3, 1.2), r3(0.1, 0.9)
+    bias, rate = r3(-0.3, 0.3), round(float(rng.uniform(20.0, 50.0)), 1)
+    d = friction_run(seed=seed, viscous=viscous, coulomb=coulomb, bias=bias, observer_rate=rate)
+    return dict(qd=d["qd"], residual=d["residual"], v_s=d["v_s"], dt=0.002, observer_rate=rate,
+                _seed=seed, _viscous=np.array(viscous), _coulomb=np.array(coulomb), _bias=np.array(bias))
+
+
+def sines(amplitude, frequency, phase, offset, t):
+    """A sum of sines per joint and its two derivatives: ``q_k(t) = o_k + Σ_i a_ki sin(2π f_ki t + φ_ki)``
+    (``amplitude``, ``frequency``, ``phase``: (n, m) arrays, rad, Hz, rad; ``offset``: (n,), rad)."""
+    a, f, ph = (np.asarray(v, dtype=float) for v in (amplitude, frequency, phase))
+    w = 2 * np.pi * f                                         # (n, m)
+    arg = w[None] * np.asarray(t, dtype=float)[:, None, None] + ph[None]
+    q = np.asarray(offset, dtype=float) + (a * np.sin(arg)).sum(axis=2)
+    qd = (a * w * np.cos(arg)).sum(axis=2)
+    qdd = -(a * w**2 * np.sin(arg)).sum(axis=2)
+    return q, qd, qdd
+
+
+#: the order of a two-link arm's parameters in :func:`two_link_torque`'s ``plant``
+TWO_LINK = ("m1", "c1x", "c1y", "I1", "m2", "c2x", "c2y", "I2", "Ia1", "Ia2", "Fv1", "Fv2", "Fc1", "Fc2")
+
+
+def two_link_torque(plant, length: float, v_s: float, q, qd, qdd) -> np.ndarray:
+    """Joint torques (N, 2) of a two-link arm in a vertical plane, in the textbook form
+    ``M(q) q̈ + C(q, q̇) q̇ + G(q) + I_a q̈ + F_v q̇ + F_c tanh(q̇ / v_s)``.
+
+    Joint 1 at the origin, joint 2 at ``length`` along link 1, both axes normal to the plane,
+    ``q`` from the horizontal, gravity ``-g`` along the vertical; ``plant`` holds :data:`TWO_LINK`:
+    each link's mass, centre of mass ``(c_x, c_y)`` in its own frame and inertia about that
+    centre, each motor's reflected rotor inertia ``I_a``, viscous and Coulomb friction."""
+    m1, c1x, c1y, I1, m2, c2x, c2y, I2, Ia1, Ia2, Fv1, Fv2, Fc1, Fc2 = (float(v) for v in plant)
+    q, qd, qdd = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
+    l1, g = float(length), GRAVITY
+    c2, s2 = np.cos(q[:, 1]), np.sin(q[:, 1])
+    k = c2x * c2 - c2y * s2                                   # the second centre along link 1
+    M11 = I1 + m1 * (c1x**2 + c1y**2) + I2 + m2 * (l1**2 + c2x**2 + c2y**2 + 2 * l1 * k) + Ia1
+    M12 = I2 + m2 * (c2x**2 + c2y**2 + l1 * k)
+    M22 = I2 + m2 * (c2x**2 + c2y**2) + Ia2
+    h = -m2 * l1 * (c2x * s2 + c2y * c2)                      # ∂M11/∂q2 = 2h, ∂M12/∂q2 = h
+    a1, a12 = q[:, 0], q[:, 0] + q[:, 1]
+    G2 = g * m2 * (c2x * np.cos(a12) - c2y * np.sin(a12))
+    G1 = g * (m1 * (c1x * np.cos(a1) - c1y * np.sin(a1)) + m2 * l1 * np.cos(a1)) + G2
+    tau1 = M11 * qdd[:, 0] + M12 * qdd[:, 1] + h * (2 * qd[:, 0] * qd[:, 1] + qd[:, 1] ** 2) + G1
+    tau2 = M12 * qdd[:, 0] + M22 * qdd[:, 1] - h * qd[:, 0] ** 2 + G2
+    tau = np.stack([tau1, tau2], axis=1)
+    return tau + np.array([Fv1, Fv2]) * qd + np.array([Fc1, Fc2]) * np.tanh(qd / v_s)
+
+
+def _armature(rng) -> dict:
+    plant = np.array([rng.uniform(1.5, 3.0), rng.uniform(0.10, 0.22), rng.uniform(-0.03, 0.03), rng.uniform(0.01, 0.05),
+                      rng.uniform(0.8, 2.0), rng.uniform(0.08, 0.20), rng.uniform(-0.03, 0.03), rng.uniform(0.005, 0.03),
+                      rng.uniform(0.02, 0.06), rng.uniform(0.02, 0.06),
+                      rng.uniform(0.1, 0.6), rng.uniform(0.1, 0.6), rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.4)])
+    length, v_s = round(float(rng.uniform(0.3, 0.5)), 3), 0.02
+    t = np.arange(1000) / 250.0                               # 4 s at 250 Hz
+
+    offset = rng.uniform(-0.6, 0.6, 2)                        # rad, the middle of both motions
+
+    def motion(a_lo, a_hi, f_lo, f_hi):
+        return sines(rng.uniform(a_lo, a_hi, (2, 2)), rng.uniform(f_lo, f_hi, (2, 2)), rng.uniform(0, 2 * np.pi, (2, 2)),
+                     offset, t)
+
+    q, qd, qdd = motion(0.4, 0.7, 0.3, 1.0)                   # the excitation: wide and rich
+    q_new, qd_new, qdd_new = motion(0.15, 0.4, 0.4, 1.2)      # another motion inside its range
+    noise = float(rng.uniform(0.005, 0.02))                   # N m, the torque's measurement noise
+    tau = two_link_torque(plant, length, v_s, q, qd, qdd) + rng.normal(0.0, noise, (t.size, 2))
+    return dict(q=q, qd=qd, qdd=qdd, tau=tau, q_new=q_new, qd_new=qd_new, qdd_new=qdd_new, length=length, v_s=v_s,
+                _plant=plant, _noise=noise)
+
+
 #: per graded exercise with a drawn problem: the drawing function (rng -> keyword arguments)
 PROBLEMS = {
     "ex01_noise.angle_jitter": _jitter,
@@ -142,6 +217,8 @@ PROBLEMS = {
     "ex07_diagnose.first_violation": _violation,
     "ex08_push.steady_error": _steady,
     "ex08_tuning.funnel_gains": _tuning,
+    "ex09_friction.fit_friction": _lagged_friction,
+    "ex10_armature.predict_torque": _armature,
 }
 
 

@@ -111,8 +111,10 @@ _ALL = (
              "eqs. (26)-(31), the funnel's inverse", "predict"),
     Exercise("ex08_tuning.funnel_gains", "08", "Tune: rho_inf, p and k1 for a 3 s spec",
              "eqs. (26)-(31)", "tune"),
-    Exercise("ex09_friction.fit_friction", "09", "Identify: joint friction from the observer's residual",
-             "eq. (18) on a no-contact run", "identify"),
+    Exercise("ex09_friction.fit_friction", "09", "Identify: the joint friction behind the observer's lag",
+             "eqs. (13), (18) on a no-contact run", "identify"),
+    Exercise("ex10_armature.predict_torque", "10", "Identify: an arm's torque, rotors the regressor lacks included",
+             "eq. (4) linear in its parameters, least squares", "identify"),
 )
 
 #: every exercise of the course, graded or warm-up, in notebook order
@@ -140,8 +142,8 @@ PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
     "ex06_funnel.funnel_rate": (),
     "ex07_diagnose.first_violation": (),
     "ex08_push.steady_error": (),
-    "ex09_friction.fit_friction": ("admit_course.estimation.corrections:identify_friction",
-                                   "admit_course.experiments.admittance:identify_plant_friction"),
+    "ex09_friction.fit_friction": (),
+    "ex10_armature.predict_torque": (),
 }
 
 #: the same for the warm-ups: stubbed while their notebook self-check runs (so it says whether
