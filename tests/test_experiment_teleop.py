@@ -12,6 +12,7 @@ import pytest
 from admit_course.cli import main
 from admit_course.experiments import config_path, load_config
 from admit_course.experiments import teleop as TP
+from admit_course.loop.simulate import SimResult
 from admit_course.robot.baxter import Baxter
 from admit_course.robot.urdf import ARM_JOINTS
 
@@ -20,7 +21,8 @@ SHORT = {"duration": "1.6", "t_start": "0.6", "t_end": "1.0", "tare": "[0.1, 0.5
          "return_delay": "0.4", "rise_window": "0.3", "mismatch": "[0.1]",
          "width": "320", "height": "180", "gif_width": "160"}
 SECTION_KEYS = {("excitation", "duration"): "1.2", ("sensitivity", "duration"): "1.05", ("ablation", "duration"): "1.6",
-                ("ablation", "rho_inf"): "[0.03]"}
+                ("ablation", "rho_inf"): "[0.03]", ("ablation", "contact_k1_scale"): "[1.0]",
+                ("ablation", "contact_still"): "false"}
 
 
 def _short_toml(tmp_path) -> str:
@@ -163,7 +165,17 @@ def test_ablation_sweep_contact_and_sensitivity_are_reported(short_run):
     a = m["ablation"]
     assert set(a["rows"]) == set(TP.ABLATION)
     assert set(a["rho_inf_sweep"]) >= {"proposed", "no_transformation", "proposed_smallest_rho_inf_held"}
-    assert len(a["sustained_contact"]["ratio_without_over_with"]) == 7
+    c = a["sustained_contact"]
+    assert list(c["conditions"]) == ["moving_k1x1"] and c["window_s"] == [0.6, 1.6 - 0.4 - 0.1]
+    row = c["conditions"]["moving_k1x1"]
+    pushed = m["push"]["pushed"]
+    for label in ("with", "without"):
+        assert len(row[label]["max_abs_e_rad"]) == len(pushed)
+        for touch in ("contact", "free"):
+            assert (out / f"contact_moving_k1x1_{label}_tau_hat_{touch}.npz").is_file()
+    ratio = np.asarray(row["ratio_max_abs_e_without_over_with"])
+    assert row["tau_hat_changes_e_measurably"] == bool(np.abs(ratio - 1).max() >= c["measurable_change"])
+    assert c["measurable_on"] == [k for k, r in c["conditions"].items() if r["tau_hat_changes_e_measurably"]]
     s = m["sensitivity"]["table"]
     assert [r["mismatch"] for r in s] == [0.1]
     assert all("with_identification_max_pct" in r and "without_identification_max_pct" in r for r in s)
@@ -194,3 +206,107 @@ def test_the_replay_is_one_self_contained_page(short_run):
     assert "new MeshCat.Viewer(" in html
     assert html.count("viewer.handle_command_bytearray(new Uint8Array(b))") == m["replay"]["commands"]
     assert "<script src" not in html and "<link" not in html        # nothing fetched from elsewhere
+
+
+# ----------------------------------------------------------------------------- what the capstone checks
+def test_the_contact_studys_conditions(cfg):
+    op = TP.load_operator(cfg)
+    conds = TP.contact_conditions(cfg, op)
+    assert list(conds) == TP.contact_names(cfg) == ["moving_k1x1", "moving_k1x0.0625", "still"]
+    c, ref = conds["moving_k1x0.0625"]
+    assert c["controller"]["gains"]["k1"] == 12.0 * 0.0625 and ref is op.ref and cfg["controller"]["gains"]["k1"] == 12.0
+    c, held = conds["still"]
+    assert c is cfg and np.ptp(held.q, axis=0).max() == 0.0 and not held.qd.any() and not held.qdd.any()
+    np.testing.assert_array_equal(held.q[0], op.ref(cfg["force"]["t_start"])[0])    # where the contact starts
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"duration": 6.0}, "longer than the recording"),
+    ({"force": {"t_start": 4.0, "t_end": 5.5}}, "force window"),
+    ({"active": ["e1", "w0"]}, "all seven joints"),
+])
+def test_bad_runs_are_named(cfg, change, match):
+    bad = copy.deepcopy(cfg)
+    for k, v in change.items():
+        bad[k] = {**bad[k], **v} if isinstance(v, dict) else v
+    with pytest.raises(ValueError, match=match):
+        TP.load_operator(bad)
+
+
+def test_which_joints_the_push_moves_comes_from_the_jacobian(short_run):
+    rc, m, out = short_run
+    push = m["push"]
+    assert push["link"] == "right_upper_forearm" and push["link_moved_by"] == ["s0", "s1", "e0", "e1", "w0"]
+    assert push["structurally_zero"] == ["w1", "w2"] and push["JtF_max_abs_nm"]["w1"] == 0.0
+    assert set(push["pushed"]) <= set(push["link_moved_by"]) and {"w1", "w2"} <= set(push["not_pushed"])
+    assert push["pybullet_jacobian_agreement_max_abs_nm"] < 1e-9
+
+
+def test_every_acceptance_line_can_fail(short_run, cfg):
+    rc, m, out = short_run
+    base, push = m["runs"]["payload"], m["push"]
+    i = ARM_JOINTS.index
+    p0, rest = push["pushed"][0], push["not_pushed"][-1]
+    breaks = {
+        "joint_stop_contacts_0": lambda x: x["joint_stop_contacts"].__setitem__("steps", 2),
+        "clip_steps_0": lambda x: x.__setitem__("clip_steps", 1),
+        "funnel_violations_0": lambda x: x.__setitem__("funnel_violations", [0, 0, 0, 0, 0, 1, 0]),
+        "pushed_joints_bent_ge_0.01rad": lambda x: x["modification_push_max_rad"].__setitem__(i(p0), 0.005),
+        "pushed_joints_estimate_steady_le_5pct": lambda x: x["steady_error_pct"].__setitem__(i(p0), 6.0),
+        "unpushed_joints_bent_le_0.001rad": lambda x: x["modification_max_rad"].__setitem__(i(rest), 0.002),
+        "every_joint_back_within_0.001rad": lambda x: x["return_max_rad"].__setitem__(i("s0"), 0.002),
+        "weights_growth_last_quarter_lt_0.1": lambda x: x["weights"].__setitem__("growth_last_quarter", 0.2),
+        "weights_below_sigma_modification_bound": lambda x: x["weights"].__setitem__("max_over_bound", 1.5),
+    }
+    assert set(breaks) == set(TP.run_lines(base, cfg, push, False))
+    for name, brk in breaks.items():
+        x = copy.deepcopy(base)
+        for j in range(7):                        # a run that meets every line, then one thing broken
+            x["modification_max_rad"][j] = x["return_max_rad"][j] = 0.0
+            x["modification_push_max_rad"][j] = 0.05
+            x["steady_error_pct"][j] = 1.0
+        x["funnel_violations"], x["clip_steps"] = [0] * 7, 0
+        x["joint_stop_contacts"]["steps"] = 0
+        x["weights"].update(growth_last_quarter=0.0, max_over_bound=0.5)
+        assert all(v["ok"] for v in TP.run_lines(x, cfg, push, False).values())
+        brk(x)
+        assert not TP.run_lines(x, cfg, push, False)[name]["ok"], name
+    # a steady error that is not defined (a joint below min_torque) fails, it does not pass
+    x = copy.deepcopy(base)
+    x["steady_error_pct"][i(p0)] = None
+    assert not TP.run_lines(x, cfg, push, False)["pushed_joints_estimate_steady_le_5pct"]["ok"]
+
+
+def test_the_weights_stay_bounded_and_the_features_active(short_run):
+    rc, m, out = short_run
+    for name in ("nominal", "payload"):
+        w, f = m["runs"][name]["weights"], m["runs"][name]["features"]
+        assert 0 < w["norm_max"] and w["max_over_bound"] < 1.0, (name, w)
+        assert (f["l_M"], f["l_C"]) == (12, 24) and f["activation_min_M"] > 0.3, (name, f)
+
+
+def _tiny_tasks(cfg, out):
+    """Two 0.4 s runs of the capstone (one with the observer and a push, one noisy without either)."""
+    c = copy.deepcopy(cfg)
+    c["force"].update(t_start=0.2, t_end=0.3)
+    c["remedies"]["tare"] = [0.05, 0.15]
+    c["metrics"].update(steady_window=[0.22, 0.3], return_delay=0.05, rise_window=0.05)
+    op = TP.load_operator(c)
+    bases = TP.make_bases(c, op.ref)
+    with Baxter(arm="right", active=ARM_JOINTS) as b:
+        model = b.model
+    return [TP.Task("pushed", c, TP.Run(plant="nominal", model="urdf"), op.ref, bases, 0.4, str(out), "Ges01_wavehand",
+                    model=model),
+            TP.Task("noisy", c, TP.Run(push=False, noise=True), op.ref, bases, 0.4, str(out), "Ges01_wavehand",
+                    metrics=False)]
+
+
+def test_runs_on_a_cluster_equal_the_serial_runs_bit_for_bit(cfg, tmp_path):
+    serial = TP.simulate_runs(_tiny_tasks(cfg, tmp_path / "serial"))
+    spread = TP.simulate_runs(_tiny_tasks(cfg, tmp_path / "cluster"), workers=1)
+    assert json.dumps(serial, sort_keys=True) == json.dumps(spread, sort_keys=True) and serial[1] is None
+    for name in ("pushed", "noisy"):
+        a, b = (SimResult.load(tmp_path / where / name) for where in ("serial", "cluster"))
+        assert a.meta == b.meta and sorted(a.signals) == sorted(b.signals) and np.array_equal(a.t, b.t)
+        for key in a.signals:
+            assert np.array_equal(a[key], b[key]), key          # bit for bit (NaN nowhere: a saved run is finite)

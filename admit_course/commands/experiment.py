@@ -33,7 +33,7 @@ def add_arguments(parser):
     parser.add_argument("--check", action="store_true",
                         help="exit with status 1 when a line of metrics.json's acceptance is false")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="robustness, ablation: a running dask scheduler, e.g. tcp://127.0.0.1:8786 "
+                        help="robustness, ablation, observers, teleop: a running dask scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: a LocalCluster)")
 
 

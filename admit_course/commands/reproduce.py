@@ -10,8 +10,8 @@ a cluster of one process): the reference the parallel job equals bit for bit (ev
 every number of every ``metrics.json``), since each part computes the same thing from the same
 configuration wherever it runs. One progress bar counts the finished parts.
 
-The main job runs the paper's experiments (the demo, tracking, admittance, teleop and the whole-arm
-loop) at their configurations' size, and the studies that are not the paper's figures at the size
+The main job runs the paper's experiments (the demo, tracking, admittance and the teleop capstone)
+at their configurations' size, and the studies that are not the paper's figures at the size
 of :data:`MAIN_JOB` (fewer robustness draws, shorter ablation runs), sized for the main job's target
 of two minutes on two idle cores (``benchmarks/reproduce_speed.py`` measures it); ``--full`` runs
 those at their configurations' size too. Each study's
@@ -53,7 +53,7 @@ MAIN_JOB = {
 
 #: Rough cost of each part on one core, s (an ordering, not a measurement to rely on): the longest
 #: parts go to the cluster first; a part not listed comes after these, in name order.
-EXPECTED_S = {"admittance": 47.0, "tracking": 34.0, "teleop": 20.0, "fullarm": 20.0, "demo": 5.0}
+EXPECTED_S = {"admittance": 47.0, "tracking": 34.0, "teleop": 20.0, "demo": 5.0}
 
 
 def add_arguments(parser):

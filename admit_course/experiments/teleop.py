@@ -1,7 +1,7 @@
 """The capstone: Baxter's whole arm follows the operator's waving arm, yields to a push it cannot
 sense, on a robot whose model is not the simulator's.
 
-``python -m admit_course experiment teleop --out DIR [--recording NAME] [--check]``
+``python -m admit_course experiment teleop --out DIR [--recording NAME] [--scheduler ADDRESS] [--check]``
 
 A real Kinect v2 recording (``data/kinect/``) → the seven geometry-vector angles of the operator's
 arm (eqs. 1–3) → Baxter targets ``q_d`` for all seven joints ``s0 … w2`` → a push on the forearm →
@@ -38,7 +38,11 @@ Runs (each ``<name>.npz`` + ``.json``): ``excitation_<name>``; ``nominal`` / ``n
 is the URDF the model is built from: no payload, no friction, no mismatch); ``no_remedy`` (the
 uncertain plant, the catalogue model and a tare); ``payload`` / ``payload_noisy`` (the uncertain
 plant with the remedy); the ablation rows ``ablation_<row>``; the ρ∞ sweep ``sweep_<ctl>_<rho>``;
-the sustained contact ``contact_<with|without>``; the sensitivity table ``sensitivity_<pct>_<with|without>``.
+the contact study ``contact_<condition>_<with|without>_tau_hat_<contact|free>``; the sensitivity table
+``sensitivity_<pct>_<with|without>``. Every run goes through one function, :func:`run_and_save` (simulate,
+save, measure), one after the other in this process or, with ``--scheduler`` (or from ``reproduce``), as
+tasks of the study runner :func:`admit_course.loop.studies.map_runs` on a dask cluster: the same files
+and numbers either way.
 Writes ``teleop.png``, the animation (MP4 and GIF), an interactive 3-D replay (``teleop_replay.html``,
 meshcat, offline) and ``metrics.json`` with ``acceptance``:
 each line a boolean with its value; ``--check`` makes the command exit 1 when one is false.
@@ -61,10 +65,9 @@ NAME = "teleop"
 CONFIG = "data/experiments/teleop.toml"
 #: the recordings of the course (``--recording NAME``: ``data/kinect/NAME.csv``)
 RECORDINGS = "data/kinect"
-#: runs kept in memory at once by :func:`run` (every run is kept until the outputs are written): two
-#: excitations, five acceptance runs, one without contact, four ablation rows, eight of the ρ∞ sweep,
-#: two of the sustained contact, eight of the sensitivity table
-RUNS_HELD = 30
+#: runs kept in memory at once by :func:`run` (each run is saved as it ends and read back where it is
+#: needed): the excitation runs, the evaluated run without contact and the payload run
+RUNS_HELD = 4
 
 
 def recording_names(cfg: dict) -> list[str]:
@@ -297,40 +300,49 @@ def make_force(cfg: dict, force=None, window=None):
                          point=tuple(f["point"]))
 
 
-def run_case(cfg: dict, run: Run, ref, bases, duration: float, model=None, friction=None,
-             force=None, cutoff=None, progress: bool = False):
-    """One closed-loop run; ``model`` is the observer's rigid-body model (``None``: no observer, the
-    admittance passes ``q_d``), ``friction`` a friction model the observer subtracts."""
+def loop_parts(cfg: dict, run: Run, plant, model=None, friction=None, bases=None, force=None, cutoff=None):
+    """Observer, admittance, controller, measurement noise and forces of one run on ``plant``:
+    ``model`` is the observer's rigid-body model (``None``: no observer, the admittance passes
+    ``q_d``), ``friction`` a friction model the observer subtracts."""
     from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
     from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
     from admit_course.estimation.corrections import CorrectedObserver, Tare
     from admit_course.estimation.observer import MomentumObserver
-    from admit_course.loop.simulate import MeasurementNoise, simulate
+    from admit_course.loop.simulate import MeasurementNoise
     from admit_course.robot._fast_rigid_body import FastRigidBodyModel
+
+    obs = adm = None
+    if model is not None:
+        o = cfg["observer"]
+        raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(model), plant.dt, o["omega"], R=o["R"],
+                                              A_tau=o["A_tau"], discretization=o["discretization"],
+                                              backend=cfg.get("backend", "numba"))
+        obs = CorrectedObserver(raw, plant.dt, tare=Tare(*cfg["remedies"]["tare"]), friction=friction)
+        a = cfg["admittance"]
+        if run.admittance == "static":
+            adm = StaticAdmittance(a["K_d"], plant.dt, n=plant.n, differentiate=False)
+        else:
+            g = cfg["guard"]
+            adm = GuardedAdmittance(MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], plant.dt, n=plant.n),
+                                    ReferenceGuard(tuple(plant.lower), tuple(plant.upper), g["margin"],
+                                                   g["max_speed"]), plant.dt)
+    ctl = make_controller(cfg, run, plant, obs, bases, cutoff)
+    nz = None
+    if run.noise:
+        c = cfg["noise"]
+        nz = MeasurementNoise(c["q_std"], c["qd_std"], c["seed"])
+    forces = [force if force is not None else make_force(cfg)] if run.push else []
+    return obs, adm, ctl, nz, forces
+
+
+def run_case(cfg: dict, run: Run, ref, bases, duration: float, model=None, friction=None,
+             force=None, cutoff=None, progress: bool = False):
+    """One closed-loop run on a new plant (:func:`loop_parts`); returns the SimResult (plant closed)."""
+    from admit_course.loop.simulate import simulate
 
     plant = make_plant(cfg, run.plant)
     try:
-        obs = adm = None
-        if model is not None:
-            o = cfg["observer"]
-            raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(model), plant.dt, o["omega"], R=o["R"],
-                                                  A_tau=o["A_tau"], discretization=o["discretization"],
-                                                  backend=cfg.get("backend", "numba"))
-            obs = CorrectedObserver(raw, plant.dt, tare=Tare(*cfg["remedies"]["tare"]), friction=friction)
-            a = cfg["admittance"]
-            if run.admittance == "static":
-                adm = StaticAdmittance(a["K_d"], plant.dt, n=plant.n, differentiate=False)
-            else:
-                g = cfg["guard"]
-                adm = GuardedAdmittance(MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], plant.dt, n=plant.n),
-                                        ReferenceGuard(tuple(plant.lower), tuple(plant.upper), g["margin"],
-                                                       g["max_speed"]), plant.dt)
-        ctl = make_controller(cfg, run, plant, obs, bases, cutoff)
-        nz = None
-        if run.noise:
-            c = cfg["noise"]
-            nz = MeasurementNoise(c["q_std"], c["qd_std"], c["seed"])
-        forces = [force if force is not None else make_force(cfg)] if run.push else []
+        obs, adm, ctl, nz, forces = loop_parts(cfg, run, plant, model, friction, bases, force, cutoff)
         meta = {"run": dict(run.__dict__), "controller_kind": "proposed" if run.controller == "proposed" else run.controller,
                 "tau_hat_in_control": run.tau_hat_in_control and obs is not None,
                 "tau_hat_control_cutoff": cfg["control_estimate"]["cutoff"] if cutoff is None else cutoff}
@@ -340,6 +352,58 @@ def run_case(cfg: dict, run: Run, ref, bases, duration: float, model=None, frict
         return res
     finally:
         plant.close()
+
+
+# ----------------------------------------------------------------------------- run and save: one path
+@dataclass(frozen=True)
+class Task:
+    """One run of the capstone as data (a dask task: picklable): what :func:`run_and_save`
+    simulates (:func:`run_case`'s arguments), where it saves it (``out/name``) and whether it
+    returns the run's metrics (:func:`run_metrics` on ``cfg``)."""
+
+    name: str
+    cfg: dict
+    run: Run
+    ref: object
+    bases: tuple
+    duration: float
+    out: str
+    recording: str
+    model: object = None
+    friction: object = None
+    force: object = None
+    cutoff: float | None = None
+    metrics: bool = True
+
+
+def run_and_save(task: Task) -> dict | None:
+    """Simulate ``task``, save the run as ``out/name.npz`` + ``.json``, return its metrics (or ``None``).
+
+    Every run of the capstone goes through here, in this process or as a dask task on a
+    cluster (:func:`simulate_runs`): the same function on the same data, so the saved runs
+    and the metrics are the same wherever it runs."""
+    res = run_case(task.cfg, task.run, task.ref, task.bases, task.duration, model=task.model, friction=task.friction,
+                   force=task.force, cutoff=task.cutoff)
+    res.meta["recording"] = task.recording
+    res.save(Path(task.out) / task.name)
+    return run_metrics(res, task.cfg, task.bases) if task.metrics else None
+
+
+def simulate_runs(tasks: list, scheduler: str | None = None, workers: int | None = None, progress: bool = False,
+                  desc: str = "capstone") -> list:
+    """``[run_and_save(t) for t in tasks]``: one after the other in this process (``scheduler`` and
+    ``workers`` both ``None``), else as tasks of the study runner
+    (:func:`admit_course.loop.studies.map_runs`) on the dask scheduler at ``scheduler`` or a
+    ``LocalCluster`` of ``workers`` processes."""
+    if scheduler is None and workers is None:
+        if progress:
+            from tqdm.auto import tqdm
+
+            tasks = tqdm(tasks, unit="run", desc=desc)
+        return [run_and_save(t) for t in tasks]
+    from admit_course.loop.studies import map_runs
+
+    return map_runs(run_and_save, tasks, scheduler=scheduler, workers=workers or 2, progress=progress, desc=desc)
 
 
 # ----------------------------------------------------------------------------- the remedy
@@ -381,14 +445,15 @@ def excitation_reference(cfg: dict, op: Operator, name: str):
     return other.ref, cfg["duration"]
 
 
-def excitation_runs(cfg: dict, op: Operator, progress: bool = False) -> dict:
-    """The no-contact excitation runs on the uncertain plant, with the seeded measurement noise, by name."""
-    out = {}
+def excitation_tasks(cfg: dict, op: Operator, out) -> list[Task]:
+    """The no-contact excitation runs on the uncertain plant, with the seeded measurement noise
+    (saved as ``excitation_<name>``), each with networks centred along its own motion."""
+    tasks = []
     for name in excitation_names(cfg, op):
         ref, T = excitation_reference(cfg, op, name)
-        out[name] = run_case(cfg, Run(push=False, noise=True), ref, make_bases(cfg, _sampled(ref, T)), T, model=None,
-                             progress=progress)
-    return out
+        tasks.append(Task(f"excitation_{name}", cfg, Run(push=False, noise=True), ref, make_bases(cfg, _sampled(ref, T)),
+                          T, str(out), op.info["name"], metrics=False))
+    return tasks
 
 
 def identify(cfg: dict, runs, prior):
@@ -431,13 +496,55 @@ def push_torques(model, res, cfg: dict, every: int = 10) -> dict:
     names = list(ARM_JOINTS)
     peak = np.abs(JtF).max(axis=0)
     pushed = peak >= cfg["metrics"]["min_torque"]
-    return {"link": f["link"], "JtF_max_abs_nm": dict(zip(names, peak.tolist())),
+    b = model.link_body[f["link"]][0]
+    return {"link": f["link"], "link_moved_by": names[: b + 1],
+            "structurally_zero": names[b + 1:],     # the joints after the pushed link: their columns of J are 0
+            "JtF_max_abs_nm": dict(zip(names, peak.tolist())),
             "pushed": [j for j, p in zip(names, pushed) if p], "not_pushed": [j for j, p in zip(names, pushed) if not p],
             "pybullet_jacobian_agreement_max_abs_nm": float(np.abs(-JtF - res["tau_ext"][w]).max())}
 
 
-def run_metrics(res, cfg: dict) -> dict:
-    """Tracking, modification, safety and estimate metrics of one run (per-joint lists)."""
+def weight_metrics(res, bases, cfg: dict) -> dict:
+    """The weights' boundedness: growth of ``‖Ŵ‖`` (all weights, Frobenius) over the last quarter
+    of the run, and per joint the largest ``‖Ŵ_{·,j}‖`` against the bound that the σ-modification
+    law (eq. 40) implies by comparison: ``d‖w‖/dt ≤ Θ (‖z‖ |e_v| − γ ‖w‖)`` for each network's
+    column ``w`` and regressor ``z`` (``v̇^d ⊗ s_M``, ``v^d ⊗ s_C``, ``s_G``), so
+    ``‖w(t)‖ ≤ max(‖w(0)‖, sup ‖z‖ |e_v| / γ)`` (Ŵ(0) = 0); ``v̇^d`` is the derivative of the
+    logged ``v^d``, ``s`` the features at the logged state."""
+    nw = cfg["controller"]["network"]
+    bM, bC, bG = bases
+    wn = res["weight_norm"]
+    total = np.sqrt((wn**2).sum(axis=1))
+    k3 = 3 * len(total) // 4
+    start = total[k3]
+    growth = float((total[k3:].max() - start) / start) if start > 0 else math.inf
+    q, qd, e_v, v_d = res["q"], res["qd"], res["e_v"], res["v_d"]
+    vdot = np.gradient(v_d, res.t, axis=0)
+    sM = np.sqrt((bM(q) ** 2).sum(1))
+    sC = np.sqrt((bC(np.hstack([q, qd])) ** 2).sum(1))
+    sG = sM if bG is bM else np.sqrt((bG(q) ** 2).sum(1))
+    ev = np.abs(e_v)
+    BM = (ev * (np.linalg.norm(vdot, axis=1) * sM)[:, None]).max(0) / nw["gamma_M"]
+    BC = (ev * (np.linalg.norm(v_d, axis=1) * sC)[:, None]).max(0) / nw["gamma_C"]
+    BG = (ev * sG[:, None]).max(0) / nw["gamma_G"]
+    bound = np.sqrt(BM**2 + BC**2 + BG**2)
+    return {"norm_max": float(total.max()), "norm_end": float(total[-1]), "growth_last_quarter": growth,
+            "per_joint_max": wn.max(axis=0).tolist(), "per_joint_bound": bound.tolist(),
+            "max_over_bound": float((wn.max(axis=0) / bound).max())}
+
+
+def feature_metrics(res, bases) -> dict:
+    """How deep inside the networks' tube the run stayed: min over the run of ``max_i s_i``."""
+    from admit_course.control.scattered_rbf import activation
+
+    bM, bC, _ = bases
+    return {"l_M": bM.size, "l_C": bC.size, "activation_min_M": float(activation(bM, res["q"]).min()),
+            "activation_min_C": float(activation(bC, np.hstack([res["q"], res["qd"]])).min())}
+
+
+def run_metrics(res, cfg: dict, bases=None) -> dict:
+    """Tracking, modification, safety and estimate metrics of one run (per-joint lists); with the
+    controller's ``bases``, its weights' and features' (:func:`weight_metrics`, :func:`feature_metrics`)."""
     from admit_course.experiments.admittance import estimate_metrics
     from admit_course.loop.metrics import funnel_violations
 
@@ -459,8 +566,12 @@ def run_metrics(res, cfg: dict) -> dict:
         out["modification_push_max_rad"] = mod[push].max(axis=0).tolist()
         out["return_max_rad"] = mod[back].max(axis=0).tolist() if back.any() else None
         out["push_tracking_max_abs_rad"] = np.abs(e[push]).max(axis=0).tolist()
+        out["push_tracking_rms_rad"] = np.sqrt(np.mean(e[push] ** 2, axis=0)).tolist()
         ecfg = dict(cfg, force=dict(cfg["force"], t_start=t_on, t_end=t_off))
         out.update(estimate_metrics(res, ecfg))
+    if bases is not None and "weight_norm" in res:
+        out["weights"] = weight_metrics(res, bases, cfg)
+        out["features"] = feature_metrics(res, bases)
     return out
 
 
@@ -470,7 +581,8 @@ def _line(value, ok: bool) -> dict:
 
 def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
     """The acceptance lines of one pushed run (each a boolean with its value): no stop, no clip, no funnel
-    violation, the pushed joints bent, their steady estimate error, the unpushed joints still, all back after the push."""
+    violation, the pushed joints bent, their steady estimate error, the unpushed joints still, all back after
+    the push, and the networks' weights bounded (:func:`weight_metrics`)."""
     M = cfg["metrics"]
     ix = {j: i for i, j in enumerate(ARM_JOINTS)}
     pushed, rest = push["pushed"], push["not_pushed"]
@@ -481,6 +593,7 @@ def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
     ub = M["unpushed_bend_max_noisy"] if noisy else M["unpushed_bend_max"]
     rb = M["return_max_noisy"] if noisy else M["return_max"]
     fv, stops, lim = m["funnel_violations"], m["joint_stop_contacts"]["steps"], M["steady_error_max_pct"]
+    w = m["weights"]
     return {
         "joint_stop_contacts_0": _line(stops, stops == 0),
         "clip_steps_0": _line(m["clip_steps"], m["clip_steps"] == 0),
@@ -490,6 +603,9 @@ def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
             v is not None and v <= lim for v in steady.values())),
         f"unpushed_joints_bent_le_{ub:g}rad": _line(still, all(v <= ub for v in still.values())),
         f"every_joint_back_within_{rb:g}rad": _line(back, all(v <= rb for v in back.values())),
+        f"weights_growth_last_quarter_lt_{M['weight_growth_max']:g}": _line(
+            w["growth_last_quarter"], w["growth_last_quarter"] < M["weight_growth_max"]),
+        "weights_below_sigma_modification_bound": _line(w["max_over_bound"], w["max_over_bound"] <= 1.0),
     }
 
 
@@ -512,9 +628,16 @@ def _short(cfg: dict, duration: float) -> dict:
 
 
 def run(config: dict, out: Path, progress: bool = True, duration: float | None = None,
-        recording: str | None = None, check: bool = False) -> dict:
-    """Run the capstone; write the runs, ``teleop.png``, the animation and ``out/metrics.json``."""
+        recording: str | None = None, scheduler: str | None = None, workers: int | None = None) -> dict:
+    """Run the capstone; write the runs, ``teleop.png``, the animation and ``out/metrics.json``.
+
+    The runs go through :func:`run_and_save` (:func:`simulate_runs`): in this process, or with
+    ``scheduler`` (a dask scheduler's address) or ``workers`` (a ``LocalCluster``'s processes) as
+    tasks of the study runner, in two rounds: the excitation runs, then (after the fit) every other
+    run at once. The saved runs and ``metrics.json`` are the same either way."""
+    from admit_course.loop.simulate import SimResult
     from admit_course.robot.baxter import Baxter
+    from admit_course.robot.catalogue import model_mismatch
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -525,61 +648,60 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     bases = make_bases(cfg, op.ref)
     T = cfg["duration"]
     metrics: dict = {"recording": op.info, "joints": list(ARM_JOINTS), "funnel": dict(cfg["controller"]["funnel"])}
-    saved = {}
 
-    def save(name, res, m=None):
-        res.meta["recording"] = op.info["name"]
-        res.save(out / name)
-        saved[name] = res
-        if m is not None:
-            metrics.setdefault("runs", {})[name] = m
-        return res
+    def task(name, run, duration=T, c=cfg, ref=op.ref, **kw):
+        return Task(name, c, run, ref, bases, duration, str(out), op.info["name"], **kw)
 
     with Baxter(arm=cfg["arm"], active=tuple(cfg["active"])) as viewer:
         urdf_model = viewer.model
         prior = catalogue(cfg, viewer)
-        from admit_course.robot.catalogue import model_mismatch
-        metrics["catalogue"] = {"perturbation": dict(cfg["catalogue"]),
-                                "mismatch_vs_urdf": model_mismatch(prior, urdf_model, op.ref.q[:: max(1, len(op.ref.q) // 8)])}
-        # 1. the excitation run, the fit (out of sample: another trajectory)
-        exc = excitation_runs(cfg, op, progress)
-        for name, res in exc.items():
-            save(f"excitation_{name}", res)
-        ex = list(exc.values())
-        fit = identify(cfg, ex, prior)
-        metrics["identification"] = {"excitation": list(exc), **fit.summary(),
-                                     "true_payload_kg": cfg["uncertainty"]["payload_mass"]}
-        models = {"urdf": urdf_model, "catalogue": prior, "identified": fit.model}
-        frictions = {"urdf": None, "catalogue": None, "identified": fit.friction}
-        # 2. the acceptance runs
-        for name, r in RUNS.items():
-            res = run_case(cfg, r, op.ref, bases, T, model=models[r.model], friction=frictions[r.model], progress=progress)
-            save(name, res, run_metrics(res, cfg))
-        push = push_torques(urdf_model, saved["payload"], cfg)
-        metrics["push"] = push
-        # in- and out-of-sample: how well each model explains the torque of the excitation run and of
-        # a no-contact copy of the evaluated run
-        free = run_case(cfg, Run(push=False), op.ref, bases, T, model=None)
-        save("evaluation_no_contact", free)
-        metrics["identification"]["torque_error"] = {
-            kind: {"in_sample_excitation": {name: torque_error(models[kind], frictions[kind], res)
-                                            for name, res in exc.items()},
-                   "out_of_sample_evaluated": torque_error(models[kind], frictions[kind], free)}
-            for kind in ("catalogue", "identified")}
-        # 3. what each piece adds, the rho_inf sweep, the sustained contact, the sensitivity table
-        metrics["ablation"] = ablation(cfg, op, bases, models["identified"], fit.friction, metrics, save, progress)
-        metrics["sensitivity"] = sensitivity(cfg, op, bases, viewer, ex, push, save, progress)
+        priors = {float(m): catalogue(cfg, viewer, mismatch=float(m)) for m in cfg["sensitivity"]["mismatch"]}
+    metrics["catalogue"] = {"perturbation": dict(cfg["catalogue"]),
+                            "mismatch_vs_urdf": model_mismatch(prior, urdf_model, op.ref.q[:: max(1, len(op.ref.q) // 8)])}
+    # 1. the excitation runs, the fit (out of sample: other trajectories)
+    exc_tasks = excitation_tasks(cfg, op, out)
+    simulate_runs(exc_tasks, scheduler, workers, progress, "capstone excitation")
+    exc = {t.name.removeprefix("excitation_"): SimResult.load(out / t.name) for t in exc_tasks}
+    ex = list(exc.values())
+    fit = identify(cfg, ex, prior)
+    fits = {m: identify(cfg, ex, p) for m, p in priors.items()}
+    metrics["identification"] = {"excitation": list(exc), **fit.summary(),
+                                 "true_payload_kg": cfg["uncertainty"]["payload_mass"]}
+    models = {"urdf": urdf_model, "catalogue": prior, "identified": fit.model}
+    frictions = {"urdf": None, "catalogue": None, "identified": fit.friction}
+    # 2. every other run, at once: the acceptance runs, a no-contact copy of the evaluated run, what
+    # each piece adds, the rho_inf sweep, the contact study, the sensitivity table
+    tasks = [task(name, r, model=models[r.model], friction=frictions[r.model]) for name, r in RUNS.items()]
+    tasks.append(task("evaluation_no_contact", Run(push=False), metrics=False))
+    tasks += ablation_tasks(cfg, op, task, fit.model, fit.friction)
+    tasks += sensitivity_tasks(cfg, task, priors, fits)
+    ran = dict(zip((t.name for t in tasks), simulate_runs(tasks, scheduler, workers, progress, "capstone")))
+    metrics["runs"] = {name: ran[name] for name in RUNS}
+    payload = SimResult.load(out / "payload")
+    push = push_torques(urdf_model, payload, cfg)
+    metrics["push"] = push
+    # in- and out-of-sample: how well each model explains the torque of the excitation runs and of
+    # the no-contact copy of the evaluated run
+    free = SimResult.load(out / "evaluation_no_contact")
+    metrics["identification"]["torque_error"] = {
+        kind: {"in_sample_excitation": {name: torque_error(models[kind], frictions[kind], res)
+                                        for name, res in exc.items()},
+               "out_of_sample_evaluated": torque_error(models[kind], frictions[kind], free)}
+        for kind in ("catalogue", "identified")}
+    del exc, ex, free
+    metrics["ablation"] = ablation_tables(cfg, ran, metrics, out)
+    metrics["sensitivity"] = sensitivity_table(cfg, ran, push)
     metrics["acceptance"] = all_lines(metrics, cfg, op, urdf_model, push)
     metrics["acceptance_all_ok"] = all(v["ok"] for v in metrics["acceptance"].values())
     metrics["acceptance_failed"] = [k for k, v in metrics["acceptance"].items() if not v["ok"]]
-    _write_outputs(cfg, op, saved, metrics, out, urdf_model)
+    _write_outputs(cfg, op, payload, metrics, out, urdf_model)
     atomic.write_json(out / "metrics.json", metrics, default=str)
     return metrics
 
 
 def all_lines(metrics: dict, cfg: dict, op: Operator, model, push: dict) -> dict:
     """Every line: per acceptance run (``nominal``, ``nominal_noisy``, ``payload``, ``payload_noisy``)
-    the seven of :func:`run_lines`, the no-remedy run's estimate line reported false, and the mapping's two."""
+    the lines of :func:`run_lines`, the no-remedy run's estimate line reported false, and the mapping's two."""
     acc = {}
     for name, r in RUNS.items():
         lines = run_lines(metrics["runs"][name], cfg, push, r.noise)
@@ -603,63 +725,143 @@ def _row(m: dict, push: dict) -> dict:
             "clip_steps": m["clip_steps"], "joint_stop_contacts": m["joint_stop_contacts"]["steps"]}
 
 
-def ablation(cfg, op, bases, model, friction, metrics, save, progress) -> dict:
-    """The rows (each piece removed in turn), the smallest ρ∞ each controller holds with 0
-    violations, and a sustained contact with and without ``τ̂`` in eq. (35)."""
+def held_reference(ref, t_hold: float):
+    """An operator holding still: ``q_d`` = ``ref``'s pose at ``t_hold`` throughout, ``q̇_d = q̈_d = 0``."""
+    from admit_course.teleop.reference import SampledReference
+
+    q = np.asarray(ref(t_hold)[0], float)
+    t = np.asarray(ref.t, float)
+    zero = np.zeros((len(t), len(q)))
+    return SampledReference(t, zero + q, zero, zero.copy())
+
+
+def contact_names(cfg: dict) -> list[str]:
+    """The contact study's conditions (:func:`contact_conditions`), by name."""
+    A = cfg["ablation"]
+    return [f"moving_k1x{s:g}" for s in A["contact_k1_scale"]] + (["still"] if A["contact_still"] else [])
+
+
+def contact_conditions(cfg: dict, op: Operator) -> dict:
+    """The contact study's conditions, by name: ``(configuration, reference)`` — the operator's motion
+    with ``k1`` scaled by each of ``ablation.contact_k1_scale``, and (``contact_still``) the operator
+    holding still at the pose where the contact starts."""
+    A = cfg["ablation"]
+    out = {}
+    for name, s in zip(contact_names(cfg), A["contact_k1_scale"]):
+        c = copy.deepcopy(cfg)
+        c["controller"]["gains"]["k1"] = (np.asarray(c["controller"]["gains"]["k1"], float) * float(s)).tolist()
+        out[name] = (c, op.ref)
+    if A["contact_still"]:
+        out["still"] = (cfg, held_reference(op.ref, cfg["force"]["t_start"]))
+    return out
+
+
+def contact_window(cfg: dict) -> tuple[float, float]:
+    """The sustained contact's ``[start, end)``: from the push's start until the return window's start
+    (less 0.1 s) of an ablation run."""
+    return cfg["force"]["t_start"], cfg["ablation"]["duration"] - cfg["metrics"]["return_delay"] - 0.1
+
+
+def ablation_tasks(cfg: dict, op: Operator, task, model, friction) -> list[Task]:
+    """The rows (each piece removed in turn), the ρ∞ sweep, and the contact study: each condition of
+    :func:`contact_conditions` with and without ``τ̂`` in eq. (35), with the contact and without it."""
     A = cfg["ablation"]
     T = A["duration"]
+    out = [task(f"ablation_{name}", r, T, model=model, friction=friction) for name, r in ABLATION.items()
+           if not (name == "proposed" and T == cfg["duration"])]
+    for ctl in ("proposed", "no_transformation"):
+        for rho in A["rho_inf"]:
+            c = copy.deepcopy(cfg)
+            c["controller"]["funnel"]["rho_inf"] = float(rho)
+            out.append(task(f"sweep_{ctl}_{rho:g}", Run(controller=ctl), T, c, model=model, friction=friction))
+    window = contact_window(cfg)
+    for cond, (c, ref) in contact_conditions(cfg, op).items():
+        for label, r in (("with", Run()), ("without", Run(tau_hat_in_control=False))):
+            for touch, F in (("contact", A["contact_force"]), ("free", [0.0, 0.0, 0.0])):
+                out.append(task(f"contact_{cond}_{label}_tau_hat_{touch}", r, T, c, ref, model=model, friction=friction,
+                                force=make_force(cfg, F, window), cutoff=A["contact_cutoff"]))
+    return out
+
+
+def ablation_tables(cfg: dict, ran: dict, metrics: dict, out: Path) -> dict:
+    """The rows, the smallest ρ∞ each controller holds with 0 violations, and the contact study
+    (:func:`contact_study`)."""
+    A = cfg["ablation"]
     push = metrics["push"]
-    rows = {}
-    for name, r in ABLATION.items():
-        if name == "proposed" and T == cfg["duration"]:
-            m = metrics["runs"]["payload"]
-        else:
-            res = run_case(cfg, r, op.ref, bases, T, model=model, friction=friction, progress=progress)
-            m = run_metrics(res, cfg)
-            save(f"ablation_{name}", res)
-        rows[name] = _row(m, push)
+    rows = {name: _row(metrics["runs"]["payload"] if name == "proposed" and A["duration"] == cfg["duration"]
+                       else ran[f"ablation_{name}"], push) for name in ABLATION}
     sweep = {}
     for ctl in ("proposed", "no_transformation"):
         held = []
         for rho in A["rho_inf"]:
-            c = copy.deepcopy(cfg)
-            c["controller"]["funnel"]["rho_inf"] = float(rho)
-            res = run_case(c, Run(controller=ctl), op.ref, bases, T, model=model, friction=friction, progress=progress)
-            save(f"sweep_{ctl}_{rho:g}", res)
-            v = int(sum(run_metrics(res, c)["funnel_violations"]))
+            v = int(sum(ran[f"sweep_{ctl}_{rho:g}"]["funnel_violations"]))
             sweep.setdefault(ctl, {})[f"{rho:g}"] = v
             if v == 0:
                 held.append(float(rho))
         sweep[f"{ctl}_smallest_rho_inf_held"] = min(held) if held else None
-    contact = {}
-    F = A["contact_force"]
-    window = (cfg["force"]["t_start"], T - cfg["metrics"]["return_delay"] - 0.1)
-    for label, r in (("with", Run()), ("without", Run(tau_hat_in_control=False))):
-        res = run_case(cfg, r, op.ref, bases, T, model=model, friction=friction, force=make_force(cfg, F, window),
-                       cutoff=A["contact_cutoff"], progress=progress)
-        save(f"contact_{label}_tau_hat", res)
-        e = np.abs(res["q"] - res["q_r"])[res.window(*window)]
-        contact[f"{label}_tau_hat_push_tracking_max_abs_rad"] = e.max(axis=0).tolist()
-    w, wo = (np.asarray(contact[f"{k}_tau_hat_push_tracking_max_abs_rad"]) for k in ("with", "without"))
-    contact.update({"force_n": list(F), "window_s": list(window), "cutoff_rad_s": A["contact_cutoff"],
-                    "ratio_without_over_with": (wo / np.maximum(w, 1e-12)).tolist()})
-    return {"rows": rows, "rho_inf_sweep": sweep, "sustained_contact": contact}
+    return {"rows": rows, "rho_inf_sweep": sweep, "sustained_contact": contact_study(cfg, ran, push, out)}
 
 
-def sensitivity(cfg, op, bases, plant, ex, push, save, progress) -> dict:
+def contact_study(cfg: dict, ran: dict, push: dict, out: Path) -> dict:
+    """Does ``τ̂`` in eq. (35) change the tracking error ``e = q − q_r`` during a sustained contact?
+
+    Per condition and pushed joint, over the contact window: ``max |e|`` and the RMS of ``e`` with
+    and without ``τ̂`` in eq. (35) and their ratios (without / with), and the part of ``e`` the
+    contact causes, ``max |e − e_free|`` (``e_free``: the same run without the contact). τ̂ changes
+    the tracking error measurably where a pushed joint's ``max |e|`` changes by at least
+    ``ablation.contact_measurable`` (a fraction)."""
+    from admit_course.loop.simulate import SimResult
+
+    A = cfg["ablation"]
+    window = contact_window(cfg)
+    ix = [ARM_JOINTS.index(j) for j in push["pushed"]]
+    table = {}
+    for cond in contact_names(cfg):
+        row = {}
+        for label in ("with", "without"):
+            stem = f"contact_{cond}_{label}_tau_hat"
+            m = ran[f"{stem}_contact"]
+            res, free = SimResult.load(out / f"{stem}_contact"), SimResult.load(out / f"{stem}_free")
+            w = res.window(*window)
+            e, e_free = (res["q"] - res["q_r"])[w], (free["q"] - free["q_r"])[w]
+            row[label] = {"max_abs_e_rad": [m["push_tracking_max_abs_rad"][i] for i in ix],
+                          "rms_e_rad": [m["push_tracking_rms_rad"][i] for i in ix],
+                          "contact_caused_max_abs_rad": np.abs(e - e_free).max(axis=0)[ix].tolist(),
+                          "free_max_abs_e_rad": np.abs(e_free).max(axis=0)[ix].tolist(),
+                          "funnel_violations": int(sum(m["funnel_violations"])), "clip_steps": m["clip_steps"]}
+        w, wo = row["with"], row["without"]
+        ratio = (np.asarray(wo["max_abs_e_rad"]) / np.maximum(w["max_abs_e_rad"], 1e-12)).tolist()
+        row["ratio_max_abs_e_without_over_with"] = ratio
+        row["ratio_rms_e_without_over_with"] = (np.asarray(wo["rms_e_rad"]) / np.maximum(w["rms_e_rad"], 1e-12)).tolist()
+        row["contact_caused_share_of_max_abs_e_without"] = (
+            np.asarray(wo["contact_caused_max_abs_rad"]) / np.maximum(wo["max_abs_e_rad"], 1e-12)).tolist()
+        row["tau_hat_changes_e_measurably"] = bool(max(abs(r - 1.0) for r in ratio) >= A["contact_measurable"])
+        table[cond] = row
+    return {"force_n": list(A["contact_force"]), "window_s": list(window), "cutoff_rad_s": A["contact_cutoff"],
+            "pushed": push["pushed"], "measurable_change": A["contact_measurable"], "conditions": table,
+            "measurable_on": [c for c, r in table.items() if r["tau_hat_changes_e_measurably"]]}
+
+
+def sensitivity_tasks(cfg: dict, task, priors: dict, fits: dict) -> list[Task]:
+    """Per catalogue mismatch the pushed run with the catalogue model alone and with the identification
+    (the same excitation runs; each prior is the catalogue at that mismatch)."""
+    S = cfg["sensitivity"]
+    c = _short(cfg, S["duration"])
+    return [task(f"sensitivity_{round(100 * mis)}pct_{label}", Run(), S["duration"], c, model=model, friction=fr)
+            for mis in priors for label, model, fr in (("without", priors[mis], None),
+                                                       ("with", fits[mis].model, fits[mis].friction))]
+
+
+def sensitivity_table(cfg: dict, ran: dict, push: dict) -> dict:
     """Steady push-estimate error on the pushed joints against the catalogue mismatch, with and
-    without the identification (the same excitation run; each prior is the catalogue at that mismatch)."""
+    without the identification."""
     S = cfg["sensitivity"]
     ix = [ARM_JOINTS.index(j) for j in push["pushed"]]
     table = []
     for mis in S["mismatch"]:
-        prior = catalogue(cfg, plant, mismatch=float(mis))
-        fit = identify(cfg, ex, prior)
         row = {"mismatch": float(mis)}
-        for label, model, fr in (("without", prior, None), ("with", fit.model, fit.friction)):
-            res = run_case(cfg, Run(), op.ref, bases, S["duration"], model=model, friction=fr, progress=progress)
-            save(f"sensitivity_{round(100 * mis)}pct_{label}", res)
-            m = run_metrics(res, _short(cfg, S["duration"]))
+        for label in ("without", "with"):
+            m = ran[f"sensitivity_{round(100 * mis)}pct_{label}"]
             st = [m["steady_error_pct"][i] for i in ix]
             row[f"{label}_identification_steady_error_pct"] = dict(zip(push["pushed"], st))
             row[f"{label}_identification_max_pct"] = max((v for v in st if v is not None), default=None)
@@ -676,14 +878,13 @@ def _sampled(ref, duration: float, dt: float = 0.01):
     return SampledReference(t, q, qd, qdd)
 
 
-def _write_outputs(cfg, op, saved, metrics, out: Path, model) -> None:
+def _write_outputs(cfg, op, res, metrics, out: Path, model) -> None:
     """``teleop.png``, the animation (MP4 and GIF) and the interactive 3-D replay (``teleop_replay.html``,
     self-contained, offline) of the ``payload`` run."""
     from admit_course.robot.baxter import Baxter
     from admit_course.teleop.animation import write_capstone_animation
     from admit_course.teleop.plots import plot_capstone
 
-    res = saved["payload"]
     fig = plot_capstone(res, op.traj, cfg["active"], funnel(cfg), dpi=60)
     atomic.save_figure(fig, out / "teleop.png")
     a = cfg["animation"]
