@@ -25,9 +25,18 @@ target >= 15), each with PASS/UNMET on its median, in wall time (``time.perf_cou
 this process's CPU time (``time.process_time``: less sensitive to other processes on a shared
 machine).
 
-Then the seven-joint capstone loop (``experiment fullarm``'s pushed run on Baxter's whole left arm,
-:mod:`fullarm_speed` beside this file) against bare stepping of its plant, wall and CPU, with its
-real-time factor (target >= 5). Nothing is asserted (tests never assert on wall time).
+Then the seven-joint capstone loop (``experiment teleop``'s ``payload`` run,
+:func:`admit_course.experiments.teleop.run_case`: the Riccati observer on the identified model with
+the identified friction subtracted, tared; the guarded mass–damper–spring admittance; the proposed
+controller on seven joints, networks centred along the operator's motion, ``τ̂`` low-passed in
+eq. (35); Baxter's right arm with the unknown payload and joint friction) against bare stepping of
+its plant (``Baxter.step(G(q0))``), wall and CPU, with its real-time factor (target >= 5) and the
+ratio loop / bare (how many bare steps one loop step costs). The recording lasts 5.1 s; for a 20 s
+run the reference plays it forwards, backwards, forwards, … (``q`` continuous, ``q̇`` reversed at
+each turn), turning where the operator is slowest in the second half of the recording, the push
+repeated in every pass. The identification (the experiment's excitation runs and fit) is done once
+before the clock starts; the warm-up checks that the benchmark's loop is ``run_case``'s, bit for
+bit. Nothing is asserted (tests never assert on wall time).
 
     python benchmarks/capstone_speed.py [--steps 20000] [--repeat 5] [--seven-seconds 20] [--seven-repeat 3]
 """
@@ -151,12 +160,139 @@ def main(argv=None) -> None:
           f"(target >= {RTF_TARGET:g}x): {verdict(med_rtf >= RTF_TARGET)}; cpu: median {med(crtfs):.1f}")
     print(f"load average after the 2-joint loop: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if args.seven_repeat > 0:
-        import fullarm_speed
-
         print()
-        print("7-joint capstone loop:")
-        fullarm_speed.main(["--seconds", str(args.seven_seconds), "--repeat", str(args.seven_repeat)])
+        seven_joint_loop(args.seven_seconds, args.seven_repeat)
         print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+# ----------------------------------------------------------------------------- the seven-joint capstone loop
+SEVEN_RTF_TARGET = 5.0   # simulated s per wall s, 20 s at 1 kHz
+
+
+def looped_reference(ref, period_steps: int, steps: int, dt: float):
+    """``ref`` played forwards then backwards over ``[0, period_steps·dt]``, for ``steps`` steps:
+    the same samples as ``ref`` in the first pass (``q̇`` negated, ``q̈`` kept in a backward one)."""
+    from admit_course.teleop.reference import SampledReference
+
+    k = np.arange(steps + 1)
+    m = k % (2 * period_steps)
+    back = m > period_steps
+    idx = np.where(back, 2 * period_steps - m, m)
+    src = ref.sample(idx * dt)
+    sign = np.where(back, -1.0, 1.0)[:, None]
+    return SampledReference(k * dt, src[0], sign * src[1], src[2])
+
+
+def turning_step(ref, duration: float, dt: float) -> int:
+    """The step in the second half of ``[0, duration]`` where the largest ``|q̇_d|`` is smallest."""
+    k = np.arange(int(round(0.5 * duration / dt)), int(round(duration / dt)) + 1)
+    qd = ref.sample(k * dt)[1]
+    return int(k[np.argmin(np.abs(qd).max(axis=1))])
+
+
+def pushes(cfg: dict, period: float, seconds: float) -> list:
+    """The configuration's push, repeated in every pass of ``period`` s that it fits in."""
+    from admit_course.robot.baxter import ExternalForce
+
+    f = cfg["force"]
+    out, p = [], 0
+    while f["t_end"] + p * period <= seconds + 1e-9:
+        out.append(ExternalForce(tuple(f["force"]), f["t_start"] + p * period, f["t_end"] + p * period, f["link"],
+                                 tuple(f["point"])))
+        p += 1
+    return out
+
+
+def seven_loop(cfg, run, plant, ref, bases, model, friction, forces, seconds):
+    """One seven-joint capstone loop on ``plant`` (:func:`teleop.loop_parts`); returns (wall s, cpu s, result)."""
+    from admit_course.experiments import teleop as TP
+
+    obs, adm, ctl, nz, _ = TP.loop_parts(cfg, run, plant, model, friction, bases)
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = simulate(plant, ctl, ref, seconds, observer=obs, admittance=adm, forces=forces, noise=nz, q0=ref(0.0)[0],
+                   qd0=np.zeros(plant.n))
+    return time.perf_counter() - t0, time.process_time() - c0, res
+
+
+def seven_bare(plant, q0, tau, steps):
+    plant.reset(q0)
+    plant.clear_forces()
+    step = plant.step
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(steps):
+        step(tau)
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def seven_joint_loop(seconds: float, repeat: int, warmup: float = 2.0) -> None:
+    """The seven-joint capstone loop against bare stepping (module docstring), printed."""
+    import tempfile
+    from pathlib import Path
+
+    from admit_course.experiments import teleop as TP
+    from admit_course.loop.simulate import SimResult
+    from admit_course.robot.baxter import Baxter
+
+    cfg = load_config(TP.NAME)
+    op = TP.load_operator(cfg)
+    bases = TP.make_bases(cfg, op.ref)
+    run = TP.RUNS["payload"]
+    with tempfile.TemporaryDirectory() as tmp:       # the experiment's excitation runs and fit, untimed
+        tasks = TP.excitation_tasks(cfg, op, tmp)
+        TP.simulate_runs(tasks)
+        with Baxter(arm=cfg["arm"], active=tuple(cfg["active"])) as viewer:
+            prior = TP.catalogue(cfg, viewer)
+        fit = TP.identify(cfg, [SimResult.load(Path(tmp) / t.name) for t in tasks], prior)
+    plant = TP.make_plant(cfg, run.plant)
+    try:
+        dt = plant.dt
+        steps = int(round(seconds / dt))
+        period = turning_step(op.ref, cfg["duration"], dt)
+        ref = looped_reference(op.ref, period, steps, dt)
+        forces = pushes(cfg, period * dt, seconds)
+        # warm-up, and the benchmark's loop is the experiment's
+        _, _, res = seven_loop(cfg, run, plant, ref, bases, fit.model, fit.friction, forces, warmup)
+        exp = TP.run_case(cfg, run, op.ref, bases, warmup, model=fit.model, friction=fit.friction)
+        for key in ("q", "qd", "tau", "tau_ext_hat", "q_r"):
+            if not np.array_equal(exp[key], res[key]):
+                raise RuntimeError(f"the benchmark's loop differs from run_case in {key!r}: "
+                                   f"max |diff| {np.max(np.abs(exp[key] - res[key])):.3g}")
+        q0 = op.ref(0.0)[0]
+        tau0 = plant.true_model.G(q0)
+        seven_bare(plant, q0, tau0, 2000)
+        rows, last = [], None
+        for r in range(repeat):
+            if r % 2 == 0:
+                b = seven_bare(plant, q0, tau0, steps)
+                *lp, last = seven_loop(cfg, run, plant, ref, bases, fit.model, fit.friction, forces, seconds)
+            else:
+                *lp, last = seven_loop(cfg, run, plant, ref, bases, fit.model, fit.friction, forces, seconds)
+                b = seven_bare(plant, q0, tau0, steps)
+            rows.append((b, tuple(lp)))
+    finally:
+        plant.close()
+    e = last["q"] - last["q_r"]
+    print(f"7-joint capstone loop (experiment teleop's payload run): Baxter's {cfg['arm']} arm, payload and friction, "
+          f"{steps} steps of dt = {dt * 1e3:g} ms ({seconds:g} s: the recording's first {period * dt:g} s played back "
+          f"and forth, {len(forces)} pushes), {repeat} interleaved rounds")
+    print(f"{'round':>5s} {'bare us/step':>13s} {'loop us/step':>13s} {'loop/bare':>10s} {'RTF':>6s}"
+          f" | cpu: {'bare':>6s} {'loop':>6s} {'loop/bare':>9s} {'RTF':>6s}")
+    ratios, rtfs, cratios, crtfs = [], [], [], []
+    for r, ((tb, cb), (tl, cl)) in enumerate(rows):
+        ratios.append(tl / tb)
+        rtfs.append(seconds / tl)
+        cratios.append(cl / cb)
+        crtfs.append(seconds / cl)
+        print(f"{r:5d} {1e6 * tb / steps:13.1f} {1e6 * tl / steps:13.1f} {ratios[-1]:10.2f} {rtfs[-1]:6.2f}"
+              f" |      {1e6 * cb / steps:6.1f} {1e6 * cl / steps:6.1f} {cratios[-1]:9.2f} {crtfs[-1]:6.2f}")
+    med = statistics.median
+    print(f"ratio loop/bare (wall): min {min(ratios):.2f} median {med(ratios):.2f} max {max(ratios):.2f}; "
+          f"(cpu): median {med(cratios):.2f}")
+    print(f"real-time factor of the {seconds:g} s run (wall): min {min(rtfs):.2f} median {med(rtfs):.2f} "
+          f"max {max(rtfs):.2f} (target >= {SEVEN_RTF_TARGET:g}x): {verdict(med(rtfs) >= SEVEN_RTF_TARGET)}; "
+          f"(cpu time): median {med(crtfs):.2f}: {verdict(med(crtfs) >= SEVEN_RTF_TARGET)}")
+    print(f"the timed run: clip steps {last.meta['clip_steps']}, joint-stop steps {last.meta['joint_stop_contacts']['steps']}, "
+          f"max |e| {np.abs(e).max():.4f} rad")
 
 
 if __name__ == "__main__":

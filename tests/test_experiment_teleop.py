@@ -259,6 +259,8 @@ def test_every_acceptance_line_can_fail(short_run, cfg):
         "weights_below_sigma_modification_bound": lambda x: x["weights"].__setitem__("max_over_bound", 1.5),
     }
     assert set(breaks) == set(TP.run_lines(base, cfg, push, False))
+    assert set(TP.run_lines({k: v for k, v in base.items() if k != "weights"}, cfg, push, False)) == set(breaks) - {
+        "weights_growth_last_quarter_lt_0.1", "weights_below_sigma_modification_bound"}   # metrics without the bases
     for name, brk in breaks.items():
         x = copy.deepcopy(base)
         for j in range(7):                        # a run that meets every line, then one thing broken

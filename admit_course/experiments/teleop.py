@@ -32,7 +32,8 @@ contact, give the measured ``q, q̇`` and the applied torque; the least-squares 
 dynamics (:func:`admit_course.estimation.identification.identify_dynamics`) fits every body's
 inertial parameters (which absorbs the payload and the catalogue's error) and the friction,
 with its own smooth-sign scale ``remedies.v_s``. The observer of the evaluated run uses the
-identified model, subtracts the identified friction and tares what is left.
+identified model with the identified friction in its momentum balance
+(:class:`~admit_course.estimation.friction_in_model.ObserverWithFriction`) and tares what is left.
 
 Runs (each ``<name>.npz`` + ``.json``): ``excitation_<name>``; ``nominal`` / ``nominal_noisy`` (the plant
 is the URDF the model is built from: no payload, no friction, no mismatch); ``no_remedy`` (the
@@ -303,10 +304,12 @@ def make_force(cfg: dict, force=None, window=None):
 def loop_parts(cfg: dict, run: Run, plant, model=None, friction=None, bases=None, force=None, cutoff=None):
     """Observer, admittance, controller, measurement noise and forces of one run on ``plant``:
     ``model`` is the observer's rigid-body model (``None``: no observer, the admittance passes
-    ``q_d``), ``friction`` a friction model the observer subtracts."""
+    ``q_d``), ``friction`` a friction model that is part of the observer's model
+    (:class:`~admit_course.estimation.friction_in_model.ObserverWithFriction`)."""
     from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
     from admit_course.admittance.models import MassDamperSpringAdmittance, StaticAdmittance
     from admit_course.estimation.corrections import CorrectedObserver, Tare
+    from admit_course.estimation.friction_in_model import ObserverWithFriction
     from admit_course.estimation.observer import MomentumObserver
     from admit_course.loop.simulate import MeasurementNoise
     from admit_course.robot._fast_rigid_body import FastRigidBodyModel
@@ -317,7 +320,9 @@ def loop_parts(cfg: dict, run: Run, plant, model=None, friction=None, bases=None
         raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(model), plant.dt, o["omega"], R=o["R"],
                                               A_tau=o["A_tau"], discretization=o["discretization"],
                                               backend=cfg.get("backend", "numba"))
-        obs = CorrectedObserver(raw, plant.dt, tare=Tare(*cfg["remedies"]["tare"]), friction=friction)
+        # an identified friction is part of the observer's model: it enters the momentum balance
+        obs = CorrectedObserver(raw if friction is None else ObserverWithFriction(raw, friction), plant.dt,
+                                tare=Tare(*cfg["remedies"]["tare"]))
         a = cfg["admittance"]
         if run.admittance == "static":
             adm = StaticAdmittance(a["K_d"], plant.dt, n=plant.n, differentiate=False)
@@ -456,6 +461,12 @@ def excitation_tasks(cfg: dict, op: Operator, out) -> list[Task]:
     return tasks
 
 
+def excitation_runs(cfg: dict, op: Operator, progress: bool = False) -> dict:
+    """The excitation runs of :func:`excitation_tasks` kept in memory (not saved), by name."""
+    return {t.name.removeprefix("excitation_"): run_case(t.cfg, t.run, t.ref, t.bases, t.duration, progress=progress)
+            for t in excitation_tasks(cfg, op, "")}
+
+
 def identify(cfg: dict, runs, prior):
     """The remedy's fit on the excitation runs (measured ``q, q̇``, applied ``τ``; a SimResult or a list), from ``prior``."""
     from admit_course.estimation.identification import identify_dynamics
@@ -582,7 +593,8 @@ def _line(value, ok: bool) -> dict:
 def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
     """The acceptance lines of one pushed run (each a boolean with its value): no stop, no clip, no funnel
     violation, the pushed joints bent, their steady estimate error, the unpushed joints still, all back after
-    the push, and the networks' weights bounded (:func:`weight_metrics`)."""
+    the push, and the networks' weights bounded (:func:`weight_metrics`: where ``m`` has them, i.e.
+    :func:`run_metrics` was given the controller's bases, as every run of :func:`run` is)."""
     M = cfg["metrics"]
     ix = {j: i for i, j in enumerate(ARM_JOINTS)}
     pushed, rest = push["pushed"], push["not_pushed"]
@@ -593,8 +605,7 @@ def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
     ub = M["unpushed_bend_max_noisy"] if noisy else M["unpushed_bend_max"]
     rb = M["return_max_noisy"] if noisy else M["return_max"]
     fv, stops, lim = m["funnel_violations"], m["joint_stop_contacts"]["steps"], M["steady_error_max_pct"]
-    w = m["weights"]
-    return {
+    lines = {
         "joint_stop_contacts_0": _line(stops, stops == 0),
         "clip_steps_0": _line(m["clip_steps"], m["clip_steps"] == 0),
         "funnel_violations_0": _line(dict(zip(ARM_JOINTS, fv)), sum(fv) == 0),
@@ -603,10 +614,13 @@ def run_lines(m: dict, cfg: dict, push: dict, noisy: bool) -> dict:
             v is not None and v <= lim for v in steady.values())),
         f"unpushed_joints_bent_le_{ub:g}rad": _line(still, all(v <= ub for v in still.values())),
         f"every_joint_back_within_{rb:g}rad": _line(back, all(v <= rb for v in back.values())),
-        f"weights_growth_last_quarter_lt_{M['weight_growth_max']:g}": _line(
-            w["growth_last_quarter"], w["growth_last_quarter"] < M["weight_growth_max"]),
-        "weights_below_sigma_modification_bound": _line(w["max_over_bound"], w["max_over_bound"] <= 1.0),
     }
+    if "weights" in m:
+        w = m["weights"]
+        lines[f"weights_growth_last_quarter_lt_{M['weight_growth_max']:g}"] = _line(
+            w["growth_last_quarter"], w["growth_last_quarter"] < M["weight_growth_max"])
+        lines["weights_below_sigma_modification_bound"] = _line(w["max_over_bound"], w["max_over_bound"] <= 1.0)
+    return lines
 
 
 def travel(op: Operator, model, cfg: dict) -> dict:
@@ -807,7 +821,8 @@ def contact_study(cfg: dict, ran: dict, push: dict, out: Path) -> dict:
 
     Per condition and pushed joint, over the contact window: ``max |e|`` and the RMS of ``e`` with
     and without ``τ̂`` in eq. (35) and their ratios (without / with), and the part of ``e`` the
-    contact causes, ``max |e − e_free|`` (``e_free``: the same run without the contact). τ̂ changes
+    contact causes, ``max |e − e_free|`` (``e_free``: the same run without the contact), its ratio and
+    its share of ``max |e|`` without ``τ̂``. τ̂ changes
     the tracking error measurably where a pushed joint's ``max |e|`` changes by at least
     ``ablation.contact_measurable`` (a fraction)."""
     from admit_course.loop.simulate import SimResult
@@ -833,6 +848,8 @@ def contact_study(cfg: dict, ran: dict, push: dict, out: Path) -> dict:
         ratio = (np.asarray(wo["max_abs_e_rad"]) / np.maximum(w["max_abs_e_rad"], 1e-12)).tolist()
         row["ratio_max_abs_e_without_over_with"] = ratio
         row["ratio_rms_e_without_over_with"] = (np.asarray(wo["rms_e_rad"]) / np.maximum(w["rms_e_rad"], 1e-12)).tolist()
+        row["ratio_contact_caused_without_over_with"] = (np.asarray(wo["contact_caused_max_abs_rad"]) / np.maximum(
+            w["contact_caused_max_abs_rad"], 1e-12)).tolist()
         row["contact_caused_share_of_max_abs_e_without"] = (
             np.asarray(wo["contact_caused_max_abs_rad"]) / np.maximum(wo["max_abs_e_rad"], 1e-12)).tolist()
         row["tau_hat_changes_e_measurably"] = bool(max(abs(r - 1.0) for r in ratio) >= A["contact_measurable"])
