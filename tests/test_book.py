@@ -40,7 +40,7 @@ pytest.importorskip("myst_nb")
 pytest.importorskip("sphinx_book_theme")
 
 from admit_course.book.build import MARKER, BookError, build_book  # noqa: E402
-from admit_course.book.replays import REPLAY_FOLDER, REPLAY_KEY  # noqa: E402
+from admit_course.book.replays import REPLAY_FOLDER, REPLAY_KEY, sampled_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SCREENS = Path("/tmp/book_screens")
@@ -602,9 +602,9 @@ def test_capstone_chapter_links_its_replay_drawn_from_its_run(book):
     # a real capstone run: the configured arm and duration, the operator's wave moving the joints
     cfg = load_config("teleop")
     assert data["arm"] == cfg["arm"] and data["active"] == list(cfg["active"])
-    assert abs(data["t"][-1] - data["t"][0] - cfg["duration"]) < 0.05
-    q = np.asarray(data["q"])
-    assert q.shape == (len(data["t"]), 7) and (np.ptp(q, axis=0) >= 0.3).sum() >= 3
+    run = sampled_run(data)
+    assert abs(run.t[-1] - run.t[0] - cfg["duration"]) < 0.05
+    assert run["q"].shape == (run.t.size, 7) and (np.ptp(run["q"], axis=0) >= 0.3).sum() >= 3
     page = (book / "notebooks" / f"{CAPSTONE}.html").read_text()
     href = f"{REPLAY_FOLDER}/{data['name']}"
     assert re.search(rf'<a class="admit-course-replay" href="{re.escape(href)}"', page), href

@@ -10,6 +10,10 @@ it, all warnings listed, each notebook warning with its cell where it can be tol
 built site is checked (:func:`check_site`: every page of the table of contents exists, every
 image resolves to a non-empty file, every internal link to a file and its anchor).
 
+A chapter's interactive 3-D replay (:mod:`admit_course.book.replays`) is drawn while staging, from
+the run its stored output carries, and copied beside the chapter (``html_extra_path``), where the
+output's link points; nothing is simulated.
+
 The site is written atomically: everything is built in a temporary folder beside ``out`` and
 renamed into place at the end; a previous book in ``out`` stays untouched until then, and is
 replaced only if it is one (it carries :data:`MARKER`). An ``out`` that cannot be written is
@@ -336,7 +340,7 @@ def _landing_page(root: Path, nbs: list[Path], errata: list[Path], unexecuted: l
                 + "; the student release has none): their code is shown, not its results. Execute a "
                   "notebook (open it in Jupyter and run it) to see its figures and tables.\n```")
     outputs = ("the outputs stored when it was last executed (figures, tables, the capstone's "
-               "animation); nothing is re-executed to build the book") if not unexecuted else \
+               "animation and its interactive 3-D replay); nothing is re-executed to build the book") if not unexecuted else \
               "its code (the notebooks were not executed when the book was built)"
     subs = {
         "title": title,

@@ -18,7 +18,8 @@ simulation. A notebook stripped of its outputs (the student release) has no repl
 >>> res = SimResult(t, {"q": np.zeros((t.size, 7)), "q_d": np.zeros((t.size, 7))})
 >>> data = replay_samples(res, name="demo.html", arm="right", active=["s0", "s1", "e0", "e1", "w0", "w1", "w2"],
 ...                       gripper="right_gripper")
->>> len(data["t"]), len(data["q"][0])
+>>> run = sampled_run(data)
+>>> run.t.size, run["q"].shape[1]
 (100, 7)
 """
 from __future__ import annotations
@@ -47,7 +48,8 @@ def _check_name(name) -> str:
 
 
 def replay_samples(res, name: str, arm: str, active, gripper: str, fps: float = 15.0, rate: float = 100.0) -> dict:
-    """The replay's data: ``res``'s ``q`` and ``q_d`` at ``rate`` Hz (rounded to 1e-6 rad), the arm's
+    """The replay's data: ``res``'s ``t``, ``q`` and ``q_d`` at ``rate`` Hz (rounded to 1e-5 s, rad; each
+    a line of JSON), the arm's
     name, its active joints, the gripper's link and the replay's frame rate ``fps``.
 
     ``rate`` must be at least ``fps`` (a frame is the sample at or after its time)."""
@@ -65,9 +67,11 @@ def replay_samples(res, name: str, arm: str, active, gripper: str, fps: float = 
                          f"got {q.shape} and {q_d.shape}")
     keep = np.unique(np.searchsorted(t, t[0] + np.arange(0.0, t[-1] - t[0] + 1e-12, 1.0 / rate)))
     keep = keep[keep < t.size]
+    def compact(x):           # one line of JSON (a notebook stores a list one number per line)
+        return json.dumps(np.round(x, 5).tolist(), separators=(",", ":"))
+
     return {"name": name, "arm": str(arm), "active": active, "gripper": str(gripper), "fps": float(fps),
-            "rate": float(rate), "t": np.round(t[keep], 6).tolist(), "q": np.round(q[keep], 6).tolist(),
-            "q_d": np.round(q_d[keep], 6).tolist()}
+            "rate": float(rate), "t": compact(t[keep]), "q": compact(q[keep]), "q_d": compact(q_d[keep])}
 
 
 def sampled_run(data: dict, where: str = "replay"):
@@ -80,8 +84,8 @@ def sampled_run(data: dict, where: str = "replay"):
         raise ValueError(f"{where}: not a replay's samples (missing {', '.join(missing)})")
     _check_name(data["name"])
     try:
-        t = np.asarray(data["t"], float)
-        q, q_d = np.asarray(data["q"], float), np.asarray(data["q_d"], float)
+        t, q, q_d = (np.asarray(json.loads(data[k]) if isinstance(data[k], str) else data[k], float)
+                     for k in ("t", "q", "q_d"))
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{where}: t, q, q_d must be numbers ({exc})") from None
     n = len(data["active"])
