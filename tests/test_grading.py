@@ -266,7 +266,7 @@ def test_point_table_covers_every_exercise(cases):
     assert all(v["public"] > 0 and v["hidden"] > 0 for v in table.values())
     assert sum(v["public"] + v["hidden"] for v in table.values()) == FULL
     assert FULL == sum(c.points for c in cases) and PUBLIC < FULL
-    assert {e.home for e in EXERCISES.values()} == {f"{k:02d}" for k in range(1, 10)}
+    assert {e.home for e in EXERCISES.values()} == {f"{k:02d}" for k in range(1, 11)}
     # the attacks' exercises are graded, in four modules, and the warm-ups earn nothing
     small = (SMALL_A, SMALL_B, SMALL_C, CRASH_SPARED)
     assert all(e in EXERCISES for e in small) and len({e.split(".")[0] for e in small}) == 4
