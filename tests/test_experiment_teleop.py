@@ -22,7 +22,8 @@ SHORT = {"duration": "1.6", "t_start": "0.6", "t_end": "1.0", "tare": "[0.1, 0.5
          "width": "320", "height": "180", "gif_width": "160"}
 SECTION_KEYS = {("excitation", "duration"): "1.2", ("sensitivity", "duration"): "1.05", ("ablation", "duration"): "1.6",
                 ("ablation", "rho_inf"): "[0.03]", ("ablation", "contact_k1_scale"): "[1.0]",
-                ("ablation", "contact_still"): "false"}
+                ("ablation", "contact_still"): "false", ("bandwidth", "omega"): "[150.0]",
+                ("bandwidth", "duration"): "1.05"}
 
 
 def _short_toml(tmp_path) -> str:
@@ -176,6 +177,11 @@ def test_ablation_sweep_contact_and_sensitivity_are_reported(short_run):
     ratio = np.asarray(row["ratio_max_abs_e_without_over_with"])
     assert row["tau_hat_changes_e_measurably"] == bool(np.abs(ratio - 1).max() >= c["measurable_change"])
     assert c["measurable_on"] == [k for k, r in c["conditions"].items() if r["tau_hat_changes_e_measurably"]]
+    b = m["bandwidth"]
+    assert [r["omega_rad_s"] for r in b["table"]] == [150.0] and b["best"]["omega_rad_s"] == 150.0
+    assert (out / "bandwidth_150_nominal_noisy.npz").is_file()
+    assert b["best"]["worse_of_clean_and_noisy_max_pct"] == max(b["table"][0]["nominal_max_pct"],
+                                                                b["table"][0]["nominal_noisy_max_pct"])
     s = m["sensitivity"]["table"]
     assert [r["mismatch"] for r in s] == [0.1]
     assert all("with_identification_max_pct" in r and "without_identification_max_pct" in r for r in s)

@@ -279,6 +279,8 @@ def _teleop_schema() -> dict:
         },
         "sensitivity": {"mismatch": Key("floats", doc="catalogue mass bounds (com: 0.1 m per unit)", ge=0, lt=1),
                         "duration": f("s", gt=0)},
+        "bandwidth": {"omega": Key("floats", doc="rad/s, the observer's bandwidths of the study", gt=0),
+                      "duration": f("s, each run (past the steady window)", gt=0)},
         "ablation": {"duration": f("s", gt=0), "rho_inf": Key("floats", doc="rad, the sweep", gt=0),
                      "theta_off": f("adaptation gain of the row without learning", gt=0),
                      "contact_force": vec("N, the sustained push", length=3),

@@ -40,7 +40,7 @@ is the URDF the model is built from: no payload, no friction, no mismatch); ``no
 uncertain plant, the catalogue model and a tare); ``payload`` / ``payload_noisy`` (the uncertain
 plant with the remedy); the ablation rows ``ablation_<row>``; the ρ∞ sweep ``sweep_<ctl>_<rho>``;
 the contact study ``contact_<condition>_<with|without>_tau_hat_<contact|free>``; the sensitivity table
-``sensitivity_<pct>_<with|without>``. Every run goes through one function, :func:`run_and_save` (simulate,
+``sensitivity_<pct>_<with|without>``; the observer's bandwidth against noise ``bandwidth_<omega>_<nominal|nominal_noisy>``. Every run goes through one function, :func:`run_and_save` (simulate,
 save, measure), one after the other in this process or, with ``--scheduler`` (or from ``reproduce``), as
 tasks of the study runner :func:`admit_course.loop.studies.map_runs` on a dask cluster: the same files
 and numbers either way.
@@ -689,6 +689,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     tasks.append(task("evaluation_no_contact", Run(push=False), metrics=False))
     tasks += ablation_tasks(cfg, op, task, fit.model, fit.friction)
     tasks += sensitivity_tasks(cfg, task, priors, fits)
+    tasks += bandwidth_tasks(cfg, task, urdf_model)
     ran = dict(zip((t.name for t in tasks), simulate_runs(tasks, scheduler, workers, progress, "capstone")))
     metrics["runs"] = {name: ran[name] for name in RUNS}
     payload = SimResult.load(out / "payload")
@@ -705,6 +706,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     del exc, ex, free
     metrics["ablation"] = ablation_tables(cfg, ran, metrics, out)
     metrics["sensitivity"] = sensitivity_table(cfg, ran, push)
+    metrics["bandwidth"] = bandwidth_table(cfg, ran, push)
     metrics["acceptance"] = all_lines(metrics, cfg, op, urdf_model, push)
     metrics["acceptance_all_ok"] = all(v["ok"] for v in metrics["acceptance"].values())
     metrics["acceptance_failed"] = [k for k, v in metrics["acceptance"].items() if not v["ok"]]
@@ -884,6 +886,43 @@ def sensitivity_table(cfg: dict, ran: dict, push: dict) -> dict:
             row[f"{label}_identification_max_pct"] = max((v for v in st if v is not None), default=None)
         table.append(row)
     return {"duration_s": S["duration"], "pushed": push["pushed"], "table": table}
+
+
+def bandwidth_tasks(cfg: dict, task, model) -> list[Task]:
+    """The observer's bandwidth against measurement noise: the nominal runs (the plant is the model's
+    URDF, so nothing but the observer's lag and the noise is left), clean and noisy, at each
+    ``bandwidth.omega``."""
+    B = cfg["bandwidth"]
+    out = []
+    for om in B["omega"]:
+        c = copy.deepcopy(_short(cfg, B["duration"]))
+        c["observer"]["omega"] = float(om)
+        for name in ("nominal", "nominal_noisy"):
+            out.append(task(f"bandwidth_{om:g}_{name}", RUNS[name], B["duration"], c, model=model))
+    return out
+
+
+def bandwidth_table(cfg: dict, ran: dict, push: dict) -> dict:
+    """Steady push-estimate error (and 90 % rise time) on the pushed joints against the observer's
+    bandwidth, clean and noisy: the lag of a contact torque that changes as the arm moves shrinks as
+    ``1/ω``, the measurement noise in ``τ̂`` grows with ``ω``; ``best`` is the bandwidth whose worse
+    of the two runs' largest error is smallest."""
+    B = cfg["bandwidth"]
+    ix = [ARM_JOINTS.index(j) for j in push["pushed"]]
+    table = []
+    for om in B["omega"]:
+        row = {"omega_rad_s": float(om)}
+        for name in ("nominal", "nominal_noisy"):
+            m = ran[f"bandwidth_{om:g}_{name}"]
+            st = [m["steady_error_pct"][i] for i in ix]
+            row[f"{name}_steady_error_pct"] = dict(zip(push["pushed"], st))
+            row[f"{name}_max_pct"] = max((v for v in st if v is not None), default=None)
+            row[f"{name}_rise_time_90_s"] = dict(zip(push["pushed"], (m["rise_time_90_s"][i] for i in ix)))
+        table.append(row)
+    worst = [max(r["nominal_max_pct"], r["nominal_noisy_max_pct"]) for r in table]
+    k = int(np.argmin(worst))
+    return {"duration_s": B["duration"], "pushed": push["pushed"], "table": table,
+            "best": {"omega_rad_s": table[k]["omega_rad_s"], "worse_of_clean_and_noisy_max_pct": worst[k]}}
 
 
 def _sampled(ref, duration: float, dt: float = 0.01):
