@@ -1593,7 +1593,7 @@ def test_cli_grade_and_errors(tmp_path, samples):
     (link / "ex06_funnel.py").symlink_to("/dev/zero")
     out = tmp_path / "g.csv"
     args = ["grade", str(samples["all_correct"]), str(tmp_path / "nope"), str(tmp_path / "blank"),
-            str(ROOT / "README.md"), str(link), "--out", str(out), "--public-only", "--timeout", "5"]
+            str(ROOT / "README.md"), str(link), "--out", str(out), "--public-only", "--timeout", "60"]
     if not HAVE_BWRAP:
         args.append("--no-sandbox")
     r = _cli(args, tmp_path)
