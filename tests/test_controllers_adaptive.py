@@ -1,3 +1,4 @@
+import warnings
 import numpy as np
 import pytest
 
@@ -325,3 +326,46 @@ def test_the_funnel_is_defined_for_finite_times_from_zero():
     with pytest.raises(FunnelError, match=r"t must be a time in s \(a number\), got '1'"):
         F.derivatives("1")
     assert F.derivatives(0.0)[0] == pytest.approx(0.2) and F.rho([0.0, 1e9])[1] == pytest.approx(0.03)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(q_low=[1.0, 0.0], q_high=[0.0, 1.0], nodes_q=1),
+     r"q_high must be >= q_low on every joint \(the bounds are reversed on joint 0: q_low = 1, q_high = 0 rad\)"),
+    (dict(q_low=[1.0, 0.0], q_high=[0.0, 1.0]), r"bounds are reversed on joint 0"),
+    (dict(q_low=[-1e308, 0.0], q_high=[1e308, 1.0]), r"q_high - q_low must be a finite float64 on every joint"),
+    (dict(qd_max=1e308), r"2 qd_max must be a finite float64 on every joint"),
+    (dict(q_high=[1e-300, 1.0]), r"s_M's nodes on the q axis of joint 0 are 2.5e-301 apart for its width 0.25 "
+                                 r"\(spacing/width < 1e-08\): their features are equal in float64"),
+    (dict(q_low=[1.0, 0.0], q_high=[1.0 + 2.3e-16, 1.0]), r"s_M's nodes on the q axis of joint 0 .*\(identical nodes\)"),
+    (dict(qd_max=1e-300), r"s_C's nodes on the qd axis of joint 0 are 1e-300 apart"),
+    (dict(width_scale=1e308), r"s_M's nodes .* for its width 2.5e\+307 .* width_scale"),
+    (dict(width_scale=1e-320), r"width_scale = 9.99989e-321 gives s_M the width .* not a usable float64"),
+    (dict(width_scale=1e-160), r"width_scale = 1e-160 gives s_M the width 2.5e-161"),
+    (dict(q_low=[], q_high=[]), r"q_low must be a list of numbers \(rad\), one per joint, got shape \(0,\)"),
+    (dict(q_low=["a", 0.0]), r"q_low must be a list of numbers \(rad\), one per joint, got \['a', 0.0\]"),
+    (dict(q_low=[0.0] * 4, q_high=[1.0] * 4, nodes_q=20, nodes_qd=20),
+     r"nodes_q = 20, nodes_qd = 20 on 4 joints lay 20\^4 x 20\^4 = 2.56e\+10 centres in the C network, more than 200,000"),
+])
+def test_degenerate_grids_are_refused_naming_the_argument(kw, match):
+    """Each of these either raised a message naming no argument of default_bases ("RBFBasis centres
+    and widths must be finite", "need at least one array to stack", a 191 GiB MemoryError) or was
+    accepted with nodes whose features are equal in float64 (a rank-deficient network)."""
+    args = dict(q_low=[0.0, 0.0], q_high=[1.0, 1.0], qd_max=1.0)
+    args.update(kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")      # and no RuntimeWarning of an overflow on the way
+        with pytest.raises(ValueError, match=match):
+            default_bases(**args)
+
+
+def test_one_node_per_axis_is_a_documented_grid():
+    """One node per axis: its centre is the middle of the interval (equal bounds allowed); with one
+    node on every axis there is no spacing and the width is width_scale itself."""
+    sM, sC, sG = default_bases([0.0, 0.2], [1.0, 0.2], 1.0, nodes_q=1, nodes_qd=1, width_scale=0.7)
+    np.testing.assert_array_equal(sM.centres, [[0.5, 0.2]])
+    np.testing.assert_array_equal(sC.centres, [[0.5, 0.2, 0.0, 0.0]])
+    assert sM.widths[0] == sC.widths[0] == 0.7 and sG is sM
+    sM, sC, _ = default_bases([0.0, 0.2], [1.0, 0.2], 1.0, nodes_q=1, nodes_qd=3)
+    assert sM.widths[0] == 1.0 and sC.widths[0] == 1.0 and sC.size == 9    # s_C's width: the q-dot spacing, 1 rad/s
+    with pytest.raises(ValueError, match=r"q_high must be > q_low on every joint for 2 nodes per axis"):
+        default_bases([0.0, 0.2], [1.0, 0.2], 1.0, nodes_q=2)

@@ -50,6 +50,8 @@ def test_least_squares_fit_of_smooth_function():
     (lambda: RBFNetwork(RBFBasis(np.zeros((3, 2)), 1.0), np.zeros((4, 1))), "Incompatible dimensions of W"),
     (lambda: fit_weights(RBFBasis(np.zeros((3, 1)), 1.0), np.zeros((5, 1)), np.zeros(4)), "same number of samples"),
     (lambda: RBFBasis.grid([0], [1], 3, width_scale=0), "width_scale must be a finite number > 0, got 0.0"),
+    (lambda: RBFBasis.grid([1e16], [1e16 + 4], 5), r"axis 0's 5 nodes on \[1e\+16, 1.0000000000000004e\+16\] repeat in "
+                                                    r"float64 \(identical nodes\)"),
     # NaN in, NaN out is refused: the input is named
     (lambda: RBFBasis.grid([0], [1], 3)([np.nan]), r"z contains non-finite values: \[nan\]"),
     (lambda: RBFBasis.grid([0], [1], 3)([[0.5], [np.nan]]), r"z contains non-finite values \(first at row 1\)"),

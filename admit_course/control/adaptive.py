@@ -47,7 +47,7 @@ from typing import Callable
 
 import numpy as np
 
-from admit_course.checks import array, integer, number, per_joint, vector
+from admit_course.checks import array, integer, number, numbers, per_joint, vector
 from admit_course.control import law
 from admit_course.control._fast_law import _BAD_INPUT, _BAD_TORQUE, _EXIT, _OK, _R, _ROWS, _TAU, _law_packed, _pack
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
@@ -104,6 +104,15 @@ class NNGains:
             object.__setattr__(self, name, v.copy() if v.ndim else float(v))
 
 
+#: most centres :func:`default_bases` lays (the C network's grid has ``nodes_q^n * nodes_qd^n``):
+#: each centre holds 2n floats and its weights n more per output, so 200,000 centres of a 4-joint
+#: arm already take about 0.04 GiB; beyond it the grid, not the run, fills the memory
+MAX_GRID_NODES = 200_000
+#: smallest ``spacing / width`` of a grid axis: below it ``exp(-(spacing/width)^2)`` rounds to 1
+#: in float64, so neighbouring nodes' features are the same number (identical nodes)
+MIN_SPACING_PER_WIDTH = 1e-8
+
+
 def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, width_scale: float = 1.0):
     """Bases ``(s_M, s_C, s_G)`` on grids over the operating region.
 
@@ -111,19 +120,67 @@ def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, wi
     ``nodes_q`` per q axis, ``nodes_qd`` per q̇ axis over ``[−qd_max, qd_max]``). Each basis has
     one width, ``width_scale`` × its largest grid spacing (:meth:`RBFBasis.grid`); ``s_G`` is
     ``s_M`` (the same object, evaluated once per step).
+
+    Degenerate grids are refused naming the argument: reversed bounds, equal bounds with more
+    than one node, a span or a width that is not a finite float64, an axis whose nodes are so
+    close for the common width that neighbouring features are equal in float64
+    (``spacing/width < 1e-8``, :data:`MIN_SPACING_PER_WIDTH`; this also refuses a
+    ``width_scale`` so large that every feature is 1), and more than :data:`MAX_GRID_NODES`
+    centres. One node per axis is allowed (its centre is the middle of the interval); a basis
+    with one node on every axis has no spacing, and its width is then ``width_scale`` itself
+    (in rad for ``s_M``, rad and rad/s for ``s_C``).
     """
-    q_low, q_high = np.atleast_1d(np.asarray(q_low, float)), np.atleast_1d(np.asarray(q_high, float))
+    q_low = numbers(q_low, "q_low", "a list of numbers (rad), one per joint", error=ValueError)
+    q_high = numbers(q_high, "q_high", "a list of numbers (rad), one per joint", error=ValueError)
+    q_low, q_high = np.atleast_1d(q_low), np.atleast_1d(q_high)
+    if q_low.ndim != 1 or q_low.size == 0:
+        raise ValueError(f"q_low must be a list of numbers (rad), one per joint, got shape {q_low.shape}")
     n = q_low.size
+    q_high = vector(q_high, n, "q_high", error=ValueError)
+    q_low = vector(q_low, n, "q_low", error=ValueError)
     qd_max = per_joint(qd_max, n, "qd_max", error=ValueError)
     if not (np.all(np.isfinite(qd_max)) and np.all(qd_max > 0)):
         raise ValueError(f"qd_max must be finite and > 0, got {qd_max}")
     nodes_q = integer(nodes_q, "nodes_q", minimum=1, error=ValueError)
     nodes_qd = integer(nodes_qd, "nodes_qd", minimum=1, error=ValueError)
-    if q_low.shape != q_high.shape or not (np.all(np.isfinite(q_low)) and np.all(np.isfinite(q_high))):
-        raise ValueError(f"q_low and q_high must be finite and of one shape, got {q_low} and {q_high}")
-    if nodes_q > 1 and np.any(q_high <= q_low):
+    width_scale = number(width_scale, "width_scale", minimum=0.0, exclusive=True, error=ValueError)
+    if np.any(q_high < q_low):
+        j = int(np.argmax(q_high < q_low))
+        raise ValueError(f"q_high must be >= q_low on every joint (the bounds are reversed on joint {j}: "
+                         f"q_low = {q_low[j]:g}, q_high = {q_high[j]:g} rad)")
+    if nodes_q > 1 and np.any(q_high == q_low):
         raise ValueError(f"q_high must be > q_low on every joint for {nodes_q} nodes per axis (equal bounds stack "
                          f"identical nodes), got q_low = {q_low}, q_high = {q_high}")
+    centres = float(nodes_q) ** n * float(nodes_qd) ** n
+    if centres > MAX_GRID_NODES:
+        raise ValueError(f"nodes_q = {nodes_q}, nodes_qd = {nodes_qd} on {n} joints lay {nodes_q}^{n} x {nodes_qd}^{n} "
+                         f"= {centres:.3g} centres in the C network, more than {MAX_GRID_NODES:,}: lower nodes_q "
+                         f"or nodes_qd")
+    # the grid spacings and the common width of each basis, checked before a grid is laid
+    with np.errstate(over="ignore", invalid="ignore"):
+        span_q, span_qd = q_high - q_low, 2.0 * qd_max
+        h_q = span_q / max(nodes_q - 1, 1) if nodes_q > 1 else np.zeros(n)
+        h_qd = span_qd / max(nodes_qd - 1, 1) if nodes_qd > 1 else np.zeros(n)
+    for name, span, what in (("q_high - q_low", span_q, "rad"), ("2 qd_max", span_qd, "rad/s")):
+        if not np.all(np.isfinite(span)):
+            raise ValueError(f"{name} must be a finite float64 on every joint (the grid's span), got {span} {what}: "
+                             f"give bounds of the operating region")
+    for basis, h, names in (("s_M", h_q, ["q"] * n), ("s_C", np.r_[h_q, h_qd], ["q"] * n + ["qd"] * n)):
+        largest = float(h.max())
+        with np.errstate(over="ignore", under="ignore", divide="ignore"):
+            width = np.float64(width_scale) * (largest if largest > 0 else 1.0)
+            inv_w2 = 1.0 / (width * width)
+        if not (np.isfinite(width) and width > 0 and np.isfinite(inv_w2)):
+            raise ValueError(f"width_scale = {width_scale:g} gives {basis} the width {width:g}, which is not a usable "
+                             f"float64 (1/width^2 must be finite): give a width_scale near 1")
+        for k, hk in enumerate(h.tolist()):
+            if hk > 0 and hk / width < MIN_SPACING_PER_WIDTH:
+                j = k % n
+                key = ("nodes_q" if names[k] == "q" else "nodes_qd")
+                span_key = ("q_high - q_low" if names[k] == "q" else "2 qd_max")
+                raise ValueError(f"{basis}'s nodes on the {names[k]} axis of joint {j} are {hk:.3g} apart for its width "
+                                 f"{width:.3g} (spacing/width < {MIN_SPACING_PER_WIDTH:g}): their features are equal in "
+                                 f"float64 (identical nodes); widen {span_key}, lower {key} or width_scale")
     sq = RBFBasis.grid(q_low, q_high, nodes_q, width_scale)
     # C's input is (q, q̇); one common width = the largest grid spacing (here the q̇ axes')
     sc = RBFBasis.grid(np.r_[q_low, -qd_max], np.r_[q_high, qd_max], [nodes_q] * n + [nodes_qd] * n, width_scale)

@@ -147,13 +147,19 @@ class RBFBasis:
 
     @classmethod
     def grid(cls, lows, highs, counts, width_scale: float = 1.0) -> "RBFBasis":
-        """Grid centres with a common width ``width_scale × (largest grid spacing)``."""
+        """Grid centres with a common width ``width_scale × (largest grid spacing)``; with one
+        node on every axis there is no spacing and the width is ``width_scale`` (the unit of z).
+        An axis whose nodes repeat in float64 is refused."""
         c = grid_centres(lows, highs, counts)
         lows, highs, counts = _grid_arguments(lows, highs, counts)
         spacing = np.where(counts > 1, (np.asarray(highs, float) - lows) / np.maximum(counts - 1, 1), 0.0)
         h = float(spacing.max()) if spacing.max() > 0 else 1.0
         width_scale = number(width_scale, "width_scale", minimum=0.0, exclusive=True, error=ValueError)
         axes = [np.linspace(a, b, k) if k > 1 else np.array([(a + b) / 2]) for a, b, k in zip(lows, highs, counts)]
+        for k, a in enumerate(axes):
+            if a.size > 1 and not np.all(np.diff(a) > 0):
+                raise ValueError(f"axis {k}'s {a.size} nodes on [{float(lows[k])!r}, {float(highs[k])!r}] repeat in float64 "
+                                 f"(identical nodes): widen the interval or give fewer nodes")
         return cls(c, width_scale * h, axes=tuple(axes))
 
     @property
