@@ -249,6 +249,30 @@ def test_values_the_runs_would_fail_on_are_refused_first(tmp_path, name, old, ne
         load_config(p)
 
 
+@pytest.mark.parametrize("name, old, new, match", [
+    ("admittance", "force = [0.0, 0.0, -10.0]", "force = [0.0, 0.0, -1e308]",
+     r"force.force values must be 0 or of magnitude 1e-15 to 1e\+12 \(the loop's products of such a value would "
+     r"overflow or underflow float64\), got \[0.0, 0.0, -1e\+308\]"),
+    ("admittance", "K_d = [10.0, 10.0]", "K_d = [1e308, 10.0]", r"admittance.K_d values must be .*of magnitude 1e-15 to 1e\+12"),
+    ("admittance", "M_d = [0.4, 0.4]", "M_d = [1e-308, 0.4]", r"admittance.M_d values must be of magnitude 1e-15 to 1e\+12"),
+    ("admittance", "max_speed = [1.5, 4.0]", "max_speed = [1e300, 4.0]", r"guard.max_speed values must be of magnitude"),
+    ("admittance", "payload_mass = 1.0 ", "payload_mass = 1e200 ", r"uncertainty.payload_mass must be of magnitude"),
+    ("admittance", "coulomb = [0.3, 0.1]", "coulomb = [1e308, 0.1]", r"uncertainty.coulomb values must be .*of magnitude"),
+    ("tracking", "k1 = [12.0, 1.0]", "k1 = [1e308, 1.0]", r"k1 values must be of magnitude"),
+])
+def test_a_number_beyond_float64s_reach_is_refused_naming_the_key(tmp_path, name, old, new, match, monkeypatch):
+    """Before: a push of 1e308 N, K_d = 1e308 or M_d = 1e-308 were accepted, and the run ended in an
+    overflow or a message blaming something else (M_d = 1e-100: "unstable admittance ... D_d must be > 0")."""
+    from admit_course.experiments import REPO_ROOT
+
+    monkeypatch.chdir(REPO_ROOT)
+    text = _src(name)
+    assert old in text, old
+    p = _write(tmp_path, name, text.replace(old, new, 1), f"{name}.toml")
+    with pytest.raises(ConfigError, match=rf"^{tmp_path}/{name}.toml: .*{match}"):
+        load_config(p)
+
+
 def test_a_node_grid_beyond_the_memory_budget_is_refused(tmp_path):
     """Before: 4 active joints with nodes_q = nodes_qd = 20 (each within the schema) ended in a
     191 GiB allocation error."""

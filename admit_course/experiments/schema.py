@@ -22,7 +22,9 @@ observer's discretisation, the controllers' gains and the metrics are tuned for 
 in a configuration would be silently ignored.
 
 Numbers: a TOML integer is accepted where a float is expected (and converted); a float where an
-integer is expected is not. ``"joints"``-long lists have one value per active joint (``active``).
+integer is expected is not. A float is 0 or of magnitude 1e-15 to 1e12 in its key's unit
+(:data:`MAGNITUDE`): ``force = [0, 0, -1e308]`` or ``M_d = 1e-308`` is refused naming the key,
+before the loop's products of it overflow. ``"joints"``-long lists have one value per active joint (``active``).
 Paths of recordings are relative to the repository root (:data:`admit_course.experiments.REPO_ROOT`).
 
 Keys marked *unused* are accepted because the shipped file has them (the capstone's file keeps
@@ -472,6 +474,13 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+#: the magnitudes a number of a configuration may have (0 aside), in the key's SI unit: the shipped
+#: files span 1e-12 (a learning rate switched off) to 1.6e3 (a computed-torque gain), and the loop
+#: multiplies and divides such values (gains by errors, forces by lever arms, 1/M_d, squared rates),
+#: which stays far from float64's overflow (1.8e308) and underflow only inside this window
+MAGNITUDE = (1e-15, 1e12)
+
+
 def _bounds(key: Key, v: float) -> str | None:
     if math.isnan(v):
         return "is NaN"
@@ -481,6 +490,10 @@ def _bounds(key: Key, v: float) -> str | None:
                           ("< ", key.lt, lambda a, b: a < b), ("<= ", key.le, lambda a, b: a <= b)):
         if bound is not None and not ok(v, bound):
             return f"must be {op}{bound:g}"
+    if math.isfinite(v) and v != 0 and not MAGNITUDE[0] <= abs(v) <= MAGNITUDE[1]:
+        zero = "" if _bounds(Key(key.kind, gt=key.gt, ge=key.ge, lt=key.lt, le=key.le), 0.0) else "0 or "
+        return (f"must be {zero}of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g} (the loop's products of such a value "
+                f"would overflow or underflow float64)")
     return None
 
 
