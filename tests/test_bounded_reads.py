@@ -151,3 +151,22 @@ def test_load_takes_the_stem_or_either_file(tmp_path):
         SimResult.load(tmp_path / "d")
     with pytest.raises(FileNotFoundError, match=r"nope\.npz: no such file"):
         SimResult.load(tmp_path / "nope.npz")
+
+
+@pytest.mark.parametrize("make, error, match", [
+    (lambda d: 5, TypeError, r"SimResult.load needs a path \(str or os.PathLike\) naming a saved run \(STEM, STEM.npz "
+                             r"or STEM.json\), got 5 \(int\)"),
+    (lambda d: None, TypeError, r"got None \(NoneType\)"),
+    (lambda d: "", ValueError, r"SimResult.load needs a path naming a saved run .*, got ''"),
+    (lambda d: ".", ValueError, r"got '.'"),
+    (lambda d: d, ResultFileError, r": a folder: a saved run is STEM.npz \+ STEM.json \(name the stem or one of the two "
+                                   r"files; here \S+\.npz does not exist\)"),
+    (lambda d: d / "notes.txt", ResultFileError, r"notes.txt: not a saved run's file: a saved run is STEM.npz"),
+])
+def test_load_names_what_it_was_given_when_that_is_no_saved_run(tmp_path, make, error, match):
+    """Before: a number or None was a bare "expected str, bytes or os.PathLike object" TypeError; ''
+    was ".npz: no such file"; a folder or another file (notes.txt) was "notes.txt.npz: no such file",
+    about a file the user never named."""
+    (tmp_path / "notes.txt").write_text("not a run")
+    with pytest.raises(error, match=match):
+        SimResult.load(make(tmp_path))

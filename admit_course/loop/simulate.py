@@ -33,6 +33,7 @@ import hashlib
 import io
 import json
 import math
+import os
 import struct
 import zipfile
 import zlib
@@ -220,10 +221,20 @@ class SimResult:
         checked against it *before* any array is parsed, then every array's declared shape and
         type against the bytes it holds and the machine's memory; only then are the arrays read.
         """
+        if isinstance(stem, bytes) or not isinstance(stem, (str, os.PathLike)):
+            raise TypeError(f"SimResult.load needs a path (str or os.PathLike) naming a saved run (STEM, STEM.npz or "
+                            f"STEM.json), got {stem!r} ({type(stem).__name__})")
+        if not str(stem).strip() or Path(stem).name in ("", ".", ".."):
+            raise ValueError(f"SimResult.load needs a path naming a saved run (STEM, STEM.npz or STEM.json), got "
+                             f"{str(stem)!r}")
         stem = Path(stem)
         if stem.suffix in (".npz", ".json") and not _with_ext(stem, ".npz").is_file():
             stem = stem.with_suffix("")      # one of the two files named: the run it belongs to
         npz, js = _with_ext(stem, ".npz"), _with_ext(stem, ".json")
+        if not npz.exists() and stem.exists():   # a folder or another file named, not a saved run
+            what = "a folder" if stem.is_dir() else "not a saved run's file"
+            raise ResultFileError(f"{stem}: {what}: a saved run is STEM.npz + STEM.json (name the stem or one of "
+                                  f"the two files; here {npz.name} does not exist)")
         for f in (npz, js):
             if f.is_dir():
                 raise ResultFileError(f"{f}: a folder, not a saved run's file (a saved run is {npz.name} + {js.name})")
