@@ -20,7 +20,8 @@ import math
 import numpy as np
 
 __all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer", "same_step",
-           "available_memory", "run_budget", "LOG_BYTES_PER_STEP", "STEPS_PER_SECOND"]
+           "available_memory", "run_budget", "LOG_BYTES_PER_JOINT_STEP", "SECONDS_PER_STEP",
+           "MAX_WALL_S"]
 
 
 class ArgumentError(ValueError):
@@ -159,13 +160,21 @@ def same_step(block, dt: float, role: str, stepper: str, remedy: str) -> None:
 
 
 # ----------------------------------------------------------------------------- a run against the machine
-#: bytes one logged step of one run holds in memory: a 7-joint arm's signals (q, q̇, q_d, q_r,
-#: τ, τ̂, weights' norms, funnel, ...: about 100 float64) with numpy's and the figures' copies
-LOG_BYTES_PER_STEP = 2048
-#: plant steps simulated per wall-clock second on one core, a conservative figure for the
-#: closed loop with PyBullet (the demo runs at about 5-10 times real time at 1 kHz)
-STEPS_PER_SECOND = 3000.0
-
+#: bytes one logged step of one run holds per active joint, by experiment: every array of the
+#: SimResults a full ``reproduce`` saved (``t`` and every signal, as loaded), over their steps and
+#: active joints, the largest run of each (2-joint experiments 236-380 B a step, the 7-joint
+#: fullarm and teleop 1214-1270 B); ``robustness`` runs Experiment B's tracking runs
+LOG_BYTES_PER_JOINT_STEP = {"demo": 118, "tracking": 162, "ablation": 162, "robustness": 162, "fullarm": 174,
+                            "observers": 174, "teleop": 182, "admittance": 190}
+#: the same for an experiment the table does not name: the largest measured, rounded up
+LOG_BYTES_PER_JOINT_STEP_OTHER = 192
+#: a bound on the wall-clock seconds one plant step of an experiment costs on one core, start-up,
+#: compilation, figures and files included: the tracking experiment's 9 runs of 2 s (18,000 steps)
+#: took 66.7 s (numba) and 71.4 s (numpy) on a 2-core machine at a load average of 11-13, 3.7 and
+#: 4.0 ms a step (idle, the closed loop steps in about 0.2 ms)
+SECONDS_PER_STEP = 4e-3
+#: the longest estimated wall time a command starts: beyond it the run is refused, naming the key
+MAX_WALL_S = 24 * 3600.0
 
 def available_memory() -> int:
     """Bytes this process may still allocate: the least of the memory the system reports
@@ -205,20 +214,40 @@ def available_memory() -> int:
     return int(min(limits))
 
 
-def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1,
-               bytes_per_step: float = LOG_BYTES_PER_STEP, error: type[ValueError] = ArgumentError) -> dict:
-    """Check that ``runs`` runs of ``duration`` s (the value of ``key``) at the step ``dt`` fit the
-    machine before one starts: their logs (``bytes_per_step`` each step) must fit in half of
-    :func:`available_memory`. Returns the estimate ``{"steps", "bytes", "wall_s"}`` (the wall time
-    at :data:`STEPS_PER_SECOND`); raises ``error`` naming ``key``, the estimate and the machine's
-    memory otherwise."""
+def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1, joints: int = 2,
+               experiment: str | None = None, bytes_per_step: float | None = None, total_runs: int | None = None,
+               parallel: int = 1, runs_key: str | None = None, max_wall_s: float = MAX_WALL_S,
+               error: type[ValueError] = ArgumentError) -> dict:
+    """Check that a command's runs fit the machine before one starts, naming ``key`` (the duration's).
+
+    Memory: ``runs`` runs held at once of ``duration`` s (the value of ``key``) at the step ``dt``
+    log ``bytes_per_step`` each step (default: :data:`LOG_BYTES_PER_JOINT_STEP` of ``experiment``
+    x ``joints``); their logs must fit in half of :func:`available_memory`.
+
+    Time: ``total_runs`` runs (default ``runs``) of as many steps, spread over ``parallel``
+    processes, at :data:`SECONDS_PER_STEP` a step, must be estimated at most ``max_wall_s``
+    (:data:`MAX_WALL_S`, 24 h; ``inf`` where the processes are not known, a cluster's); ``runs_key`` (e.g. ``"--runs"``) is named beside ``key`` when there are several runs.
+
+    Returns the estimate ``{"steps", "bytes", "wall_s"}`` (``steps`` those of the held runs);
+    raises ``error`` naming ``key``, the estimate and the machine's memory, or the time bound."""
     duration = number(duration, key, minimum=0.0, exclusive=True, error=error)
-    steps = duration / dt * runs
+    if bytes_per_step is None:
+        per_joint = LOG_BYTES_PER_JOINT_STEP.get(experiment, LOG_BYTES_PER_JOINT_STEP_OTHER)
+        bytes_per_step = per_joint * max(int(joints), 1)
+    steps_per_run = duration / dt
+    steps = steps_per_run * runs
     need = steps * bytes_per_step
-    wall = steps / STEPS_PER_SECOND
+    total = runs if total_runs is None else total_runs
+    wall = steps_per_run * total * SECONDS_PER_STEP / max(int(parallel), 1)
     avail = available_memory()
     if not need <= avail / 2:
-        raise error(f"{key} = {duration:g} s: {runs} run(s) of {steps / runs:.3g} steps of {dt * 1e3:g} ms would log "
-                    f"about {need / 2**30:.3g} GiB and take about {wall / 3600:.3g} h, but this machine has "
+        raise error(f"{key} = {duration:g} s: {runs} run(s) of {steps_per_run:.3g} steps of {dt * 1e3:g} ms would log "
+                    f"about {need / 2**30:.3g} GiB ({bytes_per_step:g} B a step), but this machine has "
                     f"{avail / 2**30:.3g} GiB available (at most half of it is used): shorten {key}")
+    if not wall <= max_wall_s:
+        fewer = f" or lower {runs_key}" if runs_key and total > 1 else ""
+        raise error(f"{key} = {duration:g} s: {total} run(s) of {steps_per_run:.3g} steps"
+                    f"{f' over {parallel} processes' if parallel > 1 else ''} would take about {wall / 3600:.3g} h "
+                    f"at {SECONDS_PER_STEP * 1e3:g} ms a step, more than the {max_wall_s / 3600:g} h a command may "
+                    f"run: shorten {key}{fewer}")
     return {"steps": int(steps), "bytes": float(need), "wall_s": float(wall)}

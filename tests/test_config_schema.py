@@ -1,5 +1,6 @@
 """Tests of admit_course.experiments.schema and load_config: every configuration checked before a run."""
 import copy
+import re
 import tomllib
 
 import pytest
@@ -317,3 +318,71 @@ def test_a_run_beyond_the_machines_memory_is_refused_naming_the_key(tmp_path, ca
     assert f"{p}: duration = 3600 s" in err and "GiB" in err and "shorten" in err and "2 GiB available" in err
     assert (out / "metrics.json").read_text() == "previous"
     assert checks.run_budget(20.0, "duration", runs=8)["steps"] == 160_000   # the shipped run fits
+
+
+def test_the_memory_estimate_is_the_measured_log_of_each_experiment(monkeypatch):
+    """The log's bytes a step, per active joint, as measured from each experiment's saved runs: a
+    7-joint teleop run of 5.1 s logs 182 x 7 B a step, not the 2 kB a step of a rough guess, and a
+    machine whose half-memory is just below the estimate refuses it while one just above runs."""
+    from admit_course import checks
+    from admit_course.commands.experiment import RUNS_MADE
+
+    names = set(experiments.available())
+    assert names <= set(checks.LOG_BYTES_PER_JOINT_STEP), names - set(checks.LOG_BYTES_PER_JOINT_STEP)
+    assert names - {"robustness"} <= set(RUNS_MADE), names - set(RUNS_MADE)
+    est = checks.run_budget(5.1, "duration", runs=30, joints=7, experiment="teleop")
+    assert est["bytes"] == pytest.approx(30 * 5100 * 182 * 7)
+    monkeypatch.setattr(checks, "available_memory", lambda: int(2 * est["bytes"] * 0.99))
+    with pytest.raises(checks.ArgumentError, match=r"duration = 5.1 s: 30 run\(s\) of 5.1e\+03 steps of 1 ms would log "
+                                                   r"about 0.\d+ GiB \(1274 B a step\)"):
+        checks.run_budget(5.1, "duration", runs=30, joints=7, experiment="teleop")
+    monkeypatch.setattr(checks, "available_memory", lambda: int(2 * est["bytes"] * 1.01))
+    checks.run_budget(5.1, "duration", runs=30, joints=7, experiment="teleop")
+
+
+def test_the_table_holds_a_real_runs_log():
+    """A short closed-loop run's SimResult (computed torque on e1, w0: the demo's) holds no more
+    bytes a step per joint than the table's demo entry, and not less than 80 % of it."""
+    from admit_course import checks
+    from admit_course.commands.demo import DEMO_REFERENCE
+    from admit_course.control.classic import ComputedTorque
+    from admit_course.loop.simulate import simulate
+    from admit_course.robot.baxter import Baxter
+
+    with Baxter() as plant:
+        res = simulate(plant, ComputedTorque(plant.fast_model), DEMO_REFERENCE, 0.05, progress=False)
+    per_joint = (res.t.nbytes + sum(v.nbytes for v in res.signals.values())) / res.t.size / len(res.meta["active"])
+    assert 0.8 * checks.LOG_BYTES_PER_JOINT_STEP["demo"] <= per_joint <= checks.LOG_BYTES_PER_JOINT_STEP["demo"], per_joint
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["experiment", "robustness", "--runs", "100000"],
+     r"duration = 4 s: 100000 run\(s\) of 4e\+03 steps over 2 processes would take about 222 h at 4 ms a step, "
+     r"more than the 24 h a command may run: shorten .*duration or lower runs \(--runs\)"),
+    (["experiment", "tracking", "--config", "{long}"],
+     r"tracking.toml: duration = 3600 s: 9 run\(s\) of 3.6e\+06 steps would take about 36 h .* shorten "
+     r"\S+tracking.toml: duration$"),
+])
+def test_a_run_beyond_the_time_bound_is_refused_naming_the_key(tmp_path, capsys, monkeypatch, argv, match):
+    """Before: --runs 100000 (allowed) or a 3600 s tracking configuration started, for days."""
+    from admit_course import checks
+
+    monkeypatch.setattr(checks, "available_memory", lambda: 1 << 50)   # memory is not what stops these
+    def ran(config, out, progress=True, runs=None, scheduler=None):
+        pytest.fail("the experiment ran")
+
+    monkeypatch.setattr(experiments.get("robustness"), "run", ran)
+    monkeypatch.setattr(experiments.get("tracking"), "run", lambda *a, **k: pytest.fail("the experiment ran"))
+    long = _write(tmp_path, "tracking", _src("tracking").replace("duration = 20.0 ", "duration = 3600.0 ", 1),
+                  "tracking.toml")
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "metrics.json").write_text("previous")
+    argv = [a.format(long=long) for a in argv] + ["--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(match, err), err
+    assert (out / "metrics.json").read_text() == "previous"
+    # a cluster's size is not known here: with --scheduler only the memory is checked
+    est = checks.run_budget(4.0, "duration", runs=2, total_runs=100_000, parallel=2, max_wall_s=float("inf"))
+    assert est["wall_s"] == pytest.approx(100_000 * 4000 * 4e-3 / 2)

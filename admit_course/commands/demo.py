@@ -61,7 +61,7 @@ def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> 
     duration = checks.number(duration, "demo duration (--duration)", minimum=1.0, exclusive=True, error=ValueError)
     if duration > MAX_DURATION:
         raise ValueError(f"demo duration (--duration) must be at most {MAX_DURATION:g} s, got {duration:g}")
-    checks.run_budget(duration, "demo duration (--duration)", error=ValueError)
+    checks.run_budget(duration, "demo duration (--duration)", experiment="demo", joints=2, error=ValueError)  # e1, w0
     out = Path(out)
     atomic.check_writable(out, "output folder (--out)")
     paths = {name: out / name for name in OUTPUTS}

@@ -53,14 +53,41 @@ def runs_held(mod, config: dict) -> int:
     return workers if isinstance(workers, int) and workers >= 1 else 1
 
 
-def _check_budget(mod, config: dict, source) -> None:
-    """The runs' memory estimate against the machine (:func:`admit_course.checks.run_budget`),
-    naming the configuration's ``duration`` key, before any output is touched."""
-    from admit_course.checks import run_budget
+#: runs one command of each experiment makes with its shipped configuration (counted from the
+#: saved runs of a full ``reproduce``); robustness makes its configuration's ``runs`` (``--runs``)
+RUNS_MADE = {"tracking": 9, "admittance": 13, "ablation": 26, "observers": 18, "fullarm": 3, "teleop": 30}
+
+
+def runs_made(name: str, mod, config: dict) -> int:
+    """How many runs of ``config["duration"]`` the command makes in all (for its time estimate):
+    the configuration's ``runs`` if it has one, else :data:`RUNS_MADE`, else :func:`runs_held`."""
+    runs = config.get("runs")
+    if isinstance(runs, int) and not isinstance(runs, bool) and runs >= 1:
+        return runs
+    return max(RUNS_MADE.get(name, 1), runs_held(mod, config))
+
+
+def _check_budget(name: str, mod, config: dict, source, scheduler=None, runs=None) -> None:
+    """The runs' memory and time estimates against the machine (:func:`admit_course.checks.run_budget`),
+    naming the configuration's ``duration`` key, before any output is touched: the logs of the
+    runs held at once must fit in half of the memory available, and the runs, spread over the
+    configuration's ``workers``, must be estimated at most 24 h (not checked with a cluster's
+    ``--scheduler``, whose size is not known here)."""
+    import math
+
+    from admit_course.checks import MAX_WALL_S, run_budget
 
     duration = config.get("duration")
     if isinstance(duration, (int, float)) and not isinstance(duration, bool):
-        run_budget(duration, f"{source}: duration", runs=runs_held(mod, config), error=ValueError)
+        active = config.get("active")
+        workers = config.get("workers")
+        run_budget(duration, f"{source}: duration", runs=runs_held(mod, config),
+                   joints=len(active) if isinstance(active, list) and active else 2, experiment=name,
+                   total_runs=runs if runs is not None else runs_made(name, mod, config),
+                   parallel=workers if isinstance(workers, int) and workers >= 1 else 1,
+                   runs_key="runs (--runs)" if "runs" in config or runs is not None else None,
+                   max_wall_s=math.inf if scheduler else MAX_WALL_S,
+                   error=ValueError)
 
 
 def run(args) -> int:
@@ -94,7 +121,7 @@ def run(args) -> int:
         config = experiments.load_config(args.name)
     config["backend"] = args.backend or config.get("backend", "numba")   # --backend over the configuration's
     source = args.config or getattr(mod, "CONFIG", None) or f"the configuration of {args.name}"
-    _check_budget(mod, config, source)
+    _check_budget(args.name, mod, config, source, scheduler=args.scheduler, runs=args.runs)
     check_writable(args.out, "output folder (--out)")
     metrics_path = args.out / "metrics.json"
     remove(metrics_path)
