@@ -21,11 +21,17 @@ replaced, the link kept.
 report) to temporary names first and renames them into place only once all of them are
 complete: a failure while writing (a full disk) leaves the previous set untouched, and a rename
 that fails part-way removes every file of the set, so no old report survives beside a new table.
+Before the first rename a *journal* (``.<first name>.<pid>.set.json``, in every folder of the
+set) lists each complete temporary file and the name it goes to, and it is removed after the
+last: a process killed between two renames (SIGKILL, a power cut) leaves the journal, which marks
+the folder's set as incomplete (:func:`incomplete_sets`), and the next write into that folder (or
+:func:`recover`) finishes the renames before anything else, so the set is the new one, whole.
 
 **Leftovers are swept.** A temporary name carries the writing process's id
 (``.<name>.<pid>-<random>.tmp``); the first write into a folder (and :func:`check_writable`)
 removes the temporary files there whose process no longer runs (a run killed with SIGKILL
-mid-write), and older-style ``.<name>.<random>.tmp`` files untouched for an hour.
+mid-write), and older-style ``.<name>.<random>.tmp`` files untouched for an hour; journals of a
+process that no longer runs are finished first (:func:`recover`).
 """
 from __future__ import annotations
 
@@ -39,7 +45,7 @@ import time
 from pathlib import Path
 
 __all__ = ["atomic_open", "write_text", "write_bytes", "write_json", "save_figure", "check_writable", "remove",
-           "check_target", "OutputSet", "sweep"]
+           "check_target", "OutputSet", "sweep", "recover", "incomplete_sets"]
 
 #: a temporary file of :func:`atomic_open` / :func:`check_writable`: ``.<name>.<pid>-<random>.tmp``
 _TEMP = re.compile(r"^\..+\.(\d+)-[A-Za-z0-9_]+\.tmp$")
@@ -48,6 +54,8 @@ _OLD_TEMP = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
 #: an old-style temporary file untouched this long (s) is a leftover, not a write in progress
 _OLD_TEMP_AGE = 3600.0
 _SWEPT: set = set()
+#: the journal of an output set being renamed into place: ``.<first name>.<pid>.set.json``
+_JOURNAL = re.compile(r"^\..+\.(\d+)\.set\.json$")
 
 _KINDS = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
           (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder"))
@@ -69,12 +77,60 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _journals(directory) -> list[tuple[str, int]]:
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return []
+    out = []
+    for e in entries:
+        m = _JOURNAL.match(e.name)
+        if m is not None:
+            out.append((e.path, int(m.group(1))))
+    return out
+
+
+def incomplete_sets(directory) -> list[Path]:
+    """The journals in ``directory`` of output sets whose renames a process that no longer runs
+    left unfinished (module docstring): non-empty means some files of a set there may still be
+    the previous run's."""
+    return [Path(j) for j, pid in _journals(directory) if not _alive(pid)]
+
+
+def recover(directory) -> list[Path]:
+    """Finish the output sets a killed process left half-renamed in ``directory``: each
+    journal's temporary files that still exist are renamed onto their names (they were complete
+    before the journal was written), then the journal is removed. Returns the files renamed."""
+    done = []
+    for journal, pid in _journals(directory):
+        if _alive(pid):
+            continue
+        try:
+            with open(journal, encoding="utf-8") as fh:
+                entries = json.load(fh)["renames"]
+            pairs = [(str(a), str(b)) for a, b in entries]
+        except (OSError, ValueError, KeyError, TypeError):
+            pairs = []     # unreadable: written by no complete journal write, so no rename had begun
+        for tmp, final in pairs:
+            if os.path.isfile(tmp) and not os.path.islink(tmp):
+                try:
+                    os.replace(tmp, final)
+                    done.append(Path(final))
+                except OSError:
+                    continue
+        for other in {os.path.dirname(final) for _, final in pairs} | {os.path.dirname(journal)}:
+            with contextlib.suppress(OSError):
+                os.unlink(os.path.join(other, os.path.basename(journal)))
+    return done
+
+
 def sweep(directory) -> list[Path]:
     """Remove the temporary files an interrupted write left in ``directory`` (module docstring):
     those of a process that no longer runs, and old-style ones untouched for an hour. Returns
     what was removed; an unreadable folder is left alone."""
     directory = Path(directory)
     removed = []
+    recover(directory)     # a half-renamed set first: its temporary files are the new set's
     try:
         entries = list(os.scandir(directory))
     except OSError:
@@ -310,19 +366,49 @@ class OutputSet:
         if missing:
             self._discard()
             raise RuntimeError(f"output set incomplete: {', '.join(missing)} not written")
-        done = []
+        journals = []
         try:
             for p in self._paths:
-                tmp = self._staged[p]
                 with contextlib.suppress(OSError):
-                    os.chmod(tmp, p.stat().st_mode & 0o7777 if p.exists() else _umask_mode())
-                os.replace(tmp, p)
-                done.append(p)
+                    os.chmod(self._staged[p], p.stat().st_mode & 0o7777 if p.exists() else _umask_mode())
+            journals = self._write_journals()
+            for p in self._paths:
+                _rename(self._staged[p], p)
         except BaseException:
             self._discard()
             for p in self._paths:     # no mixed set: neither the new files written so far nor the old rest
                 with contextlib.suppress(OSError):
                     os.unlink(p)
+            for j in journals:
+                with contextlib.suppress(OSError):
+                    os.unlink(j)
             raise
+        for j in journals:            # the set is whole: its journals go
+            with contextlib.suppress(OSError):
+                os.unlink(j)
         self._staged.clear()
         return False
+
+    def _write_journals(self) -> list[str]:
+        """The journal (module docstring) written, complete and flushed, into every folder of the
+        set; returns their paths."""
+        first = self._paths[0]
+        name = f".{first.name}.{os.getpid()}.set.json"
+        text = json.dumps({"renames": [[os.path.abspath(self._staged[p]), os.path.abspath(p)] for p in self._paths]})
+        written = []
+        for folder in dict.fromkeys(os.path.dirname(os.path.abspath(p)) for p in self._paths):
+            journal = os.path.join(folder, name)
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{name}.{os.getpid()}-", suffix=".tmp")
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, journal)
+            written.append(journal)
+        return written
+
+
+def _rename(tmp: str, path: Path) -> None:
+    """One rename of a set into place (a separate function, so that a test can stop a process
+    between two of them)."""
+    os.replace(tmp, path)

@@ -185,21 +185,24 @@ def test_output_set_is_replaced_together(tmp_path, monkeypatch):
         out.write_text(b, "new report")
     assert (a.read_text(), b.read_text()) == ("new table", "new report")
     # a rename that fails part-way: no file of the set survives (neither the new first nor the old second)
-    real_replace = os.replace
+    from admit_course import atomic
+
+    real_rename = atomic._rename
     calls = []
 
     def second_fails(src, dst):
         calls.append(dst)
         if len(calls) == 2:
             raise OSError(5, "Input/output error")
-        real_replace(src, dst)
+        real_rename(src, dst)
 
-    monkeypatch.setattr(os, "replace", second_fails)
+    monkeypatch.setattr(atomic, "_rename", second_fails)
     with pytest.raises(OSError):
         with OutputSet([a, b]) as out:
             out.write_text(a, "newer table")
             out.write_text(b, "newer report")
-    monkeypatch.setattr(os, "replace", real_replace)
+    monkeypatch.setattr(atomic, "_rename", real_rename)
+    assert calls == [a, b]
     assert not a.exists() and not b.exists() and _leftovers(tmp_path) == []
     with pytest.raises(RuntimeError, match="incomplete"):
         with OutputSet([a, b]) as out:
@@ -234,3 +237,79 @@ def test_the_temporary_file_of_a_killed_write_is_removed_by_the_next_run(tmp_pat
     write_text(tmp_path / "other.txt", "a later run into the folder")
     assert _leftovers(tmp_path) == [mine.name]
     assert not (tmp_path / "out.csv").exists()
+
+
+_KILLED_SET = """
+import os, signal, sys
+from pathlib import Path
+from admit_course import atomic
+
+k, paths = int(sys.argv[1]), [Path(a) for a in sys.argv[2:]]
+real, count = os.replace, [0]
+
+def rename(tmp, path):
+    if Path(path) in paths:                       # a rename of the set's files (not of a journal)
+        if count[0] == k:
+            os.kill(os.getpid(), signal.SIGKILL)     # killed just before rename number k
+        count[0] += 1
+    real(tmp, path)
+
+atomic.os.replace = rename
+if k == len(paths):                               # after the last rename, before the journals go
+    atomic.os.unlink = lambda *a, **kw: os.kill(os.getpid(), signal.SIGKILL)
+with atomic.OutputSet(paths) as out:
+    for p in paths:
+        out.write_text(p, "new " + p.name)
+"""
+
+
+@pytest.mark.parametrize("k", [0, 1, 2, 3])
+def test_a_set_killed_between_two_renames_is_detected_and_finished_by_the_next_run(tmp_path, k):
+    """Before: a SIGKILL between two renames of an output set left the new table beside the old
+    report, and nothing marked it. Now the set's journal marks it (incomplete_sets) and the next
+    write into the folder finishes the renames: the set is the new one, whole, in two folders too."""
+    import signal
+    import subprocess
+    import sys
+
+    from admit_course import atomic
+
+    other = tmp_path / "reports"
+    other.mkdir()
+    paths = [tmp_path / "o.csv", tmp_path / "run.npz", other / "r.json"]
+    for p in paths:
+        p.write_text("old " + p.name)
+    proc = subprocess.run([sys.executable, "-c", _KILLED_SET, str(k), *map(str, paths)], timeout=120)
+    assert proc.returncode == -signal.SIGKILL
+    texts = [p.read_text() for p in paths]
+    assert texts == ["new " + p.name for p in paths[:k]] + ["old " + p.name for p in paths[k:]]   # mixed, as killed
+    assert atomic.incomplete_sets(tmp_path) and atomic.incomplete_sets(other)
+    atomic._SWEPT.discard(os.path.abspath(tmp_path))
+    write_text(tmp_path / "next.txt", "a later run into the folder")           # its first write recovers
+    assert [p.read_text() for p in paths] == ["new " + p.name for p in paths]
+    assert atomic.incomplete_sets(tmp_path) == [] and atomic.incomplete_sets(other) == []
+    assert _leftovers(tmp_path) == [] and _leftovers(other) == []
+
+
+def test_a_set_killed_before_its_journal_keeps_the_old_set(tmp_path):
+    """Killed while the files are still being written (no journal yet): the old set stays whole and
+    the next run removes the temporary files."""
+    import signal
+    import subprocess
+    import sys
+
+    from admit_course import atomic
+
+    paths = [tmp_path / "o.csv", tmp_path / "r.json"]
+    for p in paths:
+        p.write_text("old " + p.name)
+    code = _KILLED_SET.replace("with atomic.OutputSet(paths) as out:\n    for p in paths:\n        out.write_text(p, \"new \" + p.name)",
+                               "with atomic.OutputSet(paths) as out:\n    out.write_text(paths[0], 'new')\n"
+                               "    os.kill(os.getpid(), signal.SIGKILL)")
+    assert "os.kill(os.getpid(), signal.SIGKILL)\n" in code.split("atomic.OutputSet")[1]
+    proc = subprocess.run([sys.executable, "-c", code, "0", *map(str, paths)], timeout=120)
+    assert proc.returncode == -signal.SIGKILL
+    assert atomic.incomplete_sets(tmp_path) == [] and len(_leftovers(tmp_path)) == 1
+    atomic._SWEPT.discard(os.path.abspath(tmp_path))
+    write_text(tmp_path / "next.txt", "a later run")
+    assert [p.read_text() for p in paths] == ["old " + p.name for p in paths] and _leftovers(tmp_path) == []
