@@ -20,6 +20,15 @@ Exit status, always with at most one line on stderr and never a traceback:
   every command within a second, under load too; processes leave without the interpreter's
   slow teardown (:func:`exit_now`).
 
+  One span is out of the package's reach: the interpreter's own start-up, before
+  ``python -m`` runs the package's first line. Until Python installs its SIGINT handler (the
+  first ~20 ms) a Ctrl-C ends the process by the signal's default action, silently (a shell shows
+  status 130); while ``site`` then runs the environment's ``.pth`` files (in a virtual
+  environment with the system's site-packages, every one of them: tens to hundreds of ms under
+  load) a Ctrl-C is Python's "Fatal Python error: init_import_site" and its traceback, status 1.
+  Only code in a ``.pth`` file or ``sitecustomize`` runs there, and such code would run at the
+  start of every Python program of the user's environment, so the package installs none.
+
 Importing the package points numba's cache of compiled kernels at the package's
 cache folder (:func:`admit_course.cache.configure_numba_cache`), so that
 ``$ADMIT_COURSE_CACHE`` reaches it and a read-only install with an unwritable home still runs.
