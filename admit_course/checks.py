@@ -21,7 +21,7 @@ import numpy as np
 
 __all__ = ["ArgumentError", "vector", "array", "numbers", "per_joint", "finite_vectors", "number", "integer", "same_step",
            "available_memory", "run_budget", "LOG_BYTES_PER_JOINT_STEP", "SECONDS_PER_STEP",
-           "MAX_WALL_S"]
+           "SECONDS_PER_CENTRE_STEP", "MAX_WALL_S"]
 
 
 class ArgumentError(ValueError):
@@ -173,6 +173,10 @@ LOG_BYTES_PER_JOINT_STEP_OTHER = 192
 #: took 66.7 s (numba) and 71.4 s (numpy) on a 2-core machine at a load average of 11-13, 3.7 and
 #: 4.0 ms a step (idle, the closed loop steps in about 0.2 ms)
 SECONDS_PER_STEP = 4e-3
+#: what each RBF centre of the controller's networks adds to a step (s): the controller's step alone
+#: costs 22 ns a centre at 160,400 centres (3.5 ms a step), a whole tracking run there 8.9 ms a step
+#: (55 ns a centre), both at a load average of 10-13
+SECONDS_PER_CENTRE_STEP = 6e-8
 #: the longest estimated wall time a command starts: beyond it the run is refused, naming the key
 MAX_WALL_S = 24 * 3600.0
 
@@ -216,7 +220,7 @@ def available_memory() -> int:
 
 def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1, joints: int = 2,
                experiment: str | None = None, bytes_per_step: float | None = None, total_runs: int | None = None,
-               parallel: int = 1, runs_key: str | None = None, max_wall_s: float = MAX_WALL_S,
+               parallel: int = 1, centres: int = 0, runs_key: str | None = None, max_wall_s: float = MAX_WALL_S,
                error: type[ValueError] = ArgumentError) -> dict:
     """Check that a command's runs fit the machine before one starts, naming ``key`` (the duration's).
 
@@ -225,7 +229,8 @@ def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1, joints: i
     x ``joints``); their logs must fit in half of :func:`available_memory`.
 
     Time: ``total_runs`` runs (default ``runs``) of as many steps, spread over ``parallel``
-    processes, at :data:`SECONDS_PER_STEP` a step, must be estimated at most ``max_wall_s``
+    processes, at :data:`SECONDS_PER_STEP` a step plus :data:`SECONDS_PER_CENTRE_STEP` for each of
+    the networks' ``centres``, must be estimated at most ``max_wall_s``
     (:data:`MAX_WALL_S`, 24 h; ``inf`` where the processes are not known, a cluster's); ``runs_key`` (e.g. ``"--runs"``) is named beside ``key`` when there are several runs.
 
     Returns the estimate ``{"steps", "bytes", "wall_s"}`` (``steps`` those of the held runs);
@@ -238,7 +243,8 @@ def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1, joints: i
     steps = steps_per_run * runs
     need = steps * bytes_per_step
     total = runs if total_runs is None else total_runs
-    wall = steps_per_run * total * SECONDS_PER_STEP / max(int(parallel), 1)
+    per_step = SECONDS_PER_STEP + max(int(centres), 0) * SECONDS_PER_CENTRE_STEP
+    wall = steps_per_run * total * per_step / max(int(parallel), 1)
     avail = available_memory()
     if not need <= avail / 2:
         raise error(f"{key} = {duration:g} s: {runs} run(s) of {steps_per_run:.3g} steps of {dt * 1e3:g} ms would log "
@@ -248,6 +254,6 @@ def run_budget(duration, key: str, *, dt: float = 1e-3, runs: int = 1, joints: i
         fewer = f" or lower {runs_key}" if runs_key and total > 1 else ""
         raise error(f"{key} = {duration:g} s: {total} run(s) of {steps_per_run:.3g} steps"
                     f"{f' over {parallel} processes' if parallel > 1 else ''} would take about {wall / 3600:.3g} h "
-                    f"at {SECONDS_PER_STEP * 1e3:g} ms a step, more than the {max_wall_s / 3600:g} h a command may "
+                    f"at {per_step * 1e3:.3g} ms a step, more than the {max_wall_s / 3600:g} h a command may "
                     f"run: shorten {key}{fewer}")
     return {"steps": int(steps), "bytes": float(need), "wall_s": float(wall)}

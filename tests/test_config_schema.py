@@ -231,7 +231,11 @@ def test_an_experiment_without_a_schema_is_loaded_unchecked_with_a_warning(capsy
     ("robustness", 'base = "tracking"', 'base = "admittance"',
      r"base = 'admittance': a robustness configuration can be based on 'tracking'"),
     ("ablation", 'base = "tracking"', 'base = "teleop"',
-     r"base = 'teleop': a ablation configuration can be based on 'tracking'"),
+     r"base = 'teleop': an ablation configuration can be based on 'tracking'"),
+    ("tracking", "qd_max = 1.0 ", "qd_max = 1e-14 ", r"network: s_C's nodes on the qd axis of joint 0 are 1e-14 apart "
+                                                     r"for its width 0.325 \(spacing/width < 1e-08\)"),
+    ("admittance", "q_high = [1.3, 0.55]", "q_high = [1.3, -0.25]",
+     r"controller.network: q_high must be > q_low on every joint for 5 nodes per axis"),
     ("ablation", 'base = "tracking"', 'base = "data/experiments/admittance.toml"',
      r"base = 'data/experiments/admittance.toml' is not a valid configuration of 'tracking'"),
 ])
@@ -360,8 +364,10 @@ def test_the_table_holds_a_real_runs_log():
      r"duration = 4 s: 100000 run\(s\) of 4e\+03 steps over 2 processes would take about 222 h at 4 ms a step, "
      r"more than the 24 h a command may run: shorten .*duration or lower runs \(--runs\)"),
     (["experiment", "tracking", "--config", "{long}"],
-     r"tracking.toml: duration = 3600 s: 9 run\(s\) of 3.6e\+06 steps would take about 36 h .* shorten "
+     r"tracking.toml: duration = 3600 s: 9 run\(s\) of 3.6e\+06 steps would take about 36.1 h at 4.02 ms a step, .* shorten "
      r"\S+tracking.toml: duration$"),
+    (["experiment", "tracking", "--config", "{grid}"],      # 12 h with the shipped 250 centres, 41 h with 160,400
+     r"grid.toml: duration = 1200 s: 9 run\(s\) of 1.2e\+06 steps would take about 40.9 h at 13.6 ms a step"),
 ])
 def test_a_run_beyond_the_time_bound_is_refused_naming_the_key(tmp_path, capsys, monkeypatch, argv, match):
     """Before: --runs 100000 (allowed) or a 3600 s tracking configuration started, for days."""
@@ -378,7 +384,9 @@ def test_a_run_beyond_the_time_bound_is_refused_naming_the_key(tmp_path, capsys,
     out = tmp_path / "o"
     out.mkdir()
     (out / "metrics.json").write_text("previous")
-    argv = [a.format(long=long) for a in argv] + ["--out", str(out)]
+    grid = _write(tmp_path, "tracking", _src("tracking").replace("duration = 20.0 ", "duration = 1200.0 ", 1)
+                  .replace("nodes_q = 5 ", "nodes_q = 20 ", 1).replace("nodes_qd = 3 ", "nodes_qd = 20 ", 1), "grid.toml")
+    argv = [a.format(long=long, grid=grid) for a in argv] + ["--out", str(out)]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and re.search(match, err), err

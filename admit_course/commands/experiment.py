@@ -67,6 +67,20 @@ def runs_made(name: str, mod, config: dict) -> int:
     return max(RUNS_MADE.get(name, 1), runs_held(mod, config))
 
 
+def network_centres(config: dict) -> int:
+    """The RBF centres of the controller's networks a configuration lays (``s_M`` and ``s_C``:
+    ``nodes_q^n + nodes_q^n nodes_qd^n`` for n active joints), the largest of its network sections;
+    0 without one."""
+    active = config.get("active")
+    n = len(active) if isinstance(active, list) else 0
+    best = 0
+    controller = config.get("controller")
+    for net in (config.get("network"), controller.get("network") if isinstance(controller, dict) else None):
+        if n and isinstance(net, dict) and isinstance(net.get("nodes_q"), int) and isinstance(net.get("nodes_qd"), int):
+            best = max(best, net["nodes_q"] ** n * (1 + net["nodes_qd"] ** n))
+    return best
+
+
 def _check_budget(name: str, mod, config: dict, source, scheduler=None, runs=None) -> None:
     """The runs' memory and time estimates against the machine (:func:`admit_course.checks.run_budget`),
     naming the configuration's ``duration`` key, before any output is touched: the logs of the
@@ -85,6 +99,7 @@ def _check_budget(name: str, mod, config: dict, source, scheduler=None, runs=Non
                    joints=len(active) if isinstance(active, list) and active else 2, experiment=name,
                    total_runs=runs if runs is not None else runs_made(name, mod, config),
                    parallel=workers if isinstance(workers, int) and workers >= 1 else 1,
+                   centres=network_centres(config),
                    runs_key="runs (--runs)" if "runs" in config or runs is not None else None,
                    max_wall_s=math.inf if scheduler else MAX_WALL_S,
                    error=ValueError)

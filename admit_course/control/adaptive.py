@@ -53,7 +53,7 @@ from admit_course.control._fast_law import _BAD_INPUT, _BAD_TORQUE, _EXIT, _OK, 
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
 from admit_course.control.rbfnn import FusedFeatures, RBFBasis, grid_plan
 
-__all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases", "BACKENDS"]
+__all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases", "check_grid", "BACKENDS"]
 
 #: implementations of the controller step (module docstring): compiled (the default) or readable
 BACKENDS = ("numba", "numpy")
@@ -113,23 +113,11 @@ MAX_GRID_NODES = 200_000
 MIN_SPACING_PER_WIDTH = 1e-8
 
 
-def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, width_scale: float = 1.0):
-    """Bases ``(s_M, s_C, s_G)`` on grids over the operating region.
-
-    ``s_M``, ``s_G`` take q (n-D, ``nodes_q`` per axis); ``s_C`` takes (q, q̇) (2n-D,
-    ``nodes_q`` per q axis, ``nodes_qd`` per q̇ axis over ``[−qd_max, qd_max]``). Each basis has
-    one width, ``width_scale`` × its largest grid spacing (:meth:`RBFBasis.grid`); ``s_G`` is
-    ``s_M`` (the same object, evaluated once per step).
-
-    Degenerate grids are refused naming the argument: reversed bounds, equal bounds with more
-    than one node, a span or a width that is not a finite float64, an axis whose nodes are so
-    close for the common width that neighbouring features are equal in float64
-    (``spacing/width < 1e-8``, :data:`MIN_SPACING_PER_WIDTH`; this also refuses a
-    ``width_scale`` so large that every feature is 1), and more than :data:`MAX_GRID_NODES`
-    centres. One node per axis is allowed (its centre is the middle of the interval); a basis
-    with one node on every axis has no spacing, and its width is then ``width_scale`` itself
-    (in rad for ``s_M``, rad and rad/s for ``s_C``).
-    """
+def check_grid(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, width_scale: float = 1.0):
+    """The arguments of :func:`default_bases`, checked (its docstring lists what is refused) without
+    laying a grid; returns them converted, ``(q_low, q_high, qd_max, nodes_q, nodes_qd,
+    width_scale)``, or raises ``ValueError`` naming the argument. A configuration's network is
+    checked with it before any run."""
     q_low = numbers(q_low, "q_low", "a list of numbers (rad), one per joint", error=ValueError)
     q_high = numbers(q_high, "q_high", "a list of numbers (rad), one per joint", error=ValueError)
     q_low, q_high = np.atleast_1d(q_low), np.atleast_1d(q_high)
@@ -181,6 +169,29 @@ def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, wi
                 raise ValueError(f"{basis}'s nodes on the {names[k]} axis of joint {j} are {hk:.3g} apart for its width "
                                  f"{width:.3g} (spacing/width < {MIN_SPACING_PER_WIDTH:g}): their features are equal in "
                                  f"float64 (identical nodes); widen {span_key}, lower {key} or width_scale")
+    return q_low, q_high, qd_max, nodes_q, nodes_qd, width_scale
+
+
+def default_bases(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, width_scale: float = 1.0):
+    """Bases ``(s_M, s_C, s_G)`` on grids over the operating region.
+
+    ``s_M``, ``s_G`` take q (n-D, ``nodes_q`` per axis); ``s_C`` takes (q, q̇) (2n-D,
+    ``nodes_q`` per q axis, ``nodes_qd`` per q̇ axis over ``[−qd_max, qd_max]``). Each basis has
+    one width, ``width_scale`` × its largest grid spacing (:meth:`RBFBasis.grid`); ``s_G`` is
+    ``s_M`` (the same object, evaluated once per step).
+
+    Degenerate grids are refused naming the argument: reversed bounds, equal bounds with more
+    than one node, a span or a width that is not a finite float64, an axis whose nodes are so
+    close for the common width that neighbouring features are equal in float64
+    (``spacing/width < 1e-8``, :data:`MIN_SPACING_PER_WIDTH`; this also refuses a
+    ``width_scale`` so large that every feature is 1), and more than :data:`MAX_GRID_NODES`
+    centres. One node per axis is allowed (its centre is the middle of the interval); a basis
+    with one node on every axis has no spacing, and its width is then ``width_scale`` itself
+    (in rad for ``s_M``, rad and rad/s for ``s_C``).
+    """
+    q_low, q_high, qd_max, nodes_q, nodes_qd, width_scale = check_grid(q_low, q_high, qd_max, nodes_q, nodes_qd,
+                                                                       width_scale)
+    n = q_low.size
     sq = RBFBasis.grid(q_low, q_high, nodes_q, width_scale)
     # C's input is (q, q̇); one common width = the largest grid spacing (here the q̇ axes')
     sc = RBFBasis.grid(np.r_[q_low, -qd_max], np.r_[q_high, qd_max], [nodes_q] * n + [nodes_qd] * n, width_scale)

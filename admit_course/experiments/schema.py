@@ -718,6 +718,8 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 problems.append(f"{sec}.nodes_q = {nq}, {sec}.nodes_qd = {nqd} with {n} active joints give the C "
                                 f"network {nq}^{n} x {nqd}^{n} = {nodes:.3g} centres (about {gib:.3g} GiB), more than "
                                 f"{MAX_NETWORK_NODES:,} (MAX_NETWORK_NODES): lower them")
+            else:
+                _check_network_grid(cfg, sec, n, problems)
     if experiment in ("robustness", "ablation"):
         _check_base(g("base"), experiment, problems)
     if experiment == "tracking":
@@ -785,6 +787,24 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 rel = f"data/kinect/{name}.csv"
                 if _check_recording(rel, "recording.name", problems):
                     _check_duration_in_recording(rel, g("recording.rate"), duration, problems)
+
+
+def _check_network_grid(cfg: dict, sec: str, n: int, problems: list) -> None:
+    """The network's grid as the run will lay it (:func:`admit_course.control.adaptive.check_grid`):
+    degenerate grids (identical nodes, a span or width beyond float64) are refused here, before
+    any output is touched, with the key's section named."""
+    net = _get(cfg, sec)
+    if not isinstance(net, dict) or not all(k in net for k in ("q_low", "q_high", "qd_max", "nodes_q", "nodes_qd")):
+        return
+    if not (isinstance(net["q_low"], list) and len(net["q_low"]) == n):
+        return     # its shape is reported by the key's own check
+    from admit_course.control.adaptive import check_grid
+
+    try:
+        check_grid(net["q_low"], net["q_high"], net["qd_max"], net["nodes_q"], net["nodes_qd"],
+                   net.get("width_scale", 1.0))
+    except ValueError as exc:
+        problems.append(f"{sec}: {exc}")
 
 
 def _observer_names(cfg: dict, problems: list) -> None:
@@ -862,7 +882,7 @@ def _check_base(base, experiment: str, problems: list) -> None:
         return
     valid = ", ".join(repr(b) for b in BASES)
     if not base.endswith(".toml"):
-        problems.append(f"base = {base!r}: a {experiment} configuration can be based on {valid} (or the path of a "
+        problems.append(f"base = {base!r}: {'an' if experiment[:1] in 'aeiou' else 'a'} {experiment} configuration can be based on {valid} (or the path of a "
                         f".toml configuration of it), not {base!r}")
         return
     from admit_course.experiments import load_config
