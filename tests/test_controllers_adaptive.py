@@ -338,6 +338,8 @@ def test_the_funnel_is_defined_for_finite_times_from_zero():
                                  r"\(spacing/width < 1e-08\): their features are equal in float64"),
     (dict(q_low=[1.0, 0.0], q_high=[1.0 + 2.3e-16, 1.0]), r"s_M's nodes on the q axis of joint 0 .*\(identical nodes\)"),
     (dict(qd_max=1e-300), r"s_C's nodes on the qd axis of joint 0 are 1e-300 apart"),
+    (dict(q_low=[1e12, 0.0], q_high=[1e12 + 1e-4, 1.0]),
+     r"the 5 nodes of the q axis of joint 0 on \[1000000000000, 1000000000000.0001\] repeat in float64"),
     (dict(width_scale=1e308), r"s_M's nodes .* for its width 2.5e\+307 .* width_scale"),
     (dict(width_scale=1e-320), r"width_scale = 9.99989e-321 gives s_M the width .* not a usable float64"),
     (dict(width_scale=1e-160), r"width_scale = 1e-160 gives s_M the width 2.5e-161"),

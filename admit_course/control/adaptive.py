@@ -169,6 +169,12 @@ def check_grid(q_low, q_high, qd_max, nodes_q: int = 5, nodes_qd: int = 3, width
                 raise ValueError(f"{basis}'s nodes on the {names[k]} axis of joint {j} are {hk:.3g} apart for its width "
                                  f"{width:.3g} (spacing/width < {MIN_SPACING_PER_WIDTH:g}): their features are equal in "
                                  f"float64 (identical nodes); widen {span_key}, lower {key} or width_scale")
+    for j in range(n):   # the nodes as the grid lays them: far from 0, float64 may round neighbours together
+        for name, lo, hi, k in (("q", q_low[j], q_high[j], nodes_q), ("qd", -qd_max[j], qd_max[j], nodes_qd)):
+            if k > 1 and not np.all(np.diff(np.linspace(lo, hi, k)) > 0):
+                raise ValueError(f"the {k} nodes of the {name} axis of joint {j} on [{lo:.17g}, {hi:.17g}] repeat in "
+                                 f"float64 (identical nodes): widen the interval or lower "
+                                 f"{'nodes_q' if name == 'q' else 'nodes_qd'}")
     return q_low, q_high, qd_max, nodes_q, nodes_qd, width_scale
 
 
