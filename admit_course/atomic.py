@@ -114,9 +114,9 @@ def recover(directory) -> list[Path]:
         for tmp, final in pairs:
             if os.path.isfile(tmp) and not os.path.islink(tmp):
                 try:
-                    os.replace(tmp, final)
+                    os.replace(tmp, check_target(final))     # still a regular file (or none), never a device
                     done.append(Path(final))
-                except OSError:
+                except (OSError, ValueError):
                     continue
         for other in {os.path.dirname(final) for _, final in pairs} | {os.path.dirname(journal)}:
             with contextlib.suppress(OSError):
