@@ -1,5 +1,6 @@
 """Tests of admit_course.experiments.schema and load_config: every configuration checked before a run."""
 import copy
+import re
 import tomllib
 
 import pytest
@@ -230,7 +231,11 @@ def test_an_experiment_without_a_schema_is_loaded_unchecked_with_a_warning(capsy
     ("robustness", 'base = "tracking"', 'base = "admittance"',
      r"base = 'admittance': a robustness configuration can be based on 'tracking'"),
     ("ablation", 'base = "tracking"', 'base = "teleop"',
-     r"base = 'teleop': a ablation configuration can be based on 'tracking'"),
+     r"base = 'teleop': an ablation configuration can be based on 'tracking'"),
+    ("tracking", "qd_max = 1.0 ", "qd_max = 1e-14 ", r"network: s_C's nodes on the qd axis of joint 0 are 1e-14 apart "
+                                                     r"for its width 0.325 \(spacing/width < 1e-08\)"),
+    ("admittance", "q_high = [1.3, 0.55]", "q_high = [1.3, -0.25]",
+     r"controller.network: q_high must be > q_low on every joint for 5 nodes per axis"),
     ("ablation", 'base = "tracking"', 'base = "data/experiments/admittance.toml"',
      r"base = 'data/experiments/admittance.toml' is not a valid configuration of 'tracking'"),
 ])
@@ -239,6 +244,30 @@ def test_values_the_runs_would_fail_on_are_refused_first(tmp_path, name, old, ne
     size exceeded' naming no key, a teleop duration longer than its recording failed after the
     previous metrics.json was removed, base = 'admittance' / 'teleop' ended in KeyError: 'funnel' /
     'stress'."""
+    from admit_course.experiments import REPO_ROOT
+
+    monkeypatch.chdir(REPO_ROOT)
+    text = _src(name)
+    assert old in text, old
+    p = _write(tmp_path, name, text.replace(old, new, 1), f"{name}.toml")
+    with pytest.raises(ConfigError, match=rf"^{tmp_path}/{name}.toml: .*{match}"):
+        load_config(p)
+
+
+@pytest.mark.parametrize("name, old, new, match", [
+    ("admittance", "force = [0.0, 0.0, -10.0]", "force = [0.0, 0.0, -1e308]",
+     r"force.force values must be 0 or of magnitude 1e-15 to 1e\+12 \(the loop's products of such a value would "
+     r"overflow or underflow float64\), got \[0.0, 0.0, -1e\+308\]"),
+    ("admittance", "K_d = [10.0, 10.0]", "K_d = [1e308, 10.0]", r"admittance.K_d values must be .*of magnitude 1e-15 to 1e\+12"),
+    ("admittance", "M_d = [0.4, 0.4]", "M_d = [1e-308, 0.4]", r"admittance.M_d values must be of magnitude 1e-15 to 1e\+12"),
+    ("admittance", "max_speed = [1.5, 4.0]", "max_speed = [1e300, 4.0]", r"guard.max_speed values must be of magnitude"),
+    ("admittance", "payload_mass = 1.0 ", "payload_mass = 1e200 ", r"uncertainty.payload_mass must be of magnitude"),
+    ("admittance", "coulomb = [0.3, 0.1]", "coulomb = [1e308, 0.1]", r"uncertainty.coulomb values must be .*of magnitude"),
+    ("tracking", "k1 = [12.0, 1.0]", "k1 = [1e308, 1.0]", r"k1 values must be of magnitude"),
+])
+def test_a_number_beyond_float64s_reach_is_refused_naming_the_key(tmp_path, name, old, new, match, monkeypatch):
+    """Before: a push of 1e308 N, K_d = 1e308 or M_d = 1e-308 were accepted, and the run ended in an
+    overflow or a message blaming something else (M_d = 1e-100: "unstable admittance ... D_d must be > 0")."""
     from admit_course.experiments import REPO_ROOT
 
     monkeypatch.chdir(REPO_ROOT)
@@ -293,3 +322,75 @@ def test_a_run_beyond_the_machines_memory_is_refused_naming_the_key(tmp_path, ca
     assert f"{p}: duration = 3600 s" in err and "GiB" in err and "shorten" in err and "2 GiB available" in err
     assert (out / "metrics.json").read_text() == "previous"
     assert checks.run_budget(20.0, "duration", runs=8)["steps"] == 160_000   # the shipped run fits
+
+
+def test_the_memory_estimate_is_the_measured_log_of_each_experiment(monkeypatch):
+    """The log's bytes a step, per active joint, as measured from each experiment's saved runs: a
+    7-joint teleop run of 5.1 s logs 182 x 7 B a step, not the 2 kB a step of a rough guess, and a
+    machine whose half-memory is just below the estimate refuses it while one just above runs."""
+    from admit_course import checks
+    from admit_course.commands.experiment import RUNS_MADE
+
+    names = set(experiments.available())
+    assert names <= set(checks.LOG_BYTES_PER_JOINT_STEP), names - set(checks.LOG_BYTES_PER_JOINT_STEP)
+    assert names - {"robustness"} <= set(RUNS_MADE), names - set(RUNS_MADE)
+    est = checks.run_budget(5.1, "duration", runs=30, joints=7, experiment="teleop")
+    assert est["bytes"] == pytest.approx(30 * 5100 * 182 * 7)
+    monkeypatch.setattr(checks, "available_memory", lambda: int(2 * est["bytes"] * 0.99))
+    with pytest.raises(checks.ArgumentError, match=r"duration = 5.1 s: 30 run\(s\) of 5.1e\+03 steps of 1 ms would log "
+                                                   r"about 0.\d+ GiB \(1274 B a step\)"):
+        checks.run_budget(5.1, "duration", runs=30, joints=7, experiment="teleop")
+    monkeypatch.setattr(checks, "available_memory", lambda: int(2 * est["bytes"] * 1.01))
+    checks.run_budget(5.1, "duration", runs=30, joints=7, experiment="teleop")
+
+
+def test_the_table_holds_a_real_runs_log():
+    """A short closed-loop run's SimResult (computed torque on e1, w0: the demo's) holds no more
+    bytes a step per joint than the table's demo entry, and not less than 80 % of it."""
+    from admit_course import checks
+    from admit_course.commands.demo import DEMO_REFERENCE
+    from admit_course.control.classic import ComputedTorque
+    from admit_course.loop.simulate import simulate
+    from admit_course.robot.baxter import Baxter
+
+    with Baxter() as plant:
+        res = simulate(plant, ComputedTorque(plant.fast_model), DEMO_REFERENCE, 0.05, progress=False)
+    per_joint = (res.t.nbytes + sum(v.nbytes for v in res.signals.values())) / res.t.size / len(res.meta["active"])
+    assert 0.8 * checks.LOG_BYTES_PER_JOINT_STEP["demo"] <= per_joint <= checks.LOG_BYTES_PER_JOINT_STEP["demo"], per_joint
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["experiment", "robustness", "--runs", "100000"],
+     r"duration = 4 s: 100000 run\(s\) of 4e\+03 steps over 2 processes would take about 222 h at 4 ms a step, "
+     r"more than the 24 h a command may run: shorten .*duration or lower runs \(--runs\)"),
+    (["experiment", "tracking", "--config", "{long}"],
+     r"tracking.toml: duration = 3600 s: 9 run\(s\) of 3.6e\+06 steps would take about 36.1 h at 4.02 ms a step, .* shorten "
+     r"\S+tracking.toml: duration$"),
+    (["experiment", "tracking", "--config", "{grid}"],      # 12 h with the shipped 250 centres, 41 h with 160,400
+     r"grid.toml: duration = 1200 s: 9 run\(s\) of 1.2e\+06 steps would take about 40.9 h at 13.6 ms a step"),
+])
+def test_a_run_beyond_the_time_bound_is_refused_naming_the_key(tmp_path, capsys, monkeypatch, argv, match):
+    """Before: --runs 100000 (allowed) or a 3600 s tracking configuration started, for days."""
+    from admit_course import checks
+
+    monkeypatch.setattr(checks, "available_memory", lambda: 1 << 50)   # memory is not what stops these
+    def ran(config, out, progress=True, runs=None, scheduler=None):
+        pytest.fail("the experiment ran")
+
+    monkeypatch.setattr(experiments.get("robustness"), "run", ran)
+    monkeypatch.setattr(experiments.get("tracking"), "run", lambda *a, **k: pytest.fail("the experiment ran"))
+    long = _write(tmp_path, "tracking", _src("tracking").replace("duration = 20.0 ", "duration = 3600.0 ", 1),
+                  "tracking.toml")
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "metrics.json").write_text("previous")
+    grid = _write(tmp_path, "tracking", _src("tracking").replace("duration = 20.0 ", "duration = 1200.0 ", 1)
+                  .replace("nodes_q = 5 ", "nodes_q = 20 ", 1).replace("nodes_qd = 3 ", "nodes_qd = 20 ", 1), "grid.toml")
+    argv = [a.format(long=long, grid=grid) for a in argv] + ["--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(match, err), err
+    assert (out / "metrics.json").read_text() == "previous"
+    # a cluster's size is not known here: with --scheduler only the memory is checked
+    est = checks.run_budget(4.0, "duration", runs=2, total_runs=100_000, parallel=2, max_wall_s=float("inf"))
+    assert est["wall_s"] == pytest.approx(100_000 * 4000 * 4e-3 / 2)

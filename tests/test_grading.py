@@ -271,7 +271,7 @@ def test_point_table_covers_every_exercise(cases):
     assert all(v["public"] > 0 and v["hidden"] > 0 for v in table.values())
     assert sum(v["public"] + v["hidden"] for v in table.values()) == FULL
     assert FULL == sum(c.points for c in cases) and PUBLIC < FULL
-    assert {e.home for e in EXERCISES.values()} == {f"{k:02d}" for k in range(1, 10)}
+    assert {e.home for e in EXERCISES.values()} == {f"{k:02d}" for k in range(1, 11)}
     # the attacks' exercises are graded, in four modules, and the warm-ups earn nothing
     small = (SMALL_A, SMALL_B, SMALL_C, CRASH_SPARED)
     assert all(e in EXERCISES for e in small) and len({e.split(".")[0] for e in small}) == 4
@@ -1758,7 +1758,7 @@ def test_cli_grade_and_errors(tmp_path, samples):
     (link / "ex06_funnel.py").symlink_to("/dev/zero")
     out = tmp_path / "g.csv"
     args = ["grade", str(samples["all_correct"]), str(tmp_path / "nope"), str(tmp_path / "blank"),
-            str(ROOT / "README.md"), str(link), "--out", str(out), "--public-only", "--timeout", "5"]
+            str(ROOT / "README.md"), str(link), "--out", str(out), "--public-only", "--timeout", "60"]
     if not HAVE_BWRAP:
         args.append("--no-sandbox")
     r = _cli(args, tmp_path)

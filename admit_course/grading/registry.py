@@ -94,7 +94,8 @@ ex07_diagnose.first_violation            | 07 | diagnose  | Diagnose: where a lo
 ex08_metrics.error_metrics               | 08 | warm-up   | Overshoot and settling time | section IV-B
 ex08_push.steady_error                   | 08 | predict   | Predict: the error a steady push leaves in the funnel | eqs. (26)-(31), the funnel's inverse
 ex08_tuning.funnel_gains                 | 08 | tune      | Tune: rho_inf, p and k1 for a 3 s spec | eqs. (26)-(31)
-ex09_friction.fit_friction               | 09 | identify  | Identify: joint friction from the observer's residual | eq. (18) on a no-contact run
+ex09_friction.fit_friction               | 09 | identify  | Identify: the joint friction behind the observer's lag | eqs. (13), (18) on a no-contact run
+ex10_armature.predict_torque             | 10 | identify  | Identify: an arm's torque, rotors the regressor lacks included | eq. (4) linear in its parameters, least squares
 """
 
 
@@ -139,8 +140,8 @@ PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
     "ex06_funnel.funnel_rate": (),
     "ex07_diagnose.first_violation": (),
     "ex08_push.steady_error": (),
-    "ex09_friction.fit_friction": ("admit_course.estimation.corrections:identify_friction",
-                                   "admit_course.experiments.admittance:identify_plant_friction"),
+    "ex09_friction.fit_friction": (),
+    "ex10_armature.predict_torque": (),
 }
 
 #: the same for the warm-ups: stubbed while their notebook self-check runs (so it says whether
