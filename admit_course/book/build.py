@@ -384,7 +384,7 @@ def stage(root: Path, src: Path, allow_unexecuted: bool = False) -> dict:
     if problems:
         raise BookError("the notebooks cannot make a book:\n  " + "\n  ".join(problems))
     errata = _errata_files(root)
-    docs = errata + [p for p in (root / "docs" / "instructors.md",) if p.is_file()]
+    docs = errata + [p for p in (root / "docs" / "notation.md", root / "docs" / "instructors.md") if p.is_file()]
     src.mkdir(parents=True, exist_ok=True)
     for p in nbs + docs:
         dest = src / p.relative_to(root)
@@ -412,8 +412,9 @@ def stage(root: Path, src: Path, allow_unexecuted: bool = False) -> dict:
         except ValueError as exc:
             raise BookError(f"the notebooks cannot make a book:\n  {exc}") from None
     landing = _landing_page(root, nbs, errata, unexecuted, static)
-    if "docs/instructors" in landing and not (root / "docs" / "instructors.md").is_file():
-        landing = landing.replace("docs/instructors\n", "")
+    for page in ("notation", "instructors"):       # the reference pages the course has
+        if not (root / "docs" / f"{page}.md").is_file():
+            landing = landing.replace(f"docs/{page}\n", "")
     (src / "index.md").write_text(landing, encoding="utf-8")
     (src / "equations.md").write_text(index_markdown(root, nbs, [p for p in errata if p.parent.name == "errata"]),
                                       encoding="utf-8")
