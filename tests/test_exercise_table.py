@@ -28,11 +28,8 @@ from admit_course.grading.students import set_student
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
-#: graded exercises whose answer is the same for every student, and why
-SAME_FOR_EVERYONE = {
-    "ex03_riccati_symbolic.closed_form_gain":
-        "a symbolic derivation: the closed form in a, q, r is one expression for everyone",
-}
+#: graded exercises whose answer is the same for every student, and why (none)
+SAME_FOR_EVERYONE: dict[str, str] = {}
 
 
 def test_table_totals(capsys):

@@ -201,14 +201,10 @@ def _load(path, name):
 
 
 #: graded exercises the package implements too, because the course itself runs on it: the
-#: diagnosis's corrected step is the course's observer step, the friction fit is what notebook 09
-#: identifies the friction plant with, the corrected eq. (40) is the proposed controller's weight
-#: step. The grader's copy stubs them (delegating earns nothing);
-#: the student release ships them, readable.
+#: friction fit is what notebook 09 identifies the friction plant with. The grader's copy stubs
+#: it (delegating earns nothing); the student release ships it, readable.
 SHIPPED_EQUIVALENTS = {
-    "ex03_observer_fix.observer_step": "admit_course.estimation.observer:observer_step",
     "ex09_friction.fit_friction": "admit_course.estimation.corrections:identify_friction",
-    "ex05_rbfnn.weight_update": "admit_course.control.law:weight_step",
 }
 
 

@@ -176,39 +176,70 @@ print(f"your step:  spectral radius {spectral_radius(observer_step):.4f} "
       f"(max |1 + dt eig(A - L C)| = {euler:.4f}); the estimate == the documented observer's, and from "
       f"0.5 s on within {np.abs(mine[late] - truth[late]).max() * 1e3:.2f} mN m of the push "
       f"({truth[-1, 0]:g}, {truth[-1, 1]:g}) N m")'''),
+    "ex03_observer_fix.longest_period": (
+        "A second colleague's observer uses the documented step (the one you fixed above), with "
+        "a gain `L = [L1, L2]` tuned by hand on a joint with the torque model `a_τ`, at a "
+        "control period `dt`, and its estimate diverges. Nothing is wrong in the code: the "
+        "period is too long for the gain. Find the longest period at which this observer "
+        "converges: `longest_period(L1, L2, a_tau, dt) -> dt_max` (s). Hints: subtract the step "
+        "from the true momentum dynamics to get the estimation error's recursion (the data drop "
+        "out); which eigenvalues does its matrix have, and where must `1 + dt λ` lie?",
+        '''import numpy as np
+from admit_course.grading import plants
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex03_observer_fix import longest_period
+
+mine = my_problem("ex03_observer_fix.longest_period")
+dt_max = longest_period(**mine)
+gain = {k: np.full(2, float(mine[k])) for k in ("L1", "L2", "a_tau")}
+for label, dt_try in (("the colleague's", mine["dt"]), ("3 % above yours", 1.03 * dt_max),
+                      ("3 % below yours", 0.97 * dt_max)):
+    data = plants.observer_data(seed=11, T=3000 * dt_try, dt=dt_try, t_push=100 * dt_try, push=(1.0, -0.5))
+    with np.errstate(over="ignore", invalid="ignore"):
+        est = plants.observer_reference_run(data["p"], data["u"], dt=dt_try, **gain)
+    big = np.abs(est) > 1e3
+    verdict = (f"diverges (|tau_hat| passes 1e3 N m at step {np.nonzero(big.any(axis=1))[0][0]})" if big.any()
+               else f"converges (tau_hat -> {est[-1, 0]:.3f}, {est[-1, 1]:.3f} N m; push 1, -0.5)")
+    print(f"{label:16s} period {dt_try * 1e3:7.4f} ms: {verdict}")'''),
     "ex03_riccati_symbolic.closed_form_gain": (
         "Warm-up 03.a solves the filter ARE (eq. 16) numerically, section 2 by hand for "
-        "`A_τ = 0`. Derive it for a stable torque model `A_τ = a < 0`: one joint, "
-        "`A = [[0, −1], [0, a]]`, `C = [1, 0]`, `Q = diag(0, q)`, `R = r`. Write "
-        "`P = [[p1, p2], [p2, p3]]`, take the three scalar equations of "
-        "`A P + P Aᵀ − P Cᵀ R⁻¹ C P + Q = 0`, eliminate `p2`, `p3` and keep the root for which `P` "
-        "is positive definite. `closed_form_gain() -> (L1, L2)` returns `L = P Cᵀ R⁻¹` (eq. 15) as "
-        "two sympy expressions in the module's symbols `a` (negative), `q` and `r` (positive) "
-        "only; any form equal to the solution counts. At `a = 0` they reduce to "
+        "`A_τ = 0`. Derive it for an observer of the force `f` (N) a person applies at a handle "
+        "`ℓ = lever_cm/100` m from the joint, modelled as `ḟ = a f + w_f` with `a < 0`: one "
+        "joint, state `[p, f]`, `A = [[0, direction·ℓ], [0, a]]` (`direction = +1` if your "
+        "push accelerates the joint, `−1` if it resists it, the paper's sign), `C = [1, 0]`, "
+        "`Q = diag(0, q)`, `R = r`. Write `P = [[p1, p2], [p2, p3]]`, take the three scalar "
+        "equations of `A P + P Aᵀ − P Cᵀ R⁻¹ C P + Q = 0`, eliminate `p2`, `p3` and keep the root "
+        "for which `P` is positive definite. `closed_form_gain(lever_cm, direction) -> (L1, L2)` "
+        "returns `L = P Cᵀ R⁻¹` (eq. 15) for your handle as two sympy expressions in the module's "
+        "symbols `a` (negative), `q` and `r` (positive) only; any form equal to the solution "
+        "counts. Check yourself: at `a = 0`, `ℓ = 1`, `direction = −1` they reduce to section 2's "
         "`[√2 ω, −ω²]`, `ω = (q/r)^(1/4)`.",
         '''import numpy as np
 import scipy.linalg
 import sympy as sp
-from admit_course.estimation.observer import momentum_state_space, observer_gain, process_noise
+from admit_course.estimation.observer import observer_gain
+from admit_course.grading.problems import my_problem
 from admit_course.exercises.ex03_riccati_symbolic import a, closed_form_gain, q, r
 
-L1, L2 = closed_form_gain()
+mine = my_problem("ex03_riccati_symbolic.closed_form_gain")
+ell = mine["lever_cm"] / 100
+L1, L2 = closed_form_gain(**mine)
 assert (L1.free_symbols | L2.free_symbols) <= {a, q, r}, "use only the module's symbols a, q, r"
 for av, qv, rv in ((-0.5, 1e4, 1e-3), (-5.0, 1e3, 1e-3), (-2.0, 1e8, 1.0)):
     at = {a: sp.Float(av, 30), q: sp.Float(qv, 30), r: sp.Float(rv, 30)}
-    mine = np.array([complex(sp.N(L.subs(at), 30)) for L in (L1, L2)])
-    assert np.all(np.abs(mine.imag) <= 1e-12 * np.abs(mine.real)), f"complex at {at}: {mine}"
-    mine = mine.real
-    A, B, C = momentum_state_space(1, A_tau=av)
-    L_pkg, _ = observer_gain(A, C, process_noise(qv, 1), np.array([[rv]]))
+    values = np.array([complex(sp.N(L.subs(at), 30)) for L in (L1, L2)])
+    assert np.all(np.abs(values.imag) <= 1e-12 * np.abs(values.real)), f"complex at {at}: {values}"
+    values = values.real
+    A = np.array([[0.0, mine["direction"] * ell], [0.0, av]])     # your handle's state matrix
+    C = np.array([[1.0, 0.0]])
+    L_pkg, _ = observer_gain(A, C, np.diag([0.0, qv]), np.array([[rv]]))
     P = scipy.linalg.solve_continuous_are(A.T, C.T, np.diag([0.0, qv]), np.array([[rv]]))
-    np.testing.assert_allclose(mine, np.ravel(L_pkg), rtol=1e-8)
-    np.testing.assert_allclose(mine, np.ravel(P @ C.T) / rv, rtol=1e-8)
-    print(f"a={av:5.1f} q={qv:6.0e} r={rv:6.0e}: L = {np.round(mine, 3)} == observer_gain == scipy's ARE")
+    np.testing.assert_allclose(values, np.ravel(L_pkg), rtol=1e-8)
+    np.testing.assert_allclose(values, np.ravel(P @ C.T) / rv, rtol=1e-8)
+    print(f"a={av:5.1f} q={qv:6.0e} r={rv:6.0e}: L = {np.round(values, 3)} == observer_gain == scipy's ARE")
 omega = (q / r) ** sp.Rational(1, 4)
 limit = [sp.simplify(sp.limit(L, a, 0, "-")) for L in (L1, L2)]
-assert sp.simplify(limit[0] - sp.sqrt(2) * omega) == 0 and sp.simplify(limit[1] + omega**2) == 0
-print("a -> 0: L1 ->", limit[0], ", L2 ->", limit[1], "(sympy): the random walk's [sqrt(2) w, -w^2]")'''),
+print("a -> 0: L1 ->", limit[0], ", L2 ->", limit[1], "(sympy)")'''),
     "ex04_admittance.admittance_step": (
         "One semi-implicit Euler step of `M_d ë + D_d ė + K_d e = τ_h` (eq. 19 with inertia and "
         "damping, `e = q_r − q_d`, `τ_h = −τ̂_ext`), element-wise per joint, with `ValueError` "
@@ -293,6 +324,29 @@ for _ in range(1000):                  # zero error: only the sigma term acts
     Wk = weight_update(Wk, S, np.zeros(2), theta, gamma, dt)
 print(f"|W| = {np.linalg.norm(W):.3f} -> {np.linalg.norm(Wk):.3f} after 1 s at e_v = 0 "
       f"(|W| exp(-theta gamma t) = {np.linalg.norm(W) * np.exp(-theta * gamma):.3f})")'''),
+    "ex05_rbfnn.smallest_leak": (
+        "The σ-modification term `−Θ γ Ŵ` of eq. (40) is there for an error the network cannot "
+        "learn away. Hold the arm still at one pose (the regressor `S` is constant) with a "
+        "velocity sensor whose offset leaves a constant `e_v`: without the leak (`γ = 0`) the "
+        "law integrates `S e_vᵀ` for ever and the weights drift without bound. Design the leak: "
+        "`smallest_leak(S, e_v, theta, W_max, T) -> gamma`, the smallest `γ` for which the "
+        "largest Frobenius norm `‖Ŵ‖` over a `T`-second run from `Ŵ = 0`, the law stepped at "
+        "1 kHz, stays at most `W_max`. How does `‖Ŵ(t)‖` evolve for a constant `S e_vᵀ`, and "
+        "where over the run is it largest?",
+        '''import numpy as np
+from admit_course.grading.problems import my_problem
+from admit_course.exercises.ex05_rbfnn import smallest_leak, weight_update
+
+mine = my_problem("ex05_rbfnn.smallest_leak")
+gamma = smallest_leak(**mine)
+W_start = np.zeros((len(mine["S"]), len(mine["e_v"])))
+for label, g in (("no leak", 1e-12), ("2 % less leak", 0.98 * gamma), ("your leak", gamma)):
+    W, peak = W_start, 0.0
+    for _ in range(int(round(mine["T"] / 1e-3))):
+        W = weight_update(W, mine["S"], mine["e_v"], mine["theta"], g, 1e-3)
+        peak = max(peak, np.linalg.norm(W))
+    print(f"{label:14s} gamma = {g:9.3g}: largest |W| over {mine['T']:g} s = {peak:8.4f} "
+          f"({'within' if peak <= mine['W_max'] else 'above'} W_max = {mine['W_max']:g})")'''),
     "ex06_performance.performance_bound": (
         "Implement the performance function `ρ(t) = (ρ0 − ρ∞) e^{−pt} + ρ∞` (eq. 26) for "
         "scalar or array `t`, with `ValueError` for `ρ∞ ≤ 0`, `ρ0 ≤ ρ∞`, `p ≤ 0` or `t < 0`.",
@@ -350,15 +404,20 @@ print(f"overshoot {overshoot:.2f} % (theory {100 * np.exp(-zeta * np.pi / np.sqr
     "ex08_tuning.funnel_gains": (
         "Choose the funnel and the gain for a specification. The loop "
         "(`admit_course.grading.plants.funnel_run`) is one joint `J q̈ = τ − b q̇ − d` with a load "
-        "`d` the controller does not know (your `J` and `d = load`), regulated from your `e(0) = e0` by the course's law: "
-        "`ρ(t)` of eq. (26) from `ρ0 = 0.3` rad with σ = 5 (the near bound on the overshoot side, "
-        "as in this notebook), `η` of eq. (28), `v^d` of eq. (31) and a velocity loop "
-        "`τ = −k2 (q̇ − v^d)`. `funnel_gains(J, load, e0) -> (rho_inf, p, k1)` (rad, 1/s, 1/s) returns your "
-        "choice. Over the 3 s run it must meet `plants.TUNING_SPEC`: the error never leaves the "
-        "funnel, it settles to 5 % of `|e(0)|` within 0.8 s and overshoots by at most 5 %, "
-        "`max |τ| ≤ 30` N m, `max |e| ≤ 6` mrad from 1.5 s on, and the funnel guarantees "
-        "`max(1, σ) ρ∞ ≤ 10` mrad. `plants.tuning_problems((rho_inf, p, k1), plants.with_plant(J=J, d=load, e0=e0))` lists what a choice "
-        "fails: explore with it (what does `k1` do to the settling and to the torque? `p`?).",
+        "`d` the controller does not know (your `J` and `d = load`), regulated from your "
+        "`e(0) = e0` by the course's law: `ρ(t)` of eq. (26) from your `ρ0` with your ratio σ "
+        "(the near bound `ρ` on the overshoot side, as in this notebook, the far bound `σ ρ` on "
+        "the side of `e(0)`), `η` of eq. (28), `v^d` of eq. (31) and your drive's velocity loop "
+        "`τ = −k2 (q̇ − v^d)`. `funnel_gains(J, k2, load, e0, rho0, sigma, settling_time) -> "
+        "(rho_inf, p, k1)` (rad, 1/s, 1/s) returns your choice. Over the 3 s run it must meet "
+        "`plants.TUNING_SPEC`: the error never leaves the funnel, it settles to 5 % of `|e(0)|` "
+        "inside your window `[settling_time − 0.05 s, settling_time]` (fast enough, and no "
+        "faster: a faster loop asks for more torque than the task needs) and overshoots by at "
+        "most 5 %, `max |τ| ≤ 30` N m, `max |e| ≤ 6` mrad from 1.5 s on, and the funnel "
+        "guarantees `max(1, σ) ρ∞ ≤ 10` mrad. `plants.tuning_problems((rho_inf, p, k1), "
+        "plants.with_plant(J=J, k2=k2, d=load, e0=e0, rho0=rho0, sigma=sigma))` lists what a "
+        "choice fails: explore with it (what does `k1` do to the settling and to the torque? "
+        "`p`? Near `e = 0`, how does σ scale the transformed error, and so the loop's rate?).",
         '''import numpy as np
 from admit_course.control.performance import Funnel, FunnelError, desired_velocity, transform
 from admit_course.grading import plants
@@ -368,7 +427,9 @@ from admit_course.exercises.ex08_tuning import funnel_gains
 
 mine = my_problem("ex08_tuning.funnel_gains")
 rho_inf, p, k1 = (float(v) for v in funnel_gains(**mine))
-plant, spec = plants.with_plant(J=mine["J"], d=mine["load"], e0=mine["e0"]), plants.TUNING_SPEC
+plant = plants.with_plant(J=mine["J"], k2=mine["k2"], d=mine["load"], e0=mine["e0"], rho0=mine["rho0"],
+                          sigma=mine["sigma"])
+spec = dict(plants.TUNING_SPEC, settling_time_s=mine["settling_time"])
 run = plants.funnel_run(rho_inf, p, k1, plant)
 t, e = run["t"], run["e"]
 
@@ -394,7 +455,9 @@ measured = {"settling_time_s": metrics.settling_time(t, e)[0], "overshoot_pct": 
 print(f"rho_inf = {rho_inf:g} rad, p = {p:g} 1/s, k1 = {k1:g} 1/s: the package's blocks give the same "
       f"{len(e_pkg) * plant.dt:g} s of run; {metrics.funnel_violations(t, e, funnel, sign)[0]} samples outside the funnel")
 for key, limit in spec.items():
-    print(f"  {key:26s} {measured[key]:9.4g}  (<= {limit:g})  {'met' if measured[key] <= limit else 'NOT MET'}")'''),
+    print(f"  {key:26s} {measured[key]:9.4g}  (<= {limit:g})  {'met' if measured[key] <= limit else 'NOT MET'}")
+early = measured["settling_time_s"] < mine["settling_time"] - 0.05
+print(f"  settling window starts at {mine['settling_time'] - 0.05:.3f} s: {'TOO EARLY' if early else 'met'}")'''),
 }
 
 
@@ -619,8 +682,9 @@ def _renamed(code: str, renames: dict[str, str]) -> str:
 
 #: the graded exercises whose numbers are drawn per student (their markdown says so)
 DRAWN = ("ex01_noise.angle_jitter", "ex02_payload.payload_mass", "ex03_weights.riccati_weights",
-         "ex03_observer_fix.observer_step", "ex04_admittance_design.design_admittance",
-         "ex04_push.peak_bend", "ex05_rbfnn.weight_update", "ex05_centres.fewest_centres",
+         "ex03_observer_fix.longest_period", "ex03_riccati_symbolic.closed_form_gain",
+         "ex04_admittance_design.design_admittance",
+         "ex04_push.peak_bend", "ex05_rbfnn.smallest_leak", "ex05_centres.fewest_centres",
          "ex06_funnel.funnel_rate", "ex07_diagnose.first_violation", "ex08_push.steady_error",
          "ex08_tuning.funnel_gains")
 
@@ -637,12 +701,14 @@ ANCHORS: dict[str, str] = {
     "ex03_riccati_symbolic.closed_form_gain": "## 2. The Riccati equation in closed form",
     "ex03_weights.riccati_weights": "## 3. What the estimate does",
     "ex03_observer_fix.observer_step": "## 4. Discrete time at the control rate",
+    "ex03_observer_fix.longest_period": "## 4. Discrete time at the control rate",
     "ex04_admittance.admittance_step": "## 3. The mass–damper–spring model",
     "ex04_admittance_design.design_admittance": "## 3. The mass–damper–spring model",
     "ex04_push.peak_bend": "## 4. What each feels like",
     "ex05_rbfnn.gaussian_basis": "## 1. The Gaussian node",
     "ex05_centres.fewest_centres": "## 4. Why C(q, q̇) needs a 4-D input",
     "ex05_rbfnn.weight_update": "## 6. The online laws",
+    "ex05_rbfnn.smallest_leak": "## 6. The online laws",
     "ex06_performance.performance_bound": "## 1. The performance function",
     "ex06_performance.transformed_error": "## 3. η (eq. 30)",
     "ex06_funnel.funnel_rate": "## 4. The settling-time bound",
@@ -681,17 +747,37 @@ OVERRIDES: dict[str, dict[str, str]] = {
             "model `a_τ < 0`, and bad inputs."),
     },
     "ex03_riccati_symbolic.closed_form_gain": {
-        "frozen": ("**Do not change the function's name or output, nor the module's symbols `a`, "
-                   "`q`, `r`**: the checks evaluate your expressions in these symbols (their "
-                   "assumptions, `a` negative, `q` and `r` positive, decide how sympy simplifies). "
-                   "The module docstring gives the equations; the function's docstring, what to return."),
+        "frozen": ("**Do not change the function's name, inputs or output, nor the module's "
+                   "symbols `a`, `q`, `r`**: the checks call it with your handle and evaluate your "
+                   "expressions in these symbols (their assumptions, `a` negative, `q` and `r` "
+                   "positive, decide how sympy simplifies). The module docstring gives the "
+                   "equations; the function's docstring, what to return."),
         "graded": (
-            "The next cell evaluates your expressions in high precision at three points and compares "
-            "them with the package's `observer_gain` and with scipy's ARE solution, then lets "
-            "sympy take the limit `a → 0`. The cell after it runs the public tests, "
-            f"{_RESTART}: six points against scipy (1e-8 relative) and the limit `a → 0`. The "
-            "instructor grades with further hidden tests: sympy must show your expressions equal "
-            "to the closed form, and a wide range of `a, q, r` against scipy."),
+            "The next cell evaluates your expressions for your handle in high precision at three "
+            "points and compares them with the package's `observer_gain` and with scipy's ARE "
+            "solution for your `A`, then lets sympy take the limit `a → 0`. The cell after it "
+            f"runs the public tests, {_RESTART}: six points against scipy (1e-8 relative) and "
+            "the limit `a → 0`. The instructor grades with further hidden tests: sympy must show "
+            "your expressions equal to the closed form, and a second handle drawn from your id "
+            "over a wide range of `a, q, r` against scipy."),
+    },
+    "ex03_observer_fix.longest_period": {
+        "graded": (
+            "The next cell runs the documented observer (`plants.observer_reference_run`) with "
+            "your colleague's gain on `plants.observer_data` (a two-joint arm, 3000 samples, pushed "
+            "with (1, −0.5) N m from the 100th) sampled at the colleague's period and at 3 % above and "
+            "below yours, and says whether the estimate converges. The cell after it runs the "
+            f"public test, {_RESTART}: it converges 3 % below your period and diverges 3 % above "
+            "it. The instructor grades with two more colleagues' gains drawn from your id (some "
+            "with two real poles)."),
+    },
+    "ex05_rbfnn.smallest_leak": {
+        "graded": (
+            "The next cell steps your numbers through eq. (40) (your `weight_update` of the "
+            "warm-up above) without a leak, with 2 % less leak than yours, and with yours, and "
+            "prints the largest `‖Ŵ‖` of each run. The cell after it runs the public test, "
+            f"{_RESTART}: with your `γ` the weights stay within `W_max` (0.1 %), with 2 % less "
+            "they do not. The instructor grades with two more problems drawn from your id."),
     },
     "ex04_admittance_design.design_admittance": {
         "graded": (
@@ -715,8 +801,9 @@ OVERRIDES: dict[str, dict[str, str]] = {
             "to show that it is the course's control law, and prints each line of the "
             "specification, measured with `admit_course.loop.metrics`. The cell after it runs the "
             f"public test, {_RESTART}: the specification on your joint. The instructor grades with "
-            "the specification on your joint 20 % heavier with a 20 % heavier load, and on your joint "
-            "with a second settling window: find a rule, not one lucky triple."),
+            "the specification, in your window, on your joint 20 % heavier with a 20 % heavier "
+            "load, and on your joint with a second settling window: find a rule that lands with "
+            "room on both sides of the window, not one lucky triple."),
     },
 }
 

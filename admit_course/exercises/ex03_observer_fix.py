@@ -1,7 +1,11 @@
-"""Exercise 03 (diagnose): a momentum observer whose estimate diverges (paper §II-C).
+"""Exercise 03 (diagnose): momentum observers whose estimates diverge (paper §II-C).
 
-Do not change the name, the inputs or the outputs of this function: the notebook's
-``check(...)`` cell and the instructor's grader call it by keyword.
+Do not change the names, the inputs or the outputs of these functions: the notebook's
+``check(...)`` cells and the instructor's grader call them by keyword.
+
+Two observers diverge here. :func:`observer_step` (an ungraded warm-up) fixes a colleague's
+step that holds two mistakes. :func:`longest_period` (graded) diagnoses a second colleague's
+observer whose step is right but whose control period is too long for its gain.
 
 For one joint, the observer of eq. (14) with ``x̂ = [p̂, τ̂]``, ``A = [[0, −1], [0, a_τ]]``,
 ``C = [1, 0]`` and the gain ``L = [L1, L2]`` of eq. (15) reads::
@@ -21,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["observer_step"]
+__all__ = ["observer_step", "longest_period"]
 
 
 def _observer_step_as_given(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
@@ -85,4 +89,39 @@ def observer_step(p_hat, tau_hat, p, u, L1, L2, a_tau, dt):
     p_next = arrs["p_hat"] + dt * (arrs["u"] - arrs["tau_hat"] + arrs["L1"] * innovation)
     tau_next = arrs["tau_hat"] + dt * (arrs["a_tau"] * arrs["tau_hat"] + arrs["L2"] * innovation)
     return p_next, tau_next
+    # END SOLUTION
+
+
+def longest_period(L1, L2, a_tau, dt):
+    """The longest control period ``dt`` (s) at which the explicit-Euler observer converges.
+
+    A second colleague runs the documented step (:func:`observer_step`, both updates from the
+    values at the start of the step) with a hand-tuned gain ``L = [L1, L2]`` on a joint with the
+    torque model ``a_τ`` at a period ``dt`` at which the estimate diverges (your numbers:
+    ``my_problem("ex03_observer_fix.longest_period")``). The step is affine in ``(p̂, τ̂)``; the
+    estimate converges for every period below the one you return and diverges for every
+    period above it.
+
+    Parameters
+    ----------
+    L1 : float
+        1/s, the gain on the momentum, > 0.
+    L2 : float
+        N m/(kg m²/s)/s, the gain on the torque.
+    a_tau : float
+        1/s, the torque model's entry of ``A_τ``, <= 0.
+    dt : float
+        s, the colleague's period (the estimate diverges at it).
+
+    Returns
+    -------
+    float
+        The longest stable period, s.
+    """
+    # BEGIN SOLUTION
+    # The estimation error x̃ = x - x̂ obeys x̃_next = (I + dt (A - L C)) x̃ (the data cancel), with
+    # A - L C = [[-L1, -1], [-L2, a_tau]]. Explicit Euler is stable iff |1 + dt λ| < 1 for each
+    # eigenvalue λ of A - L C (Re λ < 0), i.e. dt < -2 Re(λ) / |λ|².
+    lam = np.linalg.eigvals(np.array([[-float(L1), -1.0], [-float(L2), float(a_tau)]]))
+    return float(np.min(-2.0 * lam.real / np.abs(lam) ** 2))
     # END SOLUTION

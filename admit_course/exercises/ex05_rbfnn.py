@@ -1,4 +1,4 @@
-"""Exercise 05: the Gaussian RBF basis and one σ-modification weight update (paper §II-E, §III-B).
+"""Exercise 05: the Gaussian RBF basis, the σ-modification weight update, and its leak gain (paper §II-E, §III-B).
 
 Signs follow the course's corrected control law (notebooks/ERRATA.md, E5.4 and E5.5).
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["gaussian_basis", "weight_update"]
+__all__ = ["gaussian_basis", "weight_update", "smallest_leak"]
 
 
 def gaussian_basis(z, centres, widths):
@@ -111,4 +111,50 @@ def weight_update(W, S, e_v, theta, gamma, dt):
             raise ValueError(f"{name} must be > 0, got {val}")
     # eq. (40), corrected (errata E5.5): dW/dt = -Theta (S e_v^T + gamma W)
     return W - dt * theta * (np.outer(S, e_v) + gamma * W)
+    # END SOLUTION
+
+
+def smallest_leak(S, e_v, theta, W_max, T):
+    """The smallest σ-modification gain ``γ`` that keeps ``‖Ŵ‖`` within ``W_max`` for ``T`` s.
+
+    The arm is held still at one pose, so the regressor ``S`` is constant, and the velocity
+    sensor has a constant offset, so the velocity error the law sees is a constant ``e_v`` that
+    no learning removes. From ``Ŵ(0) = 0`` the law of eq. (40) (corrected, as
+    :func:`weight_update`) is stepped at 1 kHz (``dt = 1e-3`` s) for ``T`` s. Without the leak
+    (``γ = 0``) the weights grow without bound; return the smallest ``γ`` for which the largest
+    Frobenius norm ``‖Ŵ‖`` over the run is at most ``W_max`` (your numbers:
+    ``my_problem("ex05_rbfnn.smallest_leak")``).
+
+    Parameters
+    ----------
+    S : (l,) array_like
+        The basis vector ``S(z)`` at the pose.
+    e_v : (n,) array_like
+        The velocity error's offset, rad/s.
+    theta : float
+        Learning gain ``Θ`` > 0.
+    W_max : float
+        The bound on ``‖Ŵ‖`` (Frobenius norm).
+    T : float
+        s, the run's length.
+
+    Returns
+    -------
+    float
+        ``γ`` > 0.
+    """
+    # BEGIN SOLUTION
+    # Ŵ_k = -(S e_vᵀ / γ) (1 - (1 - dt Θ γ)^k): the norm rises monotonically to |S||e_v|/γ, so its
+    # largest value is the one at the end of the run, and it falls as γ grows: solve for γ.
+    from scipy.optimize import brentq
+
+    S, e_v = np.asarray(S, dtype=float), np.asarray(e_v, dtype=float)
+    dt = 1e-3
+    N = int(round(float(T) / dt))
+    steady = np.linalg.norm(S) * np.linalg.norm(e_v)
+
+    def excess(gamma):
+        return steady / gamma * (1.0 - (1.0 - dt * float(theta) * gamma) ** N) - float(W_max)
+
+    return float(brentq(excess, 1e-9, 0.999 / (dt * float(theta)), xtol=1e-14, rtol=1e-12))
     # END SOLUTION

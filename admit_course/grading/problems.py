@@ -66,6 +66,37 @@ def _payload(rng) -> dict:
                 period=round(float(rng.uniform(0.8, 1.6)), 2))          # s
 
 
+def _handle(rng) -> dict:
+    return dict(lever_cm=int(rng.integers(15, 61)),                      # cm, the handle's lever
+                direction=int(rng.choice([-1, 1])))                      # +1 accelerates the joint
+
+
+def _period(rng) -> dict:
+    # a hand-tuned gain: the error dynamics' poles at s^2 + 2 zeta w s + w^2 (zeta > 1: two real
+    # poles), on a joint with a stable torque model a_tau; the colleague's period is too long
+    zeta, w = float(rng.uniform(0.4, 1.6)), float(rng.uniform(300.0, 1500.0))
+    a_tau = -round(float(rng.uniform(0.0, 20.0)), 2)
+    L1 = round(2 * zeta * w + a_tau, 2)
+    L2 = round(-w * w - a_tau * L1, 1)
+    lam = np.linalg.eigvals(np.array([[-L1, -1.0], [-L2, a_tau]]))
+    limit = float(np.min(-2.0 * lam.real / np.abs(lam) ** 2))
+    return dict(L1=L1, L2=L2, a_tau=a_tau, dt=round(limit * float(rng.uniform(1.2, 2.0)), 6))
+
+
+def _leak(rng) -> dict:
+    # an arm held still at one pose (a constant regressor S of l nodes), a velocity sensor with a
+    # constant offset e_v on n joints, the learning gain theta, a bound on the weights
+    l, n = int(rng.integers(9, 26)), int(rng.integers(2, 4))
+    S = np.round(np.exp(-rng.uniform(0.0, 4.0, l)), 4)
+    e_v = np.round(rng.choice([-1, 1], n) * rng.uniform(0.002, 0.02, n), 4)
+    steady = float(np.linalg.norm(np.outer(S, e_v)))
+    theta = round(float(10 ** rng.uniform(1.0, 2.5)), 1)
+    T = round(float(rng.uniform(5.0, 20.0)), 1)
+    # a bound the weights of a leak-free law would pass within T (theta |S| |e_v| T)
+    W_max = round(float(theta * steady * T * rng.uniform(0.05, 0.5)), 4)
+    return dict(S=S, e_v=e_v, theta=theta, W_max=W_max, T=T)
+
+
 def _weights(rng) -> dict:
     return dict(rise_time=round(float(rng.uniform(0.01, 0.06)), 4),     # s
                 r=round(float(10 ** rng.uniform(-1, 1)), 4))            # (N m s)², R
@@ -125,17 +156,31 @@ def _steady(rng) -> dict:
 
 
 def _tuning(rng) -> dict:
-    return dict(J=round(float(rng.uniform(0.3, 0.45)), 3),              # kg m²
-                load=round(float(rng.uniform(0.4, 0.65)), 3),           # N m
-                e0=round(float(rng.choice([-1, 1]) * rng.uniform(0.15, 0.22)), 3),  # rad
-                settling_time=round(float(rng.uniform(0.38, 0.55)), 3))  # s, the window's end
+    # the drive: a velocity-loop gain k2 and a joint whose inertia puts that loop's bandwidth
+    # k2/J at 40-70 rad/s (fast against the position loop, slow enough to matter); a load a few
+    # per mille of k2 (N m), so a position gain that settles in the window holds it inside 6 mrad
+    k2 = float(rng.uniform(10.0, 18.0))
+    kw = dict(J=round(k2 / float(rng.uniform(40.0, 70.0)), 3),             # kg m²
+              k2=round(k2, 2),                                             # N m s/rad
+              load=round(k2 * float(rng.uniform(0.005, 0.01)), 3),         # N m
+              e0=round(float(rng.choice([-1, 1]) * rng.uniform(0.12, 0.2)), 3),  # rad
+              settling_time=round(float(rng.uniform(0.35, 0.7)), 3))       # s, the window's end
+    # the funnel's shape: its ratio sigma (near bound rho, far bound sigma rho) and a start rho0
+    # whose far bound holds e(0) with room
+    sigma = float(rng.choice([0.5, 1.0, 2.0, 5.0]))
+    kw["sigma"] = sigma
+    kw["rho0"] = round(abs(kw["e0"]) * max(1.0, 1.0 / sigma) * float(rng.uniform(1.4, 2.0)), 3)  # rad
+    return kw
 
 
 #: per graded exercise with a drawn problem: the drawing function (rng -> keyword arguments)
 PROBLEMS = {
     "ex01_noise.angle_jitter": _jitter,
     "ex02_payload.payload_mass": _payload,
+    "ex03_riccati_symbolic.closed_form_gain": _handle,
     "ex03_weights.riccati_weights": _weights,
+    "ex03_observer_fix.longest_period": _period,
+    "ex05_rbfnn.smallest_leak": _leak,
     "ex04_push.peak_bend": _bend,
     "ex05_centres.fewest_centres": _centres,
     "ex06_funnel.funnel_rate": _rate,

@@ -5,7 +5,12 @@ Tolerances: one step within 1e-12 + 1e-12 relative of the documented explicit-Eu
 on ``plants.observer_data``) the whole estimate within 1e-9 relative (to its largest value) of
 the documented observer's, and within 2 % of the push (plus 1 mN m) from 0.2 s after its onset.
 The step inputs, the arm's data seed and the push are drawn from the student id.
-Points: 2 + 1 + 2.
+Points: 2 + 1 + 2 (ungraded warm-up ``observer_step``).
+
+``longest_period`` (graded, diagnose): the documented observer with the student's colleague's gain
+(drawn from the student id) is run on ``plants.observer_data`` (3000 samples, pushed from the 100th) sampled at 0.97 and
+1.03 times the answer: it must settle (move by at most 10 mN m over the last 100 samples, the push being constant) at the first and
+diverge (``|τ̂| > 1e3`` N m) at the second. Points: 3.
 """
 import numpy as np
 
@@ -69,6 +74,56 @@ CASES = [
          close(reference_trajectory, rtol=1e-9, rel_to_max=True), driver="observer_run"),
     Case(OS, "closed loop: the estimate converges to the push", 2, closed_loop,
          satisfies(converges), driver="observer_run"),
+]
+
+
+# ----------------------------------------------------------------------------- the longest period
+LP = "ex03_observer_fix.longest_period"
+#: the periods tried around the answer: converges at (1 - MARGIN) times it, diverges at (1 + MARGIN)
+MARGIN = 0.03
+
+
+def estimate_at(inp, dt, steps=3000):
+    """The documented explicit-Euler observer (``plants.observer_reference_run``) with the
+    colleague's gain on both joints of ``plants.observer_data`` sampled at ``dt`` (``steps``
+    samples, the push from the 100th on: a lightly damped gain near its limit needs the samples)."""
+    d = plants.observer_data(seed=11, T=steps * dt, dt=dt, t_push=100 * dt, push=(1.0, -0.5))
+    gain = {k: np.full(2, float(inp[k])) for k in ("L1", "L2", "a_tau")}
+    with np.errstate(over="ignore", invalid="ignore"):
+        est = plants.observer_reference_run(d["p"], d["u"], dt=dt, **gain)
+    return est, d["tau_ext"]
+
+
+def period_brackets(inp, out):
+    try:
+        dt_max = float(out)
+    except (TypeError, ValueError):
+        return f"expected a number (s), got {str(out)[:100]}"
+    if not (0 < dt_max < 1.0):
+        return f"a period of {dt_max:g} s is not plausible"
+    est, _ = estimate_at(inp, (1 - MARGIN) * dt_max)
+    # the push is constant from 0.3 s on: a converging estimate settles (to the push, or near it
+    # for a stable torque model a_tau < 0, which leaves a steady bias)
+    late = est[-100:]
+    spread = float(np.max(np.ptp(late, axis=0))) if np.all(np.isfinite(late)) else np.inf
+    if not (spread <= 0.01):
+        return (f"at {(1 - MARGIN) * dt_max * 1e3:.4g} ms ({1 - MARGIN:g} x your answer) the estimate "
+                f"does not settle (it moves by {spread:.3g} N m over the last 100 samples)")
+    est, _ = estimate_at(inp, (1 + MARGIN) * dt_max)
+    if np.all(np.isfinite(est)) and np.max(np.abs(est)) <= 1e3:
+        return (f"at {(1 + MARGIN) * dt_max * 1e3:.4g} ms ({1 + MARGIN:g} x your answer) the estimate "
+                f"still converges: the limit is longer")
+    return None
+
+
+def my_period():
+    from admit_course.grading.problems import problem
+    return [problem(LP)]
+
+
+CASES += [
+    Case(LP, "your colleague's gain: converges just below your period, diverges just above", 3,
+         my_period, satisfies(period_brackets), kind="correct"),
 ]
 
 test_public = pytest_tests(CASES)

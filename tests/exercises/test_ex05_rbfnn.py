@@ -2,12 +2,18 @@
 
 Tolerances: ``gaussian_basis`` within 1e-12 + 1e-9 relative of
 ``exp(-cdist(z, centres)**2 / widths**2)`` (scipy); ``weight_update`` within 1e-12 + 1e-10
-relative of the einsum form of eq. (40) (sign corrected, errata E5.5). Points: 1 + 2 and 1 + 2.
+relative of the einsum form of eq. (40) (sign corrected, errata E5.5). Points: 1 + 2 and 1 + 2
+(both ungraded warm-ups).
+
+``smallest_leak`` (graded, design): the law of eq. (40) is stepped at 1 kHz from ``Ŵ = 0`` with
+the student's constant regressor and velocity offset (drawn from the student id): with the
+answer's ``γ`` the largest ``‖Ŵ‖`` over the run is at most ``W_max`` (plus 0.1 %), with a ``γ``
+2 % smaller it exceeds ``W_max``. Points: 3.
 """
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from admit_course.grading.cases import Case, close, pytest_tests
+from admit_course.grading.cases import Case, close, pytest_tests, satisfies
 from admit_course.grading.students import student_rng
 
 
@@ -53,6 +59,54 @@ CASES = [
          close(lambda W, theta, gamma, dt, **kw: W * (1 - dt * theta * gamma), rtol=1e-10)),
     Case(WU, "random inputs against the einsum form", 2, random_update,
          close(update_oracle, rtol=1e-10)),
+]
+
+
+
+# ----------------------------------------------------------------------------- the leak
+SL = "ex05_rbfnn.smallest_leak"
+#: the smaller gain tried: with (1 - SHORT) gamma the bound must be exceeded
+SHORT = 0.02
+
+
+def largest_norm(S, e_v, theta, gamma, T, dt=1e-3):
+    """max over the run of the Frobenius norm of Ŵ, the law of eq. (40) stepped from 0."""
+    S, e_v = np.asarray(S, float), np.asarray(e_v, float)
+    W = np.zeros((S.size, e_v.size))
+    push = np.einsum("i,j->ij", S, e_v)
+    peak = 0.0
+    for _ in range(int(round(T / dt))):
+        W = W - dt * theta * (push + gamma * W)
+        peak = max(peak, float(np.sqrt(np.sum(W * W))))
+    return peak
+
+
+def leak_bounds(inp, out):
+    try:
+        gamma = float(out)
+    except (TypeError, ValueError):
+        return f"expected a number, got {str(out)[:100]}"
+    if not (0 < gamma < 1.0 / (1e-3 * inp["theta"])):
+        return f"gamma = {gamma:g} is not in (0, 1/(dt theta)) (the explicit step is unstable beyond)"
+    args = dict(S=inp["S"], e_v=inp["e_v"], theta=inp["theta"], T=inp["T"])
+    peak = largest_norm(gamma=gamma, **args)
+    if not (peak <= inp["W_max"] * 1.001):
+        return f"with gamma = {gamma:.5g} the weights reach |W| = {peak:.5g} > W_max = {inp['W_max']:g}"
+    peak = largest_norm(gamma=(1 - SHORT) * gamma, **args)
+    if not (peak > inp["W_max"]):
+        return (f"with gamma {SHORT:.0%} smaller the weights stay within W_max too (|W| <= {peak:.5g}): "
+                "a smaller leak suffices")
+    return None
+
+
+def my_leak():
+    from admit_course.grading.problems import problem
+    return [problem(SL)]
+
+
+CASES += [
+    Case(SL, "your arm and offset: the weights stay within W_max, and not with 2 % less leak", 3,
+         my_leak, satisfies(leak_bounds), kind="correct"),
 ]
 
 test_public = pytest_tests(CASES)

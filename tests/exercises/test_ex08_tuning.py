@@ -1,8 +1,7 @@
 """Public test of exercise 08 (tune), ``admit_course/exercises/ex08_tuning.py``.
 
-The gains are simulated on the student's own joint (``J``, ``load``, ``e0`` drawn from the
-student id: ``problems.problem("ex08_tuning.funnel_gains")``, otherwise
-``admit_course.grading.plants.TUNING_PLANT``) for 3 s and must meet every line of
+The gains are simulated on the student's own joint and funnel (``J``, ``k2``, ``load``, ``e0``,
+``rho0``, ``sigma`` drawn from the student id: ``problems.problem("ex08_tuning.funnel_gains")``) for 3 s and must meet every line of
 ``plants.TUNING_SPEC`` (``plants.tuning_problems`` returns nothing), with the settling time in
 the student's window ``[settling_time − 0.05 s, settling_time]``. Points: 3.
 """
@@ -22,8 +21,8 @@ def meets_spec(J_scale=1.0, load_scale=1.0, side=1.0, window=True):
     ``window``, the settling time in the student's window, else only below ``TUNING_SPEC``'s."""
     def verify(inputs, outputs):
         for k, (inp, out) in enumerate(zip(inputs, outputs)):
-            plant = plants.with_plant(J=J_scale * inp["J"], d=load_scale * inp["load"],
-                                      e0=side * inp["e0"])
+            plant = plants.with_plant(J=J_scale * inp["J"], k2=inp["k2"], d=load_scale * inp["load"],
+                                      e0=side * inp["e0"], rho0=inp["rho0"], sigma=inp["sigma"])
             spec = dict(plants.TUNING_SPEC)
             if window:
                 spec["settling_time_s"] = inp["settling_time"]

@@ -4,7 +4,10 @@ Tolerances as the public tests: one step 1e-12 relative; in closed loop (another
 push, a slow drift, a stable torque model a_tau < 0 and a faster gain) the estimate within 1e-9
 (relative to its largest value) of the documented observer's; with the random-walk model
 (a_tau = 0, which has no steady bias on a constant push) within 2 % of the largest external
-torque (plus 1 mN m) from 0.5 s on. Points: 2 + 1 + 2 + 2.
+torque (plus 1 mN m) from 0.5 s on. Points: 2 + 1 + 2 + 2 (ungraded warm-up ``observer_step``).
+
+``longest_period`` (graded): the same bracket as the public test for two more colleagues' gains
+drawn from the student id (salts ``hidden-1``, ``hidden-2``). Points: 2 + 1.
 """
 import sys
 from pathlib import Path
@@ -12,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "exercises"))
-from test_ex03_observer_fix import (closed_loop, converges, random_steps, reference_trajectory,  # noqa: E402
-                                    scheme)
+from test_ex03_observer_fix import (LP, closed_loop, converges, period_brackets,  # noqa: E402
+                                    random_steps, reference_trajectory, scheme)
 
 from admit_course.grading.cases import Case, close, pytest_tests, raises, satisfies  # noqa: E402
 
@@ -50,6 +53,15 @@ CASES = [
     Case(OS, "closed loop, other arms and gains: converges to the external torque", 2,
          converging_loops, satisfies(converges), driver="observer_run"),
     Case(OS, "dt <= 0, shapes, NaN, a_tau > 0 raise ValueError", 2, bad, raises("ValueError")),
+]
+
+from admit_course.grading.problems import problem  # noqa: E402
+
+CASES += [
+    Case(LP, "another colleague's gain: converges below, diverges above", 2,
+         lambda: [problem(LP, salt="hidden-1")], satisfies(period_brackets), kind="correct"),
+    Case(LP, "a third colleague's gain: converges below, diverges above", 1,
+         lambda: [problem(LP, salt="hidden-2")], satisfies(period_brackets), kind="correct"),
 ]
 
 test_hidden = pytest_tests(CASES)

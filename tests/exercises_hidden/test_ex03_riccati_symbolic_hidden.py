@@ -1,8 +1,9 @@
 """INSTRUCTOR-ONLY-HIDDEN-TESTS for exercise 03 (derive).
 
-``L1`` and ``L2`` must be *symbolically* equal to the closed form (sympy shows the difference is
-0, possibly after the change of variables ``q = r w⁴``; asked in a separate process with a 20 s
-limit, ``admit_course.grading.symbolic.equal``, after a 30-digit numeric test at two points), and
+For the student's handle, ``L1`` and ``L2`` must be *symbolically* equal to the closed form
+(sympy shows the difference is 0, possibly after the change of variables ``q = r w⁴``; asked in
+a separate process with a 20 s limit, ``admit_course.grading.symbolic.equal``, after a 30-digit
+numeric test at two points); for a second handle drawn from the same id (salt ``hidden-1``),
 agree with scipy's ARE gain over a wide range (1e-8 relative). Points: 3 + 1.
 """
 import sys
@@ -16,12 +17,21 @@ from test_ex03_riccati_symbolic import SYMBOLS, matches, scipy_gain  # noqa: E40
 
 from admit_course.grading.cases import Case, pytest_tests, satisfies  # noqa: E402
 from admit_course.grading.codec import SympyTree  # noqa: E402
+from admit_course.grading.problems import problem  # noqa: E402
 from admit_course.grading.symbolic import equal  # noqa: E402
 
 _a = sp.Symbol("a", negative=True)
 _q, _r = sp.symbols("q r", positive=True)
-_L1 = _a + sp.sqrt(_a**2 + 2 * sp.sqrt(_q) / sp.sqrt(_r))
-REFERENCE = (_L1, -(sp.sqrt(_q / _r) + _a * _L1))
+
+
+def reference(lever_cm, direction):
+    """The closed form for a handle, written independently of the solution's form: with
+    ``l = lever_cm/100`` and ``b = direction l``, ``L1 = a + sqrt(a² + 2 l sqrt(q)/sqrt(r))`` and
+    ``L2 = p2/r = (l sqrt(q/r) + a L1) / b`` (the (1,1) and (2,2) equations combined)."""
+    ell = sp.Rational(int(lever_cm), 100)
+    b = int(direction) * ell
+    L1 = _a + sp.sqrt(_a**2 + 2 * ell * sp.sqrt(_q) / sp.sqrt(_r))
+    return L1, (ell * sp.sqrt(_q / _r) + _a * L1) / b
 CHECK_POINTS = [dict(a=-0.7, q=3.0, r=0.2), dict(a=-3.0, q=50.0, r=0.01)]
 #: q = r w^4 turns sqrt(q/r) into w^2: sympy then shows the usual equivalent forms equal
 _w = sp.Symbol("w", positive=True)
@@ -32,7 +42,7 @@ CHECK_SYMBOLS = dict(SYMBOLS, w={"positive": True})
 def symbolically_equal(inp, out):
     if not (isinstance(out, tuple) and len(out) == 2 and all(isinstance(x, SympyTree) for x in out)):
         return f"expected two sympy expressions (L1, L2), got {str(out)[:120]}"
-    for name, expr, ref in zip(("L1", "L2"), out, REFERENCE):
+    for name, expr, ref in zip(("L1", "L2"), out, reference(inp["lever_cm"], inp["direction"])):
         ok, msg = equal(expr.tree, ref, CHECK_SYMBOLS, CHECK_POINTS, SUBSTITUTIONS)
         if not ok:
             return f"{name}: {msg}"
@@ -47,9 +57,10 @@ def wide_points():
 
 CG = "ex03_riccati_symbolic.closed_form_gain"
 CASES = [
-    Case(CG, "symbolically equal to the closed form", 3, lambda: [{}],
+    Case(CG, "your handle: symbolically equal to the closed form", 3, lambda: [problem(CG)],
          satisfies(symbolically_equal, allow_nonfinite=True), kind="correct"),
-    Case(CG, "wide range of a, q, r against scipy", 1, lambda: [{}],
+    Case(CG, "another handle: a wide range of a, q, r against scipy", 1,
+         lambda: [problem(CG, salt="hidden-1")],
          satisfies(matches(wide_points(), scipy_gain), allow_nonfinite=True), kind="correct"),
 ]
 
@@ -57,4 +68,7 @@ test_hidden = pytest_tests(CASES)
 
 
 def test_the_reference_forms_agree():
-    assert sp.simplify(REFERENCE[1] + REFERENCE[0] ** 2 / 2) == 0
+    for lever_cm, direction in ((100, -1), (35, 1), (47, -1)):
+        L1, L2 = reference(lever_cm, direction)
+        b = direction * sp.Rational(lever_cm, 100)
+        assert sp.simplify(L2 - L1**2 / (2 * b)) == 0

@@ -2,7 +2,10 @@
 
 Tolerances as the public tests (1e-9 / 1e-10 relative); outputs must be finite, in [0, 1],
 and equivariant under a permutation of the nodes (exact to 1e-15). Points: 2 + 1 + 1 + 2 and
-2 + 2.
+2 + 2 (both ungraded warm-ups).
+
+``smallest_leak`` (graded): the public test's check for two more problems drawn from the
+student id (salts ``hidden-1``, ``hidden-2``). Points: 2 + 1.
 """
 import sys
 from pathlib import Path
@@ -10,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "exercises"))
-from test_ex05_rbfnn import basis_oracle, update_oracle  # noqa: E402
+from test_ex05_rbfnn import SL, basis_oracle, leak_bounds, update_oracle  # noqa: E402
 
 from admit_course.grading.cases import Case, close, pytest_tests, raises, satisfies  # noqa: E402
 from admit_course.grading.students import student_rng  # noqa: E402
@@ -65,6 +68,13 @@ CASES = [
     Case(WU, "50 nodes x 7 joints, random gains", 2, big_update, close(update_oracle, rtol=1e-10)),
     Case(WU, "theta, gamma, dt <= 0 or shape mismatch raise ValueError", 2, bad_update,
          raises("ValueError")),
+]
+
+from admit_course.grading.problems import problem  # noqa: E402
+
+CASES += [
+    Case(SL, "another arm and offset", 2, lambda: [problem(SL, salt="hidden-1")], satisfies(leak_bounds), kind="correct"),
+    Case(SL, "a third arm and offset", 1, lambda: [problem(SL, salt="hidden-2")], satisfies(leak_bounds), kind="correct"),
 ]
 
 test_hidden = pytest_tests(CASES)

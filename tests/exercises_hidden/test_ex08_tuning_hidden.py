@@ -1,8 +1,8 @@
 """INSTRUCTOR-ONLY-HIDDEN-TESTS for exercise 08 (tune).
 
-The specification (``plants.TUNING_SPEC``) on the student's joint 20 % heavier with a 20 %
-heavier load (settling within its 0.8 s), and the student's joint with a second settling window
-drawn from the same id (salt ``hidden-1``). Points: 2 + 2.
+The specification (``plants.TUNING_SPEC``, the settling time in the student's window) on the
+student's joint 20 % heavier with a 20 % heavier load, and the student's joint with a second
+settling window drawn from the same id (salt ``hidden-1``). Points: 2 + 2.
 """
 import sys
 from pathlib import Path
@@ -14,8 +14,8 @@ from admit_course.grading.cases import Case, pytest_tests  # noqa: E402
 from admit_course.grading.problems import problem  # noqa: E402
 
 CASES = [
-    Case(FG, "your joint 20 % heavier, with a 20 % heavier load", 2, lambda: [problem(FG)],
-         meets_spec(1.2, 1.2, window=False)),
+    Case(FG, "your joint 20 % heavier, with a 20 % heavier load: still in your window", 2,
+         lambda: [problem(FG)], meets_spec(1.2, 1.2)),
     Case(FG, "your joint with another settling window", 2, lambda: [problem(FG, salt="hidden-1")],
          meets_spec()),
 ]
