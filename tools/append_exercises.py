@@ -241,8 +241,8 @@ omega = (q / r) ** sp.Rational(1, 4)
 limit = [sp.simplify(sp.limit(L, a, 0, "-")) for L in (L1, L2)]
 print("a -> 0: L1 ->", limit[0], ", L2 ->", limit[1], "(sympy)")'''),
     "ex04_admittance.admittance_step": (
-        "One semi-implicit Euler step of `M_d ë + D_d ė + K_d e = τ_h` (eq. 19 with inertia and "
-        "damping, `e = q_r − q_d`, `τ_h = −τ̂_ext`), element-wise per joint, with `ValueError` "
+        "One semi-implicit Euler step of `M_d δ̈ + D_d δ̇ + K_d δ = τ_h` (eq. 19 with inertia and "
+        "damping, `δ = q_r − q_d`, `τ_h = −τ̂_ext`), element-wise per joint, with `ValueError` "
         "for non-physical parameters.",
         '''import numpy as np
 from admit_course.admittance.models import MassDamperSpringAdmittance
@@ -294,7 +294,7 @@ for zeta in (0.6, 1.0, 1.5):
     print(f"zeta={zeta:3.1f}: M_d = {M_d:.4f} kg m2, D_d = {D_d:.3f} N m s/rad -> settles at {settle:.3f} s "
           f"(asked {t_s} s), overshoot {over:.2f} % (theory {theory:.2f} %), e -> {e[-1]:.4f} rad = tau_h/K_d")'''),
     "ex05_rbfnn.gaussian_basis": (
-        "Implement the Gaussian basis of eq. (21), `s_i(z) = exp(−‖z − u_i‖² / σ_i²)`, for "
+        "Implement the Gaussian basis of eq. (21), `s_i(z) = exp(−‖z − u_i‖² / b_i²)` (widths `b_i`: the paper writes σ_i, the course keeps σ for the funnel), for "
         "centres `(l, m)` and widths `(l,)`.",
         '''import numpy as np
 from admit_course.control.rbfnn import rbf_features
@@ -523,7 +523,7 @@ print(f"Q_tau = {Q_tau:.4g}: observer gain L = {np.round(np.ravel(L), 2)}, "
     "ex04_push.peak_bend": (
         "Section 4 pushed the admittances for a long time. An operator's push is often short: "
         "`τ_h = tau` for `duration` seconds, then nothing. `peak_bend(M_d, D_d, K_d, tau, duration)` "
-        "predicts the largest `|e(t)|` of eq. (19) from rest over all `t ≥ 0`: how far the arm "
+        "predicts the largest `|δ(t)|` of eq. (19) from rest over all `t ≥ 0`: how far the arm "
         "gives way. It need not be `tau/K_d`, nor be reached while the push lasts.",
         """import numpy as np
 from admit_course.grading.problems import my_problem

@@ -4,7 +4,7 @@ Do not change the name, the inputs or the outputs of this function: the notebook
 ``check(...)`` cell and the instructor's grader call it by keyword.
 
 The paper's static model ``K_d (q_r − q_d) = τ̂_ext`` is the limit ``M_d, D_d → 0`` of
-``M_d ë + D_d ė + K_d e = τ_h`` with ``e = q_r − q_d``, integrated here by one
+``M_d δ̈ + D_d δ̇ + K_d δ = τ_h`` with the bend ``δ = q_r − q_d``, integrated here by one
 semi-implicit (symplectic) Euler step. The driving torque is ``τ_h = −τ̂_ext``: with eq. (4)'s
 sign (``M q̈ + C q̇ + G + τ_ext = τ``) the printed ``+τ̂_ext`` would move the arm *against* a
 push (the course's erratum E4.1, notebook 04); the course's
@@ -18,7 +18,7 @@ __all__ = ["admittance_step"]
 
 
 def admittance_step(e, ed, tau_h, M_d, D_d, K_d, dt):
-    """Advance the admittance ``M_d ë + D_d ė + K_d e = τ_h`` by one step ``dt``.
+    """Advance the admittance ``M_d δ̈ + D_d δ̇ + K_d δ = τ_h`` by one step ``dt``.
 
     Semi-implicit Euler, per joint (all arrays element-wise)::
 
@@ -29,7 +29,7 @@ def admittance_step(e, ed, tau_h, M_d, D_d, K_d, dt):
     Parameters
     ----------
     e, ed : (n,) array_like
-        Trajectory modification ``e = q_r − q_d`` (rad) and its rate (rad/s).
+        The bend ``δ = q_r − q_d`` (rad) and its rate (rad/s), as ``e`` and ``ed`` (the frozen names).
     tau_h : (n,) array_like
         Driving torque ``τ_h = −τ̂_ext`` (the estimated external torque with the sign of
         the force the operator applies), N m.

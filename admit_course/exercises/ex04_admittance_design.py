@@ -3,7 +3,7 @@
 Do not change the name, the inputs or the outputs of this function: the notebook's
 ``check(...)`` cell and the instructor's grader call it by keyword.
 
-The mass–damper–spring ``M_d ë + D_d ė + K_d e = τ_h`` of eq. (19) yields ``1/K_d`` rad per N m
+The mass–damper–spring ``M_d δ̈ + D_d δ̇ + K_d δ = τ_h`` of eq. (19) yields ``1/K_d`` rad per N m
 once a push has lasted; how it gets there — how heavy and how viscous the arm feels — is set by
 ``M_d`` and ``D_d``. A designer specifies the stiffness, the damping ratio and how fast the bend
 should settle; you turn that into ``M_d`` and ``D_d``.
@@ -20,7 +20,7 @@ __all__ = ["design_admittance"]
 def design_admittance(K_d, settling_time, zeta=1.0):
     """Virtual inertia and damping for stiffness ``K_d``, damping ratio ``ζ`` and settling time.
 
-    For a constant push ``τ_h`` (from rest) the bend ``e(t)`` must enter, and stay in, the band
+    For a constant push ``τ_h`` (from rest) the bend ``δ(t)`` must enter, and stay in, the band
     ``|e − τ_h/K_d| <= 0.05 |τ_h/K_d|`` exactly at ``t = settling_time`` (the 5 % settling time
     of the continuous-time step response), with damping ratio ``ζ = D_d / (2 √(K_d M_d))``.
 

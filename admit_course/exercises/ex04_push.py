@@ -4,8 +4,8 @@ Do not change the name, the inputs or the output of this function: the notebook'
 ``check(...)`` cell and the instructor's grader call it by keyword, with your own admittance and
 push (``admit_course.grading.problems.my_problem("ex04_push.peak_bend")``).
 
-The admittance ``M_d ë + D_d ė + K_d e = τ_h`` starts at rest; the operator pushes with a constant
-``τ_h = tau`` for ``duration`` seconds, then lets go. Predict the largest ``|e(t)|`` over all
+The admittance ``M_d δ̈ + D_d δ̇ + K_d δ = τ_h`` starts at rest; the operator pushes with a constant
+``τ_h = tau`` for ``duration`` seconds, then lets go. Predict the largest ``|δ(t)|`` over all
 ``t >= 0`` — the furthest the arm gives way. Mind that it need not be reached while the push
 lasts, nor be ``tau/K_d``. The check simulates the admittance exactly.
 """

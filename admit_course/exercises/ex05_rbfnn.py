@@ -15,7 +15,7 @@ __all__ = ["gaussian_basis", "weight_update", "smallest_leak"]
 def gaussian_basis(z, centres, widths):
     """Gaussian basis vector ``S(z)``, eq. (21).
 
-    ``s_i(z) = exp(−(z − u_i)ᵀ (z − u_i) / σ_i²)`` for ``i = 1 … l``.
+    ``s_i(z) = exp(−(z − u_i)ᵀ (z − u_i) / b_i²)`` for ``i = 1 … l``.
 
     Parameters
     ----------
@@ -24,7 +24,7 @@ def gaussian_basis(z, centres, widths):
     centres : (l, m) array_like
         Centres ``u_i``, one per row.
     widths : (l,) array_like
-        Widths ``σ_i`` (the paper calls them variances), > 0.
+        Widths ``b_i`` (the paper writes σ_i and calls them variances), > 0.
 
     Returns
     -------
