@@ -28,9 +28,6 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-
 
 #: notebooks whose prose still quotes numbers no output prints: {notebook: count}
 NOT_YET: dict[str, int] = {
-    # section 15's summary: "3.4× larger steady error", "0.3–3.5 % of ρ∞" are ratios of printed
-    # numbers, not printed themselves
-    "08_tracking_experiment.ipynb": 2,
     # section 1: the waving shoulder's peak speed (5.5 rad/s) is computed in notebook 09, not here
     "10_full_arm.ipynb": 1,
 }
