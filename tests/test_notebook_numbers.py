@@ -28,8 +28,6 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("[0-
 
 #: notebooks whose prose still quotes numbers no output prints: {notebook: count}
 NOT_YET: dict[str, int] = {
-    # section 1: the waving shoulder's peak speed (5.5 rad/s) is computed in notebook 09, not here
-    "10_full_arm.ipynb": 1,
 }
 
 _NUM = re.compile(r"(?<![\w.])([−-]?\d+(?:\.\d+)?)(?![\w.]*\d)")

@@ -22,7 +22,9 @@ observer's discretisation, the controllers' gains and the metrics are tuned for 
 in a configuration would be silently ignored.
 
 Numbers: a TOML integer is accepted where a float is expected (and converted); a float where an
-integer is expected is not. ``"joints"``-long lists have one value per active joint (``active``).
+integer is expected is not. A float is 0 or of magnitude 1e-15 to 1e12 in its key's unit
+(:data:`MAGNITUDE`): ``force = [0, 0, -1e308]`` or ``M_d = 1e-308`` is refused naming the key,
+before the loop's products of it overflow. ``"joints"``-long lists have one value per active joint (``active``).
 Paths of recordings are relative to the repository root (:data:`admit_course.experiments.REPO_ROOT`).
 
 Keys marked *unused* are accepted because the shipped file has them (the capstone's file keeps
@@ -279,10 +281,15 @@ def _teleop_schema() -> dict:
         },
         "sensitivity": {"mismatch": Key("floats", doc="catalogue mass bounds (com: 0.1 m per unit)", ge=0, lt=1),
                         "duration": f("s", gt=0)},
+        "bandwidth": {"omega": Key("floats", doc="rad/s, the observer's bandwidths of the study", gt=0),
+                      "duration": f("s, each run (past the steady window)", gt=0)},
         "ablation": {"duration": f("s", gt=0), "rho_inf": Key("floats", doc="rad, the sweep", gt=0),
                      "theta_off": f("adaptation gain of the row without learning", gt=0),
                      "contact_force": vec("N, the sustained push", length=3),
-                     "contact_cutoff": f("rad/s, its tau_hat low-pass", gt=0)},
+                     "contact_cutoff": f("rad/s, its tau_hat low-pass", gt=0),
+                     "contact_k1_scale": Key("floats", doc="factors of k1 in the contact study's moving rows", gt=0),
+                     "contact_still": Key("bool", doc="a contact study row with the operator holding still"),
+                     "contact_measurable": f("fraction: a change of max |e| this large is measurable", gt=0, lt=1)},
         "animation": {"fps": f("", default=15.0, gt=0, le=60), "width": Key("int", default=960, ge=16, le=4096),
                       "height": Key("int", default=540, ge=16, le=4096), "gif_fps": f("", default=8.0, gt=0, le=50),
                       "gif_width": Key("int", default=480, ge=16, le=4096)},
@@ -292,6 +299,7 @@ def _teleop_schema() -> dict:
             "unpushed_bend_max": f("rad", gt=0), "unpushed_bend_max_noisy": f("rad", gt=0),
             "return_max": f("rad", gt=0), "return_max_noisy": f("rad", gt=0),
             "steady_error_max_pct": f("%", gt=0), "gripper_travel_min": f("m", gt=0),
+            "weight_growth_max": f("fraction, growth of ||W|| over the last quarter of a run", gt=0),
             "joint_travel_min": f("rad", gt=0), "joints_moving_min": Key("int", ge=1),
         },
     }
@@ -472,6 +480,13 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+#: the magnitudes a number of a configuration may have (0 aside), in the key's SI unit: the shipped
+#: files span 1e-12 (a learning rate switched off) to 1.6e3 (a computed-torque gain), and the loop
+#: multiplies and divides such values (gains by errors, forces by lever arms, 1/M_d, squared rates),
+#: which stays far from float64's overflow (1.8e308) and underflow only inside this window
+MAGNITUDE = (1e-15, 1e12)
+
+
 def _bounds(key: Key, v: float) -> str | None:
     if math.isnan(v):
         return "is NaN"
@@ -481,6 +496,10 @@ def _bounds(key: Key, v: float) -> str | None:
                           ("< ", key.lt, lambda a, b: a < b), ("<= ", key.le, lambda a, b: a <= b)):
         if bound is not None and not ok(v, bound):
             return f"must be {op}{bound:g}"
+    if math.isfinite(v) and v != 0 and not MAGNITUDE[0] <= abs(v) <= MAGNITUDE[1]:
+        zero = "" if _bounds(Key(key.kind, gt=key.gt, ge=key.ge, lt=key.lt, le=key.le), 0.0) else "0 or "
+        return (f"must be {zero}of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g} (the loop's products of such a value "
+                f"would overflow or underflow float64)")
     return None
 
 
@@ -705,6 +724,8 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 problems.append(f"{sec}.nodes_q = {nq}, {sec}.nodes_qd = {nqd} with {n} active joints give the C "
                                 f"network {nq}^{n} x {nqd}^{n} = {nodes:.3g} centres (about {gib:.3g} GiB), more than "
                                 f"{MAX_NETWORK_NODES:,} (MAX_NETWORK_NODES): lower them")
+            else:
+                _check_network_grid(cfg, sec, n, problems)
     if experiment in ("robustness", "ablation"):
         _check_base(g("base"), experiment, problems)
     if experiment == "tracking":
@@ -772,6 +793,24 @@ def _cross_checks(cfg: dict, experiment: str, problems: list) -> None:
                 rel = f"data/kinect/{name}.csv"
                 if _check_recording(rel, "recording.name", problems):
                     _check_duration_in_recording(rel, g("recording.rate"), duration, problems)
+
+
+def _check_network_grid(cfg: dict, sec: str, n: int, problems: list) -> None:
+    """The network's grid as the run will lay it (:func:`admit_course.control.adaptive.check_grid`):
+    degenerate grids (identical nodes, a span or width beyond float64) are refused here, before
+    any output is touched, with the key's section named."""
+    net = _get(cfg, sec)
+    if not isinstance(net, dict) or not all(k in net for k in ("q_low", "q_high", "qd_max", "nodes_q", "nodes_qd")):
+        return
+    if not (isinstance(net["q_low"], list) and len(net["q_low"]) == n):
+        return     # its shape is reported by the key's own check
+    from admit_course.control.adaptive import check_grid
+
+    try:
+        check_grid(net["q_low"], net["q_high"], net["qd_max"], net["nodes_q"], net["nodes_qd"],
+                   net.get("width_scale", 1.0))
+    except ValueError as exc:
+        problems.append(f"{sec}: {exc}")
 
 
 def _observer_names(cfg: dict, problems: list) -> None:
@@ -849,7 +888,7 @@ def _check_base(base, experiment: str, problems: list) -> None:
         return
     valid = ", ".join(repr(b) for b in BASES)
     if not base.endswith(".toml"):
-        problems.append(f"base = {base!r}: a {experiment} configuration can be based on {valid} (or the path of a "
+        problems.append(f"base = {base!r}: {'an' if experiment[:1] in 'aeiou' else 'a'} {experiment} configuration can be based on {valid} (or the path of a "
                         f".toml configuration of it), not {base!r}")
         return
     from admit_course.experiments import load_config
