@@ -200,14 +200,9 @@ def _load(path, name):
     return mod
 
 
-#: graded exercises the package implements too, because the course itself runs on it: the
-#: diagnosis's corrected step is the course's observer step, the corrected eq. (40) is the
-#: proposed controller's weight step. The grader's copy stubs them (delegating earns nothing);
-#: the student release ships them, readable.
-SHIPPED_EQUIVALENTS = {
-    "ex03_observer_fix.observer_step": "admit_course.estimation.observer:observer_step",
-    "ex05_rbfnn.weight_update": "admit_course.control.law:weight_step",
-}
+#: graded exercises the package implements too, because the course itself runs on it (none: the
+#: corrected observer step and eq. (40)'s step are ungraded warm-ups)
+SHIPPED_EQUIVALENTS: dict[str, str] = {}
 
 
 def test_release_runs_the_package_whole(release):

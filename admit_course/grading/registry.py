@@ -78,13 +78,15 @@ ex02_momentum.momentum_input             | 02 | warm-up   | Input of the momentu
 ex02_payload.payload_mass                | 02 | identify  | Identify: the payload from a run | eqs. (4)-(5), a pendulum's momentum
 ex03_observer.riccati_gain               | 03 | warm-up   | Per-joint Riccati observer gain | eqs. (15)-(17)
 ex03_weights.riccati_weights             | 03 | tune      | Tune: the Riccati weight for a rise time | eqs. (15)-(17), step response
-ex03_observer_fix.observer_step          | 03 | diagnose  | Diagnose: a momentum observer that diverges | eqs. (13)-(14), explicit Euler
+ex03_observer_fix.observer_step          | 03 | warm-up   | Fix a momentum observer's step | eqs. (13)-(14), explicit Euler
+ex03_observer_fix.longest_period         | 03 | diagnose  | Diagnose: the control period at which an observer diverges | eqs. (13)-(15), explicit Euler's stability
 ex03_riccati_symbolic.closed_form_gain   | 03 | derive    | Derive: the closed-form Riccati gain | eqs. (15)-(17) with A_tau = a != 0, sympy
 ex04_admittance.admittance_step          | 04 | warm-up   | One admittance step | eq. (19), mass-damper-spring
 ex04_admittance_design.design_admittance | 04 | design    | Design: an admittance's feel | eq. (19), stiffness and settling time
 ex04_push.peak_bend                      | 04 | predict   | Predict: the largest bend a short push causes | eq. (19), a pulse response
 ex05_rbfnn.gaussian_basis                | 05 | warm-up   | Gaussian RBF basis | eq. (21)
-ex05_rbfnn.weight_update                 | 05 | implement | One sigma-modification weight update | eq. (40)
+ex05_rbfnn.weight_update                 | 05 | warm-up   | One sigma-modification weight update | eq. (40)
+ex05_rbfnn.smallest_leak                 | 05 | design    | Design: the leak that bounds a drifting network | eq. (40) under a persistent error
 ex05_centres.fewest_centres              | 05 | design    | Design: the fewest RBF centres for an accuracy | eqs. (20)-(21), least squares
 ex06_performance.performance_bound       | 06 | warm-up   | Performance function rho(t) | eq. (26)
 ex06_performance.transformed_error       | 06 | warm-up   | Transformed error eta = P(e/rho) | eqs. (28), (30)
@@ -127,10 +129,10 @@ MODULES: tuple[str, ...] = tuple(dict.fromkeys(e.module for e in EXERCISES.value
 
 #: the package's own implementation of each exercise ("module:qualname"); see the module docstring
 PACKAGE_REFERENCES: dict[str, tuple[str, ...]] = {
-    "ex03_observer_fix.observer_step": ("admit_course.estimation.observer:observer_step",),
+    "ex03_observer_fix.longest_period": (),
     "ex03_riccati_symbolic.closed_form_gain": (),
     "ex04_admittance_design.design_admittance": (),
-    "ex05_rbfnn.weight_update": ("admit_course.control.law:weight_step",),
+    "ex05_rbfnn.smallest_leak": (),
     "ex08_tuning.funnel_gains": (),
     "ex01_noise.angle_jitter": (),
     "ex02_payload.payload_mass": (),
@@ -155,9 +157,11 @@ WARMUP_REFERENCES: dict[str, tuple[str, ...]] = {
                                        "admit_course.teleop.geometry:_wrist_k"),
     "ex02_momentum.momentum_input": ("admit_course.estimation.observer:momentum_input",),
     "ex03_observer.riccati_gain": ("admit_course.estimation.observer:observer_gain",),
+    "ex03_observer_fix.observer_step": ("admit_course.estimation.observer:observer_step",),
     "ex04_admittance.admittance_step": ("admit_course.admittance.models:MassDamperSpringAdmittance.step",),
     "ex05_rbfnn.gaussian_basis": ("admit_course.control.rbfnn:rbf_features",
                                   "admit_course.control.rbfnn:RBFBasis.features"),
+    "ex05_rbfnn.weight_update": ("admit_course.control.law:weight_step",),
     "ex06_performance.performance_bound": ("admit_course.control.performance:Funnel.rho",
                                            "admit_course.control.performance:Funnel.derivatives"),
     "ex06_performance.transformed_error": ("admit_course.control.performance:transform",),
