@@ -220,13 +220,11 @@ EQUIVALENT = dict(
             return (P @ C.T / rr).ravel(), P
     ''',
     ex03_riccati_symbolic__closed_form_gain='''
-        def closed_form_gain():
-            p1, p2, p3 = sp.symbols("p1 p2 p3")
-            P = sp.Matrix([[p1, p2], [p2, p3]])
-            A, C = sp.Matrix([[0, -1], [0, a]]), sp.Matrix([[1, 0]])
-            x = sp.Symbol("x", positive=True)               # L1 = p1 / r
-            L1 = sp.solve(sp.Eq(x**2 / 2 - a * x, sp.sqrt(q) / sp.sqrt(r)), x)[0]
-            return L1, -(sp.sqrt(q / r) + a * L1)
+        def closed_form_gain(lever_cm, direction):
+            b = sp.Integer(direction) * sp.Rational(lever_cm, 100)
+            # (L1**2/2 - a L1)**2 = b**2 q / r; P > 0 takes the root above a, over one denominator
+            L1 = (a * sp.sqrt(r) + sp.sqrt(a**2 * r + 2 * abs(b) * sp.sqrt(q * r))) / sp.sqrt(r)
+            return L1, sp.expand(L1**2) / (2 * b)
     ''',
 )
 
@@ -644,28 +642,19 @@ def test_delegating_to_the_package_earns_nothing(run, tmp_path, cases):
                     (math.inf if ts != ts else ts)
         ''',
         ex09_friction__fit_friction='''
-            def fit_friction(qd, residual, v_s, min_speed=0.0):
+            def fit_friction(qd, residual, v_s, dt, observer_rate):
                 from admit_course.estimation.corrections import identify_friction
-                fit = identify_friction(qd, residual, v_s, min_speed)
+                fit = identify_friction(qd, residual, v_s)          # the course's fit, lag ignored
                 return (np.array(fit.friction.viscous), np.array(fit.friction.coulomb), np.array(fit.bias))
         ''',
     )
     files = {k: stub_source(v) for k, v in deleg.items()}   # whatever does not delegate is a stub
     files["ex08_metrics.py"] = prepend(files["ex08_metrics.py"], "import math\n")
     sub = write(tmp_path / "delegating", files)
-    # without protection the delegation would be right: it runs the course's own code
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("_deleg_ex05", sub / "ex05_rbfnn.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    wu = next(c for c in cases if c.exercise == "ex05_rbfnn.weight_update" and c.kind == "correct")
-    kw = case_inputs_of(wu)
-    assert np.allclose(mod.weight_update(**kw), exercise_function("ex05_rbfnn.weight_update")(**kw))
-    # ... but the public tests and check() stub the reference during the call
-    with pytest.raises(NotImplementedError, match="course's own implementation"):
-        run_inprocess(wu, mod.weight_update)
-    # ... and the grader's package has none of them
+    # no graded exercise is a function of the package (each is a problem of its own student's),
+    # so what a submission can delegate to answers warm-ups only, which the grader does not grade
+    assert not any(PACKAGE_REFERENCES[e] for e in EXERCISES)
+    # ... and the nearest the package has (the friction fit without the observer's lag) is wrong
     g = run.grade(sub)
     assert g.score == 0, ({k: v for k, v in g.per_exercise.items() if v[0]}, failing(g, 5))
 
@@ -1460,8 +1449,9 @@ def test_cpu_burner_gets_at_most_its_cpu_share():
 
 def test_closed_loop_runs_in_the_grader(cases, tmp_path):
     """Patching the closed-loop driver in the student's process changes no verdict: the loop
-    runs in the grader, calling the student's step through the protocol."""
-    mine = [c for c in cases if c.exercise == "ex03_observer_fix.observer_step"]
+    runs in the grader, calling the student's step through the protocol. The closed-loop cases
+    are the observer warm-up's (ungraded in a course run; graded here, asked for by name)."""
+    mine = load_cases(hidden=True, exercise="ex03_observer_fix.observer_step")
     assert any(c.driver for c in mine)
     full = sum(c.points for c in mine)
     sol = solutions()
