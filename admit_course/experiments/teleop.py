@@ -40,10 +40,11 @@ is the URDF the model is built from: no payload, no friction, no mismatch); ``no
 uncertain plant, the catalogue model and a tare); ``payload`` / ``payload_noisy`` (the uncertain
 plant with the remedy); the ablation rows ``ablation_<row>``; the ρ∞ sweep ``sweep_<ctl>_<rho>``;
 the contact study ``contact_<condition>_<with|without>_tau_hat_<contact|free>``; the sensitivity table
-``sensitivity_<pct>_<with|without>``; the observer's bandwidth against noise ``bandwidth_<omega>_<nominal|nominal_noisy>``. Every run goes through one function, :func:`run_and_save` (simulate,
-save, measure), one after the other in this process or, with ``--scheduler`` (or from ``reproduce``), as
-tasks of the study runner :func:`admit_course.loop.studies.map_runs` on a dask cluster: the same files
-and numbers either way.
+``sensitivity_<pct>_<with|without>``; the observer's bandwidth against noise
+``bandwidth_<omega>_<nominal|nominal_noisy>``. Every run goes through one function,
+:func:`run_and_save` (simulate, save, measure), one after the other in this process or, with
+``--scheduler`` (or from ``reproduce``), as tasks of the study runner
+:func:`admit_course.loop.studies.map_runs` on a dask cluster: the same files and numbers either way.
 Writes ``teleop.png``, the animation (MP4 and GIF), an interactive 3-D replay (``teleop_replay.html``,
 meshcat, offline) and ``metrics.json`` with ``acceptance``:
 each line a boolean with its value; ``--check`` makes the command exit 1 when one is false.
