@@ -163,16 +163,17 @@ def same_step(block, dt: float, role: str, stepper: str, remedy: str) -> None:
 #: bytes one logged step of one run holds per active joint, by experiment: every array of the
 #: SimResults a full ``reproduce`` saved (``t`` and every signal, as loaded), over their steps and
 #: active joints, the largest run of each (2-joint experiments 236-380 B a step, the 7-joint
-#: fullarm and teleop 1214-1270 B); ``robustness`` runs Experiment B's tracking runs
-LOG_BYTES_PER_JOINT_STEP = {"demo": 118, "tracking": 162, "ablation": 162, "robustness": 162, "fullarm": 174,
+#: teleop capstone 1270 B); ``robustness`` runs Experiment B's tracking runs
+LOG_BYTES_PER_JOINT_STEP = {"demo": 118, "tracking": 162, "ablation": 162, "robustness": 162,
                             "observers": 174, "teleop": 182, "admittance": 190}
 #: the same for an experiment the table does not name: the largest measured, rounded up
 LOG_BYTES_PER_JOINT_STEP_OTHER = 192
 #: a bound on the wall-clock seconds one plant step of an experiment costs on one core, start-up,
 #: compilation, figures and files included: the tracking experiment's 9 runs of 2 s (18,000 steps)
 #: took 66.7 s (numba) and 71.4 s (numpy) on a 2-core machine at a load average of 11-13, 3.7 and
-#: 4.0 ms a step; the 7-joint fullarm experiment's 3 runs of 5.1 s took 44.5 s, 2.9 ms a step (idle,
-#: the closed loop steps in about 0.2 ms)
+#: 4.0 ms a step; the 7-joint teleop capstone's 50 runs (209.9 s simulated, identification, animation
+#: and replay included) took 398 s, 1.9 ms a step, at a load average of 9-14 (the closed loop alone
+#: steps in about 0.2 ms)
 SECONDS_PER_STEP = 4e-3
 #: what each RBF centre of the controller's networks adds to a step (s): the controller's step alone
 #: costs 22 ns a centre at 160,400 centres (3.5 ms a step), a whole tracking run there 8.9 ms a step

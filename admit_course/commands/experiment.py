@@ -55,7 +55,7 @@ def runs_held(mod, config: dict) -> int:
 
 #: runs one command of each experiment makes with its shipped configuration (counted from the
 #: saved runs of a full ``reproduce``); robustness makes its configuration's ``runs`` (``--runs``)
-RUNS_MADE = {"tracking": 9, "admittance": 13, "ablation": 26, "observers": 18, "fullarm": 3, "teleop": 30}
+RUNS_MADE = {"tracking": 9, "admittance": 13, "ablation": 26, "observers": 18, "teleop": 50}
 
 
 def runs_made(name: str, mod, config: dict) -> int:
