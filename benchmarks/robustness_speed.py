@@ -6,12 +6,17 @@ Experiment B's loop on a randomly perturbed plant) are computed twice:
 
 1. ``serial``: ``[one_run(task) for task in tasks]`` in this process;
 2. ``cluster``: :func:`~admit_course.experiments.robustness.map_runs` on a ``LocalCluster`` of
-   ``--workers`` single-threaded processes (the experiment's default). The cluster's start
-   (processes spawned, the package imported in each) is timed on its own and reported beside the
-   runs' time, and the speed-up is given both without and with it.
+   ``--workers`` single-threaded processes (the experiment's default).
 
-Both compute the same rows (checked). Each side's first run also loads the compiled kernels
-(numba's cache) in its process; that is part of both times. Prints the times, the runs per second
+Each side is warmed first, untimed, the same way: one run (the first task) in each process that
+computes runs (this one for the serial loop, every worker of the cluster), which imports the
+package, loads the compiled kernels (numba's cache) and conditions the recording into the
+reference once per process (:func:`admit_course.teleop.pipeline.teleop_reference` keeps it). The
+timed part is then the runs themselves on warm processes. The cluster's start and warm-up and the
+serial warm-up are timed on their own and printed, and the speed-up is given both without them and
+with them (each side's warm-up added; the cluster's start too).
+
+Both compute the same rows (checked). Prints the times, the runs per second
 and the speed-up ``serial / cluster`` with PASS/UNMET against the target (>= 1.7 on 2 cores).
 Plain ``time.perf_counter``; nothing is asserted (tests never assert on wall time), and on a
 loaded machine the numbers are lower.
@@ -21,6 +26,7 @@ loaded machine the numbers are lower.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -48,6 +54,9 @@ def main(argv=None) -> int:
     duration = tasks[0]["settings"]["duration"]
 
     t0 = time.perf_counter()
+    R.one_run(tasks[0])                                                  # the warm-up of this process
+    t_warm = time.perf_counter() - t0
+    t0 = time.perf_counter()
     serial = [R.one_run(t) for t in tasks]
     t_serial = time.perf_counter() - t0
 
@@ -56,7 +65,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     with R.client(workers=args.workers) as c:
         c.wait_for_workers(args.workers)
-        c.run(lambda: __import__("admit_course.experiments.tracking"))   # the package imported in each worker
+        c.run(R.one_run, tasks[0])                                       # the same warm-up in every worker
         t_start = time.perf_counter() - t0
         t1 = time.perf_counter()
         futures = c.map(R.one_run, tasks, pure=False)
@@ -67,13 +76,15 @@ def main(argv=None) -> int:
         t_cluster = time.perf_counter() - t1
     same = serial == cluster
     speed = t_serial / t_cluster
-    speed_all = t_serial / (t_cluster + t_start)
-    print(f"{args.runs} runs of {duration:g} s (robustness experiment's draws), {args.workers} workers")
-    print(f"serial loop     : {t_serial:7.2f} s  ({args.runs / t_serial:5.2f} runs/s)")
-    print(f"LocalCluster    : {t_cluster:7.2f} s  ({args.runs / t_cluster:5.2f} runs/s); cluster start {t_start:.2f} s")
+    speed_all = (t_serial + t_warm) / (t_cluster + t_start)
+    print(f"{args.runs} runs of {duration:g} s (robustness experiment's draws), {args.workers} workers; "
+          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"serial loop     : {t_serial:7.2f} s  ({args.runs / t_serial:5.2f} runs/s); warm-up {t_warm:.2f} s")
+    print(f"LocalCluster    : {t_cluster:7.2f} s  ({args.runs / t_cluster:5.2f} runs/s); "
+          f"cluster start and warm-up {t_start:.2f} s")
     print(f"same rows       : {same}")
-    print(f"speed-up        : {speed:.2f}x without the cluster's start, {speed_all:.2f}x with it "
-          f"(target >= {TARGET}: {'PASS' if speed >= TARGET else 'UNMET'})")
+    print(f"speed-up        : {speed:.2f}x on warm processes (target >= {TARGET}: "
+          f"{'PASS' if speed >= TARGET else 'UNMET'}), {speed_all:.2f}x with each side's start and warm-up")
     return 0 if same else 1
 
 

@@ -1,8 +1,9 @@
 """``reproduce`` on a dask cluster computes what a serial run computes, bit for bit.
 
-A reduced job (the demo and the robustness study, short) runs once in this process one part after
-the other and once on a LocalCluster of two processes (the demo one task, the study's runs tasks of
-their own on the same cluster); every saved signal and every number of every ``metrics.json``,
+A reduced job (the demo, Experiments B and C and the robustness study, short) runs once in this
+process one part after the other and once on a LocalCluster of two processes (the demo one task,
+each experiment's runs tasks of their own on the same cluster, Experiment C's friction-model run
+after the identification it needs); every saved signal and every number of every ``metrics.json``,
 ``runs.csv`` and result JSON must be equal. The only values allowed to differ are wall-clock times
 (the demo's real-time factor), the SHA-256 of each ``.npz`` file (a zip archive stamps its entries
 with the time they were written) and the study's ``workers`` (the processes it was given: one
@@ -22,12 +23,19 @@ from admit_course.notebook import override
 WALL_CLOCK = {"real_time_factor", FINGERPRINT, "workers"}
 
 
+#: the parts of the reduced job
+PARTS = ["demo", "admittance", "robustness", "tracking"]
+
+
 def reduced_job(out: Path):
-    names = ["demo", "robustness"]
-    configs = {n: experiments.load_config(n) for n in names if n != "demo"}
+    configs = {n: experiments.load_config(n) for n in PARTS if n != "demo"}
     configs["robustness"] = override(configs["robustness"], duration=0.6, t_steady=0.3)
-    extra = {"demo": {"duration": 1.5}, "robustness": {"runs": 4}}
-    return R.parts(out, configs, names, full=False, extra=extra)
+    # Experiment C in 1.2 s: the push from 0.3 s to 0.6 s, its return checked from 0.9 s
+    configs["admittance"] = override(configs["admittance"], duration=1.2, force={"t_start": 0.3, "t_end": 0.6},
+                                     metrics={"steady_window": [0.45, 0.6], "rise_window": 0.2, "return_delay": 0.3},
+                                     remedies={"tare": [0.05, 0.25], "identification_duration": 1.2})
+    extra = {"demo": {"duration": 1.5}, "robustness": {"runs": 4}, "tracking": {"duration": 0.3}}
+    return R.parts(out, configs, PARTS, full=False, extra=extra)
 
 
 def _strip(x):
@@ -77,9 +85,10 @@ def serial_and_parallel(tmp_path_factory):
 
 def test_parallel_job_equals_serial_job_bit_for_bit(serial_and_parallel):
     a, b, serial, parallel, done = serial_and_parallel
-    assert sorted(done) == sorted(["demo", "robustness"] * 2)
+    assert sorted(done) == sorted(PARTS * 2)
     assert _strip(serial) == _strip(parallel)
     assert any(a.rglob("*.npz")) and (a / "robustness" / "runs.csv").is_file()
+    assert (a / "admittance" / "friction_model.npz").is_file() and (a / "tracking" / "runs" / "proposed.npz").is_file()
     assert differences(a, b) == []
 
 
@@ -117,3 +126,14 @@ def test_only_names_unknown_parts(tmp_path, capsys):
     assert "--only: unknown part(s) 'nosuch'" in err and "demo" in err
     assert main(["reproduce", "--out", str(tmp_path), "--serial", "--workers", "2", "--quiet"]) == 2
     assert "--serial runs in this process" in capsys.readouterr().err
+
+
+def test_serial_runs_every_part_in_this_process():
+    """--serial asks each part for its runs here: the observer benchmark by ``serial``, a study
+    that only takes a cluster's size by one process, an experiment without a scheduler by nothing."""
+    from admit_course.experiments import admittance, observers, robustness, tracking
+
+    assert R.serial_arguments(observers.run) == {"serial": True}
+    assert R.serial_arguments(robustness.run) == {"workers": 1}
+    assert R.serial_arguments(admittance.run) == R.serial_arguments(tracking.run) == {}
+    assert all(R._is_study(m) for m in (admittance, observers, robustness, tracking))

@@ -3,10 +3,11 @@
 The job's parts (the demo and each experiment of :func:`admit_course.experiments.available`) are
 `dask.distributed <https://distributed.dask.org>`_ tasks on one cluster: a ``LocalCluster`` of
 ``--workers`` single-threaded processes (default: one per core), or an existing cluster
-(``--scheduler ADDRESS``). A study whose ``run`` takes a ``scheduler`` (the ablation, the
-robustness study) spreads its own runs over the same cluster as tasks of their own; every other
-part is one task. ``--serial`` runs the parts one after the other in this process (a study's runs on
-a cluster of one process): the reference the parallel job equals bit for bit (every saved signal,
+(``--scheduler ADDRESS``). A part whose ``run`` takes a ``scheduler`` (an experiment of several
+runs: Experiments B and C, the observer benchmark, the ablation, the robustness study) spreads its
+runs over the same cluster as tasks of their own, so that both cores stay busy to the end; a part
+of one run is one task. ``--serial`` runs the parts one after the other in this process
+(:func:`serial_arguments`): the reference the parallel job equals bit for bit (every saved signal,
 every number of every ``metrics.json``), since each part computes the same thing from the same
 configuration wherever it runs. One progress bar counts the finished parts.
 
@@ -92,7 +93,8 @@ def default_workers() -> int:
 
 # ------------------------------------------------------------------ the parts
 def _is_study(mod) -> bool:
-    """A study spreads its own runs over a dask cluster: its ``run`` takes ``scheduler``."""
+    """A part that spreads its own runs over a dask cluster: its ``run`` takes ``scheduler``
+    (the experiments with several runs; a part with one run is one task)."""
     return "scheduler" in inspect.signature(mod.run).parameters
 
 
@@ -159,19 +161,32 @@ def _sized_text(part: _Part) -> dict | None:
 
 
 # ------------------------------------------------------------------ running them
+def serial_arguments(fn) -> dict:
+    """What makes a part run its runs in this process: ``serial=True`` where its ``run`` takes it,
+    else ``workers=1`` where it takes that (its runs on a cluster of one process); nothing for a
+    part whose runs go one after the other here without a scheduler."""
+    params = inspect.signature(fn).parameters
+    if "serial" in params:
+        return {"serial": True}
+    if "workers" in params:
+        return {"workers": 1}
+    return {}
+
+
 def run_serial(job: list[_Part], done) -> dict:
-    """Every part in this process, one after the other (a study's runs on a cluster of one process)."""
+    """Every part in this process, one after the other (:func:`serial_arguments`)."""
     results = {}
     for part in job:
-        kwargs = dict(part.kwargs, workers=1) if part.study else part.kwargs
+        kwargs = dict(part.kwargs, **serial_arguments(part.fn)) if part.study else part.kwargs
         results[part.name] = part.fn(*part.args, **kwargs)
         done(part)
     return results
 
 
 def run_parallel(job: list[_Part], done, scheduler: str | None, workers: int) -> dict:
-    """Every part on one dask cluster: a study in a thread of this process, its runs as tasks on
-    the cluster; every other part one task, the longest handed out first. A part that fails does
+    """Every part on one dask cluster: a part of several runs in a thread of this process, its
+    runs as tasks on the cluster; every other part one task; the longest parts (:data:`EXPECTED_S`)
+    handed out first. A part that fails does
     not stop the others (their results stay, each with its ``metrics.json``); the first failure is
     raised once every part has ended. An interrupt (Ctrl-C) cancels everything at once."""
     from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -189,9 +204,9 @@ def run_parallel(job: list[_Part], done, scheduler: str | None, workers: int) ->
                 fut = c.submit(_run_task, part.fn, part.args, part.kwargs, pure=False)
                 futures.append(fut)
                 waiting[pool.submit(fut.result)] = part
-            for part in job:
-                if part.study:
-                    waiting[pool.submit(part.fn, *part.args, **dict(part.kwargs, scheduler=address))] = part
+            for part in sorted((p for p in job if p.study), key=lambda p: (-EXPECTED_S.get(p.name, 0.0), p.name)):
+                # the longest first: their runs are queued first (dask starts equal priorities in order)
+                waiting[pool.submit(part.fn, *part.args, **dict(part.kwargs, scheduler=address))] = part
             results, failed = {}, []
             for fut in as_completed(waiting):
                 part = waiting[fut]
@@ -266,10 +281,10 @@ def run(args) -> int:
 
         bar = tqdm(total=len(job), unit="part", desc="reproduce")
 
-    finished = set()
+    finished = {}   # part -> seconds from the job's start to its end (in a serial job their differences are each part's time)
 
     def done(part):
-        finished.add(part.name)
+        finished[part.name] = round(time.perf_counter() - t0, 1)
         if bar is not None:
             bar.set_postfix_str(part.name, refresh=False)
             bar.update(1)
@@ -294,7 +309,7 @@ def run(args) -> int:
     summary = {**kept, **summary}
     summary = {k: summary[k] for k in every if k in summary}
     summary["job"] = {"parts": names, "full": bool(args.full), "sized": sized, "elapsed_s": round(elapsed, 1),
-                      "where": where}
+                      "finished_s": {k: finished[k] for k in names if k in finished}, "where": where}
     write_json(out / "summary.json", summary, indent=2, default=str)
     print(f"reproduce: {len(names)} parts in {elapsed:.0f} s; summary in {out}/summary.json")
     return 0

@@ -364,21 +364,41 @@ def identify_plant_friction(cfg: dict, progress: bool = False):
     return res, fit
 
 
-def run(config: dict, out: Path, progress: bool = True, duration: float | None = None) -> dict:
-    """Run Experiment C; write the figures, runs and ``out/metrics.json``; return the metrics."""
+def _run_task(task: dict):
+    """One run of :func:`run` (a module-level function, so a dask task can carry it): the case
+    ``task["case"]`` of ``task["config"]``, or with ``case = None`` the friction identification
+    (:func:`identify_plant_friction`, its run and fit)."""
+    if task["case"] is None:
+        return identify_plant_friction(task["config"], progress=task["progress"])
+    return run_case(task["config"], task["case"], progress=task["progress"])
+
+
+def run(config: dict, out: Path, progress: bool = True, duration: float | None = None,
+        scheduler: str | None = None) -> dict:
+    """Run Experiment C; write the figures, runs and ``out/metrics.json``; return the metrics.
+
+    The runs go one after the other in this process, or with ``scheduler`` (a dask scheduler's
+    address) as tasks on its cluster (:func:`admit_course.loop.studies.run_all`): the friction
+    identification and every case of :data:`CASES` at once, then the run with the identified
+    friction model (ahead of other runs waiting on a shared cluster: the experiment waits for it).
+    Both give the same runs, bit for bit."""
     from admit_course.estimation import plots as op
+    from admit_course.loop.studies import run_all
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = dict(config)
     if duration is not None:
         cfg["duration"] = duration
-    results = {}
-    for name, case in CASES.items():
-        results[name] = run_case(cfg, case, progress=progress)
-    ident, fit = identify_plant_friction(cfg, progress=progress)
+    each = progress and scheduler is None          # a progress bar per run only when they run here
+    first = [{"config": cfg, "case": None, "progress": each}]     # the identification first: a run waits for it
+    first += [{"config": cfg, "case": case, "progress": each} for case in CASES.values()]
+    done = run_all(_run_task, first, scheduler=scheduler, progress=progress and not each, desc="experiment C")
+    (ident, fit), results = done[0], dict(zip(CASES, done[1:]))
     results["friction_identification"] = ident
-    results["friction_model"] = run_case(cfg, replace(CASES["friction_tare"], friction_model=fit.friction), progress=progress)
+    results["friction_model"] = run_all(_run_task, [{"config": cfg, "progress": each,
+                                                      "case": replace(CASES["friction_tare"], friction_model=fit.friction)}],
+                                        scheduler=scheduler, priority=1)[0]   # ahead of runs queued meanwhile
     metrics = {}
     for name, res in results.items():
         res.save(out / name)

@@ -307,18 +307,20 @@ def _simulate_task(task: dict):
 
 
 def simulate_all(config: dict, progress: bool = False, duration: float | None = None,
-                 scenarios=SCENARIOS, workers: int | None = None) -> dict:
+                 scenarios=SCENARIOS, workers: int | None = None, scheduler: str | None = None) -> dict:
     """All runs of Experiment B: run name (:func:`run_name`) → SimResult, for every controller in
-    every scenario of ``scenarios``; one after the other, or spread over a dask ``LocalCluster``
-    of ``workers`` processes (:func:`admit_course.loop.studies.map_runs`)."""
+    every scenario of ``scenarios``; one after the other, or as tasks on the dask cluster of
+    ``scheduler`` (an address), or on a new ``LocalCluster`` of ``workers`` processes
+    (:func:`admit_course.loop.studies.map_runs`). Each gives the same runs, bit for bit."""
     pairs = [(kind, s) for s in scenarios for kind in CONTROLLERS]
-    if workers is None:
+    if workers is None and scheduler is None:
         return {run_name(k, s): run_one(k, config, scenario=s, duration=duration, progress=progress)[0]
                 for k, s in pairs}
     from admit_course.loop.studies import map_runs
 
     res = map_runs(_simulate_task, [{"kind": k, "config": config, "scenario": s, "duration": duration}
-                                    for k, s in pairs], workers=workers, progress=progress, desc="experiment B")
+                                    for k, s in pairs], scheduler=scheduler, workers=workers or 2, progress=progress,
+                   desc="experiment B")
     return {run_name(k, s): r for (k, s), r in zip(pairs, res)}
 
 
@@ -416,13 +418,15 @@ def load_runs(out: Path) -> dict:
 
 
 def run(config: dict, out: Path, progress: bool = True, duration: float | None = None,
-        backend: str | None = None) -> dict:
+        backend: str | None = None, scheduler: str | None = None) -> dict:
     """Run Experiment B; write the figures, the runs and ``out/metrics.json``; return the metrics.
 
     ``duration`` (s) replaces the configuration's — a short run for a check: the stress scenario
     is run only if its push lies inside it (``metrics["left_out"]`` says otherwise; with the
     configuration's own duration a push outside the run is an error, :func:`check_stress`).
     ``backend`` (``"numba"`` or ``"numpy"``) replaces ``config["backend"]`` (:func:`make_controller`).
+    ``scheduler`` (a dask scheduler's address): the runs are tasks on its cluster
+    (:func:`simulate_all`), the same runs as one after the other in this process.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -437,7 +441,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
         except ValueError as exc:
             scenarios.remove("stress")
             left_out["stress"] = f"a short run ({duration:g} s) does not reach the push: {exc}"
-    results = simulate_all(config, progress=progress, duration=duration, scenarios=scenarios)
+    results = simulate_all(config, progress=progress, duration=duration, scenarios=scenarios, scheduler=scheduler)
     metrics = all_metrics(results, config)
     if left_out:
         metrics["left_out"] = left_out

@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 from contextlib import contextmanager
 
-__all__ = ["client", "map_runs"]
+__all__ = ["client", "map_runs", "run_all"]
 
 
 @contextmanager
@@ -25,8 +25,11 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
     if scheduler is None:
         if not (isinstance(workers, int) and workers >= 1):
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                          silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        # no dashboard, and the scheduler's HTTP endpoint on a free port: LocalClusters started side
+        # by side (several users of one machine) do not compete for dask's default port 8787
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                          scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR) as cluster, \
+                Client(cluster) as c:
             yield c
         return
     if not isinstance(scheduler, str) or not scheduler.strip():
@@ -44,17 +47,20 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
 
 
 def map_runs(fn, tasks: list, scheduler: str | None = None, workers: int = 2, progress: bool = True,
-             desc: str = "runs") -> list:
+             desc: str = "runs", priority: int = 0) -> list:
     """``[fn(task) for task in tasks]``, computed as dask.distributed tasks (:func:`client`), in
     the order of ``tasks``, with a progress bar over the completed runs. ``fn`` must be importable
-    (a module-level function) and ``tasks`` picklable. A task's exception is raised here."""
+    (a module-level function) and ``tasks`` picklable. A task's exception is raised here.
+
+    ``priority``: dask's priority of these tasks on a shared cluster (higher first; tasks of equal
+    priority start in the order they were submitted): a run that others wait for goes first."""
     from distributed import as_completed
 
     tasks = list(tasks)
     if not tasks:
         return []
     with client(scheduler, workers) as c:
-        futures = c.map(fn, tasks, pure=False)
+        futures = c.map(fn, tasks, pure=False, priority=priority)
         index = {f.key: i for i, f in enumerate(futures)}
         out = [None] * len(tasks)
         bar = None
@@ -63,7 +69,9 @@ def map_runs(fn, tasks: list, scheduler: str | None = None, workers: int = 2, pr
 
             bar = tqdm(total=len(tasks), unit="run", desc=desc)
         try:
-            for fut in as_completed(futures):
+            # this client's own event loop: by default as_completed follows the process's default
+            # client, which on a shared cluster may be another thread's, closed when its part ends
+            for fut in as_completed(futures, loop=c.loop):
                 out[index[fut.key]] = fut.result()
                 if bar is not None:
                     bar.update(1)
@@ -71,3 +79,18 @@ def map_runs(fn, tasks: list, scheduler: str | None = None, workers: int = 2, pr
             if bar is not None:
                 bar.close()
     return out
+
+
+def run_all(fn, tasks: list, scheduler: str | None = None, progress: bool = False, desc: str = "runs",
+            priority: int = 0) -> list:
+    """``[fn(task) for task in tasks]``: one after the other in this process (``scheduler=None``),
+    or as tasks on the dask cluster of ``scheduler`` (:func:`map_runs`, with ``priority``). Both give the same list:
+    each run computes the same thing from the same task wherever it runs."""
+    tasks = list(tasks)
+    if scheduler is None:
+        if not progress:
+            return [fn(task) for task in tasks]
+        from tqdm.auto import tqdm
+
+        return [fn(task) for task in tqdm(tasks, unit="run", desc=desc)]
+    return map_runs(fn, tasks, scheduler=scheduler, progress=progress, desc=desc, priority=priority)
