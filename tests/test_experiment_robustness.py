@@ -95,7 +95,7 @@ def test_map_runs_keeps_the_order_and_raises_a_tasks_error():
 def test_ablation_table_and_sweep_on_short_runs(tmp_path):
     base = override(load_config("tracking"), duration=0.6, t_steady=0.3, stress={"t_start": 0.3, "t_end": 0.5})
     cfg = override(load_config("ablation"), sweep={"rho_inf": [0.01, 0.05], "p": [2.0]})
-    m = A.run(cfg, tmp_path, progress=False, base=base)
+    m = A.run(cfg, tmp_path, progress=False, base=base, serial=True)   # in this process: the cluster has tests of its own
     table = {(r["variant"], r["scenario"]): r for r in m["ablation"]}
     assert sorted(table) == sorted((v, s) for v in A.VARIANTS for s in ("nominal", "payload", "stress"))
     assert len(m["sweep"]) == 3                                 # two rho_inf at p = 1, one p at rho_inf = 0.03

@@ -1,13 +1,13 @@
 """``reproduce`` on a dask cluster computes what a serial run computes, bit for bit.
 
 A reduced job (the demo, Experiments B and C and the robustness study, short) runs once in this
-process one part after the other and once on a LocalCluster of two processes (the demo one task,
+process one part after the other (no cluster) and once on a LocalCluster of two processes (the demo one task,
 each experiment's runs tasks of their own on the same cluster, Experiment C's friction-model run
 after the identification it needs); every saved signal and every number of every ``metrics.json``,
 ``runs.csv`` and result JSON must be equal. The only values allowed to differ are wall-clock times
 (the demo's real-time factor), the SHA-256 of each ``.npz`` file (a zip archive stamps its entries
-with the time they were written) and the study's ``workers`` (the processes it was given: one
-serially).
+with the time they were written) and the study's ``workers`` (the processes a cluster would
+give it).
 """
 import json
 from pathlib import Path
@@ -129,11 +129,12 @@ def test_only_names_unknown_parts(tmp_path, capsys):
 
 
 def test_serial_runs_every_part_in_this_process():
-    """--serial asks each part for its runs here: the observer benchmark by ``serial``, a study
-    that only takes a cluster's size by one process, an experiment without a scheduler by nothing."""
-    from admit_course.experiments import admittance, observers, robustness, tracking
+    """--serial asks each part for its runs here: the studies by ``serial``, a part that only takes
+    a cluster's size by one process, an experiment whose runs need a scheduler to leave by nothing."""
+    from admit_course.experiments import ablation, admittance, observers, robustness, tracking
 
-    assert R.serial_arguments(observers.run) == {"serial": True}
-    assert R.serial_arguments(robustness.run) == {"workers": 1}
+    assert R.serial_arguments(observers.run) == R.serial_arguments(robustness.run) == {"serial": True}
+    assert R.serial_arguments(ablation.run) == {"serial": True}
+    assert R.serial_arguments(lambda config, out, scheduler=None, workers=None: None) == {"workers": 1}
     assert R.serial_arguments(admittance.run) == R.serial_arguments(tracking.run) == {}
-    assert all(R._is_study(m) for m in (admittance, observers, robustness, tracking))
+    assert all(R._is_study(m) for m in (ablation, admittance, observers, robustness, tracking))

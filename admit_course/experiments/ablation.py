@@ -185,26 +185,30 @@ def _write_csv(path: Path, header, rows) -> None:
 
 
 def simulate_all(settings: dict, base: dict, out: Path | None = None, scheduler: str | None = None,
-                 workers: int | None = None, progress: bool = True) -> list[dict]:
-    """Every ablation and sweep run (as dask tasks, :func:`~admit_course.loop.studies.map_runs`)."""
-    from admit_course.loop.studies import map_runs
+                 workers: int | None = None, progress: bool = True, serial: bool = False) -> list[dict]:
+    """Every ablation and sweep run (as dask tasks, :func:`~admit_course.loop.studies.map_runs`;
+    with ``serial``, one after the other in this process: the same runs)."""
+    from admit_course.loop.studies import map_runs, run_all
 
+    if serial:
+        return run_all(one_run, tasks(settings, base, out), progress=progress, desc="ablation")
     return map_runs(one_run, tasks(settings, base, out), scheduler=scheduler,
                     workers=settings.get("workers", 2) if workers is None else workers, progress=progress,
                     desc="ablation")
 
 
 def run(config: dict, out: Path, progress: bool = True, scheduler: str | None = None,
-        workers: int | None = None, base: dict | None = None) -> dict:
+        workers: int | None = None, base: dict | None = None, serial: bool = False) -> dict:
     """Run every variant and the sweep; write ``ablation.csv``, ``sweep.csv``, the two figures,
     the runs and ``metrics.json``; return the metrics. ``base`` replaces the tracking
-    configuration named by ``config["base"]``."""
+    configuration named by ``config["base"]``; ``serial`` runs the runs in this process, without a
+    cluster."""
     from admit_course.control import plots
 
     settings, base = (config, base) if base is not None else load_settings(config)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = simulate_all(settings, base, out, scheduler, workers, progress)
+    results = simulate_all(settings, base, out, scheduler, workers, progress, serial)
     header = ["variant", "scenario"] + [t for t, _ in COLUMNS.values()]
     rows = table_rows(results)
     _write_csv(out / "ablation.csv", header, rows)

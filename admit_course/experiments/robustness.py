@@ -187,10 +187,11 @@ def load_settings(config: dict) -> tuple[dict, dict]:
 
 
 def simulate_runs(config: dict, runs: int | None = None, scheduler: str | None = None, workers: int | None = None,
-                  progress: bool = True, base: dict | None = None) -> tuple[list[dict], dict, dict]:
+                  progress: bool = True, base: dict | None = None, serial: bool = False) -> tuple[list[dict], dict, dict]:
     """The runs of the experiment: ``(rows, settings, base)`` — one row per run (:func:`one_run`),
     the robustness settings used and the tracking configuration they perturb. ``runs``,
-    ``scheduler``, ``workers`` and ``base`` replace the configuration's (:func:`run`)."""
+    ``scheduler``, ``workers`` and ``base`` replace the configuration's (:func:`run`); ``serial``
+    runs them one after the other in this process (the same rows)."""
     from admit_course.experiments import tracking as T
 
     settings = dict(config)
@@ -204,17 +205,23 @@ def simulate_runs(config: dict, runs: int | None = None, scheduler: str | None =
     ref, _ = T.make_reference(base)
     q_d0 = np.asarray(ref(0.0)[0], float).tolist()
     tasks = [{"config": base, "settings": settings, "draw": d, "q_d0": q_d0} for d in the_draws]
-    rows = map_runs(one_run, tasks, scheduler=scheduler if scheduler is not None else settings.get("scheduler"),
-                    workers=settings.get("workers", 2), progress=progress, desc="robustness")
+    if serial:
+        from admit_course.loop.studies import run_all
+
+        rows = run_all(one_run, tasks, progress=progress, desc="robustness")
+    else:
+        rows = map_runs(one_run, tasks, scheduler=scheduler if scheduler is not None else settings.get("scheduler"),
+                        workers=settings.get("workers", 2), progress=progress, desc="robustness")
     return rows, settings, base
 
 
 def run(config: dict, out: Path, progress: bool = True, runs: int | None = None, scheduler: str | None = None,
-        workers: int | None = None, base: dict | None = None) -> dict:
+        workers: int | None = None, base: dict | None = None, serial: bool = False) -> dict:
     """Run the experiment; write ``runs.csv``, ``fig_robustness.png``, ``metrics.json``; return the metrics.
 
     ``runs``, ``scheduler`` and ``workers`` replace the configuration's (the command's ``--runs``,
-    ``--scheduler``); ``base`` replaces the tracking configuration named by ``config["base"]``.
+    ``--scheduler``); ``base`` replaces the tracking configuration named by ``config["base"]``;
+    ``serial`` runs the runs in this process, without a cluster.
     """
     from admit_course.control import plots
     from admit_course.experiments import tracking as T
@@ -222,7 +229,7 @@ def run(config: dict, out: Path, progress: bool = True, runs: int | None = None,
     out = Path(out)
     if runs is not None:
         check_config(dict(config, runs=runs))           # a bad --runs before the output folder is made
-    rows, settings, base = simulate_runs(config, runs, scheduler, workers, progress, base)
+    rows, settings, base = simulate_runs(config, runs, scheduler, workers, progress, base, serial)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "runs.csv")
     plant = T.make_plant(base)
