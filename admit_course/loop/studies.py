@@ -34,6 +34,13 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
         return
     if not isinstance(scheduler, str) or not scheduler.strip():
         raise ValueError(f"--scheduler must be an address such as tcp://127.0.0.1:8786, got {scheduler!r}")
+    shared = _open_client(scheduler)
+    if shared is not None:
+        # this process already has a client of that scheduler (the job's, while its parts run in
+        # threads): one client for all of them, left open for its owner (several clients of one
+        # process, each closed when its part ends, can leave another's results undelivered)
+        yield shared
+        return
     try:
         c = Client(scheduler, timeout=f"{timeout}s")
     except (OSError, TimeoutError, ValueError) as exc:
@@ -44,6 +51,21 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
         yield c
     finally:
         c.close()
+
+
+def _open_client(address: str):
+    """The running client of this process connected to the scheduler at ``address``, or ``None``."""
+    from distributed import default_client
+
+    try:
+        c = default_client()
+    except ValueError:
+        return None
+    try:
+        same = c.status == "running" and c.scheduler is not None and c.scheduler.address == address
+    except AttributeError:
+        return None
+    return c if same else None
 
 
 def map_runs(fn, tasks: list, scheduler: str | None = None, workers: int = 2, progress: bool = True,
