@@ -130,3 +130,13 @@ def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
     assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:9'" in capsys.readouterr().err
     assert time.perf_counter() - t0 < 15.0
     assert not (tmp_path / "metrics.json").exists()
+
+
+def test_a_scheduler_this_process_has_a_client_of_is_used_through_that_client():
+    """The parts of a job in threads of one process share the job's client (one client per
+    process): ``client(address)`` gives it back and leaves it open for its owner."""
+    with R.client(workers=1) as c:
+        with R.client(c.scheduler.address) as again:
+            assert again is c
+        assert c.status == "running"
+        assert R.map_runs(_square, [2, 4], scheduler=c.scheduler.address, progress=False) == [4, 16]
