@@ -7,13 +7,17 @@ exercise modules (the reference solutions) with some broken variants mixed in â€
 function, the untouched release, a module that crashes on import, a function that raises
 everywhere, NaN answers, an infinite loop in one function â€” then grades them all with the
 hidden tests (``grade_all``, each submission in its own bubblewrap sandbox) and prints the
-submissions per minute, the wall time against the target (a class of 300 in 15 minutes), and
-whether every submission got the score its variant should.
+submissions per minute, the wall time against the target (a class of 300 in 15 minutes), the
+CPU time per submission (the grader's process; its sandboxes', from their cgroups), the load
+average (the machine may be shared), and whether every submission got the score its variant
+should.
 """
 from __future__ import annotations
 
 import argparse
 import ast
+import os
+import resource
 import shutil
 import sys
 import tempfile
@@ -53,28 +57,36 @@ def _wrap(text: str, module: str, body: str, only: str | None = None) -> str:
 
 
 def variants() -> dict[str, tuple[dict[str, str], callable]]:
-    """``{name: (files, expected score as a function of the points per exercise)}``."""
+    """``{name: (files, expected score as a function of the points per exercise)}``, drawn from
+    the registry: the broken variants break the first graded exercises, whatever they are."""
     sol = {p.name: p.read_text() for p in sorted((ROOT / "admit_course" / "exercises").glob("ex*.py"))}
     stub = {k: stub_source(v) for k, v in sol.items()}
     total = lambda pts: sum(pts.values())  # noqa: E731
-    crash = dict(sol, **{"ex02_momentum.py": _prepend(sol["ex02_momentum.py"], "import os\nos._exit(3)\n")})
-    wrong = dict(sol, **{"ex01_angles.py": _wrap(sol["ex01_angles.py"], "ex01_angles",
-                                                 "return 180.0 / 3.141592653589793 * _orig(*args, **kwargs)",
-                                                 only="vector_angle")})
-    loop = dict(sol, **{"ex07_controller.py": _wrap(sol["ex07_controller.py"], "ex07_controller",
-                                                    "while True:\n    pass")})
-    raising = {k: _wrap(v, k[:-3], 'raise ValueError("no")') for k, v in sol.items()}
-    nan = {k: _wrap(v, k[:-3], "import numpy as np\nout = _orig(*args, **kwargs)\n"
-                    "return np.full(np.shape(out), np.nan) if not isinstance(out, tuple) else "
-                    "tuple(np.full(np.shape(o), np.nan) for o in out)") for k, v in sol.items()}
+    graded = list(EXERCISES.values())
+    first, second = graded[0], graded[1]
+    crashed = next(e for e in graded if e.module not in (first.module, second.module))
+    lost = [e.id for e in graded if e.module == crashed.module]
+    crash = dict(sol, **{crashed.module + ".py": _prepend(sol[crashed.module + ".py"],
+                                                        "import os\nos._exit(3)\n")})
+    wrong = dict(sol, **{first.module + ".py": _wrap(sol[first.module + ".py"], first.module,
+                                                     'raise ValueError("wrong")', only=first.function)})
+    loop = dict(sol, **{second.module + ".py": _wrap(sol[second.module + ".py"], second.module,
+                                                     "while True:\n    pass", only=second.function)})
+    modules = {e.module for e in graded}
+    raising = {k: (_wrap(v, k[:-3], 'raise ValueError("no")') if k[:-3] in modules else v)
+               for k, v in sol.items()}
+    nan = {k: (_wrap(v, k[:-3], "import numpy as np\nout = _orig(*args, **kwargs)\n"
+                     "return np.full(np.shape(out), np.nan) if not isinstance(out, tuple) else "
+                     "tuple(np.full(np.shape(o), np.nan) for o in out)") if k[:-3] in modules else v)
+           for k, v in sol.items()}
     return {
         "correct": (sol, total),
-        "one_wrong": (wrong, lambda p: total(p) - p["ex01_angles.vector_angle"]),
+        "one_wrong": (wrong, lambda p: total(p) - p[first.id]),
         "untouched_release": (stub, lambda p: 0),
-        "crash_on_import": (crash, lambda p: total(p) - p["ex02_momentum.momentum_input"]),
+        "crash_on_import": (crash, lambda p: total(p) - sum(p[e] for e in lost)),
         "raises_everywhere": (raising, lambda p: 0),
         "nan_answers": (nan, lambda p: 0),
-        "infinite_loop": (loop, lambda p: total(p) - p["ex07_controller.desired_velocity"]),
+        "infinite_loop": (loop, lambda p: total(p) - p[second.id]),
     }
 
 
@@ -90,7 +102,7 @@ def main(argv=None) -> int:
     p.add_argument("--timeout", type=float, default=10.0, help="seconds per exercise")
     p.add_argument("--no-sandbox", action="store_true")
     p.add_argument("--no-cgroup", action="store_true",
-                   help="where cgroups v2 is not delegated: per-process limits only")
+                   help="where no cgroup can be made (v2 or v1): per-process limits only")
     args = p.parse_args(argv)
     cases = load_cases(hidden=True)
     points = {ex: sum(c.points for c in cases if c.exercise == ex) for ex in EXERCISES}
@@ -107,11 +119,15 @@ def main(argv=None) -> int:
                 (d / name).write_text(text)
             subs.append(d)
             expected.append(kinds[kind][1](points))
+        load0 = os.getloadavg()
+        cpu0 = resource.getrusage(resource.RUSAGE_SELF)
         t0 = time.monotonic()
         grades = grade_all(subs, work / "grades.csv", cases=cases, timeout=args.timeout,
                            jobs=args.jobs, progress=False, sandbox=not args.no_sandbox,
                            cgroup=not args.no_cgroup)
         wall = time.monotonic() - t0
+        cpu1 = resource.getrusage(resource.RUSAGE_SELF)
+        load1 = os.getloadavg()
     finally:
         shutil.rmtree(work, ignore_errors=True)
     per_min = 60.0 * len(grades) / wall
@@ -122,6 +138,13 @@ def main(argv=None) -> int:
           f"{per_min:.1f} submissions per minute")
     print(f"a class of 300: {projected / 60:.1f} min (target 15 min): "
           f"{'PASS' if projected <= TARGET_S_PER_300 else 'UNMET'}")
+    grader_cpu = (cpu1.ru_utime + cpu1.ru_stime - cpu0.ru_utime - cpu0.ru_stime) / len(grades)
+    sandbox = [g.usage["cpu_s"] for g in grades if "cpu_s" in g.usage]
+    print(f"CPU per submission: grader {grader_cpu:.2f} s"
+          + (f", its sandboxes {sum(sandbox) / len(sandbox):.2f} s (their cgroups)" if sandbox
+             else ", its sandboxes not counted (no cgroup)"))
+    print(f"load average (1, 5, 15 min) at the start {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f}, "
+          f"at the end {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f} on {os.cpu_count()} cores")
     print(f"scores as expected for every variant: {'yes' if not wrong else 'NO'}"
           + ("" if not wrong else f" ({len(wrong)} differ, e.g. {wrong[:3]})"))
     return 0 if not wrong and projected <= TARGET_S_PER_300 else 1
