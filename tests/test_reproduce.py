@@ -129,12 +129,11 @@ def test_only_names_unknown_parts(tmp_path, capsys):
 
 
 def test_serial_runs_every_part_in_this_process():
-    """--serial asks each part for its runs here: the studies by ``serial``, a part that only takes
-    a cluster's size by one process, an experiment whose runs need a scheduler to leave by nothing."""
-    from admit_course.experiments import ablation, admittance, observers, robustness, tracking
+    """--serial asks each part for its runs here: the studies by ``serial``, an experiment whose runs
+    leave this process only when given a scheduler by nothing."""
+    from admit_course.experiments import ablation, admittance, observers, robustness, teleop, tracking
 
     assert R.serial_arguments(observers.run) == R.serial_arguments(robustness.run) == {"serial": True}
     assert R.serial_arguments(ablation.run) == {"serial": True}
-    assert R.serial_arguments(lambda config, out, scheduler=None, workers=None: None) == {"workers": 1}
-    assert R.serial_arguments(admittance.run) == R.serial_arguments(tracking.run) == {}
-    assert all(R._is_study(m) for m in (ablation, admittance, observers, robustness, tracking))
+    assert R.serial_arguments(admittance.run) == R.serial_arguments(tracking.run) == R.serial_arguments(teleop.run) == {}
+    assert all(R._is_study(m) for m in (ablation, admittance, observers, robustness, teleop, tracking))

@@ -162,15 +162,10 @@ def _sized_text(part: _Part) -> dict | None:
 
 # ------------------------------------------------------------------ running them
 def serial_arguments(fn) -> dict:
-    """What makes a part run its runs in this process: ``serial=True`` where its ``run`` takes it,
-    else ``workers=1`` where it takes that (its runs on a cluster of one process); nothing for a
-    part whose runs go one after the other here without a scheduler."""
-    params = inspect.signature(fn).parameters
-    if "serial" in params:
-        return {"serial": True}
-    if "workers" in params:
-        return {"workers": 1}
-    return {}
+    """What makes a part run its runs in this process: ``serial=True`` where its ``run`` takes it
+    (the studies, which start a cluster of their own without a scheduler); nothing for a part whose
+    runs go one after the other here when it is given no scheduler (Experiments B and C, teleop)."""
+    return {"serial": True} if "serial" in inspect.signature(fn).parameters else {}
 
 
 def run_serial(job: list[_Part], done) -> dict:
