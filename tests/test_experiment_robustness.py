@@ -95,7 +95,7 @@ def test_map_runs_keeps_the_order_and_raises_a_tasks_error():
 def test_ablation_table_and_sweep_on_short_runs(tmp_path):
     base = override(load_config("tracking"), duration=0.6, t_steady=0.3, stress={"t_start": 0.3, "t_end": 0.5})
     cfg = override(load_config("ablation"), sweep={"rho_inf": [0.01, 0.05], "p": [2.0]})
-    m = A.run(cfg, tmp_path, progress=False, base=base)
+    m = A.run(cfg, tmp_path, progress=False, base=base, serial=True)   # in this process: the cluster has tests of its own
     table = {(r["variant"], r["scenario"]): r for r in m["ablation"]}
     assert sorted(table) == sorted((v, s) for v in A.VARIANTS for s in ("nominal", "payload", "stress"))
     assert len(m["sweep"]) == 3                                 # two rho_inf at p = 1, one p at rho_inf = 0.03
@@ -130,3 +130,13 @@ def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
     assert "cannot reach the dask scheduler at 'tcp://127.0.0.1:9'" in capsys.readouterr().err
     assert time.perf_counter() - t0 < 15.0
     assert not (tmp_path / "metrics.json").exists()
+
+
+def test_a_scheduler_this_process_has_a_client_of_is_used_through_that_client():
+    """The parts of a job in threads of one process share the job's client (one client per
+    process): ``client(address)`` gives it back and leaves it open for its owner."""
+    with R.client(workers=1) as c:
+        with R.client(c.scheduler.address) as again:
+            assert again is c
+        assert c.status == "running"
+        assert R.map_runs(_square, [2, 4], scheduler=c.scheduler.address, progress=False) == [4, 16]
