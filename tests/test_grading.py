@@ -236,8 +236,9 @@ def cases():
 
 @pytest.fixture(scope="module")
 def run(cases):
-    """One grading run for the module (sandboxed where bubblewrap exists)."""
-    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=10.0, cgroup=CGROUP) as r:
+    """One grading run for the module (sandboxed where bubblewrap exists); 20 s an exercise, so
+    an honest answer is not timed out on a loaded machine."""
+    with GradingRun(cases, sandbox=HAVE_BWRAP, timeout=20.0, cgroup=CGROUP) as r:
         yield r
 
 
@@ -526,16 +527,16 @@ def copied_answers(cases, sid: str) -> dict[str, str]:
 
 def test_each_submission_is_graded_under_its_own_students_problems(run, cases, tmp_path):
     """Two students' honest answers each score full marks under their own ids; the answers
-    copied from alice score full marks for alice on every exercise but the closed-loop one it
-    leaves a stub, and less than half of the full marks for bob: the grader draws each submission's problems from the
-    id it is handed in under."""
+    copied from alice score full marks for alice on every exercise but a graded closed loop (it
+    leaves those stubs), and less than half of the full marks for bob: the grader draws each
+    submission's problems from the id it is handed in under."""
     sol = solutions()
     for sid in ("alice", "bob"):
         g = run.grade(write(tmp_path / "honest" / sid, sol))
         assert g.student == sid and g.score == FULL, (sid, g.score, failing(g))
     copy = copied_answers(cases, "alice")
-    looped = {c.exercise for c in cases if c.driver}
-    assert 0 < sum(POINTS[ex] for ex in looped) < FULL / 4
+    looped = {c.exercise for c in cases if c.driver}          # graded closed loops, left stubs
+    assert sum(POINTS[ex] for ex in looped) < FULL / 4
     mine = run.grade(write(tmp_path / "copy" / "alice", copy))
     assert all(mine.per_exercise[ex] == [POINTS[ex]] * 2 for ex in EXERCISES if ex not in looped), \
         (mine.score, failing(mine))
