@@ -61,3 +61,20 @@ def test_no_stored_widget_state(path):
     for i, cell in enumerate(nb["cells"]):
         for o in cell.get("outputs", []):
             assert "application/vnd.jupyter.widget-view+json" not in o.get("data", {}), f"cell {i}"
+
+
+#: a private module of the package: ``admit_course.robot._fast_rigid_body``
+PRIVATE = re.compile(r"admit_course(?:\.\w+)*\._\w")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_no_private_module_of_the_package(path):
+    cells = json.loads(path.read_text())["cells"]
+    found = [(i, m.group(0)) for i, cell in enumerate(cells)
+             for m in PRIVATE.finditer("".join(cell.get("source", "")))]
+    assert found == [], found
+
+
+def test_the_private_name_check_fails_on_one():
+    assert PRIVATE.search("from admit_course.robot._fast_rigid_body import FastRigidBodyModel")
+    assert not PRIVATE.search("from admit_course.robot import FastRigidBodyModel")
