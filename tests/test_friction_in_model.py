@@ -79,3 +79,33 @@ def test_bad_input_is_named(model):
 
 def test_module_doctest():
     assert doctest.testmod(friction_in_model).failed == 0
+
+
+def test_compiled_torque_less_friction_is_the_readable_one_bit_for_bit():
+    """The compiled ``tau - F(q-dot)`` (backend "numba") equals ``tau - JointFriction.torque(q-dot)``
+    bit for bit, on random frictions, torques and velocities from far inside to far outside ``v_s``."""
+    from admit_course.estimation._fast_friction import _torque_less_friction
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        n = int(rng.integers(1, 8))
+        fr = JointFriction(tuple(rng.uniform(0, 3, n)), tuple(rng.uniform(0, 5, n)), float(rng.uniform(1e-3, 0.1)))
+        qd = rng.normal(0, 10 ** rng.uniform(-4, 1), n)
+        tau = rng.normal(0, 30, n)
+        got = _torque_less_friction(tau, qd, np.tanh(qd / fr.v_s), np.array(fr.viscous), np.array(fr.coulomb))
+        np.testing.assert_array_equal(got, tau - fr.torque(qd))
+    assert _torque_less_friction(np.array([np.nan]), np.zeros(1), np.zeros(1), np.ones(1), np.ones(1)) is None
+
+
+def test_both_backends_give_the_same_estimates(model):
+    t, q, qd, tau = _motion()
+    fr = JointFriction((0.7, 0.7), (0.3, 0.1), 0.01)
+    est = {b: _estimates(ObserverWithFriction(_observer(model), fr, backend=b), q, qd, tau) for b in ("numba", "numpy")}
+    np.testing.assert_array_equal(est["numba"], est["numpy"])
+    # a non-finite torque takes the readable path, and the observer names it
+    obs = ObserverWithFriction(_observer(model), fr)
+    obs.reset(q[0], qd[0])
+    with pytest.raises(ValueError, match="tau"):
+        obs.update(q[1], qd[1], np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="backend must be 'numba' or 'numpy'"):
+        ObserverWithFriction(_observer(model), fr, backend="C")

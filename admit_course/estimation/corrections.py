@@ -93,6 +93,7 @@ class CorrectedObserver:
             dead_band = db
         self.dead_band = dead_band
         self._hat = None
+        self._signals = getattr(observer, "signals", None)
 
     def reset(self, q, qd):
         self.observer.reset(q, qd)
@@ -142,7 +143,7 @@ class CorrectedObserver:
         return self._hat
 
     def signals(self) -> dict[str, np.ndarray]:
-        sig = dict(self.observer.signals()) if hasattr(self.observer, "signals") else {}
+        sig = dict(self._signals()) if self._signals is not None else {}
         sig["tau_ext_hat_raw"] = self._raw
         if self.tare is not None:   # 1 while the estimate is held at 0 for the tare, then 0
             sig["tare_open"] = 1.0 if self.tare_open else 0.0

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from admit_course.estimation import _fast_friction as _fast
+
 __all__ = ["ObserverWithFriction"]
 
 
@@ -33,6 +35,9 @@ class ObserverWithFriction:
         The observer on the rigid-body model (its ``dt`` is this one's).
     friction : JointFriction
         Its ``torque(qd)`` (N m) is the model's friction at the measured velocity.
+    backend : {"numba", "numpy"}
+        ``"numba"``: ``τ − F(q̇)`` in one compiled call (:mod:`._fast_friction`, equal bit for
+        bit); ``"numpy"``: ``τ − friction.torque(q̇)`` as written.
 
     Examples
     --------
@@ -47,7 +52,7 @@ class ObserverWithFriction:
     array([2.])
     """
 
-    def __init__(self, observer, friction):
+    def __init__(self, observer, friction, backend: str = "numba"):
         from admit_course.robot.baxter import JointFriction
 
         for method in ("reset", "update"):
@@ -56,9 +61,15 @@ class ObserverWithFriction:
                                 f"without {method}()")
         if not isinstance(friction, JointFriction):
             raise TypeError(f"friction must be a JointFriction, got {type(friction).__name__}")
-        self.observer, self.friction = observer, friction
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
+        self.observer, self.friction, self.backend = observer, friction, backend
         if hasattr(observer, "dt"):
             self.dt = observer.dt
+        # the friction model's constants as float arrays, read by the compiled step
+        self._viscous = np.array(friction.viscous, float)
+        self._coulomb = np.array(friction.coulomb, float)
+        self._signals = getattr(observer, "signals", None)
 
     def reset(self, q, qd):
         n = np.shape(q)[0]
@@ -67,8 +78,15 @@ class ObserverWithFriction:
         return self.observer.reset(q, qd)
 
     def update(self, q, qd, tau) -> np.ndarray:
+        if (self.backend == "numba" and type(tau) is np.ndarray and type(qd) is np.ndarray
+                and tau.dtype == qd.dtype == np.float64 and tau.shape == qd.shape == self._viscous.shape):
+            # the same τ − F(q̇), compiled (None: a value is not finite, the readable line below says which)
+            applied = _fast._torque_less_friction(tau, qd, np.tanh(qd / self.friction.v_s), self._viscous,
+                                                  self._coulomb)
+            if applied is not None:
+                return self.observer.update(q, qd, applied)
         # eq. (5) with the model's friction beside the applied torque: the observer is fed tau - F(q-dot)
         return self.observer.update(q, qd, np.asarray(tau, float) - self.friction.torque(qd))
 
     def signals(self) -> dict:
-        return dict(self.observer.signals()) if hasattr(self.observer, "signals") else {}
+        return dict(self._signals()) if self._signals is not None else {}

@@ -318,11 +318,11 @@ def loop_parts(cfg: dict, run: Run, plant, model=None, friction=None, bases=None
     obs = adm = None
     if model is not None:
         o = cfg["observer"]
+        backend = cfg.get("backend", "numba")
         raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(model), plant.dt, o["omega"], R=o["R"],
-                                              A_tau=o["A_tau"], discretization=o["discretization"],
-                                              backend=cfg.get("backend", "numba"))
+                                              A_tau=o["A_tau"], discretization=o["discretization"], backend=backend)
         # an identified friction is part of the observer's model: it enters the momentum balance
-        obs = CorrectedObserver(raw if friction is None else ObserverWithFriction(raw, friction), plant.dt,
+        obs = CorrectedObserver(raw if friction is None else ObserverWithFriction(raw, friction, backend), plant.dt,
                                 tare=Tare(*cfg["remedies"]["tare"]))
         a = cfg["admittance"]
         if run.admittance == "static":
