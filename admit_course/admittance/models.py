@@ -228,6 +228,8 @@ class MassDamperSpringAdmittance:
         self.dt = dt
         self.A, self.B = admittance_state_space(self.M_d, self.D_d, self.K_d, self.n)
         self.Phi, self.Gamma = zoh_discretize(self.A, self.B, self.dt)
+        # the rows of A and B that give ë (views, taken once: step runs every control period)
+        self._A_e, self._B_e = self.A[self.n:], self.B[self.n:]
         self.sign = 1.0 if paper_sign else -1.0
         self.reset(np.zeros(self.n))
 
@@ -245,7 +247,7 @@ class MassDamperSpringAdmittance:
         tau_h = self.sign * tau_hat
         # (ndarray.dot: the same BLAS matrix-vector product as @, at half its call overhead)
         e, ed = self.x[:n], self.x[n:]
-        edd = self.A[n:].dot(self.x) + self.B[n:].dot(tau_h)  # eq. (19), dynamic: ë = M_d⁻¹ (τ_h − D_d ė − K_d e)
+        edd = self._A_e.dot(self.x) + self._B_e.dot(tau_h)  # eq. (19), dynamic: ë = M_d⁻¹ (τ_h − D_d ė − K_d e)
         out = (q_d + e, qd_d + ed, qdd_d + edd)
         self.x = self.Phi.dot(self.x) + self.Gamma.dot(tau_h)
         return out
