@@ -95,6 +95,13 @@ MIX = {"correct": 70, "one_wrong": 10, "untouched_release": 5, "crash_on_import"
        "raises_everywhere": 4, "nan_answers": 4, "infinite_loop": 2}
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of the processes it has waited for (the grading jobs and,
+    through them, their sandboxes)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--count", type=int, default=300)
@@ -120,13 +127,13 @@ def main(argv=None) -> int:
             subs.append(d)
             expected.append(kinds[kind][1](points))
         load0 = os.getloadavg()
-        cpu0 = resource.getrusage(resource.RUSAGE_SELF)
+        cpu0 = _cpu()
         t0 = time.monotonic()
         grades = grade_all(subs, work / "grades.csv", cases=cases, timeout=args.timeout,
                            jobs=args.jobs, progress=False, sandbox=not args.no_sandbox,
                            cgroup=not args.no_cgroup)
         wall = time.monotonic() - t0
-        cpu1 = resource.getrusage(resource.RUSAGE_SELF)
+        cpu1 = _cpu()
         load1 = os.getloadavg()
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -138,11 +145,14 @@ def main(argv=None) -> int:
           f"{per_min:.1f} submissions per minute")
     print(f"a class of 300: {projected / 60:.1f} min (target 15 min): "
           f"{'PASS' if projected <= TARGET_S_PER_300 else 'UNMET'}")
-    grader_cpu = (cpu1.ru_utime + cpu1.ru_stime - cpu0.ru_utime - cpu0.ru_stime) / len(grades)
+    total_cpu = (cpu1 - cpu0) / len(grades)          # this process and every process it waited for
     sandbox = [g.usage["cpu_s"] for g in grades if "cpu_s" in g.usage]
-    print(f"CPU per submission: grader {grader_cpu:.2f} s"
-          + (f", its sandboxes {sum(sandbox) / len(sandbox):.2f} s (their cgroups)" if sandbox
-             else ", its sandboxes not counted (no cgroup)"))
+    if sandbox:
+        box = sum(sandbox) / len(grades)
+        print(f"CPU per submission: grader {total_cpu - box:.2f} s (its grading processes), "
+              f"its sandboxes {box:.2f} s (their cgroups)")
+    else:
+        print(f"CPU per submission: {total_cpu:.2f} s, grader and sandboxes (no cgroup to tell them apart)")
     print(f"load average (1, 5, 15 min) at the start {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f}, "
           f"at the end {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f} on {os.cpu_count()} cores")
     print(f"scores as expected for every variant: {'yes' if not wrong else 'NO'}"

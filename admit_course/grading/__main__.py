@@ -36,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--roster", type=Path, default=None,
                    help="CSV of the student ids graded (first column); a submission is named "
                         "ID or ID.zip; one not on the roster, or two of one id, is not graded")
-    g.add_argument("--jobs", type=int, default=1, help="submissions graded in parallel")
+    g.add_argument("--jobs", type=int, default=1,
+                   help="submissions graded in parallel, each job a grading process of its own")
     g.add_argument("--public-only", action="store_true", help="grade the public tests only")
     g.add_argument("--no-sandbox", action="store_true",
                    help="run the submissions without bubblewrap (unsafe; a warning is printed)")

@@ -51,7 +51,6 @@ import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -732,6 +731,62 @@ def identities(submissions: Sequence[Path], roster: Sequence[str] | None = None
     return out
 
 
+def _job(k, tasks, results, open_run, grade_one) -> None:
+    """One grading process of :func:`grade_all`: its own :class:`GradingRun` (sandboxes, cgroups,
+    symbolic checker), the submissions it takes from ``tasks`` until ``None``."""
+    with open_run() as run:
+        if k == 0 and not run.sandboxed:
+            print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
+        while (i := tasks.get()) is not None:
+            results.put((i, grade_one(run, i)))
+
+
+def _in_processes(jobs, n, open_run, grade_one, full, names):
+    """``(index, Grade)`` of ``n`` submissions graded by ``jobs`` forked processes, in the order
+    they finish. The grader's own work (judging, the students' problems, the protocol) then runs
+    on every core, not in threads of one interpreter. A process that dies leaves its
+    submissions a row each saying so."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    tasks, results = ctx.Queue(), ctx.Queue()
+    for i in range(n):
+        tasks.put(i)
+    for _ in range(jobs):
+        tasks.put(None)
+    procs = [ctx.Process(target=_job, args=(k, tasks, results, open_run, grade_one))
+             for k in range(jobs)]
+    for p in procs:
+        p.start()
+    seen: set[int] = set()
+    try:
+        while len(seen) < n:
+            try:
+                i, g = results.get(timeout=0.5)
+            except queue.Empty:
+                if any(p.is_alive() for p in procs):
+                    continue
+                try:                      # every process ended: what they sent last
+                    i, g = results.get(timeout=1.0)
+                except queue.Empty:
+                    break
+            seen.add(i)
+            yield i, g
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=10)
+    for i in range(n):
+        if i not in seen:
+            g = Grade(student=names[i], max=full)
+            msg = "grading error: its grading process ended before grading it"
+            g.errors.append(msg)
+            g.notes.append(msg)
+            yield i, g
+
+
 def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path = REPO_ROOT,
               hidden: bool = True, timeout: float = 10.0, submission_timeout: float | None = None,
               jobs: int = 1, progress: bool = True, sandbox: bool = True,
@@ -768,45 +823,55 @@ def grade_all(submissions: Sequence[Path], out: Path, *, instructor_root: Path =
     who = identities(submissions, roster)
     names = [n for n, _ in who]
     grades: list[Grade | None] = [None] * len(submissions)
-    lock = threading.Lock()
     done = [0]
     write_failed: list = []
-    with GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
-                    submission_timeout=submission_timeout, cgroup=cgroup) as run:
-        if not run.sandboxed:
-            print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
+    full = sum(c.points for c in cases)
 
-        def one(i: int) -> None:
-            try:
-                if who[i][1] is not None:
-                    g = Grade(student=names[i], max=sum(c.points for c in cases))
-                    g.errors.append(f"not graded: {who[i][1]}")
-                    g.notes.append(f"not graded: {who[i][1]}")
-                else:
-                    g = run.grade(Path(submissions[i]), names[i])
-            except Exception as exc:  # never stop the batch: this submission gets a row
-                g = Grade(student=names[i], max=sum(c.points for c in cases))
-                msg = f"grading error: {type(exc).__name__}: {_clean(exc)}"
-                g.errors.append(msg)
-                g.notes.append(msg)
-            with lock:
-                grades[i] = g
-                done[0] += 1
-                try:
-                    write_csv([x for x in grades if x is not None], out)
-                except OSError as exc:
-                    if not write_failed:
-                        print(f"error: cannot write {out} ({exc.strerror}); grading goes on",
-                              file=sys.stderr, flush=True)
-                    write_failed.append(exc)
-                for e in g.errors:
-                    print(f"error: {g.student}: {e}", file=sys.stderr, flush=True)
-                if progress:
-                    print(f"[{done[0]}/{len(submissions)}] {g.student}: {g.score}/{g.max}",
-                          file=sys.stderr, flush=True)
+    def grade_one(run: GradingRun, i: int) -> Grade:
+        try:
+            if who[i][1] is not None:
+                g = Grade(student=names[i], max=full)
+                g.errors.append(f"not graded: {who[i][1]}")
+                g.notes.append(f"not graded: {who[i][1]}")
+                return g
+            return run.grade(Path(submissions[i]), names[i])
+        except Exception as exc:  # never stop the batch: this submission gets a row
+            g = Grade(student=names[i], max=full)
+            msg = f"grading error: {type(exc).__name__}: {_clean(exc)}"
+            g.errors.append(msg)
+            g.notes.append(msg)
+            return g
 
-        with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
-            list(pool.map(one, range(len(submissions))))
+    def record(i: int, g: Grade) -> None:
+        grades[i] = g
+        done[0] += 1
+        try:
+            write_csv([x for x in grades if x is not None], out)
+        except OSError as exc:
+            if not write_failed:
+                print(f"error: cannot write {out} ({exc.strerror}); grading goes on",
+                      file=sys.stderr, flush=True)
+            write_failed.append(exc)
+        for e in g.errors:
+            print(f"error: {g.student}: {e}", file=sys.stderr, flush=True)
+        if progress:
+            print(f"[{done[0]}/{len(submissions)}] {g.student}: {g.score}/{g.max}",
+                  file=sys.stderr, flush=True)
+
+    def open_run() -> GradingRun:
+        return GradingRun(cases, instructor_root=instructor_root, sandbox=sandbox, timeout=timeout,
+                          submission_timeout=submission_timeout, cgroup=cgroup)
+
+    jobs = min(int(jobs), max(1, len(submissions)))
+    if jobs == 1:
+        with open_run() as run:
+            if not run.sandboxed:
+                print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
+            for i in range(len(submissions)):
+                record(i, grade_one(run, i))
+    else:
+        for i, g in _in_processes(jobs, len(submissions), open_run, grade_one, full, names):
+            record(i, g)
     final = [g for g in grades if g is not None]
     if roster is not None:
         handed = {n for n, why in who if why is None}
