@@ -1957,3 +1957,33 @@ def test_package_never_imports_an_exercise():
                 "from ..exercises" in text:
             bad.append(str(rel))
     assert not bad
+
+
+def test_a_grading_process_that_ends_early_leaves_its_submissions_a_row():
+    """``grade_all --jobs N`` forks N grading processes; one that dies mid-run (here: on its
+    second submission) costs the submissions it held a row saying so, never the batch."""
+    from admit_course.grading import grader as G
+
+    class FakeRun:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        sandboxed = True
+
+    def grade_one(run, i):
+        if i == 1:
+            os._exit(7)               # the process grading submission 1 dies
+        return G.Grade(student=f"s{i}", score=i, max=9)
+
+    names = [f"s{i}" for i in range(4)]
+    lost = "its grading process ended before its grade reached the grader"
+    got = dict(G._in_processes(1, 4, FakeRun, grade_one, 9, names))
+    assert sorted(got) == [0, 1, 2, 3]
+    for i in (1, 2, 3):                    # 0's grade may be lost with the process that sent it
+        assert got[i].score == 0 and lost in got[i].notes[0], got[i]
+    got = dict(G._in_processes(2, 4, FakeRun, grade_one, 9, names))
+    assert sorted(got) == [0, 1, 2, 3] and lost in got[1].notes[0]
+    assert all(got[i].score == i for i in range(4) if not got[i].notes)

@@ -744,8 +744,8 @@ def _job(k, tasks, results, open_run, grade_one) -> None:
 def _in_processes(jobs, n, open_run, grade_one, full, names):
     """``(index, Grade)`` of ``n`` submissions graded by ``jobs`` forked processes, in the order
     they finish. The grader's own work (judging, the students' problems, the protocol) then runs
-    on every core, not in threads of one interpreter. A process that dies leaves its
-    submissions a row each saying so."""
+    on every core, not in threads of one interpreter. A process that dies leaves the
+    submissions whose grades it had not delivered a row each saying so."""
     import multiprocessing as mp
 
     ctx = mp.get_context("fork")
@@ -781,7 +781,7 @@ def _in_processes(jobs, n, open_run, grade_one, full, names):
     for i in range(n):
         if i not in seen:
             g = Grade(student=names[i], max=full)
-            msg = "grading error: its grading process ended before grading it"
+            msg = "grading error: its grading process ended before its grade reached the grader"
             g.errors.append(msg)
             g.notes.append(msg)
             yield i, g
