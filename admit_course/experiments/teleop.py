@@ -872,6 +872,14 @@ def sensitivity_tasks(cfg: dict, task, priors: dict, fits: dict) -> list[Task]:
                                                        ("with", fits[mis].model, fits[mis].friction))]
 
 
+def _pushed_errors(metrics: dict, ix: list[int], pushed: list[str], prefix: str) -> dict:
+    """A run's steady push-estimate error on the pushed joints (``<prefix>_steady_error_pct``, per
+    joint) and the largest of them (``<prefix>_max_pct``; None where no joint has one)."""
+    st = [metrics["steady_error_pct"][i] for i in ix]
+    return {f"{prefix}_steady_error_pct": dict(zip(pushed, st)),
+            f"{prefix}_max_pct": max((v for v in st if v is not None), default=None)}
+
+
 def sensitivity_table(cfg: dict, ran: dict, push: dict) -> dict:
     """Steady push-estimate error on the pushed joints against the catalogue mismatch, with and
     without the identification."""
@@ -881,10 +889,8 @@ def sensitivity_table(cfg: dict, ran: dict, push: dict) -> dict:
     for mis in S["mismatch"]:
         row = {"mismatch": float(mis)}
         for label in ("without", "with"):
-            m = ran[f"sensitivity_{round(100 * mis)}pct_{label}"]
-            st = [m["steady_error_pct"][i] for i in ix]
-            row[f"{label}_identification_steady_error_pct"] = dict(zip(push["pushed"], st))
-            row[f"{label}_identification_max_pct"] = max((v for v in st if v is not None), default=None)
+            row.update(_pushed_errors(ran[f"sensitivity_{round(100 * mis)}pct_{label}"], ix, push["pushed"],
+                                      f"{label}_identification"))
         table.append(row)
     return {"duration_s": S["duration"], "pushed": push["pushed"], "table": table}
 
@@ -915,9 +921,7 @@ def bandwidth_table(cfg: dict, ran: dict, push: dict) -> dict:
         row = {"omega_rad_s": float(om)}
         for name in ("nominal", "nominal_noisy"):
             m = ran[f"bandwidth_{om:g}_{name}"]
-            st = [m["steady_error_pct"][i] for i in ix]
-            row[f"{name}_steady_error_pct"] = dict(zip(push["pushed"], st))
-            row[f"{name}_max_pct"] = max((v for v in st if v is not None), default=None)
+            row.update(_pushed_errors(m, ix, push["pushed"], name))
             row[f"{name}_rise_time_90_s"] = dict(zip(push["pushed"], (m["rise_time_90_s"][i] for i in ix)))
         table.append(row)
     worst = [max(r["nominal_max_pct"], r["nominal_noisy_max_pct"]) for r in table]
