@@ -19,8 +19,10 @@ the grader's working folder, the host's processes. The worker lowers its resourc
 before any of the submission's code runs. When the grader runs as root, the sandbox runs as
 ``nobody`` (never as root, inside or out); a Python installation that user cannot reach (under
 ``/root``) is shown to it by the launcher, in a mount namespace of its own made before it drops
-to ``nobody``: a small tmpfs over the closed folder (``/root``) holding that installation
-alone, bound in (nothing on the host's mounts changes, nothing is copied).
+to ``nobody``: a small tmpfs over the closed folder (``/root``, or the installation's own
+folder where that is the closed one, as ``mktemp -d`` makes it) holding that installation alone,
+bound in, a closed folder's entries one by one (nothing on the host's mounts changes, nothing
+is copied).
 
 Each sandbox runs in a cgroup of its own (:func:`open_cgroups`: cgroup v2 where it offers the
 memory, pids and cpu controllers, else their cgroup v1 hierarchies), so memory, processes and
@@ -438,6 +440,26 @@ if hidden:
             raise OSError(ctypes.get_errno(), what)
     check(libc.unshare(0x00020000), "unshare(CLONE_NEWNS)")
     check(libc.mount(b"none", b"/", None, 0x4000 | 0x40000, None), "mount --make-rprivate /")
+    def bind(fd_path, dst):
+        check(libc.mount(fd_path.encode(), dst.encode(), None, 0x1000 | 0x4000, None), "bind " + dst)
+    def reveal(fd, dst):
+        # an open folder is bound whole; a closed one (others may not list or enter it) becomes
+        # an open folder of the tmpfs with each of its entries bound in (links copied as links)
+        here = "/proc/self/fd/%d" % fd
+        os.makedirs(dst, 0o755, exist_ok=True)
+        if os.fstat(fd).st_mode & 0o005 == 0o005:
+            return bind(here, dst)
+        for name in sorted(os.listdir(here)):
+            entry, inner = here + "/" + name, dst + "/" + name
+            if os.path.islink(entry):
+                os.symlink(os.readlink(entry), inner)
+            elif os.path.isdir(entry):
+                sub = os.open(entry, os.O_PATH | os.O_DIRECTORY | os.O_NOFOLLOW)
+                reveal(sub, inner)
+                os.close(sub)
+            else:
+                os.close(os.open(inner, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+                bind(entry, inner)
     fds = [os.open(src, os.O_PATH | os.O_DIRECTORY) for top, src in hidden]
     for top in dict.fromkeys(top for top, src in hidden):
         os.makedirs(top, exist_ok=True)
@@ -445,9 +467,7 @@ if hidden:
                          b"mode=0755,size=1m"), "mount tmpfs " + top)
     os.umask(0o022)
     for (top, src), fd in zip(hidden, fds):
-        os.makedirs(src, 0o755, exist_ok=True)
-        check(libc.mount(("/proc/self/fd/%d" % fd).encode(), src.encode(), None,
-                         0x1000 | 0x4000, None), "bind " + src)
+        reveal(fd, src)
         os.close(fd)
 if uid >= 0:
     os.setgroups([])
