@@ -108,14 +108,50 @@ def test_the_comparison_sees_a_changed_signal(serial_and_parallel, tmp_path):
     assert differences(a, c) == [f"{npz.relative_to(c)}[q]"]
 
 
-def test_the_main_job_sizes_the_studies_and_full_does_not():
+def test_the_main_job_sizes_the_studies_from_their_configurations_and_full_does_not(tmp_path):
+    """Each study's [main_job] table replaces some of its keys in the main job; --full and the paper's
+    experiments run as configured; the record of the size says which, key by key."""
     cfg = experiments.load_config("robustness")
-    assert R.study_arguments("robustness", cfg, full=False) == {"runs": R.MAIN_JOB["robustness"]["runs"]}
-    assert R.study_arguments("robustness", cfg, full=True) == {}
-    base = R.study_arguments("ablation", experiments.load_config("ablation"), full=False)["base"]
-    assert base["duration"] == R.MAIN_JOB["ablation"]["duration"]
-    assert R.study_arguments("ablation", experiments.load_config("ablation"), full=True) == {}
-    assert R.study_arguments("tracking", experiments.load_config("tracking"), full=False) == {}
+    job = {p.name: p for p in R.parts(tmp_path, {n: experiments.load_config(n) for n in ("robustness", "tracking", "teleop")},
+                                      ["robustness", "tracking", "teleop"], full=False)}
+    assert job["robustness"].args[0]["runs"] == cfg["main_job"]["runs"] < cfg["runs"]
+    assert job["robustness"].size["size"] == "main job"
+    assert job["robustness"].sized == {"runs": {"main_job": cfg["main_job"]["runs"], "full": cfg["runs"]}}
+    assert "main_job" not in job["robustness"].args[0]
+    teleop = job["teleop"].args[0]
+    full_teleop = experiments.load_config("teleop")
+    assert teleop["sensitivity"]["mismatch"] == full_teleop["main_job"]["sensitivity"]["mismatch"]
+    assert teleop["duration"] == full_teleop["duration"] and teleop["force"] == full_teleop["force"]
+    assert job["tracking"].size == {"size": "full"} and job["tracking"].sized == {}
+    full = {p.name: p for p in R.parts(tmp_path, {"robustness": cfg}, ["robustness"], full=True)}
+    assert full["robustness"].args[0]["runs"] == cfg["runs"] and full["robustness"].size == {"size": "full"}
+
+
+def test_the_ablation_main_job_runs_end_at_its_duration():
+    from admit_course.experiments import ablation
+
+    settings = experiments.job_size(experiments.load_config("ablation"), full=False)[0]
+    base = experiments.load_config("tracking")
+    assert ablation.run_base(settings, base)["duration"] == settings["duration"] < base["duration"]
+    assert ablation.run_base(dict(settings, duration=None), base) is base
+    with pytest.raises(ValueError, match="longer than the base"):
+        ablation.run_base(dict(settings, duration=base["duration"] + 1), base)
+
+
+def test_a_main_job_table_is_checked_like_the_keys_it_replaces():
+    import tomllib
+
+    from admit_course.experiments.schema import ConfigError, validate
+
+    raw = tomllib.loads(experiments.config_path("teleop").read_text())
+    for main_job, message in (({"sensitivity": {"mismatchh": [0.1]}}, "unknown key 'main_job.sensitivity.mismatchh'"),
+                              ({"bandwidth": {"omega": [-1.0]}}, "main_job.bandwidth.omega values must be > 0"),
+                              ({"main_job": {}}, "unknown key 'main_job.main_job'"),
+                              (3, "main_job must be a table")):
+        with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(".", r"\.")):
+            validate(dict(raw, main_job=main_job), "teleop", "teleop.toml")
+    with pytest.raises(ConfigError, match="unknown key 'main_job'"):
+        validate(dict(tomllib.loads(experiments.config_path("tracking").read_text()), main_job={}), "tracking", "t.toml")
 
 
 def test_only_names_unknown_parts(tmp_path, capsys):

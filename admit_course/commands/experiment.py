@@ -134,6 +134,7 @@ def run(args) -> int:
         config = experiments.load_config(args.config, experiment=args.name)
     else:
         config = experiments.load_config(args.name)
+    config, size = experiments.job_size(config, full=True, name=args.name)   # as written, not the main job's size
     config["backend"] = args.backend or config.get("backend", "numba")   # --backend over the configuration's
     source = args.config or getattr(mod, "CONFIG", None) or f"the configuration of {args.name}"
     _check_budget(args.name, mod, config, source, scheduler=args.scheduler, runs=args.runs)
@@ -141,7 +142,7 @@ def run(args) -> int:
     metrics_path = args.out / "metrics.json"
     remove(metrics_path)
     try:
-        metrics = mod.run(config, args.out, progress=not args.quiet, **extra)
+        metrics = {**mod.run(config, args.out, progress=not args.quiet, **extra), "size": size}
         write_json(metrics_path, metrics, indent=2, default=str)   # complete, and the last file written
     except BaseException as exc:
         remove(metrics_path)   # possibly half-written by the interrupted run

@@ -11,13 +11,16 @@ of one run is one task. ``--serial`` runs the parts one after the other in this 
 every number of every ``metrics.json``), since each part computes the same thing from the same
 configuration wherever it runs. One progress bar counts the finished parts.
 
-The main job runs the paper's experiments (the demo, tracking, admittance and the teleop capstone)
-at their configurations' size, and the studies that are not the paper's figures at the size
-of :data:`MAIN_JOB` (fewer robustness draws, shorter ablation runs), sized for the main job's target
-of two minutes on two idle cores (``benchmarks/reproduce_speed.py`` measures it); ``--full`` runs
-those at their configurations' size too. Each study's
-``metrics.json`` records the size it ran at (its settings), and ``summary.json`` says which parts
-were sized (``job``).
+The main job runs the paper's experiments (the demo, tracking, admittance and the teleop
+capstone's runs) at their configurations' size, and the studies that are not the paper's figures
+(the ablation, the observer benchmark, the robustness study, and the capstone's sensitivity and
+bandwidth tables, its rho_inf sweep and contact study) at the size of their configuration's
+``[main_job]`` table (fewer runs, draws or points; :func:`admit_course.experiments.job_size`),
+sized for the main job's target of two minutes on two idle cores
+(``benchmarks/reproduce_speed.py`` measures it); ``--full`` runs every configuration as written.
+Each experiment's ``metrics.json`` (and its entry of ``summary.json``) holds ``size``: ``"full"``,
+or ``"main job"`` with every changed key's main-job and full values; ``summary.json``'s ``job``
+says which parts were sized.
 
 ``--only NAME ...`` runs those parts alone; the other parts' folders are left as they are and
 their entries of a previous ``summary.json`` kept.
@@ -43,18 +46,10 @@ from admit_course.commands import folder
 
 HELP = "run the demo and every experiment of the paper that exists, each into DIR/<name>/, on every core"
 
-#: The main job's size of the studies that are not the paper's figures (``--full``: their
-#: configurations' own): the robustness study's number of draws, and the ablation's run length
-#: (its tracking runs end at this time instead of the recording's end: the push of the stress
-#: scenario, 6–8 s, and the steady window from ``t_steady`` = 10 s both stay inside).
-MAIN_JOB = {
-    "robustness": {"runs": 24},
-    "ablation": {"duration": 12.0},
-}
-
-#: Rough cost of each part on one core, s (an ordering, not a measurement to rely on): the longest
-#: parts go to the cluster first; a part not listed comes after these, in name order.
-EXPECTED_S = {"admittance": 47.0, "tracking": 34.0, "teleop": 20.0, "demo": 5.0}
+#: Rough cost of each part on one core in the main job, s (an ordering, not a measurement to rely
+#: on): the longest parts go to the cluster first; a part not listed comes after these, in name order.
+EXPECTED_S = {"teleop": 90.0, "tracking": 50.0, "admittance": 48.0, "ablation": 29.0, "observers": 20.0,
+              "robustness": 8.0, "demo": 4.0}
 
 
 def add_arguments(parser):
@@ -62,8 +57,9 @@ def add_arguments(parser):
     parser.add_argument("--only", nargs="+", metavar="NAME",
                         help="run only these parts (demo or experiment names); the others' folders are left alone")
     parser.add_argument("--full", action="store_true",
-                        help="run the ablation and robustness studies at their configurations' full size "
-                             "(the main job runs them smaller: fewer robustness draws, shorter ablation runs)")
+                        help="run the studies (ablation, observers, robustness, the capstone's tables) at their "
+                             "configurations' full size (the main job runs them at their [main_job] size: fewer "
+                             "runs, draws or points)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on the dask cluster of this scheduler (e.g. tcp://127.0.0.1:8786) instead of a "
                              "LocalCluster")
@@ -98,31 +94,32 @@ def _is_study(mod) -> bool:
     return "scheduler" in inspect.signature(mod.run).parameters
 
 
-def study_arguments(name: str, config: dict, full: bool) -> dict:
-    """The keyword arguments that size study ``name`` for the main job (none with ``full``)."""
-    size = {} if full else MAIN_JOB.get(name, {})
-    kwargs = {}
-    if "runs" in size:
-        kwargs["runs"] = min(int(size["runs"]), int(config.get("runs", size["runs"])))
-    if "duration" in size:
-        from admit_course import experiments
+def _run_task(fn, args: tuple, kwargs: dict, size: dict | None = None):
+    """One part (a module-level function, so that a dask task can carry it; ``fn`` travels with it).
+    An experiment's part (``size``: its :func:`~admit_course.experiments.job_size` record) returns its
+    metrics with ``size`` added and writes them as ``DIR/<name>/metrics.json``, as the ``experiment``
+    command writes them: the file says which size ran."""
+    metrics = fn(*args, **kwargs)
+    if size is None:
+        return metrics
+    from admit_course.atomic import write_json
 
-        base = experiments.load_config(config.get("base", "tracking"))
-        base["duration"] = min(float(size["duration"]), float(base["duration"]))
-        kwargs["base"] = base
-    return kwargs
-
-
-def _run_task(fn, args: tuple, kwargs: dict):
-    """One part as a dask task (a module-level function; ``fn`` travels with it)."""
-    return fn(*args, **kwargs)
+    metrics = {**metrics, "size": size}
+    write_json(Path(args[1]) / "metrics.json", metrics, indent=2, default=str)
+    return metrics
 
 
 class _Part:
-    """One part of the job: what it calls, and whether it is a study (its runs as tasks)."""
+    """One part of the job: what it calls, whether it is a study (its runs as tasks), and the
+    record of its size (an experiment's; ``None`` for the demo)."""
 
-    def __init__(self, name: str, fn, args: tuple, kwargs: dict, study: bool, sized: dict):
-        self.name, self.fn, self.args, self.kwargs, self.study, self.sized = name, fn, args, kwargs, study, sized
+    def __init__(self, name: str, fn, args: tuple, kwargs: dict, study: bool, size: dict | None):
+        self.name, self.fn, self.args, self.kwargs, self.study, self.size = name, fn, args, kwargs, study, size
+
+    @property
+    def sized(self) -> dict:
+        """What the main job changed of this part's configuration (``{}``: it runs as configured)."""
+        return (self.size or {}).get("changed", {})
 
 
 def parts(out: Path, configs: dict, names: list[str], full: bool, extra: dict | None = None) -> list[_Part]:
@@ -138,26 +135,13 @@ def parts(out: Path, configs: dict, names: list[str], full: bool, extra: dict | 
     for name in names:
         if name == "demo":
             out_parts.append(_Part("demo", demo.run_demo, (out / "demo",), {"progress": False, **extra.get("demo", {})},
-                                   False, {}))
+                                   False, None))
             continue
         mod = found[name]
-        study = _is_study(mod)
-        sized = study_arguments(name, configs[name], full) if study else {}
-        kwargs = {"progress": False, **sized, **extra.get(name, {})}
-        out_parts.append(_Part(name, mod.run, (configs[name], out / name), kwargs, study, sized))
+        config, size = experiments.job_size(configs[name], full, name)
+        kwargs = {"progress": False, **extra.get(name, {})}
+        out_parts.append(_Part(name, mod.run, (config, out / name), kwargs, _is_study(mod), size))
     return out_parts
-
-
-def _sized_text(part: _Part) -> dict | None:
-    """What the main job changed of a study's size, as data for ``summary.json``."""
-    if not part.sized:
-        return None
-    text = {}
-    if "runs" in part.sized:
-        text["runs"] = part.sized["runs"]
-    if "base" in part.sized:
-        text["duration_s"] = part.sized["base"]["duration"]
-    return text
 
 
 # ------------------------------------------------------------------ running them
@@ -173,7 +157,7 @@ def run_serial(job: list[_Part], done) -> dict:
     results = {}
     for part in job:
         kwargs = dict(part.kwargs, **serial_arguments(part.fn)) if part.study else part.kwargs
-        results[part.name] = part.fn(*part.args, **kwargs)
+        results[part.name] = _run_task(part.fn, part.args, kwargs, part.size)
         done(part)
     return results
 
@@ -196,12 +180,12 @@ def run_parallel(job: list[_Part], done, scheduler: str | None, workers: int) ->
         try:
             waiting = {}
             for part in tasks:   # submitted first, longest first: the studies' many short runs fill in around them
-                fut = c.submit(_run_task, part.fn, part.args, part.kwargs, pure=False)
+                fut = c.submit(_run_task, part.fn, part.args, part.kwargs, part.size, pure=False)
                 futures.append(fut)
                 waiting[pool.submit(fut.result)] = part
             for part in sorted((p for p in job if p.study), key=lambda p: (-EXPECTED_S.get(p.name, 0.0), p.name)):
                 # the longest first: their runs are queued first (dask starts equal priorities in order)
-                waiting[pool.submit(part.fn, *part.args, **dict(part.kwargs, scheduler=address))] = part
+                waiting[pool.submit(_run_task, part.fn, part.args, dict(part.kwargs, scheduler=address), part.size)] = part
             results, failed = {}, []
             for fut in as_completed(waiting):
                 part = waiting[fut]
@@ -265,10 +249,10 @@ def run(args) -> int:
     workers = args.workers or default_workers()
     where = "in this process" if args.serial else (f"on the dask cluster at {args.scheduler}" if args.scheduler
                                                    else f"on a LocalCluster of {workers} processes")
-    sized = {p.name: _sized_text(p) for p in job if p.sized}
+    sized = {p.name: p.sized for p in job if p.sized}
     print(f"reproduce: {', '.join(names)} {where}"
-          + (f"; main-job size of {', '.join(f'{k} {v}' for k, v in sized.items())} (--full: as configured)"
-             if sized else ""))
+          + (f"; the main job's size (data/experiments/<name>.toml [main_job]; --full: as configured) of "
+             f"{', '.join(sized)}" if sized else ""))
     t0 = time.perf_counter()
     bar = None
     if not args.quiet:

@@ -23,7 +23,7 @@ from types import ModuleType
 
 from admit_course.experiments.schema import ConfigError
 
-__all__ = ["REPO_ROOT", "available", "get", "config_path", "load_config", "ConfigError"]
+__all__ = ["REPO_ROOT", "available", "get", "config_path", "load_config", "job_size", "ConfigError"]
 
 #: root of the repository (the folder holding ``data/``)
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -100,3 +100,32 @@ def load_config(name_or_path: str | Path, experiment: str | None = None) -> dict
             raise ConfigError(path, f"cannot tell which experiment this configures (not named <experiment>.toml, "
                                     f"and its sections fit none exactly); experiments: {', '.join(schema.SCHEMAS)}")
     return schema.validate(raw, experiment, path)
+
+
+def job_size(config: dict, full: bool, name: str = "NAME") -> tuple[dict, dict]:
+    """The configuration a study runs in the main job, and the record of its size.
+
+    A study's ``[main_job]`` table (:data:`admit_course.experiments.schema.SIZED`) holds some of its
+    keys with smaller values (fewer runs, draws or points). Without ``full`` they replace the
+    configuration's own; with ``full``, or without the table, the configuration runs as written.
+    The record (saved beside the study's metrics as ``size``) says which: ``{"size": "main job",
+    "changed": {key: {"main_job": value, "full": value}}, "full_size": how to run it}`` or
+    ``{"size": "full"}`` (``name``: the experiment's, in ``full_size``)."""
+    from admit_course.experiments.schema import merged
+
+    main = config.get("main_job") or {}
+    own = {k: v for k, v in config.items() if k != "main_job"}
+    if full or not main:
+        return own, {"size": "full"}
+    changed = {}
+
+    def walk(part, cfg, prefix):
+        for k, v in part.items():
+            if isinstance(v, dict):
+                walk(v, cfg[k], f"{prefix}{k}.")
+            elif cfg.get(k) != v:
+                changed[f"{prefix}{k}"] = {"main_job": v, "full": cfg.get(k)}
+
+    walk(main, own, "")
+    return merged(own, main), {"size": "main job", "changed": changed,
+                               "full_size": f"python -m admit_course reproduce --full (or experiment {name})"}

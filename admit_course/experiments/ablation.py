@@ -128,10 +128,25 @@ def load_settings(config: dict) -> tuple[dict, dict]:
     return config, load_config(config.get("base", "tracking"))
 
 
+def run_base(settings: dict, base: dict) -> dict:
+    """``base`` with the runs' length of ``settings["duration"]`` (absent: the base's own): each
+    run ends there instead of at the base's end (its push and steady window must stay inside)."""
+    T = settings.get("duration")
+    if T is None:
+        return base
+    if T > base["duration"]:
+        raise ValueError(f"duration = {T:g} s is longer than the base configuration's runs ({base['duration']:g} s)")
+    if not base["t_steady"] < T:
+        raise ValueError(f"duration = {T:g} s must leave a steady window after the base's t_steady = {base['t_steady']:g} s")
+    return dict(base, duration=float(T))
+
+
 def tasks(settings: dict, base: dict, out: Path | None = None) -> list[dict]:
-    """The ablation runs (every variant in every scenario), then the sweep's runs."""
+    """The ablation runs (every variant in every scenario), then the sweep's runs (each of the
+    length :func:`run_base` gives)."""
     from admit_course.experiments import tracking as T
 
+    base = run_base(settings, base)
     T.check_stress(base)
     folder = None if out is None else Path(out) / "runs"
     out_tasks = []

@@ -27,6 +27,11 @@ integer is expected is not. A float is 0 or of magnitude 1e-15 to 1e12 in its ke
 before the loop's products of it overflow. ``"joints"``-long lists have one value per active joint (``active``).
 Paths of recordings are relative to the repository root (:data:`admit_course.experiments.REPO_ROOT`).
 
+A study of :data:`SIZED` may have a ``[main_job]`` table: some of its own keys, nested alike, with
+the smaller values the main job runs (``reproduce``; ``reproduce --full`` runs the file as written).
+Each is checked like the key it replaces (an unknown key is an error), and the configuration with
+them in place must be valid as a whole; the returned configuration holds them as ``main_job``.
+
 Keys marked *unused* are accepted because the shipped file has them (the capstone's file keeps
 Experiment C's layout) but that experiment does not read them.
 
@@ -41,7 +46,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-__all__ = ["ConfigError", "Key", "SCHEMAS", "schema_of", "validate", "defaults", "describe", "guess_experiment"]
+__all__ = ["ConfigError", "Key", "SCHEMAS", "SIZED", "schema_of", "validate", "merged", "defaults", "describe",
+           "guess_experiment"]
 
 
 class ConfigError(ValueError):
@@ -386,6 +392,7 @@ SCHEMAS: dict[str, dict] = {
     "ablation": {
         "base": Key("str", default="tracking", doc="the experiment configuration each variant changes one thing of"),
         "workers": Key("int", default=2, ge=1, le=256, doc="processes of the LocalCluster"),
+        "duration": _f("s, each run (at most the base's duration; absent: the base's)", default=None, gt=0),
         "learning_off": {"theta": _f("adaptation gain of every network: Theta -> this (W-hat stays ~0)", gt=0)},
         "sigma_off": {"gamma": _f("sigma-modification of every network: gamma -> this (no leak)", gt=0)},
         "observer": {
@@ -462,6 +469,13 @@ SCHEMAS: dict[str, dict] = {
         },
     },
 }
+
+#: the studies that are not the paper's figures, whose configuration may hold a ``[main_job]`` table:
+#: the size ``python -m admit_course reproduce`` runs them at (some of the configuration's own keys
+#: with smaller values: fewer runs, draws or points), so that the main job keeps its time;
+#: ``reproduce --full`` and ``experiment NAME`` run the configuration as written
+#: (:func:`admit_course.experiments.job_size`)
+SIZED = ("ablation", "observers", "robustness", "teleop")
 
 #: experiments a robustness or ablation configuration can be based on (``base``): their runs are
 #: Experiment B's tracking runs, perturbed or changed one thing at a time
@@ -604,6 +618,57 @@ def _walk(raw: dict, schema: dict, prefix: str, n_joints: int | None, problems: 
             d = spec.default
             out[k] = list(d) if isinstance(d, list) else d
     return out
+
+
+def _walk_part(raw: dict, schema: dict, prefix: str, n_joints: int | None, problems: list) -> dict:
+    """The keys ``raw`` has, checked against ``schema`` as :func:`_walk` checks them (unknown keys,
+    types, ranges), without filling in or asking for the others: a part of a configuration."""
+    out = {}
+    for k, v in raw.items():
+        path = f"{prefix}{k}"
+        spec = schema.get(k)
+        if spec is None:
+            close = difflib.get_close_matches(k, list(schema), n=1, cutoff=0.6)
+            hint = f"did you mean {prefix + close[0]!r}?" if close else f"valid keys: {', '.join(schema)}"
+            problems.append(f"unknown key {path!r} ({hint})")
+        elif isinstance(spec, dict):
+            if not isinstance(v, dict):
+                problems.append(f"{path} must be a table ([{path}]), got {_shown(v)}")
+            else:
+                out[k] = _walk_part(v, spec, f"{path}.", n_joints, problems)
+        elif isinstance(v, dict):
+            problems.append(f"{path} must be a value, not a table")
+        else:
+            checked = _check_value(spec, path, v, n_joints, problems)
+            if checked is not None:
+                out[k] = checked
+    return out
+
+
+def merged(config: dict, part: dict) -> dict:
+    """``config`` with the values of ``part`` (a part of a configuration, nested alike) in place of its own."""
+    out = dict(config)
+    for k, v in part.items():
+        out[k] = merged(config[k], v) if isinstance(v, dict) and isinstance(config.get(k), dict) else v
+    return out
+
+
+def _check_main_job(raw: dict, main, experiment: str, n_joints: int | None, problems: list) -> dict:
+    """The ``[main_job]`` table of a study (:data:`SIZED`): keys of the experiment's own schema with
+    the main job's values, each checked like the key it replaces; the configuration with them in
+    place must be valid as a whole."""
+    if not isinstance(main, dict):
+        problems.append(f"main_job must be a table ([main_job]) of the configuration's own keys, got {_shown(main)}")
+        return {}
+    part = _walk_part(main, SCHEMAS[experiment], "main_job.", n_joints, problems)
+    if problems:
+        return part
+    sub: list = []
+    cfg = _walk(merged(raw, main), SCHEMAS[experiment], "", n_joints, sub)
+    if not sub:
+        _cross_checks(cfg, experiment, sub)
+    problems.extend(f"with [main_job]'s values: {p}" for p in sub)
+    return part
 
 
 # ----------------------------------------------------------------------------- cross-field checks
@@ -935,6 +1000,10 @@ def validate(raw: dict, experiment: str, source="<config>") -> dict:
     problems: list = []
     active = raw.get("active")
     n = len(active) if isinstance(active, list) and active else None
+    main = None
+    if experiment in SIZED and "main_job" in raw:
+        raw = dict(raw)
+        main = raw.pop("main_job")
     cfg = _walk(raw, schema, "", n, problems)
     stress = raw.get("stress")
     if (isinstance(schema.get("stress"), dict) and "link" in schema["stress"] and isinstance(cfg.get("stress"), dict)
@@ -942,6 +1011,8 @@ def validate(raw: dict, experiment: str, source="<config>") -> dict:
         cfg["stress"]["link"] = f"{cfg['arm']}_gripper"   # the default push is at the configured arm's gripper
     if not problems:
         _cross_checks(cfg, experiment, problems)
+    if experiment in SIZED:
+        cfg["main_job"] = {} if main is None or problems else _check_main_job(raw, main, experiment, n, problems)
     if problems:
         raise ConfigError(source, problems)
     return cfg

@@ -396,11 +396,11 @@ def run_and_save(task: Task) -> dict | None:
 
 
 def simulate_runs(tasks: list, scheduler: str | None = None, workers: int | None = None, progress: bool = False,
-                  desc: str = "capstone") -> list:
+                  desc: str = "capstone", priority: int = 0) -> list:
     """``[run_and_save(t) for t in tasks]``: one after the other in this process (``scheduler`` and
     ``workers`` both ``None``), else as tasks of the study runner
-    (:func:`admit_course.loop.studies.map_runs`) on the dask scheduler at ``scheduler`` or a
-    ``LocalCluster`` of ``workers`` processes."""
+    (:func:`admit_course.loop.studies.map_runs`, at dask's ``priority``) on the dask scheduler at
+    ``scheduler`` or a ``LocalCluster`` of ``workers`` processes."""
     if scheduler is None and workers is None:
         if progress:
             from tqdm.auto import tqdm
@@ -409,7 +409,8 @@ def simulate_runs(tasks: list, scheduler: str | None = None, workers: int | None
         return [run_and_save(t) for t in tasks]
     from admit_course.loop.studies import map_runs
 
-    return map_runs(run_and_save, tasks, scheduler=scheduler, workers=workers or 2, progress=progress, desc=desc)
+    return map_runs(run_and_save, tasks, scheduler=scheduler, workers=workers or 2, progress=progress, desc=desc,
+                    priority=priority)
 
 
 # ----------------------------------------------------------------------------- the remedy
@@ -675,7 +676,9 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
                             "mismatch_vs_urdf": model_mismatch(prior, urdf_model, op.ref.q[:: max(1, len(op.ref.q) // 8)])}
     # 1. the excitation runs, the fit (out of sample: other trajectories)
     exc_tasks = excitation_tasks(cfg, op, out)
-    simulate_runs(exc_tasks, scheduler, workers, progress, "capstone excitation")
+    # on a shared cluster (the main job) the capstone's runs go ahead of the runs other parts queued: the
+    # fit waits for the excitation, and the figures and the film (in this process) for the rest
+    simulate_runs(exc_tasks, scheduler, workers, progress, "capstone excitation", priority=2)
     exc = {t.name.removeprefix("excitation_"): SimResult.load(out / t.name) for t in exc_tasks}
     ex = list(exc.values())
     fit = identify(cfg, ex, prior)
@@ -691,7 +694,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     tasks += ablation_tasks(cfg, op, task, fit.model, fit.friction)
     tasks += sensitivity_tasks(cfg, task, priors, fits)
     tasks += bandwidth_tasks(cfg, task, urdf_model)
-    ran = dict(zip((t.name for t in tasks), simulate_runs(tasks, scheduler, workers, progress, "capstone")))
+    ran = dict(zip((t.name for t in tasks), simulate_runs(tasks, scheduler, workers, progress, "capstone", priority=1)))
     metrics["runs"] = {name: ran[name] for name in RUNS}
     payload = SimResult.load(out / "payload")
     push = push_torques(urdf_model, payload, cfg)
