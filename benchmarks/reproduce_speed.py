@@ -6,18 +6,20 @@ Runs, each in a fresh process and into its own temporary folder:
    process per core; the studies at the main job's size);
 2. ``serial``: the same job with ``--serial`` (every part one after the other in one process);
 
-and prints both wall times, the speed-up ``serial / parallel`` (target >= 1.7 on 2 cores) and the
-parallel time against the main job's target (<= 120 s on a 2-core machine with nothing beside
-it), each PASS or UNMET, with the load average before and after (the machine is shared: a load
-above the core count means other work ran beside the job and the times are longer). The compiled
-kernels must be in the cache already (a warm cache: run the job once before). ``--only NAME ...``
-and ``--full`` are passed on to both. Nothing is asserted (tests never assert on wall time).
+and prints both wall times (with when each part finished), which parts ran at the main job's size,
+the speed-up ``serial / parallel`` (target >= 1.7 on 2 cores) and the parallel time against the main
+job's target (<= 120 s on a 2-core machine with nothing beside it), each PASS or UNMET, with the
+load average before and after (the machine is shared: a load above the core count means other work
+ran beside the job and the times are longer). The compiled kernels must be in the cache already (a
+warm cache: run the job once before). ``--only NAME ...`` and ``--full`` are passed on to both.
+Nothing is asserted (tests never assert on wall time).
 
     python benchmarks/reproduce_speed.py [--only NAME ...] [--full] [--order parallel-first|serial-first]
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -32,12 +34,15 @@ def load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def timed(args: list[str]) -> float:
+def timed(args: list[str]) -> tuple[float, dict]:
+    """The job's wall time and its ``summary.json`` ``job`` entry (which parts ran at the main job's size)."""
     with tempfile.TemporaryDirectory(prefix="admit_reproduce_") as tmp:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "admit_course", "reproduce", "--out", tmp, "--quiet", *args], check=True,
                        stdout=subprocess.DEVNULL)
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        with open(os.path.join(tmp, "summary.json"), encoding="utf-8") as fh:
+            return wall, json.load(fh)["job"]
 
 
 def main(argv=None) -> int:
@@ -50,8 +55,11 @@ def main(argv=None) -> int:
     print(f"cores: {len(os.sched_getaffinity(0))}; load average before: {load()}")
     times = {}
     for side in (("parallel", "serial") if args.order == "parallel-first" else ("serial", "parallel")):
-        times[side] = timed(extra + (["--serial"] if side == "serial" else []))
-        print(f"{side:8s}: {times[side]:7.1f} s   (load average after: {load()})")
+        times[side], job = timed(extra + (["--serial"] if side == "serial" else []))
+        print(f"{side:8s}: {times[side]:7.1f} s   (load average after: {load()}); parts finished at "
+              + ", ".join(f"{k} {v:.0f} s" for k, v in job["finished_s"].items()))
+    print("at the main job's size ([main_job] of data/experiments/<name>.toml): "
+          + (", ".join(f"{k} ({', '.join(v)})" for k, v in job["sized"].items()) or "none (--full)"))
     speed = times["serial"] / times["parallel"]
     print(f"speed-up serial/parallel: {speed:.2f}x (target >= {SPEEDUP_TARGET}): "
           f"{'PASS' if speed >= SPEEDUP_TARGET else 'UNMET'}")
