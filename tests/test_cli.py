@@ -238,7 +238,9 @@ def test_a_failed_rerun_leaves_no_old_summary(tmp_path, capsys, monkeypatch):
     assert "simulation diverged" in capsys.readouterr().err
     assert not (out / "summary.json").exists() and not (out / first / "metrics.json").exists()
     assert json.loads((out / "demo" / "metrics.json").read_text()) == {"new": True}   # the finished runs'
-    assert all(json.loads((out / name / "metrics.json").read_text()) == {"new": True} for name in others)
+    for name in others:   # each with the size it ran (its configuration as written, or the main job's)
+        written = json.loads((out / name / "metrics.json").read_text())
+        assert written.pop("size")["size"] in ("full", "main job") and written == {"new": True}
     # experiment: the same for its metrics.json, and a complete run writes it last, atomically
     (out / "tracking" / "metrics.json").write_text('{"old": true}')
     monkeypatch.setattr(experiments.get("tracking"), "run", dies)
@@ -246,7 +248,7 @@ def test_a_failed_rerun_leaves_no_old_summary(tmp_path, capsys, monkeypatch):
     assert not (out / "tracking" / "metrics.json").exists()
     monkeypatch.setattr(experiments.get("tracking"), "run", lambda config, folder, progress=True: {"rms": [1e-3]})
     assert main(["experiment", "tracking", "--out", str(out / "tracking"), "--quiet"]) == 0
-    assert json.loads((out / "tracking" / "metrics.json").read_text()) == {"rms": [1e-3]}
+    assert json.loads((out / "tracking" / "metrics.json").read_text()) == {"rms": [1e-3], "size": {"size": "full"}}
 
 
 @pytest.mark.parametrize("argv, match", [
