@@ -33,8 +33,9 @@ def add_arguments(parser):
     parser.add_argument("--check", action="store_true",
                         help="exit with status 1 when a line of metrics.json's acceptance is false")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="robustness, ablation, observers, teleop: a running dask scheduler, e.g. tcp://127.0.0.1:8786 "
-                             "(default: a LocalCluster)")
+                        help="a running dask scheduler that takes the experiment's runs as tasks, e.g. "
+                             "tcp://127.0.0.1:8786 (without it: ablation, observers and robustness start a "
+                             "LocalCluster; tracking, admittance and teleop run in this process)")
 
 
 def runs_held(mod, config: dict) -> int:
