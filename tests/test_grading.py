@@ -791,6 +791,33 @@ def funnel_rate(**kw):
 '''
 
 
+@pytest.mark.skipif(os.geteuid() != 0, reason="the launcher drops to nobody only when the grader runs as root")
+def test_launcher_shows_nobody_an_installation_in_a_closed_folder(tmp_path):
+    """An interpreter's folder of mode 0700 (a virtual environment made in ``mktemp -d``): the
+    launcher's own mount namespace shows it to ``nobody`` open, every entry in place (files, folders,
+    links), and nothing changes on the host."""
+    from admit_course.grading.sandbox import LAUNCH, NOBODY, _closed_ancestor
+
+    venv = tmp_path / "admit-course-ci.x"
+    (venv / "lib" / "site").mkdir(parents=True)
+    (venv / "lib" / "site" / "mod.py").write_text("VALUE = 7\n")
+    (venv / "pyvenv.cfg").write_text("home = /usr/bin\n")
+    (venv / "lib64").symlink_to("lib")
+    (venv / "secret").mkdir(mode=0o700)
+    venv.chmod(0o700)
+    top = _closed_ancestor(venv)
+    assert top is not None
+    probe = (f"ls {venv}; cat {venv}/lib64/site/mod.py; ls {venv}/lib; "
+             f"if ls {venv}/secret >/dev/null 2>&1; then echo open; else echo closed; fi")
+    r = subprocess.run([sys.executable, "-I", "-S", "-c", LAUNCH, "0", "1", str(top), str(venv),
+                        str(NOBODY), str(NOBODY), "/bin/sh", "-c", probe],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["lib", "lib64", "pyvenv.cfg", "secret", "VALUE", "=", "7", "site", "closed"]
+    assert stat.S_IMODE(os.stat(venv).st_mode) == 0o700           # the host's folder as it was
+    assert str(venv) not in Path("/proc/self/mountinfo").read_text()
+
+
 @needs_bwrap
 def test_sandbox_sees_only_its_own_files(tmp_path):
     other = write(tmp_path / "classmate", {"ex05_centres.py": "SECRET = 1\n"})

@@ -20,9 +20,9 @@ before any of the submission's code runs. When the grader runs as root, the sand
 ``nobody`` (never as root, inside or out); a Python installation that user cannot reach (under
 ``/root``) is shown to it by the launcher, in a mount namespace of its own made before it drops
 to ``nobody``: a small tmpfs over the closed folder (``/root``, or the installation's own
-folder where that is the closed one, as ``mktemp -d`` makes it) holding that installation alone,
-bound in, a closed folder's entries one by one (nothing on the host's mounts changes, nothing
-is copied).
+folder where that is the closed one, as ``mktemp -d`` makes it) holding that installation
+alone, bound in (a closed folder's entries one by one, as they are); nothing on the host's
+mounts changes, nothing is copied.
 
 Each sandbox runs in a cgroup of its own (:func:`open_cgroups`: cgroup v2 where it offers the
 memory, pids and cpu controllers, else their cgroup v1 hierarchies), so memory, processes and
@@ -443,8 +443,9 @@ if hidden:
     def bind(fd_path, dst):
         check(libc.mount(fd_path.encode(), dst.encode(), None, 0x1000 | 0x4000, None), "bind " + dst)
     def reveal(fd, dst):
-        # an open folder is bound whole; a closed one (others may not list or enter it) becomes
-        # an open folder of the tmpfs with each of its entries bound in (links copied as links)
+        # an open folder is bound whole; a closed one (others may not list or enter it, as
+        # `mktemp -d` makes it) becomes an open folder of the tmpfs with each of its entries bound
+        # in as it is (links copied as links, a closed entry stays closed)
         here = "/proc/self/fd/%d" % fd
         os.makedirs(dst, 0o755, exist_ok=True)
         if os.fstat(fd).st_mode & 0o005 == 0o005:
@@ -453,13 +454,12 @@ if hidden:
             entry, inner = here + "/" + name, dst + "/" + name
             if os.path.islink(entry):
                 os.symlink(os.readlink(entry), inner)
-            elif os.path.isdir(entry):
-                sub = os.open(entry, os.O_PATH | os.O_DIRECTORY | os.O_NOFOLLOW)
-                reveal(sub, inner)
-                os.close(sub)
+                continue
+            if os.path.isdir(entry):
+                os.mkdir(inner, 0o755)
             else:
                 os.close(os.open(inner, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
-                bind(entry, inner)
+            bind(entry, inner)
     fds = [os.open(src, os.O_PATH | os.O_DIRECTORY) for top, src in hidden]
     for top in dict.fromkeys(top for top, src in hidden):
         os.makedirs(top, exist_ok=True)
