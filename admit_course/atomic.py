@@ -259,10 +259,12 @@ def write_json(path, obj, *, indent: int | None = 2, default=None) -> Path:
 
 def save_figure(fig, path, **kwargs) -> Path:
     """``fig.savefig`` to ``path`` atomically (the format from the suffix, as ``savefig`` chooses
-    it for a file name); returns the path."""
+    it for a file name), holding :data:`admit_course.drawing.LOCK`; returns the path."""
     path = Path(path)
     kwargs.setdefault("format", path.suffix.lstrip(".").lower() or None)
-    with atomic_open(path, "wb") as fh:
+    from admit_course.drawing import LOCK
+
+    with atomic_open(path, "wb") as fh, LOCK:
         fig.savefig(fh, **kwargs)
     return path
 

@@ -17,6 +17,7 @@ import matplotlib.image
 import numpy as np
 
 from admit_course import atomic, checks
+from admit_course.drawing import LOCK
 from admit_course.robot.baxter import Baxter
 from admit_course.control.classic import ComputedTorque
 from admit_course.loop.plots import tracking_figure
@@ -79,7 +80,7 @@ def run_demo(out: str | Path, duration: float = 10.0, progress: bool = True) -> 
         atomic_set.write_bytes(paths["run.npz"], npz)
         atomic_set.write_text(paths["run.json"], js)
         fig = tracking_figure(res, "Computed-torque control on the nominal model (demo)")
-        with atomic_set.open(paths["tracking.png"], "wb") as fh:
+        with atomic_set.open(paths["tracking.png"], "wb") as fh, LOCK:
             fig.savefig(fh, format="png")
         metrics = tracking_metrics(res)
         metrics.update({"controller": "ComputedTorque", "duration_s": res.meta["duration"],

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from admit_course.drawing import tight_layout
+
 __all__ = [
     "fig_modified_trajectory",
     "fig_tracking",
@@ -52,7 +54,7 @@ def _per_joint(results: dict, title: str, unit: str, draw, **legend):
         ax.set_ylabel(f"{names[j]} ({unit})")
         ax.legend(loc="best", fontsize=8, **legend)
     axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -116,7 +118,7 @@ def fig_estimate_zoom(results: dict, t_on: float, width: float = 0.12, joint: in
     ax.set_ylabel(f"{_joint_names(first)[joint]} (N m)")
     ax.set_title("Estimate after the force steps on (dashed line: 50 ms)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -134,7 +136,7 @@ def fig_responses(t, curves: dict, title: str, ylabel: str, reference=None):
     ax.set_title(title)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -157,7 +159,7 @@ def fig_bode(systems: dict, omega=None, title: str = "Bode magnitude"):
     a1.legend(fontsize=8)
     for a in (a1, a2):
         a.grid(alpha=0.3, which="both")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -176,5 +178,5 @@ def fig_momentum_prediction(t, p, p_pred, joint_names):
         ax.legend(fontsize=8, loc="upper right")
     axes[-1].set_xlabel("t (s)")
     fig.suptitle("Generalized momentum predicted without accelerations (no external force)")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig

@@ -113,7 +113,10 @@ def _agg_figure(width: int, height: int):
 
 
 def _canvas_rgb(canvas, width: int, height: int) -> np.ndarray:
-    canvas.draw()
+    from admit_course.drawing import LOCK
+
+    with LOCK:
+        canvas.draw()
     img = np.asarray(canvas.buffer_rgba())[:, :, :3]
     out = np.full((height, width, 3), 255, dtype=np.uint8)  # guard against a one-pixel rounding
     h, w = min(height, img.shape[0]), min(width, img.shape[1])

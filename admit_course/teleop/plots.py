@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from admit_course.drawing import tight_layout
 from admit_course.teleop.geometry import ANGLE_NAMES, ARM_POINTS
 from admit_course.teleop.skeleton import JOINT_INDEX
 from admit_course.robot.urdf import ARM_JOINTS
@@ -44,7 +45,7 @@ def plot_skeleton(positions, side: str = "right", title: str = "", dpi: int = 80
         ax.set_ylabel(f"camera {'xyz'[j]} (m)")
         ax.set_title(lab, fontsize=10)
     fig.suptitle(title or f"Fig. 3 points on the Kinect skeleton ({side} arm)")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -75,7 +76,7 @@ def plot_angles(t, q, truth=None, t_truth=None, filtered=None, t_filtered=None, 
     axes[-2].set_xlabel("frame" if frames else "t (s)")
     axes[-3].set_xlabel("frame" if frames else "t (s)")
     fig.suptitle(title)
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -92,7 +93,7 @@ def plot_elbow(t, elbow, t_truth=None, truth=None, t_f=None, filtered=None, titl
     ax.set_ylabel("elbow pitch ∠EAB (deg)")
     ax.legend(fontsize=8)
     ax.set_title(title or "Fig. 9: reciprocating elbow rotation")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -115,7 +116,7 @@ def plot_filter(t_raw, raw, t_f, q_f, qd_f, qdd_f, t_truth=None, truth=None, nam
     ax[2].plot(t_f, qdd_f, color="C1", lw=1.3)
     ax[2].set_ylabel("accel. (rad/s²)")
     ax[2].set_xlabel("t (s)")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -134,7 +135,7 @@ def plot_tuning(q_cs, rms, labels, max_qdd=None, dpi: int = 80) -> Figure:
             axes[1].loglog(q_cs, m, "o-", label=lab)
         axes[1].set_xlabel("q_c (rad²/s⁵)")
         axes[1].set_ylabel("max |q̈_d| (rad/s²)")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -155,7 +156,7 @@ def plot_baxter_targets(t, q, limits: dict, joints=ARM_JOINTS, title: str = "", 
         ax.set_ylabel(j)
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(title)
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
 
 
@@ -194,5 +195,5 @@ def plot_capstone(res, traj, joints, funnel, dpi: int = 80) -> Figure:
         ax.set_ylabel(f"{name} (N m)")
         ax.legend(fontsize=6, loc="best")
     axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
+    tight_layout(fig)
     return fig
