@@ -44,6 +44,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from admit_course.drawing import LOCK
+
 __all__ = ["atomic_open", "write_text", "write_bytes", "write_json", "save_figure", "check_writable", "remove",
            "check_target", "OutputSet", "sweep", "recover", "incomplete_sets"]
 
@@ -262,8 +264,6 @@ def save_figure(fig, path, **kwargs) -> Path:
     it for a file name), holding :data:`admit_course.drawing.LOCK`; returns the path."""
     path = Path(path)
     kwargs.setdefault("format", path.suffix.lstrip(".").lower() or None)
-    from admit_course.drawing import LOCK
-
     with atomic_open(path, "wb") as fh, LOCK:
         fig.savefig(fh, **kwargs)
     return path

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from admit_course.drawing import LOCK
+
 __all__ = ["write_teleop_animation", "write_capstone_animation", "camera_matrices", "project",
            "animation_writers", "GIF_MAX_FPS"]
 
@@ -113,8 +115,6 @@ def _agg_figure(width: int, height: int):
 
 
 def _canvas_rgb(canvas, width: int, height: int) -> np.ndarray:
-    from admit_course.drawing import LOCK
-
     with LOCK:
         canvas.draw()
     img = np.asarray(canvas.buffer_rgba())[:, :, :3]
