@@ -87,6 +87,10 @@ def per_joint(x, n: int, name: str, *, error: type[ValueError] = ArgumentError) 
     return vector(x, n, name, error=error)
 
 
+#: float64, as a dtype (comparing a dtype with it is faster than with the scalar type ``np.float64``)
+_F64 = np.dtype(np.float64)
+
+
 def finite_vectors(xs, n: int) -> bool:
     """A quick test for a hot path: every item of ``xs`` is a float64 ndarray of shape ``(n,)``
     and all their values are finite. ``False`` means: call :func:`vector` on each, which
@@ -99,7 +103,7 @@ def finite_vectors(xs, n: int) -> bool:
     total = 0.0
     shape = (n,)
     for x in xs:
-        if type(x) is not np.ndarray or x.shape != shape or x.dtype != np.float64:
+        if type(x) is not np.ndarray or x.shape != shape or x.dtype != _F64:
             return False
         total += sum(x.tolist())
     if math.isfinite(total):

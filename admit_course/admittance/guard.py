@@ -74,6 +74,31 @@ class ReferenceGuard:
     def n(self) -> int:
         return len(self.lower)
 
+    def _passes(self, q_r, qd_r, qdd_r, q_prev, dt) -> bool:
+        """:meth:`apply`'s hot path: ``True`` when no bound acts and every argument is of the
+        hot path's kind, so that ``(q_r, q̇_r, q̈_r)`` pass unchanged; ``False``: take :meth:`apply`'s
+        full path."""
+        # in plain floats: when every joint is inside [lower + margin, upper − margin] and, after
+        # the first step, within v_max dt of q_prev, no bound acts and nothing changes. Anything
+        # else (NaN, a sequence that is not an (n,) float ndarray, a dt that is not a float > 0,
+        # a bound that acts) takes the full path, which checks every argument.
+        sh = self._shape
+        if not (type(q_r) is _ND and type(qd_r) is _ND and type(qdd_r) is _ND
+                and q_r.shape == qd_r.shape == qdd_r.shape == sh and q_r.dtype == _F64 and type(dt) is float
+                and dt > 0.0):
+            return False
+        x = q_r.tolist()
+        if q_prev is None:
+            prev = x                     # no rate bound at the first step: |x − x| = 0
+        elif type(q_prev) is _ND and q_prev.shape == sh and q_prev.dtype == _F64:
+            prev = q_prev.tolist()
+        else:
+            return False
+        for xi, (l, h, v), pi in zip(x, self._rows, prev):
+            if not (l <= xi <= h and abs(xi - pi) <= v * dt):   # position, rate
+                return False
+        return True
+
     def apply(self, q_r, qd_r, qdd_r, q_prev, dt: float):
         """One guarded sample: returns ``(q_r, q̇_r, q̈_r, active)`` with ``active`` (n,) bool
         marking the joints where a bound acted. ``q_prev``: the last guarded ``q_r`` (``None``
@@ -82,26 +107,8 @@ class ReferenceGuard:
         Every argument must be finite and of length ``n`` (an ``ArgumentError``, a ``ValueError``,
         names the one that is not). Where no bound acts, ``q̇_r`` and ``q̈_r`` are returned as
         given (the admittance's own values)."""
-        # the hot path, in plain floats: when every joint is inside [lower + margin, upper − margin]
-        # and, after the first step, within v_max dt of q_prev, no bound acts and nothing changes.
-        # Anything else (NaN, a sequence that is not an (n,) float ndarray, a dt that is not a
-        # float > 0, a bound that acts) takes the full path below, which checks every argument.
-        sh = self._shape
-        if (type(q_r) is _ND and type(qd_r) is _ND and type(qdd_r) is _ND and q_r.shape == qd_r.shape == qdd_r.shape == sh
-                and q_r.dtype == _F64 and type(dt) is float and dt > 0.0):
-            x = q_r.tolist()
-            if q_prev is None:
-                prev = x                     # no rate bound at the first step: |x − x| = 0
-            elif type(q_prev) is _ND and q_prev.shape == sh and q_prev.dtype == _F64:
-                prev = q_prev.tolist()
-            else:
-                prev = None
-            if prev is not None:
-                for xi, (l, h, v), pi in zip(x, self._rows, prev):
-                    if not (l <= xi <= h and abs(xi - pi) <= v * dt):   # position, rate
-                        break
-                else:
-                    return q_r, qd_r, qdd_r, np.zeros(sh, bool)
+        if self._passes(q_r, qd_r, qdd_r, q_prev, dt):
+            return q_r, qd_r, qdd_r, np.zeros(self._shape, bool)
         n = len(self._lo)
         q_r, qd_r, qdd_r = (vector(x, n, name) for x, name in ((q_r, "q_r"), (qd_r, "qd_r"), (qdd_r, "qdd_r")))
         q_prev = None if q_prev is None else vector(q_prev, n, "q_prev")
@@ -139,6 +146,8 @@ class GuardedAdmittance:
         dt = number(dt, "GuardedAdmittance dt", minimum=0.0, exclusive=True)
         same_step(admittance, dt, "admittance", "GuardedAdmittance", "build both with the plant's dt")
         self.admittance, self.guard, self.dt, self.n = admittance, guard, float(dt), n
+        self._idle = np.zeros(n)          # guard_active where no bound acts (never written)
+        self._idle.flags.writeable = False
         self.reset(np.zeros(n))
 
     @property
@@ -154,6 +163,10 @@ class GuardedAdmittance:
 
     def step(self, q_d, qd_d, qdd_d, tau_hat):
         q_r, qd_r, qdd_r = self.admittance.step(q_d, qd_d, qdd_d, tau_hat)
+        if self.guard._passes(q_r, qd_r, qdd_r, self._prev, self.dt):   # no bound acts: apply's result, sooner
+            self._prev = q_r
+            self._active = self._idle
+            return q_r, qd_r, qdd_r
         q_r, qd_r, qdd_r, active = self.guard.apply(q_r, qd_r, qdd_r, self._prev, self.dt)
         self._prev = q_r
         self._active = active.astype(float)

@@ -35,6 +35,8 @@ from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "LowPassEstimate", "identify_friction", "FrictionFit"]
 
+_F64 = np.dtype(np.float64)
+
 
 @dataclass(frozen=True)
 class Tare:
@@ -111,7 +113,9 @@ class CorrectedObserver:
     def update(self, q, qd, tau) -> np.ndarray:
         self._k += 1
         t = self._k * self.dt
-        raw = np.asarray(self.observer.update(q, qd, tau), float)
+        raw = self.observer.update(q, qd, tau)
+        if type(raw) is not np.ndarray or raw.dtype != _F64:
+            raw = np.asarray(raw, float)
         self._raw = raw
         x = raw - self.friction.torque(qd) if self.friction is not None else raw
         if self.bias is None and t >= self.tare.t_end - 0.5 * self.dt:   # the window [t_start, t_end) closes
@@ -122,7 +126,7 @@ class CorrectedObserver:
             if t >= self.tare.t_start - 0.5 * self.dt:
                 self._sum += x
                 self._count += 1
-            self._hat = np.zeros_like(x)
+            self._hat = np.zeros(x.shape)
             return self._hat
         x = x - self.bias
         if self.dead_band is not None:

@@ -23,6 +23,8 @@ from admit_course.estimation import _fast_friction as _fast
 
 __all__ = ["ObserverWithFriction"]
 
+_F64 = np.dtype(np.float64)
+
 
 class ObserverWithFriction:
     """``observer`` (a momentum observer: ``reset(q, qd)``, ``update(q, qd, tau) -> τ̂_ext``) on a
@@ -69,6 +71,7 @@ class ObserverWithFriction:
         # the friction model's constants as float arrays, read by the compiled step
         self._viscous = np.array(friction.viscous, float)
         self._coulomb = np.array(friction.coulomb, float)
+        self._compiled, self._v_s, self._shape = backend == "numba", friction.v_s, self._viscous.shape
         self._signals = getattr(observer, "signals", None)
 
     def reset(self, q, qd):
@@ -78,11 +81,10 @@ class ObserverWithFriction:
         return self.observer.reset(q, qd)
 
     def update(self, q, qd, tau) -> np.ndarray:
-        if (self.backend == "numba" and type(tau) is np.ndarray and type(qd) is np.ndarray
-                and tau.dtype == qd.dtype == np.float64 and tau.shape == qd.shape == self._viscous.shape):
+        if (self._compiled and type(tau) is np.ndarray and type(qd) is np.ndarray
+                and tau.dtype == _F64 and qd.dtype == _F64 and tau.shape == qd.shape == self._shape):
             # the same τ − F(q̇), compiled (None: a value is not finite, the readable line below says which)
-            applied = _fast._torque_less_friction(tau, qd, np.tanh(qd / self.friction.v_s), self._viscous,
-                                                  self._coulomb)
+            applied = _fast._torque_less_friction(tau, qd, np.tanh(qd / self._v_s), self._viscous, self._coulomb)
             if applied is not None:
                 return self.observer.update(q, qd, applied)
         # eq. (5) with the model's friction beside the applied torque: the observer is fed tau - F(q-dot)

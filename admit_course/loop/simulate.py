@@ -405,6 +405,8 @@ class _Check:
         return f"at step {k} (t = {k * self.dt:.3f} s)"
 
 
+#: the names of the admittance's outputs in the runner's messages
+_ADMITTANCE_OUTPUTS = ("admittance q_r", "admittance qd_r", "admittance qdd_r")
 _SIGNALS = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
             "tau", "tau_applied", "tau_ext", "tau_ext_hat")
 #: every signal the runner logs itself (a block's ``signals()`` may not reuse these names)
@@ -420,7 +422,7 @@ class _Log:
     admittance, the measurement without noise."""
 
     __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources", "_owner", "_own",
-                 "_true_torque") + _SIGNALS
+                 "_true_torque", "_reads") + _SIGNALS
 
     def __init__(self, N: int, n: int, plant, sources, *, noisy: bool, sampled, admittance: bool):
         self.N, self.plant, self.noisy, self.admitted = N, plant, noisy, admittance
@@ -439,6 +441,9 @@ class _Log:
         self._owner: dict[str, str] = {}          # which block logs each of them
         self.sources = list(sources)
         self._own = [{} for _ in self.sources]    # each block's own signals (the same arrays as extra's)
+        # per block: its signals method, the names it gave at the last step and their arrays, in
+        # that order (a step that gives the same names writes each row without a lookup)
+        self._reads = [[source.signals, (), []] for source in self.sources]
 
     def record(self, k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat) -> None:
         """Step ``k``'s row of every signal (the true external torque read from the plant)."""
@@ -451,16 +456,31 @@ class _Log:
             self.q_r[k], self.qd_r[k], self.qdd_r[k] = q_r, qd_r, qdd_r
         if self.plant.forces:   # the row is zero: the forces active now add their torque
             self._true_torque(t, self.tau_ext[k])
-        for source, own in zip(self.sources, self._own):
-            for key, val in source.signals().items():
-                arr = own.get(key)
-                if arr is None:   # a new name: its array, shaped by its first value (0 where not given)
-                    arr = own[key] = self._new_signal(source, key, val)
+        for i, read in enumerate(self._reads):
+            signals = read[0]()
+            if tuple(signals) == read[1]:          # the names of the last step, in the same order
                 try:
-                    arr[k] = val
+                    for arr, val in zip(read[2], signals.values()):
+                        arr[k] = val
+                    continue
                 except (ValueError, TypeError):
-                    raise ValueError(f"{type(source).__name__}.signals()[{key!r}] must keep one shape of numbers "
-                                     f"{arr.shape[1:]}, got {val!r} at step {k} (t = {t:.3f} s)") from None
+                    pass                           # the full path below names the culprit
+            self._record_signals(i, k, t, signals)
+
+    def _record_signals(self, i: int, k: int, t: float, signals) -> None:
+        """Row ``k`` of block ``i``'s ``signals`` (a new name gets its array), and the names and
+        arrays :meth:`record` writes directly at the next step."""
+        source, own = self.sources[i], self._own[i]
+        for key, val in signals.items():
+            arr = own.get(key)
+            if arr is None:   # a new name: its array, shaped by its first value (0 where not given)
+                arr = own[key] = self._new_signal(source, key, val)
+            try:
+                arr[k] = val
+            except (ValueError, TypeError):
+                raise ValueError(f"{type(source).__name__}.signals()[{key!r}] must keep one shape of numbers "
+                                 f"{arr.shape[1:]}, got {val!r} at step {k} (t = {t:.3f} s)") from None
+        self._reads[i][1:] = [tuple(signals), [own[key] for key in signals]]
 
     def _external_torque_of(self, t, row) -> None:
         row += self.plant.external_torque(t)
@@ -633,7 +653,11 @@ def simulate(
         bar = tqdm(total=N, unit="step", desc="simulate", mininterval=0.5)
     tau_prev = np.zeros(n)
     tau_hat = np.zeros(n)
-    plant_step = plant.step
+    # the blocks' methods and the checks, looked up once (the loop below runs every step)
+    plant_step, record, applied = plant.step, log.record, log.tau_applied
+    observe = observer.update if observer is not None else None
+    admit = admittance.step if admittance is not None else None
+    checked, checked3 = check.vector, check.vectors
     try:
         for k in range(N):
             t = k * dt
@@ -643,20 +667,19 @@ def simulate(
                 if k == 0:
                     observer.reset(q_m, qd_m)
                 else:
-                    tau_hat = check.vector(observer.update(q_m, qd_m, tau_prev), "observer estimate", k)
+                    tau_hat = checked(observe(q_m, qd_m, tau_prev), "observer estimate", k)
             q_d, qd_d, qdd_d = next(desired)                                   # 3. reference
             if admittance is None:                                             # 4. admittance, eq. (19)
                 q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
             else:
                 if k == 0:
                     admittance.reset(q_d)
-                q_r, qd_r, qdd_r = check.vectors(admittance.step(q_d, qd_d, qdd_d, tau_hat),
-                                                 ("admittance q_r", "admittance qd_r", "admittance qdd_r"), k)
+                q_r, qd_r, qdd_r = checked3(admit(q_d, qd_d, qdd_d, tau_hat), _ADMITTANCE_OUTPUTS, k)
             if k == 0 and hasattr(controller, "reset"):                       # 5. control
                 controller.reset(q_m, qd_m)
-            tau = check.vector(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
-            log.record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
-            log.tau_applied[k] = tau_prev = plant_step(tau)                    # 6. step the plant
+            tau = checked(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
+            record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
+            applied[k] = tau_prev = plant_step(tau)                            # 6. step the plant
             if bar is not None:
                 bar.update(1)
     finally:

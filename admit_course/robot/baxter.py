@@ -616,8 +616,9 @@ class Baxter:
             cl = [c - fv * v - fc * math.tanh(v / vs)
                   for c, (fv, fc), v in zip(cl, self._friction_terms, self._qd_list)]
         p.setJointMotorControlArray(self.body, self.joint_indices, p.TORQUE_CONTROL, forces=cl, physicsClientId=cid)
+        t = self.t
         for f in self.forces:
-            if f.active(self.t):
+            if f.t_start <= t < f.t_end:            # f.active(t)
                 push = self._push(f)
                 p.applyExternalForce(self.body, push.link, push.force_list, self._point_world(push), p.WORLD_FRAME,
                                      physicsClientId=cid)
