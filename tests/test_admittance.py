@@ -149,3 +149,44 @@ def test_mdk_K_not_positive(K):
 def test_mdk_M_not_positive():
     with pytest.raises(AdmittanceError, match="M_d must be positive definite"):
         MassDamperSpringAdmittance([1.0, -1.0], [2.0, 2.0], [1.0, 1.0], 1e-3)
+
+
+def _mdk_run(adm, inputs):
+    """``adm``'s outputs and state over a sequence of ``(q_d, qd_d, qdd_d, tau_hat)``."""
+    adm.reset(inputs[0][0])
+    out = []
+    for step in inputs:
+        out.append(np.concatenate([*adm.step(*step), adm.x]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7])
+@pytest.mark.parametrize("dense", [False, True])
+def test_mdk_compiled_step_equals_the_readable_one(n, dense):
+    """The compiled step (backend "numba") against the readable one ("numpy") on random inputs,
+    diagonal and coupled (dense) parameters: equal to 1e-12 of the largest value (BLAS may sum a
+    product in another order than the compiled loop)."""
+    rng = np.random.default_rng(n + 10 * dense)
+    if dense:
+        A = rng.standard_normal((n, n))
+        M, D, K = A @ A.T + n * np.eye(n), 10.0 * np.eye(n) + 0.1 * (A + A.T), 50.0 * np.eye(n) + A @ A.T
+    else:
+        M, D, K = rng.uniform(0.2, 2.0, n), rng.uniform(2.0, 20.0, n), rng.uniform(5.0, 50.0, n)
+    inputs = [tuple(rng.standard_normal(n) * s for s in (0.5, 1.0, 5.0, 10.0)) for _ in range(300)]
+    runs = {b: _mdk_run(MassDamperSpringAdmittance(M, D, K, 1e-3, backend=b), inputs) for b in ("numba", "numpy")}
+    np.testing.assert_allclose(runs["numba"], runs["numpy"], rtol=0, atol=1e-12 * np.abs(runs["numpy"]).max())
+
+
+def test_mdk_compiled_step_refuses_what_the_readable_one_refuses():
+    """The compiled step leaves a bad input to the readable step's checks: same message, and a
+    list where an array belongs is converted as before."""
+    mdk = MassDamperSpringAdmittance(1.0, 20.0, 100.0, dt=1e-3, n=2, backend="numba")
+    with pytest.raises(AdmittanceError, match=r"^q_d contains non-finite values: \[inf +0\.\]$"):
+        mdk.step(np.array([np.inf, 0.0]), Z2, Z2, Z2)
+    with pytest.raises(AdmittanceError, match=r"^tau_hat must have shape \(2,\), got \(3,\)$"):
+        mdk.step(Z2, Z2, Z2, np.zeros(3))
+    a = mdk.step(Z2, [0.0, 0.0], Z2, np.array([1.0, -1.0]))
+    mdk.reset(Z2)
+    np.testing.assert_array_equal(np.array(a), np.array(mdk.step(Z2, Z2, Z2, np.array([1.0, -1.0]))))
+    with pytest.raises(AdmittanceError, match="backend must be one of"):
+        MassDamperSpringAdmittance(1.0, 20.0, 100.0, dt=1e-3, n=2, backend="C")

@@ -106,6 +106,21 @@ def test_proposed_estimate_enters_eq35(runs):
     np.testing.assert_allclose(a["tau_ext_hat"][before], b["tau_ext_hat"][before], atol=1e-9)
 
 
+def test_compiled_admittance_leaves_the_signals(runs, short_config, monkeypatch):
+    """The capstone loop (payload, friction, tare, the push) with the admittance's readable step
+    (backend "numpy") gives the signals of its compiled step to 1e-12 (here: bit for bit, the
+    experiment's M_d, D_d, K_d being diagonal; the assertion allows BLAS its order of summation)."""
+    make = expC.make_admittance
+    monkeypatch.setattr(expC, "make_admittance", lambda kind, cfg, plant, guard: make(kind, dict(cfg, backend="numpy"),
+                                                                                     plant, guard))
+    readable = expC.run_case(short_config, expC.CASES["payload_tare"])
+    compiled = runs[0]["payload_tare"]
+    assert compiled.meta["admittance"] == readable.meta["admittance"]
+    for key in ("q", "qd", "tau", "tau_ext_hat", "q_r", "qd_r", "qdd_r"):
+        np.testing.assert_allclose(compiled[key], readable[key], rtol=0, atol=1e-12, err_msg=key)
+    assert np.abs(compiled["q_r"] - compiled["q_d"]).max() > 1e-3      # the admittance bends q_d here
+
+
 def test_clean_run_metrics(runs, short_config):
     m = expC.run_metrics(runs[0]["clean_riccati"], short_config)
     assert m["rise_time_90_s"][0] is None                 # a vertical force: no torque on e1

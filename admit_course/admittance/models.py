@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from admit_course.admittance import _fast_admittance as _fast
 from admit_course.checks import finite_vectors, integer, number, numbers, vector
 from admit_course.estimation.observer import zoh_discretize
 
@@ -36,6 +37,11 @@ __all__ = [
     "StaticAdmittance",
     "MassDamperSpringAdmittance",
 ]
+
+
+#: the admittance's steps: compiled, or the readable numpy form
+BACKENDS = ("numba", "numpy")
+_ND, _F64 = np.ndarray, np.dtype(np.float64)
 
 
 class AdmittanceError(ValueError):
@@ -206,14 +212,21 @@ class MassDamperSpringAdmittance:
         Number of joints (if all parameters are scalars).
     paper_sign : bool
         ``True`` drives the model with ``+τ̂_ext`` (the printed sign, erratum E4.1).
+    backend : {"numba", "numpy"}
+        ``"numba"``: the step in one compiled call (:mod:`._fast_admittance`; equal to the
+        readable one to 1e-12, bit for bit for diagonal ``M_d``, ``D_d``, ``K_d``); ``"numpy"``:
+        the readable step as written.
 
     Raises
     ------
     AdmittanceError
-        From :func:`check_admittance` (``K_d`` ≤ 0, unstable model, ...).
+        From :func:`check_admittance` (``K_d`` ≤ 0, unstable model, ...), or an unknown ``backend``.
     """
 
-    def __init__(self, M_d, D_d, K_d, dt: float, n: int | None = None, paper_sign: bool = False):
+    def __init__(self, M_d, D_d, K_d, dt: float, n: int | None = None, paper_sign: bool = False,
+                 backend: str = "numba"):
+        if backend not in BACKENDS:
+            raise AdmittanceError(f"backend must be one of {BACKENDS}, got {backend!r}")
         n = _n(n)
         dt = _dt(dt)
         if n is None:
@@ -231,6 +244,9 @@ class MassDamperSpringAdmittance:
         # the rows of A and B that give ë (views, taken once: step runs every control period)
         self._A_e, self._B_e = self.A[self.n:], self.B[self.n:]
         self.sign = 1.0 if paper_sign else -1.0
+        self.backend = backend
+        # the compiled step's constants in one buffer (see _fast_admittance)
+        self._fw = _fast.pack(self.Phi, self.Gamma, self._A_e, self._B_e, self.sign) if backend == "numba" else None
         self.reset(np.zeros(self.n))
 
     def reset(self, q_d) -> None:
@@ -241,6 +257,16 @@ class MassDamperSpringAdmittance:
         """One control step: returns ``(q_r, q̇_r, q̈_r)``; the model is advanced with
         ``τ_h`` held over ``[t, t + dt)`` after the output at ``t`` is formed."""
         n = self.n
+        fw = self._fw
+        if fw is not None and type(q_d) is _ND and type(qd_d) is _ND and type(qdd_d) is _ND and type(tau_hat) is _ND:
+            # the same step, compiled (None: an input is not (n,) finite numbers; the lines below say which)
+            x = self.x
+            if x.dtype != _F64 or not x.flags.c_contiguous:
+                x = np.ascontiguousarray(x, dtype=float)
+            out = _fast._mdk_step(fw, x, q_d, qd_d, qdd_d, tau_hat)
+            if out is not None:
+                self.x = out[3 * n:]
+                return out[:n], out[n:2 * n], out[2 * n:3 * n]
         if not finite_vectors((q_d, qd_d, qdd_d, tau_hat), n):   # converts, or raises naming the bad input
             q_d, qd_d, qdd_d = (_vec(x, n, nm) for x, nm in ((q_d, "q_d"), (qd_d, "qd_d"), (qdd_d, "qdd_d")))
             tau_hat = _vec(tau_hat, n, "tau_hat")

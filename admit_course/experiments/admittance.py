@@ -136,7 +136,7 @@ def make_admittance(kind: str, cfg: dict, plant: Baxter, guard: str | None):
     if kind == "static":
         adm = StaticAdmittance(a["K_d"], dt, n=n, differentiate=False)
     elif kind == "mdk":
-        adm = MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], dt, n=n)
+        adm = MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], dt, n=n, backend=cfg.get("backend", "numba"))
     else:
         raise ValueError(f"unknown admittance model {kind!r}; expected 'static' or 'mdk'")
     if guard is None:

@@ -329,7 +329,8 @@ def loop_parts(cfg: dict, run: Run, plant, model=None, friction=None, bases=None
             adm = StaticAdmittance(a["K_d"], plant.dt, n=plant.n, differentiate=False)
         else:
             g = cfg["guard"]
-            adm = GuardedAdmittance(MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], plant.dt, n=plant.n),
+            adm = GuardedAdmittance(MassDamperSpringAdmittance(a["M_d"], a["D_d"], a["K_d"], plant.dt, n=plant.n,
+                                                               backend=backend),
                                     ReferenceGuard(tuple(plant.lower), tuple(plant.upper), g["margin"],
                                                    g["max_speed"]), plant.dt)
     ctl = make_controller(cfg, run, plant, obs, bases, cutoff)
