@@ -460,6 +460,23 @@ def test_low_pass_step_response(cutoff):
     np.testing.assert_allclose(y, np.outer(1 - np.exp(-cutoff * t), [1.0, -3.0]), rtol=1e-10, atol=1e-13)
 
 
+@pytest.mark.parametrize("cutoff", [3.0, math.inf])
+def test_low_pass_compiled_step_equals_the_readable_one(cutoff):
+    """The compiled low-pass step (backend "numba") gives the readable line's values bit for bit,
+    and a source that is not a float array (a list) takes the readable line."""
+    seq = np.random.default_rng(1).standard_normal((500, 7)) * 10.0
+    out = {}
+    for backend in ("numba", "numpy"):
+        it = iter(seq)
+        lp = expC.LowPassEstimate(lambda: next(it), cutoff, 1e-3, 7, backend=backend)
+        out[backend] = np.array([lp() for _ in range(len(seq))])
+    np.testing.assert_array_equal(out["numba"], out["numpy"])
+    lp = expC.LowPassEstimate(lambda: [1.0, 2.0], cutoff, 1e-3, 2)
+    np.testing.assert_array_equal(lp(), np.zeros(2) + lp.alpha * np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match="backend must be 'numba' or 'numpy'"):
+        expC.LowPassEstimate(lambda: np.zeros(2), cutoff, 1e-3, 2, backend="C")
+
+
 @pytest.mark.parametrize("cutoff", [0.0, -1.0, float("nan"), -math.inf])
 def test_low_pass_bad_cutoff(cutoff):
     with pytest.raises(ValueError, match="LowPassEstimate cutoff must be > 0"):

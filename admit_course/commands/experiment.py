@@ -23,8 +23,9 @@ def add_arguments(parser):
     parser.add_argument("--list", action="store_true", help="list the experiments and exit")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--backend", choices=("numba", "numpy"), default=None,
-                        help="the neural controllers' step: compiled (numba, default) or the readable "
-                             "admit_course.control.law (numpy); overrides the configuration's backend")
+                        help="the neural controllers' step (and, where an experiment has them, the observer's, the "
+                             "admittance's and the estimate low-pass's): compiled (numba, default) or the readable "
+                             "forms, e.g. admit_course.control.law (numpy); overrides the configuration's backend")
     parser.add_argument("--runs", type=int, default=None, metavar="N",
                         help="robustness: number of runs (replaces the configuration's)")
     parser.add_argument("--recording", default=None, metavar="NAME",

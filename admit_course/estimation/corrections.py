@@ -31,6 +31,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from admit_course.checks import number, numbers, same_step
+from admit_course.estimation import _fast_low_pass
 from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "LowPassEstimate", "identify_friction", "FrictionFit"]
@@ -269,14 +270,26 @@ def identify_friction(qd, residual, v_s: float = 0.01, min_speed: float = 0.0) -
 
 class LowPassEstimate:
     """``τ̂`` for eq. (35) through a first-order low-pass of cut-off ``ω_c`` (rad/s):
-    ``y ← y + (1 − e^{−ω_c dt}) (τ̂ − y)`` once per controller call; ``ω_c = inf`` passes it."""
+    ``y ← y + (1 − e^{−ω_c dt}) (τ̂ − y)`` once per controller call; ``ω_c = inf`` passes it.
 
-    def __init__(self, source, cutoff: float, dt: float, n: int):
+    ``backend="numba"`` (default) takes the step in one compiled call when ``source()`` gives a
+    float64 ndarray (:mod:`._fast_low_pass`, equal bit for bit); ``"numpy"``: the line as written."""
+
+    def __init__(self, source, cutoff: float, dt: float, n: int, backend: str = "numba"):
         if not (cutoff > 0) or math.isnan(cutoff):
             raise ValueError(f"LowPassEstimate cutoff must be > 0 (inf: unfiltered), got {cutoff}")
+        if backend not in ("numba", "numpy"):
+            raise ValueError(f"backend must be 'numba' or 'numpy', got {backend!r}")
         self.source, self.alpha = source, 1.0 - math.exp(-cutoff * dt) if math.isfinite(cutoff) else 1.0
+        self.backend, self._compiled = backend, backend == "numba"
         self.y = np.zeros(n)
 
     def __call__(self) -> np.ndarray:
-        self.y = self.y + self.alpha * (self.source() - self.y)
+        x, y = self.source(), self.y
+        if self._compiled and type(x) is np.ndarray and x.dtype == _F64 and x.ndim == 1 and type(y) is np.ndarray:
+            out = _fast_low_pass._low_pass_step(y, self.alpha, x)
+            if out is not None:
+                self.y = out
+                return out
+        self.y = y + self.alpha * (x - y)
         return self.y

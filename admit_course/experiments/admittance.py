@@ -160,7 +160,7 @@ def make_controller(case: Case, cfg: dict, plant: Baxter, observer):
     hat = None
     if case.tau_hat_in_control:
         cutoff = float(cfg["control_estimate"]["cutoff"]) if case.control_filter else math.inf
-        hat = LowPassEstimate(observer.tau_hat, cutoff, plant.dt, plant.n)
+        hat = LowPassEstimate(observer.tau_hat, cutoff, plant.dt, plant.n, backend=cfg.get("backend", "numba"))
     ccfg = dict(cfg["controller"], active=cfg["active"])
     if "backend" in cfg:                 # the controller's step: compiled ("numba") or readable ("numpy")
         ccfg["backend"] = cfg["backend"]

@@ -243,7 +243,7 @@ def _teleop_schema() -> dict:
         "active": Key("strs", doc="all seven joints, base to tip"),
         "duration": f("s, simulated time (at most the recording's length)", gt=0, le=3600),
         "backend": Key("str", default="numba", choices=("numba", "numpy"),
-                       doc="the controller's, observer's and admittance's step"),
+                       doc="the controller's, observer's, admittance's and low-pass's step"),
         "recording": {"name": Key("str", doc="a recording with a [mapping.NAME] section (data/kinect/NAME.csv)"),
                       "rate": f("Hz", default=1000.0, gt=0, le=100_000),
                       "min_hand_travel": f("m: a hand moving less is warned about", default=0.1, ge=0)},
@@ -322,7 +322,7 @@ SCHEMAS: dict[str, dict] = {
         "qd0": _vec("rad/s, initial joint velocities"),
         "arm": Key("str", default="right", choices=("right", "left"), doc="Baxter's arm"),
         "active": _ACTIVE,
-        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controllers' step"),
+        "backend": Key("str", default="numba", choices=("numba", "numpy"), doc="the controllers' (and their estimate low-pass) step"),
         "reference": {
             "kind": Key("str", default="sinusoid", choices=("teleop", "sinusoid"),
                         doc="'teleop': the front end on a recording; 'sinusoid': offset + amplitude sin(...)"),
@@ -368,7 +368,7 @@ SCHEMAS: dict[str, dict] = {
         "q0": _vec("rad, initial joint angles (default: Baxter's posture)", default=None),
         "qd0": _vec("rad/s, initial joint velocities (default: at rest)", default=None),
         "backend": Key("str", default="numba", choices=("numba", "numpy"),
-                       doc="the controller's, observer's and admittance's step"),
+                       doc="the controller's, observer's, admittance's and low-pass's step"),
         "reference": {
             "offset": _vec("rad"), "amplitude": _vec("rad"), "period": _vec("s; > 2 ms: more than two of the plant's 1 ms steps per period (Nyquist)", gt=0.002),
             "phase": _vec("rad"),

@@ -258,7 +258,7 @@ def make_controller(cfg: dict, run: Run, plant, observer, bases, cutoff=None):
     hat = None
     if run.tau_hat_in_control and observer is not None:
         hat = LowPassEstimate(observer.tau_hat, float(cfg["control_estimate"]["cutoff"] if cutoff is None else cutoff),
-                              plant.dt, plant.n)
+                              plant.dt, plant.n, backend=cfg.get("backend", "numba"))
     th = (nw["theta_M"], nw["theta_C"], nw["theta_G"]) if run.learning else (cfg["ablation"]["theta_off"],) * 3
     gains = NNGains(*th, nw["gamma_M"], nw["gamma_C"], nw["gamma_G"])
     bM, bC, bG = bases

@@ -215,7 +215,8 @@ def run_one(kind: str, cfg: dict, payload: bool = False, duration: float | None 
             if np.isfinite(observer.get("cutoff", np.inf)):
                 from admit_course.estimation.corrections import LowPassEstimate
 
-                hat = LowPassEstimate(obs.tau_hat, observer["cutoff"], plant.dt, plant.n)
+                hat = LowPassEstimate(obs.tau_hat, observer["cutoff"], plant.dt, plant.n,
+                                      backend=cfg.get("backend", "numba"))
         ctrl = make_controller(kind, cfg, plant.dt, tau_ext_hat=hat)
         q_start = cfg["q0"] if q0 is None else list(np.asarray(q0, float))
         res = simulate(plant, ctrl, ref, T, q0=q_start, qd0=cfg["qd0"], forces=forces, observer=obs, noise=noise,
