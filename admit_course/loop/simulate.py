@@ -374,23 +374,36 @@ def _check_meta(meta, where: str = "meta") -> None:
         raise ValueError(f"{where} is a {type(meta).__name__} ({meta!r}), which cannot be saved as JSON and loaded back")
 
 
+_ND, _F64, _isfinite = np.ndarray, np.dtype(np.float64), math.isfinite
+
+
 class _Check:
     """The runner's check of what a block returns: ``(n,)`` finite float vectors, or an
     :class:`~admit_course.checks.ArgumentError` naming the output, the step and the time."""
 
     def __init__(self, n: int, dt: float):
         self.n, self.dt = n, dt
+        self._shape = (n,)
 
     def vector(self, x, name: str, k: int) -> np.ndarray:
         """``x`` itself if it is a finite float (n,) ndarray (the hot path), else converted or refused."""
-        if finite_vectors((x,), self.n):
+        # finite_vectors((x,), n), inline: a sum that is not finite (a NaN, or finite values that
+        # overflow) takes the full check, which converts, returns or refuses
+        if type(x) is _ND and x.shape == self._shape and x.dtype == _F64 and _isfinite(sum(x.tolist())):
             return x
         return vector(x, self.n, name, where=self.where(k))
 
     def vectors(self, xs, names: tuple, k: int) -> tuple:
         """The same for a block's three outputs (``names``), e.g. ``(q_r, q̇_r, q̈_r)``."""
-        if type(xs) is tuple and len(xs) == 3 and finite_vectors(xs, self.n):
-            return xs
+        if type(xs) is tuple and len(xs) == 3:
+            a, b, c = xs
+            sh = self._shape
+            if (type(a) is _ND and type(b) is _ND and type(c) is _ND and a.shape == sh and b.shape == sh
+                    and c.shape == sh and a.dtype == _F64 and b.dtype == _F64 and c.dtype == _F64
+                    and _isfinite(sum(a.tolist()) + sum(b.tolist()) + sum(c.tolist()))):
+                return xs                # (finite_vectors(xs, n), inline)
+            if finite_vectors(xs, self.n):
+                return xs
         block = names[0].rsplit(" ", 1)[0]
         want = "(" + ", ".join(nm.rsplit(" ", 1)[-1] for nm in names) + ")"
         try:
