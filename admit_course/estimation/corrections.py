@@ -151,7 +151,7 @@ class CorrectedObserver:
         sig = dict(self._signals()) if self._signals is not None else {}
         sig["tau_ext_hat_raw"] = self._raw
         if self.tare is not None:   # 1 while the estimate is held at 0 for the tare, then 0
-            sig["tare_open"] = 1.0 if self.tare_open else 0.0
+            sig["tare_open"] = 1.0 if self.bias is None else 0.0     # (tare_open)
         return sig
 
 

@@ -68,6 +68,8 @@ import scipy.linalg
 from admit_course.checks import integer, number, numbers, vector
 from admit_course.estimation import _fast_observer as _fast
 
+_F64 = np.dtype(np.float64)
+
 __all__ = [
     "ObserverError",
     "momentum_state_space",
@@ -519,7 +521,7 @@ class _LinearMomentumObserver:
                 self._checked(q, qd, tau)     # raises, naming the culprit
             self._model_terms(q, qd)
         x = self.x_hat
-        if x.dtype != np.float64 or not x.flags.c_contiguous:
+        if x.dtype != _F64 or not x.flags.c_contiguous:
             x = np.ascontiguousarray(x, dtype=float)
         x_new = _fast._observer_step_packed(self._fw, self._iw, x, tau, qd)
         if x_new is None:                     # the step found a non-finite input: name it
