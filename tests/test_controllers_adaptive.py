@@ -371,3 +371,27 @@ def test_one_node_per_axis_is_a_documented_grid():
     assert sM.widths[0] == 1.0 and sC.widths[0] == 1.0 and sC.size == 9    # s_C's width: the q-dot spacing, 1 rad/s
     with pytest.raises(ValueError, match=r"q_high must be > q_low on every joint for 2 nodes per axis"):
         default_bases([0.0, 0.2], [1.0, 0.2], 1.0, nodes_q=2)
+
+
+@pytest.mark.parametrize("with_estimate", [False, True])
+def test_the_one_call_step_equals_the_written_inputs_step(with_estimate):
+    """The compiled step that writes its own inputs (float64 arrays, a float t) gives the torques,
+    signals and weights of the step that takes them written by NumPy (here forced by a t that is a
+    numpy float, and by lists), bit for bit."""
+    rng = np.random.default_rng(3)
+    steps = [(float(k * 1e-3), *(rng.standard_normal(2) * s for s in (0.02, 0.3, 0.02, 0.3, 2.0, 1.0)))
+             for k in range(300)]
+    out = {}
+    for how in ("one call", "written"):
+        now = [None]                                   # the estimate of the step (read as often as wanted)
+        ctl = proposed(tau_ext_hat=(lambda: now[0]) if with_estimate else None)
+        rows = []
+        for t, q, qd, q_r, qd_r, qdd_r, hat in steps:
+            now[0] = hat
+            if how == "written":
+                t, q_r = np.float64(t), list(q_r)
+            tau = ctl(t, q, qd, q_r, qd_r, qdd_r)
+            rows.append(np.concatenate([tau, *ctl.signals().values(), ctl.W.ravel()]))
+        out[how] = np.array(rows)
+    np.testing.assert_array_equal(out["one call"], out["written"])
+    assert np.abs(out["one call"]).max() > 0

@@ -150,6 +150,32 @@ def _law_packed(fw, iw):  # pragma: no cover (compiled)
                 fw[o[11]:o[12]], fw[o[12]:o[13]], fw[o[13]:o[14]].reshape((nr, n)))
 
 
+#: the status of :func:`_law_step_packed` when an input is not ``n`` values: nothing was written
+_NOT_WRITTEN = -1
+
+
+@njit(cache=True)
+def _law_step_packed(fw, iw, t, q, qd, q_r, qd_r, qdd_r, tau_ext_hat):  # pragma: no cover (compiled)
+    """:func:`_law_packed` after writing the step's inputs into the workspace, as
+    ``inp[:] = q, q̇, q_r, q̇_r, q̈_r, τ̂_ext`` and ``par[0] = t`` would (one call instead of seven
+    writes); :data:`_NOT_WRITTEN` (nothing changed) if an input is not ``n`` values."""
+    n = iw[0]
+    o = iw[5:20]
+    if q.shape[0] != n or qd.shape[0] != n or q_r.shape[0] != n or qd_r.shape[0] != n or qdd_r.shape[0] != n \
+            or tau_ext_hat.shape[0] != n:
+        return _NOT_WRITTEN
+    inp = fw[o[0]:o[1]]
+    for i in range(n):
+        inp[i] = q[i]
+        inp[n + i] = qd[i]
+        inp[2 * n + i] = q_r[i]
+        inp[3 * n + i] = qd_r[i]
+        inp[4 * n + i] = qdd_r[i]
+        inp[5 * n + i] = tau_ext_hat[i]
+    fw[o[1]] = t
+    return _law_packed(fw, iw)
+
+
 def _pack(arrays: dict) -> tuple[np.ndarray, dict, np.ndarray]:
     """One float buffer holding ``arrays`` (in :data:`_FLOATS` order), views of it with their
     shapes, and the 15 offsets."""

@@ -49,7 +49,8 @@ import numpy as np
 
 from admit_course.checks import array, integer, number, numbers, per_joint, vector
 from admit_course.control import law
-from admit_course.control._fast_law import _BAD_INPUT, _BAD_TORQUE, _EXIT, _OK, _R, _ROWS, _TAU, _law_packed, _pack
+from admit_course.control._fast_law import (_BAD_INPUT, _BAD_TORQUE, _EXIT, _NOT_WRITTEN, _OK, _R, _ROWS, _TAU, _law_packed,
+                                           _law_step_packed, _pack)
 from admit_course.control.performance import Funnel, FunnelError, FunnelExit, error_signs
 from admit_course.control.rbfnn import FusedFeatures, RBFBasis, grid_plan
 
@@ -57,6 +58,7 @@ __all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases", 
 
 #: implementations of the controller step (module docstring): compiled (the default) or readable
 BACKENDS = ("numba", "numpy")
+_F64 = np.dtype(np.float64)
 
 # row-wise dot product of an (n, L) array: a ufunc in numpy >= 2 (np.vecdot), einsum otherwise
 _rowdot = (lambda A: np.vecdot(A, A)) if hasattr(np, "vecdot") else (lambda A: np.einsum("ij,ij->i", A, A))
@@ -346,6 +348,19 @@ class AdaptiveNN:
                                        zip((q, qd, q_r, qd_r, qdd_r), ("q", "qd", "q_r", "qd_r", "qdd_r")))
         if not math.isfinite(t):
             raise ValueError(f"t must be a finite time, got {t}")
+        if self.sign is not None and self.backend == "numba":
+            # the hot path: the inputs written and the step taken in one compiled call (the same
+            # values as the lines below; an input that is not n float64 values takes them)
+            hat = self.tau_ext_hat() if self.tau_ext_hat is not None else self._inp[5]
+            status = _NOT_WRITTEN
+            if (type(hat) is np.ndarray and hat.shape == sh and type(t) is float and q.dtype == _F64 and qd.dtype == _F64
+                    and q_r.dtype == _F64 and qd_r.dtype == _F64 and qdd_r.dtype == _F64 and hat.dtype == _F64):
+                status = _law_step_packed(self._fw, self._iw, t, q, qd, q_r, qd_r, qdd_r, hat)
+            if status == _NOT_WRITTEN:
+                inp[0], inp[1], inp[2], inp[3], inp[4], inp[5] = q, qd, q_r, qd_r, qdd_r, hat
+                self._par[0] = t
+                status = _law_packed(self._fw, self._iw)
+            return self._finish(status, t)
         inp[0], inp[1], inp[2], inp[3], inp[4] = q, qd, q_r, qd_r, qdd_r
         if self.sign is None:
             if self.tau_ext_hat is not None and np.shape(self.tau_ext_hat()) != (self.n,):
@@ -359,9 +374,13 @@ class AdaptiveNN:
             status = _law_packed(self._fw, self._iw)     # eqs. (25)–(40), one compiled step (_fast_law)
         else:
             status = self._numpy_step()                  # the same step, readable (law.law_step)
+        return self._finish(status, t)
+
+    def _finish(self, status: int, t) -> np.ndarray:
+        """After a step: raise what stopped it, count a funnel exit, return ``τ`` (a copy)."""
         if status != _OK:
             self._fail(status, t)
-        if par[10]:
+        if self._par[10]:
             self.exit_count += 1
         return self._out[_TAU].copy()
 
