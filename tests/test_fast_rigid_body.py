@@ -137,6 +137,36 @@ def test_the_observer_gives_the_same_estimates_with_either_model(arm, fast, back
         _close(b, a, 1e-12)
 
 
+@pytest.mark.parametrize("discretization", ["foh", "euler"])
+def test_the_observer_step_in_one_call_equals_its_two_calls(arm, fast, discretization):
+    """On the compiled model the observer takes the model's terms and its step in one compiled
+    call: the same estimates, bit for bit, as the model's ``terms_into`` then the step (the
+    observer's path on any other compiled model), and a non-finite input is still named."""
+    from admit_course.estimation.observer import MomentumObserver, ObserverError
+
+    class Other:                         # the same kernel, not recognised as the rigid-body model's
+        def __init__(self, kernel):
+            self.kernel = kernel
+
+        def terms_into(self, q, qd, out):
+            self.kernel.terms_into(q, qd, out)
+
+    obs = {how: MomentumObserver.from_bandwidth(fast, 1e-3, 150.0, discretization=discretization) for how in "ab"}
+    rng = np.random.default_rng(12)
+    q, qd = arm.q.copy(), np.zeros(arm.n)
+    for o in obs.values():
+        o.reset(q, qd)
+    assert obs["a"]._rigid is not None
+    obs["b"]._rigid, obs["b"]._kernel = None, Other(fast.kernel)
+    for _ in range(60):
+        q = q + 1e-3 * qd
+        qd = qd + 1e-3 * rng.normal(size=arm.n)
+        tau = rng.normal(size=arm.n)
+        np.testing.assert_array_equal(obs["a"].update(q, qd, tau), obs["b"].update(q, qd, tau))
+    with pytest.raises(ObserverError, match="qd contains non-finite values"):
+        obs["a"].update(q, np.full(arm.n, np.nan), tau)
+
+
 def test_argument_checks(arm, fast):
     with pytest.raises(ValueError, match="q"):
         fast.M(np.zeros(3))

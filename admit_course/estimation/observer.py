@@ -482,6 +482,13 @@ class _LinearMomentumObserver:
             self._prev = True
             return np.zeros(n)
         self._shape, self._kernel = (n,), getattr(self.model, "kernel", None)
+        self._rigid = None   # a FastRigidBodyModel's numbers: its terms and the step in one compiled call
+        if type(self._kernel).__name__ == "_Kernel":
+            from admit_course.estimation._fast_observer_rigid import _observer_step_rigid
+            from admit_course.robot._fast_rigid_body import _Kernel
+
+            if type(self._kernel) is _Kernel and self._kernel.n == n:
+                self._rigid, self._rigid_step = self._kernel.P, _observer_step_rigid
         # one float buffer for the compiled step (fewer arguments, cheaper calls), see _fast_observer
         self._fw, self._iw, self._mcg, self._m, self._hat = _fast.pack(
             self._step_matrix, self.H, self.D, self.dt, self._euler)
@@ -513,17 +520,20 @@ class _LinearMomentumObserver:
         sh = self._shape
         if not (type(q) is type(qd) is type(tau) is np.ndarray and q.shape == qd.shape == tau.shape == sh):
             q, qd, tau = self._checked(q, qd, tau)
-        kernel = self._kernel
-        if kernel is not None:                # a compiled model fills _mcg without Python
-            kernel.terms_into(q, qd, self._mcg)
-        else:
-            if not math.isfinite(sum(q.tolist()) + sum(qd.tolist())):
-                self._checked(q, qd, tau)     # raises, naming the culprit
-            self._model_terms(q, qd)
         x = self.x_hat
         if x.dtype != _F64 or not x.flags.c_contiguous:
             x = np.ascontiguousarray(x, dtype=float)
-        x_new = _fast._observer_step_packed(self._fw, self._iw, x, tau, qd)
+        kernel = self._kernel
+        if self._rigid is not None:           # the model's terms and the step, one compiled call
+            x_new = self._rigid_step(self._fw, self._iw, x, tau, q, qd, self._rigid)
+        else:
+            if kernel is not None:            # a compiled model fills _mcg without Python
+                kernel.terms_into(q, qd, self._mcg)
+            else:
+                if not math.isfinite(sum(q.tolist()) + sum(qd.tolist())):
+                    self._checked(q, qd, tau)     # raises, naming the culprit
+                self._model_terms(q, qd)
+            x_new = _fast._observer_step_packed(self._fw, self._iw, x, tau, qd)
         if x_new is None:                     # the step found a non-finite input: name it
             self._checked(q, qd, tau)
             raise self._not_finite(q, qd)
