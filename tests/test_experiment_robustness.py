@@ -117,6 +117,45 @@ def test_ablation_table_and_sweep_on_short_runs(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000
 
 
+def test_a_task_that_repeats_an_experiment_b_run_reads_it_and_gives_the_same_metrics(monkeypatch):
+    """The ablation's ``proposed`` and ``no_transformation`` rows and the sweep's configured point are
+    Experiment B's runs: given those, ``one_run`` reads them and returns what it would simulate, bit
+    for bit; a run of another controller, configuration, length or with τ̂ from the observer is not taken."""
+    import copy
+
+    import numpy as np
+
+    from admit_course.experiments import tracking as T
+
+    base = override(load_config("tracking"), duration=0.6, t_steady=0.3, stress={"t_start": 0.3, "t_end": 0.5})
+    cfg = override(load_config("ablation"), sweep={"rho_inf": [0.03], "p": [2.0]})   # the configured point, one other
+    runs = {T.run_name(k, s): T.run_one(k, base, scenario=s)[0] for k, s in (("proposed", "nominal"),
+                                                                            ("no_transformation", "stress"))}
+    tasks = A.tasks(cfg, base)
+    reused = [t for t in tasks if A.repeated_run(t, runs) is not None]
+    assert [t["tag"] for t in reused] == [{"variant": "proposed", "scenario": "nominal"},
+                                          {"variant": "no_transformation", "scenario": "stress"},
+                                          {"sweep": 0, "rho_inf": 0.03, "p": 1.0}]
+    fresh = [A.one_run(t) for t in reused]
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated a run it was given")
+
+    monkeypatch.setattr(T, "run_one", no_simulation)
+    for t, f in zip(reused, fresh):
+        np.testing.assert_equal(A.one_run(t, runs=runs), f)
+    monkeypatch.undo()
+    nominal = reused[0]
+    assert A.repeated_run(nominal, {"proposed": runs["no_transformation_stress"]}) is None   # another run under its name
+    for change in ({"config": override(base, network={"theta_G": 1e-12})}, {"duration": 0.5}, {"noise": {"q_std": 1e-4}}):
+        other = copy.copy(runs["proposed"])
+        other.meta = dict(other.meta, **change)
+        assert A.repeated_run(nominal, {"proposed": other}) is None, change
+    assert A.repeated_run(nominal, {"proposed": copy.copy(runs["proposed"])}) is not None
+    on = next(t for t in tasks if t["tag"] == {"variant": "tau_hat_on", "scenario": "nominal"})
+    assert A.repeated_run(on, runs) is None
+
+
 def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
     from admit_course.cli import main
 

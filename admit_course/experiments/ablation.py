@@ -85,12 +85,47 @@ def variant(name: str, base: dict, settings: dict) -> tuple[str, dict, dict | No
     return kind, cfg, observer
 
 
-def one_run(task: dict) -> dict:
-    """One run (a dask task): ``task`` has ``kind``, ``config``, ``scenario``, ``observer`` and
-    ``stem`` (where to save the run, or None); returns the run's metrics with ``task["tag"]``."""
+def repeated_run(task: dict, runs: dict):
+    """The run of ``runs`` (run name → SimResult, e.g. Experiment B's from
+    :func:`admit_course.experiments.tracking.simulate_all`) that ``task`` repeats, or None: the same
+    controller in the same scenario with the same configuration, τ̂_ext = 0, no measurement noise,
+    the configured payload, start and length (``proposed`` and ``no_transformation`` in each
+    scenario, and the sweep's point at the configured ρ∞ and p). Such a run is the one the task
+    would simulate, bit for bit."""
     from admit_course.experiments import tracking as T
 
-    res, _, _ = T.run_one(task["kind"], task["config"], scenario=task["scenario"], observer=task["observer"])
+    if task["observer"] is not None or task["kind"] not in T.CONTROLLERS:
+        return None
+    res = runs.get(T.run_name(task["kind"], task["scenario"]))
+    if res is None:
+        return None
+    meta, cfg = res.meta, task["config"]
+    payload = cfg["uncertainty"]["payload_mass"] if task["scenario"] == "payload" else 0.0
+    same = (meta.get("controller_kind") == task["kind"] and meta.get("scenario") == task["scenario"]
+            and not meta.get("tau_hat_from_observer") and meta.get("noise") is None
+            and meta.get("payload_kg") == payload and meta.get("q0_run") == list(map(float, cfg["q0"]))
+            and _same_config(meta.get("config"), cfg)
+            and abs(meta["duration"] - T.run_duration(cfg, meta["reference"])) < 0.5 * meta["dt"])
+    return res if same else None
+
+
+def _same_config(a, b) -> bool:
+    try:
+        return bool(a == b)
+    except ValueError:              # an array inside: compare as JSON text
+        return json.dumps(a, sort_keys=True, default=repr) == json.dumps(b, sort_keys=True, default=repr)
+
+
+def one_run(task: dict, runs: dict | None = None) -> dict:
+    """One run (a dask task): ``task`` has ``kind``, ``config``, ``scenario``, ``observer`` and
+    ``stem`` (where to save the run, or None); returns the run's metrics with ``task["tag"]``.
+    ``runs``: runs already simulated (run name → SimResult, Experiment B's); a task that repeats
+    one of them (:func:`repeated_run`) reads it instead of simulating it again."""
+    from admit_course.experiments import tracking as T
+
+    res = None if runs is None else repeated_run(task, runs)
+    if res is None:
+        res, _, _ = T.run_one(task["kind"], task["config"], scenario=task["scenario"], observer=task["observer"])
     m = T.metrics_of(res, task["config"])
     if task.get("stem"):
         res.save(task["stem"])
