@@ -278,43 +278,6 @@ def test_backends_are_equal_along_a_closed_loop_run(kind):
     assert np.abs(ca.W).max() > 1e-3                      # the weights did learn
 
 
-def _numbers(a, b, path=""):
-    """Max |a − b| over every number of two JSON-like trees (their structure and non-numbers equal)."""
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and a.keys() == b.keys(), path
-        return max([_numbers(a[k], b[k], f"{path}/{k}") for k in a] + [0.0])
-    if isinstance(a, (list, tuple)):
-        assert isinstance(b, (list, tuple)) and len(a) == len(b), path
-        return max([_numbers(x, y, f"{path}[{i}]") for i, (x, y) in enumerate(zip(a, b))] + [0.0])
-    if isinstance(a, (int, float)) and not isinstance(a, bool) and a is not None:
-        assert isinstance(b, (int, float)) and not isinstance(b, bool), path
-        if math.isnan(a) or math.isnan(b):
-            assert math.isnan(a) and math.isnan(b), path
-            return 0.0
-        return abs(a - b)
-    assert a == b, path
-    return 0.0
-
-
-def test_tracking_experiment_metrics_are_the_same_with_either_backend(tmp_path):
-    """experiments.tracking.run with backend="numpy" (the readable law end to end) writes the
-    metrics of the default backend, every number to 1e-9."""
-    import copy
-    import json
-
-    from admit_course.experiments import load_config
-    from admit_course.experiments import tracking as T
-
-    cfg = load_config("tracking")
-    cfg["t_steady"] = 0.5
-    before = copy.deepcopy(cfg)
-    m = {b: T.run(cfg, tmp_path / b, progress=False, duration=1.0, backend=b) for b in BACKENDS}
-    assert cfg == before                                            # run does not modify its config
-    assert _numbers(m["numba"], m["numpy"]) <= 1e-9
-    on_disk = {b: json.loads((tmp_path / b / "metrics.json").read_text()) for b in BACKENDS}
-    assert _numbers(on_disk["numba"], on_disk["numpy"]) <= 1e-9
-
-
 def test_experiment_command_passes_the_backend(monkeypatch, tmp_path):
     from admit_course import experiments
     from admit_course.cli import build_parser, main

@@ -1,4 +1,6 @@
+import copy
 import json
+import math
 
 import numpy as np
 import pytest
@@ -14,6 +16,18 @@ def short_config(duration=0.8):
     cfg = load_config("tracking")
     return override(cfg, duration=duration, t_steady=duration / 2,
                     stress={"t_start": duration / 2, "t_end": 0.75 * duration})
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """``experiment tracking`` on :func:`short_config` with the default (compiled) backend, once for
+    the tests that read it: ``(configuration, metrics, folder)``."""
+    cfg = short_config()
+    before = copy.deepcopy(cfg)
+    out = tmp_path_factory.mktemp("tracking")
+    m = T.run(cfg, out, progress=False)
+    assert cfg == before                                            # run does not modify its config
+    return cfg, m, out
 
 
 def acceptance_of(kind, cfg, scenario="nominal", duration=None):
@@ -32,9 +46,8 @@ def test_registered_and_config_has_paper_values():
     assert T.PAPER["ref49"]["overshoot_pct"] == [8.7, 10.9]
 
 
-def test_run_writes_figures_runs_and_metrics_and_the_saved_runs_give_the_same_acceptance(tmp_path):
-    cfg = short_config()
-    m = T.run(cfg, tmp_path, progress=False)
+def test_run_writes_figures_runs_and_metrics_and_the_saved_runs_give_the_same_acceptance(short_run):
+    cfg, m, tmp_path = short_run
     on_disk = json.loads((tmp_path / "metrics.json").read_text())
     assert on_disk.keys() == m.keys()
     names = [T.run_name(k, s) for s in T.SCENARIOS for k in T.CONTROLLERS]
@@ -59,6 +72,38 @@ def test_run_writes_figures_runs_and_metrics_and_the_saved_runs_give_the_same_ac
     assert json.loads(json.dumps(again, default=float)) == json.loads(json.dumps({n: m[n] for n in names}))
     res = SimResult.load(tmp_path / m["runs"]["proposed_stress"])
     assert res.meta["scenario"] == "stress" and res.meta["forces"][0]["t_start"] == cfg["stress"]["t_start"]
+
+
+def _numbers(a, b, path=""):
+    """Max |a − b| over every number of two JSON-like trees (their structure and non-numbers equal)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), path
+        return max([_numbers(a[k], b[k], f"{path}/{k}") for k in a] + [0.0])
+    if isinstance(a, (list, tuple)):
+        assert isinstance(b, (list, tuple)) and len(a) == len(b), path
+        return max([_numbers(x, y, f"{path}[{i}]") for i, (x, y) in enumerate(zip(a, b))] + [0.0])
+    if isinstance(a, (int, float)) and not isinstance(a, bool) and a is not None:
+        assert isinstance(b, (int, float)) and not isinstance(b, bool), path
+        if math.isnan(a) or math.isnan(b):
+            assert math.isnan(a) and math.isnan(b), path
+            return 0.0
+        return abs(a - b)
+    assert a == b, path
+    return 0.0
+
+
+def test_tracking_experiment_metrics_are_the_same_with_either_backend(short_run, tmp_path):
+    """experiments.tracking.run with backend="numpy" (the readable law end to end) writes the
+    metrics of the default backend (the shared short run, push included), every number to 1e-9."""
+    from admit_course.control.adaptive import BACKENDS
+
+    cfg, m_default, out_default = short_run
+    assert BACKENDS == ("numba", "numpy") and cfg.get("backend", "numba") == "numba"
+    m = T.run(cfg, tmp_path, progress=False, backend="numpy")
+    assert "left_out" not in m and "overshoot_before_stress_pct" in m["proposed_stress"]   # the push is inside the run
+    assert _numbers(m_default, m) <= 1e-9
+    on_disk = [json.loads((d / "metrics.json").read_text()) for d in (out_default, tmp_path)]
+    assert _numbers(*on_disk) <= 1e-9
 
 
 def test_a_short_run_leaves_out_a_push_it_does_not_reach_and_a_push_outside_the_run_is_an_error(tmp_path):
