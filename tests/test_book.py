@@ -165,12 +165,6 @@ def _stdout(text):
     return nbf.v4.new_output("stream", name="stdout", text=text)
 
 
-def test_tiny_course_builds(tmp_path):
-    root = _tiny_course(tmp_path, [_md("# 00 Tiny\n\nEq. (3), $x^2$."), _code("print(1)", [_stdout("1\n")])])
-    res = build_book(tmp_path / "out", root=root, log=lambda *a: None)
-    assert (res.out / "notebooks" / "00_tiny.html").is_file() and res.unexecuted == []
-
-
 def test_unexecuted_notebook_fails_naming_it(tmp_path):
     root = _tiny_course(tmp_path, [_md("# 00 Tiny"), _code("x = 1", executed=False)])
     with pytest.raises(BookError, match=r"notebooks/00_tiny\.ipynb: no stored outputs"):
@@ -213,8 +207,8 @@ def test_missing_figure_and_broken_reference_fail_naming_the_cell(tmp_path):
     assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out.building-*"))
 
 
-def test_output_folder_checked_before_building_and_replaced_atomically(tmp_path):
-    root = _tiny_course(tmp_path, [_md("# 00 Tiny"), _code("print(1)", [_stdout("1\n")])])
+def test_tiny_course_builds_its_output_folder_checked_first_and_replaced_atomically(tmp_path):
+    root = _tiny_course(tmp_path, [_md("# 00 Tiny\n\nEq. (3), $x^2$."), _code("print(1)", [_stdout("1\n")])])
     (tmp_path / "file").write_text("x")
     t0 = time.perf_counter()
     with pytest.raises(BookError, match="cannot create|not writable|cannot write"):
@@ -236,7 +230,8 @@ def test_output_folder_checked_before_building_and_replaced_atomically(tmp_path)
             ro.chmod(0o755)
     # a rebuild replaces a book; a failed build leaves it as it was
     out = tmp_path / "out"
-    build_book(out, root=root, log=lambda *a: None)
+    res = build_book(out, root=root, log=lambda *a: None)
+    assert (res.out / "notebooks" / "00_tiny.html").is_file() and res.unexecuted == []
     stamp = (out / MARKER).read_text()
     nb = root / "notebooks" / "00_tiny.ipynb"
     data = json.loads(nb.read_text())
