@@ -83,13 +83,9 @@ def test_an_unreachable_scheduler_is_a_clear_error_within_seconds():
         R.map_runs(_square, [1], scheduler=" ", progress=False)
 
 
-def test_map_runs_keeps_the_order_and_raises_a_tasks_error():
+def test_map_runs_keeps_the_order():
     assert R.map_runs(_square, [], progress=False) == []
-    with R.client(workers=1) as c:
-        assert c is not None
     assert R.map_runs(_square, [4, 2, 5], workers=2, progress=False) == [16, 4, 25]
-    with pytest.raises(ValueError, match="three is refused"):
-        R.map_runs(_square, [1, 3], workers=1, progress=False)
 
 
 def test_ablation_table_and_sweep_on_short_runs(tmp_path):
@@ -171,11 +167,15 @@ def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
     assert not (tmp_path / "metrics.json").exists()
 
 
-def test_a_scheduler_this_process_has_a_client_of_is_used_through_that_client():
+def test_a_scheduler_this_process_has_a_client_of_is_used_through_that_client_and_raises_a_tasks_error():
     """The parts of a job in threads of one process share the job's client (one client per
-    process): ``client(address)`` gives it back and leaves it open for its owner."""
+    process): ``client(address)`` gives it back and leaves it open for its owner; a task's
+    exception is raised by ``map_runs`` (on that cluster, one worker)."""
     with R.client(workers=1) as c:
+        assert c is not None
         with R.client(c.scheduler.address) as again:
             assert again is c
+        with pytest.raises(ValueError, match="three is refused"):
+            R.map_runs(_square, [1, 3], scheduler=c.scheduler.address, progress=False)
         assert c.status == "running"
         assert R.map_runs(_square, [2, 4], scheduler=c.scheduler.address, progress=False) == [4, 16]
