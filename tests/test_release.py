@@ -73,7 +73,8 @@ def test_every_released_exercise_raises_not_implemented(release):
 def test_released_public_tests_fail_strictly_with_not_implemented(release):
     env = {"PYTHONPATH": str(release), "ADMIT_EXPECT_STUBS": "1", "PATH": "/usr/bin:/bin",
            "MPLBACKEND": "Agg"}
-    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+    # one process (-n 0): two pytest-xdist workers for four tests start more than they run
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider",
                         "tests/exercises/test_ex02_momentum.py",
                         "tests/exercises/test_ex08_metrics.py"],
                        cwd=release, env=env, capture_output=True, text=True, timeout=300)
