@@ -314,6 +314,22 @@ def test_identify_friction_one_direction_fits_no_coulomb_term_and_says_so():
     assert identify_friction(*_friction_data((0.7, 0.3), (0.3, 0.1), (0.0, 0.0))).coulomb_fitted == (True, True)
 
 
+def test_identify_friction_one_direction_near_v_s_is_still_one_direction():
+    """A joint moving one way at 7-15 v_s: tanh(qd/v_s) differs from 1 in its sixth digit, enough
+    for the rank test to call the regressor full rank, not for a Coulomb term to be told from the
+    bias; it is fitted as moving one way (a fit that separated them would split the constant
+    between F_c and b at random)."""
+    qd, _ = _friction_data((0.7, 0.3), (0.3, 0.1), (0.0, 0.0), noise=0.0)
+    qd[:, 1] = 0.147 + 0.155 * np.abs(np.sin(np.linspace(0.0, 9.0, len(qd))))    # 0.147-0.302 rad/s
+    v_s = 0.02
+    res = np.array([0.7, 0.3]) * qd + np.array([0.3, 0.1]) * np.tanh(qd / v_s) + np.array([0.0, 0.5])
+    with pytest.warns(RuntimeWarning, match=r"joint 1 moved in one direction only"):
+        fit = identify_friction(qd, res, v_s)
+    assert fit.coulomb_fitted == (True, False)
+    assert fit.bias[1] == pytest.approx(0.5 + 0.1, abs=1e-5)
+    assert fit.friction.viscous[1] == pytest.approx(0.3, abs=1e-5)
+
+
 # ---------------------------------------------------------------------------- JointFriction
 @pytest.mark.parametrize("kwargs, match", [
     ({"viscous": (0.1, -0.1), "coulomb": (0.1, 0.1)}, "JointFriction.viscous must be >= 0"),

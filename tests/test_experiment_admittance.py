@@ -321,6 +321,24 @@ def test_acceptance_each_line_can_fail(joints):
         assert acc["all_ok"] is False
 
 
+def test_friction_identification_reads_only_its_own_settings(short_config, monkeypatch):
+    """The fit's smooth-sign scale is the remedy's own ([remedies] v_s), never the plant's: the
+    plant's friction changed to values no setting of the identification shares reaches the fit
+    only through the plant's torques."""
+    cfg = copy.deepcopy(short_config)
+    cfg["duration"] = cfg["remedies"]["identification_duration"] = 0.3
+    cfg["remedies"]["tare"] = [0.05, 0.1]
+    cfg["uncertainty"]["v_s"] = 0.0137
+    seen = {}
+
+    def fit(qd, tau, v_s, **kw):
+        seen["v_s"] = v_s
+
+    monkeypatch.setattr(expC, "identify_friction", fit)
+    expC.identify_plant_friction(cfg)
+    assert seen["v_s"] == cfg["remedies"]["v_s"] != cfg["uncertainty"]["v_s"]
+
+
 def test_acceptance_friction_ratio_value():
     joints = ["e1", "w0"]
     m = _good_all(joints)
@@ -465,7 +483,7 @@ REQUIRED = {
     "computed_torque": ["kp", "kd"],
     "noise": ["q_std", "qd_std", "seed"],
     "uncertainty": ["payload_mass", "payload_link", "payload_offset", "payload_inertia", "viscous", "coulomb", "v_s"],
-    "remedies": ["tare", "dead_band", "identification_duration", "min_speed"],
+    "remedies": ["tare", "dead_band", "identification_duration", "min_speed", "v_s"],
     "metrics": ["steady_window", "rise_window", "min_torque", "return_delay"],
 }
 

@@ -170,6 +170,10 @@ class FrictionFit:
 #: a regressor whose columns (scaled to unit length) have singular values below this fraction of
 #: the largest is rank-deficient: its terms cannot be told apart
 _RANK_TOL = 1e-9
+#: a joint that moved one way only, over which the smooth sign ``tanh(q̇/v_s)`` spans less than
+#: this, gives its Coulomb term as a constant (0.1 % of ``F_c``): the bias's, whatever the rank
+#: test says of a column that differs from the constant in its sixth digit
+_ONE_WAY_SPREAD = 1e-3
 
 
 def _full_rank(X: np.ndarray) -> bool:
@@ -183,18 +187,22 @@ def _full_rank(X: np.ndarray) -> bool:
 def _check_regressor(X: np.ndarray, v: np.ndarray, v_s: float, j: int) -> bool:
     """Whether joint ``j``'s regressor ``X = [q̇, tanh(q̇/v_s), 1]`` (``v``: its ``q̇``) is full
     rank (``True``), or rank-deficient only because the joint moved in one direction, faster than
-    ``v_s`` (``False``: the Coulomb term is then a constant, like the bias, and ``[q̇, 1]`` is fitted).
+    ``v_s`` (``False``: its smooth sign spans less than :data:`_ONE_WAY_SPREAD`, the Coulomb term is
+    then a constant, like the bias, and ``[q̇, 1]`` is fitted).
     Any other rank deficiency (no motion, a constant velocity, too few distinct velocities) is a
     ``ValueError`` naming the joint and why."""
     if not np.any(v):
         raise ValueError(f"joint {j}: no motion (qd = 0 in every sample): friction cannot be identified "
                          f"from a run where the joint does not move; use a run that moves it both ways")
+    one_way = bool(np.all(v > 0) or np.all(v < 0))
+    if one_way and np.ptp(X[:, 1]) < _ONE_WAY_SPREAD and _full_rank(X[:, [0, 2]]):
+        return False
     if _full_rank(X):
         return True
     if np.ptp(v) <= 1e-12 * np.max(np.abs(v)):
         why = (f"constant velocity (qd = {v[0]:g} rad/s in every sample): the viscous, Coulomb and "
                f"constant terms cannot be told apart")
-    elif (np.all(v > 0) or np.all(v < 0)) and _full_rank(X[:, [0, 2]]):
+    elif one_way and _full_rank(X[:, [0, 2]]):
         return False
     else:
         why = "too few distinct velocities to tell the viscous, Coulomb and constant terms apart"

@@ -354,12 +354,14 @@ def experiment_lines(metrics: dict, joints) -> dict:
 # ---------------------------------------------------------------------------- the experiment
 def identify_plant_friction(cfg: dict, progress: bool = False):
     """Fit the friction model on a no-contact run of the friction plant (tared estimate, the
-    admittance's output logged but the fit on the raw estimate minus the tare's bias)."""
+    admittance's output logged but the fit on the raw estimate minus the tare's bias), with the
+    smooth-sign scale of ``[remedies]``: the plant's own friction (``[uncertainty]``) is read by
+    nothing but the plant."""
     rem = cfg["remedies"]
     res = run_case(cfg, Case(friction=True, push=False, tare=True, tau_hat_in_control=False),
                    duration=rem["identification_duration"], progress=progress)
     keep = res.t >= rem["tare"][1]
-    fit = identify_friction(res["qd_meas"][keep], res["tau_ext_hat_raw"][keep], cfg["uncertainty"]["v_s"],
+    fit = identify_friction(res["qd_meas"][keep], res["tau_ext_hat_raw"][keep], rem["v_s"],
                             min_speed=rem["min_speed"])
     return res, fit
 

@@ -206,6 +206,8 @@ def _scheme_sections(unused_in_teleop: bool) -> dict:
             "identification_duration": _f("s, the friction-identification run (at most an hour)", gt=0, le=3600,
                                           unused=un),
             "min_speed": _f("rad/s, slower samples are left out of the fit", ge=0, unused=un),
+            "v_s": _f("rad/s, the friction model's smooth-sign scale (the identification's own choice)", gt=0,
+                      unused=un),
         },
         "metrics": {
             "steady_window": _vec("s, [start, end] of the steady estimate error (inside the push)", length=2, ge=0),
