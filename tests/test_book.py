@@ -662,12 +662,16 @@ def _arm_pixels(png: Path) -> np.ndarray:
     return (r > g + 60) & (r > b + 60)
 
 
+#: seconds the replay test waits at most for the arm to move (one second on an idle machine)
+PLAY_WAIT = 10
+
+
 @needs_chromium
 def test_capstone_replay_draws_in_chromium(book, tmp_path):
     """Headless chromium, offline: the replay page builds its WebGL scene (the arm's bodies and the
-    gripper's two paths), draws the arm (red pixels on the screenshot) and plays the run (the arm's
-    pixels move between two screenshots 1 s apart); the same page without its scene draws no arm,
-    so the pixel check can fail."""
+    gripper's two paths), draws the arm (red pixels on the screenshot) and plays the run (a tenth of
+    the arm's pixels change between two screenshots, within PLAY_WAIT s: a page that does not play
+    fails); the same page without its scene draws no arm, so the pixel check can fail."""
     pytest.importorskip("websocket")
     data = _stored_replays(ROOT / "notebooks" / f"{CAPSTONE}.ipynb")[0]
     replay = book / "notebooks" / REPLAY_FOLDER / data["name"]
@@ -682,8 +686,14 @@ def test_capstone_replay_draws_in_chromium(book, tmp_path):
         problems = _problems(browser.events)
         scene = browser.evaluate(_SCENE)
         browser.screenshot(tmp_path / "replay_a.png")
-        browser.evaluate("new Promise(r => setTimeout(r, 1000))")
-        browser.screenshot(tmp_path / "replay_b.png")
+        a = _arm_pixels(tmp_path / "replay_a.png")
+        # the page plays the run in real time; a loaded machine renders fewer frames a second, so
+        # the second screenshot is taken each second until the arm has moved (at most PLAY_WAIT s)
+        for waited in range(1, PLAY_WAIT + 1):
+            browser.evaluate("new Promise(r => setTimeout(r, 1000))")
+            browser.screenshot(tmp_path / "replay_b.png")
+            if int((a ^ _arm_pixels(tmp_path / "replay_b.png")).sum()) >= 0.1 * a.sum():
+                break
         browser.load(empty.as_uri())
         browser.evaluate("new Promise(r => setTimeout(r, 1000))")
         browser.screenshot(tmp_path / "replay_empty.png")
@@ -692,9 +702,9 @@ def test_capstone_replay_draws_in_chromium(book, tmp_path):
     assert events and not problems, problems
     assert scene["webgl"] in ("WebGL2RenderingContext", "WebGLRenderingContext") and not scene["lost"], scene
     assert scene["meshes"] >= 2 * len(data["active"]) and scene["lines"] >= 2, scene
-    a, b = _arm_pixels(tmp_path / "replay_a.png"), _arm_pixels(tmp_path / "replay_b.png")
+    b = _arm_pixels(tmp_path / "replay_b.png")
     moved = int((a ^ b).sum())
-    print(f"\nreplay: {scene}; arm pixels {int(a.sum())} and {int(b.sum())} of {a.size}, {moved} changed in 1 s; "
+    print(f"\nreplay: {scene}; arm pixels {int(a.sum())} and {int(b.sum())} of {a.size}, {moved} changed in {waited} s; "
           f"without the scene: {int(_arm_pixels(tmp_path / 'replay_empty.png').sum())}")
     assert a.sum() >= 1e-3 * a.size and b.sum() >= 1e-3 * b.size          # the arm is drawn
     assert moved >= 0.1 * a.sum()                                       # and it moves: the run plays
