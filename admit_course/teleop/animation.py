@@ -114,14 +114,36 @@ def _agg_figure(width: int, height: int):
     return fig, FigureCanvasAgg(fig)
 
 
-def _canvas_rgb(canvas, width: int, height: int) -> np.ndarray:
-    with LOCK:
-        canvas.draw()
+def _canvas_rgb(canvas, width: int, height: int, draw: bool = True) -> np.ndarray:
+    if draw:
+        with LOCK:
+            canvas.draw()
     img = np.asarray(canvas.buffer_rgba())[:, :, :3]
     out = np.full((height, width, 3), 255, dtype=np.uint8)  # guard against a one-pixel rounding
     h, w = min(height, img.shape[0]), min(width, img.shape[1])
     out[:h, :w] = img[:h, :w]
     return out
+
+
+class _Blit:
+    """Frames of a figure whose moving artists are ``animated`` (left out of a full draw): the
+    figure without them is drawn once and kept; each frame restores that picture and draws the
+    given artists over it, in the order given (matplotlib's blitting)."""
+
+    def __init__(self, fig, canvas, width: int, height: int):
+        self.fig, self.canvas, self.size, self.background = fig, canvas, (width, height), None
+
+    def render(self, artists) -> np.ndarray:
+        with LOCK:
+            if self.background is None:
+                self.canvas.draw()
+                self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+            else:
+                self.canvas.restore_region(self.background)
+            for a in artists:
+                if a is not None:
+                    self.fig.draw_artist(a)
+        return _canvas_rgb(self.canvas, *self.size, draw=False)
 
 
 def _stick_panel(skeleton, arm: str, rec_idx: np.ndarray, width: int, height: int):
@@ -158,11 +180,12 @@ def _stick_panel(skeleton, arm: str, rec_idx: np.ndarray, width: int, height: in
     style = {"trunk": dict(color="0.35", lw=lw), "shoulders": dict(color="0.35", lw=lw),
              "other": dict(color="0.65", lw=lw * 0.8),
              "arm": dict(color="C3", lw=lw * 1.6, marker="o", ms=max(2.0, height / 60))}
-    lines = {c: ax.plot([], [], solid_capstyle="round", **style[c])[0] for c in chains}
-    head, = ax.plot([], [], "o", color="0.35", ms=max(4.0, height / 18), mfc="white", mew=lw)
+    lines = {c: ax.plot([], [], solid_capstyle="round", animated=True, **style[c])[0] for c in chains}
+    head, = ax.plot([], [], "o", color="0.35", ms=max(4.0, height / 18), mfc="white", mew=lw, animated=True)
     cap = max(8.0, height * 0.07) * px  # caption font size, pt (7 % of the height)
-    caption = fig.text(0.04, 0.985, "", ha="left", va="top", fontsize=cap)
+    caption = fig.text(0.04, 0.985, "", ha="left", va="top", fontsize=cap, animated=True)
     fig.text(0.04, 0.015, f"operator ({arm} arm)", ha="left", va="bottom", fontsize=cap * 0.8, color="0.4")
+    frame = _Blit(fig, canvas, width, height)
 
     def draw(k: int, text: str) -> np.ndarray:
         for c, chain in chains.items():
@@ -171,7 +194,7 @@ def _stick_panel(skeleton, arm: str, rec_idx: np.ndarray, width: int, height: in
         h = pts["Head"][k]
         head.set_data([h[0]], [h[1]])
         caption.set_text(text)
-        return _canvas_rgb(canvas, width, height)
+        return frame.render([*lines.values(), head, caption])
 
     return draw
 
@@ -401,19 +424,23 @@ def write_capstone_animation(path, plant, res, model, skeleton, *, gripper: str,
     panel_w = width - rw
     stick = _stick_panel(skeleton, operator_arm, rec_idx, panel_w, rh)
 
+    # the torque strip's axes, ticks and curves do not move: drawn once (_Blit); what moves is
+    # ``animated`` and drawn over them each frame in the order of a full draw (each panel's image,
+    # then its lines, the arrow and its legend; the cursor under the strip's spines and legend)
     fig, canvas = _agg_figure(width, height)
     ax_r = fig.add_axes((0, 1 - rh / height, rw / width, rh / height))
     ax_r.set_axis_off()
-    image = ax_r.imshow(np.zeros((rh, rw, 3), np.uint8), extent=(0, rw, rh, 0))
+    image = ax_r.imshow(np.zeros((rh, rw, 3), np.uint8), extent=(0, rw, rh, 0), animated=True)
     ax_r.set_xlim(0, rw)
     ax_r.set_ylim(rh, 0)
-    line_d, = ax_r.plot([], [], "--", color="C0", lw=2, label="desired gripper path (q_d)")
-    line_a, = ax_r.plot([], [], "-", color="C3", lw=2, label="actual gripper path (q)")
-    ax_r.legend(loc="lower left", fontsize=9, framealpha=0.8)
+    line_d, = ax_r.plot([], [], "--", color="C0", lw=2, label="desired gripper path (q_d)", animated=True)
+    line_a, = ax_r.plot([], [], "-", color="C3", lw=2, label="actual gripper path (q)", animated=True)
+    legend_r = ax_r.legend(loc="lower left", fontsize=9, framealpha=0.8)
+    legend_r.set_animated(True)
     arrow = [None]
     ax_s = fig.add_axes((rw / width, 1 - rh / height, panel_w / width, rh / height))
     ax_s.set_axis_off()
-    skel = ax_s.imshow(np.zeros((rh, panel_w, 3), np.uint8), extent=(0, panel_w, rh, 0))
+    skel = ax_s.imshow(np.zeros((rh, panel_w, 3), np.uint8), extent=(0, panel_w, rh, 0), animated=True)
     ax_t = fig.add_axes((0.07, 0.06, 0.9, 1 - rh / height - 0.11))
     ax_t.plot(t, res["tau_ext"][:, joint], color="k", lw=1.5, label="true external torque")
     ax_t.plot(t, res["tau_ext_hat"][:, joint], color="C1", lw=1.2, label="estimate τ̂ (no force sensor)")
@@ -421,9 +448,14 @@ def write_capstone_animation(path, plant, res, model, skeleton, *, gripper: str,
     name = res.meta.get("active", [f"joint {joint}"] * (joint + 1))[joint]
     ax_t.set_ylabel(f"{name}, N m", fontsize=9)
     ax_t.tick_params(labelsize=8)
-    ax_t.legend(loc="upper right", fontsize=8, ncol=2)
-    cursor = ax_t.axvline(t[0], color="C2", lw=1.5)
-    caption = fig.text(0.01, 0.99, "", ha="left", va="top", fontsize=12)
+    legend_t = ax_t.legend(loc="upper right", fontsize=8, ncol=2)
+    legend_t.set_animated(True)
+    cursor = ax_t.axvline(t[0], color="C2", lw=1.5, animated=True)
+    spines = list(ax_t.spines.values())
+    for spine in spines:
+        spine.set_animated(True)
+    caption = fig.text(0.01, 0.99, "", ha="left", va="top", fontsize=12, animated=True)
+    blit = _Blit(fig, canvas, width, height)
 
     frames = []
     for k, tk in enumerate(t_frames):
@@ -440,12 +472,13 @@ def write_capstone_animation(path, plant, res, model, skeleton, *, gripper: str,
             T = model.link_pose(q[i], push_link)
             at = T[:3, :3] @ np.asarray(push_point, float) + T[:3, 3]
             tail, head = project([at - 0.03 * F, at], view, proj, rw, rh)       # 3 cm per newton
-            arrow[0] = ax_r.annotate("", xy=head, xytext=tail,
+            arrow[0] = ax_r.annotate("", xy=head, xytext=tail, animated=True,
                                      arrowprops=dict(arrowstyle="-|>", color="C2", lw=3, mutation_scale=25))
         skel.set_data(stick(int(rec_idx[k]), ""))
         cursor.set_xdata([tk, tk])
         caption.set_text(f"t = {tk:.2f} s" + (f"   push {np.linalg.norm(F):.0f} N" if pushing else ""))
-        frames.append(_canvas_rgb(canvas, width, height))
+        frames.append(blit.render([image, line_d, line_a, arrow[0], legend_r, skel, cursor,
+                                   *spines, legend_t, caption]))
     out = _save(path, frames, fps, max_bytes)
     out["robot_box"] = (0, 0, rw, rh)
     if gif is not None:
