@@ -261,12 +261,44 @@ def write_json(path, obj, *, indent: int | None = 2, default=None) -> Path:
 
 def save_figure(fig, path, **kwargs) -> Path:
     """``fig.savefig`` to ``path`` atomically (the format from the suffix, as ``savefig`` chooses
-    it for a file name), holding :data:`admit_course.drawing.LOCK`; returns the path."""
+    it for a file name), holding :data:`admit_course.drawing.LOCK`; returns the path.
+
+    A PNG at the figure's own size, dpi and colours (no other ``savefig`` option) is drawn once by
+    the Agg canvas and written by its ``print_png``: the file ``savefig`` writes, without the
+    extra pass over every artist that ``savefig`` makes before drawing a figure with a layout
+    engine (``layout="constrained"``; the engine runs in the one draw instead)."""
     path = Path(path)
     kwargs.setdefault("format", path.suffix.lstrip(".").lower() or None)
     with atomic_open(path, "wb") as fh, LOCK:
-        fig.savefig(fh, **kwargs)
+        if not _plain_png(fig, kwargs):
+            fig.savefig(fh, **kwargs)
+            return path
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = fig.canvas
+        try:
+            FigureCanvasAgg(fig).print_png(fh)   # the canvas savefig draws a PNG on (fig.canvas meanwhile)
+        finally:
+            fig.set_canvas(canvas)
     return path
+
+
+def _plain_png(fig, kwargs: dict) -> bool:
+    """A PNG that ``savefig`` would draw exactly as the Agg canvas draws the figure: no option
+    but the format (and the figure's own dpi), the rcParams' defaults for the saved file's dpi,
+    colours and box, a figure on a plain or Agg canvas and with no animated artist (``savefig``
+    draws those; a canvas leaves them out)."""
+    import matplotlib as mpl
+    from matplotlib.backend_bases import FigureCanvasBase
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    rc = mpl.rcParams
+    return (kwargs.get("format") == "png" and set(kwargs) <= {"format", "dpi"}
+            and kwargs.get("dpi", "figure") in ("figure", fig.dpi) and rc["savefig.dpi"] in ("figure", fig.dpi)
+            and rc["savefig.bbox"] in (None, "standard")
+            and all(str(rc[f"savefig.{c}"]) == "auto" for c in ("facecolor", "edgecolor"))
+            and type(fig.canvas) in (FigureCanvasBase, FigureCanvasAgg)
+            and not fig.findobj(lambda a: a.get_animated()))
 
 
 def check_writable(directory, what: str = "output folder") -> Path:

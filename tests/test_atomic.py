@@ -3,6 +3,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from admit_course.atomic import atomic_open, check_writable, remove, save_figure, write_json, write_text
@@ -80,11 +81,12 @@ def test_remove(tmp_path):
     assert not a.exists() and (tmp_path / "d").is_dir()
 
 
-def test_save_figure_is_atomic(tmp_path):
+def test_save_figure_is_atomic(tmp_path, monkeypatch):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     fig, ax = plt.subplots()
     ax.plot([0, 1], [0, 1])
@@ -98,10 +100,48 @@ def test_save_figure_is_atomic(tmp_path):
         raise KeyboardInterrupt
 
     fig.savefig = broken
-    with pytest.raises(KeyboardInterrupt):
-        save_figure(fig, path)
-    assert path.read_bytes() == old and sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+    monkeypatch.setattr(FigureCanvasAgg, "print_png", lambda self, fh, **kw: broken(fh))   # a plain PNG's writer
+    for dpi in (None, 50):   # the plain PNG (drawn by the canvas) and one at another dpi (savefig)
+        with pytest.raises(KeyboardInterrupt):
+            save_figure(fig, path, **({"dpi": dpi} if dpi else {}))
+        assert path.read_bytes() == old and sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
     plt.close(fig)
+
+
+def _figure(layout):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5, 3.5), dpi=80, layout=layout)
+    axes = fig.subplots(2, 1, sharex=True)
+    t = np.linspace(0.0, 3.0, 2000)
+    for k, ax in enumerate(axes):
+        ax.plot(t, np.sin((k + 1) * t), label=r"$\hat{\tau}_%d$" % k)
+        ax.set_ylabel("torque (N m)")
+        ax.legend()
+    fig.suptitle("τ̂ against τ_ext")
+    return fig
+
+
+@pytest.mark.parametrize("layout", ["constrained", None])
+@pytest.mark.parametrize("kwargs", [{}, {"dpi": 80}, {"dpi": 50}, {"bbox_inches": "tight"}])
+def test_save_figure_writes_the_file_savefig_writes(tmp_path, layout, kwargs):
+    """A PNG drawn once by the canvas (with the layout engine in that draw) is byte for byte what
+    ``savefig`` writes (which lays the figure out in a pass of its own first); options the canvas
+    does not take (another dpi, a tight box) go through ``savefig``. The figure keeps its canvas
+    and layout engine. Reference: ``savefig`` on an identical figure."""
+    import io
+
+    path = save_figure(fig := _figure(layout), tmp_path / "fig.png", **kwargs)
+    canvas, engine = fig.canvas, fig.get_layout_engine()
+    ref = io.BytesIO()
+    _figure(layout).savefig(ref, format="png", **kwargs)
+    assert path.read_bytes() == ref.getvalue()
+    assert fig.canvas is canvas and fig.get_layout_engine() is engine
+    assert save_figure(fig, tmp_path / "again.png", **kwargs).read_bytes() == ref.getvalue()   # saved twice: the same
+    if layout == "constrained" and not kwargs:   # the check sees a different figure: another layout
+        other = io.BytesIO()
+        _figure(None).savefig(other, format="png")
+        assert other.getvalue() != path.read_bytes()
 
 
 def test_the_package_writes_its_outputs_only_through_atomic():
