@@ -205,6 +205,27 @@ def test_the_animation_moves(short_run):
     assert gif.stat().st_size <= 5_000_000 and info["gif"]["frames"] >= 8
 
 
+def test_the_film_drawn_on_a_cluster_is_the_film_drawn_here(short_run, tmp_path):
+    """The capstone's figure, film and replay as a task on a cluster (as in the main job) are the
+    files drawn in this process: the same records, PNG and GIF, the same MP4 frames, a replay of
+    the same size."""
+    import shutil
+
+    rc, m, out = short_run
+    cfg = load_config(out.parent / "teleop.toml")
+    for name in ("payload.npz", "payload.json"):
+        shutil.copy(out / name, tmp_path / name)
+    with Baxter(arm=cfg["arm"], active=tuple(cfg["active"])) as viewer:
+        model = viewer.model
+    got = TP.outputs(TP.OutputsTask(cfg, TP.load_operator(cfg), str(tmp_path), model), workers=1)
+    assert json.loads(json.dumps(got).replace(str(tmp_path), str(out))) == {k: m[k] for k in ("animation", "replay")}
+    for name in ("teleop.png", "teleop.gif"):
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+    # the replay's scene objects carry random identifiers (meshcat's uuid4): the same page but for them
+    assert (tmp_path / "teleop_replay.html").stat().st_size == (out / "teleop_replay.html").stat().st_size
+    assert np.array_equal(iio.imread(tmp_path / "teleop.mp4", index=None), iio.imread(out / "teleop.mp4", index=None))
+
+
 def test_the_replay_is_one_self_contained_page(short_run):
     rc, m, out = short_run
     html = (out / "teleop_replay.html").read_text()

@@ -714,7 +714,7 @@ def run(config: dict, out: Path, progress: bool = True, duration: float | None =
     metrics["acceptance"] = all_lines(metrics, cfg, op, urdf_model, push)
     metrics["acceptance_all_ok"] = all(v["ok"] for v in metrics["acceptance"].values())
     metrics["acceptance_failed"] = [k for k, v in metrics["acceptance"].items() if not v["ok"]]
-    _write_outputs(cfg, op, payload, metrics, out, urdf_model)
+    metrics.update(outputs(OutputsTask(cfg, op, str(out), urdf_model), scheduler, workers))
     atomic.write_json(out / "metrics.json", metrics, default=str)
     return metrics
 
@@ -942,13 +942,40 @@ def _sampled(ref, duration: float, dt: float = 0.01):
     return SampledReference(t, q, qd, qdd)
 
 
-def _write_outputs(cfg, op, res, metrics, out: Path, model) -> None:
+@dataclass(frozen=True)
+class OutputsTask:
+    """What :func:`write_outputs` draws: the configuration, the operator, the run folder (the
+    ``payload`` run is read from it) and the rigid-body model of the plant's joints (kinematics)."""
+
+    cfg: dict
+    op: Operator
+    out: str
+    model: object
+
+
+def outputs(task: OutputsTask, scheduler: str | None = None, workers: int | None = None) -> dict:
+    """:func:`write_outputs` in this process, or with ``scheduler`` / ``workers`` as one task on
+    that cluster ahead of the runs queued there (the film is the capstone's longest drawing: on a
+    worker it leaves this process to the other parts' figures). The same files and dict either way."""
+    if scheduler is None and workers is None:
+        return write_outputs(task)
+    from admit_course.loop.studies import map_runs
+
+    return map_runs(write_outputs, [task], scheduler=scheduler, workers=workers or 2, progress=False,
+                    desc="capstone film", priority=3)[0]
+
+
+def write_outputs(task: OutputsTask) -> dict:
     """``teleop.png``, the animation (MP4 and GIF) and the interactive 3-D replay (``teleop_replay.html``,
-    self-contained, offline) of the ``payload`` run."""
+    self-contained, offline) of the ``payload`` run; returns the ``animation`` and ``replay`` records."""
+    from admit_course.loop.simulate import SimResult
     from admit_course.robot.baxter import Baxter
     from admit_course.teleop.animation import write_capstone_animation
     from admit_course.teleop.plots import plot_capstone
+    from admit_course.teleop.replay import write_replay_html
 
+    cfg, op, out, model = task.cfg, task.op, Path(task.out), task.model
+    res = SimResult.load(out / "payload")
     fig = plot_capstone(res, op.traj, cfg["active"], funnel(cfg), dpi=60)
     atomic.save_figure(fig, out / "teleop.png")
     a = cfg["animation"]
@@ -959,7 +986,5 @@ def _write_outputs(cfg, op, res, metrics, out: Path, model) -> None:
                                         push_point=cfg["force"]["point"], joint=joint, operator_arm=cfg["operator_arm"],
                                         fps=a["fps"], size=(a["width"], a["height"]),
                                         gif=(out / "teleop.gif", a["gif_width"], a["gif_fps"], 5_000_000))
-    metrics["animation"] = info
-    from admit_course.teleop.replay import write_replay_html
-
-    metrics["replay"] = write_replay_html(out / "teleop_replay.html", model, res, f"{cfg['arm']}_gripper", fps=a["fps"])
+    return {"animation": info,
+            "replay": write_replay_html(out / "teleop_replay.html", model, res, f"{cfg['arm']}_gripper", fps=a["fps"])}
