@@ -87,8 +87,9 @@ def per_joint(x, n: int, name: str, *, error: type[ValueError] = ArgumentError) 
     return vector(x, n, name, error=error)
 
 
-#: float64, as a dtype (comparing a dtype with it is faster than with the scalar type ``np.float64``)
-_F64 = np.dtype(np.float64)
+#: float64, as a dtype: the hot paths' dtype test (comparing a dtype with it is faster than with
+#: the scalar type ``np.float64``)
+FLOAT64 = np.dtype(np.float64)
 
 
 def finite_vectors(xs, n: int) -> bool:
@@ -103,7 +104,7 @@ def finite_vectors(xs, n: int) -> bool:
     total = 0.0
     shape = (n,)
     for x in xs:
-        if type(x) is not np.ndarray or x.shape != shape or x.dtype != _F64:
+        if type(x) is not np.ndarray or x.shape != shape or x.dtype != FLOAT64:
             return False
         total += sum(x.tolist())
     if math.isfinite(total):

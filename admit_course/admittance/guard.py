@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from admit_course.checks import number, numbers, same_step, vector
+from admit_course.checks import FLOAT64, number, numbers, same_step, vector
 
 __all__ = ["ReferenceGuard", "GuardedAdmittance"]
 
-_ND, _F64 = np.ndarray, np.dtype(np.float64)   # for apply's hot path
+_ND, _F64 = np.ndarray, FLOAT64   # for apply's hot path
 
 
 @dataclass(frozen=True)

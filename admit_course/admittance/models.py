@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from admit_course.admittance import _fast_admittance as _fast
-from admit_course.checks import finite_vectors, integer, number, numbers, vector
+from admit_course.checks import FLOAT64, finite_vectors, integer, number, numbers, vector
 from admit_course.estimation.observer import zoh_discretize
 
 __all__ = [
@@ -41,7 +41,7 @@ __all__ = [
 
 #: the admittance's steps: compiled, or the readable numpy form
 BACKENDS = ("numba", "numpy")
-_ND, _F64 = np.ndarray, np.dtype(np.float64)
+_ND, _F64 = np.ndarray, FLOAT64
 
 
 class AdmittanceError(ValueError):

@@ -47,7 +47,7 @@ from typing import Callable
 
 import numpy as np
 
-from admit_course.checks import array, integer, number, numbers, per_joint, vector
+from admit_course.checks import FLOAT64, array, integer, number, numbers, per_joint, vector
 from admit_course.control import law
 from admit_course.control._fast_law import (_BAD_INPUT, _BAD_TORQUE, _EXIT, _NOT_WRITTEN, _OK, _R, _ROWS, _TAU, _law_packed,
                                            _law_step_packed, _pack)
@@ -58,7 +58,7 @@ __all__ = ["NNGains", "AdaptiveNN", "PrescribedPerformanceNN", "default_bases", 
 
 #: implementations of the controller step (module docstring): compiled (the default) or readable
 BACKENDS = ("numba", "numpy")
-_F64 = np.dtype(np.float64)
+_F64 = FLOAT64
 
 # row-wise dot product of an (n, L) array: a ufunc in numpy >= 2 (np.vecdot), einsum otherwise
 _rowdot = (lambda A: np.vecdot(A, A)) if hasattr(np, "vecdot") else (lambda A: np.einsum("ij,ij->i", A, A))

@@ -30,13 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from admit_course.checks import number, numbers, same_step
+from admit_course.checks import FLOAT64, number, numbers, same_step
 from admit_course.estimation import _fast_low_pass
 from admit_course.robot.baxter import JointFriction
 
 __all__ = ["Tare", "CorrectedObserver", "LowPassEstimate", "identify_friction", "FrictionFit"]
 
-_F64 = np.dtype(np.float64)
+_F64 = FLOAT64
 
 
 @dataclass(frozen=True)

@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from admit_course.checks import FLOAT64
 from admit_course.estimation import _fast_friction as _fast
 
 __all__ = ["ObserverWithFriction"]
 
-_F64 = np.dtype(np.float64)
+_F64 = FLOAT64
 
 
 class ObserverWithFriction:

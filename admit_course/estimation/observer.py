@@ -65,10 +65,10 @@ import math
 import numpy as np
 import scipy.linalg
 
-from admit_course.checks import integer, number, numbers, vector
+from admit_course.checks import FLOAT64, integer, number, numbers, vector
 from admit_course.estimation import _fast_observer as _fast
 
-_F64 = np.dtype(np.float64)
+_F64 = FLOAT64
 
 __all__ = [
     "ObserverError",

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from admit_course import atomic
-from admit_course.checks import ArgumentError, array, finite_vectors, integer, number, same_step, vector
+from admit_course.checks import FLOAT64, ArgumentError, array, finite_vectors, integer, number, same_step, vector
 
 __all__ = ["MeasurementNoise", "SimResult", "ResultFileError", "FINGERPRINT", "META_FINGERPRINT", "simulate"]
 
@@ -374,7 +374,7 @@ def _check_meta(meta, where: str = "meta") -> None:
         raise ValueError(f"{where} is a {type(meta).__name__} ({meta!r}), which cannot be saved as JSON and loaded back")
 
 
-_ND, _F64, _isfinite = np.ndarray, np.dtype(np.float64), math.isfinite
+_ND, _F64, _isfinite = np.ndarray, FLOAT64, math.isfinite
 
 
 class _Check:
