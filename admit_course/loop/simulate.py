@@ -418,6 +418,9 @@ class _Check:
         return f"at step {k} (t = {k * self.dt:.3f} s)"
 
 
+#: how far the compiled chain took a step (:mod:`admit_course.loop._fast_chain`): not at all, the
+#: observer, the admittance, the whole step
+_NONE, _OBSERVED, _ADMITTED, _CONTROLLED = 0, 1, 2, 3
 #: the names of the admittance's outputs in the runner's messages
 _ADMITTANCE_OUTPUTS = ("admittance q_r", "admittance qd_r", "admittance qdd_r")
 _SIGNALS = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
@@ -603,6 +606,7 @@ def simulate(
     qd0=None,
     progress: bool = False,
     meta: dict | None = None,
+    fused: bool = True,
 ) -> SimResult:
     """Run the closed loop for ``duration`` seconds at the plant's step ``plant.dt``.
 
@@ -622,6 +626,13 @@ def simulate(
         Show a tqdm progress bar.
     meta : dict, optional
         Extra metadata stored with the result.
+    fused : bool
+        On the capstone's blocks (the momentum observer, tared or not, the guarded
+        mass–damper–spring admittance, the neural controller reading ``τ̂`` through its low-pass,
+        all compiled, and a pre-sampled reference), take steps 2–5 in one call into compiled code
+        that calls the blocks' own compiled kernels (:mod:`admit_course.loop._fast_chain`): the
+        same values bit for bit, in fewer microseconds. ``False``: every step through the blocks'
+        methods as written below.
 
     Returns
     -------
@@ -671,28 +682,46 @@ def simulate(
     observe = observer.update if observer is not None else None
     admit = admittance.step if admittance is not None else None
     checked, checked3 = check.vector, check.vectors
+    # steps 2–5 in one compiled call (planned after the first step, once the blocks are reset)
+    fuse = fused and observer is not None and admittance is not None and sampled is not None
+    chain, stage = None, _NONE
     try:
         for k in range(N):
             t = k * dt
             q, qd = plant.q, plant.qd                                          # 1. measure
             q_m, qd_m = (q, qd) if measure is None else measure(q, qd)
-            if observer is not None:                                           # 2. observe τ̂_ext from τ_{k−1}
-                if k == 0:
-                    observer.reset(q_m, qd_m)
+            if chain is not None:                                              # 2.–5. compiled, or up to a block
+                q_d, qd_d, qdd_d = next(desired)
+                stage, tau_hat, q_r, qd_r, qdd_r, tau = chain.step(t, q_m, qd_m, tau_prev, q_d, qd_d, qdd_d)
+            if stage == _NONE:
+                if observer is not None:                                       # 2. observe τ̂_ext from τ_{k−1}
+                    if k == 0:
+                        observer.reset(q_m, qd_m)
+                    else:
+                        tau_hat = checked(observe(q_m, qd_m, tau_prev), "observer estimate", k)
+                if chain is None:
+                    q_d, qd_d, qdd_d = next(desired)                           # 3. reference
                 else:
-                    tau_hat = checked(observe(q_m, qd_m, tau_prev), "observer estimate", k)
-            q_d, qd_d, qdd_d = next(desired)                                   # 3. reference
-            if admittance is None:                                             # 4. admittance, eq. (19)
-                q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
-            else:
-                if k == 0:
-                    admittance.reset(q_d)
-                q_r, qd_r, qdd_r = checked3(admit(q_d, qd_d, qdd_d, tau_hat), _ADMITTANCE_OUTPUTS, k)
-            if k == 0 and hasattr(controller, "reset"):                       # 5. control
-                controller.reset(q_m, qd_m)
-            tau = checked(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
+                    chain.sync()                                               # (the observer stepped itself)
+            elif stage == _OBSERVED:
+                tau_hat = checked(tau_hat, "observer estimate", k)
+            if stage < _ADMITTED:
+                if admittance is None:                                         # 4. admittance, eq. (19)
+                    q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
+                else:
+                    if k == 0:
+                        admittance.reset(q_d)
+                    q_r, qd_r, qdd_r = checked3(admit(q_d, qd_d, qdd_d, tau_hat), _ADMITTANCE_OUTPUTS, k)
+            if stage < _CONTROLLED:
+                if k == 0 and hasattr(controller, "reset"):                   # 5. control
+                    controller.reset(q_m, qd_m)
+                tau = checked(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
             record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
             applied[k] = tau_prev = plant_step(tau)                            # 6. step the plant
+            if k == 0 and fuse:
+                from admit_course.loop import _fast_chain
+
+                chain = _fast_chain.plan(observer, admittance, controller)
             if bar is not None:
                 bar.update(1)
     finally:

@@ -1,0 +1,259 @@
+"""The compiled step of the capstone's chain, observer → admittance → low-pass → controller, private.
+
+:func:`~admit_course.loop.simulate.simulate` reads like the block diagram: at every step it calls
+``observer.update``, ``admittance.step`` and ``controller(...)``, each of which checks its inputs,
+calls its own compiled step and keeps its state. On the capstone's blocks each of those calls is a
+few microseconds of Python around a compiled kernel of about as long. :class:`Chain` takes the
+same step in one call into compiled code (:func:`_chain_step`), which calls the blocks' own
+compiled kernels in the runner's order on the blocks' own buffers, so that every value is the
+one the blocks compute, bit for bit:
+
+1. the momentum observer's step (:func:`~admit_course.estimation._fast_observer._observer_step_packed`,
+   the model's ``terms_into`` called just before it), and the correction of
+   :class:`~admit_course.estimation.corrections.CorrectedObserver` (its tare, as written there);
+2. the mass–damper–spring admittance of eq. (19)
+   (:func:`~admit_course.admittance._fast_admittance._mdk_step`) and the test of
+   :class:`~admit_course.admittance.guard.ReferenceGuard` that no bound acts;
+3. the low-pass of ``τ̂`` into eq. (35) (:func:`~admit_course.estimation._fast_low_pass._low_pass_step`)
+   and the controller's step of eqs. (25)–(40) (:func:`~admit_course.control._fast_law._law_step_packed`).
+
+After the call the blocks' Python state is set as their own methods set it. Where a block would
+do anything but its hot path (a bound of the guard acts, a value is not finite, a tare window
+closes with no sample), the step stops before that block and the runner calls the block itself,
+and the blocks after it, as it always does: messages, errors and the guard's full path are the
+blocks' own. :func:`plan` returns a :class:`Chain` only for exactly these blocks (no subclass),
+on their compiled backends; anything else runs through the blocks' methods.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+import admit_course.cache  # noqa: F401  (numba's cache folder, set before the kernel below is decorated)
+from admit_course.admittance._fast_admittance import _mdk_step
+from admit_course.checks import FLOAT64
+from admit_course.control._fast_law import _OK, _TAU, _law_step_packed
+from admit_course.estimation._fast_low_pass import _low_pass_step
+from admit_course.estimation._fast_observer import _observer_step_packed
+
+#: how far :func:`_chain_step` went: nothing (the runner calls every block), the observer and its
+#: correction, the admittance and its guard, the controller (``status`` not ``_OK``: it raises)
+NONE, OBSERVED, ADMITTED, CONTROLLED = 0, 1, 2, 3
+#: bits of the step's ``flags``: the tare window counted this sample, it closed at this sample,
+#: the controller's funnel was left (``exit_count``)
+COUNTED, CLOSED, EXITED = 1, 2, 4
+
+_ND, _F64 = np.ndarray, FLOAT64
+
+
+@njit(cache=True)
+def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
+                lfw, liw, t):  # pragma: no cover (compiled)
+    """One step of the chain (module docstring) on the blocks' buffers; returns
+    ``(stage, flags, status, x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ)`` (arrays not reached are
+    empty; ``status``: the controller's step's, ``_OK`` unless it stopped).
+
+    ``cw`` = [observer dt, tare t_start, t_end, low-pass α, guard dt, lower + margin (n),
+    upper − margin (n), v_max (n)]; ``ci`` = [corrected (1/0), tare (1/0), the correction's step
+    count, tare samples, bias known (1/0), guarded (1/0)], the last four updated here."""
+    n = q.shape[0]
+    E = np.empty(0)
+    if (qd.shape[0] != n or tau_prev.shape[0] != n or q_d.shape[0] != n or qd_d.shape[0] != n
+            or qdd_d.shape[0] != n or lp_y.shape[0] != n or q_prev.shape[0] != n or oiw[0] != n or liw[0] != n):
+        return NONE, 0, 0, E, E, E, E, E, E
+    corrected, tare = ci[0] != 0, ci[1] != 0
+    dt = cw[0]
+    flags = 0
+    counts = False
+    if corrected and tare and ci[4] == 0:
+        # CorrectedObserver.update: its clock t = k dt, and the window [t_start, t_end) closing
+        to = (ci[2] + 1) * dt
+        if to >= cw[2] - 0.5 * dt:
+            if ci[3] == 0:
+                return NONE, 0, 0, E, E, E, E, E, E    # a window with no sample: the observer's own error
+            flags |= CLOSED
+        elif to >= cw[1] - 0.5 * dt:
+            counts = True
+    xn = _observer_step_packed(ofw, oiw, x, tau_prev, qd)      # eqs. (14), (18)
+    if xn is None:
+        return NONE, 0, 0, E, E, E, E, E, E           # a value that is not finite: the observer names it
+    o = oiw[5:14]
+    raw = ofw[o[6]:o[7]].copy()                    # MomentumObserver.update's τ̂
+    hat = raw
+    if corrected:
+        ci[2] += 1
+        if flags & CLOSED:
+            for i in range(n):
+                bias[i] = tare_sum[i] / ci[3]
+            ci[4] = 1
+        if tare and ci[4] == 0:                    # the window is open: the estimate is held at 0
+            if counts:
+                for i in range(n):
+                    tare_sum[i] += raw[i]
+                ci[3] += 1
+                flags |= COUNTED
+            hat = np.zeros(n)
+        else:
+            hat = np.empty(n)
+            for i in range(n):
+                hat[i] = raw[i] - bias[i]
+    for i in range(n):
+        if not math.isfinite(hat[i]):
+            return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+    aout = _mdk_step(afw, ax, q_d, qd_d, qdd_d, hat)      # eq. (19)
+    if aout is None:
+        return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+    for i in range(3 * n):                          # the runner's test of the admittance's outputs
+        if not math.isfinite(aout[i]):
+            return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+    if ci[5] != 0:                                  # ReferenceGuard._passes: no bound acts
+        step = cw[4]
+        for i in range(n):
+            xi = aout[i]
+            if not (cw[5 + i] <= xi <= cw[5 + n + i] and abs(xi - q_prev[i]) <= cw[5 + 2 * n + i] * step):
+                return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+    y = _low_pass_step(lp_y, cw[3], hat)           # the τ̂ of eq. (35)
+    if y is None:
+        return ADMITTED, flags, _OK, xn, raw, hat, aout, E, E
+    status = _law_step_packed(lfw, liw, t, q, qd, aout[:n], aout[n:2 * n], aout[2 * n:3 * n], y)   # eqs. (25)–(40)
+    if status != _OK:
+        return CONTROLLED, flags, status, xn, raw, hat, aout, y, E
+    lo = liw[5:20]
+    if lfw[lo[1] + 10] != 0.0:
+        flags |= EXITED
+    tau = lfw[lo[13] + _TAU * n:lo[13] + (_TAU + 1) * n].copy()
+    return CONTROLLED, flags, _OK, xn, raw, hat, aout, y, tau
+
+
+def plan(observer, admittance, controller):
+    """The :class:`Chain` of these blocks, or ``None`` if they are not the chain it takes
+    (module docstring): a :class:`~admit_course.estimation.observer.MomentumObserver` on a
+    compiled model (``terms_into``), alone or in a :class:`~admit_course.estimation.corrections.
+    CorrectedObserver` with a tare at most; a :class:`~admit_course.admittance.models.
+    MassDamperSpringAdmittance`, alone or in a :class:`~admit_course.admittance.guard.GuardedAdmittance`;
+    an :class:`~admit_course.control.adaptive.AdaptiveNN` or
+    :class:`~admit_course.control.adaptive.PrescribedPerformanceNN` reading the observer's
+    ``tau_hat`` through a :class:`~admit_course.estimation.corrections.LowPassEstimate`; every one
+    on its compiled backend. Call it after the blocks' first step (their resets)."""
+    from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
+    from admit_course.admittance.models import MassDamperSpringAdmittance
+    from admit_course.control.adaptive import AdaptiveNN, PrescribedPerformanceNN
+    from admit_course.estimation.corrections import CorrectedObserver, LowPassEstimate
+    from admit_course.estimation.observer import MomentumObserver
+
+    corrected = type(observer) is CorrectedObserver
+    mo = observer.observer if corrected else observer
+    if type(mo) is not MomentumObserver or mo.backend != "numba" or getattr(mo, "_prev", None) is None:
+        return None
+    if getattr(mo, "_rigid", None) is not None or getattr(mo, "_kernel", None) is None:
+        return None
+    if corrected and (observer.friction is not None or observer.dead_band is not None or observer._hat is None):
+        return None
+    guarded = type(admittance) is GuardedAdmittance
+    mdk = admittance.admittance if guarded else admittance
+    if type(mdk) is not MassDamperSpringAdmittance or mdk._fw is None:
+        return None
+    if guarded and (type(admittance.guard) is not ReferenceGuard or admittance._prev is None):
+        return None
+    if type(controller) not in (AdaptiveNN, PrescribedPerformanceNN) or controller.backend != "numba" \
+            or controller.sign is None:
+        return None
+    lp = controller.tau_ext_hat
+    if type(lp) is not LowPassEstimate or not lp._compiled or lp.source != observer.tau_hat:
+        return None
+    return Chain(observer, mo, corrected, admittance, mdk, guarded, controller, lp)
+
+
+class Chain:
+    """The blocks of :func:`plan` and their step in one compiled call (:meth:`step`)."""
+
+    def __init__(self, observer, mo, corrected, admittance, mdk, guarded, controller, lp):
+        self.observer, self.mo, self.corrected = observer, mo, corrected
+        self.admittance, self.mdk, self.guarded = admittance, mdk, guarded
+        self.controller, self.lp = controller, lp
+        n = mo.n
+        self.n = n
+        self._shape = (n,)
+        tare = observer.tare if corrected else None
+        guard = admittance.guard if guarded else None
+        self._cw = np.array([observer.dt if corrected else mo.dt,
+                             tare.t_start if tare is not None else 0.0, tare.t_end if tare is not None else 0.0,
+                             lp.alpha, admittance.dt if guarded else 0.0,
+                             *(guard._lo if guarded else [0.0] * n), *(guard._hi if guarded else [0.0] * n),
+                             *(guard.max_speed if guarded else [0.0] * n)], dtype=float)
+        self._ci = np.zeros(6, dtype=np.int64)
+        self._ci[0], self._ci[1], self._ci[5] = int(corrected), int(tare is not None), int(guarded)
+        self._bias = np.zeros(n)
+        self._none = np.zeros(n)       # q_prev of an unguarded admittance (not read)
+        self.sync()
+
+    def sync(self) -> None:
+        """Read the correction's state (its step count, tare samples and bias) from the observer:
+        after a step the blocks took themselves."""
+        ci, obs = self._ci, self.observer
+        if self.corrected:
+            ci[2], ci[3] = obs._k, obs._count
+            ci[4] = int(obs.bias is not None)
+            if obs.bias is not None:
+                self._bias[:] = obs.bias
+            self._sum = obs._sum
+        else:
+            self._sum = self._bias
+
+    def step(self, t, q, qd, tau_prev, q_d, qd_d, qdd_d):
+        """One step from the measured ``q``, ``q̇`` (also the controller's), ``τ_{k−1}`` and the
+        reference: ``(stage, τ̂, q_r, q̇_r, q̈_r, τ)``, the blocks' state set as their methods set
+        it. ``stage`` below :data:`CONTROLLED`: the runner takes the rest of the step with the
+        blocks themselves (from the observer's estimate's check, the admittance, the controller)."""
+        sh = self._shape
+        if not (type(q) is _ND and type(qd) is _ND and type(tau_prev) is _ND and type(q_d) is _ND
+                and type(qd_d) is _ND and type(qdd_d) is _ND and q.dtype == _F64 and qd.dtype == _F64
+                and tau_prev.dtype == _F64 and q_d.dtype == _F64 and qd_d.dtype == _F64 and qdd_d.dtype == _F64
+                and q.shape == sh and qd.shape == sh and tau_prev.shape == sh and type(t) is float):
+            return NONE, None, None, None, None, None
+        mo, mdk, lp = self.mo, self.mdk, self.lp
+        x = mo.x_hat
+        if x.dtype != _F64 or not x.flags.c_contiguous:
+            return NONE, None, None, None, None, None
+        ax = mdk.x
+        if ax.dtype != _F64 or not ax.flags.c_contiguous or type(lp.y) is not _ND or lp.y.dtype != _F64:
+            return NONE, None, None, None, None, None
+        adm = self.admittance
+        prev = adm._prev if self.guarded else self._none
+        if type(prev) is not _ND or prev.dtype != _F64:
+            return NONE, None, None, None, None, None
+        mo._kernel.terms_into(q, qd, mo._mcg)           # the model's [M, C, G] at (q, q̇), as update does
+        ctl = self.controller
+        stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step(
+            mo._fw, mo._iw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, mdk._fw, ax, q_d, qd_d,
+            qdd_d, prev, lp.y, ctl._fw, ctl._iw, t)
+        if stage == NONE:
+            return NONE, None, None, None, None, None
+        mo.x_hat = mo._x_of_hat = xn                     # MomentumObserver.update
+        obs = self.observer
+        if self.corrected:                               # CorrectedObserver.update
+            obs._k += 1
+            obs._raw = raw
+            if flags & CLOSED:
+                obs.bias = self._bias.copy()
+            if flags & COUNTED:
+                obs._count += 1
+            obs._hat = hat
+        if stage == OBSERVED:
+            return stage, hat, None, None, None, None
+        n = self.n
+        mdk.x = aout[3 * n:]                             # MassDamperSpringAdmittance.step
+        q_r, qd_r, qdd_r = aout[:n], aout[n:2 * n], aout[2 * n:3 * n]
+        if self.guarded:                                 # GuardedAdmittance.step, no bound acting
+            adm._prev = q_r
+            adm._active = adm._idle
+        if stage == ADMITTED:
+            return stage, hat, q_r, qd_r, qdd_r, None
+        lp.y = y                                         # LowPassEstimate.__call__
+        if status != _OK:                                # AdaptiveNN._finish: raises what stopped the step
+            ctl._finish(status, t)
+        if flags & EXITED:
+            ctl.exit_count += 1
+        return stage, hat, q_r, qd_r, qdd_r, tau
