@@ -127,7 +127,7 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
     return CONTROLLED, flags, _OK, xn, raw, hat, aout, y, tau
 
 
-def plan(observer, admittance, controller):
+def plan(plant, noise, observer, admittance, controller):
     """The :class:`Chain` of these blocks, or ``None`` if they are not the chain it takes
     (module docstring): a :class:`~admit_course.estimation.observer.MomentumObserver` on a
     compiled model (``terms_into``), alone or in a :class:`~admit_course.estimation.corrections.
@@ -136,12 +136,20 @@ def plan(observer, admittance, controller):
     an :class:`~admit_course.control.adaptive.AdaptiveNN` or
     :class:`~admit_course.control.adaptive.PrescribedPerformanceNN` reading the observer's
     ``tau_hat`` through a :class:`~admit_course.estimation.corrections.LowPassEstimate`; every one
-    on its compiled backend. Call it after the blocks' first step (their resets)."""
+    on its compiled backend; on a :class:`~admit_course.robot.baxter.Baxter` (whose ``q``, ``q̇`` and
+    applied torque are float64 (n,) arrays), with or without a
+    :class:`~admit_course.loop.simulate.MeasurementNoise` (``noise``). Call it after the blocks'
+    first step (their resets)."""
     from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
     from admit_course.admittance.models import MassDamperSpringAdmittance
     from admit_course.control.adaptive import AdaptiveNN, PrescribedPerformanceNN
     from admit_course.estimation.corrections import CorrectedObserver, LowPassEstimate
     from admit_course.estimation.observer import MomentumObserver
+    from admit_course.loop.simulate import MeasurementNoise
+    from admit_course.robot.baxter import Baxter
+
+    if type(plant) is not Baxter or not (noise is None or type(noise) is MeasurementNoise):
+        return None
 
     corrected = type(observer) is CorrectedObserver
     mo = observer.observer if corrected else observer
@@ -187,6 +195,12 @@ class Chain:
         self._ci[0], self._ci[1], self._ci[5] = int(corrected), int(tare is not None), int(guarded)
         self._bias = np.zeros(n)
         self._none = np.zeros(n)       # q_prev of an unguarded admittance (not read)
+        # the blocks' buffers (fixed from their reset on) and the model's kernel
+        self._ofw, self._oiw, self._mcg, self._terms_into = mo._fw, mo._iw, mo._mcg, mo._kernel.terms_into
+        self._afw, self._lfw, self._liw = mdk._fw, controller._fw, controller._iw
+        # the state arrays this chain set last (a block's own step or its owner replaces them)
+        self._x = self._ax = self._y = None
+        self._prev = None if guarded else self._none
         self.sync()
 
     def sync(self) -> None:
@@ -203,37 +217,27 @@ class Chain:
             self._sum = self._bias
 
     def step(self, t, q, qd, tau_prev, q_d, qd_d, qdd_d):
-        """One step from the measured ``q``, ``q̇`` (also the controller's), ``τ_{k−1}`` and the
-        reference: ``(stage, τ̂, q_r, q̇_r, q̈_r, τ)``, the blocks' state set as their methods set
-        it. ``stage`` below :data:`CONTROLLED`: the runner takes the rest of the step with the
-        blocks themselves (from the observer's estimate's check, the admittance, the controller)."""
-        sh = self._shape
-        if not (type(q) is _ND and type(qd) is _ND and type(tau_prev) is _ND and type(q_d) is _ND
-                and type(qd_d) is _ND and type(qdd_d) is _ND and q.dtype == _F64 and qd.dtype == _F64
-                and tau_prev.dtype == _F64 and q_d.dtype == _F64 and qd_d.dtype == _F64 and qdd_d.dtype == _F64
-                and q.shape == sh and qd.shape == sh and tau_prev.shape == sh and type(t) is float):
-            return NONE, None, None, None, None, None
-        mo, mdk, lp = self.mo, self.mdk, self.lp
-        x = mo.x_hat
-        if x.dtype != _F64 or not x.flags.c_contiguous:
-            return NONE, None, None, None, None, None
-        ax = mdk.x
-        if ax.dtype != _F64 or not ax.flags.c_contiguous or type(lp.y) is not _ND or lp.y.dtype != _F64:
-            return NONE, None, None, None, None, None
-        adm = self.admittance
+        """One step from the measured ``q``, ``q̇`` (the plant's, or with the run's noise: also the
+        controller's), ``τ_{k−1}`` (the plant's) and the rows of the checked pre-sampled reference:
+        ``(stage, τ̂, q_r, q̇_r, q̈_r, τ)``, the blocks' state set as their methods set it. ``stage``
+        below :data:`CONTROLLED`: the runner takes the rest of the step with the blocks themselves
+        (from the observer's estimate's check, the admittance, the controller)."""
+        mo, mdk, lp, adm = self.mo, self.mdk, self.lp, self.admittance
+        # the blocks' state as this chain left it (else: as its owner set it, checked)
+        x, ax, y0 = mo.x_hat, mdk.x, lp.y
         prev = adm._prev if self.guarded else self._none
-        if type(prev) is not _ND or prev.dtype != _F64:
+        if (x is not self._x or ax is not self._ax or y0 is not self._y or prev is not self._prev) \
+                and not self._usable(x, ax, y0, prev):
             return NONE, None, None, None, None, None
-        mo._kernel.terms_into(q, qd, mo._mcg)           # the model's [M, C, G] at (q, q̇), as update does
-        ctl = self.controller
+        self._terms_into(q, qd, self._mcg)              # the model's [M, C, G] at (q, q̇), as update does
         stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step(
-            mo._fw, mo._iw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, mdk._fw, ax, q_d, qd_d,
-            qdd_d, prev, lp.y, ctl._fw, ctl._iw, t)
+            self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax, q_d,
+            qd_d, qdd_d, prev, y0, self._lfw, self._liw, t)
         if stage == NONE:
             return NONE, None, None, None, None, None
-        mo.x_hat = mo._x_of_hat = xn                     # MomentumObserver.update
-        obs = self.observer
+        mo.x_hat = mo._x_of_hat = self._x = xn           # MomentumObserver.update
         if self.corrected:                               # CorrectedObserver.update
+            obs = self.observer
             obs._k += 1
             obs._raw = raw
             if flags & CLOSED:
@@ -244,16 +248,25 @@ class Chain:
         if stage == OBSERVED:
             return stage, hat, None, None, None, None
         n = self.n
-        mdk.x = aout[3 * n:]                             # MassDamperSpringAdmittance.step
+        mdk.x = self._ax = aout[3 * n:]                  # MassDamperSpringAdmittance.step
         q_r, qd_r, qdd_r = aout[:n], aout[n:2 * n], aout[2 * n:3 * n]
         if self.guarded:                                 # GuardedAdmittance.step, no bound acting
-            adm._prev = q_r
+            adm._prev = self._prev = q_r
             adm._active = adm._idle
         if stage == ADMITTED:
             return stage, hat, q_r, qd_r, qdd_r, None
-        lp.y = y                                         # LowPassEstimate.__call__
+        lp.y = self._y = y                               # LowPassEstimate.__call__
         if status != _OK:                                # AdaptiveNN._finish: raises what stopped the step
-            ctl._finish(status, t)
+            self.controller._finish(status, t)
         if flags & EXITED:
-            ctl.exit_count += 1
+            self.controller.exit_count += 1
         return stage, hat, q_r, qd_r, qdd_r, tau
+
+    def _usable(self, x, ax, y, prev) -> bool:
+        """Whether the blocks' state arrays are what the compiled step takes: float64 (n,) arrays,
+        contiguous where their own compiled steps need it."""
+        sh, m = self._shape, (2 * self.n,)
+        return (type(x) is _ND and x.dtype == _F64 and x.ndim == 1 and x.flags.c_contiguous
+                and type(ax) is _ND and ax.dtype == _F64 and ax.shape == m and ax.flags.c_contiguous
+                and type(y) is _ND and y.dtype == _F64 and y.shape == sh
+                and type(prev) is _ND and prev.dtype == _F64 and prev.shape == sh)

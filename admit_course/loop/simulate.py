@@ -721,7 +721,7 @@ def simulate(
             if k == 0 and fuse:
                 from admit_course.loop import _fast_chain
 
-                chain = _fast_chain.plan(observer, admittance, controller)
+                chain = _fast_chain.plan(plant, noise, observer, admittance, controller)
             if bar is not None:
                 bar.update(1)
     finally:

@@ -1,0 +1,164 @@
+"""The capstone's chain in one compiled call (admit_course.loop._fast_chain) against the blocks' own methods.
+
+Each run is taken twice on the same plant, ``simulate(..., fused=True)`` (the default) and
+``fused=False`` (every step through the blocks' methods), and every signal, the metadata and the
+blocks' state after the run must be equal bit for bit. Runs last 0.6 s, the tare window
+[0.05, 0.25) s and the push [0.3, 0.5) s inside them.
+"""
+import copy
+
+import numpy as np
+import pytest
+
+from admit_course import experiments
+from admit_course.estimation.corrections import CorrectedObserver, Tare
+from admit_course.experiments import admittance as expC
+from admit_course.loop import _fast_chain, simulate as sim_module
+from admit_course.loop.simulate import MeasurementNoise, simulate
+
+DURATION = 0.6
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    c = copy.deepcopy(experiments.load_config("admittance"))
+    c["duration"] = DURATION
+    c["force"]["t_start"], c["force"]["t_end"] = 0.3, 0.5
+    c["remedies"]["tare"] = [0.05, 0.25]
+    return c
+
+
+@pytest.fixture(scope="module")
+def plant(cfg):
+    p = expC.make_plant(cfg, payload=True, friction=True)
+    yield p
+    p.close()
+
+
+def _parts(cfg, plant, case, tare=None):
+    obs = expC.make_observer(case.observer, cfg, plant.fast_model, plant.dt)
+    if case.tare or tare is not None:
+        obs = CorrectedObserver(obs, plant.dt, tare=tare or Tare(*cfg["remedies"]["tare"]))
+    adm = expC.make_admittance(case.admittance, cfg, plant, case.guard)
+    ctl = expC.make_controller(case, cfg, plant, obs)
+    return obs, adm, ctl
+
+
+def _state(obs, adm, ctl):
+    """The blocks' state after a run (what their next step would read)."""
+    mo = obs.observer if isinstance(obs, CorrectedObserver) else obs
+    s = {"x_hat": mo.x_hat, "hat": mo._hat, "iw": mo._iw, "mdk_x": adm.admittance.x, "prev": adm._prev,
+         "active": adm._active, "y": ctl.tau_ext_hat.y, "ctl_fw": ctl._fw, "tau_hat": obs.tau_hat()}
+    s["counts"] = np.array([adm.limited_steps, ctl.exit_count])
+    if isinstance(obs, CorrectedObserver):
+        s.update(bias=obs.bias, sum=obs._sum, raw=obs._raw, corr=np.array([obs._k, obs._count]))
+    return s
+
+
+def _both(cfg, plant, case, forces=None, noise=None, tare=None, count=None):
+    """The run of ``case`` fused and not: ``(fused result, its state), (blocks' result, their state)``."""
+    out = []
+    for fused in (True, False):
+        obs, adm, ctl = _parts(cfg, plant, case, tare)
+        res = simulate(plant, ctl, expC.make_reference(cfg), DURATION, observer=obs, admittance=adm,
+                       forces=[expC.make_force(cfg)] if forces is None else forces, noise=noise, q0=cfg["q0"],
+                       qd0=cfg["qd0"], fused=fused)
+        out.append((res, _state(obs, adm, ctl)))
+    return out
+
+
+def _assert_same(a, b):
+    (ra, sa), (rb, sb) = a, b
+    assert sorted(ra.signals) == sorted(rb.signals)
+    assert ra.meta == rb.meta
+    assert np.array_equal(ra.t, rb.t)
+    for key in ra.signals:
+        assert ra[key].dtype == rb[key].dtype and np.array_equal(ra[key], rb[key]), key
+    assert sorted(sa) == sorted(sb)
+    for key in sa:
+        assert np.array_equal(sa[key], sb[key]), key
+
+
+@pytest.fixture()
+def stages(monkeypatch):
+    """How far the chain took each step (a count per stage)."""
+    seen = []
+    step = _fast_chain.Chain.step
+
+    def counted(self, *args):
+        out = step(self, *args)
+        seen.append(out[0])
+        return out
+
+    monkeypatch.setattr(_fast_chain.Chain, "step", counted)
+    return seen
+
+
+@pytest.mark.parametrize("name", ["payload_tare", "clean_riccati", "noisy_riccati"])
+def test_chain_gives_the_blocks_signals_bit_for_bit(cfg, plant, stages, name):
+    """The capstone's run (tared or not, with measurement noise or not): the chain takes every step
+    after the first, and the signals and the blocks' state are theirs, bit for bit."""
+    case = expC.CASES[name]
+    noise = MeasurementNoise(**{k: cfg["noise"][k] for k in ("q_std", "qd_std", "seed")}) if case.noise else None
+    fused, blocks = _both(cfg, plant, case, noise=noise)
+    steps = int(round(DURATION / plant.dt))
+    assert stages == [_fast_chain.CONTROLLED] * (steps - 1)
+    _assert_same(fused, blocks)
+    res = fused[0]
+    assert np.abs(res["tau_ext_hat"]).max() > 0.1 and np.abs(res["q_r"] - res["q_d"]).max() > 1e-4   # the push acts
+    if case.tare:
+        assert res["tare_open"][0] == 1.0 and res["tare_open"][-1] == 0.0
+
+
+def test_chain_leaves_the_acting_guard_and_the_funnel_to_the_blocks(cfg, plant, stages):
+    """A push that drives the joints against the guard's rate bound and out of the funnel: the
+    steps where a bound acts go through the guard's full path, and the funnel exits are counted."""
+    c = copy.deepcopy(cfg)
+    c["guard"]["max_speed"] = [0.3, 0.3]
+    f = c["force"]
+    force = expC.ExternalForce(force=(0.0, -60.0, -60.0), t_start=f["t_start"], t_end=f["t_end"], link=f["link"])
+    fused, blocks = _both(c, plant, expC.CASES["payload_tare"], forces=[force])
+    _assert_same(fused, blocks)
+    limited, exits = fused[1]["counts"]
+    assert limited > 0 and exits > 0
+    assert _fast_chain.OBSERVED in stages and _fast_chain.CONTROLLED in stages
+
+
+def test_chain_leaves_an_empty_tare_window_to_the_observer(cfg, plant):
+    """A tare window that holds no sample at this dt: the observer's own error, fused or not."""
+    messages = []
+    for fused in (True, False):
+        obs, adm, ctl = _parts(cfg, plant, expC.CASES["clean_riccati"], tare=Tare(0.0031, 0.0032))
+        with pytest.raises(ValueError, match="holds no sample") as err:
+            simulate(plant, ctl, expC.make_reference(cfg), DURATION, observer=obs, admittance=adm, q0=cfg["q0"],
+                     fused=fused)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]
+
+
+def test_plan_takes_only_the_compiled_chain(cfg, plant):
+    """Blocks on their readable backends, a dead band, a subclass: no chain (the blocks' methods)."""
+    case = expC.CASES["payload_tare"]
+
+    def ready(c, **kw):
+        obs, adm, ctl = _parts(c, plant, case)
+        for k, v in kw.items():
+            setattr(obs, k, v)
+        simulate(plant, ctl, expC.make_reference(c), 2 * plant.dt, observer=obs, admittance=adm, q0=c["q0"])
+        return obs, adm, ctl
+
+    assert isinstance(_fast_chain.plan(plant, None, *ready(cfg)), _fast_chain.Chain)
+    assert _fast_chain.plan(plant, None, *ready(dict(cfg, backend="numpy"))) is None
+    assert _fast_chain.plan(plant, None, *ready(cfg, dead_band=np.array([0.2, 0.2]))) is None
+
+    class Observer(CorrectedObserver):
+        pass
+
+    obs, adm, ctl = ready(cfg)
+    obs.__class__ = Observer
+    assert _fast_chain.plan(plant, None, obs, adm, ctl) is None
+
+
+def test_runner_stages_are_the_chain_s():
+    assert (sim_module._NONE, sim_module._OBSERVED, sim_module._ADMITTED, sim_module._CONTROLLED) == \
+        (_fast_chain.NONE, _fast_chain.OBSERVED, _fast_chain.ADMITTED, _fast_chain.CONTROLLED)
