@@ -147,16 +147,20 @@ def test_plan_takes_only_the_compiled_chain(cfg, plant):
         simulate(plant, ctl, expC.make_reference(c), 2 * plant.dt, observer=obs, admittance=adm, q0=c["q0"])
         return obs, adm, ctl
 
-    assert isinstance(_fast_chain.plan(plant, None, *ready(cfg)), _fast_chain.Chain)
-    assert _fast_chain.plan(plant, None, *ready(dict(cfg, backend="numpy"))) is None
-    assert _fast_chain.plan(plant, None, *ready(cfg, dead_band=np.array([0.2, 0.2]))) is None
+    sampled = tuple(np.zeros((2, plant.n)) for _ in range(3))
+    log = sim_module._Log(2, plant.n, plant, [], noisy=False, sampled=sampled, admittance=True)
+    assert isinstance(_fast_chain.plan(plant, None, *ready(cfg), log), _fast_chain.Chain)
+    assert _fast_chain.plan(plant, None, *ready(dict(cfg, backend="numpy")), log) is None
+    assert _fast_chain.plan(plant, None, *ready(cfg, dead_band=np.array([0.2, 0.2])), log) is None
+    called = sim_module._Log(2, plant.n, plant, [], noisy=False, sampled=None, admittance=True)
+    assert _fast_chain.plan(plant, None, *ready(cfg), called) is None     # a reference called at every step
 
     class Observer(CorrectedObserver):
         pass
 
     obs, adm, ctl = ready(cfg)
     obs.__class__ = Observer
-    assert _fast_chain.plan(plant, None, obs, adm, ctl) is None
+    assert _fast_chain.plan(plant, None, obs, adm, ctl, log) is None
 
 
 def test_runner_stages_are_the_chain_s():

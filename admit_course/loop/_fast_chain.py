@@ -50,18 +50,22 @@ _ND, _F64 = np.ndarray, FLOAT64
 
 @njit(cache=True)
 def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                lfw, liw, t):  # pragma: no cover (compiled)
+                lfw, liw, t, rows, k, q_true, qd_true):  # pragma: no cover (compiled)
     """One step of the chain (module docstring) on the blocks' buffers; returns
     ``(stage, flags, status, x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ)`` (arrays not reached are
     empty; ``status``: the controller's step's, ``_OK`` unless it stopped).
 
     ``cw`` = [observer dt, tare t_start, t_end, low-pass α, guard dt, lower + margin (n),
     upper − margin (n), v_max (n)]; ``ci`` = [corrected (1/0), tare (1/0), the correction's step
-    count, tare samples, bias known (1/0), guarded (1/0)], the last four updated here."""
+    count, tare samples, bias known (1/0), guarded (1/0), noisy (1/0), then the rows in the log's
+    ``rows[k]`` of q, q̇, q_meas, q̇_meas, τ̂_ext, q_r, q̇_r, q̈_r, τ]; its entries 2–4 are updated
+    here. A whole step writes its rows of the log (``rows[k]``, the plant's ``q_true``, ``qd_true``)
+    as the runner's record does."""
     n = q.shape[0]
     E = np.empty(0)
     if (qd.shape[0] != n or tau_prev.shape[0] != n or q_d.shape[0] != n or qd_d.shape[0] != n
-            or qdd_d.shape[0] != n or lp_y.shape[0] != n or q_prev.shape[0] != n or oiw[0] != n or liw[0] != n):
+            or qdd_d.shape[0] != n or lp_y.shape[0] != n or q_prev.shape[0] != n or oiw[0] != n or liw[0] != n
+            or q_true.shape[0] != n or qd_true.shape[0] != n or not 0 <= k < rows.shape[0] or rows.shape[2] != n):
         return NONE, 0, 0, E, E, E, E, E, E
     corrected, tare = ci[0] != 0, ci[1] != 0
     dt = cw[0]
@@ -124,10 +128,18 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
     if lfw[lo[1] + 10] != 0.0:
         flags |= EXITED
     tau = lfw[lo[13] + _TAU * n:lo[13] + (_TAU + 1) * n].copy()
+    r = rows[k]                                     # the runner's record of the step
+    for i in range(n):
+        r[ci[7], i], r[ci[8], i] = q_true[i], qd_true[i]
+        if ci[6] != 0:
+            r[ci[9], i], r[ci[10], i] = q[i], qd[i]
+        r[ci[11], i] = hat[i]
+        r[ci[12], i], r[ci[13], i], r[ci[14], i] = aout[i], aout[n + i], aout[2 * n + i]
+        r[ci[15], i] = tau[i]
     return CONTROLLED, flags, _OK, xn, raw, hat, aout, y, tau
 
 
-def plan(plant, noise, observer, admittance, controller):
+def plan(plant, noise, observer, admittance, controller, log):
     """The :class:`Chain` of these blocks, or ``None`` if they are not the chain it takes
     (module docstring): a :class:`~admit_course.estimation.observer.MomentumObserver` on a
     compiled model (``terms_into``), alone or in a :class:`~admit_course.estimation.corrections.
@@ -139,7 +151,7 @@ def plan(plant, noise, observer, admittance, controller):
     on its compiled backend; on a :class:`~admit_course.robot.baxter.Baxter` (whose ``q``, ``q̇`` and
     applied torque are float64 (n,) arrays), with or without a
     :class:`~admit_course.loop.simulate.MeasurementNoise` (``noise``). Call it after the blocks'
-    first step (their resets)."""
+    first step (their resets); ``log`` is the run's (its ``rows`` receive each whole step's rows)."""
     from admit_course.admittance.guard import GuardedAdmittance, ReferenceGuard
     from admit_course.admittance.models import MassDamperSpringAdmittance
     from admit_course.control.adaptive import AdaptiveNN, PrescribedPerformanceNN
@@ -171,13 +183,15 @@ def plan(plant, noise, observer, admittance, controller):
     lp = controller.tau_ext_hat
     if type(lp) is not LowPassEstimate or not lp._compiled or lp.source != observer.tau_hat:
         return None
-    return Chain(observer, mo, corrected, admittance, mdk, guarded, controller, lp)
+    if not log.admitted or log.desired_per_step:
+        return None
+    return Chain(observer, mo, corrected, admittance, mdk, guarded, controller, lp, log)
 
 
 class Chain:
     """The blocks of :func:`plan` and their step in one compiled call (:meth:`step`)."""
 
-    def __init__(self, observer, mo, corrected, admittance, mdk, guarded, controller, lp):
+    def __init__(self, observer, mo, corrected, admittance, mdk, guarded, controller, lp, log):
         self.observer, self.mo, self.corrected = observer, mo, corrected
         self.admittance, self.mdk, self.guarded = admittance, mdk, guarded
         self.controller, self.lp = controller, lp
@@ -191,8 +205,14 @@ class Chain:
                              lp.alpha, admittance.dt if guarded else 0.0,
                              *(guard._lo if guarded else [0.0] * n), *(guard._hi if guarded else [0.0] * n),
                              *(guard.max_speed if guarded else [0.0] * n)], dtype=float)
-        self._ci = np.zeros(6, dtype=np.int64)
-        self._ci[0], self._ci[1], self._ci[5] = int(corrected), int(tare is not None), int(guarded)
+        from admit_course.loop.simulate import _SIGNALS
+
+        self._ci = np.zeros(16, dtype=np.int64)
+        self._ci[0], self._ci[1], self._ci[5], self._ci[6] = int(corrected), int(tare is not None), int(guarded), \
+            int(log.noisy)
+        self._ci[7:] = [_SIGNALS.index(name) for name in ("q", "qd", "q_meas", "qd_meas", "tau_ext_hat", "q_r", "qd_r",
+                                                          "qdd_r", "tau")]
+        self._rows = log.rows
         self._bias = np.zeros(n)
         self._none = np.zeros(n)       # q_prev of an unguarded admittance (not read)
         # the blocks' buffers (fixed from their reset on) and the model's kernel
@@ -216,12 +236,14 @@ class Chain:
         else:
             self._sum = self._bias
 
-    def step(self, t, q, qd, tau_prev, q_d, qd_d, qdd_d):
-        """One step from the measured ``q``, ``q̇`` (the plant's, or with the run's noise: also the
-        controller's), ``τ_{k−1}`` (the plant's) and the rows of the checked pre-sampled reference:
-        ``(stage, τ̂, q_r, q̇_r, q̈_r, τ)``, the blocks' state set as their methods set it. ``stage``
-        below :data:`CONTROLLED`: the runner takes the rest of the step with the blocks themselves
-        (from the observer's estimate's check, the admittance, the controller)."""
+    def step(self, k, t, q_true, qd_true, q, qd, tau_prev, q_d, qd_d, qdd_d):
+        """Step ``k`` at ``t`` from the plant's ``q_true``, ``qd_true``, the measured ``q``, ``q̇``
+        (the plant's, or with the run's noise; the observer's and the controller's), ``τ_{k−1}`` (the
+        plant's) and the rows of the checked pre-sampled reference: ``(stage, τ̂, q_r, q̇_r, q̈_r, τ)``,
+        the blocks' state set as their methods set it. ``stage`` :data:`CONTROLLED`: the step's rows
+        of the runner's signals are in the log; below it, the runner takes the rest of the step with
+        the blocks themselves (from the observer's estimate's check, the admittance, the controller)
+        and records it."""
         mo, mdk, lp, adm = self.mo, self.mdk, self.lp, self.admittance
         # the blocks' state as this chain left it (else: as its owner set it, checked)
         x, ax, y0 = mo.x_hat, mdk.x, lp.y
@@ -232,7 +254,7 @@ class Chain:
         self._terms_into(q, qd, self._mcg)              # the model's [M, C, G] at (q, q̇), as update does
         stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step(
             self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax, q_d,
-            qd_d, qdd_d, prev, y0, self._lfw, self._liw, t)
+            qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true)
         if stage == NONE:
             return NONE, None, None, None, None, None
         mo.x_hat = mo._x_of_hat = self._x = xn           # MomentumObserver.update

@@ -437,8 +437,8 @@ class _Log:
     :meth:`signals` after it: a pre-sampled reference (``sampled``), ``q_r = q_d`` without an
     admittance, the measurement without noise."""
 
-    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "extra", "sources", "_owner", "_own",
-                 "_true_torque", "_reads") + _SIGNALS
+    __slots__ = ("N", "plant", "noisy", "admitted", "desired_per_step", "arrays", "rows", "extra", "sources", "_owner",
+                 "_own", "_true_torque", "_reads") + _SIGNALS
 
     def __init__(self, N: int, n: int, plant, sources, *, noisy: bool, sampled, admittance: bool):
         self.N, self.plant, self.noisy, self.admitted = N, plant, noisy, admittance
@@ -446,7 +446,11 @@ class _Log:
         # the compiled hot path: its external_torque(t))
         into = getattr(plant, "_external_torque_into", None)
         self._true_torque = into if into is not None else self._external_torque_of
-        self.arrays = {name: np.empty((N, n)) for name in _SIGNALS}
+        # the runner's signals side by side, (N, len(_SIGNALS), n): step k's rows of all of them are one
+        # block of memory (the compiled chain writes them in the call that computes them); each
+        # signal is a view, made contiguous by signals()
+        self.rows = np.empty((N, len(_SIGNALS), n))
+        self.arrays = {name: self.rows[:, i] for i, name in enumerate(_SIGNALS)}
         self.arrays["tau_ext"][:] = 0.0
         for name, a in zip(("q_d", "qd_d", "qdd_d"), sampled or ()):
             self.arrays[name][:] = a
@@ -470,6 +474,11 @@ class _Log:
             self.q_d[k], self.qd_d[k], self.qdd_d[k] = q_d, qd_d, qdd_d
         if self.admitted:
             self.q_r[k], self.qd_r[k], self.qdd_r[k] = q_r, qd_r, qdd_r
+        self.record_blocks(k, t)
+
+    def record_blocks(self, k, t) -> None:
+        """Step ``k``'s row of the true external torque and of the blocks' signals (the rest of
+        :meth:`record`, for a step whose runner rows are written: the compiled chain's)."""
         if self.plant.forces:   # the row is zero: the forces active now add their torque
             self._true_torque(t, self.tau_ext[k])
         for i, read in enumerate(self._reads):
@@ -521,6 +530,8 @@ class _Log:
         """Every signal after the loop: the rows not written per step filled, ``clipped``,
         ``at_limit``, ``tau_friction`` (on a plant with friction) and the blocks' signals."""
         a, plant = self.arrays, self.plant
+        for name in _SIGNALS:   # each its own contiguous array (before anything is computed from it)
+            a[name] = np.ascontiguousarray(a[name])
         if not self.noisy:
             a["q_meas"][:], a["qd_meas"][:] = a["q"], a["qd"]
         if not self.admitted:
@@ -678,7 +689,7 @@ def simulate(
     tau_prev = np.zeros(n)
     tau_hat = np.zeros(n)
     # the blocks' methods and the checks, looked up once (the loop below runs every step)
-    plant_step, record, applied = plant.step, log.record, log.tau_applied
+    plant_step, record, record_blocks, applied = plant.step, log.record, log.record_blocks, log.tau_applied
     observe = observer.update if observer is not None else None
     admit = admittance.step if admittance is not None else None
     checked, checked3 = check.vector, check.vectors
@@ -692,7 +703,7 @@ def simulate(
             q_m, qd_m = (q, qd) if measure is None else measure(q, qd)
             if chain is not None:                                              # 2.–5. compiled, or up to a block
                 q_d, qd_d, qdd_d = next(desired)
-                stage, tau_hat, q_r, qd_r, qdd_r, tau = chain.step(t, q_m, qd_m, tau_prev, q_d, qd_d, qdd_d)
+                stage, tau_hat, q_r, qd_r, qdd_r, tau = chain.step(k, t, q, qd, q_m, qd_m, tau_prev, q_d, qd_d, qdd_d)
             if stage == _NONE:
                 if observer is not None:                                       # 2. observe τ̂_ext from τ_{k−1}
                     if k == 0:
@@ -716,12 +727,15 @@ def simulate(
                 if k == 0 and hasattr(controller, "reset"):                   # 5. control
                     controller.reset(q_m, qd_m)
                 tau = checked(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
-            record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
+            if stage == _CONTROLLED:                                           # (its rows written by the chain)
+                record_blocks(k, t)
+            else:
+                record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
             applied[k] = tau_prev = plant_step(tau)                            # 6. step the plant
             if k == 0 and fuse:
                 from admit_course.loop import _fast_chain
 
-                chain = _fast_chain.plan(plant, noise, observer, admittance, controller)
+                chain = _fast_chain.plan(plant, noise, observer, admittance, controller, log)
             if bar is not None:
                 bar.update(1)
     finally:
