@@ -16,7 +16,8 @@ first):
 1. ``bare``: ``Baxter.step(zeros)`` on the same plant (payload, friction, 2 active joints) for
    the same number of steps — the baseline;
 2. ``loop``: the ``simulate()`` call of the capstone loop alone (plant construction and the
-   compiled kernels' loading — numba, warmed up once before the rounds — are not timed);
+   compiled kernels' loading — numba, warmed up once before the rounds — are not timed, and the
+   clocks start once the threads the blocks' construction woke have gone idle, :func:`settle`);
 
 then the ratio ``bare time / loop time`` (the loop's speed as a fraction of bare stepping;
 target >= 0.5) as min / median / max over the rounds, each ratio taken within its round, and
@@ -45,6 +46,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import threading
 import time
 
 import numpy as np
@@ -72,10 +74,47 @@ def capstone_parts(cfg: dict, plant, case: X.Case = CASE):
     return obs, adm, ctl, forces
 
 
+def settle(timeout: float = 2.0, window: float = 0.05) -> None:
+    """Wait (at most ``timeout`` s) until no other thread of this process has run for ``window`` s.
+
+    Building the loop's blocks calls scipy (the observer's and the admittance's discretisation,
+    ``expm``; the Riccati equation), whose OpenBLAS leaves a worker thread spinning for about 0.1 s
+    after its last call: started before the clocks, that spin would count in the loop's CPU time
+    (about 50 µs a step of a 2000-step run) though the loop itself calls no BLAS. Where
+    ``/proc/self/task`` is not there, waits ``0.3`` s."""
+    tasks = "/proc/self/task"
+    if not os.path.isdir(tasks):
+        time.sleep(0.3)
+        return
+    me = str(threading.get_native_id())
+
+    def others() -> int:   # CPU ticks of the other threads (utime + stime)
+        total = 0
+        for tid in os.listdir(tasks):
+            if tid != me:
+                try:
+                    with open(f"{tasks}/{tid}/stat") as fh:
+                        fields = fh.read().rsplit(")", 1)[1].split()
+                except OSError:
+                    continue
+                total += int(fields[11]) + int(fields[12])
+        return total
+
+    end = time.monotonic() + timeout
+    last = others()
+    while time.monotonic() < end:
+        time.sleep(window)
+        now = others()
+        if now == last:
+            return
+        last = now
+
+
 def run_loop(cfg: dict, plant, duration: float):
     """One capstone run on ``plant``; returns (wall time of the ``simulate()`` call, result)."""
     obs, adm, ctl, forces = capstone_parts(cfg, plant)
     ref = X.make_reference(cfg)
+    settle()
     t0, c0 = time.perf_counter(), time.process_time()
     res = simulate(plant, ctl, ref, duration, observer=obs, admittance=adm, forces=forces,
                    q0=cfg.get("q0"), qd0=cfg.get("qd0"))
@@ -208,6 +247,7 @@ def seven_loop(cfg, run, plant, ref, bases, model, friction, forces, seconds):
     from admit_course.experiments import teleop as TP
 
     obs, adm, ctl, nz, _ = TP.loop_parts(cfg, run, plant, model, friction, bases)
+    settle()
     t0, c0 = time.perf_counter(), time.process_time()
     res = simulate(plant, ctl, ref, seconds, observer=obs, admittance=adm, forces=forces, noise=nz, q0=ref(0.0)[0],
                    qd0=np.zeros(plant.n))
