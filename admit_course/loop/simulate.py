@@ -13,6 +13,12 @@
 Without an observer ``τ̂_ext = 0``; without an admittance ``q_r = q_d``. The result is a
 :class:`SimResult` that saves to ``stem.npz`` (signals) + ``stem.json`` (metadata).
 
+On the capstone's own blocks (the compiled momentum observer, tared or not, the guarded
+mass–damper–spring admittance, the neural controller reading ``τ̂`` through its low-pass) steps
+2–5 and their record are one call into compiled code that calls the blocks' own kernels
+(:mod:`admit_course.loop._fast_chain`, private): the same values bit for bit, without the Python
+around each block. ``simulate(..., fused=False)`` takes every step through the blocks' methods.
+
 Protocols (duck-typed, see :mod:`admit_course.control`):
 
 - controller: ``__call__(t, q, qd, q_r, qd_r, qdd_r) -> tau``; optional ``reset(q, qd)`` and
