@@ -15,7 +15,10 @@ one the blocks compute, bit for bit:
    (:func:`~admit_course.admittance._fast_admittance._mdk_step`) and the test of
    :class:`~admit_course.admittance.guard.ReferenceGuard` that no bound acts;
 3. the low-pass of ``τ̂`` into eq. (35) (:func:`~admit_course.estimation._fast_low_pass._low_pass_step`)
-   and the controller's step of eqs. (25)–(40) (:func:`~admit_course.control._fast_law._law_step_packed`).
+   and the controller's step of eqs. (25)–(40) (:func:`~admit_course.control._fast_law._law_step_packed`);
+4. the step's rows of the runner's own signals, written into the log (``_Log.rows``) as its
+   ``record`` writes them (the blocks' ``signals()`` and the true external torque are still
+   recorded by the log).
 
 After the call the blocks' Python state is set as their own methods set it. Where a block would
 do anything but its hot path (a bound of the guard acts, a value is not finite, a tare window
