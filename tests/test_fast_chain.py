@@ -47,6 +47,7 @@ def _parts(cfg, plant, case, tare=None):
 def _state(obs, adm, ctl):
     """The blocks' state after a run (what their next step would read)."""
     mo = obs.observer if isinstance(obs, CorrectedObserver) else obs
+    mo = getattr(mo, "observer", mo)          # the momentum observer inside an ObserverWithFriction
     s = {"x_hat": mo.x_hat, "hat": mo._hat, "iw": mo._iw, "mdk_x": adm.admittance.x, "prev": adm._prev,
          "active": adm._active, "y": ctl.tau_ext_hat.y, "ctl_fw": ctl._fw, "tau_hat": obs.tau_hat()}
     s["counts"] = np.array([adm.limited_steps, ctl.exit_count])
@@ -108,6 +109,28 @@ def test_chain_gives_the_blocks_signals_bit_for_bit(cfg, plant, stages, name):
     assert np.abs(res["tau_ext_hat"]).max() > 0.1 and np.abs(res["q_r"] - res["q_d"]).max() > 1e-4   # the push acts
     if case.tare:
         assert res["tare_open"][0] == 1.0 and res["tare_open"][-1] == 0.0
+
+
+def test_chain_on_a_rigid_body_model_with_friction_bit_for_bit(cfg, plant, stages, monkeypatch):
+    """The seven-joint capstone's observer (experiment teleop) on this plant: the momentum observer
+    on the compiled rigid-body model, with a friction model in its momentum balance
+    (ObserverWithFriction), tared: the chain takes every step, bit for bit the blocks' values."""
+    from admit_course.estimation.friction_in_model import ObserverWithFriction
+    from admit_course.estimation.observer import MomentumObserver
+    from admit_course.robot._fast_rigid_body import FastRigidBodyModel
+    from admit_course.robot.baxter import JointFriction
+
+    o = cfg["observer"]
+
+    def make_observer(kind, c, model, dt):
+        raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(plant.model), dt, o["omega"], R=o["R"],
+                                              A_tau=o["A_tau"], discretization=o["discretization"])
+        return ObserverWithFriction(raw, JointFriction((0.6, 0.5), (0.2, 0.1), 0.02))
+
+    monkeypatch.setattr(expC, "make_observer", make_observer)
+    fused, blocks = _both(cfg, plant, expC.CASES["payload_tare"])
+    assert stages == [_fast_chain.CONTROLLED] * (int(round(DURATION / plant.dt)) - 1)
+    _assert_same(fused, blocks)
 
 
 def test_chain_leaves_the_acting_guard_and_the_funnel_to_the_blocks(cfg, plant, stages):

@@ -38,8 +38,10 @@ import admit_course.cache  # noqa: F401  (numba's cache folder, set before the k
 from admit_course.admittance._fast_admittance import _mdk_step
 from admit_course.checks import FLOAT64
 from admit_course.control._fast_law import _OK, _TAU, _law_step_packed
+from admit_course.estimation._fast_friction import _torque_less_friction
 from admit_course.estimation._fast_low_pass import _low_pass_step
 from admit_course.estimation._fast_observer import _observer_step_packed
+from admit_course.estimation._fast_observer_rigid import _observer_step_rigid
 
 #: how far :func:`_chain_step` went: nothing (the runner calls every block), the observer and its
 #: correction, the admittance and its guard, the controller (``status`` not ``_OK``: it raises)
@@ -53,39 +55,90 @@ _ND, _F64 = np.ndarray, FLOAT64
 
 @njit(cache=True)
 def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                lfw, liw, t, rows, k, q_true, qd_true):  # pragma: no cover (compiled)
-    """One step of the chain (module docstring) on the blocks' buffers; returns
+                lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb):  # pragma: no cover (compiled)
+    """One step of the chain (module docstring) on the blocks' buffers, the observer's model's
+    ``[M, C, G]`` at ``(q, q̇)`` already in its buffer; returns
     ``(stage, flags, status, x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ)`` (arrays not reached are
     empty; ``status``: the controller's step's, ``_OK`` unless it stopped).
 
     ``cw`` = [observer dt, tare t_start, t_end, low-pass α, guard dt, lower + margin (n),
     upper − margin (n), v_max (n)]; ``ci`` = [corrected (1/0), tare (1/0), the correction's step
     count, tare samples, bias known (1/0), guarded (1/0), noisy (1/0), then the rows in the log's
-    ``rows[k]`` of q, q̇, q_meas, q̇_meas, τ̂_ext, q_r, q̇_r, q̈_r, τ]; its entries 2–4 are updated
-    here. A whole step writes its rows of the log (``rows[k]``, the plant's ``q_true``, ``qd_true``)
-    as the runner's record does."""
-    n = q.shape[0]
+    ``rows[k]`` of q, q̇, q_meas, q̇_meas, τ̂_ext, q_r, q̇_r, q̈_r, τ, then friction in the observer's
+    model (1/0)]; its entries 2–4 are updated here. With friction the observer is fed
+    ``τ − F(q̇)`` (:class:`~admit_course.estimation.friction_in_model.ObserverWithFriction`'s
+    compiled line, ``smooth_sign = tanh(q̇/v_s)`` from NumPy). A whole step writes its rows of the
+    log (``rows[k]``, the plant's ``q_true``, ``qd_true``) as the runner's record does."""
     E = np.empty(0)
+    go, flags, counts = _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k,
+                              cw, ci)
+    if not go:
+        return NONE, 0, 0, E, E, E, E, E, E
+    applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
+    if applied is None:
+        return NONE, 0, 0, E, E, E, E, E, E           # a value that is not finite: the observer names it
+    xn = _observer_step_packed(ofw, oiw, x, applied, qd)      # eqs. (14), (18)
+    if xn is None:
+        return NONE, 0, 0, E, E, E, E, E, E
+    return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
+                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts)
+
+
+@njit(cache=True)
+def _chain_step_rigid(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
+                      lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, P):  # pragma: no cover
+    """:func:`_chain_step` for an observer on a compiled rigid-body model (packed numbers ``P``):
+    the model's terms and the observer's step in one call
+    (:func:`~admit_course.estimation._fast_observer_rigid._observer_step_rigid`)."""
+    E = np.empty(0)
+    go, flags, counts = _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k,
+                              cw, ci)
+    if not go:
+        return NONE, 0, 0, E, E, E, E, E, E
+    applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
+    if applied is None:
+        return NONE, 0, 0, E, E, E, E, E, E
+    xn = _observer_step_rigid(ofw, oiw, x, applied, q, qd, P)      # eqs. (14), (18)
+    if xn is None:
+        return NONE, 0, 0, E, E, E, E, E, E
+    return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
+                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts)
+
+
+@njit(cache=True)
+def _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k, cw,
+          ci):  # pragma: no cover (compiled)
+    """Before anything changes: are the inputs ``n`` values, and may the observer step
+    (``False`` where a tare window closes with no sample: the observer's own error)? Returns
+    ``(go, flags, counts)``, ``counts``: the tare window takes this sample."""
+    n = q.shape[0]
     if (qd.shape[0] != n or tau_prev.shape[0] != n or q_d.shape[0] != n or qd_d.shape[0] != n
             or qdd_d.shape[0] != n or lp_y.shape[0] != n or q_prev.shape[0] != n or oiw[0] != n or liw[0] != n
             or q_true.shape[0] != n or qd_true.shape[0] != n or not 0 <= k < rows.shape[0] or rows.shape[2] != n):
-        return NONE, 0, 0, E, E, E, E, E, E
-    corrected, tare = ci[0] != 0, ci[1] != 0
+        return False, 0, False
     dt = cw[0]
     flags = 0
     counts = False
-    if corrected and tare and ci[4] == 0:
+    if ci[0] != 0 and ci[1] != 0 and ci[4] == 0:
         # CorrectedObserver.update: its clock t = k dt, and the window [t_start, t_end) closing
         to = (ci[2] + 1) * dt
         if to >= cw[2] - 0.5 * dt:
             if ci[3] == 0:
-                return NONE, 0, 0, E, E, E, E, E, E    # a window with no sample: the observer's own error
+                return False, 0, False
             flags |= CLOSED
         elif to >= cw[1] - 0.5 * dt:
             counts = True
-    xn = _observer_step_packed(ofw, oiw, x, tau_prev, qd)      # eqs. (14), (18)
-    if xn is None:
-        return NONE, 0, 0, E, E, E, E, E, E           # a value that is not finite: the observer names it
+    return True, flags, counts
+
+
+@njit(cache=True)
+def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y, lfw, liw,
+                    t, rows, k, q_true, qd_true, flags, counts):  # pragma: no cover (compiled)
+    """The chain after the observer's step ``x̂⁺ = xn``: its correction, the admittance and its
+    guard, the low-pass and the controller, the log's rows (:func:`_chain_step`)."""
+    n = q.shape[0]
+    E = np.empty(0)
+    corrected, tare = ci[0] != 0, ci[1] != 0
     o = oiw[5:14]
     raw = ofw[o[6]:o[7]].copy()                    # MomentumObserver.update's τ̂
     hat = raw
@@ -159,6 +212,7 @@ def plan(plant, noise, observer, admittance, controller, log):
     from admit_course.admittance.models import MassDamperSpringAdmittance
     from admit_course.control.adaptive import AdaptiveNN, PrescribedPerformanceNN
     from admit_course.estimation.corrections import CorrectedObserver, LowPassEstimate
+    from admit_course.estimation.friction_in_model import ObserverWithFriction
     from admit_course.estimation.observer import MomentumObserver
     from admit_course.loop.simulate import MeasurementNoise
     from admit_course.robot.baxter import Baxter
@@ -168,9 +222,14 @@ def plan(plant, noise, observer, admittance, controller, log):
 
     corrected = type(observer) is CorrectedObserver
     mo = observer.observer if corrected else observer
+    friction = None
+    if corrected and type(mo) is ObserverWithFriction:     # friction in the observer's model
+        friction, mo = mo, mo.observer
+        if not friction._compiled or friction._shape != (getattr(mo, "n", None),):
+            return None
     if type(mo) is not MomentumObserver or mo.backend != "numba" or getattr(mo, "_prev", None) is None:
         return None
-    if getattr(mo, "_rigid", None) is not None or getattr(mo, "_kernel", None) is None:
+    if getattr(mo, "_rigid", None) is None and getattr(mo, "_kernel", None) is None:
         return None
     if corrected and (observer.friction is not None or observer.dead_band is not None or observer._hat is None):
         return None
@@ -188,13 +247,13 @@ def plan(plant, noise, observer, admittance, controller, log):
         return None
     if not log.admitted or log.desired_per_step:
         return None
-    return Chain(observer, mo, corrected, admittance, mdk, guarded, controller, lp, log)
+    return Chain(observer, mo, corrected, admittance, mdk, guarded, controller, lp, log, friction)
 
 
 class Chain:
     """The blocks of :func:`plan` and their step in one compiled call (:meth:`step`)."""
 
-    def __init__(self, observer, mo, corrected, admittance, mdk, guarded, controller, lp, log):
+    def __init__(self, observer, mo, corrected, admittance, mdk, guarded, controller, lp, log, friction=None):
         self.observer, self.mo, self.corrected = observer, mo, corrected
         self.admittance, self.mdk, self.guarded = admittance, mdk, guarded
         self.controller, self.lp = controller, lp
@@ -210,16 +269,25 @@ class Chain:
                              *(guard.max_speed if guarded else [0.0] * n)], dtype=float)
         from admit_course.loop.simulate import _SIGNALS
 
-        self._ci = np.zeros(16, dtype=np.int64)
+        self._ci = np.zeros(17, dtype=np.int64)
         self._ci[0], self._ci[1], self._ci[5], self._ci[6] = int(corrected), int(tare is not None), int(guarded), \
             int(log.noisy)
-        self._ci[7:] = [_SIGNALS.index(name) for name in ("q", "qd", "q_meas", "qd_meas", "tau_ext_hat", "q_r", "qd_r",
-                                                          "qdd_r", "tau")]
+        self._ci[7:16] = [_SIGNALS.index(name) for name in ("q", "qd", "q_meas", "qd_meas", "tau_ext_hat", "q_r",
+                                                            "qd_r", "qdd_r", "tau")]
+        # friction in the observer's model (ObserverWithFriction): its constants, and τ − F(q̇) fed to the observer
+        self._friction = friction
+        self._ci[16] = int(friction is not None)
+        self._v_s = friction._v_s if friction is not None else 1.0
+        self._viscous = friction._viscous if friction is not None else np.zeros(n)
+        self._coulomb = friction._coulomb if friction is not None else np.zeros(n)
+        # an observer on a compiled rigid-body model: its terms and step in one call (else the model's terms_into)
+        self._rigid = mo._rigid
         self._rows = log.rows
         self._bias = np.zeros(n)
         self._none = np.zeros(n)       # q_prev of an unguarded admittance (not read)
         # the blocks' buffers (fixed from their reset on) and the model's kernel
-        self._ofw, self._oiw, self._mcg, self._terms_into = mo._fw, mo._iw, mo._mcg, mo._kernel.terms_into
+        self._ofw, self._oiw, self._mcg = mo._fw, mo._iw, mo._mcg
+        self._terms_into = mo._kernel.terms_into if mo._rigid is None else None
         self._afw, self._lfw, self._liw = mdk._fw, controller._fw, controller._iw
         # the state arrays this chain set last (a block's own step or its owner replaces them)
         self._x = self._ax = self._y = None
@@ -254,10 +322,19 @@ class Chain:
         if (x is not self._x or ax is not self._ax or y0 is not self._y or prev is not self._prev) \
                 and not self._usable(x, ax, y0, prev):
             return NONE, None, None, None, None, None
-        self._terms_into(q, qd, self._mcg)              # the model's [M, C, G] at (q, q̇), as update does
-        stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step(
-            self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax, q_d,
-            qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true)
+        # ObserverWithFriction's smooth sign, from NumPy as there (else not read)
+        sign = np.tanh(qd / self._v_s) if self._friction is not None else self._none
+        if self._rigid is None:
+            self._terms_into(q, qd, self._mcg)          # the model's [M, C, G] at (q, q̇), as update does
+            stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step(
+                self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
+                q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
+                self._viscous, self._coulomb)
+        else:
+            stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step_rigid(
+                self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
+                q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
+                self._viscous, self._coulomb, self._rigid)
         if stage == NONE:
             return NONE, None, None, None, None, None
         mo.x_hat = mo._x_of_hat = self._x = xn           # MomentumObserver.update
