@@ -9,8 +9,11 @@ compiled kernels in the runner's order on the blocks' own buffers, so that every
 one the blocks compute, bit for bit:
 
 1. the momentum observer's step (:func:`~admit_course.estimation._fast_observer._observer_step_packed`,
-   the model's ``terms_into`` called just before it), and the correction of
-   :class:`~admit_course.estimation.corrections.CorrectedObserver` (its tare, as written there);
+   the model's ``terms_into`` called just before it; on a compiled rigid-body model both in one
+   call, :func:`~admit_course.estimation._fast_observer_rigid._observer_step_rigid`), fed
+   ``τ − F(q̇)`` where a friction model is part of the observer's model
+   (:class:`~admit_course.estimation.friction_in_model.ObserverWithFriction`), and the correction
+   of :class:`~admit_course.estimation.corrections.CorrectedObserver` (its tare, as written there);
 2. the mass–damper–spring admittance of eq. (19)
    (:func:`~admit_course.admittance._fast_admittance._mdk_step`) and the test of
    :class:`~admit_course.admittance.guard.ReferenceGuard` that no bound acts;
@@ -198,8 +201,10 @@ def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, q
 def plan(plant, noise, observer, admittance, controller, log):
     """The :class:`Chain` of these blocks, or ``None`` if they are not the chain it takes
     (module docstring): a :class:`~admit_course.estimation.observer.MomentumObserver` on a
-    compiled model (``terms_into``), alone or in a :class:`~admit_course.estimation.corrections.
-    CorrectedObserver` with a tare at most; a :class:`~admit_course.admittance.models.
+    compiled model (``terms_into``, or a compiled rigid-body model), alone or in a
+    :class:`~admit_course.estimation.corrections.CorrectedObserver` with a tare at most (its
+    observer may be an :class:`~admit_course.estimation.friction_in_model.ObserverWithFriction`
+    around the momentum observer); a :class:`~admit_course.admittance.models.
     MassDamperSpringAdmittance`, alone or in a :class:`~admit_course.admittance.guard.GuardedAdmittance`;
     an :class:`~admit_course.control.adaptive.AdaptiveNN` or
     :class:`~admit_course.control.adaptive.PrescribedPerformanceNN` reading the observer's
