@@ -65,6 +65,7 @@ import signal
 import stat
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 import zipfile
@@ -1731,7 +1732,20 @@ def test_names_and_messages_are_sanitised(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- a class at once
-def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
+def test_grading_30_submissions_writes_every_row(small_cases, tmp_path, monkeypatch):
+    """Two grading processes, 32 rows; each process's run closed when the job ends (its temporary
+    folder gone: the processes make theirs in ``work``, the temporary folder given here, outside
+    ``tmp_path`` whose parent a sandbox may not enter)."""
+    work = Path(tempfile.mkdtemp(prefix="admit_grade_test_"))
+    os.chmod(work, 0o755)
+    monkeypatch.setattr(tempfile, "tempdir", str(work))
+    try:
+        _grade_30(small_cases, tmp_path, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _grade_30(small_cases, tmp_path, work):
     sol = solutions()
     kinds = {"right": sol, "stub": {k: stub_source(v) for k, v in sol.items()},
              "wrong": wrapped(sol, "return 0.0")}
@@ -1758,6 +1772,7 @@ def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
     details = json.loads(out.with_suffix(".json").read_text())
     assert len(details) == 32 and all(len(d["tests"]) > 0 for d in details)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]   # atomic writes
+    assert sorted(p.name for p in work.iterdir()) == []
 
 
 # ----------------------------------------------------------------------------- the CLI

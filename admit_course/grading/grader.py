@@ -733,12 +733,24 @@ def identities(submissions: Sequence[Path], roster: Sequence[str] | None = None
 
 def _job(k, tasks, results, open_run, grade_one) -> None:
     """One grading process of :func:`grade_all`: its own :class:`GradingRun` (sandboxes, cgroups,
-    symbolic checker), the submissions it takes from ``tasks`` until ``None``."""
+    symbolic checker), the submissions it takes from ``tasks`` until ``None``. A SIGTERM (the
+    parent ending the job early) ends it through its ``with``, so that its run is closed: the
+    sandboxes' cgroups and the run's temporary folder removed, as on a normal end."""
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     with open_run() as run:
         if k == 0 and not run.sandboxed:
             print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
         while (i := tasks.get()) is not None:
             results.put((i, grade_one(run, i)))
+
+
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+#: Seconds a grading process of :func:`_in_processes` is given to close its run (cgroups, the
+#: temporary folder) after the job's last grade, before it is terminated.
+CLOSE_WAIT_S = 30.0
 
 
 def _in_processes(jobs, n, open_run, grade_one, full, names):
@@ -759,6 +771,7 @@ def _in_processes(jobs, n, open_run, grade_one, full, names):
     for p in procs:
         p.start()
     seen: set[int] = set()
+    finished = False
     try:
         while len(seen) < n:
             try:
@@ -772,7 +785,12 @@ def _in_processes(jobs, n, open_run, grade_one, full, names):
                     break
             seen.add(i)
             yield i, g
+        finished = True
     finally:
+        if finished:   # each process closes its run after its last grade: let it
+            deadline = time.monotonic() + CLOSE_WAIT_S
+            for p in procs:
+                p.join(timeout=max(0.0, deadline - time.monotonic()))
         for p in procs:
             if p.is_alive():
                 p.terminate()
