@@ -127,19 +127,27 @@ def exit_now(code: int) -> None:
 
 
 class _InterruptWatch:
-    """While a command runs in this process: SIGINT raises ``KeyboardInterrupt`` (Python's own
-    handler, put back if a library changed it), and a ``KeyboardInterrupt`` that Python could only
+    """While a command runs in this process: SIGINT raises ``KeyboardInterrupt`` (as Python's own
+    handler does, put back if a library changed it; ``seen`` says one came), and a ``KeyboardInterrupt`` that Python could only
     report as "Exception ignored" (raised inside a finalizer or a C library's callback, where it
     cannot propagate) is not printed; :func:`launch` ends such a process after
     :data:`INTERRUPT_GRACE` seconds."""
 
     def __enter__(self):
         self._hook = None
+        self.seen = False
         if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGINT, signal.default_int_handler)
+            signal.signal(signal.SIGINT, self._on_sigint)
             self._hook = sys.unraisablehook
             sys.unraisablehook = self._unraisable
         return self
+
+    def _on_sigint(self, signum, frame):
+        """Python's own answer (``KeyboardInterrupt``), remembered: a library that turns the
+        interrupt into an error of its own (numpy's import turns it into an ``ImportError`` that
+        does not chain it) still ends the command as interrupted."""
+        self.seen = True
+        raise KeyboardInterrupt
 
     def _unraisable(self, info):
         if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
@@ -170,7 +178,7 @@ def launch(argv: list[str] | None = None) -> int:
     one line and 3."""
     import time
 
-    class _Interrupt(Exception):
+    class _Interrupt(KeyboardInterrupt):
         pass
 
     def on_signal(signum, frame):
@@ -178,7 +186,11 @@ def launch(argv: list[str] | None = None) -> int:
 
     sys.stdout.flush()
     sys.stderr.flush()
-    signal.signal(signal.SIGINT, on_signal)    # before the fork: no Ctrl-C can find the launcher unready
+    # SIGINT and SIGTERM held (blocked) from here until each process is inside the ``try`` that
+    # answers them: one that arrives meanwhile waits and is answered there, never between two lines
+    held = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     child = os.fork()
     if child == 0:                         # the command
@@ -192,31 +204,47 @@ def launch(argv: list[str] | None = None) -> int:
         try:
             global _LAUNCHED
             _LAUNCHED = True
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
             code = main(argv)
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
         except BaseException:  # noqa: BLE001 - the launcher reports
             code = EXIT_INTERRUPTED
+        while True:   # held again until this process ends: from here the launcher answers a Ctrl-C
+            try:
+                signal.pthread_sigmask(signal.SIG_BLOCK, held)
+                break
+            except KeyboardInterrupt:
+                code = EXIT_INTERRUPTED
         exit_now(code)
     try:
         try:
             os.setpgid(child, child)       # also here: the group exists before any Ctrl-C is passed on
         except OSError:
             pass
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
         _, status = os.waitpid(child, 0)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)   # the command has ended: its status is the answer
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     except _Interrupt:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         _signal_group(child, signal.SIGINT)
         deadline = time.monotonic() + INTERRUPT_GRACE
         while True:
-            pid, status = os.waitpid(child, os.WNOHANG)
+            try:
+                pid, status = os.waitpid(child, os.WNOHANG)
+            except ChildProcessError:      # reaped already: the Ctrl-C came as the command ended
+                pid = child
             if pid or time.monotonic() >= deadline:
                 break
             time.sleep(0.01)
         if not pid:
             _signal_group(child, signal.SIGKILL)
-            os.waitpid(child, 0)
+            try:
+                os.waitpid(child, 0)
+            except ChildProcessError:
+                pass
         else:
             _signal_group(child, signal.SIGKILL)   # workers the command started, if any are left
         print("interrupted (Ctrl-C)", file=sys.stderr, flush=True)
@@ -252,7 +280,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    with _InterruptWatch():
+    with _InterruptWatch() as watch:
         try:
             parser = build_parser()
             args = parser.parse_args(argv)
@@ -262,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
         except SystemExit:
             raise
         except BaseException as exc:  # noqa: BLE001 - every failure becomes one line
-            if _interrupted(exc):
+            if watch.seen or _interrupted(exc):
                 return _say_interrupted()
             if os.environ.get("ADMIT_COURSE_DEBUG"):
                 import traceback

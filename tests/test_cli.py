@@ -1,6 +1,8 @@
 import json
+import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -79,7 +81,20 @@ def _numba_wrapped_interrupt():
         return err
 
 
-@pytest.mark.parametrize("exc", [KeyboardInterrupt, _numba_wrapped_interrupt])
+def _interrupt_turned_into_an_import_error():
+    """What numpy's import raises when Ctrl-C arrives inside it: an ``ImportError`` of its own,
+    the interrupt not in its chain (here: a real SIGINT to this process, then such an error)."""
+    import signal
+
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    return ImportError("Importing the numpy C-extensions failed.")
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, _numba_wrapped_interrupt, _interrupt_turned_into_an_import_error])
 def test_interrupt_is_one_line_and_exit_130(monkeypatch, capsys, exc):
     _fake_command(monkeypatch, exc)
     assert main(["boom"]) == 130
