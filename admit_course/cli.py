@@ -126,7 +126,7 @@ def exit_now(code: int) -> None:
     os._exit(code)
 
 
-class _InterruptWatch:
+class InterruptWatch:
     """While a command runs in this process: SIGINT raises ``KeyboardInterrupt`` (as Python's own
     handler does, put back if a library changed it; ``seen`` says one came), and a ``KeyboardInterrupt`` that Python could only
     report as "Exception ignored" (raised inside a finalizer or a C library's callback, where it
@@ -164,9 +164,12 @@ class _InterruptWatch:
 _LAUNCHED = False
 
 
-def launch(argv: list[str] | None = None) -> int:
-    """``python -m admit_course``: run the command (:func:`main`) in a child process of its own
-    process group and wait for it, so that a Ctrl-C always ends it within a second.
+def launch(argv: list[str] | None = None, command=None) -> int:
+    """``python -m admit_course``: run the command (``command(argv)``, default :func:`main`) in a
+    child process of its own process group and wait for it, so that a Ctrl-C always ends it
+    within a second. ``command`` answers a ``KeyboardInterrupt`` with :data:`EXIT_INTERRUPTED`
+    and says nothing of it (the launcher's line is the one); ``python -m admit_course.grading``
+    runs its tools this way too.
 
     The launcher does nothing but wait (``os.waitpid``), so its SIGINT handler runs at once,
     whatever the command is doing: a C extension holding the interpreter for seconds (PyBullet
@@ -205,7 +208,7 @@ def launch(argv: list[str] | None = None) -> int:
             global _LAUNCHED
             _LAUNCHED = True
             signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
-            code = main(argv)
+            code = (main if command is None else command)(argv)
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
         except BaseException:  # noqa: BLE001 - the launcher reports
@@ -280,7 +283,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    with _InterruptWatch() as watch:
+    with InterruptWatch() as watch:
         try:
             parser = build_parser()
             args = parser.parse_args(argv)

@@ -1785,6 +1785,31 @@ def _cli(args, tmp_path, env=None, timeout=300):
                           capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=e)
 
 
+@needs_bwrap
+@pytest.mark.parametrize("delay", [1.0, 3.0])
+def test_cli_ctrl_c_is_one_line_and_130_and_leaves_nothing(tmp_path, delay):
+    """A Ctrl-C while the grader starts (imports, the grading package, the sandbox's check) or
+    grades: exit 130, one line on stderr, the run's temporary folder removed. Before: a traceback
+    (status -2) in the imports, and one in an import lock's finalizer was lost: the grader went
+    on and exited 0."""
+    sol = solutions()
+    sub = write(tmp_path / "student01", {"ex06_funnel.py": sol["ex06_funnel.py"]})
+    work = Path(tempfile.mkdtemp(prefix="admit_grade_test_"))
+    os.chmod(work, 0o755)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "admit_course.grading", "grade", str(sub), "--out",
+                                 str(tmp_path / "g.csv"), *NO_CGROUP], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, cwd=ROOT, env=dict(os.environ, TMPDIR=str(work)))
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, err
+        assert err.strip() == "interrupted (Ctrl-C)", err
+        assert sorted(p.name for p in work.iterdir()) == []
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def test_cli_grade_and_errors(tmp_path, samples):
     (tmp_path / "blank").mkdir()
     link = write(tmp_path / "linked", {"ex08_push.py": solutions()["ex08_push.py"]})

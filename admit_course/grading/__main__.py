@@ -7,7 +7,8 @@
   named by student id, each in its own bubblewrap sandbox; one CSV row each (``student, score,
   max, per_exercise, notes``), one per roster student with ``--roster``.
   Exit 0 if every submission was graded cleanly, 1 if some had errors (each printed as one
-  line; their rows are in the CSV all the same), 2 if the run could not start.
+  line; their rows are in the CSV all the same), 2 if the run could not start, 130 on a Ctrl-C
+  (whenever it comes: one line, within a second, the sandboxes and temporary folders closed).
 - ``points``: the point table (public and hidden points per exercise).
 - ``list`` (or ``--list``): the exercise table: each exercise's notebook and cell, kind and
   points, the warm-ups, and the totals (graded, thinking, the thinking exercises' share of the
@@ -181,5 +182,29 @@ def main(argv: list[str] | None = None) -> int:
     return 2
 
 
+def run_command(argv: list[str] | None = None) -> int:
+    """:func:`main` as the launcher's command (:func:`admit_course.cli.launch`): a Ctrl-C is
+    exit status 130, the grading runs' sandboxes, cgroups and temporary folders closed on the way
+    out (their ``with``), and the launcher's one line."""
+    from admit_course.cli import EXIT_INTERRUPTED, InterruptWatch
+
+    with InterruptWatch():
+        try:
+            return main(argv)
+        except KeyboardInterrupt:
+            return EXIT_INTERRUPTED
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    # a Ctrl-C ends every tool within a second, with one line and exit status 130: the tool runs
+    # in a child process the launcher waits for (what ``python -m admit_course`` does)
+    try:
+        from admit_course.cli import exit_now, launch
+
+        code = launch(command=run_command)
+    except KeyboardInterrupt:   # Ctrl-C while the package is still being imported
+        import os
+
+        print("interrupted (Ctrl-C)", file=sys.stderr, flush=True)
+        os._exit(130)
+    exit_now(code)

@@ -737,11 +737,14 @@ def _job(k, tasks, results, open_run, grade_one) -> None:
     parent ending the job early) ends it through its ``with``, so that its run is closed: the
     sandboxes' cgroups and the run's temporary folder removed, as on a normal end."""
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    with open_run() as run:
-        if k == 0 and not run.sandboxed:
-            print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
-        while (i := tasks.get()) is not None:
-            results.put((i, grade_one(run, i)))
+    try:
+        with open_run() as run:
+            if k == 0 and not run.sandboxed:
+                print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
+            while (i := tasks.get()) is not None:
+                results.put((i, grade_one(run, i)))
+    except KeyboardInterrupt:   # a Ctrl-C reaches every process of the terminal's group: the parent says it
+        pass
 
 
 def _exit_on_sigterm(signum, frame):
