@@ -13,8 +13,9 @@
 Without an observer ``τ̂_ext = 0``; without an admittance ``q_r = q_d``. The result is a
 :class:`SimResult` that saves to ``stem.npz`` (signals) + ``stem.json`` (metadata).
 
-On the capstone's own blocks (the compiled momentum observer, tared or not, the guarded
-mass–damper–spring admittance, the neural controller reading ``τ̂`` through its low-pass) steps
+On the capstones' own blocks (the compiled momentum observer, with a friction model in its
+balance or not, tared or not, the guarded mass–damper–spring admittance, the neural controller
+reading ``τ̂`` through its low-pass) steps
 2–5 and their record are one call into compiled code that calls the blocks' own kernels
 (:mod:`admit_course.loop._fast_chain`, private): the same values bit for bit, without the Python
 around each block. ``simulate(..., fused=False)`` takes every step through the blocks' methods.
@@ -436,8 +437,10 @@ RUNNER_SIGNALS = frozenset(_SIGNALS) | {"clipped", "at_limit", "tau_friction", "
 
 
 class _Log:
-    """The run's log: one preallocated ``(N, n)`` array per signal of :data:`_SIGNALS`, plus
-    one per signal of the blocks' ``signals()`` (shaped by its first value), one row per step.
+    """The run's log: one preallocated ``(N, n)`` array per signal of :data:`_SIGNALS` (views of
+    one ``(N, len(_SIGNALS), n)`` block, :attr:`rows`, each made its own contiguous array by
+    :meth:`signals`), plus one per signal of the blocks' ``signals()`` (shaped by its first value),
+    one row per step.
 
     Rows known before the loop or equal to another row are not written per step but filled by
     :meth:`signals` after it: a pre-sampled reference (``sampled``), ``q_r = q_d`` without an
@@ -644,7 +647,7 @@ def simulate(
     meta : dict, optional
         Extra metadata stored with the result.
     fused : bool
-        On the capstone's blocks (the momentum observer, tared or not, the guarded
+        On the capstones' blocks (the momentum observer, tared or not, the guarded
         mass–damper–spring admittance, the neural controller reading ``τ̂`` through its low-pass,
         all compiled, and a pre-sampled reference), take steps 2–5 in one call into compiled code
         that calls the blocks' own compiled kernels (:mod:`admit_course.loop._fast_chain`): the
