@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import copy
 import math
-import tempfile
 import tomllib
 from pathlib import Path
 
@@ -21,8 +20,13 @@ from admit_course import experiments
 from admit_course.experiments.schema import SCHEMAS, ConfigError, validate
 from admit_course.loop.simulate import ResultFileError, SimResult
 
-_DIR = Path(tempfile.mkdtemp(prefix="admit_course_props_"))
 _RAW = {name: tomllib.loads(experiments.config_path(name).read_text()) for name in ("tracking", "admittance")}
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    """The folder the cases write their files into (pytest's temporary folder, kept for the last runs only)."""
+    return tmp_path_factory.mktemp("config_and_runs")
 
 
 def _leaves(d: dict, prefix=()):
@@ -91,11 +95,11 @@ _TOML_JUNK = st.sampled_from(list("=[]\"'#.,\n 0123456789abcdefinx{}") + ["\ufef
 
 @examples(300)
 @given(cut=st.floats(0.0, 1.0), junk=st.lists(_TOML_JUNK, max_size=6).map("".join), bom=st.booleans())
-def test_a_damaged_toml_file_is_read_or_refused_naming_it(cut, junk, bom):
+def test_a_damaged_toml_file_is_read_or_refused_naming_it(work, cut, junk, bom):
     text = experiments.config_path("tracking").read_text()
     i = int(cut * len(text))
     data = (b"\xef\xbb\xbf" if bom else b"") + (text[:i] + junk + text[i:]).encode("utf-8", "surrogatepass")
-    path = _DIR / "tracking.toml"
+    path = work / "tracking.toml"
     path.write_bytes(data)
     try:
         cfg = experiments.load_config(path)
@@ -128,9 +132,9 @@ def _same(a: SimResult, b: SimResult) -> None:
 
 @examples(300)
 @given(res=results())
-def test_a_saved_run_loads_back_exactly(res):
-    res.save(_DIR / "run")
-    _same(SimResult.load(_DIR / "run"), res)
+def test_a_saved_run_loads_back_exactly(work, res):
+    res.save(work / "run")
+    _same(SimResult.load(work / "run"), res)
 
 
 damage = st.tuples(st.sampled_from(("npz_flip", "npz_truncate", "npz_insert", "json_edit", "json_truncate")),
@@ -139,8 +143,8 @@ damage = st.tuples(st.sampled_from(("npz_flip", "npz_truncate", "npz_insert", "j
 
 @examples(700)
 @given(res=results(), d=damage)
-def test_a_damaged_saved_run_is_refused_or_read_exactly_as_saved(res, d):
-    npz, js = res.save(_DIR / "dmg")
+def test_a_damaged_saved_run_is_refused_or_read_exactly_as_saved(work, res, d):
+    npz, js = res.save(work / "dmg")
     op, where, byte, text = d
     target = npz if op.startswith("npz") else js
     data = bytearray(target.read_bytes())
@@ -155,7 +159,7 @@ def test_a_damaged_saved_run_is_refused_or_read_exactly_as_saved(res, d):
         data[i:i] = text.encode()
     target.write_bytes(bytes(data))
     try:
-        got = SimResult.load(_DIR / "dmg")
+        got = SimResult.load(work / "dmg")
     except ResultFileError as exc:
         assert ("dmg.npz" in str(exc) or "dmg.json" in str(exc)) and "\n" not in str(exc), str(exc)
         return

@@ -4,7 +4,6 @@ never another exception, never a silent wrong result. About 1050 cases per reade
 budget (:mod:`hypothesis_profiles`)."""
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,13 @@ from admit_course.teleop.skeleton import (
 )
 
 FORMATS = ("admit", "kinect_csv", "ntu")
-_DIR = Path(tempfile.mkdtemp(prefix="admit_course_props_"))
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory) -> Path:
+    """The folder the cases write their files into (pytest's temporary folder, kept for the last runs only)."""
+    return tmp_path_factory.mktemp("readers")
+
 
 @st.composite
 def recordings(draw, max_frames=4):
@@ -37,11 +42,11 @@ def recordings(draw, max_frames=4):
     return ticks, pos, states
 
 
-def _text(fmt: str, ticks, pos, states) -> str:
+def _text(work: Path, fmt: str, ticks, pos, states) -> str:
     """The recording in ``fmt``, written as that format's files are."""
     n = len(ticks)
     if fmt == "admit":
-        path = _DIR / "w.csv"
+        path = work / "w.csv"
         p = pos.copy()
         p[states == NOT_TRACKED] = np.nan
         save_recording(Recording(ticks * 1e-7, p, states, {}), path)
@@ -74,8 +79,8 @@ def _frames_in(fmt: str, text: str) -> int | None:
     return int(first) if first.isdigit() else None
 
 
-def _load(fmt: str, data: bytes, name: str):
-    path = _DIR / f"{name}.{'skeleton' if fmt == 'ntu' else 'csv'}"
+def _load(work: Path, fmt: str, data: bytes, name: str):
+    path = work / f"{name}.{'skeleton' if fmt == 'ntu' else 'csv'}"
     path.write_bytes(data)
     try:
         return path, load_recording(path, fmt), None
@@ -102,9 +107,9 @@ def _refused_well(path: Path, exc: Exception) -> None:
 @pytest.mark.parametrize("fmt", FORMATS)
 @examples(300)
 @given(rec=recordings())
-def test_a_written_recording_reads_back(fmt, rec):
+def test_a_written_recording_reads_back(work, fmt, rec):
     ticks, pos, states = rec
-    path, got, exc = _load(fmt, _text(fmt, ticks, pos, states).encode(), f"rt_{fmt}")
+    path, got, exc = _load(work, fmt, _text(work, fmt, ticks, pos, states).encode(), f"rt_{fmt}")
     assert exc is None, exc
     _consistent(got)
     want_t = np.arange(len(ticks)) / 30.0 if fmt == "ntu" else (ticks - ticks[0]) * 1e-7   # NTU: no timestamps
@@ -147,9 +152,9 @@ def _mutate(text: str, m) -> str:
 @pytest.mark.parametrize("fmt", FORMATS)
 @examples(500)
 @given(rec=recordings(max_frames=3), m=mutation)
-def test_a_damaged_recording_is_refused_or_read_whole(fmt, rec, m):
-    text = _mutate(_text(fmt, *rec), m)
-    path, got, exc = _load(fmt, text.encode("utf-8", "surrogatepass"), f"mut_{fmt}")
+def test_a_damaged_recording_is_refused_or_read_whole(work, fmt, rec, m):
+    text = _mutate(_text(work, fmt, *rec), m)
+    path, got, exc = _load(work, fmt, text.encode("utf-8", "surrogatepass"), f"mut_{fmt}")
     if exc is not None:
         _refused_well(path, exc)
         return
@@ -162,8 +167,8 @@ def test_a_damaged_recording_is_refused_or_read_whole(fmt, rec, m):
 @pytest.mark.parametrize("fmt", FORMATS)
 @examples(250)
 @given(data=st.binary(min_size=0, max_size=400))
-def test_arbitrary_bytes_are_refused_or_read(fmt, data):
-    path, got, exc = _load(fmt, data, f"bin_{fmt}")
+def test_arbitrary_bytes_are_refused_or_read(work, fmt, data):
+    path, got, exc = _load(work, fmt, data, f"bin_{fmt}")
     if exc is not None:
         _refused_well(path, exc)
     else:
