@@ -333,12 +333,17 @@ class _Chromium:
     def __init__(self, profile: Path):
         import websocket  # websocket-client
 
+        # chromium's own temporary files (its singleton socket's folder) beside the profile, so they
+        # go with the test's temporary folder rather than stay in /tmp after the browser is stopped
+        scratch = profile.with_name(profile.name + "-tmp")
+        scratch.mkdir(parents=True, exist_ok=True)
         self.proc = subprocess.Popen(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
              "--disable-component-update", "--disable-sync", "--no-first-run", "--no-default-browser-check",
              "--disable-extensions", "--mute-audio", f"--user-data-dir={profile}",
              "--remote-debugging-port=0", "--remote-allow-origins=*", "--window-size=1400,1800",
-             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            env={**os.environ, "TMPDIR": str(scratch)})
         url = None
         deadline = time.time() + 30
         while time.time() < deadline and url is None:
