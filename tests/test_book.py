@@ -28,6 +28,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
@@ -333,17 +334,17 @@ class _Chromium:
     def __init__(self, profile: Path):
         import websocket  # websocket-client
 
-        # chromium's own temporary files (its singleton socket's folder) beside the profile, so they
-        # go with the test's temporary folder rather than stay in /tmp after the browser is stopped
-        scratch = profile.with_name(profile.name + "-tmp")
-        scratch.mkdir(parents=True, exist_ok=True)
+        # chromium's own temporary files (its singleton socket's folder, which it leaves behind when
+        # stopped) in a folder of their own, removed by close(); a short path under the system's
+        # temporary folder, as a socket's path is limited to 107 bytes
+        self.scratch = Path(tempfile.mkdtemp(prefix="admit_chromium_"))
         self.proc = subprocess.Popen(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
              "--disable-component-update", "--disable-sync", "--no-first-run", "--no-default-browser-check",
              "--disable-extensions", "--mute-audio", f"--user-data-dir={profile}",
              "--remote-debugging-port=0", "--remote-allow-origins=*", "--window-size=1400,1800",
              "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-            env={**os.environ, "TMPDIR": str(scratch)})
+            env={**os.environ, "TMPDIR": str(self.scratch)})
         url = None
         deadline = time.time() + 30
         while time.time() < deadline and url is None:
@@ -427,6 +428,8 @@ class _Chromium:
             self.proc.wait(10)
         except subprocess.TimeoutExpired:
             self.proc.kill()
+            self.proc.wait(10)
+        shutil.rmtree(self.scratch, ignore_errors=True)
 
 
 _PAGE_FACTS = r"""
