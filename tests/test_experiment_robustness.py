@@ -167,6 +167,30 @@ def test_command_takes_runs_and_scheduler_and_names_bad_ones(tmp_path, capsys):
     assert not (tmp_path / "metrics.json").exists()
 
 
+def _worker_settings():
+    import os
+
+    import dask
+
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.admin.tick.interval"))
+
+
+def test_the_local_clusters_workers_run_without_the_dashboards_instruments_and_this_process_keeps_its_settings():
+    """The workers of ``client(workers=...)`` start with the profiler off, a 1 s health tick and
+    glibc's own trimming (no ``MALLOC_TRIM_THRESHOLD_``); this process's dask settings are its own."""
+    import dask
+    import distributed  # noqa: F401 - its settings' defaults
+
+    from admit_course.loop.studies import QUIET_WORKERS
+
+    keys = [*QUIET_WORKERS, "distributed.nanny.pre-spawn-environ"]
+    before = {k: dask.config.get(k) for k in keys}
+    with R.client(workers=1) as c:
+        assert list(c.run(_worker_settings).values()) == [(None, False, "1s")]
+    assert {k: dask.config.get(k) for k in keys} == before
+
+
 def test_a_scheduler_this_process_has_a_client_of_is_used_through_that_client_and_raises_a_tasks_error():
     """The parts of a job in threads of one process share the job's client (one client per
     process): ``client(address)`` gives it back and leaves it open for its owner; a task's

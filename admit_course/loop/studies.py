@@ -3,13 +3,29 @@
 :func:`map_runs` computes ``[fn(task) for task in tasks]`` as `dask.distributed <https://distributed.dask.org>`_
 tasks, on a ``LocalCluster`` of single-threaded processes or an existing scheduler (:func:`client`); the
 robustness, ablation and tracking studies map :func:`admit_course.loop.simulate.simulate`-based runs with it.
+
+The ``LocalCluster``'s worker processes run without what only dask's dashboard reads (none is served):
+a worker's statistical profiler samples the running task's stack every 10 ms and the event loop's health
+tick fires every 20 ms, each taking the interpreter's lock from the run it watches; and they start
+without dask's ``MALLOC_TRIM_THRESHOLD_=65536``, under which glibc hands freed memory back to the
+system at once and takes it back page by page (a 4 s robustness run: about 0.06 s more in the kernel,
+out of 0.5 s) (:data:`QUIET_WORKERS`). A run computes the same numbers either way.
 """
 from __future__ import annotations
 
 import logging
 from contextlib import contextmanager
 
-__all__ = ["client", "map_runs", "run_all"]
+__all__ = ["QUIET_WORKERS", "client", "map_runs", "run_all"]
+
+#: dask settings of the ``LocalCluster`` that :func:`client` starts: the dashboard's instruments off or
+#: slowed, the memory checks once a second (its workers also start with glibc's own trimming of freed memory)
+QUIET_WORKERS = {
+    "distributed.worker.profile.enabled": False,              # 10 ms stack samples of the running task
+    "distributed.admin.tick.interval": "1s",                  # event-loop health tick (20 ms)
+    "distributed.admin.system-monitor.interval": "2s",        # CPU and memory samples for the dashboard (500 ms)
+    "distributed.worker.memory.monitor-interval": "1s",       # a worker's memory against its limit (100 ms)
+}
 
 
 @contextmanager
@@ -20,16 +36,21 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
     An unreachable scheduler is a :class:`RuntimeError` naming the address after ``timeout``
     seconds (never a hang).
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is None:
         if not (isinstance(workers, int) and workers >= 1):
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
-        # no dashboard, and the scheduler's HTTP endpoint on a free port: LocalClusters started side
-        # by side (several users of one machine) do not compete for dask's default port 8787
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                          scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR) as cluster, \
-                Client(cluster) as c:
+        # the settings are read when the scheduler and the workers start (each worker is handed the
+        # configuration and environment it is spawned with)
+        environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ"), MALLOC_TRIM_THRESHOLD_=None)
+        with dask.config.set({**QUIET_WORKERS, "distributed.nanny.pre-spawn-environ": environ}):
+            # no dashboard, and the scheduler's HTTP endpoint on a free port: LocalClusters started side
+            # by side (several users of one machine) do not compete for dask's default port 8787
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
+        with cluster, Client(cluster) as c:
             yield c
         return
     if not isinstance(scheduler, str) or not scheduler.strip():
