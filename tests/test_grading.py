@@ -65,6 +65,7 @@ import signal
 import stat
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 import zipfile
@@ -1731,7 +1732,20 @@ def test_names_and_messages_are_sanitised(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- a class at once
-def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
+def test_grading_30_submissions_writes_every_row(small_cases, tmp_path, monkeypatch):
+    """Two grading processes, 32 rows; each process's run closed when the job ends (its temporary
+    folder gone: the processes make theirs in ``work``, the temporary folder given here, outside
+    ``tmp_path`` whose parent a sandbox may not enter)."""
+    work = Path(tempfile.mkdtemp(prefix="admit_grade_test_"))
+    os.chmod(work, 0o755)
+    monkeypatch.setattr(tempfile, "tempdir", str(work))
+    try:
+        _grade_30(small_cases, tmp_path, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _grade_30(small_cases, tmp_path, work):
     sol = solutions()
     kinds = {"right": sol, "stub": {k: stub_source(v) for k, v in sol.items()},
              "wrong": wrapped(sol, "return 0.0")}
@@ -1758,6 +1772,7 @@ def test_grading_30_submissions_writes_every_row(small_cases, tmp_path):
     details = json.loads(out.with_suffix(".json").read_text())
     assert len(details) == 32 and all(len(d["tests"]) > 0 for d in details)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]   # atomic writes
+    assert sorted(p.name for p in work.iterdir()) == []
 
 
 # ----------------------------------------------------------------------------- the CLI
@@ -1768,6 +1783,31 @@ def _cli(args, tmp_path, env=None, timeout=300):
         args = [*args, *NO_CGROUP]
     return subprocess.run([sys.executable, "-m", "admit_course.grading", *args],
                           capture_output=True, text=True, cwd=ROOT, timeout=timeout, env=e)
+
+
+@needs_bwrap
+@pytest.mark.parametrize("delay", [1.0, 3.0])
+def test_cli_ctrl_c_is_one_line_and_130_and_leaves_nothing(tmp_path, delay):
+    """A Ctrl-C while the grader starts (imports, the grading package, the sandbox's check) or
+    grades: exit 130, one line on stderr, the run's temporary folder removed. Before: a traceback
+    (status -2) in the imports, and one in an import lock's finalizer was lost: the grader went
+    on and exited 0."""
+    sol = solutions()
+    sub = write(tmp_path / "student01", {"ex06_funnel.py": sol["ex06_funnel.py"]})
+    work = Path(tempfile.mkdtemp(prefix="admit_grade_test_"))
+    os.chmod(work, 0o755)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "admit_course.grading", "grade", str(sub), "--out",
+                                 str(tmp_path / "g.csv"), *NO_CGROUP], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, cwd=ROOT, env=dict(os.environ, TMPDIR=str(work)))
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, err
+        assert err.strip() == "interrupted (Ctrl-C)", err
+        assert sorted(p.name for p in work.iterdir()) == []
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 def test_cli_grade_and_errors(tmp_path, samples):
