@@ -10,14 +10,21 @@ __version__ = "0.1.0"
 
 # numba's cache folder ($ADMIT_COURSE_CACHE/numba) set before any module of the package, or numba
 # itself, is imported (this imports no numba): see admit_course.cache
+def _interrupted_while_starting() -> None:
+    """Called in the ``except KeyboardInterrupt`` of an import the package starts with:
+    ``python -m admit_course…`` starting gets one line and exit status 130; a library user's
+    import gets their Ctrl-C back."""
+    import sys
+
+    if sys.argv[:1] != ["-m"]:
+        raise   # the KeyboardInterrupt being handled
+    import os
+
+    print("interrupted (Ctrl-C)", file=sys.stderr, flush=True)
+    os._exit(130)
+
+
 try:
     from admit_course import cache as _cache  # noqa: E402,F401
 except KeyboardInterrupt:
-    import sys as _sys
-
-    if _sys.argv[:1] != ["-m"]:   # a library user's import: their Ctrl-C
-        raise
-    import os as _os              # `python -m admit_course` starting: one line, exit 130
-
-    print("interrupted (Ctrl-C)", file=_sys.stderr, flush=True)
-    _os._exit(130)
+    _interrupted_while_starting()

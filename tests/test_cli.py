@@ -386,3 +386,33 @@ def test_experiment_runs_are_checked_before_anything_is_touched(tmp_path, capsys
     assert main(["experiment", "robustness", "--out", str(tmp_path), "--runs", runs]) == 2
     assert "--runs must be a whole number from 1 to 100,000" in capsys.readouterr().err
     assert (tmp_path / "metrics.json").read_text() == "previous"
+
+
+_IMPORT_INTERRUPTED = """
+import builtins, sys
+_import = builtins.__import__
+def interrupted(name, globals=None, locals=None, fromlist=(), level=0):
+    if (name, tuple(fromlist or ())) in (("admit_course", ("cache",)), ("check", ("ExerciseCheckFailed", "check"))):
+        raise KeyboardInterrupt          # a Ctrl-C inside this import
+    return _import(name, globals, locals, fromlist, level)
+builtins.__import__ = interrupted
+if sys.argv[1] == "start":
+    sys.argv = ["-m"]                    # what sys.argv holds while `python -m` imports the package
+    import {module}
+else:
+    try:
+        import {module}
+    except KeyboardInterrupt:
+        print("the caller's KeyboardInterrupt")
+"""
+
+
+@pytest.mark.parametrize("module", ["admit_course", "admit_course.grading"])
+def test_a_ctrl_c_in_the_package_import(module):
+    """``python -m admit_course`` / ``admit_course.grading`` starting: one line, 130; a library
+    user's import: the KeyboardInterrupt is theirs."""
+    code = _IMPORT_INTERRUPTED.format(module=module)
+    start = subprocess.run([sys.executable, "-c", code, "start"], capture_output=True, text=True, timeout=120)
+    assert (start.returncode, start.stderr.strip(), start.stdout) == (130, "interrupted (Ctrl-C)", "")
+    user = subprocess.run([sys.executable, "-c", code, "library"], capture_output=True, text=True, timeout=120)
+    assert (user.returncode, user.stdout.strip(), user.stderr) == (0, "the caller's KeyboardInterrupt", "")

@@ -8,16 +8,11 @@
 
 See ``docs/instructors.md``.
 """
+from admit_course import _interrupted_while_starting
+
 try:
     from .check import ExerciseCheckFailed, check
-except KeyboardInterrupt:
-    import sys as _sys
-
-    if _sys.argv[:1] != ["-m"]:   # a library user's import: their Ctrl-C
-        raise
-    import os as _os              # `python -m admit_course.grading` starting: one line, exit 130
-
-    print("interrupted (Ctrl-C)", file=_sys.stderr, flush=True)
-    _os._exit(130)
+except KeyboardInterrupt:   # `python -m admit_course.grading` starting: one line, exit 130
+    _interrupted_while_starting()
 
 __all__ = ["check", "ExerciseCheckFailed"]
