@@ -733,7 +733,9 @@ def identities(submissions: Sequence[Path], roster: Sequence[str] | None = None
 
 def _job(k, tasks, results, open_run, grade_one) -> None:
     """One grading process of :func:`grade_all`: its own :class:`GradingRun` (sandboxes, cgroups,
-    symbolic checker), the submissions it takes from ``tasks`` until ``None``. A SIGTERM (the
+    symbolic checker), the submissions it takes from ``tasks`` until ``None``, each grade sent on
+    ``results``, this process's own pipe (sent from this thread: no lock or feeder thread that
+    another process dying mid-write could leave held, which would block this one). A SIGTERM (the
     parent ending the job early) ends it through its ``with``, so that its run is closed: the
     sandboxes' cgroups and the run's temporary folder removed, as on a normal end."""
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
@@ -742,7 +744,7 @@ def _job(k, tasks, results, open_run, grade_one) -> None:
             if k == 0 and not run.sandboxed:
                 print(NO_SANDBOX_WARNING, file=sys.stderr, flush=True)
             while (i := tasks.get()) is not None:
-                results.put((i, grade_one(run, i)))
+                results.send((i, grade_one(run, i)))
     except KeyboardInterrupt:   # a Ctrl-C reaches every process of the terminal's group: the parent says it
         pass
 
@@ -762,32 +764,35 @@ def _in_processes(jobs, n, open_run, grade_one, full, names):
     on every core, not in threads of one interpreter. A process that dies leaves the
     submissions whose grades it had not delivered a row each saying so."""
     import multiprocessing as mp
+    from multiprocessing.connection import wait
 
     ctx = mp.get_context("fork")
-    tasks, results = ctx.Queue(), ctx.Queue()
+    tasks = ctx.Queue()
     for i in range(n):
         tasks.put(i)
     for _ in range(jobs):
         tasks.put(None)
-    procs = [ctx.Process(target=_job, args=(k, tasks, results, open_run, grade_one))
+    pipes = [ctx.Pipe(duplex=False) for _ in range(jobs)]   # each process's grades on a pipe of its own
+    procs = [ctx.Process(target=_job, args=(k, tasks, pipes[k][1], open_run, grade_one))
              for k in range(jobs)]
     for p in procs:
         p.start()
+    for _, sender in pipes:
+        sender.close()
+    readers = [reader for reader, _ in pipes]
     seen: set[int] = set()
     finished = False
     try:
-        while len(seen) < n:
-            try:
-                i, g = results.get(timeout=0.5)
-            except queue.Empty:
-                if any(p.is_alive() for p in procs):
+        while len(seen) < n and readers:   # a reader ends when the processes holding its pipe have ended
+            for reader in wait(readers, timeout=0.5):
+                try:
+                    i, g = reader.recv()
+                except Exception:          # noqa: BLE001 - ended, or died in the middle of a grade
+                    readers.remove(reader)
+                    reader.close()
                     continue
-                try:                      # every process ended: what they sent last
-                    i, g = results.get(timeout=1.0)
-                except queue.Empty:
-                    break
-            seen.add(i)
-            yield i, g
+                seen.add(i)
+                yield i, g
         finished = True
     finally:
         if finished:   # each process closes its run after its last grade: let it
@@ -799,6 +804,8 @@ def _in_processes(jobs, n, open_run, grade_one, full, names):
                 p.terminate()
         for p in procs:
             p.join(timeout=10)
+        for reader in readers:
+            reader.close()
     for i in range(n):
         if i not in seen:
             g = Grade(student=names[i], max=full)
