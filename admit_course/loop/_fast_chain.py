@@ -60,9 +60,10 @@ _ND, _F64 = np.ndarray, FLOAT64
 def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
                 lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb):  # pragma: no cover (compiled)
     """One step of the chain (module docstring) on the blocks' buffers, the observer's model's
-    ``[M, C, G]`` at ``(q, q̇)`` already in its buffer; returns
-    ``(stage, flags, status, x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ)`` (arrays not reached are
-    empty; ``status``: the controller's step's, ``_OK`` unless it stopped).
+    ``[M, C, G]`` at ``(q, q̇)`` already in its buffer; returns ``(stage, flags, status, out)``,
+    ``out`` the arrays ``x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ`` one after the other
+    (:func:`_packed`; those not reached left out, ``out`` empty at :data:`NONE`; ``status``: the
+    controller's step's, ``_OK`` unless it stopped).
 
     ``cw`` = [observer dt, tare t_start, t_end, low-pass α, guard dt, lower + margin (n),
     upper − margin (n), v_max (n)]; ``ci`` = [corrected (1/0), tare (1/0), the correction's step
@@ -76,13 +77,13 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
     go, flags, counts = _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k,
                               cw, ci)
     if not go:
-        return NONE, 0, 0, E, E, E, E, E, E
+        return NONE, 0, 0, E
     applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
     if applied is None:
-        return NONE, 0, 0, E, E, E, E, E, E           # a value that is not finite: the observer names it
+        return NONE, 0, 0, E           # a value that is not finite: the observer names it
     xn = _observer_step_packed(ofw, oiw, x, applied, qd)      # eqs. (14), (18)
     if xn is None:
-        return NONE, 0, 0, E, E, E, E, E, E
+        return NONE, 0, 0, E
     return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
                            lfw, liw, t, rows, k, q_true, qd_true, flags, counts)
 
@@ -97,15 +98,30 @@ def _chain_step_rigid(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw,
     go, flags, counts = _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k,
                               cw, ci)
     if not go:
-        return NONE, 0, 0, E, E, E, E, E, E
+        return NONE, 0, 0, E
     applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
     if applied is None:
-        return NONE, 0, 0, E, E, E, E, E, E
+        return NONE, 0, 0, E
     xn = _observer_step_rigid(ofw, oiw, x, applied, q, qd, P)      # eqs. (14), (18)
     if xn is None:
-        return NONE, 0, 0, E, E, E, E, E, E
+        return NONE, 0, 0, E
     return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
                            lfw, liw, t, rows, k, q_true, qd_true, flags, counts)
+
+
+@njit(cache=True)
+def _packed(xn, raw, hat, aout, y, tau):  # pragma: no cover (compiled)
+    """The step's arrays ``x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ`` in one new array, in that
+    order (those not reached empty): one array handed back to Python instead of six."""
+    a, b, c, d, e = (xn.shape[0], raw.shape[0], hat.shape[0], aout.shape[0], y.shape[0])
+    out = np.empty(a + b + c + d + e + tau.shape[0])
+    out[:a] = xn
+    out[a:a + b] = raw
+    out[a + b:a + b + c] = hat
+    out[a + b + c:a + b + c + d] = aout
+    out[a + b + c + d:a + b + c + d + e] = y
+    out[a + b + c + d + e:] = tau
+    return out
 
 
 @njit(cache=True)
@@ -164,25 +180,25 @@ def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, q
                 hat[i] = raw[i] - bias[i]
     for i in range(n):
         if not math.isfinite(hat[i]):
-            return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+            return OBSERVED, flags, _OK, _packed(xn, raw, hat, E, E, E)
     aout = _mdk_step(afw, ax, q_d, qd_d, qdd_d, hat)      # eq. (19)
     if aout is None:
-        return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+        return OBSERVED, flags, _OK, _packed(xn, raw, hat, E, E, E)
     for i in range(3 * n):                          # the runner's test of the admittance's outputs
         if not math.isfinite(aout[i]):
-            return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+            return OBSERVED, flags, _OK, _packed(xn, raw, hat, E, E, E)
     if ci[5] != 0:                                  # ReferenceGuard._passes: no bound acts
         step = cw[4]
         for i in range(n):
             xi = aout[i]
             if not (cw[5 + i] <= xi <= cw[5 + n + i] and abs(xi - q_prev[i]) <= cw[5 + 2 * n + i] * step):
-                return OBSERVED, flags, _OK, xn, raw, hat, E, E, E
+                return OBSERVED, flags, _OK, _packed(xn, raw, hat, E, E, E)
     y = _low_pass_step(lp_y, cw[3], hat)           # the τ̂ of eq. (35)
     if y is None:
-        return ADMITTED, flags, _OK, xn, raw, hat, aout, E, E
+        return ADMITTED, flags, _OK, _packed(xn, raw, hat, aout, E, E)
     status = _law_step_packed(lfw, liw, t, q, qd, aout[:n], aout[n:2 * n], aout[2 * n:3 * n], y)   # eqs. (25)–(40)
     if status != _OK:
-        return CONTROLLED, flags, status, xn, raw, hat, aout, y, E
+        return CONTROLLED, flags, status, _packed(xn, raw, hat, aout, y, E)
     lo = liw[5:20]
     if lfw[lo[1] + 10] != 0.0:
         flags |= EXITED
@@ -195,7 +211,7 @@ def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, q
         r[ci[11], i] = hat[i]
         r[ci[12], i], r[ci[13], i], r[ci[14], i] = aout[i], aout[n + i], aout[2 * n + i]
         r[ci[15], i] = tau[i]
-    return CONTROLLED, flags, _OK, xn, raw, hat, aout, y, tau
+    return CONTROLLED, flags, _OK, _packed(xn, raw, hat, aout, y, tau)
 
 
 def plan(plant, noise, observer, admittance, controller, log):
@@ -331,17 +347,19 @@ class Chain:
         sign = np.tanh(qd / self._v_s) if self._friction is not None else self._none
         if self._rigid is None:
             self._terms_into(q, qd, self._mcg)          # the model's [M, C, G] at (q, q̇), as update does
-            stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step(
+            stage, flags, status, out = _chain_step(
                 self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
                 q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
                 self._viscous, self._coulomb)
         else:
-            stage, flags, status, xn, raw, hat, aout, y, tau = _chain_step_rigid(
+            stage, flags, status, out = _chain_step_rigid(
                 self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
                 q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
                 self._viscous, self._coulomb, self._rigid)
         if stage == NONE:
             return NONE, None, None, None, None, None
+        n, m = self.n, x.shape[0]                        # the step's arrays: views of the one it returned
+        xn, raw, hat = out[:m], out[m:m + n], out[m + n:m + 2 * n]
         mo.x_hat = mo._x_of_hat = self._x = xn           # MomentumObserver.update
         if self.corrected:                               # CorrectedObserver.update
             obs = self.observer
@@ -354,7 +372,7 @@ class Chain:
             obs._hat = hat
         if stage == OBSERVED:
             return stage, hat, None, None, None, None
-        n = self.n
+        aout = out[m + 2 * n:m + 7 * n]
         mdk.x = self._ax = aout[3 * n:]                  # MassDamperSpringAdmittance.step
         q_r, qd_r, qdd_r = aout[:n], aout[n:2 * n], aout[2 * n:3 * n]
         if self.guarded:                                 # GuardedAdmittance.step, no bound acting
@@ -362,12 +380,12 @@ class Chain:
             adm._active = adm._idle
         if stage == ADMITTED:
             return stage, hat, q_r, qd_r, qdd_r, None
-        lp.y = self._y = y                               # LowPassEstimate.__call__
+        lp.y = self._y = out[m + 7 * n:m + 8 * n]        # LowPassEstimate.__call__
         if status != _OK:                                # AdaptiveNN._finish: raises what stopped the step
             self.controller._finish(status, t)
         if flags & EXITED:
             self.controller.exit_count += 1
-        return stage, hat, q_r, qd_r, qdd_r, tau
+        return stage, hat, q_r, qd_r, qdd_r, out[m + 8 * n:]
 
     def _usable(self, x, ax, y, prev) -> bool:
         """Whether the blocks' state arrays are what the compiled step takes: float64 (n,) arrays,
