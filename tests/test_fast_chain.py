@@ -56,11 +56,14 @@ def _state(obs, adm, ctl):
     return s
 
 
-def _both(cfg, plant, case, forces=None, noise=None, tare=None, count=None):
-    """The run of ``case`` fused and not: ``(fused result, its state), (blocks' result, their state)``."""
+def _both(cfg, plant, case, forces=None, noise=None, tare=None, count=None, change=None):
+    """The run of ``case`` fused and not: ``(fused result, its state), (blocks' result, their state)``
+    (``change(obs, adm, ctl)`` called on each side's blocks before its run)."""
     out = []
     for fused in (True, False):
         obs, adm, ctl = _parts(cfg, plant, case, tare)
+        if change is not None:
+            change(obs, adm, ctl)
         res = simulate(plant, ctl, expC.make_reference(cfg), DURATION, observer=obs, admittance=adm,
                        forces=[expC.make_force(cfg)] if forces is None else forces, noise=noise, q0=cfg["q0"],
                        qd0=cfg["qd0"], fused=fused)
@@ -109,6 +112,40 @@ def test_chain_gives_the_blocks_signals_bit_for_bit(cfg, plant, stages, name):
     assert np.abs(res["tau_ext_hat"]).max() > 0.1 and np.abs(res["q_r"] - res["q_d"]).max() > 1e-4   # the push acts
     if case.tare:
         assert res["tare_open"][0] == 1.0 and res["tare_open"][-1] == 0.0
+
+
+@pytest.fixture()
+def chains(monkeypatch):
+    """The chains the runs planned."""
+    planned = []
+    plan = _fast_chain.plan
+
+    def kept(*args):
+        planned.append(plan(*args))
+        return planned[-1]
+
+    monkeypatch.setattr(_fast_chain, "plan", kept)
+    return planned
+
+
+def test_chain_writes_the_blocks_signals_or_leaves_them_to_the_log(cfg, plant, chains):
+    """The capstone's blocks: the chain writes the step's row of their ``signals()`` too (the
+    controller's views of its buffer, the raw estimate, the tare's window, the guard with no bound
+    acting); a signal it does not know (one more of the controller's, not a view of its buffer)
+    leaves every block's signals to the log. Both bit for bit the blocks' own values."""
+    case = expC.CASES["payload_tare"]
+    _assert_same(*_both(cfg, plant, case))
+    n = plant.n
+    assert chains[0].writes_signals and chains[0]._scodes.shape == (7 * n + 2, 2)  # 5 rows, rho, raw, tare, guard
+
+    def one_more(obs, adm, ctl):
+        ctl.signals = lambda: dict(ctl._sig, gain_trace=np.full(n, 2.0))
+
+    chains.clear()
+    fused, blocks = _both(cfg, plant, case, change=one_more)
+    _assert_same(fused, blocks)
+    assert chains[0] is not None and not chains[0].writes_signals
+    assert np.all(fused[0]["gain_trace"] == 2.0) and np.array_equal(fused[0]["eta"], blocks[0]["eta"])
 
 
 def test_chain_on_a_rigid_body_model_with_friction_bit_for_bit(cfg, plant, stages, monkeypatch):

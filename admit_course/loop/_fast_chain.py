@@ -52,13 +52,18 @@ NONE, OBSERVED, ADMITTED, CONTROLLED = 0, 1, 2, 3
 #: bits of the step's ``flags``: the tare window counted this sample, it closed at this sample,
 #: the controller's funnel was left (``exit_count``)
 COUNTED, CLOSED, EXITED = 1, 2, 4
+#: where a column of the blocks' signals comes from (:meth:`Chain.signal_codes`): the controller's
+#: buffer (its ``signals()`` are views of it), the observer's raw estimate, the tare's window
+#: (``tare_open``), a guard with no bound acting (``guard_active`` = 0)
+SIG_LAW, SIG_RAW, SIG_TARE_OPEN, SIG_IDLE = 0, 1, 2, 3
 
 _ND, _F64 = np.ndarray, FLOAT64
 
 
 @njit(cache=True)
 def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb):  # pragma: no cover (compiled)
+                lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, srows,
+                scodes):  # pragma: no cover (compiled)
     """One step of the chain (module docstring) on the blocks' buffers, the observer's model's
     ``[M, C, G]`` at ``(q, q̇)`` already in its buffer; returns ``(stage, flags, status, out)``,
     ``out`` the arrays ``x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ`` one after the other
@@ -85,12 +90,13 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
     if xn is None:
         return NONE, 0, 0, E
     return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts)
+                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts, srows, scodes)
 
 
 @njit(cache=True)
 def _chain_step_rigid(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                      lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, P):  # pragma: no cover
+                      lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, srows, scodes,
+                      P):  # pragma: no cover
     """:func:`_chain_step` for an observer on a compiled rigid-body model (packed numbers ``P``):
     the model's terms and the observer's step in one call
     (:func:`~admit_course.estimation._fast_observer_rigid._observer_step_rigid`)."""
@@ -106,7 +112,7 @@ def _chain_step_rigid(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw,
     if xn is None:
         return NONE, 0, 0, E
     return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts)
+                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts, srows, scodes)
 
 
 @njit(cache=True)
@@ -152,7 +158,7 @@ def _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_
 
 @njit(cache=True)
 def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y, lfw, liw,
-                    t, rows, k, q_true, qd_true, flags, counts):  # pragma: no cover (compiled)
+                    t, rows, k, q_true, qd_true, flags, counts, srows, scodes):  # pragma: no cover (compiled)
     """The chain after the observer's step ``x̂⁺ = xn``: its correction, the admittance and its
     guard, the low-pass and the controller, the log's rows (:func:`_chain_step`)."""
     n = q.shape[0]
@@ -211,6 +217,18 @@ def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, q
         r[ci[11], i] = hat[i]
         r[ci[12], i], r[ci[13], i], r[ci[14], i] = aout[i], aout[n + i], aout[2 * n + i]
         r[ci[15], i] = tau[i]
+    if scodes.shape[0] > 0:                         # the blocks' signals() of the step (Chain.signal_codes)
+        s = srows[k]
+        for j in range(scodes.shape[0]):
+            kind, at = scodes[j, 0], scodes[j, 1]
+            if kind == SIG_LAW:
+                s[j] = lfw[at]
+            elif kind == SIG_RAW:
+                s[j] = raw[at]
+            elif kind == SIG_TARE_OPEN:
+                s[j] = 1.0 if ci[4] == 0 else 0.0
+            else:
+                s[j] = 0.0
     return CONTROLLED, flags, _OK, _packed(xn, raw, hat, aout, y, tau)
 
 
@@ -314,6 +332,58 @@ class Chain:
         self._x = self._ax = self._y = None
         self._prev = None if guarded else self._none
         self.sync()
+        # the blocks' signals(): written by the compiled step too where each of them is known
+        codes = self.signal_codes(log)
+        self.writes_signals = codes is not None
+        if codes is None:
+            self._srows, self._scodes = np.zeros((0, 0)), np.zeros((0, 2), dtype=np.int64)
+        else:
+            self._srows, self._scodes = codes
+
+    def signal_codes(self, log):
+        """``(block, codes)``: the log's blocks' signals as one block (``_Log.block_rows``) and, for
+        each of its columns, where the compiled step reads it (:data:`SIG_LAW` …); ``None`` (the log
+        records the blocks' ``signals()`` itself) unless every signal of every block is one of these:
+        the controller's views of its buffer, the corrected observer's raw estimate and tare window,
+        the guard's ``guard_active``."""
+        from admit_course.estimation.corrections import CorrectedObserver
+
+        ctl, obs, adm = self.controller, self.observer, self.admittance
+        fw = ctl._fw
+        base = fw.__array_interface__["data"][0]
+        where = {}                                  # name -> [(kind, index)] per element, in C order
+        for i, source in enumerate(log.sources):
+            given = source.signals()
+            if tuple(given) != tuple(log._own[i]) or tuple(given) != tuple(log._reads[i][1]):
+                return None
+            for key, val in given.items():
+                shape = log._own[i][key].shape[1:]
+                if source is ctl:
+                    if not (type(val) is _ND and val.dtype == _F64 and val.ndim == 1 and val.shape == shape
+                            and val.strides == (8,) and np.shares_memory(val, fw)):
+                        return None
+                    at = (val.__array_interface__["data"][0] - base) // 8
+                    if not 0 <= at <= fw.shape[0] - val.shape[0]:
+                        return None
+                    where[key] = [(SIG_LAW, at + j) for j in range(val.shape[0])]
+                elif source is obs and type(obs) is CorrectedObserver and key == "tau_ext_hat_raw" \
+                        and shape == self._shape:
+                    where[key] = [(SIG_RAW, j) for j in range(self.n)]
+                elif source is obs and type(obs) is CorrectedObserver and key == "tare_open" and shape == () \
+                        and obs.tare is not None:
+                    where[key] = [(SIG_TARE_OPEN, 0)]
+                elif source is adm and self.guarded and key == "guard_active" and shape == self._shape \
+                        and not np.any(adm._idle):
+                    where[key] = [(SIG_IDLE, 0)] * self.n
+                else:
+                    return None
+        if log.N != self._rows.shape[0]:
+            return None
+        block, cols = log.block_rows()
+        codes = np.zeros((block.shape[1], 2), dtype=np.int64)
+        for key, (_, col, _) in cols.items():
+            codes[col:col + len(where[key])] = where[key]
+        return block, codes
 
     def sync(self) -> None:
         """Read the correction's state (its step count, tare samples and bias) from the observer:
@@ -350,12 +420,12 @@ class Chain:
             stage, flags, status, out = _chain_step(
                 self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
                 q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
-                self._viscous, self._coulomb)
+                self._viscous, self._coulomb, self._srows, self._scodes)
         else:
             stage, flags, status, out = _chain_step_rigid(
                 self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
                 q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
-                self._viscous, self._coulomb, self._rigid)
+                self._viscous, self._coulomb, self._srows, self._scodes, self._rigid)
         if stage == NONE:
             return NONE, None, None, None, None, None
         n, m = self.n, x.shape[0]                        # the step's arrays: views of the one it returned

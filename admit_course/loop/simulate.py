@@ -490,6 +490,37 @@ class _Log:
         :meth:`record`, for a step whose runner rows are written: the compiled chain's)."""
         if self.plant.forces:   # the row is zero: the forces active now add their torque
             self._true_torque(t, self.tau_ext[k])
+        self._record_sources(k, t)
+
+    def record_forces(self, k, t) -> None:
+        """Step ``k``'s row of the true external torque alone (a step whose other rows, the blocks'
+        signals too, the compiled chain wrote)."""
+        if self.plant.forces:
+            self._true_torque(t, self.tau_ext[k])
+
+    def block_rows(self):
+        """The blocks' signals side by side: one ``(N, W)`` array whose column ranges are now the
+        signals' arrays (the rows written so far copied in), and ``{name: (source index, first
+        column, shape)}``; what a block logs from now on goes into it as before."""
+        names = [(i, key, arr) for i, own in enumerate(self._own) for key, arr in own.items()]
+        width = sum(int(np.prod(arr.shape[1:], dtype=int)) for _, _, arr in names)
+        block = np.zeros((self.N, width))
+        where, col = {}, 0
+        for i, key, arr in names:
+            size = int(np.prod(arr.shape[1:], dtype=int))
+            view = block[:, col:col + size].reshape(arr.shape)
+            if not np.shares_memory(view, block):   # a reshape that copied would leave the block unwritten
+                raise AssertionError(f"block_rows: {key!r} {arr.shape} is not a view of the block")
+            view[...] = arr
+            self.extra[key] = self._own[i][key] = view
+            where[key] = (i, col, arr.shape[1:])
+            col += size
+        for i, read in enumerate(self._reads):   # the arrays of the last step's names, now the block's
+            read[2] = [self._own[i][key] for key in read[1]]
+        return block, where
+
+    def _record_sources(self, k, t) -> None:
+        """Step ``k``'s row of each block's ``signals()``."""
         for i, read in enumerate(self._reads):
             signals = read[0]()
             if tuple(signals) == read[1]:          # the names of the last step, in the same order
@@ -554,7 +585,7 @@ class _Log:
         for key, arr in self.extra.items():
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"logged signal {key!r} contains non-finite values")
-            signals[key] = arr
+            signals[key] = np.ascontiguousarray(arr)   # (a view of block_rows' block: its own array)
         return signals
 
 
@@ -745,6 +776,8 @@ def simulate(
                 from admit_course.loop import _fast_chain
 
                 chain = _fast_chain.plan(plant, noise, observer, admittance, controller, log)
+                if chain is not None and chain.writes_signals:   # its steps' rows of the blocks' signals too
+                    record_blocks = log.record_forces
             if bar is not None:
                 bar.update(1)
     finally:
