@@ -20,8 +20,8 @@ one the blocks compute, bit for bit:
 3. the low-pass of ``τ̂`` into eq. (35) (:func:`~admit_course.estimation._fast_low_pass._low_pass_step`)
    and the controller's step of eqs. (25)–(40) (:func:`~admit_course.control._fast_law._law_step_packed`);
 4. the step's rows of the runner's own signals, written into the log (``_Log.rows``) as its
-   ``record`` writes them (the blocks' ``signals()`` and the true external torque are still
-   recorded by the log).
+   ``record`` writes them, and of the blocks' ``signals()`` where the chain knows each of them
+   (:meth:`Chain.signal_codes`; the true external torque is recorded by the log).
 
 After the call the blocks' Python state is set as their own methods set it. Where a block would
 do anything but its hot path (a bound of the guard acts, a value is not finite, a tare window
@@ -62,13 +62,17 @@ _ND, _F64 = np.ndarray, FLOAT64
 
 @njit(cache=True)
 def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, srows,
-                scodes):  # pragma: no cover (compiled)
-    """One step of the chain (module docstring) on the blocks' buffers, the observer's model's
-    ``[M, C, G]`` at ``(q, q̇)`` already in its buffer; returns ``(stage, flags, status, out)``,
-    ``out`` the arrays ``x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ`` one after the other
-    (:func:`_packed`; those not reached left out, ``out`` empty at :data:`NONE`; ``status``: the
-    controller's step's, ``_OK`` unless it stopped).
+                lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, srows, scodes,
+                P):  # pragma: no cover (compiled)
+    """One step of the chain (module docstring) on the blocks' buffers; returns ``(stage, flags,
+    status, out)``, ``out`` the arrays ``x̂⁺, raw τ̂, τ̂, [q_r, q̇_r, q̈_r, x⁺], y, τ`` one after the
+    other (:func:`_packed`; those not reached left out, ``out`` empty at :data:`NONE`; ``status``:
+    the controller's step's, ``_OK`` unless it stopped).
+
+    The observer's model: a compiled rigid-body model with packed numbers ``P``, its terms and the
+    observer's step in one call (:func:`~admit_course.estimation._fast_observer_rigid._observer_step_rigid`),
+    or (``P`` empty) a generated kernel whose ``[M, C, G]`` at ``(q, q̇)`` is already in the
+    observer's buffer.
 
     ``cw`` = [observer dt, tare t_start, t_end, low-pass α, guard dt, lower + margin (n),
     upper − margin (n), v_max (n)]; ``ci`` = [corrected (1/0), tare (1/0), the correction's step
@@ -77,7 +81,8 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
     model (1/0)]; its entries 2–4 are updated here. With friction the observer is fed
     ``τ − F(q̇)`` (:class:`~admit_course.estimation.friction_in_model.ObserverWithFriction`'s
     compiled line, ``smooth_sign = tanh(q̇/v_s)`` from NumPy). A whole step writes its rows of the
-    log (``rows[k]``, the plant's ``q_true``, ``qd_true``) as the runner's record does."""
+    log (``rows[k]``, the plant's ``q_true``, ``qd_true``) as the runner's record does, and the
+    blocks' signals (``srows[k]``, by ``scodes``: :meth:`Chain.signal_codes`)."""
     E = np.empty(0)
     go, flags, counts = _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k,
                               cw, ci)
@@ -86,29 +91,10 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
     applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
     if applied is None:
         return NONE, 0, 0, E           # a value that is not finite: the observer names it
-    xn = _observer_step_packed(ofw, oiw, x, applied, qd)      # eqs. (14), (18)
-    if xn is None:
-        return NONE, 0, 0, E
-    return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                           lfw, liw, t, rows, k, q_true, qd_true, flags, counts, srows, scodes)
-
-
-@njit(cache=True)
-def _chain_step_rigid(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
-                      lfw, liw, t, rows, k, q_true, qd_true, smooth_sign, viscous, coulomb, srows, scodes,
-                      P):  # pragma: no cover
-    """:func:`_chain_step` for an observer on a compiled rigid-body model (packed numbers ``P``):
-    the model's terms and the observer's step in one call
-    (:func:`~admit_course.estimation._fast_observer_rigid._observer_step_rigid`)."""
-    E = np.empty(0)
-    go, flags, counts = _gate(q, qd, tau_prev, q_d, qd_d, qdd_d, lp_y, q_prev, oiw, liw, q_true, qd_true, rows, k,
-                              cw, ci)
-    if not go:
-        return NONE, 0, 0, E
-    applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
-    if applied is None:
-        return NONE, 0, 0, E
-    xn = _observer_step_rigid(ofw, oiw, x, applied, q, qd, P)      # eqs. (14), (18)
+    if P.shape[0] > 0:
+        xn = _observer_step_rigid(ofw, oiw, x, applied, q, qd, P)      # eqs. (14), (18)
+    else:
+        xn = _observer_step_packed(ofw, oiw, x, applied, qd)
     if xn is None:
         return NONE, 0, 0, E
     return _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, qd_d, qdd_d, q_prev, lp_y,
@@ -320,7 +306,7 @@ class Chain:
         self._viscous = friction._viscous if friction is not None else np.zeros(n)
         self._coulomb = friction._coulomb if friction is not None else np.zeros(n)
         # an observer on a compiled rigid-body model: its terms and step in one call (else the model's terms_into)
-        self._rigid = mo._rigid
+        self._P = mo._rigid if mo._rigid is not None else np.zeros(0)
         self._rows = log.rows
         self._bias = np.zeros(n)
         self._none = np.zeros(n)       # q_prev of an unguarded admittance (not read)
@@ -415,17 +401,12 @@ class Chain:
             return NONE, None, None, None, None, None
         # ObserverWithFriction's smooth sign, from NumPy as there (else not read)
         sign = np.tanh(qd / self._v_s) if self._friction is not None else self._none
-        if self._rigid is None:
+        if self._terms_into is not None:
             self._terms_into(q, qd, self._mcg)          # the model's [M, C, G] at (q, q̇), as update does
-            stage, flags, status, out = _chain_step(
-                self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
-                q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
-                self._viscous, self._coulomb, self._srows, self._scodes)
-        else:
-            stage, flags, status, out = _chain_step_rigid(
-                self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
-                q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
-                self._viscous, self._coulomb, self._srows, self._scodes, self._rigid)
+        stage, flags, status, out = _chain_step(
+            self._ofw, self._oiw, x, tau_prev, q, qd, self._cw, self._ci, self._sum, self._bias, self._afw, ax,
+            q_d, qd_d, qdd_d, prev, y0, self._lfw, self._liw, t, self._rows, k, q_true, qd_true, sign,
+            self._viscous, self._coulomb, self._srows, self._scodes, self._P)
         if stage == NONE:
             return NONE, None, None, None, None, None
         n, m = self.n, x.shape[0]                        # the step's arrays: views of the one it returned
