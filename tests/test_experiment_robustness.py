@@ -191,6 +191,29 @@ def test_the_local_clusters_workers_run_without_the_dashboards_instruments_and_t
     assert {k: dask.config.get(k) for k in keys} == before
 
 
+def _blas_threads() -> list:
+    from threadpoolctl import threadpool_info
+
+    import numpy  # noqa: F401 - its BLAS loaded
+
+    return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+
+def test_this_process_uses_one_blas_thread_while_its_local_cluster_runs():
+    """The cluster's processes take the cores: this process's BLAS uses one thread while the
+    LocalCluster of ``client()`` runs, as its workers' do, and its own count after."""
+    import os
+
+    before = _blas_threads()
+    assert before
+    if max(before) == 1 and (os.cpu_count() or 1) > 1:   # a machine or environment that sets one already
+        pytest.skip(f"this process's BLAS has one thread already ({before})")
+    with R.client(workers=1) as c:
+        assert _blas_threads() == [1] * len(before)
+        assert all(v == [1] * len(before) for v in c.run(_blas_threads).values())
+    assert _blas_threads() == before
+
+
 def test_a_scheduler_this_process_has_a_client_of_is_used_through_that_client_and_raises_a_tasks_error():
     """The parts of a job in threads of one process share the job's client (one client per
     process): ``client(address)`` gives it back and leaves it open for its owner; a task's

@@ -10,6 +10,13 @@ tick fires every 20 ms, each taking the interpreter's lock from the run it watch
 without dask's ``MALLOC_TRIM_THRESHOLD_=65536``, under which glibc hands freed memory back to the
 system at once and takes it back page by page (a 4 s robustness run: about 0.06 s more in the kernel,
 out of 0.5 s) (:data:`QUIET_WORKERS`). A run computes the same numbers either way.
+
+While a ``LocalCluster`` runs, this process's BLAS uses one thread, as its workers' do (dask starts
+them with ``OPENBLAS_NUM_THREADS=1``): the cluster's processes already take every core, and an
+OpenBLAS worker thread of this process (the studies' fits, figures and files run here) spins for
+about 0.1 s after each call it shares, on a core a run needs (about 20 s of CPU in the main job's
+two minutes). The numbers are the same (``tests/test_reproduce.py`` compares the job with its
+serial run bit for bit).
 """
 from __future__ import annotations
 
@@ -50,7 +57,9 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
             # by side (several users of one machine) do not compete for dask's default port 8787
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                                    scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
-        with cluster, Client(cluster) as c:
+        from threadpoolctl import threadpool_limits
+
+        with cluster, Client(cluster) as c, threadpool_limits(limits=1, user_api="blas"):
             yield c
         return
     if not isinstance(scheduler, str) or not scheduler.strip():
