@@ -210,7 +210,7 @@ def test_this_process_uses_one_blas_thread_while_its_local_cluster_runs():
         pytest.skip(f"this process's BLAS has one thread already ({before})")
     with R.client(workers=1) as c:
         assert _blas_threads() == [1] * len(before)
-        assert all(v == [1] * len(before) for v in c.run(_blas_threads).values())
+        assert all(v and set(v) == {1} for v in c.run(_blas_threads).values())   # (the BLAS libraries each loaded)
     assert _blas_threads() == before
 
 
