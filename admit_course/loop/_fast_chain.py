@@ -194,7 +194,7 @@ def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, q
     lo = liw[5:20]
     if lfw[lo[1] + 10] != 0.0:
         flags |= EXITED
-    tau = lfw[lo[13] + _TAU * n:lo[13] + (_TAU + 1) * n].copy()
+    tau = lfw[lo[13] + _TAU * n:lo[13] + (_TAU + 1) * n]     # (copied into the step's array by _packed)
     r = rows[k]                                     # the runner's record of the step
     for i in range(n):
         r[ci[7], i], r[ci[8], i] = q_true[i], qd_true[i]

@@ -488,14 +488,13 @@ class _Log:
     def record_blocks(self, k, t) -> None:
         """Step ``k``'s row of the true external torque and of the blocks' signals (the rest of
         :meth:`record`, for a step whose runner rows are written: the compiled chain's)."""
-        if self.plant.forces:   # the row is zero: the forces active now add their torque
-            self._true_torque(t, self.tau_ext[k])
+        self.record_forces(k, t)
         self._record_sources(k, t)
 
     def record_forces(self, k, t) -> None:
         """Step ``k``'s row of the true external torque alone (a step whose other rows, the blocks'
         signals too, the compiled chain wrote)."""
-        if self.plant.forces:
+        if self.plant.forces:   # the row is zero: the forces active now add their torque
             self._true_torque(t, self.tau_ext[k])
 
     def block_rows(self):
@@ -729,7 +728,8 @@ def simulate(
     tau_prev = np.zeros(n)
     tau_hat = np.zeros(n)
     # the blocks' methods and the checks, looked up once (the loop below runs every step)
-    plant_step, record, record_blocks, applied = plant.step, log.record, log.record_blocks, log.tau_applied
+    plant_step, record, applied = plant.step, log.record, log.tau_applied
+    record_rest = log.record_blocks    # what the log adds to a step the chain wrote the runner's rows of
     observe = observer.update if observer is not None else None
     admit = admittance.step if admittance is not None else None
     checked, checked3 = check.vector, check.vectors
@@ -768,7 +768,7 @@ def simulate(
                     controller.reset(q_m, qd_m)
                 tau = checked(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
             if stage == _CONTROLLED:                                           # (its rows written by the chain)
-                record_blocks(k, t)
+                record_rest(k, t)
             else:
                 record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
             applied[k] = tau_prev = plant_step(tau)                            # 6. step the plant
@@ -777,7 +777,7 @@ def simulate(
 
                 chain = _fast_chain.plan(plant, noise, observer, admittance, controller, log)
                 if chain is not None and chain.writes_signals:   # its steps' rows of the blocks' signals too
-                    record_blocks = log.record_forces
+                    record_rest = log.record_forces
             if bar is not None:
                 bar.update(1)
     finally:
