@@ -8,8 +8,6 @@ names the equations it implements.
 __version__ = "0.1.0"
 
 
-# numba's cache folder ($ADMIT_COURSE_CACHE/numba) set before any module of the package, or numba
-# itself, is imported (this imports no numba): see admit_course.cache
 def _interrupted_while_starting() -> None:
     """Called in the ``except KeyboardInterrupt`` of an import the package starts with:
     ``python -m admit_course…`` starting gets one line and exit status 130; a library user's
@@ -24,6 +22,8 @@ def _interrupted_while_starting() -> None:
     os._exit(130)
 
 
+# numba's cache folder ($ADMIT_COURSE_CACHE/numba) set before any module of the package, or numba
+# itself, is imported (this imports no numba): see admit_course.cache
 try:
     from admit_course import cache as _cache  # noqa: E402,F401
 except KeyboardInterrupt:

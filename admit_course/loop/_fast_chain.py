@@ -367,7 +367,7 @@ class Chain:
             return None
         block, cols = log.block_rows()
         codes = np.zeros((block.shape[1], 2), dtype=np.int64)
-        for key, (_, col, _) in cols.items():
+        for key, col in cols.items():
             codes[col:col + len(where[key])] = where[key]
         return block, codes
 

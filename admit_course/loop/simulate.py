@@ -499,8 +499,8 @@ class _Log:
 
     def block_rows(self):
         """The blocks' signals side by side: one ``(N, W)`` array whose column ranges are now the
-        signals' arrays (the rows written so far copied in), and ``{name: (source index, first
-        column, shape)}``; what a block logs from now on goes into it as before."""
+        signals' arrays (the rows written so far copied in), and ``{name: its first column}``; what
+        a block logs from now on goes into it as before."""
         names = [(i, key, arr) for i, own in enumerate(self._own) for key, arr in own.items()]
         width = sum(int(np.prod(arr.shape[1:], dtype=int)) for _, _, arr in names)
         block = np.zeros((self.N, width))
@@ -512,7 +512,7 @@ class _Log:
                 raise AssertionError(f"block_rows: {key!r} {arr.shape} is not a view of the block")
             view[...] = arr
             self.extra[key] = self._own[i][key] = view
-            where[key] = (i, col, arr.shape[1:])
+            where[key] = col
             col += size
         for i, read in enumerate(self._reads):   # the arrays of the last step's names, now the block's
             read[2] = [self._own[i][key] for key in read[1]]
