@@ -76,6 +76,28 @@ def test_observer_and_admittance_protocol(baxter):
     assert res["admittance_calls"][-1] == len(adm.calls) and res["observer_calls"][-1] == len(obs.calls)
 
 
+class _Seen:
+    """A controller that records whether each measurement it is handed may be written to."""
+
+    def __init__(self, model):
+        self.inner, self.writeable = PDGravity(model), set()
+
+    def __call__(self, t, q, qd, q_d, qd_d, qdd_d):
+        self.writeable.update((q.flags.writeable, qd.flags.writeable))
+        return self.inner(t, q, qd, q_d, qd_d, qdd_d)
+
+
+@pytest.mark.parametrize("noise", [None, MeasurementNoise(1e-4, 1e-3, seed=3)], ids=["plant", "noisy"])
+def test_the_blocks_see_read_only_measurements_with_or_without_noise(baxter, noise):
+    """The plant's q and q̇ are read-only; the noisy measurement is too, so a block cannot change
+    what it was handed, and a compiled kernel sees one kind of array in either case."""
+    seen = _Seen(baxter.model)
+    simulate(baxter, seen, REF, 0.01, noise=noise)
+    assert seen.writeable == {False}
+    q_m, qd_m = MeasurementNoise(1e-4, 1e-3, seed=3).sampler(baxter.n)(baxter.q, baxter.qd)
+    assert not q_m.flags.writeable and not qd_m.flags.writeable
+
+
 def test_a_blocks_signal_may_not_overwrite_the_log(baxter):
     """A block's signal named like the runner's own (``q``) or another block's is refused."""
     with pytest.raises(ValueError, match=r"_Counter.signals\(\) may not use the name 'q': it is one of the runner's own signals"):

@@ -74,10 +74,15 @@ class MeasurementNoise:
         object.__setattr__(self, "seed", integer(self.seed, "MeasurementNoise.seed", minimum=0))
 
     def sampler(self, n: int):
+        """``measure(q, q̇) -> (q + noise, q̇ + noise)``: new arrays, read-only as the plant's own
+        ``q`` and ``q̇`` are, so the blocks see one kind of measurement with or without noise (and
+        each compiled kernel is compiled for that one kind only)."""
         rng = np.random.default_rng(self.seed)
 
         def measure(q: np.ndarray, qd: np.ndarray):
-            return q + self.q_std * rng.standard_normal(n), qd + self.qd_std * rng.standard_normal(n)
+            q_m, qd_m = q + self.q_std * rng.standard_normal(n), qd + self.qd_std * rng.standard_normal(n)
+            q_m.flags.writeable = qd_m.flags.writeable = False
+            return q_m, qd_m
 
         return measure
 

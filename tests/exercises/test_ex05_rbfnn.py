@@ -70,15 +70,18 @@ SHORT = 0.02
 
 
 def largest_norm(S, e_v, theta, gamma, T, dt=1e-3):
-    """max over the run of the Frobenius norm of Ŵ, the law of eq. (40) stepped from 0."""
+    """max over the run of the Frobenius norm of Ŵ, the law of eq. (40) stepped from 0.
+
+    With S and e_v held, every step keeps Ŵ a multiple of the push S e_vᵀ: from Ŵ_0 = 0,
+    Ŵ_k = c_k S e_vᵀ with c_{k+1} = c_k - dt θ (1 + γ c_k) (Ŵ_{k+1} = Ŵ_k - dt θ (S e_vᵀ + γ Ŵ_k)),
+    so |Ŵ_k| = |c_k| |S e_vᵀ| and the law is stepped on the one number c."""
     S, e_v = np.asarray(S, float), np.asarray(e_v, float)
-    W = np.zeros((S.size, e_v.size))
-    push = np.einsum("i,j->ij", S, e_v)
-    peak = 0.0
+    push = float(np.linalg.norm(np.einsum("i,j->ij", S, e_v)))
+    c, peak, rate = 0.0, 0.0, dt * float(theta)
     for _ in range(int(round(T / dt))):
-        W = W - dt * theta * (push + gamma * W)
-        peak = max(peak, float(np.sqrt(np.sum(W * W))))
-    return peak
+        c = c - rate * (1.0 + gamma * c)
+        peak = max(peak, abs(c))
+    return peak * push
 
 
 def leak_bounds(inp, out):
