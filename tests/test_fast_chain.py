@@ -226,3 +226,68 @@ def test_plan_takes_only_the_compiled_chain(cfg, plant):
 def test_runner_stages_are_the_chain_s():
     assert (sim_module._NONE, sim_module._OBSERVED, sim_module._ADMITTED, sim_module._CONTROLLED) == \
         (_fast_chain.NONE, _fast_chain.OBSERVED, _fast_chain.ADMITTED, _fast_chain.CONTROLLED)
+
+
+#: a process of its own: the capstone's runs with and without measurement noise, on the generated
+#: kernel and on the rigid-body model with friction, each through the chain and through the blocks'
+#: methods; then how many signatures each compiled kernel of the loop was compiled (or loaded) for
+_ONE_KIND = r'''
+import copy, json
+from admit_course import experiments
+from admit_course.experiments import admittance as expC
+from admit_course.estimation.corrections import CorrectedObserver, Tare
+from admit_course.estimation.friction_in_model import ObserverWithFriction
+from admit_course.estimation.observer import MomentumObserver
+from admit_course.loop import _fast_chain
+from admit_course.loop.simulate import MeasurementNoise, simulate
+from admit_course.robot._fast_rigid_body import FastRigidBodyModel
+from admit_course.robot.baxter import JointFriction
+from admit_course.estimation import _fast_friction, _fast_low_pass, _fast_observer, _fast_observer_rigid
+from admit_course.control import _fast_law
+from admit_course.admittance import _fast_admittance
+
+cfg = copy.deepcopy(experiments.load_config("admittance"))
+cfg["duration"], cfg["force"]["t_start"], cfg["force"]["t_end"] = 0.2, 0.05, 0.15
+cfg["remedies"]["tare"] = [0.02, 0.04]
+plant = expC.make_plant(cfg, payload=True, friction=True)
+o = cfg["observer"]
+noise = MeasurementNoise(**{k: cfg["noise"][k] for k in ("q_std", "qd_std", "seed")})
+for rigid in (False, True):
+    for measured in (None, noise):
+        for fused in (True, False):
+            case = expC.CASES["payload_tare"]
+            if rigid:
+                raw = MomentumObserver.from_bandwidth(FastRigidBodyModel(plant.model), plant.dt, o["omega"], R=o["R"],
+                                                      A_tau=o["A_tau"], discretization=o["discretization"])
+                obs = ObserverWithFriction(raw, JointFriction((0.6, 0.5), (0.2, 0.1), 0.02))
+            else:
+                obs = expC.make_observer(case.observer, cfg, plant.fast_model, plant.dt)
+            obs = CorrectedObserver(obs, plant.dt, tare=Tare(*cfg["remedies"]["tare"]))
+            adm = expC.make_admittance(case.admittance, cfg, plant, case.guard)
+            ctl = expC.make_controller(case, cfg, plant, obs)
+            simulate(plant, ctl, expC.make_reference(cfg), cfg["duration"], observer=obs, admittance=adm,
+                     forces=[expC.make_force(cfg)], noise=measured, q0=cfg["q0"], qd0=cfg["qd0"], fused=fused)
+kernels = {"chain": _fast_chain._chain_step, "observer (rigid)": _fast_observer_rigid._observer_step_rigid,
+           "observer": _fast_observer._observer_step_packed, "friction": _fast_friction._torque_less_friction,
+           "low-pass": _fast_low_pass._low_pass_step, "controller": _fast_law._law_step_packed,
+           "admittance": _fast_admittance._mdk_step}
+print(json.dumps({name: len(k.signatures) for name, k in kernels.items()}))
+'''
+
+
+def test_each_kernel_of_the_loop_is_compiled_for_one_kind_of_input():
+    """With or without measurement noise, through the chain or the blocks' own methods, each
+    compiled kernel the loop calls receives one kind of array, so it is compiled (or read from the
+    cache) once: a read-only measurement beside a writable one, or an optional array where the
+    blocks pass an array, would each be a second compilation of the kernel (seconds each, on every
+    first run of the course)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    r = subprocess.run([sys.executable, "-c", _ONE_KIND], capture_output=True, text=True, timeout=900,
+                       cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 0, r.stderr[-3000:]
+    counts = json.loads(r.stdout.strip().splitlines()[-1])
+    assert counts == {name: 1 for name in counts}, counts

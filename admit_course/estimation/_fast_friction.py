@@ -19,13 +19,21 @@ import admit_course.cache  # noqa: F401  (numba's cache folder, set before the k
 
 
 @njit(cache=True)
-def _torque_less_friction(tau, qd, smooth_sign, viscous, coulomb):  # pragma: no cover (compiled)
-    """``τ − (F_v q̇ + F_c s)`` with ``s = tanh(q̇ / v_s)``, all (n,) float arrays, as a new
-    array; ``None`` when one of its values is not finite."""
-    n = tau.shape[0]
-    out = np.empty(n)
-    for i in range(n):
+def _torque_less_friction_into(out, tau, qd, smooth_sign, viscous, coulomb):  # pragma: no cover (compiled)
+    """``out = τ − (F_v q̇ + F_c s)`` with ``s = tanh(q̇ / v_s)``, all (n,) float arrays; ``False``
+    when one of its values is not finite (``out`` then holds the values up to it)."""
+    for i in range(tau.shape[0]):
         out[i] = tau[i] - (viscous[i] * qd[i] + coulomb[i] * smooth_sign[i])
         if not math.isfinite(out[i]):
-            return None
+            return False
+    return True
+
+
+@njit(cache=True)
+def _torque_less_friction(tau, qd, smooth_sign, viscous, coulomb):  # pragma: no cover (compiled)
+    """:func:`_torque_less_friction_into` as a new array; ``None`` when one of its values is not
+    finite."""
+    out = np.empty(tau.shape[0])
+    if not _torque_less_friction_into(out, tau, qd, smooth_sign, viscous, coulomb):
+        return None
     return out

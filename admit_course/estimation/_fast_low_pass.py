@@ -13,12 +13,18 @@ import admit_course.cache  # noqa: F401  (numba's cache folder, set before the k
 
 
 @njit(cache=True)
+def _low_pass_into(out, y, alpha, x):  # pragma: no cover (compiled)
+    """``out = y + α (x − y)``, all three (n,) float arrays of one length."""
+    for i in range(y.shape[0]):
+        out[i] = y[i] + alpha * (x[i] - y[i])
+
+
+@njit(cache=True)
 def _low_pass_step(y, alpha, x):  # pragma: no cover (compiled)
     """``y + α (x − y)``, both (n,) float arrays, as a new array (``None``: the lengths differ)."""
     n = y.shape[0]
     if x.shape[0] != n:
         return None
     out = np.empty(n)
-    for i in range(n):
-        out[i] = y[i] + alpha * (x[i] - y[i])
+    _low_pass_into(out, y, alpha, x)
     return out

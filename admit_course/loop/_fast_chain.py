@@ -17,7 +17,7 @@ one the blocks compute, bit for bit:
 2. the mass–damper–spring admittance of eq. (19)
    (:func:`~admit_course.admittance._fast_admittance._mdk_step`) and the test of
    :class:`~admit_course.admittance.guard.ReferenceGuard` that no bound acts;
-3. the low-pass of ``τ̂`` into eq. (35) (:func:`~admit_course.estimation._fast_low_pass._low_pass_step`)
+3. the low-pass of ``τ̂`` into eq. (35) (:func:`~admit_course.estimation._fast_low_pass._low_pass_into`)
    and the controller's step of eqs. (25)–(40) (:func:`~admit_course.control._fast_law._law_step_packed`);
 4. the step's rows of the runner's own signals, written into the log (``_Log.rows``) as its
    ``record`` writes them, and of the blocks' ``signals()`` where the chain knows each of them
@@ -41,13 +41,15 @@ import admit_course.cache  # noqa: F401  (numba's cache folder, set before the k
 from admit_course.admittance._fast_admittance import _mdk_step
 from admit_course.checks import FLOAT64
 from admit_course.control._fast_law import _OK, _TAU, _law_step_packed
-from admit_course.estimation._fast_friction import _torque_less_friction
-from admit_course.estimation._fast_low_pass import _low_pass_step
+from admit_course.estimation._fast_friction import _torque_less_friction_into
+from admit_course.estimation._fast_low_pass import _low_pass_into
 from admit_course.estimation._fast_observer import _observer_step_packed
 from admit_course.estimation._fast_observer_rigid import _observer_step_rigid
 
 #: how far :func:`_chain_step` went: nothing (the runner calls every block), the observer and its
-#: correction, the admittance and its guard, the controller (``status`` not ``_OK``: it raises)
+#: correction, the admittance and its guard, the controller (``status`` not ``_OK``: it raises);
+#: the runner's stages, of which the chain never stops at ``ADMITTED`` (once :func:`_gate` passed,
+#: the low-pass after the admittance cannot fail)
 NONE, OBSERVED, ADMITTED, CONTROLLED = 0, 1, 2, 3
 #: bits of the step's ``flags``: the tare window counted this sample, it closed at this sample,
 #: the controller's funnel was left (``exit_count``)
@@ -88,9 +90,13 @@ def _chain_step(ofw, oiw, x, tau_prev, q, qd, cw, ci, tare_sum, bias, afw, ax, q
                               cw, ci)
     if not go:
         return NONE, 0, 0, E
-    applied = _torque_less_friction(tau_prev, qd, smooth_sign, viscous, coulomb) if ci[16] != 0 else tau_prev
-    if applied is None:
-        return NONE, 0, 0, E           # a value that is not finite: the observer names it
+    # the observer's torque, never None (an optional array here would compile each block's
+    # kernel a second time, for this caller alone)
+    applied = tau_prev
+    if ci[16] != 0:
+        applied = np.empty(q.shape[0])
+        if not _torque_less_friction_into(applied, tau_prev, qd, smooth_sign, viscous, coulomb):
+            return NONE, 0, 0, E       # a value that is not finite: the observer names it
     if P.shape[0] > 0:
         xn = _observer_step_rigid(ofw, oiw, x, applied, q, qd, P)      # eqs. (14), (18)
     else:
@@ -185,9 +191,8 @@ def _after_observer(xn, ofw, oiw, q, qd, cw, ci, tare_sum, bias, afw, ax, q_d, q
             xi = aout[i]
             if not (cw[5 + i] <= xi <= cw[5 + n + i] and abs(xi - q_prev[i]) <= cw[5 + 2 * n + i] * step):
                 return OBSERVED, flags, _OK, _packed(xn, raw, hat, E, E, E)
-    y = _low_pass_step(lp_y, cw[3], hat)           # the τ̂ of eq. (35)
-    if y is None:
-        return ADMITTED, flags, _OK, _packed(xn, raw, hat, aout, E, E)
+    y = np.empty(n)                                 # the τ̂ of eq. (35) (lp_y has n values: _gate)
+    _low_pass_into(y, lp_y, cw[3], hat)
     status = _law_step_packed(lfw, liw, t, q, qd, aout[:n], aout[n:2 * n], aout[2 * n:3 * n], y)   # eqs. (25)–(40)
     if status != _OK:
         return CONTROLLED, flags, status, _packed(xn, raw, hat, aout, y, E)
@@ -429,8 +434,6 @@ class Chain:
         if self.guarded:                                 # GuardedAdmittance.step, no bound acting
             adm._prev = self._prev = q_r
             adm._active = adm._idle
-        if stage == ADMITTED:
-            return stage, hat, q_r, qd_r, qdd_r, None
         lp.y = self._y = out[m + 7 * n:m + 8 * n]        # LowPassEstimate.__call__
         if status != _OK:                                # AdaptiveNN._finish: raises what stopped the step
             self.controller._finish(status, t)
