@@ -224,8 +224,8 @@ def test_plan_takes_only_the_compiled_chain(cfg, plant):
 
 
 def test_runner_stages_are_the_chain_s():
-    assert (sim_module._NONE, sim_module._OBSERVED, sim_module._ADMITTED, sim_module._CONTROLLED) == \
-        (_fast_chain.NONE, _fast_chain.OBSERVED, _fast_chain.ADMITTED, _fast_chain.CONTROLLED)
+    assert (sim_module._NONE, sim_module._OBSERVED, sim_module._CONTROLLED) == \
+        (_fast_chain.NONE, _fast_chain.OBSERVED, _fast_chain.CONTROLLED)
 
 
 #: a process of its own: the capstone's runs with and without measurement noise, on the generated

@@ -47,10 +47,10 @@ from admit_course.estimation._fast_observer import _observer_step_packed
 from admit_course.estimation._fast_observer_rigid import _observer_step_rigid
 
 #: how far :func:`_chain_step` went: nothing (the runner calls every block), the observer and its
-#: correction, the admittance and its guard, the controller (``status`` not ``_OK``: it raises);
-#: the runner's stages, of which the chain never stops at ``ADMITTED`` (once :func:`_gate` passed,
-#: the low-pass after the admittance cannot fail)
-NONE, OBSERVED, ADMITTED, CONTROLLED = 0, 1, 2, 3
+#: correction (the runner calls the admittance and the controller), the whole step through the
+#: controller (``status`` not ``_OK``: it raises). Once :func:`_gate` passed, the low-pass after the
+#: admittance cannot fail, so no step stops between the admittance and the controller.
+NONE, OBSERVED, CONTROLLED = 0, 1, 2
 #: bits of the step's ``flags``: the tare window counted this sample, it closed at this sample,
 #: the controller's funnel was left (``exit_count``)
 COUNTED, CLOSED, EXITED = 1, 2, 4

@@ -431,8 +431,8 @@ class _Check:
 
 
 #: how far the compiled chain took a step (:mod:`admit_course.loop._fast_chain`): not at all, the
-#: observer, the admittance, the whole step
-_NONE, _OBSERVED, _ADMITTED, _CONTROLLED = 0, 1, 2, 3
+#: observer, the whole step
+_NONE, _OBSERVED, _CONTROLLED = 0, 1, 2
 #: the names of the admittance's outputs in the runner's messages
 _ADMITTANCE_OUTPUTS = ("admittance q_r", "admittance qd_r", "admittance qdd_r")
 _SIGNALS = ("q", "qd", "q_meas", "qd_meas", "q_d", "qd_d", "qdd_d", "q_r", "qd_r", "qdd_r",
@@ -761,20 +761,18 @@ def simulate(
                     chain.sync()                                               # (the observer stepped itself)
             elif stage == _OBSERVED:
                 tau_hat = checked(tau_hat, "observer estimate", k)
-            if stage < _ADMITTED:
+            if stage == _CONTROLLED:                                           # (its rows written by the chain)
+                record_rest(k, t)
+            else:
                 if admittance is None:                                         # 4. admittance, eq. (19)
                     q_r, qd_r, qdd_r = q_d, qd_d, qdd_d
                 else:
                     if k == 0:
                         admittance.reset(q_d)
                     q_r, qd_r, qdd_r = checked3(admit(q_d, qd_d, qdd_d, tau_hat), _ADMITTANCE_OUTPUTS, k)
-            if stage < _CONTROLLED:
                 if k == 0 and hasattr(controller, "reset"):                   # 5. control
                     controller.reset(q_m, qd_m)
                 tau = checked(controller(t, q_m, qd_m, q_r, qd_r, qdd_r), "controller torque", k)
-            if stage == _CONTROLLED:                                           # (its rows written by the chain)
-                record_rest(k, t)
-            else:
                 record(k, t, q, qd, q_m, qd_m, q_d, qd_d, qdd_d, q_r, qd_r, qdd_r, tau, tau_hat)
             applied[k] = tau_prev = plant_step(tau)                            # 6. step the plant
             if k == 0 and fuse:
