@@ -11,7 +11,11 @@ import of its module), so :func:`configure_numba_cache` must run before: importi
 user imports first (a command, a notebook, a script importing one kernel module, or numba itself
 after the package). It sets ``NUMBA_CACHE_DIR`` without importing numba; when numba is imported
 (before or after), its cache files are guarded: every file numba writes there is checksummed,
-and a corrupt file is discarded with a one-line warning and compiled again.
+and a corrupt file is discarded with a one-line warning and compiled again. The package's kernels
+are cached by the content of their module and of the package modules it imports
+(:func:`_locate_package_kernels`), not by the folder the package is in: a second clone and the
+student release's copy read the kernels the first compiled, and a changed callee recompiles its
+callers.
 
 The generated modules are imported from their checksummed source alone
 (:func:`import_source`): Python's bytecode is never written beside them, so no ``.pyc`` can go
@@ -134,12 +138,14 @@ def configure_numba_cache() -> Path | None:
 
 
 def _numba_ready() -> None:
-    """Numba is imported: its cache folder set (if it was imported before this package) and its
-    cache files guarded."""
+    """Numba is imported: its cache folder set (if it was imported before this package), the
+    package's kernels located by their source (:func:`_locate_package_kernels`) and its cache files
+    guarded."""
     import numba.core.config
 
     if _NUMBA_DIR is not None:
         numba.core.config.CACHE_DIR = str(_NUMBA_DIR)
+        _locate_package_kernels()
     _guard_numba_cache()
 
 
@@ -175,6 +181,131 @@ class _AfterImport:
 def _after_import(name: str, hook) -> None:
     if not any(isinstance(f, _AfterImport) and f.name == name for f in sys.meta_path):
         sys.meta_path.insert(0, _AfterImport(name, hook))
+
+
+# ----------------------------------------------------------------------------- where a kernel is cached
+#: this copy of the package (an instructor's tree, a clone, a student release): its modules' names
+#: are file paths relative to the folder above it
+_PACKAGE_ROOT = Path(__file__).resolve().parent
+
+
+def _module_file(name: str) -> Path | None:
+    """The source file of the package's module ``name`` (``admit_course.x.y``) in this copy of the
+    package, or ``None`` if ``name`` is not one of its modules."""
+    parts = name.split(".")
+    if parts[0] != _PACKAGE_ROOT.name:
+        return None
+    base = _PACKAGE_ROOT.parent.joinpath(*parts)
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imported_modules(path: Path, name: str) -> set[str]:
+    """The package's modules the source at ``path`` (module ``name``) imports, anywhere in it
+    (inside functions too): ``import admit_course.a``, ``from admit_course.a import b`` (``b``
+    counted too, in case it is a module) and relative imports."""
+    import ast
+
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            found.add(module)
+            found.update(f"{module}.{alias.name}" for alias in node.names)
+    return {m for m in found if m.split(".")[0] == _PACKAGE_ROOT.name}
+
+
+_KERNEL_KEYS: dict[str, str] = {}
+
+
+def _kernel_key(path: Path) -> str:
+    """SHA-256 over the source of the package's module at ``path`` and of every module of the
+    package it imports, transitively (each name and content, in name order). Numba's own key of a
+    cached kernel is its file alone: a kernel compiled with a callee from another module inlined
+    would be read back after that callee changed. Computed once per module per process."""
+    key = str(path)
+    if key not in _KERNEL_KEYS:
+        rel = path.relative_to(_PACKAGE_ROOT.parent).with_suffix("")
+        name = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        sources: dict[str, bytes] = {}
+        todo = [(name, path)]
+        while todo:
+            mod, file = todo.pop()
+            if mod in sources:
+                continue
+            sources[mod] = file.read_bytes()
+            for dep in _imported_modules(file, mod):
+                dep_file = _module_file(dep)
+                if dep_file is not None and dep not in sources:
+                    todo.append((dep, dep_file))
+        h = hashlib.sha256()
+        for mod in sorted(sources):
+            h.update(f"{mod}\0{len(sources[mod])}\0".encode() + sources[mod])
+        _KERNEL_KEYS[key] = h.hexdigest()
+    return _KERNEL_KEYS[key]
+
+
+def _locate_package_kernels() -> None:
+    """Put a locator first in numba's list (``numba.core.caching.CacheImpl._locator_classes``,
+    numba 0.68) that caches each kernel of this package under
+    ``NUMBA_CACHE_DIR/admit_course/<module>-<key>``, the key being :func:`_kernel_key`. Numba's own
+    locator names the folder after the source file's absolute path: every clone of the course, and
+    the student release's copy of the package, compiled every kernel again, and a kernel that
+    inlined a callee of another module was read back after that callee changed. With the key, a
+    kernel is compiled once for each content of its module and of the modules it imports, wherever
+    they are; a changed callee gives its callers a new folder. Kernels outside the package (the
+    generated modules, a user's own) keep numba's locators. Done once; skipped if numba's
+    internals differ from what it expects, or if the user chose numba's locators
+    (``NUMBA_CACHE_LOCATOR_CLASSES``)."""
+    try:
+        from numba.core import caching, config
+    except ImportError:  # pragma: no cover
+        return
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    base = getattr(caching, "UserProvidedCacheLocator", None)
+    classes = getattr(impl, "_locator_classes", None)
+    if base is None or not isinstance(classes, list) or getattr(config, "CACHE_LOCATOR_CLASSES", None):
+        return
+    if any(getattr(c, "_admit_course_locator", False) for c in classes):
+        return
+
+    class PackageKernelLocator(base):
+        """A kernel of this package, cached by the content of its module and of what it imports."""
+
+        _admit_course_locator = True
+
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            path = Path(py_file).resolve()
+            rel = path.relative_to(_PACKAGE_ROOT.parent).with_suffix("")
+            self._cache_path = os.path.join(config.CACHE_DIR, _PACKAGE_ROOT.name,
+                                            f"{'.'.join(rel.parts)}-{_kernel_key(path)[:32]}")
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not config.CACHE_DIR or _NUMBA_DIR is None:
+                return None
+            try:
+                path = Path(py_file).resolve()
+            except (OSError, RuntimeError):
+                return None
+            if not path.is_relative_to(_PACKAGE_ROOT) or path.suffix != ".py" or not path.is_file():
+                return None
+            try:
+                return super().from_function(py_func, py_file)
+            except (OSError, SyntaxError, UnicodeDecodeError):
+                return None     # an unreadable or unparsable module: numba's own locators
+
+    classes.insert(0, PackageKernelLocator)
 
 
 # ----------------------------------------------------------------------------- generated modules
