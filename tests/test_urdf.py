@@ -70,3 +70,25 @@ def test_chain_joints_are_the_movable_joints_to_the_root():
     assert robot.chain_joints("base") == [] and robot.chain_joints("pedestal") == []
     with pytest.raises(KeyError):
         robot.chain_joints("no_link")
+
+
+def test_origin_matrix_is_scipys_rotation_bit_for_bit_and_its_memory_cannot_be_altered():
+    """The origin transform is SciPy's ``Rotation.from_euler("xyz", rpy)`` with the translation
+    beside it, bit for bit, however often an origin repeats; a caller changing the matrix it got
+    changes nothing the next caller gets."""
+    from scipy.spatial.transform import Rotation
+
+    from admit_course.robot.urdf import origin_matrix
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        xyz, rpy = rng.normal(size=3), rng.uniform(-np.pi, np.pi, 3)
+        want = np.eye(4)
+        want[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+        want[:3, 3] = xyz
+        for _ in range(2):
+            T = origin_matrix(xyz, rpy)
+            assert np.array_equal(T, want) and T.flags.writeable
+            T[:] = 7.0                                  # the caller's own copy
+    with pytest.raises(ValueError, match="three angles"):
+        origin_matrix([0, 0, 0], [0.1, 0.2])

@@ -18,6 +18,7 @@ Two things are done to it here, both plain data transformations:
 from __future__ import annotations
 
 
+import functools
 import sysconfig
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -161,10 +162,23 @@ def _floats(text: str | None, n: int, default: float = 0.0) -> np.ndarray:
     return vals
 
 
+@functools.lru_cache(maxsize=4096)
+def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` (read-only), remembered per angle triple: a URDF repeats the
+    same few hundred origins in every parse, and SciPy's rotation costs about 0.1 ms a call, most
+    of the time a plant's construction spends reading its URDFs."""
+    R = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
+    R.setflags(write=False)
+    return R
+
+
 def origin_matrix(xyz, rpy) -> np.ndarray:
     """URDF origin ``(xyz, rpy)`` as a 4x4 transform; rpy is ``Rz(y) Ry(p) Rx(r)``."""
+    angles = tuple(float(a) for a in np.ravel(rpy))
+    if len(angles) != 3:
+        raise ValueError(f"origin rpy must be three angles (rad), got {rpy!r}")
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+    T[:3, :3] = _rpy_matrix(*angles)
     T[:3, 3] = xyz
     return T
 
