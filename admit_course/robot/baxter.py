@@ -287,7 +287,10 @@ class Baxter:
     Forces (:meth:`add_force`) and the payload must act on a link that an active joint moves:
     on any other (the head, the other arm, a link before the first active joint) they would
     change nothing the simulated joints feel, so they are refused, naming the link and the
-    active joints.
+    active joints. PyBullet simulates those links alone, with the chain that holds them (the
+    body :attr:`body`): the other links are fixed to the fixed base, with no contacts simulated,
+    so the active joints move the same bit for bit without them, and each step costs less;
+    :meth:`render` draws the whole robot from a copy of its own.
     """
 
     def __init__(
@@ -365,7 +368,12 @@ class Baxter:
             path = Path(tmp) / "baxter_specialised.urdf"
             # no visual meshes in the simulated body: loading them takes seconds, and only
             # render() needs them (it loads a visual copy on first use, in its own client)
-            specialise_urdf(src, path, frozen, strip_visuals=True)
+            # and only the links an active joint moves, with the chain that holds them: the rest of
+            # Baxter (the other arm, the head, the torso's fittings) is fixed to the fixed base and
+            # changes nothing the active joints feel, bit for bit, but costs PyBullet's step its
+            # kinematics
+            specialise_urdf(src, path, frozen, strip_visuals=True,
+                            keep_links={link for link in self._moved_links if link in robot.links})
             if payload is not None:
                 _add_payload_xml(path, payload)
             #: model of what is simulated (with the payload, if any)
@@ -492,7 +500,7 @@ class Baxter:
         """Apply ``force`` from now on (in its window); its link must be one an active joint moves."""
         if not isinstance(force, ExternalForce):
             raise TypeError(f"force must be an ExternalForce, got {force!r} ({type(force).__name__})")
-        if force.link not in self._link_index:
+        if force.link not in self._chains:
             raise ValueError(f"unknown link {force.link!r} for ExternalForce")
         self._check_moved(force.link, "ExternalForce.link", "a force there gives no joint torque")
         self.forces.append(force)
@@ -543,7 +551,10 @@ class Baxter:
         return (R @ push.point_com + np.asarray(pos)).tolist()
 
     def _pybullet_jacobian(self, link: str, point) -> np.ndarray:
-        """PyBullet's own linear Jacobian (3, n) of a point on ``link`` (link frame)."""
+        """PyBullet's own linear Jacobian (3, n) of a point on ``link`` (link frame); zeros for a
+        link no active joint moves (fixed to the base: not in the simulated body)."""
+        if link not in self._link_index and link in self._chains and link not in self._moved_links:
+            return np.zeros((3, self.n))
         idx = self._link_index[link]
         if idx < 0:
             return np.zeros((3, self.n))

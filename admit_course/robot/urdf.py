@@ -292,6 +292,7 @@ def specialise_urdf(
     strip_collisions: bool = True,
     strip_visuals: bool = False,
     zero_damping: bool = True,
+    keep_links=None,
 ) -> None:
     """Write ``dst``: ``src`` with the joints in ``fixed_angles`` frozen at those values.
 
@@ -303,6 +304,11 @@ def specialise_urdf(
     (loading the visual meshes takes seconds; only rendering needs them); with ``zero_damping``
     the ``<dynamics>`` damping of every joint is set to 0 (the plant then obeys eq. (4) exactly,
     with no friction term).
+    With ``keep_links`` (link names), only those links and the links between them and the root
+    are written, with the joints that hold them: for a fixed base without contacts, a link fixed
+    to the base with no link of ``keep_links`` below it moves never and loads nothing the kept
+    links feel, while PyBullet's step still computes its kinematics (the rest of Baxter, 34 of
+    its 56 joints for one arm's elbow and wrist, costs about 40 % of the step).
     Inertial data are copied unchanged.
     """
     tree = ET.parse(src)
@@ -336,5 +342,29 @@ def specialise_urdf(
         rpy = rpy_from_matrix(T[:3, :3])
         o.set("xyz", " ".join(repr(float(v)) for v in T[:3, 3]))
         o.set("rpy", " ".join(repr(float(v)) for v in rpy))
+    if keep_links is not None:
+        _keep_only(root, robot, set(keep_links))
     # transmission / gazebo blocks reference joints by name only; they are ignored by PyBullet
     tree.write(dst)
+
+
+def _keep_only(root, robot: Robot, keep: set[str]) -> None:
+    """Remove from the URDF tree ``root`` every link that is neither in ``keep`` nor between one
+    of them and the root link, and the joints whose child it is."""
+    unknown = keep - set(robot.links)
+    if unknown:
+        raise ValueError(f"keep_links: {sorted(unknown)} are not links of the URDF")
+    parent = {j.child: j.parent for j in robot.joints.values()}
+    kept = set()
+    for link in keep:
+        while link not in kept:
+            kept.add(link)
+            if link not in parent:
+                break
+            link = parent[link]
+    for el in root.findall("link"):
+        if el.get("name") not in kept:
+            root.remove(el)
+    for el in root.findall("joint"):
+        if el.find("child").get("link") not in kept:
+            root.remove(el)
