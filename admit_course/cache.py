@@ -202,26 +202,44 @@ def _module_file(name: str) -> Path | None:
     return None
 
 
-def _imported_modules(path: Path, name: str) -> set[str]:
-    """The package's modules the source at ``path`` (module ``name``) imports, anywhere in it
-    (inside functions too): ``import admit_course.a``, ``from admit_course.a import b`` (``b``
-    counted too, in case it is a module) and relative imports."""
-    import ast
+#: per source file (path, size, mtime): the package's modules its top level imports
+_IMPORTS: dict[tuple, frozenset] = {}
 
+
+def _imported_modules(path: Path, name: str) -> frozenset:
+    """The package's modules that the top level of the source at ``path`` (module ``name``)
+    imports: ``import admit_course.a``; ``from admit_course.a import b`` (``b`` counted too, in
+    case it is a module); relative imports; inside top-level ``if``, ``try`` and ``with`` blocks
+    too. That is what fills the module's namespace, from which numba takes a kernel's globals and
+    callees; an import inside a function fills no global a kernel reads, and is not followed.
+    Read from the module's compiled top-level code (Python's own bytecode cache, else compiled
+    here; the ``IMPORT_NAME`` instructions of the module body, not of the functions in it)."""
+    import dis
+    import importlib.machinery
+
+    st = path.stat()
+    memo = (str(path), st.st_size, st.st_mtime_ns)
+    if memo in _IMPORTS:
+        return _IMPORTS[memo]
+    code = importlib.machinery.SourceFileLoader(name, str(path)).get_code(name)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                module = ".".join(base + ([node.module] if node.module else []))
-            else:
-                module = node.module or ""
-            found.add(module)
-            found.update(f"{module}.{alias.name}" for alias in node.names)
-    return {m for m in found if m.split(".")[0] == _PACKAGE_ROOT.name}
+    ins = list(dis.get_instructions(code))
+    for i, x in enumerate(ins):
+        if x.opname != "IMPORT_NAME":
+            continue
+        # IMPORT_NAME takes (level, fromlist) from the two constants loaded before it
+        level = ins[i - 2].argval if i >= 2 and ins[i - 2].opname == "LOAD_CONST" else 0
+        names = ins[i - 1].argval if i >= 1 and ins[i - 1].opname == "LOAD_CONST" else None
+        module = x.argval
+        if level:
+            base = package.split(".")[: len(package.split(".")) - (level - 1)]
+            module = ".".join(base + ([module] if module else []))
+        found.add(module)
+        if isinstance(names, tuple):
+            found.update(f"{module}.{n}" for n in names if n != "*")
+    result = _IMPORTS[memo] = frozenset(m for m in found if m.split(".")[0] == _PACKAGE_ROOT.name)
+    return result
 
 
 _KERNEL_KEYS: dict[str, str] = {}
@@ -229,7 +247,8 @@ _KERNEL_KEYS: dict[str, str] = {}
 
 def _kernel_key(path: Path) -> str:
     """SHA-256 over the source of the package's module at ``path`` and of every module of the
-    package it imports, transitively (each name and content, in name order). Numba's own key of a
+    package its top level imports, transitively (each name and content, in name order;
+    :func:`_imported_modules`). Numba's own key of a
     cached kernel is its file alone: a kernel compiled with a callee from another module inlined
     would be read back after that callee changed. Computed once per module per process."""
     key = str(path)

@@ -78,19 +78,24 @@ def test_two_copies_of_the_package_share_their_kernels_and_a_changed_callee_reco
     assert _run(first, cache)["hits"] == {"_low_pass_step": 1, "twice_scaled": 1}   # the first copy's kept
 
 
-def test_the_kernel_key_follows_every_package_import_and_nothing_else():
-    """The modules a kernel's key covers: its own, and the package's modules it imports
-    (absolute, relative, inside functions), transitively; numpy and numba are not the package's."""
+def test_the_kernel_key_follows_the_package_imports_of_the_module_body_and_nothing_else(tmp_path):
+    """The modules a kernel's key covers: its own, and the package's modules its top level imports
+    (absolute, relative, inside a top-level ``try``), transitively; not an import inside a
+    function (it fills no global a kernel can read), not numpy or numba."""
     from admit_course import cache
 
     root = cache._PACKAGE_ROOT
     chain = root / "loop" / "_fast_chain.py"
     found = cache._imported_modules(chain, "admit_course.loop._fast_chain")
     assert "admit_course.estimation._fast_observer" in found and all(m.startswith("admit_course") for m in found)
-    rel = cache._imported_modules(root / "estimation" / "__init__.py", "admit_course.estimation")
-    src = (root / "estimation" / "__init__.py").read_text()
-    if "from ." in src:
-        assert any(m.startswith("admit_course.estimation.") for m in rel)
+    assert "admit_course.control.adaptive" not in found      # imported inside plan(), for Python's side
+    probe = tmp_path / "_probe_imports.py"        # read as the module admit_course.loop._probe_imports
+    probe.write_text("import numpy\nfrom . import _fast_chain\nfrom ..control import rbfnn as r\n"
+                     "try:\n    from admit_course.checks import FLOAT64\nexcept ImportError:\n    pass\n"
+                     "def f():\n    import admit_course.atomic\n")
+    got = cache._imported_modules(probe, "admit_course.loop._probe_imports")
+    assert {"admit_course.loop._fast_chain", "admit_course.control.rbfnn", "admit_course.checks"} <= got
+    assert "admit_course.atomic" not in got and not any(m.startswith("numpy") for m in got)
     key = cache._kernel_key(chain)
     assert len(key) == 64 and key == cache._kernel_key(chain)
     assert cache._kernel_key(root / "estimation" / "_fast_low_pass.py") != key
