@@ -553,7 +553,7 @@ class Baxter:
     def _pybullet_jacobian(self, link: str, point) -> np.ndarray:
         """PyBullet's own linear Jacobian (3, n) of a point on ``link`` (link frame); zeros for a
         link no active joint moves (fixed to the base: not in the simulated body)."""
-        if link not in self._link_index and link in self._chains and link not in self._moved_links:
+        if link not in self._link_index and link in self._chains:
             return np.zeros((3, self.n))
         idx = self._link_index[link]
         if idx < 0:
