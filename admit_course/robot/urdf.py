@@ -354,14 +354,13 @@ def _keep_only(root, robot: Robot, keep: set[str]) -> None:
     unknown = keep - set(robot.links)
     if unknown:
         raise ValueError(f"keep_links: {sorted(unknown)} are not links of the URDF")
-    parent = {j.child: j.parent for j in robot.joints.values()}
     kept = set()
     for link in keep:
         while link not in kept:
             kept.add(link)
-            if link not in parent:
+            if link not in robot.parent_joint:      # the root link
                 break
-            link = parent[link]
+            link = robot.joints[robot.parent_joint[link]].parent
     for el in root.findall("link"):
         if el.get("name") not in kept:
             root.remove(el)
