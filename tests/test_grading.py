@@ -1985,6 +1985,35 @@ def test_symbolic_checks_are_bounded_and_charged_to_the_submission():
     assert not any("time" in str(v) for v in symbolic._Service.CACHE.values())
 
 
+_SERVICE_OF_A_THREAD = """
+import gc, os, threading
+from admit_course.grading import symbolic
+pids = []
+def check():
+    service = symbolic._service()
+    print(service.ask({"op": "evaluate"}, 60)[1])       # a malformed request: answered, the child started
+    pids.append(service.proc.pid)
+t = threading.Thread(target=check)
+t.start(); t.join(); gc.collect()
+try:
+    os.kill(pids[0], 0)
+    print("child", pids[0], "still there")
+except ProcessLookupError:
+    print("child gone")
+"""
+
+
+def test_the_symbolic_service_of_a_finished_thread_leaves_no_process_or_pipe():
+    """Each grading thread has its own symbolic-check child. Before: when the thread ended, the
+    child was left running (then a zombie) with its two pipes open until the grader exited:
+    ``ResourceWarning: subprocess ... is still running`` and two unclosed files."""
+    r = subprocess.run([sys.executable, "-W", "always::ResourceWarning", "-c", _SERVICE_OF_A_THREAD],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[-1] == "child gone", r.stdout
+    assert "ResourceWarning" not in r.stderr, r.stderr
+
+
 def test_judge_never_crashes_on_odd_outputs():
     c = Case("ex02_momentum.momentum_input", "t", 1,
              lambda: [dict(tau=np.ones(2), C=np.eye(2), qd=np.ones(2), G=np.zeros(2))],

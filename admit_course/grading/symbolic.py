@@ -339,6 +339,19 @@ class _Service:
                 pass
             self.proc = None
 
+    def __del__(self):
+        """The thread this service belonged to ended (each thread has its own, :func:`_service`):
+        its child is stopped and waited for and its pipes closed, not left running until this
+        process exits."""
+        proc = self.proc
+        self._stop()
+        for pipe in (getattr(proc, "stdin", None), getattr(proc, "stdout", None)):
+            if pipe is not None:
+                try:
+                    pipe.close()
+                except Exception:
+                    pass
+
     def ask(self, request: dict, timeout: float) -> tuple:
         key = json.dumps(request, sort_keys=True)
         with self.CACHE_LOCK:
