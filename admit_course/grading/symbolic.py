@@ -342,7 +342,8 @@ class _Service:
     def __del__(self):
         """The thread this service belonged to ended (each thread has its own, :func:`_service`):
         its child is stopped and waited for and its pipes closed, not left running until this
-        process exits."""
+        process exits. (:meth:`_stop` alone leaves the pipes: after a timeout in :meth:`ask` its
+        reader thread may still be reading the child's output.)"""
         proc = self.proc
         self._stop()
         for pipe in (getattr(proc, "stdin", None), getattr(proc, "stdout", None)):
