@@ -9,27 +9,41 @@ matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 # Wall time of the longest files (a test module, or a notebook run whole under nbval), in seconds, on
-# 2 cores with the suite's two workers beside each other. ``--dist loadfile`` runs each file whole on
+# 2 cores with the suite's three workers beside each other. ``--dist loadfile`` runs each file whole on
 # one worker, in the order the workers collected them (``--no-loadscope-reorder``); the longest go
 # first (longest-processing-time order), so the suite does not end waiting on a long file started
-# last while the other worker is idle. Files not listed take their collection order after these.
+# last while the other workers are idle. Files not listed take their collection order after these.
 # Only the order depends on this table: every test runs, whatever its entry says.
 EXPECTED_SECONDS = {
-    "tests/test_grading.py": 242, "tests/test_book.py": 241,
-    "notebooks/08_tracking_experiment.ipynb": 130, "tests/test_dynamics_symbolic.py": 126,
-    "notebooks/09_admittance_experiment.ipynb": 103, "tests/test_experiment_teleop.py": 70,
-    "tests/test_reproduce.py": 64, "notebooks/02_dynamics_momentum.ipynb": 45,
-    "tests/test_experiment_tracking.py": 44, "tests/test_experiment_robustness.py": 43,
-    "tests/test_properties_readers.py": 40, "tests/test_cli.py": 39,
-    "tests/test_properties_config_and_runs.py": 37, "notebooks/10_full_arm.ipynb": 34,
-    "notebooks/05_rbfnn.ipynb": 29, "tests/test_observer.py": 26,
-    "notebooks/03b_observer_benchmark.ipynb": 26, "notebooks/01_geometry_vector.ipynb": 24,
-    "tests/test_release.py": 22, "tests/test_teleop.py": 22, "notebooks/00_overview.ipynb": 22,
-    "notebooks/03_observer_riccati.ipynb": 19, "notebooks/07_controller_lyapunov.ipynb": 18,
-    "tests/test_animation.py": 18, "tests/test_angles_cli.py": 17,
-    "tests/test_observers_benchmark.py": 13, "tests/test_control_law.py": 12,
-    "notebooks/04_admittance.ipynb": 9, "notebooks/06_error_transformation.ipynb": 9,
+    "tests/test_grading.py": 168, "tests/test_book.py": 116,
+    "notebooks/09_admittance_experiment.ipynb": 67, "notebooks/08_tracking_experiment.ipynb": 60,
+    "tests/test_experiment_teleop.py": 56, "tests/test_dynamics_symbolic.py": 51,
+    "tests/test_reproduce.py": 41, "tests/test_experiment_robustness.py": 35,
+    "tests/test_experiment_tracking.py": 29, "tests/test_cli.py": 29,
+    "notebooks/02_dynamics_momentum.ipynb": 23, "notebooks/01_geometry_vector.ipynb": 21,
+    "notebooks/05_rbfnn.ipynb": 21, "tests/test_teleop.py": 20, "tests/test_release.py": 20,
+    "tests/test_properties_config_and_runs.py": 15, "tests/test_observer.py": 14,
+    "tests/test_angles_cli.py": 14, "notebooks/07_controller_lyapunov.ipynb": 12,
+    "tests/test_properties_readers.py": 12, "notebooks/10_full_arm.ipynb": 11,
+    "notebooks/03b_observer_benchmark.ipynb": 11, "notebooks/03_observer_riccati.ipynb": 11,
+    "notebooks/00_overview.ipynb": 10, "tests/test_animation.py": 9,
 }
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto``: one worker more than the cores this process may run on. Part of the suite
+    waits rather than computes (the grader's sandboxes starting, a headless browser loading the
+    book, a scheduler that is not there timing out), and a worker that waits leaves its core
+    idle; a third worker on two cores keeps both busy. ``PYTEST_XDIST_AUTO_NUM_WORKERS`` still
+    sets the number."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None                       # pytest-xdist's own reading of it
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):     # no affinity on this platform
+        cores = os.cpu_count() or 1
+    return cores + 1
 
 
 def pytest_collection_modifyitems(session, config, items):
