@@ -2014,6 +2014,30 @@ def test_the_symbolic_service_of_a_finished_thread_leaves_no_process_or_pipe():
     assert "ResourceWarning" not in r.stderr, r.stderr
 
 
+_SERVICE_TIMED_OUT = """
+import gc, subprocess, sys
+from admit_course.grading import symbolic
+class Silent(symbolic._Service):
+    def _start(self):                                 # a child that reads the question, never answers
+        return subprocess.Popen([sys.executable, "-c", "import sys, time; sys.stdin.readline(); time.sleep(60)"],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+service = Silent()
+print(service.ask({"op": "evaluate"}, 0.5)[1])        # past its timeout: the child stopped
+gc.collect()                                          # the stopped child's Popen collected
+print("service kept", service.proc is None)
+"""
+
+
+def test_a_timed_out_symbolic_check_closes_the_stopped_childs_pipes():
+    """A check past its timeout stops the child; its two pipes are closed then, not left to the
+    garbage collector (``ResourceWarning: unclosed file`` for each)."""
+    r = subprocess.run([sys.executable, "-W", "always::ResourceWarning", "-c", _SERVICE_TIMED_OUT],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == ["could not be checked within 0.5 s", "service kept True"], r.stdout
+    assert "ResourceWarning" not in r.stderr, r.stderr
+
+
 def test_judge_never_crashes_on_odd_outputs():
     c = Case("ex02_momentum.momentum_input", "t", 1,
              lambda: [dict(tau=np.ones(2), C=np.eye(2), qd=np.ones(2), G=np.zeros(2))],

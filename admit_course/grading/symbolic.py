@@ -339,19 +339,23 @@ class _Service:
                 pass
             self.proc = None
 
-    def __del__(self):
-        """The thread this service belonged to ended (each thread has its own, :func:`_service`):
-        its child is stopped and waited for and its pipes closed, not left running until this
-        process exits. (:meth:`_stop` alone leaves the pipes: after a timeout in :meth:`ask` its
-        reader thread may still be reading the child's output.)"""
-        proc = self.proc
-        self._stop()
+    @staticmethod
+    def _close(proc: subprocess.Popen | None) -> None:
+        """Close the pipes of a stopped child (no thread of ours reading them)."""
         for pipe in (getattr(proc, "stdin", None), getattr(proc, "stdout", None)):
             if pipe is not None:
                 try:
                     pipe.close()
                 except Exception:
                     pass
+
+    def __del__(self):
+        """The thread this service belonged to ended (each thread has its own, :func:`_service`):
+        its child is stopped and waited for and its pipes closed, not left running until this
+        process exits."""
+        proc = self.proc
+        self._stop()
+        self._close(proc)
 
     def ask(self, request: dict, timeout: float) -> tuple:
         key = json.dumps(request, sort_keys=True)
@@ -367,23 +371,30 @@ class _Service:
                 return (False, "not checked: the submission's time was used up", [])
             timeout = min(timeout, left)
         if self.proc is None or self.proc.poll() is not None:
+            self._close(self.proc)          # a child that ended by itself: no reader left on its pipes
             self.proc = self._start()
-        result: list = []
+        proc, result = self.proc, []
 
         def read():
-            result.append(self.proc.stdout.readline())
+            result.append(proc.stdout.readline())
 
         try:
-            self.proc.stdin.write(key + "\n")
-            self.proc.stdin.flush()
+            proc.stdin.write(key + "\n")
+            proc.stdin.flush()
         except OSError:
             self._stop()
+            self._close(proc)
             return (False, "could not be checked (the checking process ended)", [])
         th = threading.Thread(target=read, daemon=True)
         th.start()
         th.join(timeout)
         if th.is_alive() or not result or not result[0]:
             self._stop()
+            # the child is gone, so its output ends and the reader returns; its pipes are closed
+            # then (a reader still blocked, on output some other process holds open, keeps them)
+            th.join(1.0)
+            if not th.is_alive():
+                self._close(proc)
             return (False, f"could not be checked within {timeout:.3g} s", [])   # not cached
         msg = json.loads(result[0])
         answer = (bool(msg["ok"]), str(msg["msg"]), msg.get("values", []))
