@@ -541,7 +541,15 @@ class Baxter:
 
     def _point_world(self, push: "_Push") -> list:
         """World position (a list) of the point of ``push`` now: the link's COM frame from
-        PyBullet (one forward-kinematics call per step), then the constant point in it."""
+        PyBullet (one forward-kinematics call per step), then the constant point in it.
+
+        The call's forward kinematics also places the force: ``applyExternalForce`` in
+        ``WORLD_FRAME`` takes the point relative to the link's pose as PyBullet has stored it,
+        which ``computeForwardKinematics=True`` brings to the current joint positions. The same
+        point from the plant's exact model (within 2e-15 m of this one) without this call is
+        applied against a stored pose that is not the current one: the capstone's run differs
+        from 2 ms after the push's onset (``q`` by 9e-10 rad at once, 1e-3 rad by its end); with
+        the call made and the model's point applied, ``q`` stays within 5e-15 rad."""
         cid = self._client
         if push.link < 0:
             pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=cid)
