@@ -11,6 +11,14 @@ without dask's ``MALLOC_TRIM_THRESHOLD_=65536``, under which glibc hands freed m
 system at once and takes it back page by page (a 4 s robustness run: about 0.06 s more in the kernel,
 out of 0.5 s) (:data:`QUIET_WORKERS`). A run computes the same numbers either way.
 
+Each worker of that ``LocalCluster`` settles its heap after every task
+(:class:`~admit_course.loop.heap.SettledHeapPlugin`): the 185 000 or so objects its first run loads
+for good (the libraries' modules, numba's tables of the kernels) leave the garbage collector's full
+collections, which would walk them again every few seconds of runs and once more at the worker's
+exit, which the cluster's close waits for (after a robustness study, 0.6-0.9 s a close without it,
+0.1 s with it). The workers of a scheduler given by address (``--scheduler``) are left as they are:
+they are not this job's to settle.
+
 While a ``LocalCluster`` runs, this process's BLAS uses one thread, as its workers' do (dask starts
 them with ``OPENBLAS_NUM_THREADS=1``): the cluster's processes already take every core, and an
 OpenBLAS worker thread of this process (the studies' fits, figures and files run here) spins for
@@ -59,7 +67,11 @@ def client(scheduler: str | None = None, workers: int = 2, timeout: float = 5.0)
                                    scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
         from threadpoolctl import threadpool_limits
 
+        from admit_course.loop.heap import SettledHeapPlugin
+
         with cluster, Client(cluster) as c, threadpool_limits(limits=1, user_api="blas"):
+            # the workers exit with the cluster: each keeps the collector off what its tasks loaded
+            c.register_plugin(SettledHeapPlugin())
             yield c
         return
     if not isinstance(scheduler, str) or not scheduler.strip():
