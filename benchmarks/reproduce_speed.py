@@ -10,7 +10,9 @@ and prints both wall times (with when each part finished), which parts ran at th
 the speed-up ``serial / parallel`` (target >= 1.7 on 2 cores) and the parallel time against the main
 job's target (<= 120 s on a 2-core machine with nothing beside it), each PASS or UNMET, with the
 load average before and after (the machine is shared: a load above the core count means other work
-ran beside the job and the times are longer). The compiled kernels must be in the cache already (a
+ran beside the job and the times are longer), and the machine's speed before and after each job
+(``machine_speed.py``: the plant's bare stepping on every core at once), with a line where it moved
+by more than 10 % during the run. The compiled kernels must be in the cache already (a
 warm cache: run the job once before). ``--only NAME ...`` and ``--full`` are passed on to both.
 Nothing is asserted (tests never assert on wall time).
 
@@ -25,6 +27,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+from machine_speed import moved, probe, show
 
 SPEEDUP_TARGET = 1.7
 WALL_TARGET = 120.0   # s, the main job on a 2-core machine
@@ -53,11 +57,16 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     extra = (["--only", *args.only] if args.only else []) + (["--full"] if args.full else [])
     print(f"cores: {len(os.sched_getaffinity(0))}; load average before: {load()}")
-    times = {}
+    times, probes = {}, [probe()]
+    print(show("before", probes[-1]))
     for side in (("parallel", "serial") if args.order == "parallel-first" else ("serial", "parallel")):
         times[side], job = timed(extra + (["--serial"] if side == "serial" else []))
         print(f"{side:8s}: {times[side]:7.1f} s   (load average after: {load()}); parts finished at "
               + ", ".join(f"{k} {v:.0f} s" for k, v in job["finished_s"].items()))
+        probes.append(probe())
+        print(show(f"after {side}", probes[-1]))
+    if moved(probes):
+        print(moved(probes))
     print("at the main job's size ([main_job] of data/experiments/<name>.toml): "
           + (", ".join(f"{k} ({', '.join(v)})" for k, v in job["sized"].items()) or "none (--full)"))
     speed = times["serial"] / times["parallel"]

@@ -17,7 +17,9 @@ serial warm-up are timed on their own and printed, and the speed-up is given bot
 with them (each side's warm-up added; the cluster's start too).
 
 Both compute the same rows (checked). Prints the times, the runs per second
-and the speed-up ``serial / cluster`` with PASS/UNMET against the target (>= 1.7 on 2 cores).
+and the speed-up ``serial / cluster`` with PASS/UNMET against the target (>= 1.7 on 2 cores), and the
+machine's speed before, between and after the two sides (``machine_speed.py``: the plant's bare
+stepping on every core at once), with a line where it moved by more than 10 % during the run.
 Plain ``time.perf_counter``; nothing is asserted (tests never assert on wall time), and on a
 loaded machine the numbers are lower.
 
@@ -34,6 +36,7 @@ import numpy as np
 from admit_course.experiments import load_config
 from admit_course.experiments import robustness as R
 from admit_course.experiments import tracking as T
+from machine_speed import moved, probe, show
 
 TARGET = 1.7
 
@@ -53,12 +56,14 @@ def main(argv=None) -> int:
     tasks = tasks_for(args.runs)
     duration = tasks[0]["settings"]["duration"]
 
+    probes = [probe()]
     t0 = time.perf_counter()
     R.one_run(tasks[0])                                                  # the warm-up of this process
     t_warm = time.perf_counter() - t0
     t0 = time.perf_counter()
     serial = [R.one_run(t) for t in tasks]
     t_serial = time.perf_counter() - t0
+    probes.append(probe())
 
     from distributed import as_completed
 
@@ -74,6 +79,7 @@ def main(argv=None) -> int:
         for fut in as_completed(futures):
             cluster[index[fut.key]] = fut.result()
         t_cluster = time.perf_counter() - t1
+    probes.append(probe())
     same = serial == cluster
     speed = t_serial / t_cluster
     speed_all = (t_serial + t_warm) / (t_cluster + t_start)
@@ -83,6 +89,10 @@ def main(argv=None) -> int:
     print(f"LocalCluster    : {t_cluster:7.2f} s  ({args.runs / t_cluster:5.2f} runs/s); "
           f"cluster start and warm-up {t_start:.2f} s")
     print(f"same rows       : {same}")
+    for label, speeds in zip(("before", "between", "after"), probes):
+        print(show(label, speeds))
+    if moved(probes):
+        print(moved(probes))
     print(f"speed-up        : {speed:.2f}x on warm processes (target >= {TARGET}: "
           f"{'PASS' if speed >= TARGET else 'UNMET'}), {speed_all:.2f}x with each side's start and warm-up")
     return 0 if same else 1
