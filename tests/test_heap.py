@@ -1,4 +1,4 @@
-"""A job's processes keep the garbage collector off what they have loaded (:mod:`admit_course.loop.heap`).
+"""The workers of a job's own cluster keep the collector off what they have loaded (:mod:`admit_course.loop.heap`).
 
 :func:`settle_heap` is checked in a child process (freezing this test process's heap would change
 how every later test's garbage is collected); the plugin on the workers of ``client()``'s
