@@ -65,8 +65,9 @@ def main(argv=None) -> int:
               + ", ".join(f"{k} {v:.0f} s" for k, v in job["finished_s"].items()))
         probes.append(probe())
         print(show(f"after {side}", probes[-1]))
-    if moved(probes):
-        print(moved(probes))
+    line = moved(probes)
+    if line:
+        print(line)
     print("at the main job's size ([main_job] of data/experiments/<name>.toml): "
           + (", ".join(f"{k} ({', '.join(v)})" for k, v in job["sized"].items()) or "none (--full)"))
     speed = times["serial"] / times["parallel"]

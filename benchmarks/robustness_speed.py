@@ -91,8 +91,9 @@ def main(argv=None) -> int:
     print(f"same rows       : {same}")
     for label, speeds in zip(("before", "between", "after"), probes):
         print(show(label, speeds))
-    if moved(probes):
-        print(moved(probes))
+    line = moved(probes)
+    if line:
+        print(line)
     print(f"speed-up        : {speed:.2f}x on warm processes (target >= {TARGET}: "
           f"{'PASS' if speed >= TARGET else 'UNMET'}), {speed_all:.2f}x with each side's start and warm-up")
     return 0 if same else 1
